@@ -53,6 +53,10 @@ pub struct CampaignConfig {
     pub trials: u32,
     #[serde(default)]
     pub backend: Backend,
+    /// Trials recorded into `trajectories.mcap`: the first `record` of each sweep point, for
+    /// every controller (each controller's worst trial per point is recorded as well).
+    #[serde(default)]
+    pub record: u32,
 }
 
 fn one() -> u32 {

@@ -17,6 +17,7 @@ pub mod model;
 pub mod output;
 pub mod param;
 pub mod perturb;
+pub mod report;
 pub mod resolve;
 pub mod sampler;
 pub mod scenario;

@@ -22,7 +22,8 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run a campaign: every trial of every sweep point for every controller; writes
-    /// trials.csv and summary.json to reports/<name>/ and prints a table per point.
+    /// trials.csv, trajectories.mcap, plots/, index.html and summary.json to reports/<name>/
+    /// and prints a table per point.
     Run {
         config: PathBuf,
         /// Output directory (default: reports/<campaign.name>).
@@ -44,6 +45,9 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Rebuild plots/ and index.html of a finished campaign from its summary.json, trials.csv
+    /// and trajectories.mcap, without running any trial.
+    Report { dir: PathBuf },
     /// Re-run one trial of a campaign alone and print its draws and metrics.
     Replay {
         config: PathBuf,
@@ -161,9 +165,28 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 println!("{t}");
             }
             println!(
-                "wrote {} and {}",
+                "wrote {}, {} recorded trials in {}, {} plots, {} and {}",
                 report.trials_csv.display(),
+                report.report.recordings,
+                report
+                    .plan
+                    .out_dir
+                    .join(laservs::report::recording::FILE)
+                    .display(),
+                report.report.plots.len(),
+                report.report.page.display(),
                 report.summary_json.display()
+            );
+            Ok(())
+        }
+        Command::Report { dir } => {
+            let built = laservs::report::rebuild(&dir)?;
+            println!(
+                "wrote {} plots in {} and {} from {} recorded trials",
+                built.plots.len(),
+                dir.join(laservs::report::PLOTS).display(),
+                built.page.display(),
+                built.recordings
             );
             Ok(())
         }

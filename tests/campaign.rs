@@ -355,8 +355,8 @@ fn bad_distributions_and_sweeps_are_rejected() {
     assert!(err.contains("sim.gain") && err.contains("(0, ∞)"), "{err}");
 }
 
-/// A run that fails while writing leaves no summary (not even an earlier one) and no
-/// temporary file.
+/// A run that fails while writing leaves no summary, page or recording (not even an earlier
+/// one) and no temporary file.
 #[test]
 fn failed_run_leaves_no_report_that_looks_complete() {
     let dir = tempfile::tempdir().unwrap();
@@ -364,6 +364,8 @@ fn failed_run_leaves_no_report_that_looks_complete() {
     std::fs::create_dir_all(out.join("trials.csv")).unwrap();
     std::fs::write(out.join("trials.csv").join("x"), "blocks the rename").unwrap();
     std::fs::write(out.join("summary.json"), "{\"from\": \"an earlier run\"}").unwrap();
+    std::fs::write(out.join("index.html"), "an earlier run").unwrap();
+    std::fs::write(out.join("trajectories.mcap"), "an earlier run").unwrap();
     let cfg = common::load(&cone_campaign(""));
     let over = Overrides {
         out: Some(out.clone()),

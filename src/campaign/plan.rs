@@ -233,7 +233,12 @@ pub struct Plan {
     pub controllers: Vec<Law>,
     pub points: Vec<Point>,
     pub out_dir: PathBuf,
+    /// The first `record` trials of each point are recorded (at most `trials`).
+    pub record: u32,
 }
+
+/// MCAP channel ids are 16 bits: one channel per recorded (point, trial, controller).
+pub const MAX_RECORDED: u64 = u16::MAX as u64;
 
 /// Command-line values that override the config's `[campaign]`.
 #[derive(Clone, Debug, Default)]
@@ -311,6 +316,17 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
     if trials == 0 {
         return Err(cfg.error("campaign.trials", "must be at least 1"));
     }
+    let record = campaign.map_or(0, |c| c.record).min(trials);
+    // The first `record` trials and the worst trial, per point and controller.
+    let recorded = (u64::from(record) + 1) * controllers.len() as u64 * points.len() as u64;
+    if recorded > MAX_RECORDED {
+        return Err(cfg.error(
+            "campaign.record",
+            format!(
+                "{recorded} recorded trials (with the worst of each controller and point) exceed the {MAX_RECORDED} topics of one MCAP file"
+            ),
+        ));
+    }
     Ok(Plan {
         out_dir: over
             .out
@@ -325,6 +341,7 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
             .unwrap_or_default(),
         controllers,
         points,
+        record,
     })
 }
 

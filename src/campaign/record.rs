@@ -1,0 +1,151 @@
+//! Which trials a campaign records, and recording them: after the trials have run, the first
+//! `campaign.record` trials of each point and each controller's worst trial there are run
+//! again on the CPU reference with a recorder and streamed into `trajectories.mcap`.
+
+use super::plan::Plan;
+use super::run::{PointData, prepare_trial};
+use crate::config::LoadedConfig;
+use crate::cpu::trial::{StepRecord, run_trial};
+use crate::model::{Failure, Law};
+use crate::report::data::{Recording, topic};
+use crate::report::recording::McapWriter;
+use crate::report::step::StepMessage;
+use rayon::prelude::*;
+use serde_json::{Value, json};
+use std::collections::BTreeMap;
+
+/// A trial to record, with its controller.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Selected {
+    pub point: usize,
+    pub trial: u32,
+    pub law: Law,
+    /// `first`, `worst` or both.
+    pub reasons: Vec<&'static str>,
+}
+
+/// Recorded trials run together; bounds the trajectories held in memory.
+const BATCH: usize = 64;
+
+/// The index of the worst trial in `failures` and `final_error_px`: any failure is worse than
+/// any convergence, a failure with no final error (it stopped early) the worst of all, then the
+/// largest final error; the earliest trial on ties.
+pub fn worst_trial(failures: &[Failure], final_error_px: &[f64]) -> Option<usize> {
+    let badness = |i: usize| {
+        let error = final_error_px[i];
+        (
+            failures[i] != Failure::None,
+            if error.is_nan() { f64::INFINITY } else { error },
+        )
+    };
+    (0..failures.len()).fold(None, |worst, i| match worst {
+        Some(w) if badness(i).partial_cmp(&badness(w)) != Some(std::cmp::Ordering::Greater) => {
+            Some(w)
+        }
+        _ => Some(i),
+    })
+}
+
+/// The trials recorded at point `p`, in trial then controller order.
+pub fn select(plan: &Plan, p: usize, data: &PointData) -> Vec<Selected> {
+    let final_px = 1;
+    let mut chosen: BTreeMap<(u32, usize), Vec<&'static str>> = BTreeMap::new();
+    for c in 0..plan.controllers.len() {
+        for trial in 0..plan.record {
+            chosen.entry((trial, c)).or_default().push("first");
+        }
+        if let Some(w) = worst_trial(&data.failures[c], &data.metrics[c][final_px]) {
+            chosen.entry((w as u32, c)).or_default().push("worst");
+        }
+    }
+    chosen
+        .into_iter()
+        .map(|((trial, c), reasons)| Selected {
+            point: p,
+            trial,
+            law: plan.controllers[c],
+            reasons,
+        })
+        .collect()
+}
+
+/// The `recorded` entry of `summary.json`.
+pub fn selected_json(selected: &[Selected]) -> Value {
+    json!(
+        selected
+            .iter()
+            .map(|s| json!({
+                "point": s.point,
+                "trial": s.trial,
+                "controller": s.law.name(),
+                "reasons": s.reasons,
+                "topic": topic(s.point, s.trial, s.law.name()),
+            }))
+            .collect::<Vec<_>>()
+    )
+}
+
+/// A recorded trajectory as the MCAP stores it.
+pub fn recording(
+    s: &Selected,
+    trajectory: &[StepRecord],
+    n_cams: usize,
+    failure: Failure,
+) -> Recording {
+    let last = trajectory.len().saturating_sub(1);
+    Recording {
+        point: s.point,
+        trial: s.trial,
+        controller: s.law.name().to_string(),
+        reasons: s.reasons.iter().map(|r| r.to_string()).collect(),
+        steps: trajectory
+            .iter()
+            .enumerate()
+            .map(|(i, step)| StepMessage::new(step, n_cams, i == last, failure))
+            .collect(),
+    }
+}
+
+/// Re-runs every selected trial with a recorder and writes it to `writer`, in order.
+pub fn record(
+    cfg: &LoadedConfig,
+    plan: &Plan,
+    selected: &[Selected],
+    writer: &mut McapWriter,
+) -> anyhow::Result<()> {
+    for batch in selected.chunks(BATCH) {
+        let recordings: Vec<Recording> = batch
+            .par_iter()
+            .map(|s| {
+                let (sc, _) = prepare_trial(cfg, plan, &plan.points[s.point], s.trial)
+                    .map_err(|e| anyhow::anyhow!("{e}"))?;
+                let mut trajectory = Vec::with_capacity(sc.sim.steps as usize + 1);
+                let metrics = run_trial(&sc, s.law, &mut trajectory);
+                Ok(recording(s, &trajectory, sc.cameras.len(), metrics.failure))
+            })
+            .collect::<anyhow::Result<_>>()?;
+        for r in &recordings {
+            writer.write(r).map_err(anyhow::Error::msg)?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_worst_trial_fails_first_then_has_the_largest_error() {
+        let ok = Failure::None;
+        let nc = Failure::NotConverged;
+        let fov = Failure::LeftFov;
+        assert_eq!(worst_trial(&[ok, ok, ok], &[0.1, 0.3, 0.2]), Some(1));
+        assert_eq!(worst_trial(&[ok, nc, ok], &[0.9, 0.3, 0.2]), Some(1));
+        assert_eq!(worst_trial(&[nc, fov, nc], &[5.0, f64::NAN, 9.0]), Some(1));
+        // Ties go to the earliest trial.
+        assert_eq!(worst_trial(&[ok, ok, ok], &[0.3, 0.3, 0.1]), Some(0));
+        assert_eq!(worst_trial(&[fov, fov], &[f64::NAN, f64::NAN]), Some(0));
+        assert_eq!(worst_trial(&[], &[]), None);
+    }
+}

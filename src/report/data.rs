@@ -1,0 +1,77 @@
+//! What a report is built from: `summary.json`, the settle times of `trials.csv` and the
+//! trajectories of `trajectories.mcap`, all read from a campaign's directory.
+
+use super::step::StepMessage;
+use serde_json::Value;
+
+/// One recorded trial, as stored in (and read back from) `trajectories.mcap`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Recording {
+    pub point: usize,
+    pub trial: u32,
+    pub controller: String,
+    /// Why it was recorded: `first` (one of the first `campaign.record` trials of its point),
+    /// `worst` (its controller's worst trial at that point), or both.
+    pub reasons: Vec<String>,
+    pub steps: Vec<StepMessage>,
+}
+
+impl Recording {
+    /// `/p<point>/trial_<trial, 6 digits>/<controller>`.
+    pub fn topic(&self) -> String {
+        topic(self.point, self.trial, &self.controller)
+    }
+
+    pub fn is_worst(&self) -> bool {
+        self.reasons.iter().any(|r| r == "worst")
+    }
+}
+
+pub fn topic(point: usize, trial: u32, controller: &str) -> String {
+    format!("/p{point}/trial_{trial:06}/{controller}")
+}
+
+/// The settle times of one controller at one sweep point.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SettleTimes {
+    /// Trials run (converged or not).
+    pub trials: u64,
+    /// `settle_time_s` of each converged trial, in trial order.
+    pub times: Vec<f64>,
+}
+
+/// Everything the plots and the page are drawn from.
+#[derive(Clone, Debug)]
+pub struct ReportData {
+    /// `summary.json` as written by the campaign.
+    pub summary: Value,
+    /// In the order they are stored: point, then trial, then controller.
+    pub recordings: Vec<Recording>,
+    /// `settle[point][c]`, `c` indexing `summary["controllers"]`.
+    pub settle: Vec<Vec<SettleTimes>>,
+    /// Width and height of each camera's image, px.
+    pub image_sizes: Vec<[f64; 2]>,
+}
+
+impl ReportData {
+    pub fn controllers(&self) -> Vec<String> {
+        self.summary["controllers"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|c| c.as_str().map(str::to_string))
+            .collect()
+    }
+
+    pub fn points(&self) -> &[Value] {
+        self.summary["points"].as_array().map_or(&[], Vec::as_slice)
+    }
+
+    /// The swept keys, in sweep order (the order of each point's `sweep` object).
+    pub fn sweep_keys(&self) -> Vec<String> {
+        self.points()
+            .first()
+            .and_then(|p| p["sweep"].as_object())
+            .map_or_else(Vec::new, |m| m.keys().cloned().collect())
+    }
+}

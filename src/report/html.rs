@@ -1,0 +1,327 @@
+//! `index.html`: one self-contained page (no network: the SVGs are inline) with the campaign's
+//! identity, the per-point tables of `summary.json`, the paired comparisons in words, and the
+//! plots. Every number taken from the summary carries its JSON pointer in `data-path`, so a
+//! test can check the page shows what the summary says.
+
+use super::data::ReportData;
+use super::plots::Plot;
+use serde_json::Value;
+use std::fmt::Write;
+
+const STYLE: &str = "body{font-family:sans-serif;max-width:80em;margin:2em auto;padding:0 1em;color:#222}\
+table{border-collapse:collapse;margin:0.5em 0 1.5em}td,th{border:1px solid #ccc;padding:0.25em 0.6em;text-align:right}\
+th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}figure{display:inline-block;margin:0.5em;vertical-align:top}\
+figcaption{font-size:0.9em;color:#555}code{background:#f3f3f3;padding:0 0.2em}.muted{color:#777}";
+
+pub fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// A JSON pointer segment (RFC 6901).
+fn segment(s: &str) -> String {
+    s.replace('~', "~0").replace('/', "~1")
+}
+
+/// `v` with four significant digits, in plain or scientific notation, whichever is shorter to
+/// read.
+pub fn significant(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let exponent = v.abs().log10().floor() as i32;
+    if (-3..5).contains(&exponent) {
+        let decimals = (3 - exponent).max(0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
+/// A number of the summary at `path` in a `tag` element, or a dash where it is absent.
+fn number(summary: &Value, path: &str, tag: &str) -> String {
+    match summary.pointer(path) {
+        Some(Value::Number(n)) => {
+            let text = match n.as_u64() {
+                Some(i) => i.to_string(),
+                None => significant(n.as_f64().unwrap_or(f64::NAN)),
+            };
+            format!("<{tag} data-path=\"{}\">{text}</{tag}>", escape(path))
+        }
+        _ => format!("<{tag} class=\"muted\">–</{tag}>"),
+    }
+}
+
+fn td(summary: &Value, path: &str) -> String {
+    number(summary, path, "td")
+}
+
+fn span(summary: &Value, path: &str) -> String {
+    number(summary, path, "span")
+}
+
+/// The SVG as an element of the page: the XML declaration and namespace declarations dropped
+/// (HTML puts `<svg>` in its namespace), so the page has no URL in it.
+fn inline_svg(svg: &str) -> String {
+    let start = svg.find("<svg").unwrap_or(0);
+    svg[start..]
+        .replacen(" xmlns=\"http://www.w3.org/2000/svg\"", "", 1)
+        .replacen(" xmlns:xlink=\"http://www.w3.org/1999/xlink\"", "", 1)
+}
+
+fn figures(out: &mut String, plots: &[&Plot]) {
+    for plot in plots {
+        let _ = write!(
+            out,
+            "<figure id=\"{}\">{}<figcaption>{} (<code>plots/{}</code>)</figcaption></figure>\n",
+            escape(&plot.file),
+            inline_svg(&plot.svg),
+            escape(&plot.title),
+            escape(&plot.file)
+        );
+    }
+}
+
+fn identity(out: &mut String, s: &Value, recordings: usize) {
+    let text = |v: &Value| v.as_str().map_or_else(|| v.to_string(), str::to_string);
+    let adapter = match &s["adapter"] {
+        Value::Null => "none (CPU reference)".to_string(),
+        a => format!(
+            "{} ({}, {})",
+            text(&a["name"]),
+            text(&a["backend"]),
+            text(&a["driver"])
+        ),
+    };
+    let rows = [
+        ("campaign", escape(&text(&s["name"]))),
+        (
+            "config SHA-256",
+            format!("<code>{}</code>", escape(&text(&s["config_hash"]))),
+        ),
+        ("seed", span(s, "/seed")),
+        ("trials per controller and point", span(s, "/trials")),
+        (
+            "sweep points",
+            s["points"].as_array().map_or(0, Vec::len).to_string(),
+        ),
+        ("laservs version", escape(&text(&s["version"]))),
+        ("backend", escape(&text(&s["backend"]))),
+        ("adapter", escape(&adapter)),
+        ("run time, s", span(s, "/run/elapsed_s")),
+        (
+            "recorded trials",
+            format!(
+                "{recordings} in <code>trajectories.mcap</code> (open it in Foxglove), trajectories from the {} reference",
+                escape(&text(&s["trajectory_backend"]))
+            ),
+        ),
+    ];
+    out.push_str("<table>\n");
+    for (k, v) in rows {
+        let _ = writeln!(out, "<tr><th>{k}</th><td>{v}</td></tr>");
+    }
+    out.push_str("</table>\n");
+}
+
+fn point_table(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
+    out.push_str(
+        "<table>\n<tr><th>controller</th><th>trials</th><th>converged</th><th>success rate</th>\
+         <th>95 % interval</th><th>settle p50, s</th><th>settle p90, s</th><th>settle p99, s</th>\
+         <th>final error p50, px</th><th>final error p99, px</th><th>failures</th></tr>\n",
+    );
+    for c in controllers {
+        let base = format!("/points/{p}/controllers/{}", segment(c));
+        let metric = |m: &str, q: &str| td(s, &format!("{base}/metrics/{m}/{q}"));
+        let failures = s
+            .pointer(&format!("{base}/failures"))
+            .and_then(Value::as_object)
+            .map(|f| {
+                f.keys()
+                    .map(|k| {
+                        format!(
+                            "{} {}",
+                            escape(k),
+                            span(s, &format!("{base}/failures/{}", segment(k)))
+                        )
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            })
+            .filter(|f| !f.is_empty())
+            .unwrap_or_else(|| "–".into());
+        let _ = writeln!(
+            out,
+            "<tr><td>{}</td>{}{}{}<td>[{}, {}]</td>{}{}{}{}{}<td>{failures}</td></tr>",
+            escape(c),
+            td(s, &format!("{base}/n")),
+            td(s, &format!("{base}/converged")),
+            td(s, &format!("{base}/success_rate")),
+            span(s, &format!("{base}/success_ci95/0")),
+            span(s, &format!("{base}/success_ci95/1")),
+            metric("settle_time_s", "p50"),
+            metric("settle_time_s", "p90"),
+            metric("settle_time_s", "p99"),
+            metric("final_error_px", "p50"),
+            metric("final_error_px", "p99"),
+        );
+    }
+    out.push_str("</table>\n");
+}
+
+/// "trifocal converged in 312 trials where epipolar did not, 4 the other way (McNemar p = …)".
+fn paired(out: &mut String, s: &Value, p: usize) {
+    let Some(pairs) = s
+        .pointer(&format!("/points/{p}/paired"))
+        .and_then(Value::as_array)
+    else {
+        return;
+    };
+    if pairs.is_empty() {
+        return;
+    }
+    out.push_str("<ul class=\"paired\">\n");
+    for (i, pair) in pairs.iter().enumerate() {
+        let base = format!("/points/{p}/paired/{i}");
+        let name = |k: &str| escape(pair[k].as_str().unwrap_or("?"));
+        let (a, b) = (name("a"), name("b"));
+        let _ = write!(
+            out,
+            "<li><b>{a}</b> converged in {} trials where <b>{b}</b> did not, {} the other way \
+             (McNemar p = {}); both converged in {}, neither in {}.",
+            span(s, &format!("{base}/only_a")),
+            span(s, &format!("{base}/only_b")),
+            span(s, &format!("{base}/mcnemar_p")),
+            span(s, &format!("{base}/both")),
+            span(s, &format!("{base}/neither")),
+        );
+        if pair["wilcoxon_p"].is_number() {
+            let _ = write!(
+                out,
+                " Where both converged, the median settle-time difference {a} − {b} is {} s \
+                 (Wilcoxon signed-rank p = {}).",
+                span(s, &format!("{base}/median_diff_settle_s")),
+                span(s, &format!("{base}/wilcoxon_p")),
+            );
+        }
+        out.push_str("</li>\n");
+    }
+    out.push_str("</ul>\n");
+}
+
+/// The drawn parameters whose Spearman correlation with the final error is largest, per
+/// controller.
+fn sensitivity(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
+    const SHOWN: usize = 5;
+    let mut rows = String::new();
+    for c in controllers {
+        let base = format!("/points/{p}/sensitivity/{}", segment(c));
+        let Some(params) = s.pointer(&base).and_then(Value::as_object) else {
+            continue;
+        };
+        let mut ranked: Vec<(&String, f64)> = params
+            .iter()
+            .filter_map(|(k, v)| v["final_error_px"].as_f64().map(|r| (k, r)))
+            .collect();
+        ranked.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()).then(x.0.cmp(y.0)));
+        for (k, _) in ranked.into_iter().take(SHOWN) {
+            let at = format!("{base}/{}", segment(k));
+            let _ = writeln!(
+                rows,
+                "<tr><td>{}</td><td>{}</td>{}{}</tr>",
+                escape(c),
+                escape(k),
+                td(s, &format!("{at}/final_error_px")),
+                td(s, &format!("{at}/settle_time_s")),
+            );
+        }
+    }
+    if !rows.is_empty() {
+        let _ = write!(
+            out,
+            "<p>Sensitivity: Spearman correlation of each drawn parameter with the final error \
+             and the settle time (the {SHOWN} strongest per controller).</p>\n<table>\n\
+             <tr><th>controller</th><th>parameter</th><th>ρ final error</th><th>ρ settle time</th></tr>\n{rows}</table>\n"
+        );
+    }
+}
+
+/// The whole page.
+pub fn page(data: &ReportData, plots: &[Plot]) -> String {
+    let s = &data.summary;
+    let controllers = data.controllers();
+    let name = s["name"].as_str().unwrap_or("campaign");
+    let mut out = String::new();
+    let _ = write!(
+        out,
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+         <title>laservs: {}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>laservs report: {}</h1>\n",
+        escape(name),
+        escape(name)
+    );
+    identity(&mut out, s, data.recordings.len());
+    out.push_str(
+        "<p>Success is convergence: the image error in camera 0 stays below the tolerance until \
+         the end. Intervals are Wilson 95 % intervals; quantiles are over converged trials. \
+         Files: <a href=\"summary.json\">summary.json</a>, <a href=\"trials.csv\">trials.csv</a>, \
+         <a href=\"trajectories.mcap\">trajectories.mcap</a>.</p>\n",
+    );
+    let sweep_plots: Vec<&Plot> = plots.iter().filter(|p| p.point.is_none()).collect();
+    if !sweep_plots.is_empty() {
+        out.push_str("<h2>Across the sweep</h2>\n");
+        figures(&mut out, &sweep_plots);
+    }
+    for (p, point) in data.points().iter().enumerate() {
+        let sweep = point["sweep"]
+            .as_object()
+            .map(|m| {
+                m.keys()
+                    .map(|k| {
+                        format!(
+                            "{} = {}",
+                            escape(k),
+                            span(s, &format!("/points/{p}/sweep/{}", segment(k)))
+                        )
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            })
+            .filter(|t| !t.is_empty());
+        let _ = writeln!(
+            out,
+            "<h2>Point {p}{}</h2>",
+            sweep.map_or(String::new(), |t| format!(": {t}"))
+        );
+        point_table(&mut out, s, p, &controllers);
+        paired(&mut out, s, p);
+        sensitivity(&mut out, s, p, &controllers);
+        let here: Vec<&Plot> = plots.iter().filter(|pl| pl.point == Some(p)).collect();
+        figures(&mut out, &here);
+    }
+    out.push_str("</body>\n</html>\n");
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn four_significant_digits() {
+        assert_eq!(significant(0.009536728), "0.009537");
+        assert_eq!(significant(10.01124), "10.01");
+        assert_eq!(significant(1234.5), "1234");
+        assert_eq!(significant(123456.0), "1.235e5");
+        assert_eq!(significant(1.6e-13), "1.600e-13");
+        assert_eq!(significant(-0.5), "-0.5000");
+        assert_eq!(significant(0.0), "0");
+    }
+
+    #[test]
+    fn inline_svgs_lose_their_namespace_urls() {
+        let svg = "<?xml version=\"1.0\"?>\n<svg width=\"2\" xmlns=\"http://www.w3.org/2000/svg\"><rect/></svg>";
+        assert_eq!(inline_svg(svg), "<svg width=\"2\"><rect/></svg>");
+    }
+}

@@ -1,0 +1,222 @@
+//! `trajectories.mcap`: the recorded trials, one topic per (point, trial, controller) and one
+//! message per step, JSON-encoded with a JSON Schema so that Foxglove's Plot and Raw Message
+//! panels read it; the config and `summary.json` as attachments; the campaign's identity as a
+//! metadata record.
+
+use super::data::{Recording, topic};
+use super::step::{StepMessage, schema};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+pub const FILE: &str = "trajectories.mcap";
+/// The metadata record that holds the campaign's identity.
+pub const METADATA: &str = "laservs";
+const SCHEMA_NAME: &str = "laservs.Step";
+
+fn mcap_error(path: &Path, e: impl std::fmt::Display) -> String {
+    format!("{}: {e}", path.display())
+}
+
+/// Writes the recordings one by one to a temporary file that becomes `path` on `finish`; a
+/// writer dropped before that leaves no file behind.
+pub struct McapWriter {
+    writer: Option<mcap::Writer<BufWriter<File>>>,
+    schema_id: u16,
+    tmp: PathBuf,
+    path: PathBuf,
+}
+
+impl McapWriter {
+    /// `identity` becomes the `laservs` metadata record.
+    pub fn create(path: &Path, identity: &BTreeMap<String, String>) -> Result<Self, String> {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let name = path
+            .file_name()
+            .map_or("trajectories".into(), |n| n.to_string_lossy().into_owned());
+        let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+        let file = File::create(&tmp).map_err(|e| mcap_error(&tmp, e))?;
+        let mut this = Self {
+            writer: None,
+            schema_id: 0,
+            tmp,
+            path: path.to_path_buf(),
+        };
+        let mut writer = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .profile("")
+            .create(BufWriter::new(file))
+            .map_err(|e| mcap_error(path, e))?;
+        this.schema_id = writer
+            .add_schema(
+                SCHEMA_NAME,
+                "jsonschema",
+                serde_json::to_string(&schema())
+                    .expect("the schema serialises")
+                    .as_bytes(),
+            )
+            .map_err(|e| mcap_error(path, e))?;
+        writer
+            .write_metadata(&mcap::records::Metadata {
+                name: METADATA.into(),
+                metadata: identity.clone(),
+            })
+            .map_err(|e| mcap_error(path, e))?;
+        this.writer = Some(writer);
+        Ok(this)
+    }
+
+    fn writer(&mut self) -> &mut mcap::Writer<BufWriter<File>> {
+        self.writer.as_mut().expect("present until finish")
+    }
+
+    /// One topic with one message per step; `log_time` is the simulated time in ns.
+    pub fn write(&mut self, rec: &Recording) -> Result<(), String> {
+        let metadata = BTreeMap::from([
+            ("point".to_string(), rec.point.to_string()),
+            ("trial".to_string(), rec.trial.to_string()),
+            ("controller".to_string(), rec.controller.clone()),
+            ("reasons".to_string(), rec.reasons.join(",")),
+        ]);
+        let schema_id = self.schema_id;
+        let path = self.path.clone();
+        let writer = self.writer();
+        let channel = writer
+            .add_channel(schema_id, &rec.topic(), "json", &metadata)
+            .map_err(|e| mcap_error(&path, e))?;
+        for step in &rec.steps {
+            let time = (step.t * 1e9).round() as u64;
+            let data = serde_json::to_vec(step).expect("a step serialises");
+            writer
+                .write_to_known_channel(
+                    &mcap::records::MessageHeader {
+                        channel_id: channel,
+                        sequence: step.k,
+                        log_time: time,
+                        publish_time: time,
+                    },
+                    &data,
+                )
+                .map_err(|e| mcap_error(&path, e))?;
+        }
+        Ok(())
+    }
+
+    /// Adds the attachments (name, media type, bytes), writes the summary section and renames
+    /// the file into place.
+    pub fn finish(mut self, attachments: &[(&str, &str, &[u8])]) -> Result<(), String> {
+        let path = self.path.clone();
+        let mut writer = self.writer.take().expect("present until finish");
+        let result = (|| -> Result<(), String> {
+            for (name, media_type, data) in attachments {
+                writer
+                    .attach(&mcap::Attachment {
+                        log_time: 0,
+                        create_time: 0,
+                        name: (*name).into(),
+                        media_type: (*media_type).into(),
+                        data: std::borrow::Cow::Borrowed(data),
+                    })
+                    .map_err(|e| mcap_error(&path, e))?;
+            }
+            writer.finish().map_err(|e| mcap_error(&path, e))?;
+            let file = writer
+                .into_inner()
+                .into_inner()
+                .map_err(|e| mcap_error(&path, e.into_error()))?;
+            file.sync_all().map_err(|e| mcap_error(&path, e))?;
+            std::fs::rename(&self.tmp, &path).map_err(|e| mcap_error(&path, e))
+        })();
+        if result.is_err() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+        result
+    }
+}
+
+impl Drop for McapWriter {
+    fn drop(&mut self) {
+        if let Some(writer) = self.writer.take() {
+            drop(writer);
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// Everything `trajectories.mcap` holds, read back.
+#[derive(Clone, Debug, Default)]
+pub struct Recorded {
+    pub recordings: Vec<Recording>,
+    pub identity: BTreeMap<String, String>,
+    /// Name and bytes of each attachment, in file order.
+    pub attachments: Vec<(String, Vec<u8>)>,
+}
+
+fn channel_key<'a>(channel: &'a mcap::Channel, key: &str) -> Result<&'a str, String> {
+    channel
+        .metadata
+        .get(key)
+        .map(String::as_str)
+        .ok_or_else(|| format!("channel {} has no `{key}` metadata", channel.topic))
+}
+
+/// Reads every recording, the identity and the attachments. Each message must decode as a
+/// [`StepMessage`] and each channel's topic must match its metadata.
+pub fn read(path: &Path) -> Result<Recorded, String> {
+    let bytes = std::fs::read(path).map_err(|e| mcap_error(path, e))?;
+    let err = |e: mcap::McapError| mcap_error(path, e);
+    let mut out = Recorded::default();
+    let mut index: BTreeMap<u16, usize> = BTreeMap::new();
+    for message in mcap::MessageStream::new(&bytes).map_err(err)? {
+        let message = message.map_err(err)?;
+        let channel = &message.channel;
+        let slot = match index.get(&channel.id) {
+            Some(&i) => i,
+            None => {
+                let parse = |key: &str| -> Result<u64, String> {
+                    channel_key(channel, key)?
+                        .parse()
+                        .map_err(|e| format!("channel {}: `{key}`: {e}", channel.topic))
+                };
+                let rec = Recording {
+                    point: parse("point")? as usize,
+                    trial: parse("trial")? as u32,
+                    controller: channel_key(channel, "controller")?.to_string(),
+                    reasons: channel_key(channel, "reasons")?
+                        .split(',')
+                        .map(str::to_string)
+                        .collect(),
+                    steps: Vec::new(),
+                };
+                if rec.topic() != channel.topic {
+                    return Err(format!(
+                        "{}: channel {} has the metadata of {}",
+                        path.display(),
+                        channel.topic,
+                        topic(rec.point, rec.trial, &rec.controller)
+                    ));
+                }
+                out.recordings.push(rec);
+                index.insert(channel.id, out.recordings.len() - 1);
+                out.recordings.len() - 1
+            }
+        };
+        let step: StepMessage = serde_json::from_slice(&message.data)
+            .map_err(|e| format!("{}: {}: {e}", path.display(), channel.topic))?;
+        out.recordings[slot].steps.push(step);
+    }
+    if let Some(summary) = mcap::Summary::read(&bytes).map_err(err)? {
+        for i in &summary.metadata_indexes {
+            let m = mcap::read::metadata(&bytes, i).map_err(err)?;
+            if m.name == METADATA {
+                out.identity = m.metadata;
+            }
+        }
+        for i in &summary.attachment_indexes {
+            let a = mcap::read::attachment(&bytes, i).map_err(err)?;
+            out.attachments.push((a.name, a.data.into_owned()));
+        }
+    }
+    Ok(out)
+}

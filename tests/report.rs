@@ -1,0 +1,353 @@
+//! Reports: `trajectories.mcap` round-trips through our reader and an independent one (the
+//! Python `mcap` package with `jsonschema`), the page shows the summary's numbers and reaches
+//! for nothing outside itself, and `laservs report` rebuilds the same plots and page from the
+//! files alone.
+
+mod common;
+
+use laservs::campaign::{self, plan::Overrides, replay};
+use laservs::config::Backend;
+use laservs::model::Law;
+use laservs::report::{self, recording, step};
+use serde_json::Value;
+use std::collections::BTreeSet;
+use std::path::Path;
+
+/// Two controllers, a two-point sweep, noise and perturbations: some trials fail, so the
+/// worst trials differ from the first ones.
+fn campaign_source() -> String {
+    let mut s = common::paper_with(&[
+        (
+            "controllers = [\"standard\", \"alternate\", \"epipolar\", \"epipolar-printed\", \"trifocal\", \"trifocal-printed\"]",
+            "controllers = [\"standard\", \"trifocal\"]",
+        ),
+        ("steps = 1000", "steps = 400"),
+        ("start = [-0.12, 0.10, 1.0]\n", ""),
+        ("target = [0.10, -0.08, 1.0]\n", ""),
+        ("pixel_noise_px = 0.0", "pixel_noise_px = 0.3"),
+    ]);
+    s.push_str(
+        "\n[scenario]\nstart_cone_deg = 8\ntarget_cone_deg = 8\n\n\
+         [campaign]\nname = \"r\"\nseed = 5\ntrials = 30\nrecord = 2\n\n\
+         [perturb]\ncamera_rotation_deg = { uniform = [0.0, 40.0] }\n\n\
+         [[sweep]]\nkey = \"sim.gain\"\nvalues = [5.0, 10.0]\n",
+    );
+    s
+}
+
+fn run(source: &str, dir: &Path) -> campaign::Report {
+    let cfg = common::load(source);
+    let over = Overrides {
+        out: Some(dir.to_path_buf()),
+        backend: Some(Backend::Cpu),
+        ..Overrides::default()
+    };
+    campaign::run(&cfg, Path::new("r.toml"), &over, true).unwrap()
+}
+
+fn law(name: &str) -> Law {
+    *Law::ALL.iter().find(|l| l.name() == name).unwrap()
+}
+
+#[test]
+fn recordings_round_trip_and_equal_the_replayed_trajectories() {
+    let dir = tempfile::tempdir().unwrap();
+    let source = campaign_source();
+    let report = run(&source, dir.path());
+    let cfg = common::load(&source);
+    let recorded = recording::read(&dir.path().join(recording::FILE)).unwrap();
+
+    // Topics: the first two trials of each point for each controller, plus each controller's
+    // worst trial per point, as the summary lists them.
+    let listed: Vec<&Value> = report.summary["recorded"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .collect();
+    let topics: Vec<String> = recorded.recordings.iter().map(|r| r.topic()).collect();
+    let expected: Vec<String> = listed
+        .iter()
+        .map(|r| r["topic"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(topics, expected);
+    for p in 0..2 {
+        for c in ["standard", "trifocal"] {
+            for t in 0..2 {
+                assert!(topics.contains(&format!("/p{p}/trial_{t:06}/{c}")));
+            }
+            let worst = listed
+                .iter()
+                .filter(|r| r["point"] == p && r["controller"] == c)
+                .filter(|r| r["reasons"].as_array().unwrap().contains(&"worst".into()))
+                .count();
+            assert_eq!(worst, 1, "point {p}, {c}");
+        }
+    }
+    // Some worst trial is not among the first ones, and some recorded trial failed.
+    assert!(recorded.recordings.iter().any(|r| r.trial >= 2));
+    assert!(
+        recorded
+            .recordings
+            .iter()
+            .any(|r| r.steps.last().unwrap().state != "converged")
+    );
+
+    // Values: each recording is its replayed trajectory, step for step, bit for bit.
+    for rec in &recorded.recordings {
+        let law = law(&rec.controller);
+        let r = replay::replay(&cfg, &report.plan, rec.point, rec.trial, law, None).unwrap();
+        let steps = r.trajectory.len();
+        if r.metrics.failure == laservs::model::Failure::None {
+            assert_eq!(steps, 401, "{}: steps + 1 messages", rec.topic());
+        }
+        let expected = campaign::record::recording(
+            &campaign::record::Selected {
+                point: rec.point,
+                trial: rec.trial,
+                law,
+                reasons: vec![],
+            },
+            &r.trajectory,
+            2,
+            r.metrics.failure,
+        );
+        assert_eq!(rec.steps.len(), expected.steps.len(), "{}", rec.topic());
+        if let Some((a, b)) = rec.steps.iter().zip(&expected.steps).find(|(a, b)| a != b) {
+            panic!("{}: step {} differs:\n{a:?}\n{b:?}", rec.topic(), a.k);
+        }
+        assert_eq!(
+            rec.steps.last().unwrap().state,
+            step::final_state(r.metrics.failure)
+        );
+    }
+
+    // Attachments and identity.
+    let attachment = |name: &str| {
+        recorded
+            .attachments
+            .iter()
+            .find(|(n, _)| n == name)
+            .unwrap_or_else(|| panic!("no {name} attachment"))
+            .1
+            .clone()
+    };
+    assert_eq!(attachment("config.toml"), source.as_bytes());
+    assert_eq!(
+        attachment("summary.json"),
+        std::fs::read(dir.path().join("summary.json")).unwrap()
+    );
+    assert_eq!(recorded.identity["seed"], "5");
+    assert_eq!(recorded.identity["backend"], "cpu");
+    assert_eq!(recorded.identity["version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(recorded.identity["image_sizes"], "[[640,480],[640,480]]");
+}
+
+/// The schema and encodings as the `mcap` crate reads them off the file, not through our
+/// reader.
+#[test]
+fn channels_carry_the_json_schema() {
+    let dir = tempfile::tempdir().unwrap();
+    run(&campaign_source(), dir.path());
+    let bytes = std::fs::read(dir.path().join(recording::FILE)).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert_eq!(summary.schemas.len(), 1);
+    let schema = summary.schemas.values().next().unwrap();
+    assert_eq!(schema.encoding, "jsonschema");
+    let doc: Value = serde_json::from_slice(&schema.data).unwrap();
+    assert_eq!(doc, step::schema());
+    for channel in summary.channels.values() {
+        assert_eq!(channel.message_encoding, "json");
+        assert_eq!(channel.schema.as_ref().unwrap().id, schema.id);
+    }
+    let stats = summary.stats.unwrap();
+    assert_eq!(stats.attachment_count, 2);
+    assert_eq!(stats.metadata_count, 1);
+    assert!(
+        summary
+            .chunk_indexes
+            .iter()
+            .all(|c| c.compression == "zstd")
+    );
+}
+
+/// The Python reader: required in CI, a loud skip elsewhere when python3 or its packages are
+/// missing.
+#[test]
+fn an_independent_reader_validates_every_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = run(&campaign_source(), dir.path());
+    let python = std::env::var("LASERVS_PYTHON").unwrap_or_else(|_| "python3".into());
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_mcap.py");
+    let probe = std::process::Command::new(&python)
+        .args(["-c", "import mcap, jsonschema"])
+        .output();
+    if !probe.as_ref().is_ok_and(|o| o.status.success()) {
+        let why = match &probe {
+            Ok(o) => String::from_utf8_lossy(&o.stderr).into_owned(),
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "CI=true but the Python MCAP reader cannot run: {why}"
+        );
+        eprintln!("SKIPPED: `{python}` with the mcap and jsonschema packages is needed: {why}");
+        return;
+    }
+    let out = std::process::Command::new(&python)
+        .arg(script)
+        .arg(dir.path().join(recording::FILE))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let seen: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let ours = recording::read(&dir.path().join(recording::FILE)).unwrap();
+    assert_eq!(seen["schemas"], 1);
+    assert_eq!(
+        ours.recordings.len(),
+        report.summary["recorded"].as_array().unwrap().len()
+    );
+    assert_eq!(
+        seen["messages"].as_object().unwrap().len(),
+        ours.recordings.len()
+    );
+    for rec in &ours.recordings {
+        assert_eq!(
+            seen["messages"][rec.topic()],
+            rec.steps.len(),
+            "{}",
+            rec.topic()
+        );
+        assert_eq!(
+            seen["final_state"][rec.topic()],
+            rec.steps.last().unwrap().state.as_str()
+        );
+    }
+    assert_eq!(
+        seen["attachments"],
+        serde_json::json!(["config.toml", "summary.json"])
+    );
+    assert_eq!(seen["metadata"]["laservs"]["seed"], "5");
+}
+
+/// Every `data-path` number of the page equals the summary's value at that pointer to the
+/// digits shown.
+fn shown_numbers(page: &str, summary: &Value) -> usize {
+    let mut checked = 0;
+    for piece in page.split("data-path=\"").skip(1) {
+        let (path, rest) = piece.split_once('"').unwrap();
+        let path = path.replace("&quot;", "\"").replace("&amp;", "&");
+        let text = rest[1..].split('<').next().unwrap();
+        let value = summary
+            .pointer(&path)
+            .unwrap_or_else(|| panic!("{path} is not in the summary"))
+            .as_f64()
+            .unwrap();
+        let shown: f64 = text.parse().unwrap_or_else(|_| panic!("{path}: `{text}`"));
+        assert!(
+            (shown - value).abs() <= 5e-4 * value.abs() + 1e-300,
+            "{path}: page shows {text}, summary has {value}"
+        );
+        checked += 1;
+    }
+    checked
+}
+
+#[test]
+fn the_page_shows_the_summary_and_nothing_external() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = run(&campaign_source(), dir.path());
+    let page = std::fs::read_to_string(&report.report.page).unwrap();
+    let lower = page.to_lowercase();
+    for external in [
+        "http:", "https:", "//", "<script", "<link", "@import", "url(",
+    ] {
+        // `//` would be a protocol-relative URL; the page has no comments that use it.
+        assert!(!lower.contains(external), "the page contains `{external}`");
+    }
+    // Only relative links to the campaign's own files.
+    for piece in page.split("href=\"").skip(1) {
+        let target = piece.split('"').next().unwrap();
+        assert!(dir.path().join(target).is_file(), "href to {target}");
+    }
+    assert!(!page.contains(" src="), "the page loads something");
+
+    let s = &report.summary;
+    let checked = shown_numbers(&page, s);
+    for p in 0..2 {
+        for c in ["standard", "trifocal"] {
+            for key in [
+                "n",
+                "converged",
+                "success_rate",
+                "success_ci95/0",
+                "success_ci95/1",
+            ] {
+                let path = format!("data-path=\"/points/{p}/controllers/{c}/{key}\"");
+                assert!(page.contains(&path), "{path} is not shown");
+            }
+        }
+        assert!(page.contains(&format!("data-path=\"/points/{p}/paired/0/mcnemar_p\"")));
+    }
+    assert!(checked > 40, "only {checked} numbers shown");
+    // The comparison in words.
+    let pair = &s["points"][0]["paired"][0];
+    assert!(page.contains(&format!(
+        "<b>standard</b> converged in <span data-path=\"/points/0/paired/0/only_a\">{}</span> trials where <b>trifocal</b> did not",
+        pair["only_a"]
+    )));
+    // Every plot is inline.
+    for plot in &report.report.plots {
+        let file = plot.file_name().unwrap().to_string_lossy();
+        assert!(
+            page.contains(&format!("<figure id=\"{file}\"><svg")),
+            "{file}"
+        );
+    }
+}
+
+/// The comparison catches a page that shows a wrong number.
+#[test]
+fn a_wrong_number_on_the_page_is_caught() {
+    let summary = serde_json::json!({"points": [{"x": 0.25}]});
+    let page = "<td data-path=\"/points/0/x\">0.2500</td>";
+    assert_eq!(shown_numbers(page, &summary), 1);
+    let wrong = "<td data-path=\"/points/0/x\">0.2600</td>";
+    assert!(std::panic::catch_unwind(|| shown_numbers(wrong, &summary)).is_err());
+}
+
+/// `laservs report DIR` rebuilds the same plots and page from the files, and a directory
+/// without a summary is a clear error.
+#[test]
+fn report_rebuilds_from_the_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = run(&campaign_source(), dir.path());
+    let read_all = |paths: &[std::path::PathBuf]| -> Vec<Vec<u8>> {
+        paths.iter().map(|p| std::fs::read(p).unwrap()).collect()
+    };
+    let plots = read_all(&report.report.plots);
+    let page = std::fs::read(&report.report.page).unwrap();
+    std::fs::remove_dir_all(dir.path().join(report::PLOTS)).unwrap();
+    std::fs::remove_file(&report.report.page).unwrap();
+    std::fs::write(dir.path().join(report::PLOTS), "not a directory").ok();
+    std::fs::remove_file(dir.path().join(report::PLOTS)).unwrap();
+    let rebuilt = report::rebuild(dir.path()).unwrap();
+    assert_eq!(rebuilt.plots, report.report.plots);
+    assert_eq!(read_all(&rebuilt.plots), plots);
+    assert_eq!(std::fs::read(&rebuilt.page).unwrap(), page);
+    // A plot left from elsewhere does not survive a rebuild.
+    std::fs::write(dir.path().join(report::PLOTS).join("stale.svg"), "<svg/>").unwrap();
+    report::rebuild(dir.path()).unwrap();
+    let names: BTreeSet<String> = std::fs::read_dir(dir.path().join(report::PLOTS))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(!names.contains("stale.svg"));
+
+    let empty = tempfile::tempdir().unwrap();
+    let err = report::rebuild(empty.path()).unwrap_err().to_string();
+    assert!(err.contains("summary.json"), "{err}");
+}
