@@ -71,22 +71,41 @@ struct Trial {
 }
 
 // One (trial, law): failure code (crate::model::Failure), converged (0/1), bit i of present set
-// when metrics[i] applies, in the order of campaign::run::metric_values.
+// when metrics[i] applies, in the order of campaign::run::metric_values; `recorded`, the steps
+// written to `records` (recording dispatches only).
 struct TrialResult {
     failure: u32,
     converged: u32,
     present: u32,
-    _pad: u32,
+    recorded: u32,
     metrics: array<f32, 8>,
+}
+
+// One recorded step (cpu::trial::StepRecord). flags: bit 0 omega is present; bit 1 + i camera i
+// sees the spot (its true and measured pixels are present); bit 3 + i camera i exists (its
+// target pixel is present). Per-camera pixels are packed (u0, v0, u1, v1).
+struct StepRecord {
+    k: u32,
+    flags: u32,
+    _pad0: u32,
+    _pad1: u32,
+    // t, error_px, error_mm, 0
+    errors: vec4<f32>,
+    p_true: vec4<f32>,
+    p_meas: vec4<f32>,
+    p_target: vec4<f32>,
+    z: vec4<f32>,
+    omega: vec4<f32>,
 }
 
 // Per dispatch: `count` trials, each run with laws[0 .. n_laws] (law codes of crate::model::Law);
 // the result of (trial i, law j) is results[i * n_laws + j]. `gain_factor` multiplies λ: 1 in
-// production, anything else only in the test that proves a comparison can fail.
+// production, anything else only in the test that proves a comparison can fail. In recording
+// dispatches step k of (trial i, law j) is records[(i * n_laws + j) * record_stride + k].
 struct Params {
     count: u32,
     n_laws: u32,
     gain_factor: f32,
-    _pad: u32,
+    record_stride: u32,
     laws: array<vec4<u32>, 2>,
 }

@@ -3,10 +3,13 @@
 const MAX_LATENCY_FRAMES: u32 = 32u;
 // The host sets this false for batches of regulation trials only (see WITH_BUMPS).
 override WITH_TRACKING: bool = true;
+// Only the recording variant writes `records`; the others compile the recorder out.
+override WITH_RECORDING: bool = false;
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> trials: array<Trial>;
 @group(0) @binding(2) var<storage, read_write> results: array<TrialResult>;
+@group(0) @binding(5) var<storage, read_write> records: array<StepRecord>;
 
 // The reference point at time t with its pixels and pixel velocities in both cameras.
 struct TargetImages {
@@ -32,12 +35,32 @@ fn target_images(cam0: Camera, cam1: Camera, n_cams: u32, path: Target, s: Surfa
     return out;
 }
 
+// Writes step k of the trial recorded at records[base + k], as cpu::trial's `emit` builds it.
+fn record_step(base: u32, k: u32, t: f32, error_px: f32, error_mm: f32, p0: Pixel, p1: Pixel,
+               meas0: vec2<f32>, meas1: vec2<f32>, goal: TargetImages, n_cams: u32, z: vec3<f32>,
+               omega: vec3<f32>, has_omega: bool) {
+    var r: StepRecord;
+    r.k = k;
+    r.flags = select(0u, 1u, has_omega) | select(0u, 2u, p0.in_front) | 8u;
+    if (n_cams > 1u) {
+        r.flags = r.flags | select(0u, 4u, p1.in_front) | 16u;
+    }
+    r.errors = vec4<f32>(t, error_px, error_mm, 0.0);
+    r.p_true = vec4<f32>(p0.uv, p1.uv);
+    r.p_meas = vec4<f32>(meas0, meas1);
+    r.p_target = vec4<f32>(goal.pixels[0], goal.pixels[1]);
+    r.z = vec4<f32>(z, 0.0);
+    r.omega = vec4<f32>(omega, 0.0);
+    records[base + k] = r;
+}
+
 fn all_finite(v: vec3<f32>) -> bool {
     // NaN fails every comparison; infinities exceed the largest f32.
     return all(abs(v) <= vec3<f32>(3.4028235e38));
 }
 
-fn run_trial(index: u32, law: u32, gain_factor: f32) -> TrialResult {
+// `record_base` is where this (trial, law)'s steps go in `records` (recording variant only).
+fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialResult {
     let cam0 = trials[index].cameras[0];
     let cam1 = trials[index].cameras[1];
     let law_cam0 = trials[index].law_cameras[0];
@@ -69,6 +92,7 @@ fn run_trial(index: u32, law: u32, gain_factor: f32) -> TrialResult {
     var z = trials[index].start.xyz;
     // One exit, after the loop: a `return` inside it costs more than a `break` on lavapipe.
     var failure = FAILURE_NONE;
+    var recorded = 0u;
 
     for (var k = 0u; k <= steps; k = k + 1u) {
         let t = f32(k) * dt;
@@ -114,7 +138,8 @@ fn run_trial(index: u32, law: u32, gain_factor: f32) -> TrialResult {
             break;
         }
         metrics_update(&acc, k, error_px, error_mm, p0.uv);
-        if (k == steps) {
+        // The recorder also records the measurements of the last step.
+        if (!WITH_RECORDING && k == steps) {
             break;
         }
 
@@ -128,9 +153,15 @@ fn run_trial(index: u32, law: u32, gain_factor: f32) -> TrialResult {
         var meas1 = p1.uv;
         if (sigma_px > 0.0) {
             meas0 = meas0 + normal_pair(w.x, w.y) * sigma_px;
-            if (used > 1u) {
+            // A camera the law does not read is measured only for the record.
+            if (used > 1u || (WITH_RECORDING && n_cams > 1u)) {
                 meas1 = meas1 + normal_pair(w.z, w.w) * sigma_px;
             }
+        }
+        if (WITH_RECORDING && k == steps) {
+            record_step(record_base, k, t, error_px, error_mm, p0, p1, meas0, meas1, goal, n_cams, z, vec3<f32>(0.0), false);
+            recorded = k + 1u;
+            break;
         }
         history0[slot] = meas0;
         history1[slot] = meas1;
@@ -155,20 +186,26 @@ fn run_trial(index: u32, law: u32, gain_factor: f32) -> TrialResult {
             vec3<f32>(pd0, 0.0), vec3<f32>(pd1, 0.0),
             law_cam0, law_cam1, plane,
         );
-        if (result.singular) {
-            failure = FAILURE_SINGULAR;
-            break;
-        }
-        if (!all_finite(result.omega)) {
-            failure = FAILURE_NON_FINITE;
+        if (result.singular || !all_finite(result.omega)) {
+            failure = select(FAILURE_NON_FINITE, FAILURE_SINGULAR, result.singular);
+            if (WITH_RECORDING) {
+                record_step(record_base, k, t, error_px, error_mm, p0, p1, meas0, meas1, goal, n_cams, z, vec3<f32>(0.0), false);
+                recorded = k + 1u;
+            }
             break;
         }
         let omega = saturate_rate(result.omega, max_rate);
+        if (WITH_RECORDING) {
+            record_step(record_base, k, t, error_px, error_mm, p0, p1, meas0, meas1, goal, n_cams, z, omega, true);
+            recorded = k + 1u;
+        }
 
         // 4. The mirror moves.
         z = advance(z, omega, dt);
     }
-    return metrics_finish(acc, failure);
+    var out = metrics_finish(acc, failure);
+    out.recorded = recorded;
+    return out;
 }
 
 @compute @workgroup_size(64)
@@ -178,7 +215,7 @@ fn run_trials(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
         return;
     }
     let j = item % params.n_laws;
-    results[item] = run_trial(item / params.n_laws, params.laws[j / 4u][j % 4u], params.gain_factor);
+    results[item] = run_trial(item / params.n_laws, params.laws[j / 4u][j % 4u], params.gain_factor, item * params.record_stride);
 }
 
 // Generator check: rng_out[i] = philox4x32_10(rng_in[2i], rng_in[2i + 1].xy).

@@ -3,7 +3,7 @@
 
 use crate::config::Backend;
 use crate::cpu::metrics::Metrics;
-use crate::cpu::trial::run_trial;
+use crate::cpu::trial::{StepRecord, run_trial};
 use crate::gpu::device::{self, Choice};
 use crate::gpu::layout::Trial;
 use crate::gpu::runner::Runner;
@@ -92,6 +92,33 @@ impl Engine {
                 Ok(results
                     .chunks(laws.len())
                     .map(|c| c.iter().map(|r| r.metrics()).collect())
+                    .collect())
+            }
+        }
+    }
+
+    /// Each scenario with `law`, recorded step by step on this engine (in f32 on the GPU): its
+    /// metrics and its trajectory.
+    pub fn record(
+        &self,
+        scenarios: &[Scenario],
+        law: Law,
+    ) -> Result<Vec<(Metrics, Vec<StepRecord>)>, String> {
+        match self {
+            Engine::Cpu => Ok(scenarios
+                .par_iter()
+                .map(|sc| {
+                    let mut trajectory = Vec::with_capacity(sc.sim.steps as usize + 1);
+                    let metrics = run_trial(sc, law, &mut trajectory);
+                    (metrics, trajectory)
+                })
+                .collect()),
+            Engine::Gpu(runner) => {
+                let trials: Vec<Trial> = scenarios.par_iter().map(Trial::pack).collect();
+                Ok(runner
+                    .record(&trials, &[law])?
+                    .into_iter()
+                    .map(|(r, steps)| (r.metrics(), steps.iter().map(|s| s.to_cpu()).collect()))
                     .collect())
             }
         }

@@ -61,7 +61,7 @@ enum Command {
         /// Overrides campaign.seed.
         #[arg(long)]
         seed: Option<u64>,
-        /// Overrides campaign.backend (the metrics come from it; the trajectory from the CPU).
+        /// Overrides campaign.backend (metrics and trajectory come from it).
         #[arg(long, value_enum)]
         backend: Option<BackendArg>,
         /// Write draws, metrics, trajectory and the resolved scenario as JSON to this file.
@@ -89,7 +89,7 @@ enum Command {
         /// Seed of the sensor noise and of any distributions (trial 0 is drawn).
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Where the metrics come from (trajectories always come from the CPU reference).
+        /// Where the metrics and trajectories come from.
         #[arg(long, value_enum, default_value = "cpu")]
         backend: BackendArg,
     },
@@ -231,16 +231,17 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             backend,
         } => {
             let cfg = LoadedConfig::read(&config)?;
-            let mut runs = located(&config, simulate::simulate(&cfg, seed, json.is_some()))?;
+            let (sc, laws) = located(&config, simulate::prepare(&cfg, seed))?;
             let engine = Engine::select(backend.into()).map_err(anyhow::Error::msg)?;
             if !matches!(engine, Engine::Cpu) {
                 eprintln!("backend: {}", engine.describe());
-                simulate::rerun_metrics(&cfg, seed, &engine, &mut runs)
-                    .map_err(|e| anyhow::anyhow!("{}: {e}", config.display()))?;
             }
+            let runs = simulate::run(&sc, &laws, &engine, json.is_some())
+                .map_err(|e| anyhow::anyhow!("{}: {e}", config.display()))?;
             print!("{}", simulate::table(&runs));
             if let Some(path) = json {
-                write_json(&path, &simulate::to_json(&runs, cfg.config.cameras.len()))?;
+                let doc = simulate::to_json(&runs, sc.cameras.len(), engine.name());
+                write_json(&path, &doc)?;
             }
             Ok(())
         }

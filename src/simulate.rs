@@ -3,11 +3,12 @@
 use crate::config::{ConfigError, LoadedConfig};
 use crate::cpu::metrics::Metrics;
 use crate::cpu::rng::NoiseKey;
-use crate::cpu::trial::{StepRecord, run_trial};
+use crate::cpu::trial::StepRecord;
 use crate::engine::Engine;
 use crate::model::Law;
 use crate::resolve::{self, Calibration};
 use crate::sampler::Sampler;
+use crate::scenario::Scenario;
 use nalgebra::Vector2;
 use serde_json::{Value, json};
 
@@ -19,46 +20,52 @@ pub struct Run {
     pub trajectory: Vec<StepRecord>,
 }
 
-/// Runs every configured controller on the scenario with exact calibration: trial 0 of `seed`,
-/// which matters only for the draws of distributions and sensor noise. Trajectories are kept
-/// when `record` is set.
-pub fn simulate(cfg: &LoadedConfig, seed: u64, record: bool) -> Result<Vec<Run>, ConfigError> {
+/// The configured scenario with exact calibration, and the controllers: trial 0 of `seed`,
+/// which matters only for the draws of distributions and sensor noise.
+pub fn prepare(cfg: &LoadedConfig, seed: u64) -> Result<(Scenario, Vec<Law>), ConfigError> {
     let laws = resolve::controllers(cfg)?;
     let mut sampler = Sampler::new(NoiseKey { seed, trial: 0 }, &[]);
-    let sc = resolve::scenario(cfg, &mut sampler, Calibration::Exact)?;
-    Ok(laws
-        .into_iter()
-        .map(|law| {
-            let mut trajectory = Vec::new();
-            let metrics = if record {
-                run_trial(&sc, law, &mut trajectory)
-            } else {
-                run_trial(&sc, law, &mut ())
-            };
-            Run {
-                law,
-                metrics,
-                trajectory,
-            }
-        })
-        .collect())
+    Ok((
+        resolve::scenario(cfg, &mut sampler, Calibration::Exact)?,
+        laws,
+    ))
 }
 
-/// Replaces each run's metrics by those of `engine` (the trajectories stay the CPU's).
-pub fn rerun_metrics(
-    cfg: &LoadedConfig,
-    seed: u64,
-    engine: &Engine,
-    runs: &mut [Run],
-) -> Result<(), String> {
-    let mut sampler = Sampler::new(NoiseKey { seed, trial: 0 }, &[]);
-    let sc = resolve::scenario(cfg, &mut sampler, Calibration::Exact).map_err(|e| e.to_string())?;
-    let laws: Vec<Law> = runs.iter().map(|r| r.law).collect();
-    let metrics = engine.run(std::slice::from_ref(&sc), &laws)?;
-    for (run, m) in runs.iter_mut().zip(&metrics[0]) {
-        run.metrics = *m;
+/// Runs every law on `sc` on `engine`; trajectories (from the same engine) are kept when
+/// `record` is set.
+pub fn run(sc: &Scenario, laws: &[Law], engine: &Engine, record: bool) -> Result<Vec<Run>, String> {
+    if record {
+        laws.iter()
+            .map(|&law| {
+                let (metrics, trajectory) = engine
+                    .record(std::slice::from_ref(sc), law)?
+                    .pop()
+                    .ok_or("the engine recorded nothing")?;
+                Ok(Run {
+                    law,
+                    metrics,
+                    trajectory,
+                })
+            })
+            .collect()
+    } else {
+        let metrics = engine.run(std::slice::from_ref(sc), laws)?;
+        Ok(laws
+            .iter()
+            .zip(&metrics[0])
+            .map(|(&law, &metrics)| Run {
+                law,
+                metrics,
+                trajectory: Vec::new(),
+            })
+            .collect())
     }
-    Ok(())
+}
+
+/// [`prepare`] and [`run`] on the CPU reference.
+pub fn simulate(cfg: &LoadedConfig, seed: u64, record: bool) -> Result<Vec<Run>, ConfigError> {
+    let (sc, laws) = prepare(cfg, seed)?;
+    Ok(run(&sc, &laws, &Engine::Cpu, record).expect("the CPU reference does not fail"))
 }
 
 fn pair(p: &Option<Vector2<f64>>) -> Value {
@@ -82,8 +89,8 @@ pub fn step_json(s: &StepRecord, n_cams: usize) -> Value {
     })
 }
 
-/// `{"controllers": {"<law>": {"metrics": {...}, "trajectory": [...]}}}`.
-pub fn to_json(runs: &[Run], n_cams: usize) -> Value {
+/// `{"backend": ..., "controllers": {"<law>": {"metrics": {...}, "trajectory": [...]}}}`.
+pub fn to_json(runs: &[Run], n_cams: usize, backend: &str) -> Value {
     let controllers = runs
         .iter()
         .map(|r| {
@@ -95,7 +102,7 @@ pub fn to_json(runs: &[Run], n_cams: usize) -> Value {
             )
         })
         .collect::<serde_json::Map<_, _>>();
-    json!({ "controllers": controllers })
+    json!({ "backend": backend, "controllers": controllers })
 }
 
 fn cell(v: Option<f64>) -> String {

@@ -245,3 +245,77 @@ fn tracking_on_the_gpu() {
     let alone = engine.run(&[regulation], &laws).unwrap();
     assert_eq!(alone[0], gpu[2]);
 }
+
+/// Trajectories recorded on the GPU follow the CPU reference's step by step: the paper rig
+/// with every law, and a noisy, late, perturbed trial of `check.toml` per surface kind (so the
+/// recorded measurements carry the same Philox noise). The recorded metrics equal those of the
+/// unrecorded program.
+#[test]
+fn gpu_trajectories_follow_the_reference() {
+    let Some(engine) = gpu() else { return };
+    let (cfg, plan) = check_plan(40);
+    let mut scenarios = vec![common::scenario(&common::paper_source())];
+    scenarios.extend((0..40).map(|t| {
+        campaign::run::prepare_trial(&cfg, &plan, &plan.points[0], t)
+            .unwrap()
+            .0
+    }));
+    assert!(
+        scenarios
+            .iter()
+            .any(|s| s.sensor.pixel_noise_px > 0.0 && s.sensor.latency_frames > 0)
+    );
+    let near = |a: f64, b: f64, tol: f64| (a - b).abs() <= tol * (1.0 + b.abs());
+    let mut compared = 0;
+    for law in Law::ALL {
+        let gpu = engine.record(&scenarios, law).unwrap();
+        let cpu = Engine::Cpu.record(&scenarios, law).unwrap();
+        let plain = engine.run(&scenarios, &[law]).unwrap();
+        for (i, ((gm, gt), (cm, ct))) in gpu.iter().zip(&cpu).enumerate() {
+            assert_eq!(
+                *gm, plain[i][0],
+                "{law} trial {i}: recording changed the metrics"
+            );
+            if gm.failure != cm.failure {
+                continue; // an outcome split, which `check` accounts for
+            }
+            assert_eq!(gt.len(), ct.len(), "{law} trial {i}");
+            for (g, c) in gt.iter().zip(ct) {
+                let at = format!("{law} trial {i} step {}", c.k);
+                assert_eq!((g.k, g.omega.is_some()), (c.k, c.omega.is_some()), "{at}");
+                assert!(near(g.t, c.t, 1e-6), "{at}");
+                // A diverging law amplifies f32 rounding; compare while the error is bounded.
+                if c.error_px > 50.0 * ct[0].error_px.max(1.0) {
+                    break;
+                }
+                assert!(
+                    near(g.error_px, c.error_px, 2e-3),
+                    "{at}: {} vs {}",
+                    g.error_px,
+                    c.error_px
+                );
+                for cam in 0..2 {
+                    for (name, gp, cp) in [
+                        ("true", g.p_true[cam], c.p_true[cam]),
+                        ("measured", g.p_meas[cam], c.p_meas[cam]),
+                        ("target", g.p_target[cam], c.p_target[cam]),
+                    ] {
+                        assert_eq!(gp.is_some(), cp.is_some(), "{at}: {name} {cam}");
+                        if let (Some(gp), Some(cp)) = (gp, cp) {
+                            assert!((gp - cp).norm() < 0.05, "{at}: {name} {cam}: {gp} vs {cp}");
+                        }
+                    }
+                }
+                assert!((g.z - c.z).norm() < 1e-5, "{at}: z");
+                if let (Some(gw), Some(cw)) = (g.omega, c.omega) {
+                    assert!(
+                        (gw - cw).norm() <= 1e-3 * (1.0 + cw.norm()),
+                        "{at}: omega {gw} vs {cw}"
+                    );
+                }
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared > 100_000, "{compared} steps compared");
+}

@@ -56,7 +56,7 @@ fn run_trials(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     r.failure = t.key.z * params.n_laws + j;
     r.converged = params.laws[j / 4u][j % 4u];
     r.present = t.key.z;
-    r._pad = params.n_laws;
+    r.recorded = params.n_laws;
     r.metrics[0] = params.gain_factor * t.sim.x;
     r.metrics[1] = f32(j);
     results[item] = r;
@@ -116,7 +116,7 @@ fn expected(n: u32, laws: &[Law], gain: f32) -> Vec<TrialResult> {
                 failure: i * n_laws + j as u32,
                 converged: *law as u32,
                 present: i,
-                _pad: n_laws,
+                recorded: n_laws,
                 metrics,
             });
         }

@@ -351,3 +351,147 @@ fn report_rebuilds_from_the_files() {
     let err = report::rebuild(empty.path()).unwrap_err().to_string();
     assert!(err.contains("summary.json"), "{err}");
 }
+
+/// The `<metadata id="laservs-plot">` JSON of an SVG, after checking that it parses as XML
+/// and that its polylines are the series pieces and guides the metadata counts.
+fn plot_metadata(svg: &str) -> Value {
+    let doc = roxmltree::Document::parse(svg).expect("the SVG parses as XML");
+    let meta = doc
+        .descendants()
+        .find(|n| n.has_tag_name("metadata") && n.attribute("id") == Some("laservs-plot"))
+        .expect("plot metadata");
+    let meta: Value = serde_json::from_str(meta.text().unwrap()).unwrap();
+    let drawn = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("polyline"))
+        .count();
+    let counted: u64 = meta["panels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            let pieces: u64 = p["series"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|s| s["pieces"].as_u64().unwrap())
+                .sum();
+            pieces + p["guides"].as_u64().unwrap()
+        })
+        .sum();
+    assert_eq!(drawn as u64, counted, "polylines");
+    meta
+}
+
+fn contains(range: &Value, v: f64) -> bool {
+    range[0].as_f64().unwrap() <= v && v <= range[1].as_f64().unwrap()
+}
+
+/// The plots of the paper's report: every SVG parses, has the series it should (one path per
+/// recorded trial and camera, one error curve per trial, one CDF per controller) and axis
+/// ranges that contain the recorded data.
+#[test]
+fn the_paper_report_plots_its_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = common::load(&common::paper_source());
+    let over = Overrides {
+        out: Some(dir.path().to_path_buf()),
+        backend: Some(Backend::Cpu),
+        ..Overrides::default()
+    };
+    let report = campaign::run(&cfg, Path::new("paper.toml"), &over, true).unwrap();
+    let recorded = recording::read(&dir.path().join(recording::FILE)).unwrap();
+    assert_eq!(recorded.recordings.len(), 6);
+    let svg = |name: &str| std::fs::read_to_string(dir.path().join("plots").join(name)).unwrap();
+    let mut files: Vec<String> = report
+        .report
+        .plots
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    let mut expected: Vec<String> = Law::ALL
+        .iter()
+        .map(|l| format!("p0_image_paths_{}.svg", l.name()))
+        .collect();
+    expected.extend(["p0_error_vs_time.svg".into(), "p0_settle_cdf.svg".into()]);
+    expected.sort();
+    assert_eq!(files, expected);
+
+    for rec in &recorded.recordings {
+        let law = law(&rec.controller);
+        let meta = plot_metadata(&svg(&format!("p0_image_paths_{}.svg", rec.controller)));
+        let panels = meta["panels"].as_array().unwrap();
+        assert_eq!(panels.len(), law.cameras_used(), "{}", rec.controller);
+        for (cam, panel) in panels.iter().enumerate() {
+            assert_eq!(panel["series"].as_array().unwrap().len(), 1);
+            assert_eq!(panel["series"][0]["points"], rec.steps.len());
+            for s in &rec.steps {
+                let p = s.cameras[cam].truth.unwrap();
+                assert!(contains(&panel["x_range"], p.u) && contains(&panel["y_range"], p.v));
+            }
+        }
+    }
+
+    let meta = plot_metadata(&svg("p0_error_vs_time.svg"));
+    let panel = &meta["panels"][0];
+    assert_eq!(panel["log_y"], true);
+    assert_eq!(panel["series"].as_array().unwrap().len(), 6);
+    for rec in &recorded.recordings {
+        for s in &rec.steps {
+            assert!(contains(&panel["x_range"], s.t), "t = {}", s.t);
+            assert!(
+                contains(&panel["y_range"], s.error_px),
+                "{}: {}",
+                rec.topic(),
+                s.error_px
+            );
+        }
+    }
+
+    let meta = plot_metadata(&svg("p0_settle_cdf.svg"));
+    let panel = &meta["panels"][0];
+    let series = panel["series"].as_array().unwrap();
+    assert_eq!(series.len(), 6);
+    let point = &report.summary["points"][0]["controllers"];
+    for (s, law) in series.iter().zip(Law::ALL) {
+        assert_eq!(s["name"], law.name());
+        let rate = point[law.name()]["success_rate"].as_f64().unwrap();
+        assert!(contains(&panel["y_range"], 0.0) && contains(&panel["y_range"], rate));
+        if let Some(t) = point[law.name()]["metrics"]["settle_time_s"]["max"].as_f64() {
+            assert!(contains(&panel["x_range"], t));
+        }
+    }
+}
+
+/// The committed report of `configs/paper.toml` is what the current code writes: the same
+/// plots and the same trajectories.
+#[test]
+fn the_committed_paper_report_is_current() {
+    let committed = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reports/paper"));
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = common::load(&common::paper_source());
+    let over = Overrides {
+        out: Some(dir.path().to_path_buf()),
+        backend: Some(Backend::Cpu),
+        ..Overrides::default()
+    };
+    let report = campaign::run(&cfg, Path::new("paper.toml"), &over, true).unwrap();
+    for plot in &report.report.plots {
+        let name = plot.file_name().unwrap();
+        let theirs = std::fs::read(committed.join("plots").join(name))
+            .unwrap_or_else(|e| panic!("reports/paper/plots/{}: {e}", name.to_string_lossy()));
+        assert!(
+            theirs == std::fs::read(plot).unwrap(),
+            "{} differs: rerun `laservs run configs/paper.toml --backend cpu`",
+            name.to_string_lossy()
+        );
+    }
+    let ours = recording::read(&dir.path().join(recording::FILE)).unwrap();
+    let theirs = recording::read(&committed.join(recording::FILE)).unwrap();
+    assert_eq!(ours.recordings, theirs.recordings);
+    assert_eq!(
+        std::fs::read(committed.join("trials.csv")).unwrap(),
+        std::fs::read(dir.path().join("trials.csv")).unwrap()
+    );
+}

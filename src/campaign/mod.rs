@@ -124,7 +124,7 @@ pub fn run(
         "run": {"elapsed_s": started.elapsed().as_secs_f64(), "threads": rayon::current_num_threads()},
         "record": plan.record,
         "recorded": record::selected_json(&selected),
-        "trajectory_backend": "cpu",
+        "trajectory_backend": engine.name(),
         "points": points,
     });
     let summary_text = serde_json::to_string_pretty(&summary)?;
@@ -140,7 +140,7 @@ pub fn run(
         &identity(cfg, &summary),
     )
     .map_err(anyhow::Error::msg)?;
-    record::record(cfg, &plan, &selected, &mut mcap)?;
+    record::record(cfg, &plan, &engine, &selected, &mut mcap)?;
     mcap.finish(&[
         ("config.toml", "application/toml", cfg.source.as_bytes()),
         ("summary.json", "application/json", summary_text.as_bytes()),

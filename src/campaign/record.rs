@@ -1,15 +1,17 @@
 //! Which trials a campaign records, and recording them: after the trials have run, the first
 //! `campaign.record` trials of each point and each controller's worst trial there are run
-//! again on the CPU reference with a recorder and streamed into `trajectories.mcap`.
+//! again with a recorder, on the campaign's engine, and streamed into `trajectories.mcap`.
 
 use super::plan::Plan;
 use super::run::{PointData, prepare_trial};
 use crate::config::LoadedConfig;
-use crate::cpu::trial::{StepRecord, run_trial};
+use crate::cpu::trial::StepRecord;
+use crate::engine::Engine;
 use crate::model::{Failure, Law};
 use crate::report::data::{Recording, topic};
 use crate::report::recording::McapWriter;
 use crate::report::step::StepMessage;
+use crate::scenario::Scenario;
 use rayon::prelude::*;
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
@@ -106,26 +108,46 @@ pub fn recording(
     }
 }
 
-/// Re-runs every selected trial with a recorder and writes it to `writer`, in order.
+/// Re-runs every selected trial on `engine` with a recorder and writes it to `writer`, in
+/// order. The engine is the campaign's, so a recording repeats its row of `trials.csv`.
 pub fn record(
     cfg: &LoadedConfig,
     plan: &Plan,
+    engine: &Engine,
     selected: &[Selected],
     writer: &mut McapWriter,
 ) -> anyhow::Result<()> {
     for batch in selected.chunks(BATCH) {
-        let recordings: Vec<Recording> = batch
+        let scenarios: Vec<Scenario> = batch
             .par_iter()
             .map(|s| {
-                let (sc, _) = prepare_trial(cfg, plan, &plan.points[s.point], s.trial)
-                    .map_err(|e| anyhow::anyhow!("{e}"))?;
-                let mut trajectory = Vec::with_capacity(sc.sim.steps as usize + 1);
-                let metrics = run_trial(&sc, s.law, &mut trajectory);
-                Ok(recording(s, &trajectory, sc.cameras.len(), metrics.failure))
+                prepare_trial(cfg, plan, &plan.points[s.point], s.trial)
+                    .map(|(sc, _)| sc)
+                    .map_err(|e| anyhow::anyhow!("{e}"))
             })
             .collect::<anyhow::Result<_>>()?;
-        for r in &recordings {
-            writer.write(r).map_err(anyhow::Error::msg)?;
+        let mut recorded = vec![None; batch.len()];
+        // One engine call per law: a GPU dispatch runs the same laws on all its trials.
+        for law in &plan.controllers {
+            let (which, of_law): (Vec<usize>, Vec<Scenario>) = batch
+                .iter()
+                .zip(&scenarios)
+                .enumerate()
+                .filter(|(_, (s, _))| s.law == *law)
+                .map(|(i, (_, sc))| (i, sc.clone()))
+                .unzip();
+            if of_law.is_empty() {
+                continue;
+            }
+            let runs = engine.record(&of_law, *law).map_err(anyhow::Error::msg)?;
+            for (i, run) in which.into_iter().zip(runs) {
+                recorded[i] = Some(run);
+            }
+        }
+        for ((s, sc), run) in batch.iter().zip(&scenarios).zip(recorded) {
+            let (metrics, trajectory) = run.expect("every selected law is a controller");
+            let r = recording(s, &trajectory, sc.cameras.len(), metrics.failure);
+            writer.write(&r).map_err(anyhow::Error::msg)?;
         }
     }
     Ok(())

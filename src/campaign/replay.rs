@@ -10,7 +10,7 @@ use crate::cpu::laws::LawCamera;
 use crate::cpu::metrics::Metrics;
 use crate::cpu::surface::Shape;
 use crate::cpu::target::TargetPath;
-use crate::cpu::trial::{StepRecord, run_trial};
+use crate::cpu::trial::StepRecord;
 use crate::engine::Engine;
 use crate::model::Law;
 use crate::sampler::Drawn;
@@ -25,12 +25,12 @@ pub struct Replay {
     /// From the engine the campaign runs on, so that they equal the trial's row.
     pub metrics: Metrics,
     pub backend: &'static str,
-    /// Recorded by the CPU reference, whatever the engine.
+    /// Recorded on the same engine.
     pub trajectory: Vec<StepRecord>,
 }
 
-/// Trial `trial` of sweep point `point` with `law`: metrics from `engine` (the CPU when
-/// `None`), trajectory from the CPU reference.
+/// Trial `trial` of sweep point `point` with `law`: metrics and trajectory from `engine` (the
+/// CPU reference when `None`).
 pub fn replay(
     cfg: &LoadedConfig,
     plan: &Plan,
@@ -54,21 +54,18 @@ pub fn replay(
         ));
     }
     let (scenario, draws) = prepare_trial(cfg, plan, p, trial)?;
-    let mut trajectory = Vec::new();
-    let cpu = run_trial(&scenario, law, &mut trajectory);
-    let (metrics, backend) = match engine {
-        None | Some(Engine::Cpu) => (cpu, "cpu"),
-        Some(e) => {
-            let m = e
-                .run(std::slice::from_ref(&scenario), &[law])
-                .map_err(|message| ConfigError {
-                    key: String::new(),
-                    line: None,
-                    message,
-                })?;
-            (m[0][0], e.name())
-        }
+    let engine = engine.unwrap_or(&Engine::Cpu);
+    let engine_error = |message| ConfigError {
+        key: String::new(),
+        line: None,
+        message,
     };
+    let (metrics, trajectory) = engine
+        .record(std::slice::from_ref(&scenario), law)
+        .map_err(engine_error)?
+        .pop()
+        .ok_or_else(|| engine_error("the engine recorded nothing".into()))?;
+    let backend = engine.name();
     Ok(Replay {
         scenario,
         draws,
@@ -219,7 +216,7 @@ pub fn to_json(r: &Replay, point: usize, law: Law) -> Value {
         "draws": draws_json(&r.draws),
         "metrics": r.metrics,
         "backend": r.backend,
-        "trajectory_backend": "cpu",
+        "trajectory_backend": r.backend,
         "trajectory": r.trajectory.iter().map(|s| step_json(s, n_cams)).collect::<Vec<_>>(),
         "scenario": scenario_json(&r.scenario),
     })

@@ -6,10 +6,11 @@ use crate::cpu::laws::LawCamera;
 use crate::cpu::metrics::Metrics;
 use crate::cpu::surface::Shape;
 use crate::cpu::target::TargetPath;
+use crate::cpu::trial::StepRecord;
 use crate::model::{Failure, Law};
 use crate::scenario::{MAX_CAMERAS, Scenario};
 use bytemuck::{Pod, Zeroable};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Vector2, Vector3};
 
 /// `Surface.kind` and `Target.kind` codes (the SURFACE_* and TARGET_* constants of the WGSL).
 pub const SURFACE_PLANE: u32 = 0;
@@ -89,8 +90,49 @@ pub struct TrialResult {
     pub failure: u32,
     pub converged: u32,
     pub present: u32,
-    pub _pad: u32,
+    /// Steps written to the records (recording dispatches only).
+    pub recorded: u32,
     pub metrics: [f32; 8],
+}
+
+/// One recorded step; see `StepRecord` in `shaders/layout.wgsl` for the flags.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct StepRecordGpu {
+    pub k: u32,
+    pub flags: u32,
+    pub _pad: [u32; 2],
+    pub errors: Vec4,
+    pub p_true: Vec4,
+    pub p_meas: Vec4,
+    pub p_target: Vec4,
+    pub z: Vec4,
+    pub omega: Vec4,
+}
+
+impl StepRecordGpu {
+    /// Back to the CPU's form.
+    pub fn to_cpu(&self) -> StepRecord {
+        let flag = |bit: u32| self.flags >> bit & 1 == 1;
+        let pixels = |p: &Vec4, present: [bool; 2]| {
+            [0, 1].map(|i| {
+                present[i].then(|| Vector2::new(f64::from(p[2 * i]), f64::from(p[2 * i + 1])))
+            })
+        };
+        let v3 = |v: &Vec4| Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]));
+        let sees = [flag(1), flag(2)];
+        StepRecord {
+            k: self.k,
+            t: f64::from(self.errors[0]),
+            error_px: f64::from(self.errors[1]),
+            error_mm: f64::from(self.errors[2]),
+            p_true: pixels(&self.p_true, sees),
+            p_meas: pixels(&self.p_meas, sees),
+            p_target: pixels(&self.p_target, [flag(3), flag(4)]),
+            z: v3(&self.z),
+            omega: flag(0).then(|| v3(&self.omega)),
+        }
+    }
 }
 
 /// Laws a single dispatch can run on each trial.
@@ -102,7 +144,8 @@ pub struct Params {
     pub count: u32,
     pub n_laws: u32,
     pub gain_factor: f32,
-    pub _pad: u32,
+    /// Records per (trial, law) in recording dispatches, else 0.
+    pub record_stride: u32,
     pub laws: [[u32; 4]; 2],
 }
 
@@ -120,7 +163,7 @@ impl Params {
             count,
             n_laws: laws.len() as u32,
             gain_factor,
-            _pad: 0,
+            record_stride: 0,
             laws: codes,
         }
     }
@@ -376,9 +419,18 @@ mod tests {
         same_layout!(
             TrialResult,
             "TrialResult",
-            [failure, converged, present, metrics]
+            [failure, converged, present, recorded, metrics]
         );
-        same_layout!(Params, "Params", [count, n_laws, gain_factor, laws]);
+        same_layout!(
+            StepRecordGpu,
+            "StepRecord",
+            [k, flags, errors, p_true, p_meas, p_target, z, omega]
+        );
+        same_layout!(
+            Params,
+            "Params",
+            [count, n_laws, gain_factor, record_stride, laws]
+        );
     }
 
     #[test]
@@ -387,7 +439,7 @@ mod tests {
             failure: 3,
             converged: 0,
             present: 0b10_0010,
-            _pad: 0,
+            recorded: 0,
             metrics: [0.0, 1.5, 0.0, 0.0, 0.0, 7.0, 0.0, 0.0],
         };
         let m = r.metrics();

@@ -6,12 +6,12 @@
 //! after every wait.
 
 use super::device::{Gpu, describe};
-use super::layout::{MAX_LAWS, Params, Trial, TrialResult};
+use super::layout::{MAX_LAWS, Params, StepRecordGpu, Trial, TrialResult};
 use crate::model::Law;
 use bytemuck::Pod;
 use std::mem::size_of;
 use std::ops::Range;
-use std::sync::{Arc, Mutex, mpsc};
+use std::sync::{Arc, Mutex, OnceLock, mpsc};
 
 /// `@workgroup_size` of both entry points.
 const WORKGROUP: u32 = 64;
@@ -22,6 +22,7 @@ const BUFFER_BUDGET: u64 = 256 << 20;
 const MAX_ITEMS: u64 = 1 << 31;
 const TRIAL_SIZE: u64 = size_of::<Trial>() as u64;
 const RESULT_SIZE: u64 = size_of::<TrialResult>() as u64;
+const RECORD_SIZE: u64 = size_of::<StepRecordGpu>() as u64;
 /// One `rng_test` case: counter and key in, four words out.
 const RNG_IN_SIZE: u64 = 32;
 const RNG_OUT_SIZE: u64 = 16;
@@ -51,6 +52,10 @@ pub struct Runner {
     /// that is never taken slows the whole trial loop (2-3x each for bumps and tracking).
     trials_pipelines: Vec<wgpu::ComputePipeline>,
     trials_layout: wgpu::BindGroupLayout,
+    /// Everything on, and the recorder: built on first use, since most runs record nothing.
+    recording_pipeline: OnceLock<wgpu::ComputePipeline>,
+    module: wgpu::ShaderModule,
+    pipeline_layout: wgpu::PipelineLayout,
     rng_pipeline: wgpu::ComputePipeline,
     rng_layout: wgpu::BindGroupLayout,
     errors: Errors,
@@ -62,6 +67,11 @@ struct Slot {
     trials: wgpu::Buffer,
     results: wgpu::Buffer,
     readback: wgpu::Buffer,
+    /// The step records and their readback, in recording slots; else one unused record.
+    records: wgpu::Buffer,
+    records_readback: Option<wgpu::Buffer>,
+    /// Records per (trial, law), 0 when not recording.
+    record_stride: u32,
     bind: wgpu::BindGroup,
 }
 
@@ -96,21 +106,7 @@ impl Runner {
             label: Some("laservs"),
             source: wgpu::ShaderSource::Wgsl(wgsl.into()),
         });
-        let pipeline =
-            |entry: &str, layout: Option<&wgpu::PipelineLayout>, constants: &[(&str, f64)]| {
-                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(entry),
-                    layout,
-                    module: &module,
-                    entry_point: Some(entry),
-                    compilation_options: wgpu::PipelineCompilationOptions {
-                        constants,
-                        ..Default::default()
-                    },
-                    cache: None,
-                })
-            };
-        // Both variants of run_trials share one explicit layout, so one bind group serves both.
+        // Every variant of run_trials shares one explicit layout, so one bind group serves all.
         let entry = |binding: u32, ty: wgpu::BufferBindingType| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::COMPUTE,
@@ -127,6 +123,7 @@ impl Runner {
                 entry(0, wgpu::BufferBindingType::Uniform),
                 entry(1, wgpu::BufferBindingType::Storage { read_only: true }),
                 entry(2, wgpu::BufferBindingType::Storage { read_only: false }),
+                entry(5, wgpu::BufferBindingType::Storage { read_only: false }),
             ],
         });
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -138,13 +135,15 @@ impl Runner {
             .map(|v: u32| {
                 let flag = |bit: u32| f64::from(v >> bit & 1);
                 pipeline(
+                    device,
+                    &module,
                     "run_trials",
                     Some(&layout),
                     &[("WITH_BUMPS", flag(0)), ("WITH_TRACKING", flag(1))],
                 )
             })
             .collect();
-        let rng_pipeline = pipeline("rng_test", None, &[]);
+        let rng_pipeline = pipeline(device, &module, "rng_test", None, &[]);
         let rng_layout = rng_pipeline.get_bind_group_layout(0);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(format!(
@@ -156,6 +155,9 @@ impl Runner {
             gpu,
             trials_pipelines,
             trials_layout,
+            recording_pipeline: OnceLock::new(),
+            module,
+            pipeline_layout: layout,
             rng_pipeline,
             rng_layout,
             errors,
@@ -166,6 +168,22 @@ impl Runner {
 
     pub fn gpu(&self) -> &Gpu {
         &self.gpu
+    }
+
+    fn recording_pipeline(&self) -> &wgpu::ComputePipeline {
+        self.recording_pipeline.get_or_init(|| {
+            pipeline(
+                &self.gpu.device,
+                &self.module,
+                "run_trials",
+                Some(&self.pipeline_layout),
+                &[
+                    ("WITH_BUMPS", 1.0),
+                    ("WITH_TRACKING", 1.0),
+                    ("WITH_RECORDING", 1.0),
+                ],
+            )
+        })
     }
 
     /// The errors wgpu reported since the last check, as one `Err`.
@@ -227,9 +245,11 @@ impl Runner {
         })
     }
 
-    fn slot(&self, batch: u32, n_laws: u32) -> Slot {
+    /// The buffers of a batch; `record_stride` records per (trial, law) when recording.
+    fn slot(&self, batch: u32, n_laws: u32, record_stride: u32) -> Slot {
         use wgpu::BufferUsages as U;
-        let results_size = u64::from(batch) * u64::from(n_laws) * RESULT_SIZE;
+        let items = u64::from(batch) * u64::from(n_laws);
+        let results_size = items * RESULT_SIZE;
         let params = self.buffer(
             "params",
             size_of::<Params>() as u64,
@@ -242,6 +262,10 @@ impl Runner {
         );
         let results = self.buffer("results", results_size, U::STORAGE | U::COPY_SRC);
         let readback = self.buffer("results readback", results_size, U::MAP_READ | U::COPY_DST);
+        let records_size = (items * u64::from(record_stride)).max(1) * RECORD_SIZE;
+        let records = self.buffer("records", records_size, U::STORAGE | U::COPY_SRC);
+        let records_readback = (record_stride > 0)
+            .then(|| self.buffer("records readback", records_size, U::MAP_READ | U::COPY_DST));
         let bind = self
             .gpu
             .device
@@ -261,6 +285,10 @@ impl Runner {
                         binding: 2,
                         resource: results.as_entire_binding(),
                     },
+                    wgpu::BindGroupEntry {
+                        binding: 5,
+                        resource: records.as_entire_binding(),
+                    },
                 ],
             });
         Slot {
@@ -268,6 +296,9 @@ impl Runner {
             trials,
             results,
             readback,
+            records,
+            records_readback,
+            record_stride,
             bind,
         }
     }
@@ -277,11 +308,11 @@ impl Runner {
     fn submit(&self, slot: &Slot, trials: &[Trial], laws: &[Law], gain_factor: f32) -> InFlight {
         let count = trials.len() as u32;
         let queue = &self.gpu.queue;
-        queue.write_buffer(
-            &slot.params,
-            0,
-            bytemuck::bytes_of(&Params::new(count, laws, gain_factor)),
-        );
+        let params = Params {
+            record_stride: slot.record_stride,
+            ..Params::new(count, laws, gain_factor)
+        };
+        queue.write_buffer(&slot.params, 0, bytemuck::bytes_of(&params));
         queue.write_buffer(&slot.trials, 0, bytemuck::cast_slice(trials));
         let items = u64::from(count) * laws.len() as u64;
         let (x, y) = self.grid(items);
@@ -296,11 +327,18 @@ impl Runner {
                 label: Some("run_trials"),
                 timestamp_writes: None,
             });
-            pass.set_pipeline(&self.trials_pipelines[variant(trials)]);
+            pass.set_pipeline(match slot.records_readback {
+                Some(_) => self.recording_pipeline(),
+                None => &self.trials_pipelines[variant(trials)],
+            });
             pass.set_bind_group(0, &slot.bind, &[]);
             pass.dispatch_workgroups(x, y, 1);
         }
         encoder.copy_buffer_to_buffer(&slot.results, 0, &slot.readback, 0, items * RESULT_SIZE);
+        if let Some(readback) = &slot.records_readback {
+            let bytes = items * u64::from(slot.record_stride) * RECORD_SIZE;
+            encoder.copy_buffer_to_buffer(&slot.records, 0, readback, 0, bytes);
+        }
         InFlight {
             index: queue.submit([encoder.finish()]),
             items,
@@ -442,7 +480,7 @@ impl Runner {
         };
 
         let slots: Vec<Slot> = (0..n_batches.min(2))
-            .map(|_| self.slot(batch, n_laws))
+            .map(|_| self.slot(batch, n_laws, 0))
             .collect();
         let mut in_flight: Vec<InFlight> = Vec::with_capacity(2);
         for (k, slot) in slots.iter().enumerate() {
@@ -468,6 +506,53 @@ impl Runner {
             }
         }
         self.check()
+    }
+
+    /// Runs every trial with every law on the recording variant of `run_trials`: per (trial,
+    /// law), trial-major and law-minor, its result and its recorded steps. Batches are sized so
+    /// that the records fit the device's buffer limits.
+    pub fn record(
+        &self,
+        trials: &[Trial],
+        laws: &[Law],
+    ) -> Result<Vec<(TrialResult, Vec<StepRecordGpu>)>, String> {
+        if laws.is_empty() || laws.len() > MAX_LAWS {
+            return Err(format!(
+                "{} laws: a dispatch runs 1 to {MAX_LAWS}",
+                laws.len()
+            ));
+        }
+        let n_laws = laws.len() as u32;
+        let Some(stride) = trials.iter().map(|t| t.ints[0].saturating_add(1)).max() else {
+            return Ok(Vec::new());
+        };
+        let per_trial = u64::from(n_laws) * u64::from(stride) * RECORD_SIZE;
+        let by_records = self.buffer_limit() / per_trial;
+        if by_records == 0 {
+            return Err(format!(
+                "a trial of {stride} steps with {n_laws} laws needs {per_trial} bytes of records, more than {} can hold in one buffer",
+                describe(&self.gpu.info)
+            ));
+        }
+        let batch = by_records.min(u64::from(self.batch_capacity(n_laws))) as usize;
+        let mut out = Vec::with_capacity(trials.len() * laws.len());
+        for chunk in trials.chunks(batch) {
+            let slot = self.slot(chunk.len() as u32, n_laws, stride);
+            let InFlight { index, items } = self.submit(&slot, chunk, laws, 1.0);
+            let results: Vec<TrialResult> =
+                self.read_back(&slot.readback, index.clone(), items * RESULT_SIZE)?;
+            let records: Vec<StepRecordGpu> = self.read_back(
+                slot.records_readback.as_ref().expect("a recording slot"),
+                index,
+                items * u64::from(stride) * RECORD_SIZE,
+            )?;
+            for (r, steps) in results.into_iter().zip(records.chunks(stride as usize)) {
+                let n = (r.recorded as usize).min(steps.len());
+                out.push((r, steps[..n].to_vec()));
+            }
+        }
+        self.check()?;
+        Ok(out)
     }
 
     /// Philox4x32-10 of each (counter, key) on the GPU, through the `rng_test` entry point.
@@ -528,4 +613,24 @@ impl Runner {
         }
         Ok(out)
     }
+}
+
+fn pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+    layout: Option<&wgpu::PipelineLayout>,
+    constants: &[(&str, f64)],
+) -> wgpu::ComputePipeline {
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(entry),
+        layout,
+        module,
+        entry_point: Some(entry),
+        compilation_options: wgpu::PipelineCompilationOptions {
+            constants,
+            ..Default::default()
+        },
+        cache: None,
+    })
 }

@@ -73,9 +73,9 @@ fn inline_svg(svg: &str) -> String {
 
 fn figures(out: &mut String, plots: &[&Plot]) {
     for plot in plots {
-        let _ = write!(
+        let _ = writeln!(
             out,
-            "<figure id=\"{}\">{}<figcaption>{} (<code>plots/{}</code>)</figcaption></figure>\n",
+            "<figure id=\"{}\">{}<figcaption>{} (<code>plots/{}</code>)</figcaption></figure>",
             escape(&plot.file),
             inline_svg(&plot.svg),
             escape(&plot.title),
@@ -114,7 +114,7 @@ fn identity(out: &mut String, s: &Value, recordings: usize) {
         (
             "recorded trials",
             format!(
-                "{recordings} in <code>trajectories.mcap</code> (open it in Foxglove), trajectories from the {} reference",
+                "{recordings} in <code>trajectories.mcap</code> (open it in Foxglove), recorded on the {} backend",
                 escape(&text(&s["trajectory_backend"]))
             ),
         ),

@@ -26,7 +26,7 @@
 //! {"kind": "image_paths" | "error_vs_time" | "settle_cdf" | "success_vs_key" | "success_heatmap",
 //!  "panels": [{"x_range": [lo, hi], "y_range": [lo, hi], "log_y": bool, "y_down": bool,
 //!              "series": [{"name": "...", "points": N, "pieces": K}], "guides": G,
-//!              "cells": [{"x": .., "y": .., "converged": .., "n": ..}]}]}
+//!              "cells": [{"i": .., "j": .., "x": .., "y": .., "converged": .., "n": ..}]}]}
 //! ```
 //!
 //! There is always a `panels` array, one entry per chart, left to right (a camera each for
@@ -34,9 +34,14 @@
 //! first even where `y_down` (image convention, v growing downwards) reverses the axis; every
 //! plotted value lies inside them. `series` are the data lines (paths, error curves, CDFs,
 //! success curves): `points` is how many vertices are drawn and `pieces` how many unbroken runs
-//! they make (a path breaks where the spot is not seen, an error curve where it is not finite).
-//! `guides` counts the straight helper segments (start-to-target segments and error bars).
-//! `cells` only appears in heat maps.
+//! they make (a path breaks where the spot is not seen, an error curve where it is not finite;
+//! errors at or below zero are drawn at a floor, see [`ERROR_FLOOR_PX`]). `guides` counts the
+//! straight helper segments (start-to-target segments and error bars).
+//!
+//! `cells` only appears in heat maps, whose axes count cells: cell (i, j) is centred on (i, j)
+//! and spans ± 0.5, whatever the spacing of the sweep values (ticks are labelled with them), so
+//! `x_range` is `[-0.5, nx - 0.5]`. Each cell gives its indices, its values `x` and `y` of the
+//! first two keys, and the trials pooled there; cells without trials are left out.
 //!
 //! # Polylines
 //!
@@ -77,7 +82,8 @@ pub struct Plot {
 pub const MAX_PATHS: usize = 12;
 /// Most vertices of one settle-time CDF line, whatever the number of trials.
 pub const CDF_MAX_POINTS: usize = 1000;
-/// Error values below this are drawn at it: a log axis cannot show 0.
+/// The lowest error drawn on the log axis of the error plots: below it (zero included) errors are
+/// drawn at a floor a decade below the smallest positive error, but never lower than this.
 pub const ERROR_FLOOR_PX: f64 = 1e-6;
 
 const SIZE: (u32, u32) = (760, 500);
@@ -104,6 +110,8 @@ const GUIDE_COLOUR: RGBColor = PALETTE[7];
 
 type Area<'b> = DrawingArea<SVGBackend<'b>, Shift>;
 type Chart<'a, 'b, X, Y> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<X, Y>>;
+/// A tick-label formatter replacing plotters' own.
+type TickLabels<'f> = Option<&'f dyn Fn(&f64) -> String>;
 
 #[derive(Serialize)]
 struct Meta {
@@ -151,8 +159,8 @@ struct CellMeta {
     j: usize,
     x: f64,
     y: f64,
-    converged: u64,
-    n: u64,
+    #[serde(flatten)]
+    tally: Tally,
 }
 
 /// A closed interval of data values: an axis range.
@@ -163,23 +171,22 @@ struct Span {
 }
 
 impl Span {
+    const fn new(lo: f64, hi: f64) -> Span {
+        Span { lo, hi }
+    }
+
     /// The smallest span holding every finite value; `None` if there is none.
     fn of(values: impl IntoIterator<Item = f64>) -> Option<Span> {
         values
             .into_iter()
             .filter(|v| v.is_finite())
             .fold(None, |s, v| {
-                Some(s.map_or(Span { lo: v, hi: v }, |s: Span| {
-                    s.union(Span { lo: v, hi: v })
-                }))
+                Some(s.map_or(Span::new(v, v), |s: Span| s.union(Span::new(v, v))))
             })
     }
 
     fn union(self, o: Span) -> Span {
-        Span {
-            lo: self.lo.min(o.lo),
-            hi: self.hi.max(o.hi),
-        }
+        Span::new(self.lo.min(o.lo), self.hi.max(o.hi))
     }
 
     fn contains(self, o: Span) -> bool {
@@ -194,18 +201,12 @@ impl Span {
         } else {
             (0.05 * self.lo.abs()).max(0.5)
         };
-        Span {
-            lo: self.lo - m,
-            hi: self.hi + m,
-        }
+        Span::new(self.lo - m, self.hi + m)
     }
 
     /// `padded` for a log axis (`lo > 0`): a factor instead of a margin.
     fn padded_log(self) -> Span {
-        Span {
-            lo: self.lo / 1.5,
-            hi: self.hi * 1.5,
-        }
+        Span::new(self.lo / 1.5, self.hi * 1.5)
     }
 
     /// `self`, widened to hold `data` if it does not already.
@@ -234,15 +235,12 @@ struct Series {
 impl Series {
     /// Breaks the line at every `None` and every non-finite point.
     fn new(name: String, points: impl IntoIterator<Item = Option<(f64, f64)>>) -> Self {
-        let mut pieces = vec![Vec::new()];
-        for p in points {
-            match p.filter(|(x, y)| x.is_finite() && y.is_finite()) {
-                Some(p) => pieces.last_mut().expect("never empty").push(p),
-                None if pieces.last().is_some_and(|l| !l.is_empty()) => pieces.push(Vec::new()),
-                None => {}
-            }
-        }
-        pieces.retain(|p| !p.is_empty());
+        let points: Vec<_> = points.into_iter().map(|p| p.filter(finite)).collect();
+        let pieces = points
+            .split(Option::is_none)
+            .filter(|piece| !piece.is_empty())
+            .map(|piece| piece.iter().flatten().copied().collect())
+            .collect();
         Series { name, pieces }
     }
 
@@ -257,6 +255,10 @@ impl Series {
             pieces: self.pieces.len(),
         }
     }
+}
+
+fn finite(p: &(f64, f64)) -> bool {
+    p.0.is_finite() && p.1.is_finite()
 }
 
 fn xs(series: &[Series]) -> impl Iterator<Item = f64> + '_ {
@@ -380,7 +382,11 @@ fn image_panel(
     recs: &[&Recording],
 ) -> Result<Panel, String> {
     let seen = |s: &StepMessage, which: fn(&CameraStep) -> Option<Pixel>| {
-        s.cameras.get(cam).and_then(which).map(|p| (p.u, p.v))
+        s.cameras
+            .get(cam)
+            .and_then(which)
+            .map(|p| (p.u, p.v))
+            .filter(finite)
     };
     let paths: Vec<Series> = recs
         .iter()
@@ -389,9 +395,8 @@ fn image_panel(
             Series::new(name, r.steps.iter().map(|s| seen(s, |c| c.truth)))
         })
         .collect();
-    let finite = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
     let first = |r: &Recording, which: fn(&CameraStep) -> Option<Pixel>| {
-        r.steps.first().and_then(|s| seen(s, which)).filter(finite)
+        r.steps.first().and_then(|s| seen(s, which))
     };
     let starts: Vec<_> = recs.iter().filter_map(|r| first(r, |c| c.truth)).collect();
     let targets: Vec<_> = recs.iter().filter_map(|r| first(r, |c| c.target)).collect();
@@ -402,13 +407,8 @@ fn image_panel(
         .collect();
 
     let marks = starts.iter().chain(&targets);
-    let x =
-        Span { lo: 0.0, hi: width }.cover(Span::of(xs(&paths).chain(marks.clone().map(|p| p.0))));
-    let y = Span {
-        lo: 0.0,
-        hi: height,
-    }
-    .cover(Span::of(ys(&paths).chain(marks.map(|p| p.1))));
+    let x = Span::new(0.0, width).cover(Span::of(xs(&paths).chain(marks.clone().map(|p| p.0))));
+    let y = Span::new(0.0, height).cover(Span::of(ys(&paths).chain(marks.map(|p| p.1))));
     let mut chart = chart(area, Some(&format!("camera {cam}")), x.range(), y.hi..y.lo)?;
     axes(&mut chart, "u (px)", "v (px)", [None, None])?;
 
@@ -464,8 +464,7 @@ fn image_panel(
 
 fn error_vs_time(data: &ReportData, p: usize, recs: &[&Recording]) -> Result<Plot, String> {
     let controllers = data.controllers();
-    // A log axis has no place for errors at or below zero: they are drawn at a floor a decade
-    // below the smallest positive error (no lower than ERROR_FLOOR_PX), the bottom of the plot.
+    // A log axis has no place for errors at or below zero: they sit on the floor, at the bottom.
     let smallest = recs
         .iter()
         .flat_map(|r| &r.steps)
@@ -490,10 +489,10 @@ fn error_vs_time(data: &ReportData, p: usize, recs: &[&Recording]) -> Result<Plo
         })
         .collect();
     let x = Span::of(xs(&series))
-        .unwrap_or(Span { lo: 0.0, hi: 1.0 })
+        .unwrap_or(Span::new(0.0, 1.0))
         .padded();
     let y = Span::of(ys(&series))
-        .unwrap_or(Span { lo: floor, hi: 1.0 })
+        .unwrap_or(Span::new(floor, 1.0))
         .padded_log();
     plot(
         format!("p{p}_error_vs_time.svg"),
@@ -563,9 +562,9 @@ fn settle_cdf(data: &ReportData, p: usize, recs: &[&Recording]) -> Result<Plot, 
         series.push(Series::new(name.clone(), steps.into_iter().map(Some)));
     }
     let x = Span::of(xs(&series))
-        .unwrap_or(Span { lo: 0.0, hi: end })
+        .unwrap_or(Span::new(0.0, end))
         .padded();
-    let y = Span { lo: 0.0, hi: 1.0 }.padded();
+    let y = Span::new(0.0, 1.0).padded();
     plot(
         format!("p{p}_settle_cdf.svg"),
         format!(
@@ -617,7 +616,7 @@ fn cdf_steps(times: &[f64], trials: u64, end: f64) -> Vec<(f64, f64)> {
 }
 
 /// Converged and run trials.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 struct Tally {
     converged: u64,
     n: u64,
@@ -730,9 +729,9 @@ fn success_vs_key(
         ""
     };
     let x = Span::of(xs_k.iter().copied())
-        .unwrap_or(Span { lo: 0.0, hi: 1.0 })
+        .unwrap_or(Span::new(0.0, 1.0))
         .padded();
-    let y = Span { lo: 0.0, hi: 1.0 }.padded();
+    let y = Span::new(0.0, 1.0).padded();
     plot(
         format!("success_vs_{}.svg", file_part(key)),
         format!("Success rate vs {key}{pooled_note}, 95 % Wilson intervals"),
@@ -776,23 +775,18 @@ fn success_heatmap(
         for (j, &y) in yv.iter().enumerate() {
             let t = pooled(data, values, controller, &[(0, x), (1, y)])?;
             if t.n > 0 {
-                let (converged, n) = (t.converged, t.n);
                 cells.push(CellMeta {
                     i,
                     j,
                     x,
                     y,
-                    converged,
-                    n,
+                    tally: t,
                 });
             }
         }
     }
     // Cell i spans i ± 0.5 whatever the spacing of the values (sweeps are often uneven).
-    let cell_span = |n: usize| Span {
-        lo: -0.5,
-        hi: n as f64 - 0.5,
-    };
+    let cell_span = |n: usize| Span::new(-0.5, n as f64 - 0.5);
     let (x, y) = (cell_span(xv.len()), cell_span(yv.len()));
     let pooled_note = if keys.len() > 2 {
         " (pooled over the other keys)"
@@ -817,13 +811,12 @@ fn success_heatmap(
                 &keys[1],
                 [Some(&x_ticks), Some(&y_ticks)],
             )?;
-            let rate = |c: &CellMeta| c.converged as f64 / c.n as f64;
             chart
                 .draw_series(cells.iter().map(|c| {
                     let (x, y) = (c.i as f64, c.j as f64);
                     Rectangle::new(
                         [(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)],
-                        rate_colour(rate(c)).filled(),
+                        rate_colour(c.tally.rate()).filled(),
                     )
                 }))
                 .map_err(drawing)?;
@@ -834,7 +827,7 @@ fn success_heatmap(
             chart
                 .draw_series(cells.iter().map(|c| {
                     let at = (c.i as f64, c.j as f64);
-                    Text::new(format!("{:.3}", rate(c)), at, text.clone())
+                    Text::new(format!("{:.3}", c.tally.rate()), at, text.clone())
                 }))
                 .map_err(drawing)?;
             Ok(vec![Panel {
@@ -902,7 +895,13 @@ fn plot(
     let panels = {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         root.fill(&WHITE).map_err(drawing)?;
-        let area = root.titled(&title, (FONT, 20)).map_err(drawing)?;
+        // A long sweep description must still fit: the title shrinks to the width.
+        let (width, _) = root
+            .estimate_text_size(&title, &(FONT, 20).into_font().into())
+            .map_err(drawing)?;
+        let font =
+            (20.0 * f64::from(size.0.saturating_sub(20)) / f64::from(width.max(1))).min(20.0);
+        let area = root.titled(&title, (FONT, font)).map_err(drawing)?;
         let panels = draw(&area)?;
         root.present().map_err(drawing)?;
         panels
@@ -944,14 +943,13 @@ fn chart<'a, 'b, X: AsRangedCoord, Y: AsRangedCoord>(
         .map_err(drawing)
 }
 
-/// Grid, tick labels and axis descriptions, and a frame.
 /// Grid, tick labels (plotters' own unless `ticks` gives x and y formatters) and axis
 /// descriptions, and a frame.
 fn axes<X, Y>(
     chart: &mut Chart<'_, '_, X, Y>,
     x_desc: &str,
     y_desc: &str,
-    ticks: [Option<&dyn Fn(&f64) -> String>; 2],
+    ticks: [TickLabels; 2],
 ) -> Result<(), String>
 where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
@@ -964,10 +962,11 @@ where
         .max_light_lines(4)
         .x_desc(x_desc)
         .y_desc(y_desc);
-    if let [Some(x), Some(y)] = ticks {
-        // Heat-map axes: enough tick candidates that every cell index is one.
-        mesh.x_labels(41).y_labels(41);
-        mesh.x_label_formatter(x).y_label_formatter(y);
+    if let Some(x) = ticks[0] {
+        mesh.x_label_formatter(x);
+    }
+    if let Some(y) = ticks[1] {
+        mesh.y_label_formatter(y);
     }
     mesh.draw().map_err(drawing)?;
     let frame = chart.plotting_area().strip_coord_spec();
@@ -1145,10 +1144,6 @@ mod tests {
 
     /// Two controllers, a 2 x 3 sweep over `perturb.a` and `noise px`, recordings at points 0
     /// and 4: paths broken where the spot is unseen or not finite, errors at and below zero.
-    pub(super) fn synthetic_pub() -> ReportData {
-        synthetic()
-    }
-
     fn synthetic() -> ReportData {
         let mut points = Vec::new();
         let mut settle = Vec::new();
@@ -1390,10 +1385,13 @@ mod tests {
                     assert_eq!(panel["log_y"], true, "{f}");
                     let steps = || recs(p, None).flat_map(|r| &r.steps);
                     checked += holds(&panel["x_range"], steps().map(|s| s.t), f);
-                    let errors = steps().map(|s| s.error_px);
-                    let errors = errors.map(|e| if e > 0.0 { e } else { ERROR_FLOOR_PX });
-                    checked += holds(&panel["y_range"], errors, f);
-                    assert!(range(&panel["y_range"])[0] > 0.0);
+                    let positive = || steps().map(|s| s.error_px).filter(|e| *e > 0.0);
+                    checked += holds(&panel["y_range"], positive(), f);
+                    // Errors at or below zero are drawn a decade below the smallest positive one.
+                    assert!(steps().any(|s| s.error_px <= 0.0));
+                    let smallest = positive().fold(f64::INFINITY, f64::min);
+                    let [lo, _] = range(&panel["y_range"]);
+                    assert!(0.0 < lo && lo <= smallest / 10.0, "{f}: {lo}");
                     assert_eq!(
                         panel["series"].as_array().unwrap().len(),
                         recs(p, None).count()
@@ -1441,9 +1439,17 @@ mod tests {
                     let [panel] = panels.as_slice() else {
                         panic!("{f}: one panel")
                     };
-                    checked += holds(&panel["x_range"], A, f);
-                    checked += holds(&panel["y_range"], B, f);
-                    assert_eq!(panel["cells"].as_array().unwrap().len(), A.len() * B.len());
+                    // The axes count cells: every index of the grid, each ± 0.5.
+                    let ends = |n: usize| [-0.5, n as f64 - 0.5];
+                    checked += holds(&panel["x_range"], ends(A.len()), f);
+                    checked += holds(&panel["y_range"], ends(B.len()), f);
+                    let cells = panel["cells"].as_array().unwrap();
+                    assert_eq!(cells.len(), A.len() * B.len());
+                    for c in cells {
+                        let (i, j) = (c["i"].as_u64().unwrap(), c["j"].as_u64().unwrap());
+                        assert_eq!(c["x"], A[i as usize]);
+                        assert_eq!(c["y"], B[j as usize]);
+                    }
                 }
                 k => panic!("unknown kind {k}"),
             }
@@ -1555,14 +1561,9 @@ mod tests {
             .find(|p| p.file == "success_heatmap_standard.svg")
             .unwrap();
         let cells = parse(heat).meta["panels"][0]["cells"].clone();
-        assert_eq!(
-            cells[0],
-            json!({"x": 0.0, "y": 0.1, "converged": 20, "n": 20})
-        );
-        assert_eq!(
-            cells[5],
-            json!({"x": 1.0, "y": 2.0, "converged": 15, "n": 25})
-        );
+        let cell = |i, j, x, y, converged, n| json!({"i": i, "j": j, "x": x, "y": y, "converged": converged, "n": n});
+        assert_eq!(cells[0], cell(0, 0, 0.0, 0.1, 20, 20));
+        assert_eq!(cells[5], cell(1, 2, 1.0, 2.0, 15, 25));
         // Each rate is printed in its cell.
         let texts = parse(heat).texts;
         assert!(texts.contains(&"0.600".to_string()), "15/25 printed");
@@ -1598,15 +1599,5 @@ mod tests {
                 .unwrap_err()
                 .contains("trifocal reads 2 cameras")
         );
-    }
-}
-#[cfg(test)]
-mod dump_tmp {
-    #[test]
-    fn dump_tmp() {
-        std::fs::create_dir_all("/tmp/plots").unwrap();
-        for p in super::render(&super::tests::synthetic_pub()).unwrap() {
-            std::fs::write(format!("/tmp/plots/{}", p.file), &p.svg).unwrap();
-        }
     }
 }

@@ -43,8 +43,12 @@ impl McapWriter {
             tmp,
             path: path.to_path_buf(),
         };
+        // Level 9 and 4 MiB chunks: a third smaller than the defaults on trajectories (whose
+        // steps repeat each other), still tens of MB/s.
         let mut writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            .compression_level(9)
+            .chunk_size(Some(4 << 20))
             .profile("")
             .create(BufWriter::new(file))
             .map_err(|e| mcap_error(path, e))?;
