@@ -1,0 +1,402 @@
+//! The plots drawn from the summary's counts and settle times: settle-time CDFs, success rate
+//! against each sweep key and success heat maps, pooling trials over the other keys.
+
+use super::canvas::{
+    CellMeta, FONT, Panel, SIZE, Series, Span, axes, cell_ticks, chart, colour, draw_lines,
+    drawing, file_part, legend, legend_entry, plot, point_label, rate_colour, swatch, xs,
+};
+use super::{CDF_MAX_POINTS, Plot};
+use crate::report::data::{Recording, ReportData};
+use crate::stats::{Z95, wilson_interval};
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use serde::Serialize;
+use serde_json::Value;
+
+/// `p{p}_settle_cdf.svg`: per controller, the fraction of its trials at point `p` settled by
+/// time t; `recs` (the recordings there) only extend the time axis.
+pub(super) fn settle_cdf(data: &ReportData, p: usize, recs: &[&Recording]) -> Result<Plot, String> {
+    let controllers = data.controllers();
+    let row = data
+        .settle
+        .get(p)
+        .ok_or_else(|| format!("no settle times for point {p}"))?;
+    let settle = |c: usize| {
+        row.get(c)
+            .ok_or_else(|| format!("no settle times for {} at point {p}", controllers[c]))
+    };
+    // The simulated duration, as far as the data tell: the latest settle time or recorded step.
+    let times = (0..controllers.len())
+        .map(|c| settle(c).map(|s| s.times.iter().copied()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let last_steps = recs.iter().filter_map(|r| r.steps.last().map(|s| s.t));
+    let end = times
+        .into_iter()
+        .flatten()
+        .chain(last_steps)
+        .filter(|t| t.is_finite())
+        .fold(0.0, f64::max);
+    let end = if end > 0.0 { end } else { 1.0 };
+    let mut series = Vec::new();
+    for (c, name) in controllers.iter().enumerate() {
+        let s = settle(c)?;
+        if s.times.len() as u64 > s.trials {
+            return Err(format!(
+                "{name} at point {p}: {} settle times for {} trials",
+                s.times.len(),
+                s.trials
+            ));
+        }
+        let steps = cdf_steps(&s.times, s.trials, end);
+        series.push(Series::new(name.clone(), steps.into_iter().map(Some)));
+    }
+    let x = Span::of(xs(&series))
+        .unwrap_or(Span::new(0.0, end))
+        .padded();
+    let y = Span::new(0.0, 1.0).padded();
+    plot(
+        format!("p{p}_settle_cdf.svg"),
+        format!(
+            "{}: fraction of trials settled by time t",
+            point_label(data, p)
+        ),
+        Some(p),
+        "settle_cdf",
+        SIZE,
+        |area| {
+            let mut chart = chart(area, None, x.range(), y.range())?;
+            axes(
+                &mut chart,
+                "t (s)",
+                "fraction of trials settled",
+                [None, None],
+            )?;
+            for (c, s) in series.iter().enumerate() {
+                draw_lines(&mut chart, s, colour(c).stroke_width(2))?;
+                legend_entry(&mut chart, &s.name, swatch(colour(c)))?;
+            }
+            legend(&mut chart, SeriesLabelPosition::LowerRight)?;
+            Ok(vec![Panel::new(x, y, &series, 0)])
+        },
+    )
+}
+
+/// The vertices of the step line of `#{times ≤ t} / trials`, from t = 0 to `end`.
+///
+/// With many settled trials it steps only at K ≤ ([`CDF_MAX_POINTS`] − 2) / 2 evenly spaced
+/// order statistics (the j-th smallest time, j = ⌈iM/K⌉): the line is still a step function,
+/// exact at each step's top and below the full CDF by less than 1/K in between.
+fn cdf_steps(times: &[f64], trials: u64, end: f64) -> Vec<(f64, f64)> {
+    let mut sorted: Vec<f64> = times.iter().copied().filter(|t| t.is_finite()).collect();
+    sorted.sort_by(f64::total_cmp);
+    let m = sorted.len();
+    let k = m.min((CDF_MAX_POINTS - 2) / 2);
+    let mut steps = vec![(0.0, 0.0)];
+    let mut level = 0.0;
+    for i in 1..=k {
+        let j = (i * m).div_ceil(k);
+        let t = sorted[j - 1];
+        steps.push((t, level));
+        level = j as f64 / trials as f64;
+        steps.push((t, level));
+    }
+    steps.push((end, level));
+    steps
+}
+
+/// Converged and run trials.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub(super) struct Tally {
+    converged: u64,
+    n: u64,
+}
+
+impl Tally {
+    fn of(data: &ReportData, p: usize, controller: &str) -> Result<Tally, String> {
+        let c = &data.points()[p]["controllers"][controller];
+        let count = |field: &str| {
+            c[field].as_u64().ok_or_else(|| {
+                format!("summary.json: points[{p}].controllers.{controller}.{field} is not a count")
+            })
+        };
+        let t = Tally {
+            converged: count("converged")?,
+            n: count("n")?,
+        };
+        if t.converged > t.n {
+            return Err(format!(
+                "summary.json: {controller} at point {p} converged {} times in {} trials",
+                t.converged, t.n
+            ));
+        }
+        Ok(t)
+    }
+
+    fn add(self, o: Tally) -> Tally {
+        Tally {
+            converged: self.converged + o.converged,
+            n: self.n + o.n,
+        }
+    }
+
+    fn rate(self) -> f64 {
+        self.converged as f64 / self.n as f64
+    }
+}
+
+/// `values[p][k]`: the value of sweep key `k` at point `p`.
+pub(super) fn sweep_values(points: &[Value], keys: &[String]) -> Result<Vec<Vec<f64>>, String> {
+    points
+        .iter()
+        .enumerate()
+        .map(|(p, point)| {
+            keys.iter()
+                .map(|k| {
+                    point["sweep"][k].as_f64().ok_or_else(|| {
+                        format!("summary.json: points[{p}].sweep has no number for `{k}`")
+                    })
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The distinct values, ascending.
+fn distinct(values: impl IntoIterator<Item = f64>) -> Vec<f64> {
+    let mut v: Vec<f64> = values.into_iter().collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+/// `controller`'s trials summed over the points where each key `k` of `at` has value `v`.
+fn pooled(
+    data: &ReportData,
+    values: &[Vec<f64>],
+    controller: &str,
+    at: &[(usize, f64)],
+) -> Result<Tally, String> {
+    let mut sum = Tally::default();
+    for (p, point) in values.iter().enumerate() {
+        if at.iter().all(|&(k, v)| point[k] == v) {
+            sum = sum.add(Tally::of(data, p, controller)?);
+        }
+    }
+    Ok(sum)
+}
+
+/// `success_vs_{key}.svg` for sweep key `k`, pooled over the other keys.
+pub(super) fn success_vs_key(
+    data: &ReportData,
+    keys: &[String],
+    values: &[Vec<f64>],
+    k: usize,
+) -> Result<Plot, String> {
+    let controllers = data.controllers();
+    let xs_k = distinct(values.iter().map(|v| v[k]));
+    let mut series = Vec::new();
+    // `bars[c]`: (value, low, high) of each drawn point of controller c.
+    let mut bars: Vec<Vec<(f64, f64, f64)>> = Vec::new();
+    for name in &controllers {
+        let (mut pts, mut b) = (Vec::new(), Vec::new());
+        for &v in &xs_k {
+            let t = pooled(data, values, name, &[(k, v)])?;
+            if t.n == 0 {
+                pts.push(None);
+                continue;
+            }
+            let (lo, hi) = wilson_interval(t.converged, t.n, Z95);
+            pts.push(Some((v, t.rate())));
+            b.push((v, lo, hi));
+        }
+        series.push(Series::new(name.clone(), pts));
+        bars.push(b);
+    }
+    let key = &keys[k];
+    let pooled_note = if keys.len() > 1 {
+        " (pooled over the other keys)"
+    } else {
+        ""
+    };
+    let x = Span::of(xs_k.iter().copied())
+        .unwrap_or(Span::new(0.0, 1.0))
+        .padded();
+    let y = Span::new(0.0, 1.0).padded();
+    plot(
+        format!("success_vs_{}.svg", file_part(key)),
+        format!("Success rate vs {key}{pooled_note}, 95 % Wilson intervals"),
+        None,
+        "success_vs_key",
+        SIZE,
+        |area| {
+            let mut chart = chart(area, None, x.range(), y.range())?;
+            axes(&mut chart, key, "success rate", [None, None])?;
+            for (c, (s, b)) in series.iter().zip(&bars).enumerate() {
+                chart
+                    .draw_series(b.iter().map(|&(v, lo, hi)| {
+                        PathElement::new(vec![(v, lo), (v, hi)], colour(c).stroke_width(1))
+                    }))
+                    .map_err(drawing)?;
+                draw_lines(&mut chart, s, colour(c).stroke_width(2))?;
+                chart
+                    .draw_series(s.points().map(|p| Circle::new(p, 3, colour(c).filled())))
+                    .map_err(drawing)?;
+                legend_entry(&mut chart, &s.name, swatch(colour(c)))?;
+            }
+            legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
+            let guides = bars.iter().map(Vec::len).sum();
+            Ok(vec![Panel::new(x, y, &series, guides)])
+        },
+    )
+}
+
+/// `success_heatmap_{controller}.svg`: over the first two sweep keys, pooled over the others.
+pub(super) fn success_heatmap(
+    data: &ReportData,
+    keys: &[String],
+    values: &[Vec<f64>],
+    controller: &str,
+) -> Result<Plot, String> {
+    let (xv, yv) = (
+        distinct(values.iter().map(|v| v[0])),
+        distinct(values.iter().map(|v| v[1])),
+    );
+    let mut cells = Vec::new();
+    for (i, &x) in xv.iter().enumerate() {
+        for (j, &y) in yv.iter().enumerate() {
+            let t = pooled(data, values, controller, &[(0, x), (1, y)])?;
+            if t.n > 0 {
+                cells.push(CellMeta {
+                    i,
+                    j,
+                    x,
+                    y,
+                    tally: t,
+                });
+            }
+        }
+    }
+    // Cell i spans i ± 0.5 whatever the spacing of the values (sweeps are often uneven).
+    let cell_span = |n: usize| Span::new(-0.5, n as f64 - 0.5);
+    let (x, y) = (cell_span(xv.len()), cell_span(yv.len()));
+    let pooled_note = if keys.len() > 2 {
+        " (pooled over the other keys)"
+    } else {
+        ""
+    };
+    plot(
+        format!("success_heatmap_{}.svg", file_part(controller)),
+        format!(
+            "Success rate of {controller} over {} and {}{pooled_note}",
+            keys[0], keys[1]
+        ),
+        None,
+        "success_heatmap",
+        SIZE,
+        |area| {
+            let mut chart = chart(area, None, x.range(), y.range())?;
+            let (x_ticks, y_ticks) = (cell_ticks(&xv), cell_ticks(&yv));
+            axes(
+                &mut chart,
+                &keys[0],
+                &keys[1],
+                [Some(&x_ticks), Some(&y_ticks)],
+            )?;
+            chart
+                .draw_series(cells.iter().map(|c| {
+                    let (x, y) = (c.i as f64, c.j as f64);
+                    Rectangle::new(
+                        [(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)],
+                        rate_colour(c.tally.rate()).filled(),
+                    )
+                }))
+                .map_err(drawing)?;
+            let text = (FONT, 14)
+                .into_font()
+                .color(&BLACK)
+                .pos(Pos::new(HPos::Center, VPos::Center));
+            chart
+                .draw_series(cells.iter().map(|c| {
+                    let at = (c.i as f64, c.j as f64);
+                    Text::new(format!("{:.3}", c.tally.rate()), at, text.clone())
+                }))
+                .map_err(drawing)?;
+            Ok(vec![Panel {
+                cells,
+                ..Panel::new(x, y, &[], 0)
+            }])
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::plots::render;
+    use crate::report::plots::tests::{parse, synthetic};
+    use serde_json::json;
+
+    #[test]
+    fn cdf_is_a_step_function_capped_in_size() {
+        // Distinct times in scrambled order, 90 % of the trials settled.
+        let m = 100_000usize;
+        let times: Vec<f64> = (0..m).map(|i| ((i * 7919) % m) as f64 * 1e-5).collect();
+        let trials = (m as u64 * 10) / 9;
+        let steps = cdf_steps(&times, trials, 2.0);
+        assert!(steps.len() <= CDF_MAX_POINTS);
+        assert_eq!(steps[0], (0.0, 0.0));
+        assert_eq!(*steps.last().unwrap(), (2.0, m as f64 / trials as f64));
+        let mut sorted = times.clone();
+        sorted.sort_by(f64::total_cmp);
+        for w in steps.windows(2) {
+            assert!(w[0].0 <= w[1].0 && w[0].1 <= w[1].1, "not monotone: {w:?}");
+        }
+        // Every vertical rises to the exact CDF at its time.
+        for w in steps[1..steps.len() - 1].chunks(2) {
+            assert_eq!(w[0].0, w[1].0);
+            let settled = sorted.partition_point(|t| *t <= w[1].0);
+            assert_eq!(w[1].1, settled as f64 / trials as f64);
+        }
+        // Few trials: every one is a step; none: a flat line at zero.
+        assert_eq!(
+            cdf_steps(&[0.5, 0.2], 4, 1.0),
+            [
+                (0.0, 0.0),
+                (0.2, 0.0),
+                (0.2, 0.25),
+                (0.5, 0.25),
+                (0.5, 0.5),
+                (1.0, 0.5)
+            ]
+        );
+        assert_eq!(cdf_steps(&[], 4, 1.0), [(0.0, 0.0), (1.0, 0.0)]);
+    }
+
+    #[test]
+    fn success_is_pooled_over_the_other_keys() {
+        let data = synthetic();
+        let keys = data.sweep_keys();
+        let values = sweep_values(data.points(), &keys).unwrap();
+        let t = pooled(&data, &values, "trifocal", &[(1, 0.5)]).unwrap();
+        // Points 1 and 4 have `noise px` = 0.5: n = 21 + 24, converged = (21 - 7) + (24 - 13).
+        assert_eq!(
+            t,
+            Tally {
+                converged: 25,
+                n: 45
+            }
+        );
+        let plots = render(&data).unwrap();
+        let heat = plots
+            .iter()
+            .find(|p| p.file == "success_heatmap_standard.svg")
+            .unwrap();
+        let cells = parse(heat).meta["panels"][0]["cells"].clone();
+        let cell = |i, j, x, y, converged, n| json!({"i": i, "j": j, "x": x, "y": y, "converged": converged, "n": n});
+        assert_eq!(cells[0], cell(0, 0, 0.0, 0.1, 20, 20));
+        assert_eq!(cells[5], cell(1, 2, 1.0, 2.0, 15, 25));
+        // Each rate is printed in its cell.
+        let texts = parse(heat).texts;
+        assert!(texts.contains(&"0.600".to_string()), "15/25 printed");
+    }
+}

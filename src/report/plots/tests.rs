@@ -1,0 +1,464 @@
+//! The plots of a synthetic campaign, through [`render`]. `synthetic` and `parse` also serve
+//! the tests of the submodules.
+
+use super::{Plot, render};
+use crate::report::data::{Recording, ReportData, SettleTimes};
+use crate::report::step::{CameraStep, Pixel, StepMessage, Xyz};
+use serde_json::{Value, json};
+
+const CONTROLLERS: [&str; 2] = ["standard", "trifocal"];
+const SIZES: [[f64; 2]; 2] = [[640.0, 480.0], [800.0, 600.0]];
+const A: [f64; 2] = [0.0, 1.0];
+const B: [f64; 3] = [0.1, 0.5, 2.0];
+
+fn px(p: Option<(f64, f64)>) -> Option<Pixel> {
+    p.map(|(u, v)| Pixel { u, v })
+}
+
+/// 40 steps from `start` towards `target` in each camera; `tweak` edits each step.
+fn recording(
+    point: usize,
+    trial: u32,
+    controller: &str,
+    reasons: &[&str],
+    start: [(f64, f64); 2],
+    tweak: impl Fn(&mut StepMessage),
+) -> Recording {
+    let target = [(320.0, 240.0), (400.0, 300.0)];
+    let steps = (0..40u32)
+        .map(|k| {
+            let t = f64::from(k) * 0.02;
+            let f = 1.0 - (-6.0 * t).exp();
+            let at = |c: usize| {
+                let (s, g) = (start[c], target[c]);
+                // A curved path: the paper's laws do not all move in a straight line.
+                let bow = 30.0 * f * (1.0 - f);
+                (s.0 + (g.0 - s.0) * f + bow, s.1 + (g.1 - s.1) * f - bow)
+            };
+            let mut s = StepMessage {
+                k,
+                t,
+                error_px: 200.0 * (-6.0 * t).exp(),
+                error_mm: 0.0,
+                cameras: (0..2)
+                    .map(|c| CameraStep {
+                        truth: px(Some(at(c))),
+                        measured: px(Some(at(c))),
+                        target: px(Some(target[c])),
+                    })
+                    .collect(),
+                z: Xyz {
+                    x: 0.0,
+                    y: 0.0,
+                    z: 1.0,
+                },
+                omega: None,
+                state: "running".into(),
+            };
+            tweak(&mut s);
+            s
+        })
+        .collect();
+    Recording {
+        point,
+        trial,
+        controller: controller.into(),
+        reasons: reasons.iter().map(|r| r.to_string()).collect(),
+        steps,
+    }
+}
+
+/// Two controllers, a 2 x 3 sweep over `perturb.a` and `noise px`, recordings at points 0
+/// and 4: paths broken where the spot is unseen or not finite, errors at and below zero.
+pub(super) fn synthetic() -> ReportData {
+    let mut points = Vec::new();
+    let mut settle = Vec::new();
+    for (i, a) in A.iter().enumerate() {
+        for (j, b) in B.iter().enumerate() {
+            let p = 3 * i + j;
+            let mut cs = serde_json::Map::new();
+            let mut row = Vec::new();
+            for (c, name) in CONTROLLERS.iter().enumerate() {
+                let n = 20 + p as u64;
+                let converged = n - (2 * p + 5 * c) as u64;
+                cs.insert(
+                    name.to_string(),
+                    json!({"n": n, "converged": converged,
+                           "success_rate": converged as f64 / n as f64}),
+                );
+                row.push(SettleTimes {
+                    trials: n,
+                    times: (0..converged)
+                        .map(|k| 0.2 + 0.013 * k as f64 + 0.1 * c as f64)
+                        .collect(),
+                });
+            }
+            points.push(json!({"sweep": {"perturb.a": a, "noise px": b}, "controllers": cs}));
+            settle.push(row);
+        }
+    }
+    let mut recordings = Vec::new();
+    for point in [0, 4] {
+        for name in CONTROLLERS {
+            let start = [(100.0, 80.0), (700.0, 90.0)];
+            recordings.push(recording(point, 0, name, &["first"], start, |s| {
+                if s.k == 10 {
+                    s.cameras[0].truth = None;
+                    s.error_px = f64::NAN;
+                }
+                if s.k == 20 {
+                    s.cameras[1].truth = px(Some((f64::NAN, 3.0)));
+                }
+            }));
+            recordings.push(recording(
+                point,
+                1,
+                name,
+                &["first"],
+                [(500.0, 400.0), (50.0, 500.0)],
+                |s| {
+                    if s.k == 39 {
+                        s.error_px = 0.0;
+                    }
+                },
+            ));
+            recordings.push(recording(
+                point,
+                9,
+                name,
+                &["worst"],
+                [(20.0, 460.0), (780.0, 580.0)],
+                |s| {
+                    if s.k == 38 {
+                        s.error_px = -1.0;
+                    }
+                },
+            ));
+        }
+    }
+    ReportData {
+        summary: json!({"controllers": CONTROLLERS, "points": points}),
+        recordings,
+        settle,
+        image_sizes: SIZES.to_vec(),
+    }
+}
+
+pub(super) struct Parsed {
+    pub(super) meta: Value,
+    polylines: usize,
+    pub(super) texts: Vec<String>,
+}
+
+pub(super) fn parse(plot: &Plot) -> Parsed {
+    let doc = roxmltree::Document::parse(&plot.svg)
+        .unwrap_or_else(|e| panic!("{}: not XML: {e}", plot.file));
+    let root = doc.root_element();
+    let meta = root.first_element_child().expect("a child");
+    assert_eq!(meta.tag_name().name(), "metadata", "{}", plot.file);
+    assert_eq!(meta.attribute("id"), Some("laservs-plot"));
+    let meta: Value = serde_json::from_str(meta.text().expect("JSON")).expect("valid JSON");
+    let named = |n: &'static str| root.descendants().filter(move |e| e.has_tag_name(n));
+    Parsed {
+        meta,
+        polylines: named("polyline").count(),
+        texts: named("text")
+            .filter_map(|t| t.text())
+            .map(|t| t.trim().to_string())
+            .collect(),
+    }
+}
+
+fn range(v: &Value) -> [f64; 2] {
+    [v[0].as_f64().expect("lo"), v[1].as_f64().expect("hi")]
+}
+
+/// Asserts that `r` holds every finite value of `values`; returns how many it checked.
+fn holds(r: &Value, values: impl IntoIterator<Item = f64>, what: &str) -> usize {
+    let [lo, hi] = range(r);
+    assert!(lo < hi, "{what}: empty range [{lo}, {hi}]");
+    let mut n = 0;
+    for v in values.into_iter().filter(|v| v.is_finite()) {
+        assert!(lo <= v && v <= hi, "{what}: {v} outside [{lo}, {hi}]");
+        n += 1;
+    }
+    n
+}
+
+#[test]
+fn renders_the_expected_files_in_order() {
+    let plots = render(&synthetic()).unwrap();
+    let mut expected = Vec::new();
+    for p in [0, 4] {
+        for c in CONTROLLERS {
+            expected.push(format!("p{p}_image_paths_{c}.svg"));
+        }
+    }
+    expected.extend([0, 4].map(|p| format!("p{p}_error_vs_time.svg")));
+    expected.extend((0..6).map(|p| format!("p{p}_settle_cdf.svg")));
+    expected.extend([
+        "success_vs_perturb_a.svg".into(),
+        "success_vs_noise_px.svg".into(),
+    ]);
+    expected.extend(CONTROLLERS.map(|c| format!("success_heatmap_{c}.svg")));
+    let files: Vec<&str> = plots.iter().map(|p| p.file.as_str()).collect();
+    assert_eq!(files, expected);
+    for plot in &plots {
+        let per_point = !plot.file.starts_with("success_");
+        assert_eq!(plot.point.is_some(), per_point, "{}", plot.file);
+    }
+}
+
+#[test]
+fn every_svg_is_well_formed_labelled_and_counts_its_polylines() {
+    let data = synthetic();
+    for plot in render(&data).unwrap() {
+        let parsed = parse(&plot);
+        let panels = parsed.meta["panels"].as_array().expect("panels");
+        let counted: u64 = panels
+            .iter()
+            .map(|p| {
+                let pieces: u64 = p["series"]
+                    .as_array()
+                    .expect("series")
+                    .iter()
+                    .map(|s| s["pieces"].as_u64().expect("pieces"))
+                    .sum();
+                pieces + p["guides"].as_u64().expect("guides")
+            })
+            .sum();
+        assert_eq!(parsed.polylines as u64, counted, "{}", plot.file);
+        assert_eq!(
+            plot.svg.matches("http").count(),
+            1,
+            "{}: only xmlns",
+            plot.file
+        );
+        assert!(parsed.texts.contains(&plot.title), "{}: title", plot.file);
+        let label = |l: &str| parsed.texts.iter().any(|t| t == l);
+        let (x, y) = match parsed.meta["kind"].as_str().expect("kind") {
+            "image_paths" => ("u (px)", "v (px)"),
+            "error_vs_time" => ("t (s)", "error px (log)"),
+            "settle_cdf" => ("t (s)", "fraction of trials settled"),
+            "success_vs_key" => ("", "success rate"),
+            "success_heatmap" => ("perturb.a", "noise px"),
+            k => panic!("unknown kind {k}"),
+        };
+        assert!(x.is_empty() || label(x), "{}: x label", plot.file);
+        assert!(label(y), "{}: y label", plot.file);
+        let legend: &[&str] = match parsed.meta["kind"].as_str() {
+            Some("image_paths") => &["first trials", "worst trial", "start", "target"],
+            Some("error_vs_time" | "settle_cdf" | "success_vs_key") => &CONTROLLERS,
+            _ => &[],
+        };
+        for l in legend {
+            assert!(label(l), "{}: legend entry {l}", plot.file);
+        }
+    }
+}
+
+#[test]
+fn ranges_hold_every_plotted_input_value() {
+    let data = synthetic();
+    let recs = |p: usize, c: Option<&'static str>| {
+        data.recordings
+            .iter()
+            .filter(move |r| r.point == p && c.is_none_or(|c| r.controller == c))
+    };
+    let mut checked = 0;
+    for plot in render(&data).unwrap() {
+        let meta = parse(&plot).meta;
+        let panels = meta["panels"].as_array().unwrap();
+        let f = &plot.file;
+        match meta["kind"].as_str().unwrap() {
+            "image_paths" => {
+                let p = plot.point.unwrap();
+                let c = CONTROLLERS
+                    .iter()
+                    .find(|c| f.ends_with(&format!("_{c}.svg")))
+                    .unwrap();
+                let cams = if *c == "trifocal" { 2 } else { 1 };
+                assert_eq!(panels.len(), cams, "{f}");
+                for (cam, panel) in panels.iter().enumerate() {
+                    assert_eq!(panel["y_down"], true);
+                    let pixels: Vec<Pixel> = recs(p, Some(c))
+                        .flat_map(|r| &r.steps)
+                        .flat_map(|s| [s.cameras[cam].truth, s.cameras[cam].target])
+                        .flatten()
+                        .collect();
+                    let [w, h] = SIZES[cam];
+                    checked += holds(
+                        &panel["x_range"],
+                        pixels.iter().map(|p| p.u).chain([0.0, w]),
+                        f,
+                    );
+                    checked += holds(
+                        &panel["y_range"],
+                        pixels.iter().map(|p| p.v).chain([0.0, h]),
+                        f,
+                    );
+                    assert_eq!(
+                        panel["series"].as_array().unwrap().len(),
+                        recs(p, Some(c)).count()
+                    );
+                }
+            }
+            "error_vs_time" => {
+                let p = plot.point.unwrap();
+                let [panel] = panels.as_slice() else {
+                    panic!("{f}: one panel")
+                };
+                assert_eq!(panel["log_y"], true, "{f}");
+                let steps = || recs(p, None).flat_map(|r| &r.steps);
+                checked += holds(&panel["x_range"], steps().map(|s| s.t), f);
+                let positive = || steps().map(|s| s.error_px).filter(|e| *e > 0.0);
+                checked += holds(&panel["y_range"], positive(), f);
+                // Errors at or below zero are drawn a decade below the smallest positive one.
+                assert!(steps().any(|s| s.error_px <= 0.0));
+                let smallest = positive().fold(f64::INFINITY, f64::min);
+                let [lo, _] = range(&panel["y_range"]);
+                assert!(0.0 < lo && lo <= smallest / 10.0, "{f}: {lo}");
+                assert_eq!(
+                    panel["series"].as_array().unwrap().len(),
+                    recs(p, None).count()
+                );
+            }
+            "settle_cdf" => {
+                let p = plot.point.unwrap();
+                let [panel] = panels.as_slice() else {
+                    panic!("{f}: one panel")
+                };
+                let times = data.settle[p].iter().flat_map(|s| s.times.iter().copied());
+                checked += holds(&panel["x_range"], times.chain([0.0]), f);
+                let rates = data.points()[p]["controllers"]
+                    .as_object()
+                    .unwrap()
+                    .values()
+                    .map(|c| c["success_rate"].as_f64().unwrap());
+                checked += holds(&panel["y_range"], rates.chain([0.0]), f);
+                assert_eq!(panel["series"].as_array().unwrap().len(), CONTROLLERS.len());
+            }
+            "success_vs_key" => {
+                let [panel] = panels.as_slice() else {
+                    panic!("{f}: one panel")
+                };
+                let key = if f.contains("perturb") {
+                    "perturb.a"
+                } else {
+                    "noise px"
+                };
+                let values = data
+                    .points()
+                    .iter()
+                    .map(|p| p["sweep"][key].as_f64().unwrap());
+                checked += holds(&panel["x_range"], values, f);
+                checked += holds(&panel["y_range"], [0.0, 1.0], f);
+                let guides = panel["guides"].as_u64().unwrap() as usize;
+                let n_values = if key == "perturb.a" { A.len() } else { B.len() };
+                assert_eq!(
+                    guides,
+                    CONTROLLERS.len() * n_values,
+                    "{f}: one bar per point"
+                );
+            }
+            "success_heatmap" => {
+                let [panel] = panels.as_slice() else {
+                    panic!("{f}: one panel")
+                };
+                // The axes count cells: every index of the grid, each ± 0.5.
+                let ends = |n: usize| [-0.5, n as f64 - 0.5];
+                checked += holds(&panel["x_range"], ends(A.len()), f);
+                checked += holds(&panel["y_range"], ends(B.len()), f);
+                let cells = panel["cells"].as_array().unwrap();
+                assert_eq!(cells.len(), A.len() * B.len());
+                for c in cells {
+                    let (i, j) = (c["i"].as_u64().unwrap(), c["j"].as_u64().unwrap());
+                    assert_eq!(c["x"], A[i as usize]);
+                    assert_eq!(c["y"], B[j as usize]);
+                }
+            }
+            k => panic!("unknown kind {k}"),
+        }
+    }
+    assert!(checked > 1000, "only {checked} values checked");
+}
+
+#[test]
+fn a_path_leaving_the_image_widens_its_panel() {
+    let mut data = synthetic();
+    // Camera 0 is 640 x 480: this path starts left of and below the image.
+    data.recordings = vec![recording(
+        2,
+        3,
+        "standard",
+        &["worst"],
+        [(-150.0, 900.0), (0.0, 0.0)],
+        |_| {},
+    )];
+    let plot = render(&data).unwrap().remove(0);
+    assert_eq!(plot.file, "p2_image_paths_standard.svg");
+    let meta = parse(&plot).meta;
+    let panel = &meta["panels"][0];
+    let [x0, x1] = range(&panel["x_range"]);
+    let [y0, y1] = range(&panel["y_range"]);
+    assert!(x0 < -150.0 && x1 >= 640.0, "x range [{x0}, {x1}]");
+    assert!(y0 <= 0.0 && y1 > 900.0, "y range [{y0}, {y1}]");
+    // ...and an image that holds every path is drawn exactly at its bounds.
+    let plot = render(&synthetic()).unwrap().remove(0);
+    let panel = &parse(&plot).meta["panels"][0];
+    assert_eq!(range(&panel["x_range"]), [0.0, 640.0]);
+    assert_eq!(range(&panel["y_range"]), [0.0, 480.0]);
+}
+
+#[test]
+fn broken_paths_and_errors_count_their_pieces() {
+    let plots = render(&synthetic()).unwrap();
+    let meta = |file: &str| parse(plots.iter().find(|p| p.file == file).unwrap()).meta;
+    let series = |m: &Value, panel: usize, s: usize| m["panels"][panel]["series"][s].clone();
+    // Trial 0 loses camera 0 at step 10 and has a NaN pixel in camera 1 at step 20.
+    let m = meta("p0_image_paths_trifocal.svg");
+    assert_eq!(series(&m, 0, 0)["pieces"], 2);
+    assert_eq!(series(&m, 0, 0)["points"], 39);
+    assert_eq!(series(&m, 1, 0)["pieces"], 2);
+    assert_eq!(series(&m, 0, 1)["pieces"], 1);
+    assert_eq!(m["panels"][0]["guides"], 3);
+    // The worst trial is drawn last, on top.
+    assert_eq!(series(&m, 0, 2)["name"], "trial 9 (worst)");
+    // Its NaN error at step 10 breaks trial 0's error curve; zero and -1 stay, on the floor.
+    let m = meta("p0_error_vs_time.svg");
+    assert_eq!(series(&m, 0, 0)["pieces"], 2);
+    assert_eq!(series(&m, 0, 1)["points"], 40);
+    assert_eq!(series(&m, 0, 2)["points"], 40);
+}
+
+#[test]
+fn output_is_deterministic() {
+    assert_eq!(render(&synthetic()).unwrap(), render(&synthetic()).unwrap());
+}
+
+#[test]
+fn inconsistent_input_is_an_error() {
+    let mut data = synthetic();
+    data.summary["points"][2]["controllers"]["standard"]["converged"] = json!(1000);
+    assert!(
+        render(&data)
+            .unwrap_err()
+            .contains("converged 1000 times in 22 trials")
+    );
+
+    let mut data = synthetic();
+    data.recordings[0].controller = "nonesuch".into();
+    assert!(render(&data).unwrap_err().contains("nonesuch"));
+
+    let mut data = synthetic();
+    data.settle[3][1].times.extend([1.0; 40]);
+    assert!(render(&data).unwrap_err().contains("settle times for"));
+
+    let mut data = synthetic();
+    data.image_sizes.pop();
+    assert!(
+        render(&data)
+            .unwrap_err()
+            .contains("trifocal reads 2 cameras")
+    );
+}
