@@ -18,6 +18,10 @@ struct Hit {
 }
 
 fn motion_offset(s: Surface, t: f32) -> f32 {
+    // Most surfaces do not move: no sine per step for them.
+    if (s.motion.x == 0.0) {
+        return 0.0;
+    }
     return s.motion.x * sin(TAU * s.motion.y * t + s.motion.z);
 }
 

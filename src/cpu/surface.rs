@@ -22,6 +22,10 @@ pub struct Motion {
 impl Motion {
     #[inline]
     pub fn offset(&self, t: f64) -> f64 {
+        // Most surfaces do not move: no sine per step for them.
+        if self.amplitude == 0.0 {
+            return 0.0;
+        }
         self.amplitude * (TAU * self.frequency * t + self.phase).sin()
     }
 }
