@@ -214,12 +214,11 @@ fn run_trials(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     if (item >= params.count * params.n_laws) {
         return;
     }
-    // Law-major: neighbouring invocations run the same law on neighbouring trials, so a SIMD
-    // group or warp does not execute every law's branch.
-    let i = item % params.count;
-    let j = item / params.count;
-    let slot = i * params.n_laws + j;
-    results[slot] = run_trial(i, params.laws[j / 4u][j % 4u], params.gain_factor, slot * params.record_stride);
+    // Trial-major: the laws of one trial run side by side. Law-major order (one law per SIMD
+    // group) measured 5-10 % slower on lavapipe with four laws: neighbours then read
+    // different trials.
+    let j = item % params.n_laws;
+    results[item] = run_trial(item / params.n_laws, params.laws[j / 4u][j % 4u], params.gain_factor, item * params.record_stride);
 }
 
 // Generator check: rng_out[i] = philox4x32_10(rng_in[2i], rng_in[2i + 1].xy).
