@@ -353,6 +353,18 @@ fn bad_distributions_and_sweeps_are_rejected() {
         .unwrap()
         .to_string();
     assert!(err.contains("sim.gain") && err.contains("(0, ∞)"), "{err}");
+    // One MCAP topic per recorded (point, trial, controller): at most 65 535.
+    let record = common::load(
+        &cone_campaign("").replace("trials = 40\n", "trials = 100000\nrecord = 20000\n"),
+    );
+    let err = campaign::plan::plan(&record, Path::new("t.toml"), &Overrides::default())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        err.contains("campaign.record") && err.contains("65535") && err.contains("line "),
+        "{err}"
+    );
 }
 
 /// A run that fails while writing leaves no summary, page or recording (not even an earlier

@@ -184,3 +184,60 @@ fn run_is_independent_of_thread_count() {
             .contains("unknown controller `quadrifocal`")
     );
 }
+
+/// `run` writes the whole report and names it; `report DIR` rebuilds the plots and the page
+/// from the files; a directory that holds no finished campaign is a clear error.
+#[test]
+fn run_then_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = laservs()
+        .args([
+            "run",
+            "configs/paper.toml",
+            "--backend",
+            "cpu",
+            "--quiet",
+            "--out",
+        ])
+        .arg(dir.path())
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let said = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        said.contains("6 recorded trials") && said.contains("index.html"),
+        "{said}"
+    );
+    for f in [
+        "trials.csv",
+        "summary.json",
+        "trajectories.mcap",
+        "index.html",
+    ] {
+        assert!(dir.path().join(f).is_file(), "{f}");
+    }
+    std::fs::remove_file(dir.path().join("index.html")).unwrap();
+    let out = laservs().arg("report").arg(dir.path()).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8(out.stdout).unwrap().contains("8 plots"));
+    assert!(dir.path().join("index.html").is_file());
+
+    let empty = tempfile::tempdir().unwrap();
+    let out = laservs().arg("report").arg(empty.path()).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        err.contains("summary.json") && err.contains("finished"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_dir(empty.path()).unwrap().count(), 0);
+}
