@@ -5,6 +5,14 @@ const MAX_LATENCY_FRAMES: u32 = 32u;
 override WITH_TRACKING: bool = true;
 // Only the recording variant writes `records`; the others compile the recorder out.
 override WITH_RECORDING: bool = false;
+// Set false for batches in which no trial has pixel (encoder) noise.
+override WITH_PIXEL_NOISE: bool = true;
+override WITH_ENCODER_NOISE: bool = true;
+// The law every invocation runs, or ANY_LAW: each reads its own from params. lavapipe runs
+// every branch masked on both sides, uniform condition or not, so a law switch costs all six
+// laws; a specialised pipeline runs one.
+const ANY_LAW: u32 = 0xFFFFFFFFu;
+override LAW: u32 = ANY_LAW;
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> trials: array<Trial>;
@@ -145,13 +153,14 @@ fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialR
 
         // 2. Measurements, latency, encoder.
         var w = vec4<u32>(0u);
-        if (sigma_px > 0.0) {
+        let pixel_noise = WITH_PIXEL_NOISE && sigma_px > 0.0;
+        if (pixel_noise) {
             w = draw(key, STREAM_PIXEL_NOISE, k);
         }
         let slot = k % (latency + 1u);
         var meas0 = p0.uv;
         var meas1 = p1.uv;
-        if (sigma_px > 0.0) {
+        if (pixel_noise) {
             meas0 = meas0 + normal_pair(w.x, w.y) * sigma_px;
             // A camera the law does not read is measured only for the record.
             if (used > 1u || (WITH_RECORDING && n_cams > 1u)) {
@@ -170,7 +179,7 @@ fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialR
             seen_slot = (k - latency) % (latency + 1u);
         }
         var z_hat = z;
-        if (sigma_enc > 0.0) {
+        if (WITH_ENCODER_NOISE && sigma_enc > 0.0) {
             let we = draw(key, STREAM_ENCODER_NOISE, k);
             z_hat = encoder_reading(z, sigma_enc, normal_pair(we.x, we.y));
         }
@@ -211,14 +220,27 @@ fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialR
 @compute @workgroup_size(64)
 fn run_trials(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let item = gid.y * (nwg.x * 64u) + gid.x;
-    if (item >= params.count * params.n_laws) {
-        return;
+    if (LAW == ANY_LAW) {
+        // Trial-major: the laws of one trial run side by side.
+        if (item >= params.count * params.n_laws) {
+            return;
+        }
+        let j = item % params.n_laws;
+        results[item] = run_trial(item / params.n_laws, params.laws[j / 4u][j % 4u], params.gain_factor, item * params.record_stride);
+    } else {
+        // One invocation per trial; the host dispatches once per law.
+        if (item >= params.count) {
+            return;
+        }
+        var j = 0u;
+        for (var s = 0u; s < params.n_laws; s = s + 1u) {
+            if (params.laws[s / 4u][s % 4u] == LAW) {
+                j = s;
+            }
+        }
+        let slot = item * params.n_laws + j;
+        results[slot] = run_trial(item, LAW, params.gain_factor, slot * params.record_stride);
     }
-    // Trial-major: the laws of one trial run side by side. Law-major order (one law per SIMD
-    // group) measured 5-10 % slower on lavapipe with four laws: neighbours then read
-    // different trials.
-    let j = item % params.n_laws;
-    results[item] = run_trial(item / params.n_laws, params.laws[j / 4u][j % 4u], params.gain_factor, item * params.record_stride);
 }
 
 // Generator check: rng_out[i] = philox4x32_10(rng_in[2i], rng_in[2i + 1].xy).

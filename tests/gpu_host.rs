@@ -35,21 +35,39 @@ fn gpu_or_skip() -> Option<Gpu> {
 /// a `run_trials` that only reports which trial and law it saw, so that the host's batching
 /// and indexing can be checked exactly.
 const TEST_ENTRIES: &str = r#"
-// The runner specialises run_trials on this constant (shaders/surface.wgsl).
+// The runner specialises run_trials on these constants (shaders/trial.wgsl, surface.wgsl).
 override WITH_BUMPS: bool = true;
 override WITH_TRACKING: bool = true;
+override WITH_PIXEL_NOISE: bool = true;
+override WITH_ENCODER_NOISE: bool = true;
+override WITH_RECORDING: bool = false;
+const ANY_LAW: u32 = 0xFFFFFFFFu;
+override LAW: u32 = ANY_LAW;
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> trials: array<Trial>;
 @group(0) @binding(2) var<storage, read_write> results: array<TrialResult>;
 
+// The real program's protocol: with LAW set, one invocation per trial and a dispatch per law.
 @compute @workgroup_size(64)
 fn run_trials(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let item = gid.y * (nwg.x * 64u) + gid.x;
-    if (item >= params.count * params.n_laws) {
-        return;
+    var i = item / params.n_laws;
+    var j = item % params.n_laws;
+    if (LAW == ANY_LAW) {
+        if (item >= params.count * params.n_laws) {
+            return;
+        }
+    } else {
+        if (item >= params.count) {
+            return;
+        }
+        i = item;
+        for (var s = 0u; s < params.n_laws; s = s + 1u) {
+            if (params.laws[s / 4u][s % 4u] == LAW) {
+                j = s;
+            }
+        }
     }
-    let i = item / params.n_laws;
-    let j = item % params.n_laws;
     let t = trials[i];
     var r: TrialResult;
     // key.z is the trial's global number: this is the global item index.
@@ -59,7 +77,7 @@ fn run_trials(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     r.recorded = params.n_laws;
     r.metrics[0] = params.gain_factor * t.sim.x;
     r.metrics[1] = f32(j);
-    results[item] = r;
+    results[i * params.n_laws + j] = r;
 }
 
 @group(0) @binding(3) var<storage, read> rng_in: array<vec4<u32>>;
@@ -231,21 +249,24 @@ fn batching_keeps_every_item_in_order() {
             got.iter().zip(&want).position(|(a, b)| a != b)
         );
     }
-    // The gain factor and every law code arrive, all 8 slots of Params.laws.
-    let eight = [
+    // The gain factor and every law code arrive, in any order; a law listed twice is refused
+    // (each law's dispatch writes its own slot).
+    let six = [
         Law::TrifocalPrinted,
         Law::Trifocal,
         Law::EpipolarPrinted,
         Law::Epipolar,
         Law::Alternate,
         Law::Standard,
-        Law::Trifocal,
-        Law::Alternate,
     ];
     assert_eq!(
-        runner.run_batched(&input[..100], &eight, 2.5, 33).unwrap(),
-        expected(100, &eight, 2.5)
+        runner.run_batched(&input[..100], &six, 2.5, 33).unwrap(),
+        expected(100, &six, 2.5)
     );
+    let twice = runner
+        .run(&input[..10], &[Law::Epipolar, Law::Epipolar], 1.0)
+        .unwrap_err();
+    assert!(twice.contains("twice"), "{twice}");
     assert_eq!(runner.run(&[], &LAWS, 1.0).unwrap(), vec![]);
 }
 

@@ -9,9 +9,10 @@ use super::device::{Gpu, describe};
 use super::layout::{MAX_LAWS, Params, StepRecordGpu, Trial, TrialResult};
 use crate::model::Law;
 use bytemuck::Pod;
+use std::collections::HashMap;
 use std::mem::size_of;
 use std::ops::Range;
-use std::sync::{Arc, Mutex, OnceLock, mpsc};
+use std::sync::{Arc, Mutex, mpsc};
 
 /// `@workgroup_size` of both entry points.
 const WORKGROUP: u32 = 64;
@@ -36,24 +37,67 @@ fn record(errors: &Errors, message: String) {
         .push(message);
 }
 
-/// Which specialisation of `run_trials` a batch needs (see `Runner::trials_pipelines`).
-fn variant(trials: &[Trial]) -> usize {
-    use crate::gpu::layout::{SURFACE_BUMPS, TARGET_FIXED};
-    let bumps = trials.iter().any(|t| t.surface.kind == SURFACE_BUMPS);
-    let tracking = trials.iter().any(|t| t.target_path.kind != TARGET_FIXED);
-    usize::from(bumps) | usize::from(tracking) << 1
+/// A specialisation of `run_trials` by its override constants. On lavapipe every branch runs
+/// masked on both sides, whether its condition is uniform or not, so what a batch does not
+/// need is compiled out: bumps surfaces and tracking (2-3x each), the law (one instead of six)
+/// and the noise draws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct Variant {
+    /// `None`: each invocation reads its law from the params (the recording variant).
+    law: Option<Law>,
+    bumps: bool,
+    tracking: bool,
+    pixel_noise: bool,
+    encoder_noise: bool,
+    recording: bool,
+}
+
+impl Variant {
+    /// Everything compiled in, and the recorder.
+    const RECORDING: Variant = Variant {
+        law: None,
+        bumps: true,
+        tracking: true,
+        pixel_noise: true,
+        encoder_noise: true,
+        recording: true,
+    };
+
+    /// What the trials of a batch need, for `law`.
+    fn of(trials: &[Trial], law: Law) -> Variant {
+        use crate::gpu::layout::{SURFACE_BUMPS, TARGET_FIXED};
+        Variant {
+            law: Some(law),
+            bumps: trials.iter().any(|t| t.surface.kind == SURFACE_BUMPS),
+            tracking: trials.iter().any(|t| t.target_path.kind != TARGET_FIXED),
+            pixel_noise: trials.iter().any(|t| t.sensor[0] > 0.0),
+            encoder_noise: trials.iter().any(|t| t.sensor[1] > 0.0),
+            recording: false,
+        }
+    }
+
+    fn constants(&self) -> Vec<(&'static str, f64)> {
+        let mut c = vec![
+            ("WITH_BUMPS", f64::from(self.bumps)),
+            ("WITH_TRACKING", f64::from(self.tracking)),
+            ("WITH_PIXEL_NOISE", f64::from(self.pixel_noise)),
+            ("WITH_ENCODER_NOISE", f64::from(self.encoder_noise)),
+            ("WITH_RECORDING", f64::from(self.recording)),
+        ];
+        if let Some(law) = self.law {
+            c.push(("LAW", f64::from(law as u32)));
+        }
+        c
+    }
 }
 
 /// The compiled program on one device.
 pub struct Runner {
     gpu: Gpu,
-    /// `run_trials` specialised on what a batch holds: index `bumps | tracking << 1` of
-    /// [`variant`]. Code for a case a batch lacks is compiled out: on lavapipe even a branch
-    /// that is never taken slows the whole trial loop (2-3x each for bumps and tracking).
-    trials_pipelines: Vec<wgpu::ComputePipeline>,
+    /// `run_trials` per [`Variant`], each compiled on first use: a campaign needs a few of the
+    /// hundreds possible.
+    trials_pipelines: Mutex<HashMap<Variant, wgpu::ComputePipeline>>,
     trials_layout: wgpu::BindGroupLayout,
-    /// Everything on, and the recorder: built on first use, since most runs record nothing.
-    recording_pipeline: OnceLock<wgpu::ComputePipeline>,
     module: wgpu::ShaderModule,
     pipeline_layout: wgpu::PipelineLayout,
     rng_pipeline: wgpu::ComputePipeline,
@@ -131,18 +175,15 @@ impl Runner {
             bind_group_layouts: &[Some(&trials_layout)],
             immediate_size: 0,
         });
-        let trials_pipelines = (0..4)
-            .map(|v: u32| {
-                let flag = |bit: u32| f64::from(v >> bit & 1);
-                pipeline(
-                    device,
-                    &module,
-                    "run_trials",
-                    Some(&layout),
-                    &[("WITH_BUMPS", flag(0)), ("WITH_TRACKING", flag(1))],
-                )
-            })
-            .collect();
+        // The most general variant now, inside the error scope, so that a program the device
+        // rejects is an error here and not at the first dispatch.
+        let general = pipeline(
+            device,
+            &module,
+            "run_trials",
+            Some(&layout),
+            &Variant::RECORDING.constants(),
+        );
         let rng_pipeline = pipeline(device, &module, "rng_test", None, &[]);
         let rng_layout = rng_pipeline.get_bind_group_layout(0);
         if let Some(e) = pollster::block_on(scope.pop()) {
@@ -153,9 +194,8 @@ impl Runner {
         }
         let runner = Self {
             gpu,
-            trials_pipelines,
+            trials_pipelines: Mutex::new(HashMap::from([(Variant::RECORDING, general)])),
             trials_layout,
-            recording_pipeline: OnceLock::new(),
             module,
             pipeline_layout: layout,
             rng_pipeline,
@@ -170,20 +210,21 @@ impl Runner {
         &self.gpu
     }
 
-    fn recording_pipeline(&self) -> &wgpu::ComputePipeline {
-        self.recording_pipeline.get_or_init(|| {
-            pipeline(
-                &self.gpu.device,
-                &self.module,
-                "run_trials",
-                Some(&self.pipeline_layout),
-                &[
-                    ("WITH_BUMPS", 1.0),
-                    ("WITH_TRACKING", 1.0),
-                    ("WITH_RECORDING", 1.0),
-                ],
-            )
-        })
+    fn trials_pipeline(&self, variant: Variant) -> wgpu::ComputePipeline {
+        self.trials_pipelines
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .entry(variant)
+            .or_insert_with(|| {
+                pipeline(
+                    &self.gpu.device,
+                    &self.module,
+                    "run_trials",
+                    Some(&self.pipeline_layout),
+                    &variant.constants(),
+                )
+            })
+            .clone()
     }
 
     /// The errors wgpu reported since the last check, as one `Err`.
@@ -315,7 +356,6 @@ impl Runner {
         queue.write_buffer(&slot.params, 0, bytemuck::bytes_of(&params));
         queue.write_buffer(&slot.trials, 0, bytemuck::cast_slice(trials));
         let items = u64::from(count) * laws.len() as u64;
-        let (x, y) = self.grid(items);
         let mut encoder = self
             .gpu
             .device
@@ -327,12 +367,19 @@ impl Runner {
                 label: Some("run_trials"),
                 timestamp_writes: None,
             });
-            pass.set_pipeline(match slot.records_readback {
-                Some(_) => self.recording_pipeline(),
-                None => &self.trials_pipelines[variant(trials)],
-            });
             pass.set_bind_group(0, &slot.bind, &[]);
-            pass.dispatch_workgroups(x, y, 1);
+            if slot.records_readback.is_some() {
+                pass.set_pipeline(&self.trials_pipeline(Variant::RECORDING));
+                let (x, y) = self.grid(items);
+                pass.dispatch_workgroups(x, y, 1);
+            } else {
+                // One dispatch per law, each on its own specialised program.
+                let (x, y) = self.grid(u64::from(count));
+                for law in laws {
+                    pass.set_pipeline(&self.trials_pipeline(Variant::of(trials, *law)));
+                    pass.dispatch_workgroups(x, y, 1);
+                }
+            }
         }
         encoder.copy_buffer_to_buffer(&slot.results, 0, &slot.readback, 0, items * RESULT_SIZE);
         if let Some(readback) = &slot.records_readback {
@@ -450,12 +497,7 @@ impl Runner {
         prepare: impl Fn(Range<u32>) -> Result<Vec<Trial>, String> + Sync,
         mut consume: impl FnMut(Range<u32>, Vec<TrialResult>) -> Result<(), String>,
     ) -> Result<(), String> {
-        if laws.is_empty() || laws.len() > MAX_LAWS {
-            return Err(format!(
-                "{} laws: a dispatch runs 1 to {MAX_LAWS}",
-                laws.len()
-            ));
-        }
+        check_laws(laws)?;
         let n_laws = laws.len() as u32;
         let capacity = self.batch_capacity(n_laws);
         if batch == 0 || batch > capacity {
@@ -516,12 +558,7 @@ impl Runner {
         trials: &[Trial],
         laws: &[Law],
     ) -> Result<Vec<(TrialResult, Vec<StepRecordGpu>)>, String> {
-        if laws.is_empty() || laws.len() > MAX_LAWS {
-            return Err(format!(
-                "{} laws: a dispatch runs 1 to {MAX_LAWS}",
-                laws.len()
-            ));
-        }
+        check_laws(laws)?;
         let n_laws = laws.len() as u32;
         let Some(stride) = trials.iter().map(|t| t.ints[0].saturating_add(1)).max() else {
             return Ok(Vec::new());
@@ -612,6 +649,27 @@ impl Runner {
             out.extend(self.read_back::<[u32; 4]>(&readback, index, n * RNG_OUT_SIZE)?);
         }
         Ok(out)
+    }
+}
+
+/// A dispatch runs 1 to [`MAX_LAWS`] laws, each once: each law's specialised program writes
+/// the result slot of its law.
+fn check_laws(laws: &[Law]) -> Result<(), String> {
+    if laws.is_empty() || laws.len() > MAX_LAWS {
+        return Err(format!(
+            "{} laws: a dispatch runs 1 to {MAX_LAWS}",
+            laws.len()
+        ));
+    }
+    match laws
+        .iter()
+        .enumerate()
+        .find(|(i, l)| laws[..*i].contains(l))
+    {
+        Some((_, law)) => Err(format!(
+            "`{law}` is listed twice: a dispatch runs each law once"
+        )),
+        None => Ok(()),
     }
 }
 
