@@ -5,9 +5,10 @@ const MAX_LATENCY_FRAMES: u32 = 32u;
 override WITH_TRACKING: bool = true;
 // Only the recording variant writes `records`; the others compile the recorder out.
 override WITH_RECORDING: bool = false;
-// Set false for batches in which no trial has pixel (encoder) noise.
+// Set false for batches in which no trial has pixel (encoder) noise, or latency.
 override WITH_PIXEL_NOISE: bool = true;
 override WITH_ENCODER_NOISE: bool = true;
+override WITH_LATENCY: bool = true;
 // The law every invocation runs, or ANY_LAW: each reads its own from params. lavapipe runs
 // every branch masked on both sides, uniform condition or not, so a law switch costs all six
 // laws; a specialised pipeline runs one.
@@ -172,8 +173,10 @@ fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialR
             recorded = k + 1u;
             break;
         }
-        history0[slot] = meas0;
-        history1[slot] = meas1;
+        if (WITH_LATENCY) {
+            history0[slot] = meas0;
+            history1[slot] = meas1;
+        }
         var seen_slot = 0u;
         if (k >= latency) {
             seen_slot = (k - latency) % (latency + 1u);
@@ -185,8 +188,13 @@ fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialR
         }
 
         // 3. The law, saturated.
-        let m0 = history0[seen_slot];
-        let m1 = history1[seen_slot];
+        // Without latency the law sees this step's measurement.
+        var m0 = meas0;
+        var m1 = meas1;
+        if (WITH_LATENCY) {
+            m0 = history0[seen_slot];
+            m1 = history1[seen_slot];
+        }
         let pd0 = -gain * (m0 - goal.pixels[0]) + goal.velocities[0];
         let pd1 = -gain * (m1 - goal.pixels[1]) + goal.velocities[1];
         let result = law_omega(

@@ -248,8 +248,8 @@ fn tracking_on_the_gpu() {
 
 /// Trajectories recorded on the GPU follow the CPU reference's step by step: the paper rig
 /// with every law, and a noisy, late, perturbed trial of `check.toml` per surface kind (so the
-/// recorded measurements carry the same Philox noise). The recorded metrics equal those of the
-/// unrecorded program.
+/// recorded measurements carry the same Philox noise). The recorded metrics (the general
+/// program) equal those of the specialised programs, batched and alone.
 #[test]
 fn gpu_trajectories_follow_the_reference() {
     let Some(engine) = gpu() else { return };
@@ -276,6 +276,14 @@ fn gpu_trajectories_follow_the_reference() {
                 *gm, plain[i][0],
                 "{law} trial {i}: recording changed the metrics"
             );
+            // Alone, a trial runs on the program specialised for it alone (no noise, latency
+            // or bumps code unless it has them): still the same metrics.
+            if i < 8 {
+                let alone = engine
+                    .run(std::slice::from_ref(&scenarios[i]), &[law])
+                    .unwrap();
+                assert_eq!(*gm, alone[0][0], "{law} trial {i} alone");
+            }
             if gm.failure != cm.failure {
                 continue; // an outcome split, which `check` accounts for
             }

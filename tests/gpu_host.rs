@@ -40,6 +40,7 @@ override WITH_BUMPS: bool = true;
 override WITH_TRACKING: bool = true;
 override WITH_PIXEL_NOISE: bool = true;
 override WITH_ENCODER_NOISE: bool = true;
+override WITH_LATENCY: bool = true;
 override WITH_RECORDING: bool = false;
 const ANY_LAW: u32 = 0xFFFFFFFFu;
 override LAW: u32 = ANY_LAW;

@@ -40,7 +40,7 @@ fn record(errors: &Errors, message: String) {
 /// A specialisation of `run_trials` by its override constants. On lavapipe every branch runs
 /// masked on both sides, whether its condition is uniform or not, so what a batch does not
 /// need is compiled out: bumps surfaces and tracking (2-3x each), the law (one instead of six)
-/// and the noise draws.
+/// the noise draws and the latency ring.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 struct Variant {
     /// `None`: each invocation reads its law from the params (the recording variant).
@@ -49,6 +49,7 @@ struct Variant {
     tracking: bool,
     pixel_noise: bool,
     encoder_noise: bool,
+    latency: bool,
     recording: bool,
 }
 
@@ -60,6 +61,7 @@ impl Variant {
         tracking: true,
         pixel_noise: true,
         encoder_noise: true,
+        latency: true,
         recording: true,
     };
 
@@ -72,6 +74,7 @@ impl Variant {
             tracking: trials.iter().any(|t| t.target_path.kind != TARGET_FIXED),
             pixel_noise: trials.iter().any(|t| t.sensor[0] > 0.0),
             encoder_noise: trials.iter().any(|t| t.sensor[1] > 0.0),
+            latency: trials.iter().any(|t| t.ints[1] > 0),
             recording: false,
         }
     }
@@ -82,6 +85,7 @@ impl Variant {
             ("WITH_TRACKING", f64::from(self.tracking)),
             ("WITH_PIXEL_NOISE", f64::from(self.pixel_noise)),
             ("WITH_ENCODER_NOISE", f64::from(self.encoder_noise)),
+            ("WITH_LATENCY", f64::from(self.latency)),
             ("WITH_RECORDING", f64::from(self.recording)),
         ];
         if let Some(law) = self.law {
