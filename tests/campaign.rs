@@ -5,7 +5,7 @@
 mod common;
 
 use laservs::campaign::{self, plan::Overrides, replay};
-use laservs::config::{Backend, LoadedConfig};
+use laservs::config::LoadedConfig;
 use laservs::model::Law;
 use laservs::simulate::simulate;
 use serde_json::Value;
@@ -24,13 +24,7 @@ fn cone_campaign(extra: &str) -> String {
 }
 
 fn run(source: &str, dir: &Path) -> campaign::Report {
-    let cfg = common::load(source);
-    let over = Overrides {
-        out: Some(dir.to_path_buf()),
-        backend: Some(Backend::Cpu),
-        ..Overrides::default()
-    };
-    campaign::run(&cfg, Path::new("t.toml"), &over, true).unwrap()
+    common::run_campaign(source, "t.toml", dir)
 }
 
 fn read_rows(path: &Path) -> Vec<HashMap<String, String>> {

@@ -5,8 +5,7 @@
 
 mod common;
 
-use laservs::campaign::{self, plan::Overrides, replay};
-use laservs::config::Backend;
+use laservs::campaign::{self, replay};
 use laservs::model::Law;
 use laservs::report::{self, recording, step};
 use serde_json::Value;
@@ -36,13 +35,7 @@ fn campaign_source() -> String {
 }
 
 fn run(source: &str, dir: &Path) -> campaign::Report {
-    let cfg = common::load(source);
-    let over = Overrides {
-        out: Some(dir.to_path_buf()),
-        backend: Some(Backend::Cpu),
-        ..Overrides::default()
-    };
-    campaign::run(&cfg, Path::new("r.toml"), &over, true).unwrap()
+    common::run_campaign(source, "r.toml", dir)
 }
 
 fn law(name: &str) -> Law {
@@ -393,13 +386,7 @@ fn contains(range: &Value, v: f64) -> bool {
 #[test]
 fn the_paper_report_plots_its_data() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = common::load(&common::paper_source());
-    let over = Overrides {
-        out: Some(dir.path().to_path_buf()),
-        backend: Some(Backend::Cpu),
-        ..Overrides::default()
-    };
-    let report = campaign::run(&cfg, Path::new("paper.toml"), &over, true).unwrap();
+    let report = common::run_campaign(&common::paper_source(), "paper.toml", dir.path());
     let recorded = recording::read(&dir.path().join(recording::FILE)).unwrap();
     assert_eq!(recorded.recordings.len(), 6);
     let svg = |name: &str| std::fs::read_to_string(dir.path().join("plots").join(name)).unwrap();
@@ -470,13 +457,7 @@ fn the_paper_report_plots_its_data() {
 fn the_committed_paper_report_is_current() {
     let committed = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reports/paper"));
     let dir = tempfile::tempdir().unwrap();
-    let cfg = common::load(&common::paper_source());
-    let over = Overrides {
-        out: Some(dir.path().to_path_buf()),
-        backend: Some(Backend::Cpu),
-        ..Overrides::default()
-    };
-    let report = campaign::run(&cfg, Path::new("paper.toml"), &over, true).unwrap();
+    let report = common::run_campaign(&common::paper_source(), "paper.toml", dir.path());
     for plot in &report.report.plots {
         let name = plot.file_name().unwrap();
         let theirs = std::fs::read(committed.join("plots").join(name))

@@ -66,7 +66,7 @@ pub fn run(
     }
     let dir = &plan.out_dir;
     std::fs::create_dir_all(dir)?;
-    let trials_csv = dir.join("trials.csv");
+    let trials_csv = dir.join(crate::report::TRIALS);
     let summary_json = dir.join(crate::report::SUMMARY);
     for stale in [
         summary_json.clone(),
@@ -78,7 +78,7 @@ pub fn run(
             _ => {}
         }
     }
-    let tmp_csv = dir.join(format!(".trials.csv.tmp-{}", std::process::id()));
+    let tmp_csv = crate::output::temp_path(&trials_csv, "tmp")?;
     let tracking = cfg.config.task.kind == crate::config::TaskKind::Tracking;
     let total = u64::from(plan.trials) * plan.points.len() as u64;
     let bar = progress_bar(total, quiet);

@@ -3,7 +3,7 @@
 //! again with a recorder, on the campaign's engine, and streamed into `trajectories.mcap`.
 
 use super::plan::Plan;
-use super::run::{PointData, prepare_trial};
+use super::run::{FINAL_ERROR_PX, PointData, prepare_trial};
 use crate::config::LoadedConfig;
 use crate::cpu::trial::StepRecord;
 use crate::engine::Engine;
@@ -50,13 +50,12 @@ pub fn worst_trial(failures: &[Failure], final_error_px: &[f64]) -> Option<usize
 
 /// The trials recorded at point `p`, in trial then controller order.
 pub fn select(plan: &Plan, p: usize, data: &PointData) -> Vec<Selected> {
-    let final_px = 1;
     let mut chosen: BTreeMap<(u32, usize), Vec<&'static str>> = BTreeMap::new();
     for c in 0..plan.controllers.len() {
         for trial in 0..plan.record {
             chosen.entry((trial, c)).or_default().push("first");
         }
-        if let Some(w) = worst_trial(&data.failures[c], &data.metrics[c][final_px]) {
+        if let Some(w) = worst_trial(&data.failures[c], &data.metrics[c][FINAL_ERROR_PX]) {
             chosen.entry((w as u32, c)).or_default().push("worst");
         }
     }

@@ -33,6 +33,9 @@ pub const METRICS: [&str; 6] = [
     "rate",
 ];
 pub const TRACKING_METRICS: [&str; 2] = ["tracking_rms_px", "tracking_max_px"];
+/// Indices into [`metric_values`] (and [`METRICS`]).
+pub const SETTLE_TIME_S: usize = 0;
+pub const FINAL_ERROR_PX: usize = 1;
 
 /// The metrics of one trial as numbers (`NaN` where a metric does not apply), in the order of
 /// [`METRICS`] then [`TRACKING_METRICS`].

@@ -3,7 +3,7 @@
 //! Wilcoxon on settle time) and Spearman sensitivities to each drawn parameter.
 
 use super::plan::Plan;
-use super::run::{METRICS, PointData, TRACKING_METRICS};
+use super::run::{FINAL_ERROR_PX, METRICS, PointData, SETTLE_TIME_S, TRACKING_METRICS};
 use crate::model::Failure;
 use crate::stats::{
     Z95, mcnemar_exact, spearman, summarize, wilcoxon_signed_rank, wilson_interval,
@@ -77,7 +77,6 @@ pub fn point_summary(
         );
     }
 
-    let settle = 0;
     let mut paired = Vec::new();
     for a in 0..laws.len() {
         for b in a + 1..laws.len() {
@@ -87,7 +86,9 @@ pub fn point_summary(
                 match (ca, cb) {
                     (true, true) => {
                         both += 1;
-                        diffs.push(data.metrics[a][settle][i] - data.metrics[b][settle][i]);
+                        diffs.push(
+                            data.metrics[a][SETTLE_TIME_S][i] - data.metrics[b][SETTLE_TIME_S][i],
+                        );
                     }
                     (true, false) => only_a += 1,
                     (false, true) => only_b += 1,
@@ -109,7 +110,6 @@ pub fn point_summary(
         }
     }
 
-    let final_px = 1;
     let mut sensitivity = Map::new();
     for (c, law) in laws.iter().enumerate() {
         let mut per_param = Map::new();
@@ -128,7 +128,7 @@ pub fn point_summary(
             };
             per_param.insert(
                 column.clone(),
-                json!({"final_error_px": rho(final_px), "settle_time_s": rho(settle)}),
+                json!({"final_error_px": rho(FINAL_ERROR_PX), "settle_time_s": rho(SETTLE_TIME_S)}),
             );
         }
         sensitivity.insert(law.name().into(), Value::Object(per_param));

@@ -105,8 +105,8 @@ pub fn build(dir: &Path, summary: &Value) -> anyhow::Result<Built> {
     let data = load(dir, summary)?;
     let plots = plots::render(&data).map_err(anyhow::Error::msg)?;
     let final_dir = dir.join(PLOTS);
-    let tmp_dir = dir.join(format!(".{PLOTS}.tmp-{}", std::process::id()));
-    let old_dir = dir.join(format!(".{PLOTS}.old-{}", std::process::id()));
+    let tmp_dir = crate::output::temp_path(&final_dir, "tmp")?;
+    let old_dir = crate::output::temp_path(&final_dir, "old")?;
     let written = (|| -> std::io::Result<Vec<PathBuf>> {
         std::fs::create_dir_all(&tmp_dir)?;
         for plot in &plots {

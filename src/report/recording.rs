@@ -31,11 +31,7 @@ pub struct McapWriter {
 impl McapWriter {
     /// `identity` becomes the `laservs` metadata record.
     pub fn create(path: &Path, identity: &BTreeMap<String, String>) -> Result<Self, String> {
-        let dir = path.parent().unwrap_or(Path::new("."));
-        let name = path
-            .file_name()
-            .map_or("trajectories".into(), |n| n.to_string_lossy().into_owned());
-        let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+        let tmp = crate::output::temp_path(path, "tmp").map_err(|e| mcap_error(path, e))?;
         let file = File::create(&tmp).map_err(|e| mcap_error(&tmp, e))?;
         let mut this = Self {
             writer: None,

@@ -1,7 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use laservs::config::LoadedConfig;
+use laservs::campaign;
+use laservs::config::{Backend, LoadedConfig};
 use laservs::cpu::rng::NoiseKey;
 use laservs::resolve::Calibration;
 use laservs::sampler::Sampler;
@@ -30,4 +31,21 @@ pub fn scenario(source: &str) -> Scenario {
     let mut sampler = Sampler::new(NoiseKey { seed: 0, trial: 0 }, &[]);
     laservs::resolve::scenario(&load(source), &mut sampler, Calibration::Exact)
         .unwrap_or_else(|e| panic!("config is invalid: {e}"))
+}
+
+/// The campaign of `source` (read as if from `config_file`) on the CPU reference, its report
+/// written to `dir`.
+pub fn run_campaign(source: &str, config_file: &str, dir: &std::path::Path) -> campaign::Report {
+    let over = campaign::plan::Overrides {
+        out: Some(dir.to_path_buf()),
+        backend: Some(Backend::Cpu),
+        ..Default::default()
+    };
+    campaign::run(
+        &load(source),
+        std::path::Path::new(config_file),
+        &over,
+        true,
+    )
+    .unwrap()
 }
