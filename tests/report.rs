@@ -340,6 +340,13 @@ fn report_rebuilds_from_the_files() {
         .collect();
     assert!(!names.contains("stale.svg"));
 
+    // A trials.csv cut short contradicts the summary: an error, not thinner plots.
+    let csv = std::fs::read_to_string(dir.path().join("trials.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    std::fs::write(dir.path().join("trials.csv"), format!("{header}\n")).unwrap();
+    let err = report::rebuild(dir.path()).unwrap_err().to_string();
+    assert!(err.contains("trials.csv has 0 trials"), "{err}");
+
     let empty = tempfile::tempdir().unwrap();
     let err = report::rebuild(empty.path()).unwrap_err().to_string();
     assert!(err.contains("summary.json"), "{err}");

@@ -76,6 +76,20 @@ pub fn read_settle(path: &Path, summary: &Value) -> anyhow::Result<Vec<Vec<Settl
             cell.times.push(row[time].parse().with_context(at)?);
         }
     }
+    // A truncated or foreign trials.csv would draw plots that contradict the summary.
+    for (p, cells) in settle.iter().enumerate() {
+        for (cell, name) in cells.iter().zip(&controllers) {
+            let n = summary["points"][p]["controllers"][name]["n"].as_u64();
+            if n != Some(cell.trials) {
+                return Err(anyhow!(
+                    "{} has {} trials of {name} at point {p}, summary.json {}",
+                    path.display(),
+                    cell.trials,
+                    n.map_or("none".to_string(), |n| n.to_string())
+                ));
+            }
+        }
+    }
     Ok(settle)
 }
 
