@@ -1,5 +1,6 @@
 // Counter-based random numbers, mirroring src/cpu/rng.rs: Philox4x32-10 keyed by
 // (seed, trial, stream, step), bit for bit; only the conversion to float is f32 here.
+// `mulhilo` comes from rng_int64.wgsl or rng_int32.wgsl (see src/gpu/shader.rs).
 
 const PHILOX_M0: u32 = 0xD2511F53u;
 const PHILOX_M1: u32 = 0xCD9E8D57u;
@@ -8,21 +9,6 @@ const PHILOX_W1: u32 = 0xBB67AE85u;
 
 const STREAM_PIXEL_NOISE: u32 = 1u;
 const STREAM_ENCODER_NOISE: u32 = 2u;
-
-// (high, low) words of the 64-bit product a * b, from 16-bit halves (WGSL has no u64).
-fn mulhilo(a: u32, b: u32) -> vec2<u32> {
-    let a_lo = a & 0xFFFFu;
-    let a_hi = a >> 16u;
-    let b_lo = b & 0xFFFFu;
-    let b_hi = b >> 16u;
-    let lo_lo = a_lo * b_lo;
-    let hi_lo = a_hi * b_lo;
-    let lo_hi = a_lo * b_hi;
-    let hi_hi = a_hi * b_hi;
-    let cross = (lo_lo >> 16u) + (hi_lo & 0xFFFFu) + (lo_hi & 0xFFFFu);
-    let hi = hi_hi + (hi_lo >> 16u) + (lo_hi >> 16u) + (cross >> 16u);
-    return vec2<u32>(hi, a * b);
-}
 
 fn philox4x32_10(counter: vec4<u32>, key: vec2<u32>) -> vec4<u32> {
     var c = counter;

@@ -28,7 +28,10 @@ impl Engine {
         };
         match device::select(choice)? {
             None => Ok(Engine::Cpu),
-            Some(gpu) => Ok(Engine::Gpu(Box::new(Runner::new(gpu, &shader::source())?))),
+            Some(gpu) => {
+                let program = shader::source(shader::Integers::of(&gpu.device));
+                Ok(Engine::Gpu(Box::new(Runner::new(gpu, &program)?)))
+            }
         }
     }
 

@@ -98,6 +98,7 @@ fn test_wgsl() -> String {
     [
         include_str!("../shaders/layout.wgsl"),
         include_str!("../shaders/rng.wgsl"),
+        include_str!("../shaders/rng_int32.wgsl"),
         TEST_ENTRIES,
     ]
     .join("\n")
@@ -221,14 +222,23 @@ fn philox_on_the_gpu_equals_the_cpu() {
     check_philox(&runner);
 }
 
-/// The real program (`shader::source()`): it compiles on this device and its generator is
-/// bit-exact with the CPU's.
+/// The real program, in the variant the device gets and in the 32-bit one: each compiles on
+/// this device and its generator is bit-exact with the CPU's.
 #[test]
 fn real_program_compiles_and_its_philox_matches() {
+    use laservs::gpu::shader::{Integers, source};
     let Some(gpu) = gpu_or_skip() else { return };
-    let runner =
-        Runner::new(gpu, &laservs::gpu::shader::source()).unwrap_or_else(|e| panic!("{e}"));
+    let best = Integers::of(&gpu.device);
+    if best == Integers::Int32 {
+        eprintln!("NOTE: this device has no SHADER_INT64; only the 32-bit generator is tested");
+    }
+    let runner = Runner::new(gpu, &source(best)).unwrap_or_else(|e| panic!("{e}"));
     check_philox(&runner);
+    if best == Integers::Int64 {
+        let gpu = gpu_or_skip().expect("the device opened a moment ago");
+        let runner = Runner::new(gpu, &source(Integers::Int32)).unwrap_or_else(|e| panic!("{e}"));
+        check_philox(&runner);
+    }
 }
 
 #[test]

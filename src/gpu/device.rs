@@ -96,7 +96,8 @@ fn open(adapter: &wgpu::Adapter) -> Result<Gpu, String> {
     let limits = adapter.limits();
     let desc = wgpu::DeviceDescriptor {
         label: Some("laservs"),
-        required_features: wgpu::Features::empty(),
+        // 64-bit integers speed up the generator (see shader::Integers); optional.
+        required_features: adapter.features() & wgpu::Features::SHADER_INT64,
         required_limits: limits.clone(),
         ..Default::default()
     };
