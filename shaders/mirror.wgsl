@@ -14,16 +14,34 @@ fn saturate_rate(omega: vec3<f32>, max_rate: f32) -> vec3<f32> {
     return omega;
 }
 
-// Rodrigues: v rotated by the rotation vector rot.
+// (sin x, cos x), as f64::sin_cos: one reduction to [-π/4, π/4] serves both, where lavapipe's
+// sin and cos each reduce and evaluate on their own (about 8 % of the trial loop). π/2 in three
+// parts (Cody-Waite) keeps the reduction accurate to |x| ~ 1e4; cephes' sinf/cosf polynomials.
+fn sin_cos(x: f32) -> vec2<f32> {
+    let q = round(x * 0.6366197723675814);
+    let r = ((x - q * 1.5703125) - q * 4.837512969970703e-4) - q * 7.549789954891882e-8;
+    let r2 = r * r;
+    let s = r + r * r2 * (-1.6666654611e-1 + r2 * (8.3321608736e-3 + r2 * -1.9515295891e-4));
+    let c = 1.0 - 0.5 * r2 + r2 * r2 * (4.166664568298827e-2 + r2 * (-1.388731625493765e-3 + r2 * 2.443315711809948e-5));
+    // x = q π/2 + r: quadrant q mod 4 swaps and negates.
+    let quadrant = u32(i32(q) & 3);
+    var sc = vec2<f32>(s, c);
+    if ((quadrant & 1u) != 0u) {
+        sc = vec2<f32>(c, -s);
+    }
+    if ((quadrant & 2u) != 0u) {
+        sc = -sc;
+    }
+    return sc;
+}
+
+// Rodrigues: v rotated by the rotation vector rot. No early return at angle 0 (k = 0 gives v):
+// inlined into the trial loop, a return costs more than the arithmetic on lavapipe.
 fn rotate(v: vec3<f32>, rot: vec3<f32>) -> vec3<f32> {
     let angle = length(rot);
-    if (angle == 0.0) {
-        return v;
-    }
-    let k = rot / angle;
-    let s = sin(angle);
-    let c = cos(angle);
-    return v * c + cross(k, v) * s + k * (dot(k, v) * (1.0 - c));
+    let k = rot * select(1.0 / angle, 0.0, angle == 0.0);
+    let sc = sin_cos(angle);
+    return v * sc.y + cross(k, v) * sc.x + k * (dot(k, v) * (1.0 - sc.y));
 }
 
 // z_{k+1} = Rot(2 ω dt) z_k, renormalised.

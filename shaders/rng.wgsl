@@ -37,5 +37,6 @@ fn uniform_open(word: u32) -> f32 {
 fn normal_pair(a: u32, b: u32) -> vec2<f32> {
     let r = sqrt(-2.0 * log(uniform_open(a)));
     let phi = 6.283185307179586 * uniform_open(b);
-    return vec2<f32>(r * cos(phi), r * sin(phi));
+    let sc = sin_cos(phi);
+    return vec2<f32>(r * sc.y, r * sc.x);
 }

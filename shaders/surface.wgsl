@@ -8,9 +8,12 @@ const TAU: f32 = 6.283185307179586;
 const PI: f32 = 3.141592653589793;
 // MODEL.md: a bumps root is accepted at |residual| < 1e-4 mm in f32.
 const BUMPS_RESIDUAL_TOL: f32 = 1e-4;
-// The host sets this false for batches without a bumps surface: the root finder's loops,
-// even when never taken, make the whole trial loop about 3x slower on lavapipe.
+// The host sets these false for batches without such a surface. lavapipe runs every case of
+// a switch masked, so each step would pay for every kind: the bumps root finder's loops make
+// the whole trial loop about 3x slower, sphere and cylinder together about 10 %.
 override WITH_BUMPS: bool = true;
+override WITH_SPHERE: bool = true;
+override WITH_CYLINDER: bool = true;
 
 struct Hit {
     t: f32,
@@ -172,15 +175,21 @@ fn shape_intersect(s: Surface, o: vec3<f32>, z: vec3<f32>) -> Hit {
             return Hit(t, t > 0.0 && abs(t) < 3.0e38);
         }
         case 1u: {
-            let m = o - s.a.xyz;
-            return smallest_positive_root(1.0, dot(m, z), dot(m, m) - s.p.x * s.p.x);
+            if (WITH_SPHERE) {
+                let m = o - s.a.xyz;
+                return smallest_positive_root(1.0, dot(m, z), dot(m, m) - s.p.x * s.p.x);
+            }
+            return Hit(0.0, false);
         }
         case 2u: {
-            let u = s.b.xyz;
-            let m = o - s.a.xyz;
-            let mp = m - u * dot(m, u);
-            let zp = z - u * dot(z, u);
-            return smallest_positive_root(dot(zp, zp), dot(mp, zp), dot(mp, mp) - s.p.x * s.p.x);
+            if (WITH_CYLINDER) {
+                let u = s.b.xyz;
+                let m = o - s.a.xyz;
+                let mp = m - u * dot(m, u);
+                let zp = z - u * dot(z, u);
+                return smallest_positive_root(dot(zp, zp), dot(mp, zp), dot(mp, mp) - s.p.x * s.p.x);
+            }
+            return Hit(0.0, false);
         }
         default: {
             if (WITH_BUMPS) {

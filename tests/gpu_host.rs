@@ -35,15 +35,7 @@ fn gpu_or_skip() -> Option<Gpu> {
 /// a `run_trials` that only reports which trial and law it saw, so that the host's batching
 /// and indexing can be checked exactly.
 const TEST_ENTRIES: &str = r#"
-// The runner specialises run_trials on these constants (shaders/trial.wgsl, surface.wgsl).
-override WITH_BUMPS: bool = true;
-override WITH_TRACKING: bool = true;
-override WITH_PIXEL_NOISE: bool = true;
-override WITH_ENCODER_NOISE: bool = true;
-override WITH_LATENCY: bool = true;
-override WITH_RECORDING: bool = false;
 const ANY_LAW: u32 = 0xFFFFFFFFu;
-override LAW: u32 = ANY_LAW;
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> trials: array<Trial>;
 @group(0) @binding(2) var<storage, read_write> results: array<TrialResult>;
@@ -94,11 +86,26 @@ fn rng_test(@builtin(global_invocation_id) gid: vec3<u32>) {
 }
 "#;
 
+/// The override constants the runner specialises `run_trials` on, as the real program
+/// declares them: the stand-in must accept every one the runner passes.
+fn real_overrides() -> String {
+    let overrides: Vec<&str> = laservs::gpu::shader::FILES
+        .iter()
+        .flat_map(|(_, text)| text.lines())
+        .filter(|line| line.starts_with("override "))
+        .collect();
+    assert!(overrides.len() >= 8, "{overrides:?}");
+    overrides.join("\n")
+}
+
 fn test_wgsl() -> String {
     [
         include_str!("../shaders/layout.wgsl"),
         include_str!("../shaders/rng.wgsl"),
         include_str!("../shaders/rng_int32.wgsl"),
+        // sin_cos, for the generator's normal_pair.
+        include_str!("../shaders/mirror.wgsl"),
+        &real_overrides(),
         TEST_ENTRIES,
     ]
     .join("\n")

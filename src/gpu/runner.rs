@@ -39,13 +39,15 @@ fn record(errors: &Errors, message: String) {
 
 /// A specialisation of `run_trials` by its override constants. On lavapipe every branch runs
 /// masked on both sides, whether its condition is uniform or not, so what a batch does not
-/// need is compiled out: bumps surfaces and tracking (2-3x each), the law (one instead of six)
-/// the noise draws and the latency ring.
+/// need is compiled out: bumps surfaces and tracking (2-3x each), the law (one instead of six),
+/// sphere and cylinder intersections, the noise draws and the latency ring.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 struct Variant {
     /// `None`: each invocation reads its law from the params (the recording variant).
     law: Option<Law>,
     bumps: bool,
+    sphere: bool,
+    cylinder: bool,
     tracking: bool,
     pixel_noise: bool,
     encoder_noise: bool,
@@ -58,6 +60,8 @@ impl Variant {
     const RECORDING: Variant = Variant {
         law: None,
         bumps: true,
+        sphere: true,
+        cylinder: true,
         tracking: true,
         pixel_noise: true,
         encoder_noise: true,
@@ -67,10 +71,13 @@ impl Variant {
 
     /// What the trials of a batch need, for `law`.
     fn of(trials: &[Trial], law: Law) -> Variant {
-        use crate::gpu::layout::{SURFACE_BUMPS, TARGET_FIXED};
+        use crate::gpu::layout::{SURFACE_BUMPS, SURFACE_CYLINDER, SURFACE_SPHERE, TARGET_FIXED};
+        let surface = |kind: u32| trials.iter().any(|t| t.surface.kind == kind);
         Variant {
             law: Some(law),
-            bumps: trials.iter().any(|t| t.surface.kind == SURFACE_BUMPS),
+            bumps: surface(SURFACE_BUMPS),
+            sphere: surface(SURFACE_SPHERE),
+            cylinder: surface(SURFACE_CYLINDER),
             tracking: trials.iter().any(|t| t.target_path.kind != TARGET_FIXED),
             pixel_noise: trials.iter().any(|t| t.sensor[0] > 0.0),
             encoder_noise: trials.iter().any(|t| t.sensor[1] > 0.0),
@@ -82,6 +89,8 @@ impl Variant {
     fn constants(&self) -> Vec<(&'static str, f64)> {
         let mut c = vec![
             ("WITH_BUMPS", f64::from(self.bumps)),
+            ("WITH_SPHERE", f64::from(self.sphere)),
+            ("WITH_CYLINDER", f64::from(self.cylinder)),
             ("WITH_TRACKING", f64::from(self.tracking)),
             ("WITH_PIXEL_NOISE", f64::from(self.pixel_noise)),
             ("WITH_ENCODER_NOISE", f64::from(self.encoder_noise)),
