@@ -44,6 +44,18 @@ fn target_images(cam0: Camera, cam1: Camera, n_cams: u32, path: Target, s: Surfa
     return out;
 }
 
+// Step k's pixel noise in pixels: (u, v) of camera 0, then of camera 1.
+fn pixel_noise_of(key: vec4<u32>, k: u32, sigma_px: f32) -> vec4<f32> {
+    let w = draw(key, STREAM_PIXEL_NOISE, k);
+    return vec4<f32>(normal_pair(w.x, w.y), normal_pair(w.z, w.w)) * sigma_px;
+}
+
+// Step k's two unit normal encoder draws.
+fn encoder_noise_of(key: vec4<u32>, k: u32) -> vec2<f32> {
+    let w = draw(key, STREAM_ENCODER_NOISE, k);
+    return normal_pair(w.x, w.y);
+}
+
 // Writes step k of the trial recorded at records[base + k], as cpu::trial's `emit` builds it.
 fn record_step(base: u32, k: u32, t: f32, error_px: f32, error_mm: f32, p0: Pixel, p1: Pixel,
                meas0: vec2<f32>, meas1: vec2<f32>, goal: TargetImages, n_cams: u32, z: vec3<f32>,
@@ -102,6 +114,19 @@ fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialR
     // One exit, after the loop: a `return` inside it costs more than a `break` on lavapipe.
     var failure = FAILURE_NONE;
     var recorded = 0u;
+    let pixel_noise = WITH_PIXEL_NOISE && sigma_px > 0.0;
+    let encoder_noise = WITH_ENCODER_NOISE && sigma_enc > 0.0;
+    // Step k's draws are made at the end of step k - 1, after the mirror moves: they do not
+    // depend on the state, and there lavapipe's CPU works on them while the next step waits for
+    // the divisions and square roots of the state (epipolar about 20 % faster, trifocal 10 %).
+    var pixel_n = vec4<f32>(0.0);
+    if (pixel_noise) {
+        pixel_n = pixel_noise_of(key, 0u, sigma_px);
+    }
+    var encoder_n = vec2<f32>(0.0);
+    if (encoder_noise) {
+        encoder_n = encoder_noise_of(key, 0u);
+    }
 
     for (var k = 0u; k <= steps; k = k + 1u) {
         let t = f32(k) * dt;
@@ -153,19 +178,14 @@ fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialR
         }
 
         // 2. Measurements, latency, encoder.
-        var w = vec4<u32>(0u);
-        let pixel_noise = WITH_PIXEL_NOISE && sigma_px > 0.0;
-        if (pixel_noise) {
-            w = draw(key, STREAM_PIXEL_NOISE, k);
-        }
         let slot = k % (latency + 1u);
         var meas0 = p0.uv;
         var meas1 = p1.uv;
         if (pixel_noise) {
-            meas0 = meas0 + normal_pair(w.x, w.y) * sigma_px;
+            meas0 = meas0 + pixel_n.xy;
             // A camera the law does not read is measured only for the record.
             if (used > 1u || (WITH_RECORDING && n_cams > 1u)) {
-                meas1 = meas1 + normal_pair(w.z, w.w) * sigma_px;
+                meas1 = meas1 + pixel_n.zw;
             }
         }
         if (WITH_RECORDING && k == steps) {
@@ -182,9 +202,8 @@ fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialR
             seen_slot = (k - latency) % (latency + 1u);
         }
         var z_hat = z;
-        if (WITH_ENCODER_NOISE && sigma_enc > 0.0) {
-            let we = draw(key, STREAM_ENCODER_NOISE, k);
-            z_hat = encoder_reading(z, sigma_enc, normal_pair(we.x, we.y));
+        if (encoder_noise) {
+            z_hat = encoder_reading(z, sigma_enc, encoder_n);
         }
 
         // 3. The law, saturated.
@@ -219,6 +238,12 @@ fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialR
 
         // 4. The mirror moves.
         z = advance(z, omega, dt);
+        if (pixel_noise) {
+            pixel_n = pixel_noise_of(key, k + 1u, sigma_px);
+        }
+        if (encoder_noise) {
+            encoder_n = encoder_noise_of(key, k + 1u);
+        }
     }
     var out = metrics_finish(acc, failure);
     out.recorded = recorded;
