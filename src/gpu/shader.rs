@@ -1,6 +1,6 @@
-//! The WGSL program: the files of `shaders/`, one per CPU module, concatenated in dependency
-//! order at compile time (WGSL has no includes; declarations may come in any order, so a plain
-//! concatenation is a valid module).
+//! The WGSL program: the files of `shaders/`, one per CPU module (plus one of two files for
+//! `cpu::rng`'s `mulhilo`, see [`Integers`]), concatenated at compile time (WGSL has no
+//! includes; declarations may come in any order, so a plain concatenation is a valid module).
 
 /// The files shared by every variant, in the order they are joined.
 pub const FILES: [(&str, &str); 9] = [
