@@ -62,6 +62,22 @@ fn span(summary: &Value, path: &str) -> String {
     number(summary, path, "span")
 }
 
+/// "key{separator}value, ..." over the keys of the object at `pointer`, each value a span of
+/// its own pointer; `None` when there is no such object or it is empty.
+fn keyed_spans(summary: &Value, pointer: &str, separator: &str) -> Option<String> {
+    let list = summary
+        .pointer(pointer)?
+        .as_object()?
+        .keys()
+        .map(|k| {
+            let value = span(summary, &format!("{pointer}/{}", segment(k)));
+            format!("{}{separator}{value}", escape(k))
+        })
+        .collect::<Vec<_>>()
+        .join(", ");
+    (!list.is_empty()).then_some(list)
+}
+
 /// The SVG as an element of the page: the XML declaration and namespace declarations dropped
 /// (HTML puts `<svg>` in its namespace), so the page has no URL in it.
 fn inline_svg(svg: &str) -> String {
@@ -135,23 +151,8 @@ fn point_table(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
     for c in controllers {
         let base = format!("/points/{p}/controllers/{}", segment(c));
         let metric = |m: &str, q: &str| td(s, &format!("{base}/metrics/{m}/{q}"));
-        let failures = s
-            .pointer(&format!("{base}/failures"))
-            .and_then(Value::as_object)
-            .map(|f| {
-                f.keys()
-                    .map(|k| {
-                        format!(
-                            "{} {}",
-                            escape(k),
-                            span(s, &format!("{base}/failures/{}", segment(k)))
-                        )
-                    })
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            })
-            .filter(|f| !f.is_empty())
-            .unwrap_or_else(|| "–".into());
+        let failures =
+            keyed_spans(s, &format!("{base}/failures"), " ").unwrap_or_else(|| "–".into());
         let _ = writeln!(
             out,
             "<tr><td>{}</td>{}{}{}<td>[{}, {}]</td>{}{}{}{}{}<td>{failures}</td></tr>",
@@ -273,22 +274,8 @@ pub fn page(data: &ReportData, plots: &[Plot]) -> String {
         out.push_str("<h2>Across the sweep</h2>\n");
         figures(&mut out, &sweep_plots);
     }
-    for (p, point) in data.points().iter().enumerate() {
-        let sweep = point["sweep"]
-            .as_object()
-            .map(|m| {
-                m.keys()
-                    .map(|k| {
-                        format!(
-                            "{} = {}",
-                            escape(k),
-                            span(s, &format!("/points/{p}/sweep/{}", segment(k)))
-                        )
-                    })
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            })
-            .filter(|t| !t.is_empty());
+    for p in 0..data.points().len() {
+        let sweep = keyed_spans(s, &format!("/points/{p}/sweep"), " = ");
         let _ = writeln!(
             out,
             "<h2>Point {p}{}</h2>",
