@@ -34,12 +34,7 @@ fn simulate_writes_metrics_and_trajectories() {
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let table = String::from_utf8(out.stdout).unwrap();
+    let table = common::stdout_of_success(&out);
     assert_eq!(table.lines().count(), 7, "{table}");
     assert!(
         table
@@ -203,12 +198,7 @@ fn run_then_report() {
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let said = String::from_utf8(out.stdout).unwrap();
+    let said = common::stdout_of_success(&out);
     assert!(
         said.contains("6 recorded trials") && said.contains("index.html"),
         "{said}"
@@ -223,12 +213,7 @@ fn run_then_report() {
     }
     std::fs::remove_file(dir.path().join("index.html")).unwrap();
     let out = laservs().arg("report").arg(dir.path()).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(String::from_utf8(out.stdout).unwrap().contains("8 plots"));
+    assert!(common::stdout_of_success(&out).contains("8 plots"));
     assert!(dir.path().join("index.html").is_file());
 
     let empty = tempfile::tempdir().unwrap();

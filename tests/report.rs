@@ -191,12 +191,7 @@ fn an_independent_reader_validates_every_message() {
         .arg(dir.path().join(recording::FILE))
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let seen: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let seen: Value = serde_json::from_str(&common::stdout_of_success(&out)).unwrap();
     let ours = recording::read(&dir.path().join(recording::FILE)).unwrap();
     assert_eq!(seen["schemas"], 1);
     assert_eq!(

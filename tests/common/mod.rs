@@ -8,6 +8,16 @@ use laservs::resolve::Calibration;
 use laservs::sampler::Sampler;
 use laservs::scenario::Scenario;
 
+/// The stdout of a command that must have succeeded; its stderr otherwise.
+pub fn stdout_of_success(out: &std::process::Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout.clone()).unwrap()
+}
+
 pub fn paper_source() -> String {
     std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/paper.toml")).unwrap()
 }
