@@ -3,7 +3,7 @@
 use super::laws::{self, LawInput};
 use super::metrics::{Metrics, MetricsAccumulator};
 use super::mirror::{advance, encoder_reading, saturate, within_range};
-use super::rng::{Stream, draw, normal_pair};
+use super::rng::{NoiseKey, Stream, draw, normal_pair};
 use crate::model::{Failure, Law};
 use crate::scenario::{MAX_CAMERAS, MAX_LATENCY_FRAMES, Scenario};
 use nalgebra::{Vector2, Vector3};
@@ -70,6 +70,22 @@ fn target_images(sc: &Scenario, t: f64) -> Option<TargetImages> {
         images.velocities[i] = cam.pixel_velocity(&reference.point, &reference.velocity);
     }
     Some(images)
+}
+
+/// Step k's pixel noise in pixels, per camera: camera i's is words 2i and 2i + 1 of the
+/// step's draw. `pixel_noise_of` in trial.wgsl, which draws it at the end of the step before.
+fn pixel_noise_of(key: NoiseKey, k: u32, sigma_px: f64) -> [Vector3<f64>; MAX_CAMERAS] {
+    let w = draw(key, Stream::PixelNoise, k);
+    std::array::from_fn(|i| {
+        let (du, dv) = normal_pair(w[2 * i], w[2 * i + 1]);
+        Vector3::new(du, dv, 0.0) * sigma_px
+    })
+}
+
+/// Step k's two unit normal encoder draws (`encoder_noise_of` in trial.wgsl).
+fn encoder_noise_of(key: NoiseKey, k: u32) -> (f64, f64) {
+    let w = draw(key, Stream::EncoderNoise, k);
+    normal_pair(w[0], w[1])
 }
 
 /// Runs `law` on `sc` and returns its metrics; each step goes to `recorder`.
@@ -139,22 +155,12 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
         // 2. Measurements, latency, encoder.
         let mut measured = [nan; MAX_CAMERAS];
         let sigma_px = sc.sensor.pixel_noise_px;
-        let w = if sigma_px > 0.0 {
-            draw(sc.noise, Stream::PixelNoise, k)
-        } else {
-            [0; 4]
-        };
-        // Camera i's noise is always words 2i and 2i + 1 of the step's draw; a camera the law
-        // does not read is measured only for the record.
+        let noise = (sigma_px > 0.0).then(|| pixel_noise_of(sc.noise, k, sigma_px));
+        // A camera the law does not read is measured only for the record.
         let measured_cams = if R::ENABLED { n_cams } else { used };
         for i in 0..measured_cams {
             if let Some(p) = p_true[i] {
-                measured[i] = if sigma_px > 0.0 {
-                    let (du, dv) = normal_pair(w[2 * i], w[2 * i + 1]);
-                    p + Vector3::new(du, dv, 0.0) * sigma_px
-                } else {
-                    p
-                };
+                measured[i] = noise.map_or(p, |n| p + n[i]);
             }
         }
         history[k as usize % (latency + 1)] = measured;
@@ -186,8 +192,7 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
         };
         let sigma_enc = sc.sensor.encoder_noise_rad;
         let z_hat = if sigma_enc > 0.0 {
-            let w = draw(sc.noise, Stream::EncoderNoise, k as u32);
-            let (n0, n1) = normal_pair(w[0], w[1]);
+            let (n0, n1) = encoder_noise_of(sc.noise, k as u32);
             encoder_reading(&z, sigma_enc, n0, n1)
         } else {
             z
