@@ -44,15 +44,14 @@ fn target_images(cam0: Camera, cam1: Camera, n_cams: u32, path: Target, s: Surfa
     return out;
 }
 
-// Step k's pixel noise in pixels: (u, v) of camera 0, then of camera 1.
-fn pixel_noise_of(key: vec4<u32>, k: u32, sigma_px: f32) -> vec4<f32> {
-    let w = draw(key, STREAM_PIXEL_NOISE, k);
+// Step k's pixel noise in pixels from the step's generator words: (u, v) of camera 0, then of
+// camera 1.
+fn pixel_noise_of(w: vec4<u32>, sigma_px: f32) -> vec4<f32> {
     return vec4<f32>(normal_pair(w.x, w.y), normal_pair(w.z, w.w)) * sigma_px;
 }
 
-// Step k's two unit normal encoder draws.
-fn encoder_noise_of(key: vec4<u32>, k: u32) -> vec2<f32> {
-    let w = draw(key, STREAM_ENCODER_NOISE, k);
+// Step k's two unit normal encoder draws from the step's generator words.
+fn encoder_noise_of(w: vec4<u32>) -> vec2<f32> {
     return normal_pair(w.x, w.y);
 }
 
@@ -116,20 +115,25 @@ fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialR
     var recorded = 0u;
     let pixel_noise = WITH_PIXEL_NOISE && sigma_px > 0.0;
     let encoder_noise = WITH_ENCODER_NOISE && sigma_enc > 0.0;
-    // Step k's draws are made at the end of step k - 1, after the mirror moves: they do not
-    // depend on the state, and there lavapipe's CPU works on them while the next step waits for
-    // the divisions and square roots of the state (epipolar about 20 % faster, trifocal 10 %).
-    var pixel_n = vec4<f32>(0.0);
+    // Step k's generator words are drawn at the end of step k - 1, after the mirror moves, and
+    // turned into normal numbers at the start of step k. Neither depends on the state: placed
+    // there, lavapipe's CPU works on them while the state waits for its divisions and square
+    // roots. Measured on the trifocal law, the split is about 8 % faster than both at the end of
+    // the step before, which was 10-20 % faster than both where the noise is used.
+    var pixel_w = vec4<u32>(0u);
     if (pixel_noise) {
-        pixel_n = pixel_noise_of(key, 0u, sigma_px);
+        pixel_w = draw(key, STREAM_PIXEL_NOISE, 0u);
     }
-    var encoder_n = vec2<f32>(0.0);
+    var encoder_w = vec4<u32>(0u);
     if (encoder_noise) {
-        encoder_n = encoder_noise_of(key, 0u);
+        encoder_w = draw(key, STREAM_ENCODER_NOISE, 0u);
     }
 
     for (var k = 0u; k <= steps; k = k + 1u) {
         let t = f32(k) * dt;
+        // Unguarded: only noisy trials use them, and a guard here costs the masking.
+        let pixel_n = pixel_noise_of(pixel_w, sigma_px);
+        let encoder_n = encoder_noise_of(encoder_w);
 
         // 1. The true spot and its images.
         let hit = surface_intersect(surface, z, t);
@@ -239,10 +243,10 @@ fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialR
         // 4. The mirror moves.
         z = advance(z, omega, dt);
         if (pixel_noise) {
-            pixel_n = pixel_noise_of(key, k + 1u, sigma_px);
+            pixel_w = draw(key, STREAM_PIXEL_NOISE, k + 1u);
         }
         if (encoder_noise) {
-            encoder_n = encoder_noise_of(key, k + 1u);
+            encoder_w = draw(key, STREAM_ENCODER_NOISE, k + 1u);
         }
     }
     var out = metrics_finish(acc, failure);

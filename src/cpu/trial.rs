@@ -3,7 +3,7 @@
 use super::laws::{self, LawInput};
 use super::metrics::{Metrics, MetricsAccumulator};
 use super::mirror::{advance, encoder_reading, saturate, within_range};
-use super::rng::{NoiseKey, Stream, draw, normal_pair};
+use super::rng::{Stream, draw, normal_pair};
 use crate::model::{Failure, Law};
 use crate::scenario::{MAX_CAMERAS, MAX_LATENCY_FRAMES, Scenario};
 use nalgebra::{Vector2, Vector3};
@@ -72,19 +72,19 @@ fn target_images(sc: &Scenario, t: f64) -> Option<TargetImages> {
     Some(images)
 }
 
-/// Step k's pixel noise in pixels, per camera: camera i's is words 2i and 2i + 1 of the
-/// step's draw. `pixel_noise_of` in trial.wgsl, which draws it at the end of the step before.
-fn pixel_noise_of(key: NoiseKey, k: u32, sigma_px: f64) -> [Vector3<f64>; MAX_CAMERAS] {
-    let w = draw(key, Stream::PixelNoise, k);
+/// Step k's pixel noise in pixels, per camera, from the step's generator words `w`: camera i's
+/// is words 2i and 2i + 1. trial.wgsl draws the words at the end of the step before and
+/// transforms them at the start of the step, where lavapipe overlaps them with the state's
+/// chain; here both happen where the noise is used.
+fn pixel_noise_of(w: [u32; 4], sigma_px: f64) -> [Vector3<f64>; MAX_CAMERAS] {
     std::array::from_fn(|i| {
         let (du, dv) = normal_pair(w[2 * i], w[2 * i + 1]);
         Vector3::new(du, dv, 0.0) * sigma_px
     })
 }
 
-/// Step k's two unit normal encoder draws (`encoder_noise_of` in trial.wgsl).
-fn encoder_noise_of(key: NoiseKey, k: u32) -> (f64, f64) {
-    let w = draw(key, Stream::EncoderNoise, k);
+/// Step k's two unit normal encoder draws from the step's generator words.
+fn encoder_noise_of(w: [u32; 4]) -> (f64, f64) {
     normal_pair(w[0], w[1])
 }
 
@@ -155,7 +155,8 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
         // 2. Measurements, latency, encoder.
         let mut measured = [nan; MAX_CAMERAS];
         let sigma_px = sc.sensor.pixel_noise_px;
-        let noise = (sigma_px > 0.0).then(|| pixel_noise_of(sc.noise, k, sigma_px));
+        let noise = (sigma_px > 0.0)
+            .then(|| pixel_noise_of(draw(sc.noise, Stream::PixelNoise, k), sigma_px));
         // A camera the law does not read is measured only for the record.
         let measured_cams = if R::ENABLED { n_cams } else { used };
         for i in 0..measured_cams {
@@ -192,7 +193,7 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
         };
         let sigma_enc = sc.sensor.encoder_noise_rad;
         let z_hat = if sigma_enc > 0.0 {
-            let (n0, n1) = encoder_noise_of(sc.noise, k as u32);
+            let (n0, n1) = encoder_noise_of(draw(sc.noise, Stream::EncoderNoise, k as u32));
             encoder_reading(&z, sigma_enc, n0, n1)
         } else {
             z
