@@ -5,13 +5,22 @@ fn omega_from_beam_velocity(z: vec3<f32>, z_dot: vec3<f32>) -> vec3<f32> {
     return 0.5 * cross(z, z_dot);
 }
 
-// cpu::mirror::saturate (the WGSL name `saturate` is a builtin).
-fn saturate_rate(omega: vec3<f32>, max_rate: f32) -> vec3<f32> {
+// A mirror rate as its unit axis and magnitude (cpu::mirror::Rate). Saturation and the beam
+// update both need |ω|: computed once, it keeps a square root and a division off the chain from
+// one step's state to the next (epipolar about 9 % faster).
+struct Rate {
+    axis: vec3<f32>,
+    magnitude: f32,
+}
+
+fn rate_vector(rate: Rate) -> vec3<f32> {
+    return rate.axis * rate.magnitude;
+}
+
+// cpu::mirror::saturate (the WGSL name `saturate` is a builtin): ω with |ω| <= max_rate.
+fn saturate_rate(omega: vec3<f32>, max_rate: f32) -> Rate {
     let n = length(omega);
-    if (n > max_rate) {
-        return omega * (max_rate / n);
-    }
-    return omega;
+    return Rate(omega * select(1.0 / n, 0.0, n == 0.0), min(n, max_rate));
 }
 
 // (sin x, cos x), as f64::sin_cos: one reduction to [-π/4, π/4] serves both, where lavapipe's
@@ -35,18 +44,22 @@ fn sin_cos(x: f32) -> vec2<f32> {
     return sc;
 }
 
-// Rodrigues: v rotated by the rotation vector rot. No early return at angle 0 (k = 0 gives v):
-// inlined into the trial loop, a return costs more than the arithmetic on lavapipe.
-fn rotate(v: vec3<f32>, rot: vec3<f32>) -> vec3<f32> {
-    let angle = length(rot);
-    let k = rot * select(1.0 / angle, 0.0, angle == 0.0);
+// Rodrigues: v rotated by `angle` about the unit axis k.
+fn rotate_about(v: vec3<f32>, k: vec3<f32>, angle: f32) -> vec3<f32> {
     let sc = sin_cos(angle);
     return v * sc.y + cross(k, v) * sc.x + k * (dot(k, v) * (1.0 - sc.y));
 }
 
+// v rotated by the rotation vector rot. At angle 0 the axis is 0, which gives v: no early
+// return, which inlined into the trial loop costs more than the arithmetic on lavapipe.
+fn rotate(v: vec3<f32>, rot: vec3<f32>) -> vec3<f32> {
+    let angle = length(rot);
+    return rotate_about(v, rot * select(1.0 / angle, 0.0, angle == 0.0), angle);
+}
+
 // z_{k+1} = Rot(2 ω dt) z_k, renormalised.
-fn advance(z: vec3<f32>, omega: vec3<f32>, dt: f32) -> vec3<f32> {
-    return normalize(rotate(z, omega * (2.0 * dt)));
+fn advance(z: vec3<f32>, rate: Rate, dt: f32) -> vec3<f32> {
+    return normalize(rotate_about(z, rate.axis, 2.0 * rate.magnitude * dt));
 }
 
 fn within_range(z: vec3<f32>, cos_range: f32) -> bool {

@@ -234,14 +234,14 @@ fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialR
             }
             break;
         }
-        let omega = saturate_rate(result.omega, max_rate);
+        let rate = saturate_rate(result.omega, max_rate);
         if (WITH_RECORDING) {
-            record_step(record_base, k, t, error_px, error_mm, p0, p1, meas0, meas1, goal, n_cams, z, omega, true);
+            record_step(record_base, k, t, error_px, error_mm, p0, p1, meas0, meas1, goal, n_cams, z, rate_vector(rate), true);
             recorded = k + 1u;
         }
 
         // 4. The mirror moves.
-        z = advance(z, omega, dt);
+        z = advance(z, rate, dt);
         if (pixel_noise) {
             pixel_w = draw(key, STREAM_PIXEL_NOISE, k + 1u);
         }

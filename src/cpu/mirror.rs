@@ -9,33 +9,59 @@ pub fn omega_from_beam_velocity(z: &Vector3<f64>, z_dot: &Vector3<f64>) -> Vecto
     0.5 * z.cross(z_dot)
 }
 
-/// Scales `ω` down to `|ω| <= max_rate`, keeping its direction.
-#[inline]
-pub fn saturate(omega: Vector3<f64>, max_rate: f64) -> Vector3<f64> {
-    let n = omega.norm();
-    if n > max_rate {
-        omega * (max_rate / n)
-    } else {
-        omega
+/// A mirror rate as its unit axis and magnitude: saturation and the beam update both need `|ω|`,
+/// and trial.wgsl computes it once (there it keeps a square root and a division off the chain
+/// from one step's state to the next).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rate {
+    /// `ω / |ω|`; zero for `ω = 0`.
+    pub axis: Vector3<f64>,
+    pub magnitude: f64,
+}
+
+impl Rate {
+    /// The rate as a vector, `ω`.
+    pub fn vector(&self) -> Vector3<f64> {
+        self.axis * self.magnitude
     }
 }
 
-/// Rodrigues: `v` rotated by the rotation vector `rot` (axis `unit(rot)`, angle `|rot|`).
+/// `ω` scaled down to `|ω| <= max_rate`, keeping its direction.
+#[inline]
+pub fn saturate(omega: Vector3<f64>, max_rate: f64) -> Rate {
+    let n = omega.norm();
+    let axis = if n == 0.0 {
+        Vector3::zeros()
+    } else {
+        omega / n
+    };
+    Rate {
+        axis,
+        magnitude: n.min(max_rate),
+    }
+}
+
+/// Rodrigues: `v` rotated by `angle` about the unit axis `k`.
+#[inline]
+pub fn rotate_about(v: &Vector3<f64>, k: &Vector3<f64>, angle: f64) -> Vector3<f64> {
+    let (s, c) = angle.sin_cos();
+    v * c + k.cross(v) * s + k * (k.dot(v) * (1.0 - c))
+}
+
+/// `v` rotated by the rotation vector `rot` (axis `unit(rot)`, angle `|rot|`).
 #[inline]
 pub fn rotate(v: &Vector3<f64>, rot: &Vector3<f64>) -> Vector3<f64> {
     let angle = rot.norm();
     if angle == 0.0 {
         return *v;
     }
-    let k = rot / angle;
-    let (s, c) = angle.sin_cos();
-    v * c + k.cross(v) * s + k * (k.dot(v) * (1.0 - c))
+    rotate_about(v, &(rot / angle), angle)
 }
 
 /// One step of the beam: `z_{k+1} = Rot(2 ω dt) z_k`, renormalised.
 #[inline]
-pub fn advance(z: &Vector3<f64>, omega: &Vector3<f64>, dt: f64) -> Vector3<f64> {
-    rotate(z, &(omega * (2.0 * dt))).normalize()
+pub fn advance(z: &Vector3<f64>, rate: &Rate, dt: f64) -> Vector3<f64> {
+    rotate_about(z, &rate.axis, 2.0 * rate.magnitude * dt).normalize()
 }
 
 /// Whether the beam is inside the cone of half-angle `θ_max` around `z_nom = (0, 0, 1)`, given
@@ -86,16 +112,20 @@ mod tests {
     #[test]
     fn saturation_scales_the_vector() {
         let w = Vector3::new(30.0, 40.0, 0.0);
-        assert_eq!(saturate(w, 100.0), w);
+        let unsaturated = saturate(w, 100.0);
+        assert_eq!(unsaturated.magnitude, 50.0);
+        assert!((unsaturated.vector() - w).norm() < 1e-12);
         let s = saturate(w, 5.0);
-        assert!((s - Vector3::new(3.0, 4.0, 0.0)).norm() < 1e-12);
+        assert!((s.axis - Vector3::new(0.6, 0.8, 0.0)).norm() < 1e-15);
+        assert!((s.vector() - Vector3::new(3.0, 4.0, 0.0)).norm() < 1e-12);
+        assert_eq!(saturate(Vector3::zeros(), 5.0).vector(), Vector3::zeros());
     }
 
     #[test]
     fn advance_rotates_by_twice_the_mirror_angle() {
         let z = Vector3::z();
         let omega = Vector3::new(0.0, 0.25, 0.0);
-        let next = advance(&z, &omega, 0.1);
+        let next = advance(&z, &saturate(omega, 1.0), 0.1);
         // A mirror turn of 0.025 rad turns the beam by 0.05 rad about y.
         assert!((next - Vector3::new(0.05f64.sin(), 0.0, 0.05f64.cos())).norm() < 1e-15);
     }

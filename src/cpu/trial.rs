@@ -215,7 +215,7 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
             pd_dot,
             estimate: &sc.estimate,
         };
-        let omega = match laws::omega(law, &input) {
+        let rate = match laws::omega(law, &input) {
             Ok(w) if w.iter().all(|c| c.is_finite()) => saturate(w, sc.mirror.max_rate),
             failed => {
                 emit(None);
@@ -226,10 +226,10 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
                 return acc.finish(Some(reason));
             }
         };
-        emit(Some(omega));
+        emit(Some(rate.vector()));
 
         // 4. The mirror moves.
-        z = advance(&z, &omega, dt);
+        z = advance(&z, &rate, dt);
     }
     acc.finish(None)
 }
