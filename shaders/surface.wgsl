@@ -14,6 +14,9 @@ const BUMPS_RESIDUAL_TOL: f32 = 1e-4;
 override WITH_BUMPS: bool = true;
 override WITH_SPHERE: bool = true;
 override WITH_CYLINDER: bool = true;
+// The host sets this false for batches in which no surface moves: the motion's sine, masked,
+// would run on every step of every trial (about 10 % of the trial loop).
+override WITH_MOTION: bool = true;
 
 struct Hit {
     t: f32,
@@ -21,8 +24,7 @@ struct Hit {
 }
 
 fn motion_offset(s: Surface, t: f32) -> f32 {
-    // Most surfaces do not move: no sine per step for them.
-    if (s.motion.x == 0.0) {
+    if (!WITH_MOTION || s.motion.x == 0.0) {
         return 0.0;
     }
     return s.motion.x * sin(TAU * s.motion.y * t + s.motion.z);

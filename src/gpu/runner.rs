@@ -40,7 +40,7 @@ fn record(errors: &Errors, message: String) {
 /// A specialisation of `run_trials` by its override constants. On lavapipe every branch runs
 /// masked on both sides, whether its condition is uniform or not, so what a batch does not
 /// need is compiled out: bumps surfaces and tracking (2-3x each), the law (one instead of six),
-/// sphere and cylinder intersections, the noise draws and the latency ring.
+/// sphere and cylinder intersections, surface motion, the noise draws and the latency ring.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 struct Variant {
     /// `None`: each invocation reads its law from the params (the recording variant).
@@ -48,6 +48,7 @@ struct Variant {
     bumps: bool,
     sphere: bool,
     cylinder: bool,
+    motion: bool,
     tracking: bool,
     pixel_noise: bool,
     encoder_noise: bool,
@@ -62,6 +63,7 @@ impl Variant {
         bumps: true,
         sphere: true,
         cylinder: true,
+        motion: true,
         tracking: true,
         pixel_noise: true,
         encoder_noise: true,
@@ -78,6 +80,7 @@ impl Variant {
             bumps: surface(SURFACE_BUMPS),
             sphere: surface(SURFACE_SPHERE),
             cylinder: surface(SURFACE_CYLINDER),
+            motion: trials.iter().any(|t| t.surface.motion[0] != 0.0),
             tracking: trials.iter().any(|t| t.target_path.kind != TARGET_FIXED),
             pixel_noise: trials.iter().any(|t| t.sensor[0] > 0.0),
             encoder_noise: trials.iter().any(|t| t.sensor[1] > 0.0),
@@ -91,6 +94,7 @@ impl Variant {
             ("WITH_BUMPS", f64::from(self.bumps)),
             ("WITH_SPHERE", f64::from(self.sphere)),
             ("WITH_CYLINDER", f64::from(self.cylinder)),
+            ("WITH_MOTION", f64::from(self.motion)),
             ("WITH_TRACKING", f64::from(self.tracking)),
             ("WITH_PIXEL_NOISE", f64::from(self.pixel_noise)),
             ("WITH_ENCODER_NOISE", f64::from(self.encoder_noise)),
