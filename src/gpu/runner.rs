@@ -37,14 +37,12 @@ fn record(errors: &Errors, message: String) {
         .push(message);
 }
 
-/// A specialisation of `run_trials` by its override constants. On lavapipe every branch runs
-/// masked on both sides, whether its condition is uniform or not, so what a batch does not
-/// need is compiled out: bumps surfaces and tracking (2-3x each), the law (one instead of six),
-/// sphere and cylinder intersections, surface motion, the noise draws and the latency ring.
+/// What the trials of a batch need compiled in. On lavapipe every branch runs masked on both
+/// sides, whether its condition is uniform or not, so what a batch does not need is compiled
+/// out: bumps surfaces and tracking (2-3x each), sphere and cylinder intersections, surface
+/// motion, the noise draws and the latency ring.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-struct Variant {
-    /// `None`: each invocation reads its law from the params (the recording variant).
-    law: Option<Law>,
+struct Needs {
     bumps: bool,
     sphere: bool,
     cylinder: bool,
@@ -53,13 +51,10 @@ struct Variant {
     pixel_noise: bool,
     encoder_noise: bool,
     latency: bool,
-    recording: bool,
 }
 
-impl Variant {
-    /// Everything compiled in, and the recorder.
-    const RECORDING: Variant = Variant {
-        law: None,
+impl Needs {
+    const EVERYTHING: Needs = Needs {
         bumps: true,
         sphere: true,
         cylinder: true,
@@ -68,15 +63,12 @@ impl Variant {
         pixel_noise: true,
         encoder_noise: true,
         latency: true,
-        recording: true,
     };
 
-    /// What the trials of a batch need, for `law`.
-    fn of(trials: &[Trial], law: Law) -> Variant {
+    fn of(trials: &[Trial]) -> Needs {
         use crate::gpu::layout::{SURFACE_BUMPS, SURFACE_CYLINDER, SURFACE_SPHERE, TARGET_FIXED};
         let surface = |kind: u32| trials.iter().any(|t| t.surface.kind == kind);
-        Variant {
-            law: Some(law),
+        Needs {
             bumps: surface(SURFACE_BUMPS),
             sphere: surface(SURFACE_SPHERE),
             cylinder: surface(SURFACE_CYLINDER),
@@ -85,24 +77,38 @@ impl Variant {
             pixel_noise: trials.iter().any(|t| t.sensor[0] > 0.0),
             encoder_noise: trials.iter().any(|t| t.sensor[1] > 0.0),
             latency: trials.iter().any(|t| t.ints[1] > 0),
-            recording: false,
         }
     }
+}
 
+/// A specialisation of `run_trials` by its override constants.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Variant {
+    /// Everything compiled in, and the recorder; each invocation reads its law from the params.
+    Recording,
+    /// One law (one instead of six), and what the batch needs.
+    Specialised(Law, Needs),
+}
+
+impl Variant {
     fn constants(&self) -> Vec<(&'static str, f64)> {
+        let (needs, recording) = match self {
+            Variant::Recording => (Needs::EVERYTHING, true),
+            Variant::Specialised(_, needs) => (*needs, false),
+        };
         let mut c = vec![
-            ("WITH_BUMPS", f64::from(self.bumps)),
-            ("WITH_SPHERE", f64::from(self.sphere)),
-            ("WITH_CYLINDER", f64::from(self.cylinder)),
-            ("WITH_MOTION", f64::from(self.motion)),
-            ("WITH_TRACKING", f64::from(self.tracking)),
-            ("WITH_PIXEL_NOISE", f64::from(self.pixel_noise)),
-            ("WITH_ENCODER_NOISE", f64::from(self.encoder_noise)),
-            ("WITH_LATENCY", f64::from(self.latency)),
-            ("WITH_RECORDING", f64::from(self.recording)),
+            ("WITH_BUMPS", f64::from(needs.bumps)),
+            ("WITH_SPHERE", f64::from(needs.sphere)),
+            ("WITH_CYLINDER", f64::from(needs.cylinder)),
+            ("WITH_MOTION", f64::from(needs.motion)),
+            ("WITH_TRACKING", f64::from(needs.tracking)),
+            ("WITH_PIXEL_NOISE", f64::from(needs.pixel_noise)),
+            ("WITH_ENCODER_NOISE", f64::from(needs.encoder_noise)),
+            ("WITH_LATENCY", f64::from(needs.latency)),
+            ("WITH_RECORDING", f64::from(recording)),
         ];
-        if let Some(law) = self.law {
-            c.push(("LAW", f64::from(law as u32)));
+        if let Variant::Specialised(law, _) = self {
+            c.push(("LAW", f64::from(*law as u32)));
         }
         c
     }
@@ -199,7 +205,7 @@ impl Runner {
             &module,
             "run_trials",
             Some(&layout),
-            &Variant::RECORDING.constants(),
+            &Variant::Recording.constants(),
         );
         let rng_pipeline = pipeline(device, &module, "rng_test", None, &[]);
         let rng_layout = rng_pipeline.get_bind_group_layout(0);
@@ -211,7 +217,7 @@ impl Runner {
         }
         let runner = Self {
             gpu,
-            trials_pipelines: Mutex::new(HashMap::from([(Variant::RECORDING, general)])),
+            trials_pipelines: Mutex::new(HashMap::from([(Variant::Recording, general)])),
             trials_layout,
             module,
             pipeline_layout: layout,
@@ -386,14 +392,15 @@ impl Runner {
             });
             pass.set_bind_group(0, &slot.bind, &[]);
             if slot.records_readback.is_some() {
-                pass.set_pipeline(&self.trials_pipeline(Variant::RECORDING));
+                pass.set_pipeline(&self.trials_pipeline(Variant::Recording));
                 let (x, y) = self.grid(items);
                 pass.dispatch_workgroups(x, y, 1);
             } else {
                 // One dispatch per law, each on its own specialised program.
                 let (x, y) = self.grid(u64::from(count));
+                let needs = Needs::of(trials);
                 for law in laws {
-                    pass.set_pipeline(&self.trials_pipeline(Variant::of(trials, *law)));
+                    pass.set_pipeline(&self.trials_pipeline(Variant::Specialised(*law, needs)));
                     pass.dispatch_workgroups(x, y, 1);
                 }
             }
