@@ -13,6 +13,7 @@ struct Rate {
     magnitude: f32,
 }
 
+// The rate as a vector, ω (cpu::mirror::Rate::vector).
 fn rate_vector(rate: Rate) -> vec3<f32> {
     return rate.axis * rate.magnitude;
 }
