@@ -1,5 +1,16 @@
 // Per-trial metrics accumulated online, mirroring src/cpu/metrics.rs.
 
+// Indices into TrialResult.metrics: the codes of model.rs's `Metric` (checked by the
+// shared-constants test).
+const METRIC_SETTLE_TIME_S: u32 = 0u;
+const METRIC_FINAL_ERROR_PX: u32 = 1u;
+const METRIC_FINAL_ERROR_MM: u32 = 2u;
+const METRIC_STRAIGHTNESS_PX: u32 = 3u;
+const METRIC_T90_S: u32 = 4u;
+const METRIC_RATE: u32 = 5u;
+const METRIC_TRACKING_RMS_PX: u32 = 6u;
+const METRIC_TRACKING_MAX_PX: u32 = 7u;
+
 const FAILURE_NONE: u32 = 0u;
 const FAILURE_NOT_CONVERGED: u32 = 1u;
 const FAILURE_DIVERGED: u32 = 2u;
@@ -79,11 +90,11 @@ fn metrics_finish(acc: MetricsAccumulator, failure: u32) -> TrialResult {
     r.present = 0u;
     if (acc.t90_step != NO_STEP) {
         let t90 = f32(acc.t90_step) * acc.dt;
-        r.metrics[4] = t90;
-        r.present = r.present | (1u << 4u);
+        r.metrics[METRIC_T90_S] = t90;
+        r.present = r.present | (1u << METRIC_T90_S);
         if (t90 > 0.0) {
-            r.metrics[5] = LN_10 / t90;
-            r.present = r.present | (1u << 5u);
+            r.metrics[METRIC_RATE] = LN_10 / t90;
+            r.present = r.present | (1u << METRIC_RATE);
         }
     }
     if (failure != FAILURE_NONE) {
@@ -96,21 +107,21 @@ fn metrics_finish(acc: MetricsAccumulator, failure: u32) -> TrialResult {
         if (acc.last_violation != NO_STEP) {
             settle_step = acc.last_violation + 1u;
         }
-        r.metrics[0] = f32(settle_step) * acc.dt;
-        r.present = r.present | 1u;
+        r.metrics[METRIC_SETTLE_TIME_S] = f32(settle_step) * acc.dt;
+        r.present = r.present | (1u << METRIC_SETTLE_TIME_S);
     } else {
         r.failure = FAILURE_NOT_CONVERGED;
     }
-    r.metrics[1] = acc.last_error_px;
-    r.metrics[2] = acc.last_error_mm;
-    r.present = r.present | (1u << 1u) | (1u << 2u);
+    r.metrics[METRIC_FINAL_ERROR_PX] = acc.last_error_px;
+    r.metrics[METRIC_FINAL_ERROR_MM] = acc.last_error_mm;
+    r.present = r.present | (1u << METRIC_FINAL_ERROR_PX) | (1u << METRIC_FINAL_ERROR_MM);
     if (!acc.tracking) {
-        r.metrics[3] = acc.straightness;
-        r.present = r.present | (1u << 3u);
+        r.metrics[METRIC_STRAIGHTNESS_PX] = acc.straightness;
+        r.present = r.present | (1u << METRIC_STRAIGHTNESS_PX);
     } else if (acc.tracking_count > 0u) {
-        r.metrics[6] = sqrt(acc.tracking_sum_sq / f32(acc.tracking_count));
-        r.metrics[7] = acc.tracking_max;
-        r.present = r.present | (1u << 6u) | (1u << 7u);
+        r.metrics[METRIC_TRACKING_RMS_PX] = sqrt(acc.tracking_sum_sq / f32(acc.tracking_count));
+        r.metrics[METRIC_TRACKING_MAX_PX] = acc.tracking_max;
+        r.present = r.present | (1u << METRIC_TRACKING_RMS_PX) | (1u << METRIC_TRACKING_MAX_PX);
     }
     return r;
 }

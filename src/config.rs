@@ -57,6 +57,8 @@ pub struct CampaignConfig {
     /// every controller (each controller's worst trial per point is recorded as well).
     #[serde(default)]
     pub record: u32,
+    /// `parquet` (default) or `csv`.
+    pub table: Option<crate::table::Format>,
 }
 
 fn one() -> u32 {

@@ -11,7 +11,14 @@ use crate::gpu::shader;
 use crate::model::Law;
 use crate::scenario::Scenario;
 use rayon::prelude::*;
-use serde_json::{Value, json};
+use std::collections::VecDeque;
+use std::ops::Range;
+use std::sync::Mutex;
+
+/// Trials run together on the CPU: bounds memory and keeps every core busy.
+pub const CPU_BLOCK: u32 = 4096;
+/// Trials per GPU dispatch, at most (fewer where the device's limits say so).
+pub const GPU_BATCH: u32 = 1 << 16;
 
 pub enum Engine {
     Cpu,
@@ -50,19 +57,93 @@ impl Engine {
         }
     }
 
-    /// The adapter, for `summary.json` (`null` on the CPU).
-    pub fn adapter_json(&self) -> Value {
+    /// The adapter, for `summary.json` (`None` on the CPU).
+    pub fn adapter(&self) -> Option<crate::campaign::summary::Adapter> {
         match self {
-            Engine::Cpu => Value::Null,
+            Engine::Cpu => None,
             Engine::Gpu(r) => {
                 let info = &r.gpu().info;
-                json!({
-                    "name": info.name,
-                    "driver": info.driver,
-                    "driver_info": info.driver_info,
-                    "backend": format!("{:?}", info.backend),
-                    "device_type": format!("{:?}", info.device_type),
+                Some(crate::campaign::summary::Adapter {
+                    name: info.name.clone(),
+                    driver: info.driver.clone(),
+                    driver_info: info.driver_info.clone(),
+                    backend: format!("{:?}", info.backend),
+                    device_type: format!("{:?}", info.device_type),
                 })
+            }
+        }
+    }
+
+    /// Trials per block of [`Engine::run_stream`] with `n_laws` laws: one GPU dispatch, or a
+    /// CPU block.
+    pub fn block_size(&self, n_laws: usize) -> u32 {
+        match self {
+            Engine::Cpu => CPU_BLOCK,
+            Engine::Gpu(r) => r.batch_capacity(n_laws as u32).min(GPU_BATCH),
+        }
+    }
+
+    /// The production path, used by `run`, `check` and the benchmarks: trials `0..n_trials`
+    /// with every law, in consecutive blocks of `block` trials. `prepare(range)` gives a
+    /// block's scenarios and whatever the caller keeps with them (`P`: the block's draws, say);
+    /// `consume(range, kept, metrics)` gets them back with the metrics (`range.len() *
+    /// laws.len()`, trial-major, law-minor), block by block, in order.
+    ///
+    /// On the GPU the next blocks are prepared while the device runs the current one (see
+    /// `Runner::run_streamed`); on the CPU each block's trials run in parallel.
+    pub fn run_stream<P: Send>(
+        &self,
+        n_trials: u32,
+        laws: &[Law],
+        block: u32,
+        prepare: impl Fn(Range<u32>) -> Result<(Vec<Scenario>, P), String> + Sync,
+        mut consume: impl FnMut(Range<u32>, P, Vec<Metrics>) -> Result<(), String>,
+    ) -> Result<(), String> {
+        if block == 0 {
+            return Err("a block of 0 trials".into());
+        }
+        match self {
+            Engine::Cpu => {
+                let mut first = 0;
+                while first < n_trials {
+                    let last = first.saturating_add(block).min(n_trials);
+                    let (scenarios, kept) = prepare(first..last)?;
+                    let metrics: Vec<Metrics> = scenarios
+                        .par_iter()
+                        .flat_map_iter(|sc| laws.iter().map(|law| run_trial(sc, *law, &mut ())))
+                        .collect();
+                    consume(first..last, kept, metrics)?;
+                    first = last;
+                }
+                Ok(())
+            }
+            Engine::Gpu(runner) => {
+                // `prepare` runs a block or two ahead of `consume`: what it keeps waits in a
+                // queue for its results.
+                let queue = Mutex::new(VecDeque::new());
+                runner.run_streamed(
+                    n_trials,
+                    laws,
+                    1.0,
+                    block,
+                    |range| {
+                        let (scenarios, kept) = prepare(range)?;
+                        let trials = scenarios.par_iter().map(Trial::pack).collect();
+                        queue
+                            .lock()
+                            .unwrap_or_else(|e| e.into_inner())
+                            .push_back(kept);
+                        Ok(trials)
+                    },
+                    |range, results| {
+                        let kept = queue
+                            .lock()
+                            .unwrap_or_else(|e| e.into_inner())
+                            .pop_front()
+                            .ok_or("results without their block")?;
+                        consume(range, kept, results.iter().map(|r| r.metrics()).collect())
+                    },
+                )
             }
         }
     }

@@ -23,3 +23,4 @@ pub mod sampler;
 pub mod scenario;
 pub mod simulate;
 pub mod stats;
+pub mod table;

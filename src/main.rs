@@ -153,6 +153,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 trials,
                 seed,
                 backend: backend.map(Backend::from),
+                table: None,
             };
             let report = campaign::run(&cfg, &config, &over, quiet)?;
             eprintln!(
@@ -166,7 +167,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             println!(
                 "wrote {}, {} recorded trials in {}, {} plots, {} and {}",
-                report.trials_csv.display(),
+                report.table.display(),
                 report.report.recordings,
                 report
                     .plan

@@ -110,6 +110,96 @@ impl fmt::Display for Failure {
     }
 }
 
+/// Defines the per-trial metrics once: the [`Metric`] enum (column name, unit, WGSL code) and
+/// the [`Metrics`] record with one `Option<f64>` field per metric. The table, the summary, the
+/// GPU result layout and the WGSL constants (`METRIC_*`, checked by the shared-constants test)
+/// all derive from this one list.
+macro_rules! metrics {
+    ($( $variant:ident = $code:literal, $field:ident, $unit:literal, $tracking:literal, $meaning:literal; )*) => {
+        /// A per-trial metric (MODEL.md, "Metrics"); its code indexes `TrialResult::metrics`.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+        #[serde(rename_all = "snake_case")]
+        #[repr(u32)]
+        pub enum Metric {
+            $( #[doc = $meaning] $variant = $code, )*
+        }
+
+        impl Metric {
+            pub const ALL: [Metric; [$($code),*].len()] = [$(Metric::$variant),*];
+
+            /// The column name in the table and the key in `summary.json`.
+            pub fn name(self) -> &'static str {
+                match self { $(Metric::$variant => stringify!($field),)* }
+            }
+
+            pub fn unit(self) -> &'static str {
+                match self { $(Metric::$variant => $unit,)* }
+            }
+
+            /// What it measures, in words (the table's metadata and the README say the same).
+            pub fn meaning(self) -> &'static str {
+                match self { $(Metric::$variant => $meaning,)* }
+            }
+
+            /// Defined for tracking tasks only (and then a column of the table).
+            pub fn tracking_only(self) -> bool {
+                match self { $(Metric::$variant => $tracking,)* }
+            }
+        }
+
+        /// The outcome of one trial, in camera 0: `None` where a metric does not apply.
+        #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+        pub struct Metrics {
+            pub converged: bool,
+            pub failure: Failure,
+            $( #[doc = $meaning] pub $field: Option<f64>, )*
+        }
+
+        impl Metrics {
+            pub fn get(&self, m: Metric) -> Option<f64> {
+                match m { $(Metric::$variant => self.$field,)* }
+            }
+
+            /// A trial with `failure` and no metric (each then set with [`Metrics::set`]).
+            pub fn empty(converged: bool, failure: Failure) -> Metrics {
+                Metrics { converged, failure, $($field: None,)* }
+            }
+
+            pub fn set(&mut self, m: Metric, v: Option<f64>) {
+                match m { $(Metric::$variant => self.$field = v,)* }
+            }
+        }
+    };
+}
+
+metrics! {
+    SettleTimeS = 0, settle_time_s, "s", false,
+        "time of the first step from which the image error stays within tolerance (converged trials only)";
+    FinalErrorPx = 1, final_error_px, "px", false,
+        "image error in camera 0 at the last step";
+    FinalErrorMm = 2, final_error_mm, "mm", false,
+        "distance of the spot from its target on the surface at the last step";
+    StraightnessPx = 3, straightness_px, "px", false,
+        "largest distance of the image path from the straight segment start-target (regulation)";
+    T90S = 4, t90_s, "s", false,
+        "first time the image error is at most 10 % of the initial error";
+    Rate = 5, rate, "1/s", false,
+        "ln 10 / t90_s, the equivalent exponential rate (ideal: about the gain)";
+    TrackingRmsPx = 6, tracking_rms_px, "px", true,
+        "tracking only: RMS image error from the first settle on";
+    TrackingMaxPx = 7, tracking_max_px, "px", true,
+        "tracking only: largest image error from the first settle on";
+}
+
+impl Metric {
+    /// The metrics of a task, in column order: tracking metrics only for tracking tasks.
+    pub fn of_task(tracking: bool) -> impl Iterator<Item = Metric> {
+        Metric::ALL
+            .into_iter()
+            .filter(move |m| tracking || !m.tracking_only())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -136,6 +226,9 @@ mod tests {
         }
         for (i, f) in Failure::ALL.iter().enumerate() {
             assert_eq!(*f as usize, i);
+        }
+        for (i, m) in Metric::ALL.iter().enumerate() {
+            assert_eq!(*m as usize, i);
         }
     }
 }

@@ -10,19 +10,21 @@ pub mod summary;
 use crate::config::{ConfigError, LoadedConfig};
 use crate::engine::Engine;
 use crate::output::write_atomic;
+use crate::table::{self, Format, Identity, Schema};
 use plan::{Overrides, Plan};
-use serde_json::{Value, json};
 use sha2::{Digest, Sha256};
 use std::io::{BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use summary::{PointSummary, RunInfo, Summary};
 
 /// What a finished campaign wrote and printed.
 pub struct Report {
     pub plan: Plan,
-    pub summary: Value,
+    pub summary: Summary,
     pub tables: Vec<String>,
-    pub trials_csv: PathBuf,
+    /// `trials.parquet` or `trials.csv`.
+    pub table: PathBuf,
     pub summary_json: PathBuf,
     pub report: crate::report::Built,
 }
@@ -35,22 +37,71 @@ pub fn config_hash(source: &str) -> String {
         .collect()
 }
 
-/// Checks everything that can be checked before any trial runs.
+/// Checks everything that can be checked before any trial runs (see [`plan::plan`]).
 pub fn prepare(
     cfg: &LoadedConfig,
     config_path: &Path,
     over: &Overrides,
-) -> Result<(Plan, Vec<String>), ConfigError> {
+) -> Result<(Plan, Schema), ConfigError> {
     let plan = plan::plan(cfg, config_path, over)?;
-    let columns = run::draw_columns(cfg);
-    run::preflight(cfg, &plan, &columns)?;
-    Ok((plan, columns))
+    let schema = run::schema(cfg, &plan);
+    Ok((plan, schema))
 }
 
-/// Runs the campaign and writes `trials.csv`, `trajectories.mcap`, `plots/`, `index.html` and
-/// `summary.json` to the plan's directory. Every file is written to a temporary name and
-/// renamed when complete, `summary.json` last; the summary and page left from an earlier run
-/// are removed first, so an interrupted run never leaves a report that looks complete.
+/// The table's identity, as stored in its metadata.
+pub fn identity_of(cfg: &LoadedConfig, plan: &Plan) -> Identity {
+    Identity {
+        version: env!("CARGO_PKG_VERSION").into(),
+        config_hash: config_hash(&cfg.source),
+        seed: plan.seed,
+        trials: plan.trials,
+        points: plan.points.len() as u32,
+    }
+}
+
+/// A sink of `format` writing to `file`.
+pub fn sink(
+    format: Format,
+    file: std::fs::File,
+    schema: &Schema,
+    identity: &Identity,
+) -> anyhow::Result<Box<dyn table::Sink>> {
+    Ok(match format {
+        Format::Parquet => Box::new(table::parquet::ParquetSink::create(file, schema, identity)?),
+        Format::Csv => Box::new(SyncedCsv(table::csv::CsvSink::new(
+            BufWriter::with_capacity(1 << 20, file),
+            schema,
+        )?)),
+    })
+}
+
+/// The CSV sink, synced to disk when finished.
+struct SyncedCsv(table::csv::CsvSink<BufWriter<std::fs::File>>);
+
+impl table::Sink for SyncedCsv {
+    fn write(&mut self, block: &table::Block) -> anyhow::Result<()> {
+        self.0.write(block)
+    }
+
+    fn finish(self: Box<Self>) -> anyhow::Result<()> {
+        let file = self.0.into_inner().into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        Ok(())
+    }
+}
+
+fn remove_if_present(path: &Path) -> std::io::Result<()> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
+        _ => Ok(()),
+    }
+}
+
+/// Runs the campaign and writes the table (`trials.parquet` or `trials.csv`),
+/// `trajectories.mcap`, `plots/`, `index.html` and `summary.json` to the plan's directory.
+/// Every file is written to a temporary name and renamed when complete, `summary.json` last;
+/// the summary, page, recording and tables left from an earlier run are removed first, so an
+/// interrupted run never leaves a report that looks complete.
 pub fn run(
     cfg: &LoadedConfig,
     config_path: &Path,
@@ -58,86 +109,91 @@ pub fn run(
     quiet: bool,
 ) -> anyhow::Result<Report> {
     let started = Instant::now();
-    let (plan, columns) = prepare(cfg, config_path, over)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", config_path.display()))?;
+    let located = |e: ConfigError| anyhow::anyhow!("{}: {e}", config_path.display());
+    let (plan, schema) = prepare(cfg, config_path, over).map_err(located)?;
     let engine = Engine::select(plan.backend).map_err(anyhow::Error::msg)?;
+    // Point 0's first block is prepared before any file is touched: a config whose draws are
+    // inadmissible from the first trial on fails before any work. A later inadmissible trial
+    // stops the run at its block, with the key and the trial named.
+    let index = schema
+        .draws
+        .iter()
+        .enumerate()
+        .map(|(i, d)| (d.name.clone(), i))
+        .collect();
+    let first_block = 0..engine.block_size(plan.controllers.len()).min(plan.trials);
+    let first = run::prepare_block(cfg, &plan, &schema, &index, 0, first_block).map_err(located)?;
     if !quiet {
         eprintln!("backend: {}", engine.describe());
     }
     let dir = &plan.out_dir;
     std::fs::create_dir_all(dir)?;
-    let trials_csv = dir.join(crate::report::TRIALS);
+    let table_path = dir.join(plan.table.file());
     let summary_json = dir.join(crate::report::SUMMARY);
-    for stale in [
+    let mut stale = vec![
         summary_json.clone(),
         dir.join(crate::report::PAGE),
         dir.join(crate::report::recording::FILE),
-    ] {
-        match std::fs::remove_file(&stale) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e.into()),
-            _ => {}
-        }
+    ];
+    stale.extend(Format::ALL.iter().filter(|f| **f != plan.table).map(|f| dir.join(f.file())));
+    for path in &stale {
+        remove_if_present(path)?;
     }
-    let tmp_csv = crate::output::temp_path(&trials_csv, "tmp")?;
-    let tracking = cfg.config.task.kind == crate::config::TaskKind::Tracking;
+    let tmp_table = crate::output::temp_path(&table_path, "tmp")?;
     let total = u64::from(plan.trials) * plan.points.len() as u64;
     let bar = progress_bar(total, quiet);
+    let identity = identity_of(cfg, &plan);
 
-    type Ran = (Vec<Value>, Vec<String>, Vec<record::Selected>);
-    let result = (|| -> anyhow::Result<Ran> {
-        let file = BufWriter::new(std::fs::File::create(&tmp_csv)?);
-        let mut table = run::TrialTable::new(file, columns.clone(), tracking)?;
-        let mut points = Vec::new();
-        let mut tables = Vec::new();
-        let mut selected = Vec::new();
-        for p in 0..plan.points.len() {
-            let data = run::run_point(cfg, &plan, p, &engine, &mut table, &|n| bar.inc(n))?;
-            let point = summary::point_summary(&plan, p, &columns, &data, tracking);
-            tables.push(summary::point_table(&point));
-            points.push(point);
-            selected.extend(record::select(&plan, p, &data));
-        }
-        table
-            .finish()?
-            .into_inner()
-            .map_err(|e| e.into_error())?
-            .sync_all()?;
-        Ok((points, tables, selected))
+    let written = (|| -> anyhow::Result<()> {
+        let file = std::fs::File::create(&tmp_table)?;
+        let mut writer = run::Writer::spawn(sink(plan.table, file, &schema, &identity)?);
+        let ran = run::run_points(
+            cfg,
+            &plan,
+            &engine,
+            &schema,
+            Some(first),
+            &mut |b| writer.send(b),
+            &|n| bar.inc(n),
+        );
+        // The writer is joined either way, so that its file is closed before removal.
+        let finished = writer.finish();
+        ran?;
+        finished?;
+        std::fs::rename(&tmp_table, &table_path)
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", table_path.display()))?;
+        Ok(())
     })();
     bar.finish_and_clear();
-    let (points, tables, selected) = match result {
-        Ok(r) => r,
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp_csv);
-            return Err(e);
-        }
-    };
-    let summary = json!({
-        "name": plan.name,
-        "version": env!("CARGO_PKG_VERSION"),
-        "config_hash": config_hash(&cfg.source),
-        "seed": plan.seed,
-        "trials": plan.trials,
-        "backend": engine.name(),
-        "adapter": engine.adapter_json(),
-        "controllers": plan.controllers.iter().map(|l| l.name()).collect::<Vec<_>>(),
-        "run": {"elapsed_s": started.elapsed().as_secs_f64(), "threads": rayon::current_num_threads()},
-        "record": plan.record,
-        "recorded": record::selected_json(&selected),
-        "trajectory_backend": engine.name(),
-        "points": points,
-    });
-    let summary_text = serde_json::to_string_pretty(&summary)?;
-    if let Err(e) = std::fs::rename(&tmp_csv, &trials_csv) {
-        let _ = std::fs::remove_file(&tmp_csv);
-        return Err(anyhow::anyhow!(
-            "cannot write {}: {e}",
-            trials_csv.display()
-        ));
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp_table);
+        return Err(e);
     }
+
+    let (points, selected) = summarize_table(dir, &plan)?;
+    let tables = points.iter().map(summary::point_table).collect();
+    let summary = Summary {
+        name: plan.name.clone(),
+        version: identity.version.clone(),
+        config_hash: identity.config_hash.clone(),
+        seed: plan.seed,
+        trials: plan.trials,
+        backend: engine.name().into(),
+        adapter: engine.adapter(),
+        controllers: plan.controllers.clone(),
+        run: RunInfo {
+            elapsed_s: started.elapsed().as_secs_f64(),
+            threads: rayon::current_num_threads(),
+        },
+        record: plan.record,
+        recorded: record::recorded(&selected),
+        trajectory_backend: engine.name().into(),
+        points,
+    };
+    let summary_text = serde_json::to_string_pretty(&summary)?;
     let mut mcap = crate::report::recording::McapWriter::create(
         &dir.join(crate::report::recording::FILE),
-        &identity(cfg, &summary),
+        &identity_metadata(cfg, &summary),
     )
     .map_err(anyhow::Error::msg)?;
     record::record(cfg, &plan, &engine, &selected, &mut mcap)?;
@@ -152,16 +208,52 @@ pub fn run(
         plan,
         summary,
         tables,
-        trials_csv,
+        table: table_path,
         summary_json,
         report,
     })
 }
 
+/// Every point's statistics from the table in `dir`, and the trials to record.
+pub fn summarize_table(
+    dir: &Path,
+    plan: &Plan,
+) -> anyhow::Result<(Vec<PointSummary>, Vec<record::Selected>)> {
+    let mut source = table::open(dir)?;
+    if source.points() as usize != plan.points.len() {
+        return Err(anyhow::anyhow!(
+            "{}: the table has {} points, the campaign {}",
+            dir.display(),
+            source.points(),
+            plan.points.len()
+        ));
+    }
+    let mut points = Vec::new();
+    let mut selected = Vec::new();
+    for (p, sweep) in plan.points.iter().enumerate() {
+        let (point, chosen) = summary::point_summary(&mut *source, p as u32, sweep, plan.record)?;
+        if let Some((law, c)) = point.controllers.iter().find(|(_, c)| c.n != u64::from(plan.trials)) {
+            return Err(anyhow::anyhow!(
+                "{}: {} trials of {law} at point {p}, the campaign has {}",
+                dir.display(),
+                c.n,
+                plan.trials
+            ));
+        }
+        points.push(point);
+        selected.extend(chosen);
+    }
+    Ok((points, selected))
+}
+
 /// The `laservs` metadata record of `trajectories.mcap`: the campaign's identity, and what a
 /// report needs that is not in the summary (the image sizes).
-fn identity(cfg: &LoadedConfig, summary: &Value) -> std::collections::BTreeMap<String, String> {
-    let text = |v: &Value| v.as_str().map_or_else(|| v.to_string(), str::to_string);
+fn identity_metadata(
+    cfg: &LoadedConfig,
+    summary: &Summary,
+) -> std::collections::BTreeMap<String, String> {
+    let json = summary.to_json();
+    let text = |v: &serde_json::Value| v.as_str().map_or_else(|| v.to_string(), str::to_string);
     let mut m: std::collections::BTreeMap<String, String> = [
         "version",
         "config_hash",
@@ -172,10 +264,10 @@ fn identity(cfg: &LoadedConfig, summary: &Value) -> std::collections::BTreeMap<S
         "trajectory_backend",
     ]
     .into_iter()
-    .map(|k| (k.to_string(), text(&summary[k])))
+    .map(|k| (k.to_string(), text(&json[k])))
     .collect();
     let sizes: Vec<[u32; 2]> = cfg.config.cameras.iter().map(|c| c.resolution).collect();
-    m.insert("image_sizes".into(), json!(sizes).to_string());
+    m.insert("image_sizes".into(), serde_json::json!(sizes).to_string());
     m
 }
 

@@ -235,6 +235,8 @@ pub struct Plan {
     pub out_dir: PathBuf,
     /// The first `record` trials of each point are recorded (at most `trials`).
     pub record: u32,
+    /// The table's format.
+    pub table: crate::table::Format,
 }
 
 /// MCAP channel ids are 16 bits: one channel per recorded (point, trial, controller).
@@ -247,6 +249,7 @@ pub struct Overrides {
     pub trials: Option<u32>,
     pub seed: Option<u64>,
     pub backend: Option<Backend>,
+    pub table: Option<crate::table::Format>,
 }
 
 /// Builds the plan and makes every check that does not need a trial: controllers, cones,
@@ -342,6 +345,10 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
         controllers,
         points,
         record,
+        table: over
+            .table
+            .or(campaign.and_then(|c| c.table))
+            .unwrap_or_default(),
     })
 }
 

@@ -3,7 +3,8 @@
 //! again with a recorder, on the campaign's engine, and streamed into `trajectories.mcap`.
 
 use super::plan::Plan;
-use super::run::{FINAL_ERROR_PX, PointData, prepare_trial};
+use super::run::prepare_trial;
+use super::summary::RecordedTrial;
 use crate::config::LoadedConfig;
 use crate::cpu::trial::StepRecord;
 use crate::engine::Engine;
@@ -13,8 +14,6 @@ use crate::report::recording::McapWriter;
 use crate::report::step::StepMessage;
 use crate::scenario::Scenario;
 use rayon::prelude::*;
-use serde_json::{Value, json};
-use std::collections::BTreeMap;
 
 /// A trial to record, with its controller.
 #[derive(Clone, Debug, PartialEq)]
@@ -48,42 +47,18 @@ pub fn worst_trial(failures: &[Failure], final_error_px: &[f64]) -> Option<usize
     })
 }
 
-/// The trials recorded at point `p`, in trial then controller order.
-pub fn select(plan: &Plan, p: usize, data: &PointData) -> Vec<Selected> {
-    let mut chosen: BTreeMap<(u32, usize), Vec<&'static str>> = BTreeMap::new();
-    for c in 0..plan.controllers.len() {
-        for trial in 0..plan.record {
-            chosen.entry((trial, c)).or_default().push("first");
-        }
-        if let Some(w) = worst_trial(&data.failures[c], &data.metrics[c][FINAL_ERROR_PX]) {
-            chosen.entry((w as u32, c)).or_default().push("worst");
-        }
-    }
-    chosen
-        .into_iter()
-        .map(|((trial, c), reasons)| Selected {
-            point: p,
-            trial,
-            law: plan.controllers[c],
-            reasons,
+/// The `recorded` entry of `summary.json`.
+pub fn recorded(selected: &[Selected]) -> Vec<RecordedTrial> {
+    selected
+        .iter()
+        .map(|s| RecordedTrial {
+            point: s.point,
+            trial: s.trial,
+            controller: s.law,
+            reasons: s.reasons.iter().map(|r| r.to_string()).collect(),
+            topic: topic(s.point, s.trial, s.law.name()),
         })
         .collect()
-}
-
-/// The `recorded` entry of `summary.json`.
-pub fn selected_json(selected: &[Selected]) -> Value {
-    json!(
-        selected
-            .iter()
-            .map(|s| json!({
-                "point": s.point,
-                "trial": s.trial,
-                "controller": s.law.name(),
-                "reasons": s.reasons,
-                "topic": topic(s.point, s.trial, s.law.name()),
-            }))
-            .collect::<Vec<_>>()
-    )
 }
 
 /// A recorded trajectory as the MCAP stores it.

@@ -1,79 +1,210 @@
-//! `summary.json` and the per-point table: success rates with Wilson intervals, metric
-//! quantiles over converged trials, paired tests between controllers (McNemar on success,
-//! Wilcoxon on settle time) and Spearman sensitivities to each drawn parameter.
+//! `summary.json`, typed: written and read by the same structs. Each point's statistics are
+//! computed from the trial table ([`crate::table::Source`]), a few columns at a time: success
+//! rates with Wilson intervals, metric quantiles over converged trials, paired tests between
+//! controllers (McNemar on success, Wilcoxon on settle time), Spearman sensitivities to each
+//! drawn parameter, and the trials to record (each controller's worst).
 
-use super::plan::Plan;
-use super::run::{FINAL_ERROR_PX, METRICS, PointData, SETTLE_TIME_S, TRACKING_METRICS};
-use crate::model::Failure;
+use super::record::{Selected, worst_trial};
+use crate::model::{Failure, Law, Metric};
 use crate::stats::{
-    Z95, mcnemar_exact, spearman, summarize, wilcoxon_signed_rank, wilson_interval,
+    self, Z95, mcnemar_exact, spearman, summarize, wilcoxon_signed_rank, wilson_interval,
 };
-use serde_json::{Map, Value, json};
+use crate::table::{Schema, Source, Want};
+use indexmap::IndexMap;
+use serde::{Deserialize, Serialize};
 
-fn metric_names(tracking: bool) -> Vec<&'static str> {
-    let mut names = METRICS.to_vec();
-    if tracking {
-        names.extend(TRACKING_METRICS);
+/// The whole `summary.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub name: String,
+    pub version: String,
+    /// SHA-256 of the config text.
+    pub config_hash: String,
+    pub seed: u64,
+    /// Trials per controller and sweep point.
+    pub trials: u32,
+    /// `cpu` or `gpu`.
+    pub backend: String,
+    /// The GPU adapter; `null` on the CPU.
+    pub adapter: Option<Adapter>,
+    pub controllers: Vec<Law>,
+    /// What depends on the machine, not on the config and seed.
+    pub run: RunInfo,
+    pub record: u32,
+    pub recorded: Vec<RecordedTrial>,
+    pub trajectory_backend: String,
+    pub points: Vec<PointSummary>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Adapter {
+    pub name: String,
+    pub driver: String,
+    pub driver_info: String,
+    pub backend: String,
+    pub device_type: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunInfo {
+    pub elapsed_s: f64,
+    pub threads: usize,
+}
+
+/// A trial recorded into `trajectories.mcap`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RecordedTrial {
+    pub point: usize,
+    pub trial: u32,
+    pub controller: Law,
+    /// `first`, `worst` or both.
+    pub reasons: Vec<String>,
+    pub topic: String,
+}
+
+/// One sweep point.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PointSummary {
+    /// The value of each swept key, in sweep order.
+    pub sweep: IndexMap<String, f64>,
+    pub controllers: IndexMap<Law, ControllerSummary>,
+    /// Every pair of controllers (a before b in controller order), on the same trials.
+    pub paired: Vec<Paired>,
+    /// Per controller, per draw column: Spearman's ρ with two metrics.
+    pub sensitivity: IndexMap<Law, IndexMap<String, Sensitivity>>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ControllerSummary {
+    pub n: u64,
+    pub converged: u64,
+    pub success_rate: f64,
+    /// Wilson score interval.
+    pub success_ci95: [f64; 2],
+    /// Count of each failure that occurred (not `none`).
+    pub failures: IndexMap<Failure, u64>,
+    /// Over converged trials; `null` when no converged trial has the metric.
+    pub metrics: IndexMap<Metric, Option<stats::Summary>>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Paired {
+    pub a: Law,
+    pub b: Law,
+    pub both: u64,
+    pub only_a: u64,
+    pub only_b: u64,
+    pub neither: u64,
+    /// Exact McNemar test on (only_a, only_b).
+    pub mcnemar_p: f64,
+    /// Wilcoxon signed-rank test on the settle times of trials both converged in.
+    pub wilcoxon_p: Option<f64>,
+    pub median_diff_settle_s: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sensitivity {
+    pub final_error_px: Option<f64>,
+    pub settle_time_s: Option<f64>,
+}
+
+impl Summary {
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("a summary serialises")
     }
-    names
+
+    pub fn point_count(&self) -> usize {
+        self.points.len()
+    }
 }
 
-fn number(v: Option<f64>) -> Value {
+fn finite(v: Option<f64>) -> Option<f64> {
     v.filter(|x| x.is_finite())
-        .map_or(Value::Null, |x| json!(x))
 }
 
-/// The `points[p]` entry of `summary.json`.
+/// The statistics of point `p` from the table, and the trials it records (the first `record`
+/// and each controller's worst, in trial then controller order).
 pub fn point_summary(
-    plan: &Plan,
-    p: usize,
-    columns: &[String],
-    data: &PointData,
-    tracking: bool,
-) -> Value {
-    let laws = &plan.controllers;
-    let names = metric_names(tracking);
-    let converged: Vec<Vec<bool>> = data
-        .failures
+    source: &mut dyn Source,
+    p: u32,
+    sweep: &[(String, f64)],
+    record: u32,
+) -> anyhow::Result<(PointSummary, Vec<Selected>)> {
+    let schema: Schema = source.schema().clone();
+    let laws = schema.controllers.clone();
+    let outcomes = source.read(
+        p,
+        &Want {
+            outcomes: true,
+            ..Default::default()
+        },
+    )?;
+    let converged: Vec<Vec<bool>> = outcomes
+        .outcomes
         .iter()
-        .map(|f| f.iter().map(|x| *x == Failure::None).collect())
+        .map(|o| o.failure.iter().map(|f| *f == Failure::None).collect())
         .collect();
+    let failures: Vec<&[Failure]> = outcomes.outcomes.iter().map(|o| &o.failure[..]).collect();
 
-    let mut controllers = Map::new();
-    for (c, law) in laws.iter().enumerate() {
-        let n = data.failures[c].len() as u64;
-        let ok = converged[c].iter().filter(|x| **x).count() as u64;
-        let (lo, hi) = wilson_interval(ok, n, Z95);
-        let mut failures = Map::new();
-        for f in Failure::ALL.iter().filter(|f| **f != Failure::None) {
-            let count = data.failures[c].iter().filter(|x| *x == f).count();
-            if count > 0 {
-                failures.insert(f.name().into(), json!(count));
-            }
-        }
-        let mut metrics = Map::new();
-        for (m, name) in names.iter().enumerate() {
-            let mut values: Vec<f64> = data.metrics[c][m]
+    let mut metrics: Vec<IndexMap<Metric, Option<stats::Summary>>> =
+        vec![IndexMap::new(); laws.len()];
+    // Kept for the paired tests, the sensitivities and the worst trials.
+    let mut settle: Vec<Vec<f64>> = Vec::new();
+    let mut final_error: Vec<Vec<f64>> = Vec::new();
+    for m in schema.metrics() {
+        let block = source.read(
+            p,
+            &Want {
+                metrics: vec![m],
+                ..Default::default()
+            },
+        )?;
+        let mut columns: Vec<Vec<f64>> = block
+            .outcomes
+            .into_iter()
+            .map(|o| {
+                let k = schema.metrics().iter().position(|x| *x == m).expect("in schema");
+                o.metrics.into_iter().nth(k).expect("requested")
+            })
+            .collect();
+        for (c, column) in columns.iter().enumerate() {
+            let mut values: Vec<f64> = column
                 .iter()
                 .zip(&converged[c])
                 .filter(|(v, ok)| **ok && !v.is_nan())
                 .map(|(v, _)| *v)
                 .collect();
-            metrics.insert(
-                (*name).into(),
-                summarize(&mut values).map_or(Value::Null, |s| json!(s)),
-            );
+            metrics[c].insert(m, summarize(&mut values));
+        }
+        match m {
+            Metric::SettleTimeS => settle = std::mem::take(&mut columns),
+            Metric::FinalErrorPx => final_error = std::mem::take(&mut columns),
+            _ => {}
+        }
+    }
+
+    let mut controllers = IndexMap::new();
+    for (c, law) in laws.iter().enumerate() {
+        let n = failures[c].len() as u64;
+        let ok = converged[c].iter().filter(|x| **x).count() as u64;
+        let (lo, hi) = wilson_interval(ok, n, Z95);
+        let mut counts = IndexMap::new();
+        for f in Failure::ALL.iter().filter(|f| **f != Failure::None) {
+            let count = failures[c].iter().filter(|x| *x == f).count() as u64;
+            if count > 0 {
+                counts.insert(*f, count);
+            }
         }
         controllers.insert(
-            law.name().into(),
-            json!({
-                "n": n,
-                "converged": ok,
-                "success_rate": if n > 0 { ok as f64 / n as f64 } else { 0.0 },
-                "success_ci95": [lo, hi],
-                "failures": failures,
-                "metrics": metrics,
-            }),
+            *law,
+            ControllerSummary {
+                n,
+                converged: ok,
+                success_rate: if n > 0 { ok as f64 / n as f64 } else { 0.0 },
+                success_ci95: [lo, hi],
+                failures: counts,
+                metrics: std::mem::take(&mut metrics[c]),
+            },
         );
     }
 
@@ -86,9 +217,7 @@ pub fn point_summary(
                 match (ca, cb) {
                     (true, true) => {
                         both += 1;
-                        diffs.push(
-                            data.metrics[a][SETTLE_TIME_S][i] - data.metrics[b][SETTLE_TIME_S][i],
-                        );
+                        diffs.push(settle[a][i] - settle[b][i]);
                     }
                     (true, false) => only_a += 1,
                     (false, true) => only_b += 1,
@@ -96,73 +225,101 @@ pub fn point_summary(
                 }
             }
             let w = wilcoxon_signed_rank(&diffs);
-            paired.push(json!({
-                "a": laws[a].name(),
-                "b": laws[b].name(),
-                "both": both,
-                "only_a": only_a,
-                "only_b": only_b,
-                "neither": neither,
-                "mcnemar_p": mcnemar_exact(only_a, only_b),
-                "wilcoxon_p": number(w.as_ref().map(|w| w.p)),
-                "median_diff_settle_s": number(w.as_ref().map(|w| w.median_diff)),
-            }));
+            paired.push(Paired {
+                a: laws[a],
+                b: laws[b],
+                both,
+                only_a,
+                only_b,
+                neither,
+                mcnemar_p: mcnemar_exact(only_a, only_b),
+                wilcoxon_p: finite(w.as_ref().map(|w| w.p)),
+                median_diff_settle_s: finite(w.as_ref().map(|w| w.median_diff)),
+            });
         }
     }
 
-    let mut sensitivity = Map::new();
-    for (c, law) in laws.iter().enumerate() {
-        let mut per_param = Map::new();
-        for (column, values) in columns.iter().zip(&data.draws) {
-            if values.iter().all(|v| v.is_nan()) {
-                continue;
-            }
-            let rho = |metric: usize| {
+    let mut sensitivity: IndexMap<Law, IndexMap<String, Sensitivity>> =
+        laws.iter().map(|l| (*l, IndexMap::new())).collect();
+    for (i, column) in schema.draws.iter().enumerate() {
+        let block = source.read(
+            p,
+            &Want {
+                draws: vec![i],
+                ..Default::default()
+            },
+        )?;
+        let values = block.draws[i].numbers();
+        if values.iter().all(|v| v.is_nan()) {
+            continue;
+        }
+        for (c, law) in laws.iter().enumerate() {
+            let rho = |metric: &[f64]| {
                 let (x, y): (Vec<f64>, Vec<f64>) = values
                     .iter()
-                    .zip(&data.metrics[c][metric])
+                    .zip(metric)
                     .filter(|(x, y)| !x.is_nan() && !y.is_nan())
                     .map(|(x, y)| (*x, *y))
                     .unzip();
-                number(spearman(&x, &y))
+                finite(spearman(&x, &y))
             };
-            per_param.insert(
-                column.clone(),
-                json!({"final_error_px": rho(FINAL_ERROR_PX), "settle_time_s": rho(SETTLE_TIME_S)}),
+            sensitivity[law].insert(
+                column.name.clone(),
+                Sensitivity {
+                    final_error_px: rho(&final_error[c]),
+                    settle_time_s: rho(&settle[c]),
+                },
             );
         }
-        sensitivity.insert(law.name().into(), Value::Object(per_param));
     }
 
-    let sweep: Map<String, Value> = plan.points[p]
-        .iter()
-        .map(|(k, v)| (k.clone(), json!(v)))
+    let mut chosen: std::collections::BTreeMap<(u32, usize), Vec<&'static str>> =
+        Default::default();
+    for c in 0..laws.len() {
+        for trial in 0..record.min(failures[c].len() as u32) {
+            chosen.entry((trial, c)).or_default().push("first");
+        }
+        if let Some(w) = worst_trial(failures[c], &final_error[c]) {
+            chosen.entry((w as u32, c)).or_default().push("worst");
+        }
+    }
+    let selected = chosen
+        .into_iter()
+        .map(|((trial, c), reasons)| Selected {
+            point: p as usize,
+            trial,
+            law: laws[c],
+            reasons,
+        })
         .collect();
-    json!({
-        "sweep": sweep,
-        "controllers": controllers,
-        "paired": paired,
-        "sensitivity": sensitivity,
-    })
+
+    Ok((
+        PointSummary {
+            sweep: sweep.iter().cloned().collect(),
+            controllers,
+            paired,
+            sensitivity,
+        },
+        selected,
+    ))
 }
 
-fn cell(v: &Value, digits: usize) -> String {
-    v.as_f64()
-        .map_or_else(|| "-".into(), |x| format!("{x:.digits$}"))
+fn cell(v: Option<f64>, digits: usize) -> String {
+    v.map_or_else(|| "-".into(), |x| format!("{x:.digits$}"))
 }
 
 /// The table printed for one point: success rate with its interval, settle time p50 and p99,
 /// p99 final error and the most frequent failure.
-pub fn point_table(point: &Value) -> String {
-    let sweep = point["sweep"].as_object().map(|m| {
-        m.iter()
-            .map(|(k, v)| format!("{k} = {v}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    });
+pub fn point_table(point: &PointSummary) -> String {
+    let sweep = point
+        .sweep
+        .iter()
+        .map(|(k, v)| format!("{k} = {}", serde_json::json!(v)))
+        .collect::<Vec<_>>()
+        .join(", ");
     let mut out = String::new();
-    if let Some(s) = sweep.filter(|s| !s.is_empty()) {
-        out += &format!("{s}\n");
+    if !sweep.is_empty() {
+        out += &format!("{sweep}\n");
     }
     let header = [
         "controller",
@@ -174,23 +331,29 @@ pub fn point_table(point: &Value) -> String {
         "top_failure",
     ];
     let mut rows = Vec::new();
-    for (law, c) in point["controllers"].as_object().into_iter().flatten() {
-        let settle = &c["metrics"]["settle_time_s"];
-        let top = c["failures"]
-            .as_object()
-            .and_then(|f| f.iter().max_by_key(|(_, n)| n.as_u64().unwrap_or(0)))
-            .map_or("-".to_string(), |(k, n)| format!("{k} ({n})"));
+    for (law, c) in &point.controllers {
+        let settle = c.metrics.get(&Metric::SettleTimeS).copied().flatten();
+        let final_error = c.metrics.get(&Metric::FinalErrorPx).copied().flatten();
+        // The last of the most frequent failures, in failure order (as `max_by_key` picks).
+        let top = c
+            .failures
+            .iter()
+            .fold(None::<(&Failure, &u64)>, |best, (f, n)| match best {
+                Some((_, m)) if m > n => best,
+                _ => Some((f, n)),
+            })
+            .map_or("-".to_string(), |(k, n)| format!("{} ({n})", k.name()));
         rows.push(vec![
-            law.clone(),
-            format!("{}/{}", c["converged"], c["n"]),
+            law.name().to_string(),
+            format!("{}/{}", c.converged, c.n),
             format!(
                 "[{}, {}]",
-                cell(&c["success_ci95"][0], 4),
-                cell(&c["success_ci95"][1], 4)
+                cell(Some(c.success_ci95[0]), 4),
+                cell(Some(c.success_ci95[1]), 4)
             ),
-            cell(&settle["p50"], 4),
-            cell(&settle["p99"], 4),
-            cell(&c["metrics"]["final_error_px"]["p99"], 4),
+            cell(settle.map(|s| s.p50), 4),
+            cell(settle.map(|s| s.p99), 4),
+            cell(final_error.map(|s| s.p99), 4),
             top,
         ]);
     }

@@ -3,24 +3,8 @@
 
 use crate::model::Failure;
 use nalgebra::Vector2;
-use serde::Serialize;
 
-/// The outcome of one trial, in camera 0.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct Metrics {
-    pub converged: bool,
-    pub failure: Failure,
-    pub settle_time_s: Option<f64>,
-    pub final_error_px: Option<f64>,
-    pub final_error_mm: Option<f64>,
-    pub straightness_px: Option<f64>,
-    pub t90_s: Option<f64>,
-    pub rate: Option<f64>,
-    /// Tracking only: RMS of `e_k` from the first settle on.
-    pub tracking_rms_px: Option<f64>,
-    /// Tracking only: maximum of `e_k` from the first settle on.
-    pub tracking_max_px: Option<f64>,
-}
+pub use crate::model::Metrics;
 
 /// Running state of the metrics of one trial.
 #[derive(Clone, Debug)]

@@ -7,7 +7,7 @@ use crate::cpu::metrics::Metrics;
 use crate::cpu::surface::Shape;
 use crate::cpu::target::TargetPath;
 use crate::cpu::trial::StepRecord;
-use crate::model::{Failure, Law};
+use crate::model::{Failure, Law, Metric};
 use crate::scenario::{MAX_CAMERAS, Scenario};
 use bytemuck::{Pod, Zeroable};
 use nalgebra::{Matrix3, Vector2, Vector3};
@@ -92,7 +92,7 @@ pub struct TrialResult {
     pub present: u32,
     /// Steps written to the records (recording dispatches only).
     pub recorded: u32,
-    pub metrics: [f32; 8],
+    pub metrics: [f32; Metric::ALL.len()],
 }
 
 /// One recorded step; see `StepRecord` in `shaders/layout.wgsl` for the flags.
@@ -338,22 +338,21 @@ impl Trial {
 impl TrialResult {
     /// Back to the CPU's form: absent metrics are `None`.
     pub fn metrics(&self) -> Metrics {
-        let get = |i: usize| (self.present >> i & 1 == 1).then(|| f64::from(self.metrics[i]));
-        Metrics {
-            converged: self.converged == 1,
-            failure: Failure::ALL
+        let mut m = Metrics::empty(
+            self.converged == 1,
+            Failure::ALL
                 .get(self.failure as usize)
                 .copied()
                 .unwrap_or(Failure::NonFinite),
-            settle_time_s: get(0),
-            final_error_px: get(1),
-            final_error_mm: get(2),
-            straightness_px: get(3),
-            t90_s: get(4),
-            rate: get(5),
-            tracking_rms_px: get(6),
-            tracking_max_px: get(7),
+        );
+        for metric in Metric::ALL {
+            let i = metric as usize;
+            m.set(
+                metric,
+                (self.present >> i & 1 == 1).then(|| f64::from(self.metrics[i])),
+            );
         }
+        m
     }
 }
 

@@ -168,6 +168,10 @@ mod tests {
             let name = format!("FAILURE_{}", f.name().to_uppercase());
             assert_eq!(value(&name), f as u32, "{name}");
         }
+        for m in crate::model::Metric::ALL {
+            let name = format!("METRIC_{}", m.name().to_uppercase());
+            assert_eq!(value(&name), m as u32, "{name}");
+        }
         assert_eq!(value("STREAM_PIXEL_NOISE"), Stream::PixelNoise as u32);
         assert_eq!(value("STREAM_ENCODER_NOISE"), Stream::EncoderNoise as u32);
         assert_eq!(

@@ -1,4 +1,4 @@
-//! What a report is built from: `summary.json`, the settle times of `trials.csv` and the
+//! What a report is built from: `summary.json`, the settle times of the trial table and the
 //! trajectories of `trajectories.mcap`, all read from a campaign's directory.
 
 use super::step::StepMessage;
@@ -43,7 +43,8 @@ pub struct SettleTimes {
 /// Everything the plots and the page are drawn from.
 #[derive(Clone, Debug)]
 pub struct ReportData {
-    /// `summary.json` as written by the campaign.
+    /// `summary.json` as written by the campaign, as JSON: the page shows each number with its
+    /// JSON pointer (`data-path`), so that a test can check it against the file.
     pub summary: Value,
     /// In the order they are stored: point, then trial, then controller.
     pub recordings: Vec<Recording>,
@@ -51,6 +52,8 @@ pub struct ReportData {
     pub settle: Vec<Vec<SettleTimes>>,
     /// Width and height of each camera's image, px.
     pub image_sizes: Vec<[f64; 2]>,
+    /// The trial table's file name (`trials.parquet` or `trials.csv`), for the page's links.
+    pub table: String,
 }
 
 impl ReportData {

@@ -10,12 +10,13 @@ pub mod step;
 
 use crate::output::write_atomic;
 use anyhow::{Context, anyhow};
+use crate::campaign::summary::Summary;
+use crate::model::Metric;
+use crate::table::Want;
 use data::{ReportData, SettleTimes};
-use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 pub const SUMMARY: &str = "summary.json";
-pub const TRIALS: &str = "trials.csv";
 pub const PAGE: &str = "index.html";
 pub const PLOTS: &str = "plots";
 
@@ -27,76 +28,69 @@ pub struct Built {
     pub recordings: usize,
 }
 
-/// The settle times of `trials.csv`, per point and controller (in the summary's order).
-pub fn read_settle(path: &Path, summary: &Value) -> anyhow::Result<Vec<Vec<SettleTimes>>> {
-    let controllers: Vec<&str> = summary["controllers"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .filter_map(Value::as_str)
-        .collect();
-    let points = summary["points"].as_array().map_or(0, Vec::len);
-    let mut settle = vec![vec![SettleTimes::default(); controllers.len()]; points];
-    let mut reader =
-        csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let headers = reader.headers()?.clone();
-    let column = |name: &str| {
-        headers
-            .iter()
-            .position(|h| h == name)
-            .ok_or_else(|| anyhow!("{}: no `{name}` column", path.display()))
-    };
-    let (point, controller, converged, time) = (
-        column("point")?,
-        column("controller")?,
-        column("converged")?,
-        column("settle_time_s")?,
-    );
-    for (line, row) in reader.records().enumerate() {
-        let row = row?;
-        let at = || format!("{}: row {}", path.display(), line + 2);
-        let p: usize = row[point].parse().with_context(at)?;
-        let c = controllers
-            .iter()
-            .position(|c| *c == &row[controller])
-            .ok_or_else(|| {
-                anyhow!(
-                    "{}: controller `{}` is not in the summary",
-                    at(),
-                    &row[controller]
-                )
-            })?;
-        let cell = settle
-            .get_mut(p)
-            .ok_or_else(|| anyhow!("{}: point {p} is not in the summary", at()))?
-            .get_mut(c)
-            .expect("c indexes controllers");
-        cell.trials += 1;
-        if &row[converged] == "true" {
-            cell.times.push(row[time].parse().with_context(at)?);
-        }
+/// The settle times of the trial table in `dir`, per point and controller (in the summary's
+/// order). A table that contradicts the summary (other controllers, points or trial counts) is
+/// an error: it would draw plots that contradict the page.
+pub fn read_settle(dir: &Path, summary: &Summary) -> anyhow::Result<Vec<Vec<SettleTimes>>> {
+    let (_, path) = crate::table::find(dir)?;
+    let mut source = crate::table::open(dir)?;
+    let schema = source.schema().clone();
+    if schema.controllers != summary.controllers {
+        return Err(anyhow!(
+            "{} has controllers {:?}, summary.json {:?}",
+            path.display(),
+            schema.controllers.iter().map(|l| l.name()).collect::<Vec<_>>(),
+            summary.controllers.iter().map(|l| l.name()).collect::<Vec<_>>()
+        ));
     }
-    // A truncated or foreign trials.csv would draw plots that contradict the summary.
-    for (p, cells) in settle.iter().enumerate() {
-        for (cell, name) in cells.iter().zip(&controllers) {
-            let n = summary["points"][p]["controllers"][name]["n"].as_u64();
-            if n != Some(cell.trials) {
+    if source.points() as usize != summary.points.len() {
+        return Err(anyhow!(
+            "{} has {} points, summary.json {}",
+            path.display(),
+            source.points(),
+            summary.points.len()
+        ));
+    }
+    let want = Want {
+        outcomes: true,
+        metrics: vec![Metric::SettleTimeS],
+        ..Default::default()
+    };
+    let mut settle = Vec::new();
+    for (p, point) in summary.points.iter().enumerate() {
+        let block = source.read(p as u32, &want)?;
+        let mut cells = Vec::new();
+        for (law, o) in summary.controllers.iter().zip(&block.outcomes) {
+            let n = point.controllers.get(law).map(|c| c.n);
+            if n != Some(block.len as u64) {
                 return Err(anyhow!(
-                    "{} has {} trials of {name} at point {p}, summary.json {}",
+                    "{} has {} trials of {law} at point {p}, summary.json {}",
                     path.display(),
-                    cell.trials,
+                    block.len,
                     n.map_or("none".to_string(), |n| n.to_string())
                 ));
             }
+            let times = o
+                .converged
+                .iter()
+                .zip(o.metric(&schema, Metric::SettleTimeS))
+                .filter(|(ok, _)| **ok)
+                .map(|(_, t)| *t)
+                .collect();
+            cells.push(SettleTimes {
+                trials: block.len as u64,
+                times,
+            });
         }
+        settle.push(cells);
     }
     Ok(settle)
 }
 
 /// Reads what a report is drawn from out of a campaign's directory; the summary is given
 /// (`run` has it in memory; `report` reads it).
-pub fn load(dir: &Path, summary: &Value) -> anyhow::Result<ReportData> {
-    let settle = read_settle(&dir.join(TRIALS), summary)?;
+pub fn load(dir: &Path, summary: &Summary) -> anyhow::Result<ReportData> {
+    let settle = read_settle(dir, summary)?;
     let mcap = dir.join(recording::FILE);
     let recorded = recording::read(&mcap).map_err(anyhow::Error::msg)?;
     let sizes = recorded
@@ -105,17 +99,19 @@ pub fn load(dir: &Path, summary: &Value) -> anyhow::Result<ReportData> {
         .ok_or_else(|| anyhow!("{}: no image_sizes in its metadata", mcap.display()))?;
     let image_sizes: Vec<[f64; 2]> =
         serde_json::from_str(sizes).with_context(|| format!("{}: image_sizes", mcap.display()))?;
+    let table = crate::table::find(dir)?.0;
     Ok(ReportData {
-        summary: summary.clone(),
+        summary: summary.to_json(),
         recordings: recorded.recordings,
         settle,
         image_sizes,
+        table: table.file().to_string(),
     })
 }
 
 /// Writes `plots/` (replacing the directory, so no plot of an earlier run survives) and then
 /// `index.html`.
-pub fn build(dir: &Path, summary: &Value) -> anyhow::Result<Built> {
+pub fn build(dir: &Path, summary: &Summary) -> anyhow::Result<Built> {
     let data = load(dir, summary)?;
     let plots = plots::render(&data).map_err(anyhow::Error::msg)?;
     let final_dir = dir.join(PLOTS);
@@ -159,7 +155,7 @@ pub fn rebuild(dir: &Path) -> anyhow::Result<Built> {
             path.display()
         )
     })?;
-    let summary: Value =
-        serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
+    let summary: Summary = serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a laservs summary", path.display()))?;
     build(dir, &summary)
 }
