@@ -1,3 +1,7 @@
+//! The `laservs` binary. `main` only parses the command line and hands each subcommand's
+//! arguments to its own function below, so that a subcommand reads top to bottom in one place
+//! and adding one touches the enum, its `Args` struct and one function, not a shared `match`.
+
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use laservs::campaign::{self, plan::Overrides};
@@ -6,6 +10,7 @@ use laservs::engine::Engine;
 use laservs::model::Law;
 use laservs::output::write_atomic;
 use laservs::simulate;
+use laservs::table::Format;
 use std::path::{Path, PathBuf};
 
 #[derive(Parser)]
@@ -19,80 +24,121 @@ struct Cli {
     command: Command,
 }
 
+// The doc comments on the variants are the subcommands' help, as before the split; the `Args`
+// structs have plain comments so that the help text has one source.
 #[derive(Subcommand)]
 enum Command {
     /// Run a campaign: every trial of every sweep point for every controller; writes
-    /// trials.csv, trajectories.mcap, plots/, index.html and summary.json to reports/<name>/
-    /// and prints a table per point.
-    Run {
-        config: PathBuf,
-        /// Output directory (default: reports/<campaign.name>).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Trials per controller and sweep point (overrides campaign.trials).
-        #[arg(long)]
-        trials: Option<u32>,
-        /// Overrides campaign.seed.
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Worker threads (default: all cores). Results do not depend on it.
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Overrides campaign.backend.
-        #[arg(long, value_enum)]
-        backend: Option<BackendArg>,
-        /// No progress bar.
-        #[arg(long)]
-        quiet: bool,
-    },
-    /// Rebuild plots/ and index.html of a finished campaign from its summary.json, trials.csv
+    /// trials.parquet (or trials.csv), trajectories.mcap, plots/, index.html and summary.json to
+    /// reports/<name>/ and prints a table per point.
+    Run(RunArgs),
+    /// Rebuild plots/ and index.html of a finished campaign from its summary.json, trial table
     /// and trajectories.mcap, without running any trial.
-    Report { dir: PathBuf },
+    Report(ReportArgs),
+    /// Write the trial table of a finished campaign as CSV text (today's trials.csv layout).
+    Export(ExportArgs),
     /// Re-run one trial of a campaign alone and print its draws and metrics.
-    Replay {
-        config: PathBuf,
-        #[arg(long)]
-        trial: u32,
-        #[arg(long)]
-        controller: String,
-        /// Sweep point (default 0).
-        #[arg(long, default_value_t = 0)]
-        point: usize,
-        /// Overrides campaign.seed.
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Overrides campaign.backend (metrics and trajectory come from it).
-        #[arg(long, value_enum)]
-        backend: Option<BackendArg>,
-        /// Write draws, metrics, trajectory and the resolved scenario as JSON to this file.
-        #[arg(long)]
-        json: Option<PathBuf>,
-    },
+    Replay(ReplayArgs),
     /// Run the same trials on the CPU reference and the GPU and compare them trial by trial;
     /// exits non-zero when agreement falls below the bounds.
-    Check {
-        config: PathBuf,
-        /// Trials per sweep point (default: campaign.trials, at most 10000).
-        #[arg(long)]
-        trials: Option<u32>,
-        #[arg(long)]
-        seed: Option<u64>,
-    },
+    Check(CheckArgs),
     /// List the GPU adapters wgpu can see.
     Devices,
     /// Run the configured scenario once per controller, without perturbation, and print the metrics.
-    Simulate {
-        config: PathBuf,
-        /// Also write metrics and full trajectories as JSON to this file.
-        #[arg(long)]
-        json: Option<PathBuf>,
-        /// Seed of the sensor noise and of any distributions (trial 0 is drawn).
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Where the metrics and trajectories come from.
-        #[arg(long, value_enum, default_value = "cpu")]
-        backend: BackendArg,
-    },
+    Simulate(SimulateArgs),
+}
+
+// Arguments of `run`.
+#[derive(clap::Args)]
+struct RunArgs {
+    config: PathBuf,
+    /// Output directory (default: reports/<campaign.name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Trials per controller and sweep point (overrides campaign.trials).
+    #[arg(long)]
+    trials: Option<u32>,
+    /// Overrides campaign.seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Overrides campaign.backend.
+    #[arg(long, value_enum)]
+    backend: Option<BackendArg>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+    /// The trial table's format (overrides campaign.table; default parquet).
+    #[arg(long, value_enum)]
+    table: Option<Format>,
+}
+
+// Arguments of `export`.
+#[derive(clap::Args)]
+struct ExportArgs {
+    dir: PathBuf,
+    /// Write DIR/trials.csv (or the file given with --out).
+    #[arg(long, required = true)]
+    csv: bool,
+    /// Where to write the CSV (default DIR/trials.csv).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+// Arguments of `report`.
+#[derive(clap::Args)]
+struct ReportArgs {
+    dir: PathBuf,
+}
+
+// Arguments of `replay`.
+#[derive(clap::Args)]
+struct ReplayArgs {
+    config: PathBuf,
+    #[arg(long)]
+    trial: u32,
+    #[arg(long)]
+    controller: String,
+    /// Sweep point (default 0).
+    #[arg(long, default_value_t = 0)]
+    point: usize,
+    /// Overrides campaign.seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Overrides campaign.backend (metrics and trajectory come from it).
+    #[arg(long, value_enum)]
+    backend: Option<BackendArg>,
+    /// Write draws, metrics, trajectory and the resolved scenario as JSON to this file.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+// Arguments of `check`.
+#[derive(clap::Args)]
+struct CheckArgs {
+    config: PathBuf,
+    /// Trials per sweep point (default: campaign.trials, at most 10000).
+    #[arg(long)]
+    trials: Option<u32>,
+    #[arg(long)]
+    seed: Option<u64>,
+}
+
+// Arguments of `simulate`.
+#[derive(clap::Args)]
+struct SimulateArgs {
+    config: PathBuf,
+    /// Also write metrics and full trajectories as JSON to this file.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Seed of the sensor noise and of any distributions (trial 0 is drawn).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Where the metrics and trajectories come from.
+    #[arg(long, value_enum, default_value = "cpu")]
+    backend: BackendArg,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -112,8 +158,18 @@ impl From<BackendArg> for Backend {
     }
 }
 
+/// Parses and dispatches; every error, whichever subcommand, is printed the same way here.
 fn main() -> std::process::ExitCode {
-    match run(Cli::parse()) {
+    let result = match Cli::parse().command {
+        Command::Run(args) => run(args),
+        Command::Report(args) => report(args),
+        Command::Export(args) => export(args),
+        Command::Replay(args) => replay(args),
+        Command::Check(args) => check(args),
+        Command::Devices => devices(),
+        Command::Simulate(args) => simulate(args),
+    };
+    match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
@@ -131,157 +187,175 @@ fn write_json(path: &Path, doc: &serde_json::Value) -> anyhow::Result<()> {
     write_atomic(path, text.as_bytes()).with_context(|| format!("cannot write {}", path.display()))
 }
 
-fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {
-        Command::Run {
-            config,
-            out,
-            trials,
-            seed,
-            threads,
-            backend,
-            quiet,
-        } => {
-            if let Some(n) = threads {
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(n)
-                    .build_global()?;
-            }
-            let cfg = LoadedConfig::read(&config)?;
-            let over = Overrides {
-                out,
-                trials,
-                seed,
-                backend: backend.map(Backend::from),
-                table: None,
-            };
-            let report = campaign::run(&cfg, &config, &over, quiet)?;
-            eprintln!(
-                "{} trials x {} controllers x {} points",
-                report.plan.trials,
-                report.plan.controllers.len(),
-                report.plan.points.len()
-            );
-            for t in &report.tables {
-                println!("{t}");
-            }
-            println!(
-                "wrote {}, {} recorded trials in {}, {} plots, {} and {}",
-                report.table.display(),
-                report.report.recordings,
-                report
-                    .plan
-                    .out_dir
-                    .join(laservs::report::recording::FILE)
-                    .display(),
-                report.report.plots.len(),
-                report.report.page.display(),
-                report.summary_json.display()
-            );
-            Ok(())
-        }
-        Command::Report { dir } => {
-            let built = laservs::report::rebuild(&dir)?;
-            println!(
-                "wrote {} plots in {} and {} from {} recorded trials",
-                built.plots.len(),
-                dir.join(laservs::report::PLOTS).display(),
-                built.page.display(),
-                built.recordings
-            );
-            Ok(())
-        }
-        Command::Replay {
-            config,
-            trial,
-            controller,
-            point,
-            seed,
-            backend,
-            json,
-        } => {
-            let cfg = LoadedConfig::read(&config)?;
-            let law: Law = serde_json::from_value(serde_json::Value::String(controller.clone()))
-                .map_err(|_| anyhow::anyhow!("unknown controller `{controller}`"))?;
-            let over = Overrides {
-                seed,
-                backend: backend.map(Backend::from),
-                ..Overrides::default()
-            };
-            let plan = located(&config, campaign::plan::plan(&cfg, &config, &over))?;
-            let engine = Engine::select(plan.backend).map_err(anyhow::Error::msg)?;
-            eprintln!("backend: {}", engine.describe());
-            let r = located(
-                &config,
-                campaign::replay::replay(&cfg, &plan, point, trial, law, Some(&engine)),
-            )?;
-            println!("point {point}, trial {trial}, {law}");
-            for (k, v) in &r.draws {
-                println!("  {k} = {v}");
-            }
-            println!("{}", serde_json::to_string_pretty(&r.metrics)?);
-            if let Some(path) = json {
-                write_json(&path, &campaign::replay::to_json(&r, point, law))?;
-            }
-            Ok(())
-        }
-        Command::Simulate {
-            config,
-            json,
-            seed,
-            backend,
-        } => {
-            let cfg = LoadedConfig::read(&config)?;
-            let (sc, laws) = located(&config, simulate::prepare(&cfg, seed))?;
-            let engine = Engine::select(backend.into()).map_err(anyhow::Error::msg)?;
-            if !matches!(engine, Engine::Cpu) {
-                eprintln!("backend: {}", engine.describe());
-            }
-            let runs = simulate::run(&sc, &laws, &engine, json.is_some())
-                .map_err(|e| anyhow::anyhow!("{}: {e}", config.display()))?;
-            print!("{}", simulate::table(&runs));
-            if let Some(path) = json {
-                let doc = simulate::to_json(&runs, sc.cameras.len(), engine.name());
-                write_json(&path, &doc)?;
-            }
-            Ok(())
-        }
-        Command::Check {
-            config,
-            trials,
-            seed,
-        } => {
-            let cfg = LoadedConfig::read(&config)?;
-            let over = Overrides {
-                seed,
-                ..Overrides::default()
-            };
-            let mut plan = located(&config, campaign::plan::plan(&cfg, &config, &over))?;
-            plan.trials = trials.unwrap_or(plan.trials.min(10_000));
-            let gpu = Engine::select(Backend::Gpu).map_err(anyhow::Error::msg)?;
-            eprintln!("comparing cpu (f64 reference) with {}", gpu.describe());
-            let comparison = laservs::check::compare_backends(&cfg, &plan, &gpu, 1.0)?;
-            let tol = comparison.tolerance_px;
-            print!("{}", comparison.result.report(tol));
-            if !comparison.result.passes() {
-                anyhow::bail!("the backends disagree beyond the bounds");
-            }
-            Ok(())
-        }
-        Command::Devices => {
-            let adapters = laservs::gpu::device::adapters();
-            if adapters.is_empty() {
-                println!("no adapters (install mesa-vulkan-drivers for a software Vulkan device)");
-            }
-            for a in &adapters {
-                let kind = if laservs::gpu::device::is_hardware(a) {
-                    "hardware"
-                } else {
-                    "software"
-                };
-                println!("{kind}: {}", laservs::gpu::device::describe(a));
-            }
-            Ok(())
-        }
+fn export(args: ExportArgs) -> anyhow::Result<()> {
+    debug_assert!(args.csv, "clap requires --csv");
+    let out = args
+        .out
+        .unwrap_or_else(|| args.dir.join(Format::Csv.file()));
+    laservs::table::export_csv(&args.dir, &out)?;
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+fn run(args: RunArgs) -> anyhow::Result<()> {
+    let RunArgs {
+        config,
+        out,
+        trials,
+        seed,
+        threads,
+        backend,
+        quiet,
+        table,
+    } = args;
+    if let Some(n) = threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()?;
     }
+    let cfg = LoadedConfig::read(&config)?;
+    let over = Overrides {
+        out,
+        trials,
+        seed,
+        backend: backend.map(Backend::from),
+        table,
+    };
+    let report = campaign::run(&cfg, &config, &over, quiet)?;
+    eprintln!(
+        "{} trials x {} controllers x {} points",
+        report.plan.trials,
+        report.plan.controllers.len(),
+        report.plan.points.len()
+    );
+    for t in &report.tables {
+        println!("{t}");
+    }
+    println!(
+        "wrote {}, {} recorded trials in {}, {} plots, {} and {}",
+        report.table.display(),
+        report.report.recordings,
+        report
+            .plan
+            .out_dir
+            .join(laservs::report::recording::FILE)
+            .display(),
+        report.report.plots.len(),
+        report.report.page.display(),
+        report.summary_json.display()
+    );
+    Ok(())
+}
+
+fn report(args: ReportArgs) -> anyhow::Result<()> {
+    let ReportArgs { dir } = args;
+    let built = laservs::report::rebuild(&dir)?;
+    println!(
+        "wrote {} plots in {} and {} from {} recorded trials",
+        built.plots.len(),
+        dir.join(laservs::report::PLOTS).display(),
+        built.page.display(),
+        built.recordings
+    );
+    Ok(())
+}
+
+fn replay(args: ReplayArgs) -> anyhow::Result<()> {
+    let ReplayArgs {
+        config,
+        trial,
+        controller,
+        point,
+        seed,
+        backend,
+        json,
+    } = args;
+    let cfg = LoadedConfig::read(&config)?;
+    let law: Law = serde_json::from_value(serde_json::Value::String(controller.clone()))
+        .map_err(|_| anyhow::anyhow!("unknown controller `{controller}`"))?;
+    let over = Overrides {
+        seed,
+        backend: backend.map(Backend::from),
+        ..Overrides::default()
+    };
+    let plan = located(&config, campaign::plan::plan(&cfg, &config, &over))?;
+    let engine = Engine::select(plan.backend).map_err(anyhow::Error::msg)?;
+    eprintln!("backend: {}", engine.describe());
+    let r = located(
+        &config,
+        campaign::replay::replay(&cfg, &plan, point, trial, law, Some(&engine)),
+    )?;
+    println!("point {point}, trial {trial}, {law}");
+    for (k, v) in &r.draws {
+        println!("  {k} = {v}");
+    }
+    println!("{}", serde_json::to_string_pretty(&r.metrics)?);
+    if let Some(path) = json {
+        write_json(&path, &campaign::replay::to_json(&r, point, law))?;
+    }
+    Ok(())
+}
+
+fn simulate(args: SimulateArgs) -> anyhow::Result<()> {
+    let SimulateArgs {
+        config,
+        json,
+        seed,
+        backend,
+    } = args;
+    let cfg = LoadedConfig::read(&config)?;
+    let (sc, laws) = located(&config, simulate::prepare(&cfg, seed))?;
+    let engine = Engine::select(backend.into()).map_err(anyhow::Error::msg)?;
+    if !matches!(engine, Engine::Cpu) {
+        eprintln!("backend: {}", engine.describe());
+    }
+    let runs = simulate::run(&sc, &laws, &engine, json.is_some())
+        .map_err(|e| anyhow::anyhow!("{}: {e}", config.display()))?;
+    print!("{}", simulate::table(&runs));
+    if let Some(path) = json {
+        let doc = simulate::to_json(&runs, sc.cameras.len(), engine.name());
+        write_json(&path, &doc)?;
+    }
+    Ok(())
+}
+
+fn check(args: CheckArgs) -> anyhow::Result<()> {
+    let CheckArgs {
+        config,
+        trials,
+        seed,
+    } = args;
+    let cfg = LoadedConfig::read(&config)?;
+    let over = Overrides {
+        seed,
+        ..Overrides::default()
+    };
+    let mut plan = located(&config, campaign::plan::plan(&cfg, &config, &over))?;
+    plan.trials = trials.unwrap_or(plan.trials.min(10_000));
+    let gpu = Engine::select(Backend::Gpu).map_err(anyhow::Error::msg)?;
+    eprintln!("comparing cpu (f64 reference) with {}", gpu.describe());
+    let comparison = laservs::check::compare_backends(&cfg, &plan, &gpu, 1.0)?;
+    let tol = comparison.tolerance_px;
+    print!("{}", comparison.result.report(tol));
+    if !comparison.result.passes() {
+        anyhow::bail!("the backends disagree beyond the bounds");
+    }
+    Ok(())
+}
+
+// `devices` takes no arguments, so it has no `Args` struct.
+fn devices() -> anyhow::Result<()> {
+    let adapters = laservs::gpu::device::adapters();
+    if adapters.is_empty() {
+        println!("no adapters (install mesa-vulkan-drivers for a software Vulkan device)");
+    }
+    for a in &adapters {
+        let kind = if laservs::gpu::device::is_hardware(a) {
+            "hardware"
+        } else {
+            "software"
+        };
+        println!("{kind}: {}", laservs::gpu::device::describe(a));
+    }
+    Ok(())
 }

@@ -43,23 +43,19 @@ impl Format {
     }
 }
 
-/// The table of a campaign directory: the one of the two formats that is there.
+/// The table of a campaign directory: `trials.parquet` if it is there (a `trials.csv` beside it
+/// is then an export of it), else `trials.csv`.
 pub fn find(dir: &Path) -> anyhow::Result<(Format, PathBuf)> {
-    let present: Vec<Format> = Format::ALL
+    Format::ALL
         .into_iter()
-        .filter(|f| dir.join(f.file()).is_file())
-        .collect();
-    match present[..] {
-        [f] => Ok((f, dir.join(f.file()))),
-        [] => Err(anyhow::anyhow!(
-            "{}: no trials.parquet or trials.csv (a campaign writes its table first)",
-            dir.display()
-        )),
-        _ => Err(anyhow::anyhow!(
-            "{}: both trials.parquet and trials.csv; remove the one that is not of this campaign",
-            dir.display()
-        )),
-    }
+        .map(|f| (f, dir.join(f.file())))
+        .find(|(_, path)| path.is_file())
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "{}: no trials.parquet or trials.csv (a campaign writes its table first)",
+                dir.display()
+            )
+        })
 }
 
 /// Opens the table of `dir` for reading.
