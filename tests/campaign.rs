@@ -27,8 +27,16 @@ fn run(source: &str, dir: &Path) -> campaign::Report {
     common::run_campaign(source, "t.toml", dir)
 }
 
-fn read_rows(path: &Path) -> Vec<HashMap<String, String>> {
-    let mut r = csv::Reader::from_path(path).unwrap();
+/// The rows of a campaign's table (exported to CSV text when it is the Parquet one).
+fn read_rows(table: &Path) -> Vec<HashMap<String, String>> {
+    let path = if table.extension().is_some_and(|e| e == "parquet") {
+        let csv = table.with_extension("exported.csv");
+        laservs::table::export_csv(table.parent().unwrap(), &csv).unwrap();
+        csv
+    } else {
+        table.to_path_buf()
+    };
+    let mut r = csv::Reader::from_path(&path).unwrap();
     let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
     r.records()
         .map(|rec| {
@@ -63,7 +71,7 @@ fn zero_perturbation_reproduces_simulate() {
     let dir = tempfile::tempdir().unwrap();
     let source = cone_campaign("");
     let report = run(&source, dir.path());
-    let rows = read_rows(&report.trials_csv);
+    let rows = read_rows(&report.table);
     assert_eq!(rows.len(), 40 * 6);
     for trial in [0usize, 7, 23] {
         let mine: Vec<_> = rows
@@ -128,7 +136,7 @@ fn replay_matches_its_row_and_resolves_the_scenario() {
         "{PERTURBED}\n[[sweep]]\nkey = \"sensor.pixel_noise_px\"\nvalues = [0.0, 1.0]\n"
     ));
     let report = run(&source, dir.path());
-    let rows = read_rows(&report.trials_csv);
+    let rows = read_rows(&report.table);
     let cfg = common::load(&source);
     for (point, trial, law) in [
         (0usize, 3u32, Law::Epipolar),
@@ -182,7 +190,7 @@ fn common_random_numbers_across_controllers_and_sweep_points() {
     let source = cone_campaign(&format!(
         "{PERTURBED}\n[[sweep]]\nkey = \"perturb.normal_deg\"\nvalues = [0.0, 5.0]\n"
     ));
-    let rows = read_rows(&run(&source, dir.path()).trials_csv);
+    let rows = read_rows(&run(&source, dir.path()).table);
     let draw_keys: Vec<&String> = rows[0]
         .keys()
         .filter(|k| k.starts_with("perturb.") || k.starts_with("task."))
@@ -237,7 +245,8 @@ fn robustness_config_separates_the_laws() {
         ..Overrides::default()
     };
     let report = campaign::run(&cfg, Path::new("configs/robustness.toml"), &over, true).unwrap();
-    let point = &report.summary["points"][0];
+    let summary = report.summary.to_json();
+    let point = &summary["points"][0];
     assert_eq!(point["controllers"]["trifocal"]["n"], 2000);
     let significant: Vec<String> = point["paired"]
         .as_array()
@@ -267,7 +276,7 @@ fn robustness_config_separates_the_laws() {
 fn config_without_campaign_runs_one_trial_per_controller() {
     let dir = tempfile::tempdir().unwrap();
     let report = run(&common::paper_source(), dir.path());
-    let rows = read_rows(&report.trials_csv);
+    let rows = read_rows(&report.table);
     assert_eq!(rows.len(), 6);
     let single = simulate(&common::load(&common::paper_source()), 0, false).unwrap();
     for (row, s) in rows.iter().zip(&single) {

@@ -64,7 +64,7 @@ fn run(g: &Golden, table: Format, out: &Path) -> campaign::Report {
 /// `summary.json` as JSON, without the `run` key (the machine's, not the config's).
 fn summary_without_run(path: &Path) -> Value {
     let mut v: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    v.as_object_mut().unwrap().remove("run");
+    v.as_object_mut().unwrap().shift_remove("run");
     v
 }
 
@@ -91,7 +91,10 @@ fn assert_summary_is_golden(g: &Golden, summary: &Path) {
     let want = summary_without_run(&golden_dir(g).join("summary.json"));
     let got = summary_without_run(summary);
     if let Some(d) = first_difference(&got, &want, "") {
-        panic!("{}: summary.json differs from the golden one at {d}", g.name);
+        panic!(
+            "{}: summary.json differs from the golden one at {d}",
+            g.name
+        );
     }
 }
 
@@ -102,7 +105,11 @@ fn csv_table_summary_and_printed_tables_equal_the_landed_code() {
         let report = run(g, Format::Csv, dir.path());
         let csv = std::fs::read(dir.path().join("trials.csv")).unwrap();
         let want = std::fs::read(golden_dir(g).join("trials.csv")).unwrap();
-        assert!(csv == want, "{}: trials.csv differs from the golden one", g.name);
+        assert!(
+            csv == want,
+            "{}: trials.csv differs from the golden one",
+            g.name
+        );
         assert_summary_is_golden(g, &report.summary_json);
         let printed: String = report.tables.iter().map(|t| format!("{t}\n")).collect();
         let want = std::fs::read_to_string(golden_dir(g).join("stdout.txt")).unwrap();
@@ -144,15 +151,14 @@ fn a_tampered_table_is_caught() {
     let shorter = lines[..lines.len() - n].join("\n") + "\n";
     std::fs::write(dir.path().join("trials.csv"), &shorter).unwrap();
     let err = campaign::summarize_table(dir.path(), &report.plan)
-        .err()
-        .expect("a table one trial short is an error")
+        .expect_err("a table one trial short is an error")
         .to_string();
     assert!(err.contains("299 trials"), "{err}");
 
     // One settle time one step later: the summary differs from the golden one.
     let header: Vec<&str> = lines[0].split(',').collect();
     let col = header.iter().position(|h| *h == "settle_time_s").unwrap();
-    let row = lines
+    let row = 1 + lines[1..]
         .iter()
         .position(|l| l.split(',').nth(col).is_some_and(|c| !c.is_empty()))
         .unwrap();
@@ -165,7 +171,7 @@ fn a_tampered_table_is_caught() {
     let (points, _) = campaign::summarize_table(dir.path(), &report.plan).unwrap();
     let mut got = serde_json::to_value(&report.summary).unwrap();
     got["points"] = serde_json::to_value(&points).unwrap();
-    got.as_object_mut().unwrap().remove("run");
+    got.as_object_mut().unwrap().shift_remove("run");
     let want = summary_without_run(&golden_dir(g).join("summary.json"));
     assert!(
         first_difference(&got, &want, "").is_some(),

@@ -138,7 +138,10 @@ fn campaign_statistics_agree_between_backends() {
             backend: Some(backend),
             ..Overrides::default()
         };
-        campaign::run(&cfg, path, &over, true).unwrap().summary
+        campaign::run(&cfg, path, &over, true)
+            .unwrap()
+            .summary
+            .to_json()
     };
     let cpu = run(Backend::Cpu, "cpu");
     let gpu = run(Backend::Gpu, "gpu");

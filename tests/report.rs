@@ -52,11 +52,8 @@ fn recordings_round_trip_and_equal_the_replayed_trajectories() {
 
     // Topics: the first two trials of each point for each controller, plus each controller's
     // worst trial per point, as the summary lists them.
-    let listed: Vec<&Value> = report.summary["recorded"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .collect();
+    let summary = report.summary.to_json();
+    let listed: Vec<&Value> = summary["recorded"].as_array().unwrap().iter().collect();
     let topics: Vec<String> = recorded.recordings.iter().map(|r| r.topic()).collect();
     let expected: Vec<String> = listed
         .iter()
@@ -194,10 +191,7 @@ fn an_independent_reader_validates_every_message() {
     let seen: Value = serde_json::from_str(&common::stdout_of_success(&out)).unwrap();
     let ours = recording::read(&dir.path().join(recording::FILE)).unwrap();
     assert_eq!(seen["schemas"], 1);
-    assert_eq!(
-        ours.recordings.len(),
-        report.summary["recorded"].as_array().unwrap().len()
-    );
+    assert_eq!(ours.recordings.len(), report.summary.recorded.len());
     assert_eq!(
         seen["messages"].as_object().unwrap().len(),
         ours.recordings.len()
@@ -263,7 +257,7 @@ fn the_page_shows_the_summary_and_nothing_external() {
     }
     assert!(!page.contains(" src="), "the page loads something");
 
-    let s = &report.summary;
+    let s = &report.summary.to_json();
     let checked = shown_numbers(&page, s);
     for p in 0..2 {
         for c in ["standard", "trifocal"] {
@@ -442,7 +436,8 @@ fn the_paper_report_plots_its_data() {
     let panel = &meta["panels"][0];
     let series = panel["series"].as_array().unwrap();
     assert_eq!(series.len(), 6);
-    let point = &report.summary["points"][0]["controllers"];
+    let summary = report.summary.to_json();
+    let point = &summary["points"][0]["controllers"];
     for (s, law) in series.iter().zip(Law::ALL) {
         assert_eq!(s["name"], law.name());
         let rate = point[law.name()]["success_rate"].as_f64().unwrap();

@@ -64,7 +64,10 @@ fn pyarrow_reads_the_parquet_table_as_the_csv_sink_wrote_it() {
             .unwrap();
         let seen: Value = serde_json::from_str(&common::stdout_of_success(&out)).unwrap();
         assert_eq!(seen["types"]["controller"], "string", "{config}: {seen}");
-        assert_eq!(seen["types"]["final_error_px"], "double", "{config}: {seen}");
+        assert_eq!(
+            seen["types"]["final_error_px"], "double",
+            "{config}: {seen}"
+        );
         assert_eq!(seen["compression"], "ZSTD", "{config}: {seen}");
     }
 }
@@ -79,13 +82,21 @@ fn the_parquet_reader_check_catches_a_changed_value() {
         .output()
         .is_ok_and(|o| o.status.success())
     {
-        assert!(std::env::var("CI").as_deref() != Ok("true"), "CI=true but pyarrow cannot run");
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "CI=true but pyarrow cannot run"
+        );
         eprintln!("SKIPPED: `{python}` with pyarrow is needed");
         return;
     }
     let parquet = tempfile::tempdir().unwrap();
     let csv = tempfile::tempdir().unwrap();
-    run("configs/robustness.toml", 20, Format::Parquet, parquet.path());
+    run(
+        "configs/robustness.toml",
+        20,
+        Format::Parquet,
+        parquet.path(),
+    );
     run("configs/robustness.toml", 20, Format::Csv, csv.path());
     let text = std::fs::read_to_string(csv.path().join("trials.csv")).unwrap();
     let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
@@ -146,7 +157,8 @@ fn parquet_bytes_do_not_depend_on_the_block_size() {
     assert!(write(&[7, 3, 17]) == one, "blocks of 7, 3 and 17 trials");
     // ⌈50 / 8⌉ row groups, read back as the same rows.
     std::fs::write(dir.path().join("trials.parquet"), &one).unwrap();
-    let mut again = laservs::table::parquet::ParquetSource::open(&dir.path().join("trials.parquet")).unwrap();
+    let mut again =
+        laservs::table::parquet::ParquetSource::open(&dir.path().join("trials.parquet")).unwrap();
     let meta = parquet_row_groups(&dir.path().join("trials.parquet"));
     assert_eq!(meta, 7);
     let back = again.read(0, &Want::all(&schema)).unwrap();

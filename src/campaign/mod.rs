@@ -84,7 +84,11 @@ impl table::Sink for SyncedCsv {
     }
 
     fn finish(self: Box<Self>) -> anyhow::Result<()> {
-        let file = self.0.into_inner().into_inner().map_err(|e| e.into_error())?;
+        let file = self
+            .0
+            .into_inner()
+            .into_inner()
+            .map_err(|e| e.into_error())?;
         file.sync_all()?;
         Ok(())
     }
@@ -135,7 +139,12 @@ pub fn run(
         dir.join(crate::report::PAGE),
         dir.join(crate::report::recording::FILE),
     ];
-    stale.extend(Format::ALL.iter().filter(|f| **f != plan.table).map(|f| dir.join(f.file())));
+    stale.extend(
+        Format::ALL
+            .iter()
+            .filter(|f| **f != plan.table)
+            .map(|f| dir.join(f.file())),
+    );
     for path in &stale {
         remove_if_present(path)?;
     }
@@ -232,7 +241,11 @@ pub fn summarize_table(
     let mut selected = Vec::new();
     for (p, sweep) in plan.points.iter().enumerate() {
         let (point, chosen) = summary::point_summary(&mut *source, p as u32, sweep, plan.record)?;
-        if let Some((law, c)) = point.controllers.iter().find(|(_, c)| c.n != u64::from(plan.trials)) {
+        if let Some((law, c)) = point
+            .controllers
+            .iter()
+            .find(|(_, c)| c.n != u64::from(plan.trials))
+        {
             return Err(anyhow::anyhow!(
                 "{}: {} trials of {law} at point {p}, the campaign has {}",
                 dir.display(),

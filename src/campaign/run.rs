@@ -261,18 +261,17 @@ impl Writer {
         match sent {
             Some(Ok(())) => Ok(()),
             // The writer stopped: its error says why.
-            _ => Err(self.join().err().unwrap_or_else(|| {
-                anyhow::anyhow!("the table writer stopped")
-            })),
+            _ => Err(self
+                .join()
+                .err()
+                .unwrap_or_else(|| anyhow::anyhow!("the table writer stopped"))),
         }
     }
 
     fn join(&mut self) -> anyhow::Result<()> {
         self.tx = None;
         match self.handle.take() {
-            Some(h) => h
-                .join()
-                .unwrap_or_else(|p| std::panic::resume_unwind(p)),
+            Some(h) => h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)),
             None => Err(anyhow::anyhow!("the table writer stopped")),
         }
     }

@@ -163,7 +163,11 @@ pub fn point_summary(
             .outcomes
             .into_iter()
             .map(|o| {
-                let k = schema.metrics().iter().position(|x| *x == m).expect("in schema");
+                let k = schema
+                    .metrics()
+                    .iter()
+                    .position(|x| *x == m)
+                    .expect("in schema");
                 o.metrics.into_iter().nth(k).expect("requested")
             })
             .collect();

@@ -263,12 +263,12 @@ pub fn page(data: &ReportData, plots: &[Plot]) -> String {
         escape(name)
     );
     identity(&mut out, s, data.recordings.len());
-    let _ = write!(
+    let _ = writeln!(
         out,
         "<p>Success is convergence: the image error in camera 0 stays below the tolerance until \
          the end. Intervals are Wilson 95 % intervals; quantiles are over converged trials. \
          Files: <a href=\"summary.json\">summary.json</a>, <a href=\"{table}\">{table}</a>, \
-         <a href=\"trajectories.mcap\">trajectories.mcap</a>.</p>\n",
+         <a href=\"trajectories.mcap\">trajectories.mcap</a>.</p>",
         table = escape(&data.table)
     );
     let sweep_plots: Vec<&Plot> = plots.iter().filter(|p| p.point.is_none()).collect();

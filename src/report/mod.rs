@@ -8,11 +8,11 @@ pub mod plots;
 pub mod recording;
 pub mod step;
 
-use crate::output::write_atomic;
-use anyhow::{Context, anyhow};
 use crate::campaign::summary::Summary;
 use crate::model::Metric;
+use crate::output::write_atomic;
 use crate::table::Want;
+use anyhow::{Context, anyhow};
 use data::{ReportData, SettleTimes};
 use std::path::{Path, PathBuf};
 
@@ -39,8 +39,16 @@ pub fn read_settle(dir: &Path, summary: &Summary) -> anyhow::Result<Vec<Vec<Sett
         return Err(anyhow!(
             "{} has controllers {:?}, summary.json {:?}",
             path.display(),
-            schema.controllers.iter().map(|l| l.name()).collect::<Vec<_>>(),
-            summary.controllers.iter().map(|l| l.name()).collect::<Vec<_>>()
+            schema
+                .controllers
+                .iter()
+                .map(|l| l.name())
+                .collect::<Vec<_>>(),
+            summary
+                .controllers
+                .iter()
+                .map(|l| l.name())
+                .collect::<Vec<_>>()
         ));
     }
     if source.points() as usize != summary.points.len() {

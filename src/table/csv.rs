@@ -81,12 +81,7 @@ impl<W: Write + Send> Sink for CsvSink<W> {
                 self.line.clear();
                 let _ = write!(self.line, "{},{trial},{}", block.point, law.name());
                 self.line.extend_from_slice(&self.draws);
-                let _ = write!(
-                    self.line,
-                    ",{},{}",
-                    o.converged[i],
-                    o.failure[i].name()
-                );
+                let _ = write!(self.line, ",{},{}", o.converged[i], o.failure[i].name());
                 for m in &o.metrics[..metrics] {
                     self.line.push(b',');
                     number(&mut self.line, m[i]);
@@ -116,8 +111,7 @@ impl CsvSource {
         let mut reader = ::csv::Reader::from_path(path)
             .with_context(|| format!("cannot read {}", path.display()))?;
         let header: Vec<String> = reader.headers()?.iter().map(str::to_string).collect();
-        let mut schema =
-            schema_of_header(&header).with_context(|| path.display().to_string())?;
+        let mut schema = schema_of_header(&header).with_context(|| path.display().to_string())?;
         schema.controllers = controllers_of(path)?;
         let metrics = schema.metrics();
         let n_draws = schema.draws.len();
@@ -129,7 +123,12 @@ impl CsvSource {
             row += 1;
             let at = || format!("{}: row {}", path.display(), row + 1);
             if record.len() != header.len() {
-                return Err(anyhow!("{}: {} cells, {} expected", at(), record.len(), header.len()));
+                return Err(anyhow!(
+                    "{}: {} cells, {} expected",
+                    at(),
+                    record.len(),
+                    header.len()
+                ));
             }
             let point: u32 = record[0].parse().with_context(at)?;
             let trial: u32 = record[1].parse().with_context(at)?;
@@ -174,7 +173,10 @@ impl CsvSource {
             } else {
                 let b = points.last().expect("a row of controller 0 came first");
                 if b.point != point || b.first + b.len as u32 != trial + 1 {
-                    return Err(anyhow!("{}: trial {trial} of point {point} out of order", at()));
+                    return Err(anyhow!(
+                        "{}: trial {trial} of point {point} out of order",
+                        at()
+                    ));
                 }
             }
             let b = points.last_mut().expect("pushed");
@@ -199,7 +201,7 @@ impl CsvSource {
                 });
             }
         }
-        if row % n_laws != 0 {
+        if !row.is_multiple_of(n_laws) {
             return Err(anyhow!(
                 "{}: the last trial lacks some controllers' rows",
                 path.display()

@@ -392,7 +392,9 @@ pub fn column_meanings(schema: &Schema) -> Vec<serde_json::Value> {
     for d in &schema.draws {
         out.push(serde_json::json!({"name": d.name, "meaning": "value drawn or swept for this trial (config key)"}));
     }
-    out.push(serde_json::json!({"name": "converged", "meaning": "final image error within tolerance"}));
+    out.push(
+        serde_json::json!({"name": "converged", "meaning": "final image error within tolerance"}),
+    );
     out.push(serde_json::json!({"name": "failure", "meaning": "why the trial ended (none when converged)"}));
     for m in schema.metrics() {
         out.push(serde_json::json!({"name": m.name(), "unit": m.unit(), "meaning": m.meaning()}));
@@ -408,7 +410,8 @@ pub fn export_csv(dir: &Path, out: &Path) -> anyhow::Result<()> {
     let tmp = crate::output::temp_path(out, "tmp")?;
     let result = (|| -> anyhow::Result<()> {
         let file = std::fs::File::create(&tmp)?;
-        let mut sink = csv::CsvSink::new(std::io::BufWriter::with_capacity(1 << 20, file), &schema)?;
+        let mut sink =
+            csv::CsvSink::new(std::io::BufWriter::with_capacity(1 << 20, file), &schema)?;
         for p in 0..source.points() {
             source.for_each_block(p, &mut |b| sink.write(b))?;
         }

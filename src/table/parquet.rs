@@ -174,8 +174,13 @@ impl ParquetSink {
         let nc = self.schema.controllers.len();
         let rows = b.len * nc;
         let mut rg = self.writer.next_row_group()?;
-        let mut column = |f: &mut dyn FnMut(&mut parquet::file::writer::SerializedColumnWriter<'_>) -> parquet::errors::Result<()>| -> anyhow::Result<()> {
-            let mut c = rg.next_column()?.ok_or_else(|| anyhow!("more columns than the schema"))?;
+        let mut column = |f: &mut dyn FnMut(
+            &mut parquet::file::writer::SerializedColumnWriter<'_>,
+        ) -> parquet::errors::Result<()>|
+         -> anyhow::Result<()> {
+            let mut c = rg
+                .next_column()?
+                .ok_or_else(|| anyhow!("more columns than the schema"))?;
             f(&mut c)?;
             c.close()?;
             Ok(())
@@ -188,7 +193,11 @@ impl ParquetSink {
         let trials: Vec<i32> = (0..b.len)
             .flat_map(|i| std::iter::repeat_n((b.first as usize + i) as i32, nc))
             .collect();
-        column(&mut |c| c.typed::<Int32Type>().write_batch(&trials, None, None).map(drop))?;
+        column(&mut |c| {
+            c.typed::<Int32Type>()
+                .write_batch(&trials, None, None)
+                .map(drop)
+        })?;
         drop(trials);
         let names: Vec<ByteArray> = self
             .schema
@@ -245,7 +254,11 @@ impl ParquetSink {
             (0..rows).map(|r| f(&b.outcomes[r % nc], r / nc)).collect()
         };
         let converged = interleave(&|o, i| o.converged[i]);
-        column(&mut |c| c.typed::<BoolType>().write_batch(&converged, None, None).map(drop))?;
+        column(&mut |c| {
+            c.typed::<BoolType>()
+                .write_batch(&converged, None, None)
+                .map(drop)
+        })?;
         drop(converged);
         let failure_names: Vec<ByteArray> = Failure::ALL
             .iter()

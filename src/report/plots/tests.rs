@@ -141,6 +141,7 @@ pub(super) fn synthetic() -> ReportData {
         recordings,
         settle,
         image_sizes: SIZES.to_vec(),
+        table: "trials.parquet".into(),
     }
 }
 
