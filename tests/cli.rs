@@ -127,18 +127,26 @@ fn run_is_independent_of_thread_count() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let stdout = String::from_utf8(o.stdout).unwrap();
         assert!(stdout.contains("trifocal"), "{stdout}");
+        let table = std::fs::read(dir.path().join(out).join("trials.parquet")).unwrap();
+        let export = laservs()
+            .args(["export", "--csv"])
+            .arg(dir.path().join(out))
+            .output()
+            .unwrap();
+        common::stdout_of_success(&export);
         let csv = std::fs::read(dir.path().join(out).join("trials.csv")).unwrap();
         let mut summary: Value = serde_json::from_str(
             &std::fs::read_to_string(dir.path().join(out).join("summary.json")).unwrap(),
         )
         .unwrap();
         let run = summary.as_object_mut().unwrap().remove("run").unwrap();
-        (csv, serde_json::to_string(&summary).unwrap(), run)
+        (table, csv, serde_json::to_string(&summary).unwrap(), run)
     };
-    let (csv1, sum1, run1) = run(Some("1"), "one");
-    let (csv2, sum2, _) = run(None, "all");
+    let (table1, csv1, sum1, run1) = run(Some("1"), "one");
+    let (table2, csv2, sum2, _) = run(None, "all");
     assert_eq!(run1["threads"], 1);
-    assert!(csv1 == csv2, "trials.csv differs between 1 thread and all");
+    assert!(table1 == table2, "trials.parquet differs between 1 thread and all");
+    assert!(csv1 == csv2, "the exported trials.csv differs between 1 thread and all");
     assert_eq!(sum1, sum2);
     assert_eq!(csv1.iter().filter(|b| **b == b'\n').count(), 1 + 300 * 4);
 
@@ -204,7 +212,7 @@ fn run_then_report() {
         "{said}"
     );
     for f in [
-        "trials.csv",
+        "trials.parquet",
         "summary.json",
         "trajectories.mcap",
         "index.html",
