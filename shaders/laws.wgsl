@@ -9,14 +9,19 @@ const LAW_TRIFOCAL: u32 = 4u;
 const LAW_TRIFOCAL_PRINTED: u32 = 5u;
 const TRIFOCAL_SINGULAR: f32 = 1e-9;
 
+// A law's ω, or the failure that ends the trial instead of it: FAILURE_NONE when ω is the
+// law's output, FAILURE_SINGULAR, or FAILURE_NO_SUCH_LAW from law_omega's default.
 struct LawResult {
     omega: vec3<f32>,
-    singular: bool,
+    failure: u32,
 }
 
+// How many cameras the law reads: Law::cameras_used, through the LAW_CAMERAS table that
+// src/gpu/shader.rs generates from it (no hand copy here). A code that is no law reads camera
+// 0 only, and law_omega fails it.
 fn cameras_used(law: u32) -> u32 {
-    if (law == LAW_TRIFOCAL || law == LAW_TRIFOCAL_PRINTED) {
-        return 2u;
+    if (law < N_LAWS) {
+        return LAW_CAMERAS[law];
     }
     return 1u;
 }
@@ -109,31 +114,46 @@ fn trifocal(f0: mat3x3<f32>, f1: mat3x3<f32>, m0: vec3<f32>, m1: vec3<f32>, pd0:
     let c_dot = cross(h0_dot, h1) + cross(h0, h1_dot);
     let c_norm2 = dot(c, c);
     if (sqrt(c_norm2) < TRIFOCAL_SINGULAR * length(h0) * length(h1)) {
-        return LawResult(vec3<f32>(0.0), true);
+        return LawResult(vec3<f32>(0.0), FAILURE_SINGULAR);
     }
     var omega = cross(c, c_dot) / (2.0 * c_norm2);
     if (printed_sign) {
         omega = -omega;
     }
-    return LawResult(omega, false);
+    return LawResult(omega, FAILURE_NONE);
 }
 
+// One case per law, selected by its LAW_* code (src/gpu/shader.rs has a test that parses
+// this switch and checks it against Law::ALL).
 fn law_omega(law: u32, z_hat: vec3<f32>, m0: vec3<f32>, m1: vec3<f32>, pd0: vec3<f32>, pd1: vec3<f32>, cam0: LawCamera, cam1: LawCamera, plane: vec4<f32>) -> LawResult {
     switch (law) {
-        case 0u: {
-            return LawResult(standard(z_hat, m0, pd0, cam0, plane), false);
+        case LAW_STANDARD: {
+            return LawResult(standard(z_hat, m0, pd0, cam0, plane), FAILURE_NONE);
         }
-        case 1u: {
-            return LawResult(alternate(z_hat, m0, pd0, cam0, plane), false);
+        case LAW_ALTERNATE: {
+            return LawResult(alternate(z_hat, m0, pd0, cam0, plane), FAILURE_NONE);
         }
-        case 2u: {
-            return LawResult(epipolar(z_hat, m0, pd0, cam0), false);
+        case LAW_EPIPOLAR: {
+            return LawResult(epipolar(z_hat, m0, pd0, cam0), FAILURE_NONE);
         }
-        case 3u: {
-            return LawResult(epipolar_printed(z_hat, m0, pd0, cam0), false);
+        case LAW_EPIPOLAR_PRINTED: {
+            return LawResult(epipolar_printed(z_hat, m0, pd0, cam0), FAILURE_NONE);
         }
+        case LAW_TRIFOCAL: {
+            return trifocal(cam0.f, cam1.f, m0, m1, pd0, pd1, false);
+        }
+        case LAW_TRIFOCAL_PRINTED: {
+            return trifocal(cam0.f, cam1.f, m0, m1, pd0, pd1, true);
+        }
+        // The host only passes `Law as u32`, so a code that reaches this is a bug in the host or
+        // in this switch. It runs no law: falling into one would report that law's results
+        // under another name. The trial ends there with FAILURE_NO_SUCH_LAW, which is outside
+        // model.rs's Failure codes, so TrialResult::metrics reads it as a non_finite failure,
+        // never as a converged trial. A Failure variant of its own would be a reason that the
+        // f64 reference can never give, in every match on Failure, for a code that valid laws
+        // never produce.
         default: {
-            return trifocal(cam0.f, cam1.f, m0, m1, pd0, pd1, law == LAW_TRIFOCAL_PRINTED);
+            return LawResult(vec3<f32>(0.0), FAILURE_NO_SUCH_LAW);
         }
     }
 }

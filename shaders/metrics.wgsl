@@ -19,6 +19,8 @@ const FAILURE_MISSED_SURFACE: u32 = 4u;
 const FAILURE_MIRROR_LIMIT: u32 = 5u;
 const FAILURE_SINGULAR: u32 = 6u;
 const FAILURE_NON_FINITE: u32 = 7u;
+// Not a Failure code (see the default of law_omega): the GPU's answer to a law code that is no law.
+const FAILURE_NO_SUCH_LAW: u32 = 0xFFFFFFFFu;
 const LN_10: f32 = 2.302585092994046;
 // "No step yet" for the step counters.
 const NO_STEP: u32 = 0xFFFFFFFFu;

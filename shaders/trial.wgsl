@@ -226,8 +226,8 @@ fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialR
             vec3<f32>(pd0, 0.0), vec3<f32>(pd1, 0.0),
             law_cam0, law_cam1, plane,
         );
-        if (result.singular || !all_finite(result.omega)) {
-            failure = select(FAILURE_NON_FINITE, FAILURE_SINGULAR, result.singular);
+        if (result.failure != FAILURE_NONE || !all_finite(result.omega)) {
+            failure = select(FAILURE_NON_FINITE, result.failure, result.failure != FAILURE_NONE);
             if (WITH_RECORDING) {
                 record_step(record_base, k, t, error_px, error_mm, p0, p1, meas0, meas1, goal, n_cams, z, vec3<f32>(0.0), false);
                 recorded = k + 1u;
