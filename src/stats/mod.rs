@@ -1,0 +1,41 @@
+//! Statistics for the Monte Carlo campaign report: confidence intervals for success rates,
+//! quantile summaries, paired tests between laws, and rank correlation.
+//!
+//! Everything is plain `f64` code with the special functions written out here, so that the
+//! report does not pull in a statistics crate for a handful of formulas. Every function is a
+//! pure function of its arguments.
+//!
+//! One file per topic: `intervals` (Wilson), `quantiles` (quantiles and [`Summary`]), `paired`
+//! (McNemar, Wilcoxon), `ranks` (average ranks, Spearman) and `special` (erfc, Φ, ln Γ and
+//! the pieces of Loader's binomial probabilities). Everything public is re-exported here, so
+//! callers write `crate::stats::wilson_interval` whichever file it lives in.
+
+mod intervals;
+mod paired;
+mod quantiles;
+mod ranks;
+mod special;
+
+pub use intervals::{Z95, wilson_interval};
+pub use paired::{WilcoxonResult, mcnemar_exact, wilcoxon_signed_rank};
+pub use quantiles::{Summary, quantile_sorted, summarize};
+pub use ranks::{average_ranks, spearman};
+pub use special::{erfc, ln_gamma, normal_cdf};
+
+/// Comparisons shared by the unit tests of every file.
+#[cfg(test)]
+mod test_util {
+    pub(super) fn assert_close(actual: f64, expected: f64, tol: f64) {
+        assert!(
+            (actual - expected).abs() <= tol,
+            "{actual:e} differs from {expected:e} by more than {tol:e}"
+        );
+    }
+
+    pub(super) fn assert_rel(actual: f64, expected: f64, rel: f64) {
+        assert!(
+            ((actual - expected) / expected).abs() <= rel,
+            "{actual:e} differs from {expected:e} by more than {rel:e} relative"
+        );
+    }
+}

@@ -1,0 +1,123 @@
+//! Sample quantiles (Hyndman & Fan definition 7) and the mean-and-quantiles [`Summary`] of a
+//! metric.
+
+use serde::{Deserialize, Serialize};
+
+/// Sample quantile of already sorted data by linear interpolation between order statistics.
+///
+/// With n values x₀ ≤ … ≤ xₙ₋₁ and h = (n − 1) q, the quantile is
+/// `x[⌊h⌋] + (h − ⌊h⌋)(x[⌊h⌋ + 1] − x[⌊h⌋])`. This is definition 7 of Hyndman & Fan (1996),
+/// "Sample quantiles in statistical packages", The American Statistician 50, 361–365: the
+/// default of R's `quantile` and of NumPy's `quantile`/`percentile`.
+///
+/// Returns `None` for empty data or for q outside [0, 1] (NaN included). `sorted` must be in
+/// ascending order (checked in debug builds).
+pub fn quantile_sorted(sorted: &[f64], q: f64) -> Option<f64> {
+    if sorted.is_empty() || !(0.0..=1.0).contains(&q) {
+        return None;
+    }
+    debug_assert!(
+        sorted.windows(2).all(|w| w[0].total_cmp(&w[1]).is_le()),
+        "quantile_sorted: input is not sorted"
+    );
+    let h = (sorted.len() - 1) as f64 * q;
+    let lo = h.floor() as usize;
+    let frac = h - lo as f64;
+    let a = sorted[lo];
+    if frac == 0.0 || lo + 1 >= sorted.len() {
+        return Some(a);
+    }
+    let b = sorted[lo + 1];
+    // Equal neighbours are returned as they are: with infinities `a + frac * (b - a)` is NaN.
+    if a == b {
+        return Some(a);
+    }
+    Some(a + frac * (b - a))
+}
+
+/// Mean and upper quantiles of one metric over a campaign.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub mean: f64,
+    pub p50: f64,
+    pub p90: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
+/// Arithmetic mean and the 0.5, 0.9 and 0.99 quantiles ([`quantile_sorted`], Hyndman & Fan
+/// definition 7) and the maximum of `values`.
+///
+/// Sorts `values` in place with [`f64::total_cmp`], so a caller can reuse the sorted data.
+/// Returns `None` when `values` is empty. NaNs are not filtered: a positive NaN sorts last, so it
+/// shows up in `max` and `mean` rather than silently disappearing.
+pub fn summarize(values: &mut [f64]) -> Option<Summary> {
+    if values.is_empty() {
+        return None;
+    }
+    values.sort_by(f64::total_cmp);
+    let mean = values.iter().sum::<f64>() / values.len() as f64;
+    Some(Summary {
+        mean,
+        p50: quantile_sorted(values, 0.5)?,
+        p90: quantile_sorted(values, 0.9)?,
+        p99: quantile_sorted(values, 0.99)?,
+        max: *values.last()?,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stats::test_util::assert_close;
+
+    #[test]
+    fn type_7_quantiles_of_one_to_ten() {
+        // By hand with h = 9q: q = .5 → 4.5 → 5 + .5 = 5.5; q = .9 → 8.1 → 9 + .1 = 9.1;
+        // q = .99 → 8.91 → 9 + .91 = 9.91; q = .25 → 2.25 → 3.25 (numpy.quantile gives the same).
+        let x: Vec<f64> = (1..=10).map(f64::from).collect();
+        assert_close(quantile_sorted(&x, 0.5).unwrap(), 5.5, 1e-12);
+        assert_close(quantile_sorted(&x, 0.9).unwrap(), 9.1, 1e-12);
+        assert_close(quantile_sorted(&x, 0.99).unwrap(), 9.91, 1e-12);
+        assert_close(quantile_sorted(&x, 0.25).unwrap(), 3.25, 1e-12);
+        assert_eq!(quantile_sorted(&x, 0.0), Some(1.0));
+        assert_eq!(quantile_sorted(&x, 1.0), Some(10.0));
+    }
+
+    #[test]
+    fn quantile_edge_cases() {
+        for q in [0.0, 0.5, 0.9, 0.99, 1.0] {
+            assert_eq!(quantile_sorted(&[7.0], q), Some(7.0));
+        }
+        assert_eq!(quantile_sorted(&[], 0.5), None);
+        assert_eq!(quantile_sorted(&[1.0, 2.0], 1.5), None);
+        assert_eq!(quantile_sorted(&[1.0, 2.0], -0.1), None);
+        assert_eq!(quantile_sorted(&[1.0, 2.0], f64::NAN), None);
+        // Interpolating between two infinities must not produce inf − inf = NaN.
+        let inf = f64::INFINITY;
+        assert_eq!(quantile_sorted(&[1.0, inf, inf], 0.75), Some(inf));
+    }
+
+    #[test]
+    fn summarize_sorts_and_summarises() {
+        // Same hand values as type_7_quantiles_of_one_to_ten; mean of 1..10 is 55/10.
+        let mut v: Vec<f64> = [3, 9, 1, 10, 5, 7, 2, 8, 6, 4]
+            .iter()
+            .map(|&i| f64::from(i))
+            .collect();
+        let s = summarize(&mut v).unwrap();
+        assert_eq!(v, (1..=10).map(f64::from).collect::<Vec<_>>());
+        assert_close(s.mean, 5.5, 1e-15);
+        assert_close(s.p50, 5.5, 1e-12);
+        assert_close(s.p90, 9.1, 1e-12);
+        assert_close(s.p99, 9.91, 1e-12);
+        assert_eq!(s.max, 10.0);
+        assert_eq!(summarize(&mut Vec::new()), None);
+        let mut one = vec![7.0];
+        let s = summarize(&mut one).unwrap();
+        assert_eq!(
+            (s.mean, s.p50, s.p90, s.p99, s.max),
+            (7.0, 7.0, 7.0, 7.0, 7.0)
+        );
+    }
+}
