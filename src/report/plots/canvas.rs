@@ -2,7 +2,6 @@
 //! ([`Span`]), data lines ([`Series`]), axes, legends, colours and labels.
 
 use super::Plot;
-use super::outcomes::Tally;
 use crate::report::data::ReportData;
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
@@ -75,6 +74,8 @@ pub(super) struct SeriesMeta {
     pieces: usize,
 }
 
+/// A heat-map cell in the metadata: where it is and how many trials it pools. Plain counts, so
+/// that this layer knows nothing of where they come from (`outcomes` fills them in).
 #[derive(Serialize)]
 pub(super) struct CellMeta {
     /// Column and row, ascending values of the first and second key.
@@ -82,8 +83,9 @@ pub(super) struct CellMeta {
     pub(super) j: usize,
     pub(super) x: f64,
     pub(super) y: f64,
-    #[serde(flatten)]
-    pub(super) tally: Tally,
+    /// Converged and run trials pooled in the cell.
+    pub(super) converged: u64,
+    pub(super) n: u64,
 }
 
 /// A closed interval of data values: an axis range.

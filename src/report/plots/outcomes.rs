@@ -10,7 +10,6 @@ use crate::report::data::{Recording, ReportData};
 use crate::stats::{Z95, wilson_interval};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use serde::Serialize;
 use serde_json::Value;
 
 /// `p{p}_settle_cdf.svg`: per controller, the fraction of its trials at point `p` settled by
@@ -105,8 +104,8 @@ fn cdf_steps(times: &[f64], trials: u64, end: f64) -> Vec<(f64, f64)> {
 }
 
 /// Converged and run trials.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
-pub(super) struct Tally {
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Tally {
     converged: u64,
     n: u64,
 }
@@ -261,7 +260,9 @@ pub(super) fn success_heatmap(
         distinct(values.iter().map(|v| v[0])),
         distinct(values.iter().map(|v| v[1])),
     );
+    // Each cell's metadata and its success rate, which colours it and is printed in it.
     let mut cells = Vec::new();
+    let mut rates = Vec::new();
     for (i, &x) in xv.iter().enumerate() {
         for (j, &y) in yv.iter().enumerate() {
             let t = pooled(data, values, controller, &[(0, x), (1, y)])?;
@@ -271,8 +272,10 @@ pub(super) fn success_heatmap(
                     j,
                     x,
                     y,
-                    tally: t,
+                    converged: t.converged,
+                    n: t.n,
                 });
+                rates.push(t.rate());
             }
         }
     }
@@ -303,11 +306,11 @@ pub(super) fn success_heatmap(
                 [Some(&x_ticks), Some(&y_ticks)],
             )?;
             chart
-                .draw_series(cells.iter().map(|c| {
+                .draw_series(cells.iter().zip(&rates).map(|(c, &rate)| {
                     let (x, y) = (c.i as f64, c.j as f64);
                     Rectangle::new(
                         [(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)],
-                        rate_colour(c.tally.rate()).filled(),
+                        rate_colour(rate).filled(),
                     )
                 }))
                 .map_err(drawing)?;
@@ -316,9 +319,9 @@ pub(super) fn success_heatmap(
                 .color(&BLACK)
                 .pos(Pos::new(HPos::Center, VPos::Center));
             chart
-                .draw_series(cells.iter().map(|c| {
+                .draw_series(cells.iter().zip(&rates).map(|(c, rate)| {
                     let at = (c.i as f64, c.j as f64);
-                    Text::new(format!("{:.3}", c.tally.rate()), at, text.clone())
+                    Text::new(format!("{rate:.3}"), at, text.clone())
                 }))
                 .map_err(drawing)?;
             Ok(vec![Panel {
