@@ -145,8 +145,14 @@ fn run_is_independent_of_thread_count() {
     let (table1, csv1, sum1, run1) = run(Some("1"), "one");
     let (table2, csv2, sum2, _) = run(None, "all");
     assert_eq!(run1["threads"], 1);
-    assert!(table1 == table2, "trials.parquet differs between 1 thread and all");
-    assert!(csv1 == csv2, "the exported trials.csv differs between 1 thread and all");
+    assert!(
+        table1 == table2,
+        "trials.parquet differs between 1 thread and all"
+    );
+    assert!(
+        csv1 == csv2,
+        "the exported trials.csv differs between 1 thread and all"
+    );
     assert_eq!(sum1, sum2);
     assert_eq!(csv1.iter().filter(|b| **b == b'\n').count(), 1 + 300 * 4);
 

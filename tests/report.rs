@@ -329,12 +329,29 @@ fn report_rebuilds_from_the_files() {
         .collect();
     assert!(!names.contains("stale.svg"));
 
-    // A trials.csv cut short contradicts the summary: an error, not thinner plots.
+    // A table cut short contradicts the summary: an error, not thinner plots. As CSV (one
+    // trial's rows dropped) and as a truncated Parquet file.
+    let parquet = std::fs::read(dir.path().join("trials.parquet")).unwrap();
+    laservs::table::export_csv(dir.path(), &dir.path().join("trials.csv")).unwrap();
+    std::fs::remove_file(dir.path().join("trials.parquet")).unwrap();
     let csv = std::fs::read_to_string(dir.path().join("trials.csv")).unwrap();
-    let header = csv.lines().next().unwrap();
-    std::fs::write(dir.path().join("trials.csv"), format!("{header}\n")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    let n = report.summary.controllers.len();
+    std::fs::write(
+        dir.path().join("trials.csv"),
+        lines[..lines.len() - n].join("\n") + "\n",
+    )
+    .unwrap();
     let err = report::rebuild(dir.path()).unwrap_err().to_string();
-    assert!(err.contains("trials.csv has 0 trials"), "{err}");
+    assert!(err.contains("trials.csv has 29 trials"), "{err}");
+    std::fs::remove_file(dir.path().join("trials.csv")).unwrap();
+    std::fs::write(
+        dir.path().join("trials.parquet"),
+        &parquet[..parquet.len() / 2],
+    )
+    .unwrap();
+    let err = format!("{:#}", report::rebuild(dir.path()).unwrap_err());
+    assert!(err.contains("trials.parquet"), "{err}");
 
     let empty = tempfile::tempdir().unwrap();
     let err = report::rebuild(empty.path()).unwrap_err().to_string();
@@ -468,8 +485,9 @@ fn the_committed_paper_report_is_current() {
     let ours = recording::read(&dir.path().join(recording::FILE)).unwrap();
     let theirs = recording::read(&committed.join(recording::FILE)).unwrap();
     assert_eq!(ours.recordings, theirs.recordings);
-    assert_eq!(
-        std::fs::read(committed.join("trials.csv")).unwrap(),
-        std::fs::read(dir.path().join("trials.csv")).unwrap()
+    assert!(
+        std::fs::read(committed.join("trials.parquet")).unwrap()
+            == std::fs::read(dir.path().join("trials.parquet")).unwrap(),
+        "trials.parquet differs: rerun `laservs run configs/paper.toml --backend cpu`"
     );
 }
