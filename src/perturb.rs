@@ -20,6 +20,19 @@ pub fn sphere_direction(w: [u32; 4]) -> Vector3<f64> {
     Vector3::new(r * phi.cos(), r * phi.sin(), z)
 }
 
+const ROTATION_AXIS: [&str; 2] = [
+    "perturb.camera_rotation_deg[0].axis",
+    "perturb.camera_rotation_deg[1].axis",
+];
+const CENTER_DIRECTION: [&str; 2] = [
+    "perturb.camera_center_mm[0].direction",
+    "perturb.camera_center_mm[1].direction",
+];
+const PRINCIPAL_POINT_DIRECTION: [&str; 2] = [
+    "perturb.principal_point_px[0].direction",
+    "perturb.principal_point_px[1].direction",
+];
+
 /// The law's view of camera `i`. Fails with the key whose draw made a focal length
 /// non-positive.
 pub fn camera(
@@ -29,10 +42,19 @@ pub fn camera(
     s: &mut Sampler,
 ) -> Result<LawCamera, String> {
     let key = |k: &str| format!("perturb.{k}[{i}]");
+    // The streams of the random directions, spelled out for the usual cameras (this runs for
+    // every camera of every trial), formatted otherwise.
+    let stream =
+        |k: &str, what: &str, known: &[&'static str; 2]| -> std::borrow::Cow<'static, str> {
+            match known.get(i) {
+                Some(name) => (*name).into(),
+                None => format!("{}.{what}", key(k)).into(),
+            }
+        };
     let angle = s
         .per_camera("perturb.camera_rotation_deg", i, &p.camera_rotation_deg)
         .to_radians();
-    let axis = sphere_direction(s.words(&format!("{}.axis", key("camera_rotation_deg")), 0));
+    let axis = sphere_direction(s.words(&stream("camera_rotation_deg", "axis", &ROTATION_AXIS), 0));
     let rot = axis * angle;
     let r = Matrix3::from_columns(&[
         rotate(&cam.r.column(0).into(), &rot),
@@ -41,10 +63,20 @@ pub fn camera(
     ]);
     let shift = s.per_camera("perturb.camera_center_mm", i, &p.camera_center_mm);
     let c = cam.c
-        + sphere_direction(s.words(&format!("{}.direction", key("camera_center_mm")), 0)) * shift;
+        + sphere_direction(s.words(
+            &stream("camera_center_mm", "direction", &CENTER_DIRECTION),
+            0,
+        )) * shift;
     let scale = 1.0 + s.per_camera("perturb.focal_scale", i, &p.focal_scale);
     let offset = s.per_camera("perturb.principal_point_px", i, &p.principal_point_px);
-    let w = s.words(&format!("{}.direction", key("principal_point_px")), 0);
+    let w = s.words(
+        &stream(
+            "principal_point_px",
+            "direction",
+            &PRINCIPAL_POINT_DIRECTION,
+        ),
+        0,
+    );
     let phi = TAU * unit_interval(w[0], w[1]);
     let mut k = cam.k;
     k[(0, 0)] *= scale;

@@ -286,11 +286,15 @@ fn surface_keys(kind: SurfaceKind) -> &'static [&'static str] {
 
 fn surface(cfg: &LoadedConfig, sc: &SurfaceConfig, sampler: &mut Sampler) -> Result<Surface> {
     let kinds = sc.kind.options();
-    let names: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
-    let what = if kinds.len() == 1 {
-        format!("kind = \"{}\"", names[0])
-    } else {
-        format!("kinds {}", names.join(", "))
+    // Checked for every trial (a `choice` of kinds draws one per trial), so nothing is
+    // allocated unless there is an error to report.
+    let what = || {
+        let names: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
+        if kinds.len() == 1 {
+            format!("kind = \"{}\"", names[0])
+        } else {
+            format!("kinds {}", names.join(", "))
+        }
     };
     let given: [(&str, bool); 8] = [
         ("normal", sc.normal.is_some()),
@@ -303,24 +307,24 @@ fn surface(cfg: &LoadedConfig, sc: &SurfaceConfig, sampler: &mut Sampler) -> Res
         ("wavelength", sc.wavelength.is_some()),
     ];
     for (name, present) in given {
-        let key = format!("surface.{name}");
-        let users: Vec<&str> = kinds
+        let key = || format!("surface.{name}");
+        let mut users = kinds
             .iter()
             .filter(|k| surface_keys(**k).contains(&name))
-            .map(|k| k.name())
-            .collect();
-        if present && users.is_empty() {
+            .map(|k| k.name());
+        let first_user = users.next();
+        if present && first_user.is_none() {
             let takes: Vec<&str> = kinds
                 .iter()
                 .flat_map(|k| surface_keys(*k).iter().copied())
                 .collect();
             return Err(cfg.error(
-                &key,
-                format!("is not a key of {what} (it takes {})", takes.join(", ")),
+                &key(),
+                format!("is not a key of {} (it takes {})", what(), takes.join(", ")),
             ));
         }
-        if !present && !users.is_empty() {
-            return Err(cfg.error(&key, format!("is required for kind = \"{}\"", users[0])));
+        if let (false, Some(user)) = (present, first_user) {
+            return Err(cfg.error(&key(), format!("is required for kind = \"{user}\"")));
         }
     }
     let kind = sampler.choice("surface.kind", &sc.kind, SurfaceKind::name);

@@ -71,7 +71,10 @@ impl<'a> Sampler<'a> {
 
     /// A key drawn separately for each camera, recorded as `key[camera]`.
     pub fn per_camera(&mut self, key: &str, camera: usize, p: &Param) -> f64 {
-        self.real(key, &format!("{key}[{camera}]"), p)
+        match per_camera_name(key, camera) {
+            Some(name) => self.real(key, name, p),
+            None => self.real(key, &format!("{key}[{camera}]"), p),
+        }
     }
 
     pub fn int(&mut self, key: &str, p: &IntParam) -> u32 {
@@ -110,8 +113,52 @@ impl<'a> Sampler<'a> {
     }
 }
 
+/// `key[camera]` and its derived stream names for the per-camera keys, spelled out so that
+/// preparing a trial formats no string (it is done for every camera of every trial).
+const PER_CAMERA: [(&str, [&str; 2]); 4] = [
+    (
+        "perturb.camera_rotation_deg",
+        [
+            "perturb.camera_rotation_deg[0]",
+            "perturb.camera_rotation_deg[1]",
+        ],
+    ),
+    (
+        "perturb.camera_center_mm",
+        ["perturb.camera_center_mm[0]", "perturb.camera_center_mm[1]"],
+    ),
+    (
+        "perturb.focal_scale",
+        ["perturb.focal_scale[0]", "perturb.focal_scale[1]"],
+    ),
+    (
+        "perturb.principal_point_px",
+        [
+            "perturb.principal_point_px[0]",
+            "perturb.principal_point_px[1]",
+        ],
+    ),
+];
+
+/// The recorded name `key[camera]` of a per-camera key, without formatting, where known.
+pub fn per_camera_name(key: &str, camera: usize) -> Option<&'static str> {
+    PER_CAMERA
+        .iter()
+        .find(|(k, _)| *k == key)
+        .and_then(|(_, names)| names.get(camera).copied())
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn per_camera_names_are_key_and_index() {
+        for (key, names) in super::PER_CAMERA {
+            for (i, name) in names.iter().enumerate() {
+                assert_eq!(*name, format!("{key}[{i}]"));
+            }
+        }
+    }
+
     use super::*;
 
     #[test]

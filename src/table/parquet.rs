@@ -348,6 +348,8 @@ pub struct ParquetSource {
     schema: Schema,
     pub identity: Identity,
     row_groups: Vec<[u32; 3]>,
+    /// Row groups whose key columns (trial, controller) were checked: once is enough.
+    checked: Vec<bool>,
 }
 
 impl ParquetSource {
@@ -391,15 +393,17 @@ impl ParquetSource {
                 path.display()
             ));
         }
+        let checked = vec![false; row_groups.len()];
         Ok(Self {
             reader,
             schema,
             identity,
             row_groups,
+            checked,
         })
     }
 
-    fn read_group(&self, g: usize, want: &Want) -> anyhow::Result<Block> {
+    fn read_group(&mut self, g: usize, want: &Want) -> anyhow::Result<Block> {
         let [point, first, len] = self.row_groups[g];
         let len = len as usize;
         let nc = self.schema.controllers.len();
@@ -414,21 +418,24 @@ impl ParquetSource {
         let mut block = Block::empty(&self.schema, point, first, len, want);
         block.len = len;
         // Rows of one trial are its controllers in order: check the key columns once.
-        let trials = read_i32(&*rg, 1, rows)?;
-        let controllers = read_strings(&*rg, 2, rows)?;
-        for r in 0..rows {
-            let (t, c) = (r / nc, r % nc);
-            if trials[r] as usize != first as usize + t
-                || controllers[r].as_deref() != Some(self.schema.controllers[c].name())
-            {
-                return Err(anyhow!(
-                    "row group {g}, row {r}: trial {} of {:?} where trial {} of {} belongs",
-                    trials[r],
-                    controllers[r],
-                    first as usize + t,
-                    self.schema.controllers[c].name()
-                ));
+        if !self.checked[g] {
+            let trials = read_i32(&*rg, 1, rows)?;
+            let controllers = read_bytes(&*rg, 2, rows)?;
+            for r in 0..rows {
+                let (t, c) = (r / nc, r % nc);
+                let law = self.schema.controllers[c].name();
+                if trials[r] as usize != first as usize + t
+                    || controllers[r].as_ref().map(|b| b.data()) != Some(law.as_bytes())
+                {
+                    return Err(anyhow!(
+                        "row group {g}, row {r}: trial {} of {:?} where trial {} of {law} belongs",
+                        trials[r],
+                        controllers[r].as_ref().map(|b| String::from_utf8_lossy(b.data())),
+                        first as usize + t,
+                    ));
+                }
             }
+            self.checked[g] = true;
         }
         let n_draws = self.schema.draws.len();
         for &i in &want.draws {
@@ -450,15 +457,20 @@ impl ParquetSource {
         let base = 3 + n_draws;
         if want.outcomes {
             let converged = read_bools(&*rg, base, rows)?;
-            let failures = read_strings(&*rg, base + 1, rows)?;
+            let failures = read_bytes(&*rg, base + 1, rows)?;
             for r in 0..rows {
                 let o = &mut block.outcomes[r % nc];
                 o.converged.push(converged[r]);
-                let name = failures[r].as_deref().unwrap_or("");
+                let name = failures[r].as_ref().map_or(&[][..], |b| b.data());
                 let f = Failure::ALL
                     .into_iter()
-                    .find(|f| f.name() == name)
-                    .ok_or_else(|| anyhow!("row group {g}, row {r}: failure `{name}`"))?;
+                    .find(|f| f.name().as_bytes() == name)
+                    .ok_or_else(|| {
+                        anyhow!(
+                            "row group {g}, row {r}: failure `{}`",
+                            String::from_utf8_lossy(name)
+                        )
+                    })?;
                 o.failure.push(f);
             }
         }
@@ -535,6 +547,14 @@ fn read_bools(rg: &dyn RowGroupReader, i: usize, rows: usize) -> anyhow::Result<
         .into_iter()
         .map(|v| v.unwrap_or(false))
         .collect())
+}
+
+fn read_bytes(
+    rg: &dyn RowGroupReader,
+    i: usize,
+    rows: usize,
+) -> anyhow::Result<Vec<Option<ByteArray>>> {
+    read_column::<ByteArrayType>(rg, i, rows, ByteArray::new())
 }
 
 fn read_strings(
