@@ -211,12 +211,13 @@ pub struct BackendComparison {
 }
 
 /// Runs every trial of every point of `plan` on the CPU reference and on `gpu` (with λ scaled by
-/// `gain_factor` there: 1 except in the test that proves the comparison can fail).
+/// `gain_factor` in the GPU's trials as they are packed: 1 except in the test that proves the
+/// comparison can fail; the device program knows nothing of it).
 pub fn compare_backends(
     cfg: &LoadedConfig,
     plan: &Plan,
     gpu: &Engine,
-    gain_factor: f32,
+    gain_factor: f64,
 ) -> anyhow::Result<BackendComparison> {
     let laws = &plan.controllers;
     let mut result = Comparison::default();
@@ -231,7 +232,17 @@ pub fn compare_backends(
             .run(&scenarios, laws)
             .map_err(anyhow::Error::msg)?;
         let on_gpu = gpu
-            .run_with_gain_factor(&scenarios, laws, gain_factor)
+            .run(
+                &scenarios
+                    .iter()
+                    .map(|sc| {
+                        let mut sc = sc.clone();
+                        sc.sim.gain *= gain_factor;
+                        sc
+                    })
+                    .collect::<Vec<_>>(),
+                laws,
+            )
             .map_err(anyhow::Error::msg)?;
         for (i, sc) in scenarios.iter().enumerate() {
             tolerance_px = sc.sim.tolerance_px;

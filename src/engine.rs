@@ -150,35 +150,20 @@ impl Engine {
 
     /// The metrics of every scenario with every law: `out[i][j]` is scenario i with law j.
     pub fn run(&self, scenarios: &[Scenario], laws: &[Law]) -> Result<Vec<Vec<Metrics>>, String> {
-        self.run_with_gain_factor(scenarios, laws, 1.0)
-    }
-
-    /// As [`Engine::run`], with λ multiplied by `gain_factor` on the GPU: a deliberately wrong
-    /// variant, for the test that proves `check` can fail. The CPU ignores it.
-    pub fn run_with_gain_factor(
-        &self,
-        scenarios: &[Scenario],
-        laws: &[Law],
-        gain_factor: f32,
-    ) -> Result<Vec<Vec<Metrics>>, String> {
-        match self {
-            Engine::Cpu => Ok(scenarios
-                .par_iter()
-                .map(|sc| {
-                    laws.iter()
-                        .map(|law| run_trial(sc, *law, &mut ()))
-                        .collect()
-                })
-                .collect()),
-            Engine::Gpu(runner) => {
-                let trials: Vec<Trial> = scenarios.par_iter().map(Trial::pack).collect();
-                let results = runner.run(&trials, laws, gain_factor)?;
-                Ok(results
-                    .chunks(laws.len())
-                    .map(|c| c.iter().map(|r| r.metrics()).collect())
-                    .collect())
-            }
-        }
+        let n = u32::try_from(scenarios.len())
+            .map_err(|_| format!("{} trials: at most u32::MAX per run", scenarios.len()))?;
+        let mut out = Vec::with_capacity(scenarios.len());
+        self.run_stream(
+            n,
+            laws,
+            self.block_size(laws.len()),
+            |r| Ok((scenarios[r.start as usize..r.end as usize].to_vec(), ())),
+            |_, (), metrics| {
+                out.extend(metrics.chunks(laws.len()).map(<[Metrics]>::to_vec));
+                Ok(())
+            },
+        )?;
+        Ok(out)
     }
 
     /// Each scenario with `law`, recorded step by step on this engine (in f32 on the GPU): its

@@ -430,7 +430,9 @@ impl ParquetSource {
                     return Err(anyhow!(
                         "row group {g}, row {r}: trial {} of {:?} where trial {} of {law} belongs",
                         trials[r],
-                        controllers[r].as_ref().map(|b| String::from_utf8_lossy(b.data())),
+                        controllers[r]
+                            .as_ref()
+                            .map(|b| String::from_utf8_lossy(b.data())),
                         first as usize + t,
                     ));
                 }
