@@ -65,12 +65,7 @@ fn main() {
         ..Default::default()
     };
     let (plan, schema) = campaign::prepare(&cfg, Path::new("bench.toml"), &over).unwrap();
-    let index: HashMap<String, usize> = schema
-        .draws
-        .iter()
-        .enumerate()
-        .map(|(i, d)| (d.name.clone(), i))
-        .collect();
+    let index: HashMap<String, usize> = schema.draw_indices();
     let rows = f64::from(trials) * plan.controllers.len() as f64;
     let block = laservs::engine::CPU_BLOCK;
     let ranges: Vec<std::ops::Range<u32>> = (0..trials.div_ceil(block))

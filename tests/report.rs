@@ -166,23 +166,10 @@ fn channels_carry_the_json_schema() {
 fn an_independent_reader_validates_every_message() {
     let dir = tempfile::tempdir().unwrap();
     let report = run(&campaign_source(), dir.path());
-    let python = std::env::var("LASERVS_PYTHON").unwrap_or_else(|_| "python3".into());
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_mcap.py");
-    let probe = std::process::Command::new(&python)
-        .args(["-c", "import mcap, jsonschema"])
-        .output();
-    if !probe.as_ref().is_ok_and(|o| o.status.success()) {
-        let why = match &probe {
-            Ok(o) => String::from_utf8_lossy(&o.stderr).into_owned(),
-            Err(e) => e.to_string(),
-        };
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "CI=true but the Python MCAP reader cannot run: {why}"
-        );
-        eprintln!("SKIPPED: `{python}` with the mcap and jsonschema packages is needed: {why}");
+    let Some(python) = common::python_with("mcap, jsonschema") else {
         return;
-    }
+    };
     let out = std::process::Command::new(&python)
         .arg(script)
         .arg(dir.path().join(recording::FILE))

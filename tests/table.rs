@@ -31,22 +31,9 @@ fn run(config: &str, trials: u32, table: Format, out: &Path) -> campaign::Report
 /// CSV sink wrote for the same campaign (a name draw, nullable metrics, tracking columns).
 #[test]
 fn pyarrow_reads_the_parquet_table_as_the_csv_sink_wrote_it() {
-    let python = std::env::var("LASERVS_PYTHON").unwrap_or_else(|_| "python3".into());
-    let probe = std::process::Command::new(&python)
-        .args(["-c", "import pyarrow"])
-        .output();
-    if !probe.as_ref().is_ok_and(|o| o.status.success()) {
-        let why = match &probe {
-            Ok(o) => String::from_utf8_lossy(&o.stderr).into_owned(),
-            Err(e) => e.to_string(),
-        };
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "CI=true but pyarrow cannot run: {why}"
-        );
-        eprintln!("SKIPPED: `{python}` with pyarrow is needed: {why}");
+    let Some(python) = common::python_with("pyarrow") else {
         return;
-    }
+    };
     for (config, trials) in [
         ("configs/robustness.toml", 200),
         ("tests/golden/tracking/config.toml", 60),
@@ -76,19 +63,9 @@ fn pyarrow_reads_the_parquet_table_as_the_csv_sink_wrote_it() {
 /// is caught by the reader.
 #[test]
 fn the_parquet_reader_check_catches_a_changed_value() {
-    let python = std::env::var("LASERVS_PYTHON").unwrap_or_else(|_| "python3".into());
-    if !std::process::Command::new(&python)
-        .args(["-c", "import pyarrow"])
-        .output()
-        .is_ok_and(|o| o.status.success())
-    {
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "CI=true but pyarrow cannot run"
-        );
-        eprintln!("SKIPPED: `{python}` with pyarrow is needed");
+    let Some(python) = common::python_with("pyarrow") else {
         return;
-    }
+    };
     let parquet = tempfile::tempdir().unwrap();
     let csv = tempfile::tempdir().unwrap();
     run(

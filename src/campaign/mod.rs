@@ -119,12 +119,7 @@ pub fn run(
     // Point 0's first block is prepared before any file is touched: a config whose draws are
     // inadmissible from the first trial on fails before any work. A later inadmissible trial
     // stops the run at its block, with the key and the trial named.
-    let index = schema
-        .draws
-        .iter()
-        .enumerate()
-        .map(|(i, d)| (d.name.clone(), i))
-        .collect();
+    let index = schema.draw_indices();
     let first_block = 0..engine.block_size(plan.controllers.len()).min(plan.trials);
     let first = run::prepare_block(cfg, &plan, &schema, &index, 0, first_block).map_err(located)?;
     if !quiet {

@@ -191,12 +191,7 @@ pub fn run_points(
     sink: &mut dyn FnMut(Block) -> anyhow::Result<()>,
     progress: &(dyn Fn(u64) + Sync),
 ) -> anyhow::Result<()> {
-    let index: HashMap<String, usize> = schema
-        .draws
-        .iter()
-        .enumerate()
-        .map(|(i, d)| (d.name.clone(), i))
-        .collect();
+    let index: HashMap<String, usize> = schema.draw_indices();
     let laws = &plan.controllers;
     let block = engine.block_size(laws.len());
     let first = std::sync::Mutex::new(first);

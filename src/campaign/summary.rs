@@ -112,10 +112,6 @@ impl Summary {
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::to_value(self).expect("a summary serialises")
     }
-
-    pub fn point_count(&self) -> usize {
-        self.points.len()
-    }
 }
 
 fn finite(v: Option<f64>) -> Option<f64> {

@@ -494,11 +494,7 @@ fn read_column<T: parquet::data_type::DataType>(
     rg: &dyn RowGroupReader,
     i: usize,
     rows: usize,
-    fill: T::T,
-) -> anyhow::Result<Vec<Option<T::T>>>
-where
-    T::T: Clone,
-{
+) -> anyhow::Result<Vec<Option<T::T>>> {
     let mut reader = get_typed_column_reader::<T>(rg.get_column_reader(i)?);
     let mut defs: Vec<i16> = Vec::with_capacity(rows);
     let mut values: Vec<T::T> = Vec::with_capacity(rows);
@@ -519,7 +515,6 @@ where
     if read != rows {
         return Err(anyhow!("column {i}: {read} rows, {rows} expected"));
     }
-    let _ = fill;
     if !optional {
         return Ok(values.into_iter().map(Some).collect());
     }
@@ -531,21 +526,21 @@ where
 }
 
 fn read_doubles(rg: &dyn RowGroupReader, i: usize, rows: usize) -> anyhow::Result<Vec<f64>> {
-    Ok(read_column::<DoubleType>(rg, i, rows, 0.0)?
+    Ok(read_column::<DoubleType>(rg, i, rows)?
         .into_iter()
         .map(|v| v.unwrap_or(f64::NAN))
         .collect())
 }
 
 fn read_i32(rg: &dyn RowGroupReader, i: usize, rows: usize) -> anyhow::Result<Vec<i32>> {
-    Ok(read_column::<Int32Type>(rg, i, rows, 0)?
+    Ok(read_column::<Int32Type>(rg, i, rows)?
         .into_iter()
         .map(|v| v.unwrap_or(-1))
         .collect())
 }
 
 fn read_bools(rg: &dyn RowGroupReader, i: usize, rows: usize) -> anyhow::Result<Vec<bool>> {
-    Ok(read_column::<BoolType>(rg, i, rows, false)?
+    Ok(read_column::<BoolType>(rg, i, rows)?
         .into_iter()
         .map(|v| v.unwrap_or(false))
         .collect())
@@ -556,7 +551,7 @@ fn read_bytes(
     i: usize,
     rows: usize,
 ) -> anyhow::Result<Vec<Option<ByteArray>>> {
-    read_column::<ByteArrayType>(rg, i, rows, ByteArray::new())
+    read_column::<ByteArrayType>(rg, i, rows)
 }
 
 fn read_strings(
@@ -564,7 +559,7 @@ fn read_strings(
     i: usize,
     rows: usize,
 ) -> anyhow::Result<Vec<Option<String>>> {
-    read_column::<ByteArrayType>(rg, i, rows, ByteArray::new())?
+    read_column::<ByteArrayType>(rg, i, rows)?
         .into_iter()
         .map(|v| {
             v.map(|b| {

@@ -59,3 +59,25 @@ pub fn run_campaign(source: &str, config_file: &str, dir: &std::path::Path) -> c
     )
     .unwrap()
 }
+
+/// The Python that `LASERVS_PYTHON` names (else `python3`), if it imports `modules` (e.g.
+/// "mcap, jsonschema"). Without it the test is skipped loudly; under `CI=true` it fails instead.
+pub fn python_with(modules: &str) -> Option<String> {
+    let python = std::env::var("LASERVS_PYTHON").unwrap_or_else(|_| "python3".into());
+    let probe = std::process::Command::new(&python)
+        .args(["-c", &format!("import {modules}")])
+        .output();
+    if probe.as_ref().is_ok_and(|o| o.status.success()) {
+        return Some(python);
+    }
+    let why = match &probe {
+        Ok(o) => String::from_utf8_lossy(&o.stderr).into_owned(),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        std::env::var("CI").as_deref() != Ok("true"),
+        "CI=true but `{python}` cannot import {modules}: {why}"
+    );
+    eprintln!("SKIPPED: `{python}` with {modules} is needed: {why}");
+    None
+}
