@@ -16,7 +16,6 @@ use laservs::config::{Backend, LoadedConfig};
 use laservs::gpu::layout::Trial;
 use laservs::table::Format;
 use rayon::prelude::*;
-use std::collections::HashMap;
 use std::path::Path;
 use std::time::Instant;
 
@@ -65,7 +64,7 @@ fn main() {
         ..Default::default()
     };
     let (plan, schema) = campaign::prepare(&cfg, Path::new("bench.toml"), &over).unwrap();
-    let index: HashMap<String, usize> = schema.draw_indices();
+    let preparer = run::Preparer::new(&cfg, &plan).unwrap();
     let rows = f64::from(trials) * plan.controllers.len() as f64;
     let block = laservs::engine::CPU_BLOCK;
     let ranges: Vec<std::ops::Range<u32>> = (0..trials.div_ceil(block))
@@ -81,7 +80,7 @@ fn main() {
     let prepared = timed(|| {
         ranges
             .iter()
-            .map(|r| run::prepare_block(&cfg, &plan, &schema, &index, 0, r.clone()).unwrap())
+            .map(|r| preparer.block(&schema, 0, r.clone()).unwrap())
             .collect::<Vec<_>>()
     });
     let packed = timed(|| {

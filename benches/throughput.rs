@@ -9,14 +9,12 @@
 //! `cargo bench --bench throughput [-- SIZE ...]`
 
 use laservs::config::{Backend, LoadedConfig};
-use laservs::cpu::rng::NoiseKey;
 use laservs::cpu::trial::run_trial;
 use laservs::engine::Engine;
 use laservs::gpu::layout::Trial;
 use laservs::gpu::runner::Runner;
 use laservs::model::Law;
 use laservs::resolve::Calibration;
-use laservs::sampler::Sampler;
 use laservs::scenario::Scenario;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -40,8 +38,7 @@ fn main() {
                 ),
             );
     let cfg = LoadedConfig::parse(&source).unwrap();
-    let mut sampler = Sampler::new(NoiseKey { seed: 1, trial: 0 }, &[]);
-    let base = laservs::resolve::scenario(&cfg, &mut sampler, Calibration::Exact).unwrap();
+    let base = laservs::resolve::single(&cfg, 1, Calibration::Exact).unwrap();
     let steps = f64::from(base.sim.steps);
     let repeat: usize = std::env::var("BENCH_REPEAT")
         .map_or(3, |r| r.parse().expect("BENCH_REPEAT: a number of runs"))

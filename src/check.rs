@@ -5,7 +5,7 @@
 //! the pairs both backends converged; the settle time within one step for >= 99 %.
 
 use crate::campaign::plan::Plan;
-use crate::campaign::run::prepare_trial;
+use crate::campaign::run::Preparer;
 use crate::config::LoadedConfig;
 use crate::cpu::metrics::Metrics;
 use crate::engine::Engine;
@@ -222,10 +222,11 @@ pub fn compare_backends(
     let laws = &plan.controllers;
     let mut result = Comparison::default();
     let mut tolerance_px = f64::NAN;
-    for (p, point) in plan.points.iter().enumerate() {
+    let preparer = Preparer::new(cfg, plan)?;
+    for p in 0..plan.points.len() {
         let scenarios = (0..plan.trials)
             .into_par_iter()
-            .map(|trial| prepare_trial(cfg, plan, point, trial).map(|(sc, _)| sc))
+            .map(|trial| preparer.scenario(p, trial))
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         let cpu = Engine::Cpu

@@ -13,6 +13,7 @@ pub mod config;
 pub mod cpu;
 pub mod engine;
 pub mod gpu;
+pub mod keys;
 pub mod model;
 pub mod output;
 pub mod param;

@@ -144,8 +144,14 @@ impl<T: Copy> Choice<T> {
 /// own stream (a hash of its name), so adding, removing or reordering keys does not change
 /// the draws of the others, and every controller and sweep point sees the same draws.
 pub fn key_words(noise: NoiseKey, key: &str, j: u32) -> [u32; 4] {
+    key_words_in(noise, key_stream(key), j)
+}
+
+/// [`key_words`] with the key's stream already computed (see `sampler::DrawPlan`).
+#[inline]
+pub fn key_words_in(noise: NoiseKey, stream: u32, j: u32) -> [u32; 4] {
     philox4x32_10(
-        [j, key_stream(key), noise.trial, 0],
+        [j, stream, noise.trial, 0],
         [noise.seed as u32, (noise.seed >> 32) as u32],
     )
 }

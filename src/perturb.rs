@@ -7,8 +7,9 @@ use crate::cpu::camera::{Camera, intrinsics_inverse};
 use crate::cpu::laws::LawCamera;
 use crate::cpu::mirror::{perpendicular_basis, rotate};
 use crate::cpu::surface::Plane;
+use crate::keys::Key;
 use crate::param::unit_interval;
-use crate::sampler::Sampler;
+use crate::sampler::{Aux, Sampler};
 use nalgebra::{Matrix3, Vector3};
 use std::f64::consts::TAU;
 
@@ -20,19 +21,6 @@ pub fn sphere_direction(w: [u32; 4]) -> Vector3<f64> {
     Vector3::new(r * phi.cos(), r * phi.sin(), z)
 }
 
-const ROTATION_AXIS: [&str; 2] = [
-    "perturb.camera_rotation_deg[0].axis",
-    "perturb.camera_rotation_deg[1].axis",
-];
-const CENTER_DIRECTION: [&str; 2] = [
-    "perturb.camera_center_mm[0].direction",
-    "perturb.camera_center_mm[1].direction",
-];
-const PRINCIPAL_POINT_DIRECTION: [&str; 2] = [
-    "perturb.principal_point_px[0].direction",
-    "perturb.principal_point_px[1].direction",
-];
-
 /// The law's view of camera `i`. Fails with the key whose draw made a focal length
 /// non-positive.
 pub fn camera(
@@ -41,42 +29,21 @@ pub fn camera(
     p: &PerturbConfig,
     s: &mut Sampler,
 ) -> Result<LawCamera, String> {
-    let key = |k: &str| format!("perturb.{k}[{i}]");
-    // The streams of the random directions, spelled out for the usual cameras (this runs for
-    // every camera of every trial), formatted otherwise.
-    let stream =
-        |k: &str, what: &str, known: &[&'static str; 2]| -> std::borrow::Cow<'static, str> {
-            match known.get(i) {
-                Some(name) => (*name).into(),
-                None => format!("{}.{what}", key(k)).into(),
-            }
-        };
     let angle = s
-        .per_camera("perturb.camera_rotation_deg", i, &p.camera_rotation_deg)
+        .per_camera(Key::CameraRotationDeg, i, &p.camera_rotation_deg)
         .to_radians();
-    let axis = sphere_direction(s.words(&stream("camera_rotation_deg", "axis", &ROTATION_AXIS), 0));
+    let axis = sphere_direction(s.words(Aux::RotationAxis(i), 0));
     let rot = axis * angle;
     let r = Matrix3::from_columns(&[
         rotate(&cam.r.column(0).into(), &rot),
         rotate(&cam.r.column(1).into(), &rot),
         rotate(&cam.r.column(2).into(), &rot),
     ]);
-    let shift = s.per_camera("perturb.camera_center_mm", i, &p.camera_center_mm);
-    let c = cam.c
-        + sphere_direction(s.words(
-            &stream("camera_center_mm", "direction", &CENTER_DIRECTION),
-            0,
-        )) * shift;
-    let scale = 1.0 + s.per_camera("perturb.focal_scale", i, &p.focal_scale);
-    let offset = s.per_camera("perturb.principal_point_px", i, &p.principal_point_px);
-    let w = s.words(
-        &stream(
-            "principal_point_px",
-            "direction",
-            &PRINCIPAL_POINT_DIRECTION,
-        ),
-        0,
-    );
+    let shift = s.per_camera(Key::CameraCenterMm, i, &p.camera_center_mm);
+    let c = cam.c + sphere_direction(s.words(Aux::CenterDirection(i), 0)) * shift;
+    let scale = 1.0 + s.per_camera(Key::FocalScale, i, &p.focal_scale);
+    let offset = s.per_camera(Key::PrincipalPointPx, i, &p.principal_point_px);
+    let w = s.words(Aux::PrincipalPointDirection(i), 0);
     let phi = TAU * unit_interval(w[0], w[1]);
     let mut k = cam.k;
     k[(0, 0)] *= scale;
@@ -84,7 +51,7 @@ pub fn camera(
     k[(0, 2)] += offset * phi.cos();
     k[(1, 2)] += offset * phi.sin();
     if !(k[(0, 0)] > 0.0 && k[(1, 1)] > 0.0) {
-        return Err(key("focal_scale"));
+        return Err(crate::sampler::per_camera_name(Key::FocalScale, i));
     }
     let e = c.cross_matrix() * r;
     let k_inv = intrinsics_inverse(&k);
@@ -101,14 +68,14 @@ pub fn camera(
 /// The law's plane: the true one with its normal tilted by `normal_deg` about a random axis
 /// perpendicular to it, and its distance scaled by `1 + distance_scale`.
 pub fn plane(truth: &Plane, p: &PerturbConfig, s: &mut Sampler) -> Plane {
-    let tilt = s.value("perturb.normal_deg", &p.normal_deg).to_radians();
-    let w = s.words("perturb.normal_deg.axis", 0);
+    let tilt = s.value(Key::NormalDeg, &p.normal_deg).to_radians();
+    let w = s.words(Aux::NormalAxis, 0);
     let phi = TAU * unit_interval(w[0], w[1]);
     let (a, b) = perpendicular_basis(&truth.normal);
     let axis = a * phi.cos() + b * phi.sin();
     Plane {
         normal: rotate(&truth.normal, &(axis * tilt)).normalize(),
-        distance: truth.distance * (1.0 + s.value("perturb.distance_scale", &p.distance_scale)),
+        distance: truth.distance * (1.0 + s.value(Key::DistanceScale, &p.distance_scale)),
     }
 }
 
@@ -118,6 +85,7 @@ mod tests {
     use crate::cpu::camera::{intrinsics, look_at_rotation};
     use crate::cpu::rng::NoiseKey;
     use crate::param::Param;
+    use crate::sampler::DrawPlan;
 
     fn cam() -> Camera {
         let c = Vector3::new(8.0, -5.0, 0.0);
@@ -138,7 +106,8 @@ mod tests {
 
     #[test]
     fn zero_perturbation_is_the_truth() {
-        let mut s = Sampler::new(NoiseKey { seed: 1, trial: 0 }, &[]);
+        let plan = DrawPlan::unrecorded();
+        let mut s = Sampler::new(NoiseKey { seed: 1, trial: 0 }, &plan, &mut []);
         let law = camera(&cam(), 0, &PerturbConfig::default(), &mut s).unwrap();
         assert_eq!(law, LawCamera::from_camera(&cam()));
     }
@@ -147,7 +116,8 @@ mod tests {
     fn each_error_has_its_drawn_size() {
         let truth = cam();
         for trial in 0..20 {
-            let mut s = Sampler::new(NoiseKey { seed: 1, trial }, &[]);
+            let plan = DrawPlan::unrecorded();
+            let mut s = Sampler::new(NoiseKey { seed: 1, trial }, &plan, &mut []);
             let law = camera(&truth, 1, &config(5.0, 0.5, 0.02, 3.0, 0.0, 0.0), &mut s).unwrap();
             let angle = ((law.r * truth.r.transpose()).trace() - 1.0) / 2.0;
             assert!((angle.acos().to_degrees() - 5.0).abs() < 1e-9);
@@ -165,7 +135,8 @@ mod tests {
             normal: Vector3::new(0.1, 0.2, 1.0).normalize(),
             distance: 30.0,
         };
-        let mut s = Sampler::new(NoiseKey { seed: 4, trial: 2 }, &[]);
+        let plan = DrawPlan::unrecorded();
+        let mut s = Sampler::new(NoiseKey { seed: 4, trial: 2 }, &plan, &mut []);
         let est = plane(&truth, &config(0.0, 0.0, 0.0, 0.0, 3.0, -0.1), &mut s);
         assert!((est.normal.dot(&truth.normal).acos().to_degrees() - 3.0).abs() < 1e-9);
         assert!((est.distance - 27.0).abs() < 1e-12);
@@ -190,7 +161,8 @@ mod tests {
 
     #[test]
     fn non_positive_focal_is_reported() {
-        let mut s = Sampler::new(NoiseKey { seed: 1, trial: 0 }, &[]);
+        let plan = DrawPlan::unrecorded();
+        let mut s = Sampler::new(NoiseKey { seed: 1, trial: 0 }, &plan, &mut []);
         let err = camera(&cam(), 1, &config(0.0, 0.0, -1.5, 0.0, 0.0, 0.0), &mut s).unwrap_err();
         assert_eq!(err, "perturb.focal_scale[1]");
     }

@@ -1,5 +1,6 @@
-//! From a parsed config to a validated [`Scenario`] for one trial: every check that can be made
-//! before any trial runs, each failing with the key it concerns.
+//! From a parsed config to a validated [`Scenario`] for each trial: every check that needs no
+//! draw made once per campaign ([`Resolver::new`]), the rest per trial, each failing with the
+//! key it concerns.
 
 use crate::config::{
     CameraConfig, ConfigError, LoadedConfig, PathKind, SurfaceConfig, SurfaceKind, TaskConfig,
@@ -9,11 +10,15 @@ use crate::cpu::camera::{Camera, CameraError, intrinsics, look_at_rotation};
 use crate::cpu::laws::{Estimate, LawCamera};
 use crate::cpu::surface::{Motion, Plane, Shape, Surface, SurfaceError};
 use crate::cpu::target::TargetPath;
+use crate::keys::Key;
 use crate::model::Law;
-use crate::param::unit_interval;
+use crate::param::{Param, unit_interval};
 use crate::perturb;
-use crate::sampler::Sampler;
-use crate::scenario::{MAX_CAMERAS, MAX_LATENCY_FRAMES, MirrorLimits, Scenario, Sensor, Sim};
+use crate::sampler::{Aux, Beam, Sampler, anchor_key};
+use crate::scenario::{
+    BeamProblem, MAX_CAMERAS, MAX_LATENCY_FRAMES, MirrorLimits, PathProblem, Rig, Scenario, Sensor,
+    Sim,
+};
 use nalgebra::Vector3;
 
 /// The pivot may not lie within this angle (rad) of the line through the two camera centres.
@@ -57,103 +62,288 @@ pub fn controllers(cfg: &LoadedConfig) -> Result<Vec<Law>> {
 }
 
 /// The scenario of one trial: fixed values from the config, distributions drawn by `sampler`.
+/// (A campaign builds its [`Resolver`] once; this builds one for a single trial.)
 pub fn scenario(
     cfg: &LoadedConfig,
     sampler: &mut Sampler,
     calibration: Calibration,
 ) -> Result<Scenario> {
-    let laws = controllers(cfg)?;
-    let c = &cfg.config;
-    let sim = Sim {
-        dt: positive(cfg, "sim.dt", sampler.value("sim.dt", &c.sim.dt))?,
-        steps: sampler.int("sim.steps", &c.sim.steps),
-        gain: positive(cfg, "sim.gain", sampler.value("sim.gain", &c.sim.gain))?,
-        tolerance_px: positive(
+    Resolver::new(cfg, calibration)?.trial(sampler)
+}
+
+/// Trial 0 of `seed` on its own (`simulate`, tests), its draws not kept.
+pub fn single(cfg: &LoadedConfig, seed: u64, calibration: Calibration) -> Result<Scenario> {
+    let draws = crate::sampler::DrawPlan::new(cfg);
+    let mut row = draws.row();
+    let noise = crate::cpu::rng::NoiseKey { seed, trial: 0 };
+    scenario(cfg, &mut Sampler::new(noise, &draws, &mut row), calibration)
+}
+
+/// Where a beam comes from: the config, or a cone it is drawn on.
+#[derive(Clone, Copy, Debug)]
+enum BeamSource {
+    Given(Vector3<f64>),
+    Cone(f64),
+}
+
+/// The task's path before its values are drawn and its anchor is known.
+enum PathSpec<'a> {
+    Fixed,
+    Circle {
+        radius: &'a Param,
+        speed: &'a Param,
+        phase: Option<&'a Param>,
+    },
+    Line {
+        direction: Vector3<f64>,
+        speed: &'a Param,
+    },
+}
+
+/// A config turned into trials: every check that needs no draw is made once, when it is built
+/// (controllers, cameras, which keys each surface kind and task take, where the start and
+/// target come from); [`Resolver::trial`] then only draws and checks what the draws decide.
+pub struct Resolver<'a> {
+    cfg: &'a LoadedConfig,
+    calibration: Calibration,
+    cameras: Rig<Camera>,
+    exact: Rig<LawCamera>,
+    start: BeamSource,
+    path: PathSpec<'a>,
+    /// `task.target` or `task.center`.
+    anchor_key: &'static str,
+    anchor: BeamSource,
+}
+
+impl<'a> Resolver<'a> {
+    pub fn new(cfg: &'a LoadedConfig, calibration: Calibration) -> Result<Self> {
+        let laws = controllers(cfg)?;
+        let c = &cfg.config;
+        let cameras = cameras(cfg, &laws)?;
+        surface_keys_given(cfg, &c.surface)?;
+        let start = beam_source(
             cfg,
-            "sim.tolerance_px",
-            sampler.value("sim.tolerance_px", &c.sim.tolerance_px),
-        )?,
-    };
-    if sim.steps == 0 {
-        return Err(cfg.error("sim.steps", "must be at least 1"));
-    }
-    let range_deg = sampler.value("mirror.range_deg", &c.mirror.range_deg);
-    if !(range_deg > 0.0 && range_deg < 90.0) {
-        return Err(cfg.error(
-            "mirror.range_deg",
-            format!("must be in (0, 90), got {range_deg}"),
-        ));
-    }
-    let mirror = MirrorLimits {
-        max_rate: positive(
-            cfg,
-            "mirror.max_rate",
-            sampler.value("mirror.max_rate", &c.mirror.max_rate),
-        )?,
-        range_rad: range_deg.to_radians(),
-    };
-    let sensor = Sensor {
-        pixel_noise_px: non_negative(
-            cfg,
-            "sensor.pixel_noise_px",
-            sampler.value("sensor.pixel_noise_px", &c.sensor.pixel_noise_px),
-        )?,
-        latency_frames: sampler.int("sensor.latency_frames", &c.sensor.latency_frames),
-        encoder_noise_rad: non_negative(
-            cfg,
-            "sensor.encoder_noise_rad",
-            sampler.value("sensor.encoder_noise_rad", &c.sensor.encoder_noise_rad),
-        )?,
-    };
-    if sensor.latency_frames > MAX_LATENCY_FRAMES {
-        return Err(cfg.error(
-            "sensor.latency_frames",
-            format!(
-                "at most {MAX_LATENCY_FRAMES} frames, got {}",
-                sensor.latency_frames
-            ),
-        ));
-    }
-    let cameras = cameras(cfg, &laws)?;
-    let surface = surface(cfg, &c.surface, sampler)?;
-    let mut sc = Scenario {
-        sim,
-        mirror,
-        sensor,
-        surface,
-        estimate: Estimate {
-            cameras: cameras.iter().map(LawCamera::from_camera).collect(),
-            // Replaced below, once the target is known.
-            plane: Plane {
-                normal: Vector3::z(),
-                distance: 1.0,
-            },
-        },
-        cameras,
-        start: Vector3::z(),
-        target: TargetPath::Fixed { beam: Vector3::z() },
-        noise: sampler.noise,
-    };
-    sc.start = start_beam(cfg, &sc, sampler)?;
-    sc.target = target(cfg, &sc, sampler)?;
-    let true_plane = sc
-        .target_tangent_plane()
-        .expect("the target was checked to hit the surface");
-    sc.estimate.plane = true_plane;
-    if calibration == Calibration::Perturbed {
-        let p = &c.perturb;
-        sc.estimate = Estimate {
-            cameras: sc
-                .cameras
-                .iter()
-                .enumerate()
-                .map(|(i, cam)| perturb::camera(cam, i, p, sampler))
-                .collect::<std::result::Result<_, _>>()
-                .map_err(|key| cfg.error(&key, "makes a focal length non-positive"))?,
-            plane: perturb::plane(&true_plane, p, sampler),
+            "task.start",
+            c.task.start,
+            "scenario.start_cone_deg",
+            c.scenario.start_cone_deg,
+            "is required (or draw it with `scenario.start_cone_deg`)".into(),
+        )?;
+        let (path, anchor_key) = path_spec(cfg, &c.task)?;
+        let given = if anchor_key == "task.center" {
+            c.task.center
+        } else {
+            c.task.target
         };
+        let anchor = beam_source(
+            cfg,
+            anchor_key,
+            given,
+            "scenario.target_cone_deg",
+            c.scenario.target_cone_deg,
+            format!(
+                "is required for {} (or draw it with `scenario.target_cone_deg`)",
+                task_name(&c.task)
+            ),
+        )?;
+        Ok(Resolver {
+            cfg,
+            calibration,
+            exact: Rig::from_fn(cameras.len(), |i| LawCamera::from_camera(&cameras[i])),
+            cameras,
+            start,
+            path,
+            anchor_key,
+            anchor,
+        })
     }
-    Ok(sc)
+
+    /// The scenario of one trial.
+    pub fn trial(&self, sampler: &mut Sampler) -> Result<Scenario> {
+        let cfg = self.cfg;
+        let c = &cfg.config;
+        let sim = Sim {
+            dt: positive(cfg, "sim.dt", sampler.value(Key::SimDt, &c.sim.dt))?,
+            steps: sampler.int(Key::SimSteps, &c.sim.steps),
+            gain: positive(cfg, "sim.gain", sampler.value(Key::SimGain, &c.sim.gain))?,
+            tolerance_px: positive(
+                cfg,
+                "sim.tolerance_px",
+                sampler.value(Key::SimTolerancePx, &c.sim.tolerance_px),
+            )?,
+        };
+        if sim.steps == 0 {
+            return Err(cfg.error("sim.steps", "must be at least 1"));
+        }
+        let range_deg = sampler.value(Key::MirrorRangeDeg, &c.mirror.range_deg);
+        if !(range_deg > 0.0 && range_deg < 90.0) {
+            return Err(cfg.error(
+                "mirror.range_deg",
+                format!("must be in (0, 90), got {range_deg}"),
+            ));
+        }
+        let mirror = MirrorLimits {
+            max_rate: positive(
+                cfg,
+                "mirror.max_rate",
+                sampler.value(Key::MirrorMaxRate, &c.mirror.max_rate),
+            )?,
+            range_rad: range_deg.to_radians(),
+        };
+        let sensor = Sensor {
+            pixel_noise_px: non_negative(
+                cfg,
+                "sensor.pixel_noise_px",
+                sampler.value(Key::SensorPixelNoisePx, &c.sensor.pixel_noise_px),
+            )?,
+            latency_frames: sampler.int(Key::SensorLatencyFrames, &c.sensor.latency_frames),
+            encoder_noise_rad: non_negative(
+                cfg,
+                "sensor.encoder_noise_rad",
+                sampler.value(Key::SensorEncoderNoiseRad, &c.sensor.encoder_noise_rad),
+            )?,
+        };
+        if sensor.latency_frames > MAX_LATENCY_FRAMES {
+            return Err(cfg.error(
+                "sensor.latency_frames",
+                format!(
+                    "at most {MAX_LATENCY_FRAMES} frames, got {}",
+                    sensor.latency_frames
+                ),
+            ));
+        }
+        let surface = surface(cfg, &c.surface, sampler)?;
+        let mut sc = Scenario {
+            sim,
+            mirror,
+            sensor,
+            surface,
+            estimate: Estimate {
+                cameras: self.exact,
+                // Replaced below, once the target is known.
+                plane: Plane {
+                    normal: Vector3::z(),
+                    distance: 1.0,
+                },
+            },
+            cameras: self.cameras,
+            start: Vector3::z(),
+            target: TargetPath::Fixed { beam: Vector3::z() },
+            noise: sampler.noise,
+        };
+        sc.start = self.start_beam(&sc, sampler)?;
+        sc.target = self.target(&sc, sampler)?;
+        let true_plane = sc
+            .target_tangent_plane()
+            .expect("the target was checked to hit the surface");
+        sc.estimate.plane = true_plane;
+        if self.calibration == Calibration::Perturbed {
+            let p = &c.perturb;
+            sc.estimate = Estimate {
+                cameras: Rig::try_from_fn(sc.cameras.len(), |i| {
+                    perturb::camera(&sc.cameras[i], i, p, sampler)
+                })
+                .map_err(|key| cfg.error(&key, "makes a focal length non-positive"))?,
+                plane: perturb::plane(&true_plane, p, sampler),
+            };
+        }
+        Ok(sc)
+    }
+
+    fn start_beam(&self, sc: &Scenario, sampler: &mut Sampler) -> Result<Vector3<f64>> {
+        let cfg = self.cfg;
+        match self.start {
+            BeamSource::Given(z) => {
+                sc.admissible_spot(&z, 0.0)
+                    .map_err(|p| cfg.error("task.start", format!("not admissible: {p}")))?;
+                Ok(z)
+            }
+            BeamSource::Cone(deg) => draw_on_cone(
+                cfg,
+                "scenario.start_cone_deg",
+                deg,
+                Beam::Start,
+                sampler,
+                |z| {
+                    sc.admissible_spot(z, 0.0)
+                        .map(|_| *z)
+                        .map_err(Rejection::Beam)
+                },
+            ),
+        }
+    }
+
+    fn target(&self, sc: &Scenario, sampler: &mut Sampler) -> Result<TargetPath> {
+        let cfg = self.cfg;
+        let shape = self.path_shape(sampler)?;
+        match self.anchor {
+            BeamSource::Given(z) => anchored_path(sc, &shape, &z)
+                .map_err(|why| cfg.error(self.anchor_key, why.to_string())),
+            BeamSource::Cone(deg) => draw_on_cone(
+                cfg,
+                "scenario.target_cone_deg",
+                deg,
+                Beam::Anchor,
+                sampler,
+                |z| anchored_path(sc, &shape, z),
+            ),
+        }
+    }
+
+    /// The task's path shape with this trial's values.
+    fn path_shape(&self, sampler: &mut Sampler) -> Result<PathShape> {
+        let cfg = self.cfg;
+        let speed = |sampler: &mut Sampler, p| {
+            non_negative(cfg, "task.speed_mm_s", sampler.value(Key::TaskSpeedMmS, p))
+        };
+        Ok(match self.path {
+            PathSpec::Fixed => PathShape::Fixed,
+            PathSpec::Circle {
+                radius,
+                speed: v,
+                phase,
+            } => {
+                let speed = speed(sampler, v)?;
+                let radius = positive(
+                    cfg,
+                    "task.radius_mm",
+                    sampler.value(Key::TaskRadiusMm, radius),
+                )?;
+                let phase = phase.map_or(0.0, |p| sampler.value(Key::TaskPhaseDeg, p));
+                PathShape::Circle {
+                    radius,
+                    speed,
+                    phase: phase.to_radians(),
+                }
+            }
+            PathSpec::Line {
+                direction,
+                speed: v,
+            } => PathShape::Line {
+                direction,
+                speed: speed(sampler, v)?,
+            },
+        })
+    }
+}
+
+/// The start or the anchor beam: given, or drawn on a cone, not both and not neither.
+fn beam_source(
+    cfg: &LoadedConfig,
+    key: &str,
+    given: Option<[f64; 3]>,
+    cone_key: &str,
+    cone_deg: Option<f64>,
+    missing: String,
+) -> Result<BeamSource> {
+    match (given, cone(cfg, cone_key, cone_deg)?) {
+        (Some(_), Some(_)) => {
+            Err(cfg.error(key, format!("give `{key}` or `{cone_key}`, not both")))
+        }
+        (None, None) => Err(cfg.error(key, missing)),
+        (Some(v), None) => Ok(BeamSource::Given(beam(cfg, key, v)?)),
+        (None, Some(deg)) => Ok(BeamSource::Cone(deg)),
+    }
 }
 
 fn positive(cfg: &LoadedConfig, key: &str, v: f64) -> Result<f64> {
@@ -182,7 +372,7 @@ fn beam(cfg: &LoadedConfig, key: &str, v: [f64; 3]) -> Result<Vector3<f64>> {
     }
 }
 
-fn cameras(cfg: &LoadedConfig, laws: &[Law]) -> Result<Vec<Camera>> {
+fn cameras(cfg: &LoadedConfig, laws: &[Law]) -> Result<Rig<Camera>> {
     let list = &cfg.config.cameras;
     if list.is_empty() || list.len() > MAX_CAMERAS {
         return Err(cfg.error(
@@ -193,11 +383,7 @@ fn cameras(cfg: &LoadedConfig, laws: &[Law]) -> Result<Vec<Camera>> {
             ),
         ));
     }
-    let cams = list
-        .iter()
-        .enumerate()
-        .map(|(i, cc)| camera(cfg, i, cc))
-        .collect::<Result<Vec<_>>>()?;
+    let cams = Rig::try_from_fn(list.len(), |i| camera(cfg, i, &list[i]))?;
     if laws.iter().any(|l| l.uses_epipolar_geometry()) {
         if let Some(i) = cams.iter().position(|c| c.c.norm() < 1e-9) {
             return Err(cfg.error(
@@ -284,10 +470,9 @@ fn surface_keys(kind: SurfaceKind) -> &'static [&'static str] {
     }
 }
 
-fn surface(cfg: &LoadedConfig, sc: &SurfaceConfig, sampler: &mut Sampler) -> Result<Surface> {
+/// Every key the surface kinds of the config need is given, and no other.
+fn surface_keys_given(cfg: &LoadedConfig, sc: &SurfaceConfig) -> Result<()> {
     let kinds = sc.kind.options();
-    // Checked for every trial (a `choice` of kinds draws one per trial), so nothing is
-    // allocated unless there is an error to report.
     let what = || {
         let names: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
         if kinds.len() == 1 {
@@ -327,25 +512,27 @@ fn surface(cfg: &LoadedConfig, sc: &SurfaceConfig, sampler: &mut Sampler) -> Res
             return Err(cfg.error(&key(), format!("is required for kind = \"{user}\"")));
         }
     }
-    let kind = sampler.choice("surface.kind", &sc.kind, SurfaceKind::name);
+    Ok(())
+}
+
+fn surface(cfg: &LoadedConfig, sc: &SurfaceConfig, sampler: &mut Sampler) -> Result<Surface> {
+    let kind = sampler.surface_kind(&sc.kind);
     let v = |a: Option<[f64; 3]>| Vector3::from(a.unwrap_or_default());
-    let mut f = |key: &str, p: &Option<crate::param::Param>| {
-        p.as_ref().map_or(0.0, |p| sampler.value(key, p))
-    };
+    let mut f = |key: Key, p: &Option<Param>| p.as_ref().map_or(0.0, |p| sampler.value(key, p));
     let shape = match kind {
-        SurfaceKind::Plane => Shape::plane(v(sc.normal), f("surface.distance", &sc.distance)),
-        SurfaceKind::Sphere => Shape::sphere(v(sc.center), f("surface.radius", &sc.radius)),
+        SurfaceKind::Plane => Shape::plane(v(sc.normal), f(Key::SurfaceDistance, &sc.distance)),
+        SurfaceKind::Sphere => Shape::sphere(v(sc.center), f(Key::SurfaceRadius, &sc.radius)),
         SurfaceKind::Cylinder => {
-            Shape::cylinder(v(sc.point), v(sc.axis), f("surface.radius", &sc.radius))
+            Shape::cylinder(v(sc.point), v(sc.axis), f(Key::SurfaceRadius, &sc.radius))
         }
         SurfaceKind::Bumps => {
-            let distance = f("surface.distance", &sc.distance);
-            let amplitude = f("surface.amplitude", &sc.amplitude);
+            let distance = f(Key::SurfaceDistance, &sc.distance);
+            let amplitude = f(Key::SurfaceAmplitude, &sc.amplitude);
             Shape::bumps(
                 v(sc.normal),
                 distance,
                 amplitude,
-                f("surface.wavelength", &sc.wavelength),
+                f(Key::SurfaceWavelength, &sc.wavelength),
             )
         }
     };
@@ -353,9 +540,9 @@ fn surface(cfg: &LoadedConfig, sc: &SurfaceConfig, sampler: &mut Sampler) -> Res
     let motion = match &sc.motion {
         None => Motion::default(),
         Some(m) => Motion {
-            amplitude: sampler.value("surface.motion.amplitude", &m.amplitude),
-            frequency: sampler.value("surface.motion.frequency", &m.frequency),
-            phase: sampler.value("surface.motion.phase", &m.phase),
+            amplitude: sampler.value(Key::MotionAmplitude, &m.amplitude),
+            frequency: sampler.value(Key::MotionFrequency, &m.frequency),
+            phase: sampler.value(Key::MotionPhase, &m.phase),
         },
     };
     if !(motion.amplitude.is_finite() && motion.frequency.is_finite() && motion.phase.is_finite()) {
@@ -404,29 +591,61 @@ fn cone(cfg: &LoadedConfig, key: &str, v: Option<f64>) -> Result<Option<f64>> {
     }
 }
 
-/// Draws directions on a cap until `accept` takes one; `name` is the draw's stream and the
-/// prefix of its recorded components.
+/// Why a beam drawn on a cone was not taken.
+#[derive(Clone, Copy, Debug)]
+enum Rejection {
+    Beam(BeamProblem),
+    Path(PathProblem),
+    LineAlongNormal,
+}
+
+impl std::fmt::Display for Rejection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Rejection::Beam(p) => write!(f, "not admissible: {p}"),
+            Rejection::Path(p) => write!(f, "{p}"),
+            Rejection::LineAlongNormal => {
+                write!(f, "the line direction is along the surface normal")
+            }
+        }
+    }
+}
+
+/// Draws directions on a cap until `accept` takes one, and records the one taken. Rejections
+/// are kept as values; only the last is written out, in the error when none is taken.
 fn draw_on_cone<T>(
     cfg: &LoadedConfig,
     cone_key: &str,
     cone_deg: f64,
-    name: &str,
+    which: Beam,
     sampler: &mut Sampler,
-    mut accept: impl FnMut(&Vector3<f64>) -> std::result::Result<T, String>,
+    mut accept: impl FnMut(&Vector3<f64>) -> std::result::Result<T, Rejection>,
 ) -> Result<T> {
-    let mut last = String::new();
+    let aux = match which {
+        Beam::Start => Aux::Start,
+        Beam::Anchor => Aux::Anchor,
+    };
+    let mut last = None;
     for j in 0..MAX_CONE_ATTEMPTS {
-        let z = cap_direction(sampler.words(name, j), cone_deg);
+        let z = cap_direction(sampler.words(aux, j), cone_deg);
         match accept(&z) {
             Ok(t) => {
-                for (axis, v) in ["x", "y", "z"].iter().zip(z.iter()) {
-                    sampler.record(format!("{name}.{axis}"), *v);
-                }
+                sampler.record_beam(which, &z);
                 return Ok(t);
             }
-            Err(why) => last = why,
+            Err(why) => last = Some(why),
         }
     }
+    let name = match which {
+        Beam::Start => "task.start",
+        Beam::Anchor => anchor_key(&cfg.config),
+    };
+    // The start's rejections were written without the "not admissible: " prefix.
+    let last = match (which, last) {
+        (Beam::Start, Some(Rejection::Beam(p))) => p.to_string(),
+        (_, Some(w)) => w.to_string(),
+        (_, None) => String::new(),
+    };
     Err(cfg.error(
         cone_key,
         format!(
@@ -434,43 +653,6 @@ fn draw_on_cone<T>(
             sampler.noise.trial
         ),
     ))
-}
-
-fn start_beam(cfg: &LoadedConfig, sc: &Scenario, sampler: &mut Sampler) -> Result<Vector3<f64>> {
-    let t = &cfg.config.task;
-    let cone_deg = cone(
-        cfg,
-        "scenario.start_cone_deg",
-        cfg.config.scenario.start_cone_deg,
-    )?;
-    match (t.start, cone_deg) {
-        (Some(_), Some(_)) => Err(cfg.error(
-            "task.start",
-            "give `task.start` or `scenario.start_cone_deg`, not both",
-        )),
-        (None, None) => Err(cfg.error(
-            "task.start",
-            "is required (or draw it with `scenario.start_cone_deg`)",
-        )),
-        (Some(v), None) => {
-            let z = beam(cfg, "task.start", v)?;
-            sc.admissible_spot(&z, 0.0)
-                .map_err(|p| cfg.error("task.start", format!("not admissible: {p}")))?;
-            Ok(z)
-        }
-        (None, Some(deg)) => draw_on_cone(
-            cfg,
-            "scenario.start_cone_deg",
-            deg,
-            "task.start",
-            sampler,
-            |z| {
-                sc.admissible_spot(z, 0.0)
-                    .map(|_| *z)
-                    .map_err(|p| p.to_string())
-            },
-        ),
-    }
 }
 
 fn required<T: Copy>(cfg: &LoadedConfig, key: &str, v: Option<T>, why: &str) -> Result<T> {
@@ -484,13 +666,9 @@ enum PathShape {
     Line { direction: Vector3<f64>, speed: f64 },
 }
 
-/// The task's keys for its kind, with the values this trial uses; and the key of the anchor
-/// beam (`task.target` or `task.center`).
-fn path_shape(
-    cfg: &LoadedConfig,
-    t: &TaskConfig,
-    sampler: &mut Sampler,
-) -> Result<(PathShape, &'static str)> {
+/// The task's keys for its kind (each key its kind needs given, no other), and the key of the
+/// anchor beam (`task.target` or `task.center`). The values are drawn per trial.
+fn path_spec<'a>(cfg: &LoadedConfig, t: &'a TaskConfig) -> Result<(PathSpec<'a>, &'static str)> {
     let forbid = |key: &str, present: bool, why: &str| -> Result<()> {
         if present {
             Err(cfg.error(key, format!("is not used {why}")))
@@ -507,7 +685,7 @@ fn path_shape(
             forbid("task.speed_mm_s", t.speed_mm_s.is_some(), why)?;
             forbid("task.phase_deg", t.phase_deg.is_some(), why)?;
             forbid("task.direction", t.direction.is_some(), why)?;
-            Ok((PathShape::Fixed, "task.target"))
+            Ok((PathSpec::Fixed, "task.target"))
         }
         TaskKind::Tracking => {
             let path = required(
@@ -522,11 +700,6 @@ fn path_shape(
                 t.speed_mm_s.as_ref(),
                 "for tracking",
             )?;
-            let speed = non_negative(
-                cfg,
-                "task.speed_mm_s",
-                sampler.value("task.speed_mm_s", speed),
-            )?;
             match path {
                 PathKind::Circle => {
                     let why = "by path = \"circle\"";
@@ -538,20 +711,11 @@ fn path_shape(
                         t.radius_mm.as_ref(),
                         "for path = \"circle\"",
                     )?;
-                    let radius = positive(
-                        cfg,
-                        "task.radius_mm",
-                        sampler.value("task.radius_mm", radius),
-                    )?;
-                    let phase = t
-                        .phase_deg
-                        .as_ref()
-                        .map_or(0.0, |p| sampler.value("task.phase_deg", p));
                     Ok((
-                        PathShape::Circle {
+                        PathSpec::Circle {
                             radius,
                             speed,
-                            phase: phase.to_radians(),
+                            phase: t.phase_deg.as_ref(),
                         },
                         "task.center",
                     ))
@@ -567,7 +731,7 @@ fn path_shape(
                         return Err(cfg.error("task.direction", "must not be zero"));
                     }
                     Ok((
-                        PathShape::Line {
+                        PathSpec::Line {
                             direction: d,
                             speed,
                         },
@@ -584,10 +748,8 @@ fn anchored_path(
     sc: &Scenario,
     shape: &PathShape,
     z: &Vector3<f64>,
-) -> std::result::Result<TargetPath, String> {
-    let p = sc
-        .admissible_spot(z, 0.0)
-        .map_err(|p| format!("not admissible: {p}"))?;
+) -> std::result::Result<TargetPath, Rejection> {
+    let p = sc.admissible_spot(z, 0.0).map_err(Rejection::Beam)?;
     let n = sc.surface.normal(&p, 0.0);
     let path = match *shape {
         PathShape::Fixed => TargetPath::Fixed { beam: *z },
@@ -615,7 +777,7 @@ fn anchored_path(
         PathShape::Line { direction, speed } => {
             let along = direction - n * n.dot(&direction);
             if !(along.norm() > 1e-9 * direction.norm()) {
-                return Err("the line direction is along the surface normal".into());
+                return Err(Rejection::LineAlongNormal);
             }
             TargetPath::Line {
                 origin: p,
@@ -624,51 +786,9 @@ fn anchored_path(
             }
         }
     };
-    let mut candidate = sc.clone();
-    candidate.target = path;
-    match candidate.target_path_problem() {
+    match sc.path_problem(&path) {
         None => Ok(path),
-        Some(why) => Err(why),
-    }
-}
-
-fn target(cfg: &LoadedConfig, sc: &Scenario, sampler: &mut Sampler) -> Result<TargetPath> {
-    let t = &cfg.config.task;
-    let (shape, anchor_key) = path_shape(cfg, t, sampler)?;
-    let given = if anchor_key == "task.center" {
-        t.center
-    } else {
-        t.target
-    };
-    let cone_deg = cone(
-        cfg,
-        "scenario.target_cone_deg",
-        cfg.config.scenario.target_cone_deg,
-    )?;
-    match (given, cone_deg) {
-        (Some(_), Some(_)) => Err(cfg.error(
-            anchor_key,
-            format!("give `{anchor_key}` or `scenario.target_cone_deg`, not both"),
-        )),
-        (None, None) => Err(cfg.error(
-            anchor_key,
-            format!(
-                "is required for {} (or draw it with `scenario.target_cone_deg`)",
-                task_name(t)
-            ),
-        )),
-        (Some(v), None) => {
-            let z = beam(cfg, anchor_key, v)?;
-            anchored_path(sc, &shape, &z).map_err(|why| cfg.error(anchor_key, why))
-        }
-        (None, Some(deg)) => draw_on_cone(
-            cfg,
-            "scenario.target_cone_deg",
-            deg,
-            anchor_key,
-            sampler,
-            |z| anchored_path(sc, &shape, z),
-        ),
+        Some(why) => Err(Rejection::Path(why)),
     }
 }
 

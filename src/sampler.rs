@@ -1,11 +1,20 @@
 //! Where one trial's values come from: the config's fixed numbers, a sweep point's overrides,
 //! and draws of the config's distributions from the trial's counter-based generator.
+//!
+//! Every key has its own Philox stream, a hash of its recorded name, so adding, removing or
+//! reordering keys does not change the draws of the others. The streams and the table column
+//! each draw goes to are worked out once per campaign ([`DrawPlan`]); preparing a trial then
+//! hashes no name, formats no string and allocates nothing.
 
+use crate::config::{Config, LoadedConfig, PathKind, SurfaceKind, TaskKind};
 use crate::cpu::rng::NoiseKey;
-use crate::param::{Choice, IntParam, Param, key_words};
+use crate::keys::Key;
+use crate::param::{Choice, IntParam, Param, key_stream, key_words_in};
+use crate::scenario::MAX_CAMERAS;
+use crate::table::{DrawColumn, DrawKind};
 
 /// A value a trial drew (or had set by a sweep), under its config key.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Drawn {
     Number(f64),
     Name(&'static str),
@@ -29,172 +38,390 @@ impl std::fmt::Display for Drawn {
     }
 }
 
+/// Random words a trial uses that are not a config value: the random directions of the
+/// perturbations and the attempts on the start and target cones.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Aux {
+    /// The axis of camera `i`'s rotation error.
+    RotationAxis(usize),
+    /// The direction of camera `i`'s centre error.
+    CenterDirection(usize),
+    /// The image direction of camera `i`'s principal-point offset.
+    PrincipalPointDirection(usize),
+    /// The axis about which the estimated plane's normal is tilted.
+    NormalAxis,
+    /// The start beam on its cone (one draw per attempt).
+    Start,
+    /// The target beam (or the circle's centre) on its cone.
+    Anchor,
+}
+
+/// A drawn beam whose components are recorded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Beam {
+    Start,
+    Anchor,
+}
+
+/// A key's stream and the table column its value goes to (if it is recorded).
+#[derive(Clone, Copy, Debug, Default)]
+struct Slot {
+    stream: u32,
+    column: Option<u16>,
+}
+
+/// The draws of a campaign at one sweep point: every key's stream and column, and the point's
+/// overrides. Built once per point; shared by every trial.
+#[derive(Clone, Debug)]
+pub struct DrawPlan {
+    keys: [[Slot; MAX_CAMERAS]; Key::ALL.len()],
+    overrides: [Option<f64>; Key::ALL.len()],
+    surface_kind: Slot,
+    /// Streams of the random directions, per camera, and of the plane tilt's axis.
+    rotation_axis: [u32; MAX_CAMERAS],
+    center_direction: [u32; MAX_CAMERAS],
+    principal_point_direction: [u32; MAX_CAMERAS],
+    normal_axis: u32,
+    /// The cones' streams and the column of each beam's x component (y, z follow).
+    start: Slot,
+    anchor: Slot,
+    columns: Vec<DrawColumn>,
+}
+
+/// `key[i]`: the recorded name of a per-camera key's draw for camera `i`.
+pub fn per_camera_name(key: Key, camera: usize) -> String {
+    format!("{}[{camera}]", key.name())
+}
+
+/// The anchor beam's key: the circle's centre for a circular tracking path, else the target.
+pub fn anchor_key(c: &Config) -> &'static str {
+    if c.task.kind == TaskKind::Tracking && c.task.path == Some(PathKind::Circle) {
+        "task.center"
+    } else {
+        "task.target"
+    }
+}
+
+impl DrawPlan {
+    /// Every stream, and no column: draws that are not recorded (tests of a single stage).
+    pub fn unrecorded() -> DrawPlan {
+        let slot = |name: &str| Slot {
+            stream: key_stream(name),
+            column: None,
+        };
+        let mut keys = [[Slot::default(); MAX_CAMERAS]; Key::ALL.len()];
+        for key in Key::ALL {
+            keys[key as usize] = std::array::from_fn(|i| {
+                if key.per_camera() {
+                    slot(&per_camera_name(key, i))
+                } else {
+                    slot(key.name())
+                }
+            });
+        }
+        let per_camera = |what: &str| {
+            std::array::from_fn(|i| {
+                let (key, rest) = what.split_once('.').unwrap_or((what, ""));
+                key_stream(&format!("perturb.{key}[{i}].{rest}"))
+            })
+        };
+        DrawPlan {
+            keys,
+            overrides: [None; Key::ALL.len()],
+            surface_kind: slot("surface.kind"),
+            rotation_axis: per_camera("camera_rotation_deg.axis"),
+            center_direction: per_camera("camera_center_mm.direction"),
+            principal_point_direction: per_camera("principal_point_px.direction"),
+            normal_axis: key_stream("perturb.normal_deg.axis"),
+            start: slot("task.start"),
+            anchor: slot("task.target"),
+            columns: Vec::new(),
+        }
+    }
+
+    /// The draws of `cfg` with no sweep override. Columns: the surface kind when it is a
+    /// choice; every key given as a distribution or swept (per camera for the camera
+    /// perturbations), in the registry's order; the components of beams drawn on cones.
+    pub fn new(cfg: &LoadedConfig) -> DrawPlan {
+        let c = &cfg.config;
+        let mut plan = DrawPlan::unrecorded();
+        plan.anchor.stream = key_stream(anchor_key(c));
+        let columns = &mut plan.columns;
+        let mut column = |name: String, kind: DrawKind| {
+            columns.push(DrawColumn { name, kind });
+            Some((columns.len() - 1) as u16)
+        };
+        if let Choice::Choice(_) = c.surface.kind {
+            plan.surface_kind.column = column("surface.kind".into(), DrawKind::Name);
+        }
+        let swept = |key: Key| c.sweeps.iter().any(|s| s.key == key.name());
+        let cameras = c.cameras.len().min(MAX_CAMERAS);
+        for key in Key::ALL {
+            if !key.param(c).is_some_and(|p| !p.is_fixed() || swept(key)) {
+                continue;
+            }
+            let slots = &mut plan.keys[key as usize];
+            if key.per_camera() {
+                for (i, slot) in slots.iter_mut().enumerate().take(cameras) {
+                    slot.column = column(per_camera_name(key, i), DrawKind::Number);
+                }
+            } else {
+                slots[0].column = column(key.name().into(), DrawKind::Number);
+            }
+        }
+        let mut beam = |name: &str| {
+            ["x", "y", "z"]
+                .map(|a| column(format!("{name}.{a}"), DrawKind::Number))
+                .first()
+                .copied()
+                .flatten()
+        };
+        if c.scenario.start_cone_deg.is_some() {
+            plan.start.column = beam("task.start");
+        }
+        if c.scenario.target_cone_deg.is_some() {
+            plan.anchor.column = beam(anchor_key(c));
+        }
+        plan
+    }
+
+    /// This plan at a sweep point: `point`'s values replace the config's for their keys.
+    /// The keys were checked against the registry when the plan was made.
+    pub fn at(&self, point: &[(String, f64)]) -> DrawPlan {
+        let mut plan = self.clone();
+        for (name, v) in point {
+            if let Some(key) = Key::from_name(name) {
+                plan.overrides[key as usize] = Some(*v);
+            }
+        }
+        plan
+    }
+
+    /// The table's draw columns, in order.
+    pub fn columns(&self) -> &[DrawColumn] {
+        &self.columns
+    }
+
+    /// The draws of one trial as (name, value), in column order, from its row.
+    pub fn named(&self, row: &[Option<Drawn>]) -> Vec<(String, Drawn)> {
+        self.columns
+            .iter()
+            .zip(row)
+            .filter_map(|(c, v)| v.map(|v| (c.name.clone(), v)))
+            .collect()
+    }
+
+    /// A row for one trial's draws, every column empty.
+    pub fn row(&self) -> Vec<Option<Drawn>> {
+        vec![None; self.columns.len()]
+    }
+}
+
+/// One trial's draws: values come from the plan's overrides, the config, or the trial's
+/// generator, and drawn or overridden values are written to `row` (one cell per column).
 pub struct Sampler<'a> {
     pub noise: NoiseKey,
-    /// Sweep overrides: (config key, value).
-    overrides: &'a [(String, f64)],
-    /// Every drawn or overridden value, by key, in the order the scenario asked for them.
-    pub draws: Vec<(String, Drawn)>,
+    plan: &'a DrawPlan,
+    row: &'a mut [Option<Drawn>],
 }
 
 impl<'a> Sampler<'a> {
-    pub fn new(noise: NoiseKey, overrides: &'a [(String, f64)]) -> Self {
-        Self {
-            noise,
-            overrides,
-            draws: Vec::new(),
+    /// A sampler writing into `row`, which must have one cell per column of `plan` and be
+    /// empty.
+    pub fn new(noise: NoiseKey, plan: &'a DrawPlan, row: &'a mut [Option<Drawn>]) -> Self {
+        debug_assert_eq!(row.len(), plan.columns.len());
+        Self { noise, plan, row }
+    }
+
+    fn put(&mut self, column: Option<u16>, v: Drawn) {
+        if let Some(c) = column {
+            self.row[usize::from(c)] = Some(v);
         }
     }
 
-    fn overridden(&self, key: &str) -> Option<f64> {
-        self.overrides
-            .iter()
-            .find(|(k, _)| k == key)
-            .map(|(_, v)| *v)
-    }
-
-    /// The value of a real key. `name` is the key as recorded (with `[i]` for per-camera keys);
-    /// `key` the config key a sweep overrides.
-    fn real(&mut self, key: &str, name: &str, p: &Param) -> f64 {
-        let v = match self.overridden(key) {
+    fn real(&mut self, key: Key, camera: usize, p: &Param) -> f64 {
+        let slot = self.plan.keys[key as usize][camera];
+        let v = match self.plan.overrides[key as usize] {
             Some(v) => v,
             None if p.is_fixed() => return p.sample([0; 4]),
-            None => p.sample(key_words(self.noise, name, 0)),
+            None => p.sample(key_words_in(self.noise, slot.stream, 0)),
         };
-        self.draws.push((name.to_string(), Drawn::Number(v)));
+        self.put(slot.column, Drawn::Number(v));
         v
     }
 
-    pub fn value(&mut self, key: &str, p: &Param) -> f64 {
-        self.real(key, key, p)
+    /// The value of a real key that is drawn once per trial.
+    pub fn value(&mut self, key: Key, p: &Param) -> f64 {
+        debug_assert!(!key.per_camera());
+        self.real(key, 0, p)
     }
 
     /// A key drawn separately for each camera, recorded as `key[camera]`.
-    pub fn per_camera(&mut self, key: &str, camera: usize, p: &Param) -> f64 {
-        match per_camera_name(key, camera) {
-            Some(name) => self.real(key, name, p),
-            None => self.real(key, &format!("{key}[{camera}]"), p),
-        }
+    pub fn per_camera(&mut self, key: Key, camera: usize, p: &Param) -> f64 {
+        debug_assert!(key.per_camera());
+        self.real(key, camera, p)
     }
 
-    pub fn int(&mut self, key: &str, p: &IntParam) -> u32 {
-        let v = match self.overridden(key) {
+    pub fn int(&mut self, key: Key, p: &IntParam) -> u32 {
+        let slot = self.plan.keys[key as usize][0];
+        let v = match self.plan.overrides[key as usize] {
             // Sweep values of integer keys are checked to be integers before any work.
             Some(v) => v as u32,
             None if p.is_fixed() => return p.sample([0; 4]),
-            None => p.sample(key_words(self.noise, key, 0)),
+            None => p.sample(key_words_in(self.noise, slot.stream, 0)),
         };
-        self.draws
-            .push((key.to_string(), Drawn::Number(f64::from(v))));
+        self.put(slot.column, Drawn::Number(f64::from(v)));
         v
     }
 
-    pub fn choice<T: Copy>(
-        &mut self,
-        key: &str,
-        c: &Choice<T>,
-        name: impl Fn(T) -> &'static str,
-    ) -> T {
-        let v = c.sample(key_words(self.noise, key, 0));
-        if matches!(c, Choice::Choice(_)) {
-            self.draws.push((key.to_string(), Drawn::Name(name(v))));
+    /// The trial's surface kind (recorded when the config gives a choice).
+    pub fn surface_kind(&mut self, c: &Choice<SurfaceKind>) -> SurfaceKind {
+        let slot = self.plan.surface_kind;
+        let v = c.sample(key_words_in(self.noise, slot.stream, 0));
+        self.put(slot.column, Drawn::Name(v.name()));
+        v
+    }
+
+    /// The `j`-th words of a draw that is not a config value.
+    pub fn words(&self, aux: Aux, j: u32) -> [u32; 4] {
+        let p = self.plan;
+        let stream = match aux {
+            Aux::RotationAxis(i) => p.rotation_axis[i],
+            Aux::CenterDirection(i) => p.center_direction[i],
+            Aux::PrincipalPointDirection(i) => p.principal_point_direction[i],
+            Aux::NormalAxis => p.normal_axis,
+            Aux::Start => p.start.stream,
+            Aux::Anchor => p.anchor.stream,
+        };
+        key_words_in(self.noise, stream, j)
+    }
+
+    /// Records the components of a beam drawn on a cone.
+    pub fn record_beam(&mut self, beam: Beam, z: &nalgebra::Vector3<f64>) {
+        let slot = match beam {
+            Beam::Start => self.plan.start,
+            Beam::Anchor => self.plan.anchor,
+        };
+        if let Some(first) = slot.column {
+            for (a, v) in z.iter().enumerate() {
+                self.put(Some(first + a as u16), Drawn::Number(*v));
+            }
         }
-        v
     }
-
-    /// Raw words for a draw that is not a config value (a rotation axis, a rejection attempt).
-    pub fn words(&self, name: &str, j: u32) -> [u32; 4] {
-        key_words(self.noise, name, j)
-    }
-
-    /// Records a drawn value that is not a scalar key (e.g. a component of a drawn start beam).
-    pub fn record(&mut self, name: String, v: f64) {
-        self.draws.push((name, Drawn::Number(v)));
-    }
-}
-
-/// `key[camera]` and its derived stream names for the per-camera keys, spelled out so that
-/// preparing a trial formats no string (it is done for every camera of every trial).
-const PER_CAMERA: [(&str, [&str; 2]); 4] = [
-    (
-        "perturb.camera_rotation_deg",
-        [
-            "perturb.camera_rotation_deg[0]",
-            "perturb.camera_rotation_deg[1]",
-        ],
-    ),
-    (
-        "perturb.camera_center_mm",
-        ["perturb.camera_center_mm[0]", "perturb.camera_center_mm[1]"],
-    ),
-    (
-        "perturb.focal_scale",
-        ["perturb.focal_scale[0]", "perturb.focal_scale[1]"],
-    ),
-    (
-        "perturb.principal_point_px",
-        [
-            "perturb.principal_point_px[0]",
-            "perturb.principal_point_px[1]",
-        ],
-    ),
-];
-
-/// The recorded name `key[camera]` of a per-camera key, without formatting, where known.
-pub fn per_camera_name(key: &str, camera: usize) -> Option<&'static str> {
-    PER_CAMERA
-        .iter()
-        .find(|(k, _)| *k == key)
-        .and_then(|(_, names)| names.get(camera).copied())
 }
 
 #[cfg(test)]
 mod tests {
-    #[test]
-    fn per_camera_names_are_key_and_index() {
-        for (key, names) in super::PER_CAMERA {
-            for (i, name) in names.iter().enumerate() {
-                assert_eq!(*name, format!("{key}[{i}]"));
-            }
-        }
-    }
-
     use super::*;
+    use crate::param::key_words;
+
+    const BASE: &str = r#"
+controllers = ["epipolar"]
+[surface]
+kind = "plane"
+normal = [0.0, 0.0, 1.0]
+distance = 30.0
+[[camera]]
+center = [8.0, -5.0, 0.0]
+look_at = [0.0, 0.0, 30.0]
+f = 800.0
+principal_point = [320.0, 240.0]
+resolution = [640, 480]
+[[camera]]
+center = [-8.0, -5.0, 0.0]
+look_at = [0.0, 0.0, 30.0]
+f = 800.0
+principal_point = [320.0, 240.0]
+resolution = [640, 480]
+[task]
+start = [0.0, 0.0, 1.0]
+target = [0.05, 0.0, 1.0]
+"#;
+
+    fn plan(extra: &str) -> DrawPlan {
+        DrawPlan::new(&LoadedConfig::parse(&format!("{BASE}{extra}")).unwrap())
+    }
 
     #[test]
     fn fixed_values_are_not_recorded_and_distributions_are() {
-        let mut s = Sampler::new(NoiseKey { seed: 1, trial: 0 }, &[]);
-        assert_eq!(s.value("sim.gain", &Param::Fixed(10.0)), 10.0);
-        let v = s.value("sensor.pixel_noise_px", &Param::Uniform(0.0, 1.0));
-        assert!((0.0..1.0).contains(&v));
-        assert_eq!(
-            s.draws,
-            vec![("sensor.pixel_noise_px".to_string(), Drawn::Number(v))]
-        );
+        let plan = plan("[sensor]\npixel_noise_px = { uniform = [0.0, 1.0] }\n");
+        let names: Vec<_> = plan.columns().iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names, ["sensor.pixel_noise_px"]);
+        let mut row = plan.row();
+        let noise = NoiseKey { seed: 1, trial: 0 };
+        let mut s = Sampler::new(noise, &plan, &mut row);
+        assert_eq!(s.value(Key::SimGain, &Param::Fixed(10.0)), 10.0);
+        let p = Param::Uniform(0.0, 1.0);
+        let v = s.value(Key::SensorPixelNoisePx, &p);
+        // The stream is the hash of the key's name, as MODEL.md's draw keys say.
+        assert_eq!(v, p.sample(key_words(noise, "sensor.pixel_noise_px", 0)));
+        assert_eq!(row, [Some(Drawn::Number(v))]);
     }
 
     #[test]
     fn overrides_win_and_are_recorded() {
-        let overrides = vec![("perturb.focal_scale".to_string(), 0.05)];
-        let mut s = Sampler::new(NoiseKey { seed: 1, trial: 0 }, &overrides);
+        let plan = plan(
+            "[perturb]\nfocal_scale = 0.0\n[[sweep]]\nkey = \"perturb.focal_scale\"\nvalues = [0.05]\n",
+        );
+        let names: Vec<_> = plan.columns().iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names, ["perturb.focal_scale[0]", "perturb.focal_scale[1]"]);
+        let at = plan.at(&[("perturb.focal_scale".into(), 0.05)]);
+        let mut row = at.row();
+        let mut s = Sampler::new(NoiseKey { seed: 1, trial: 0 }, &at, &mut row);
         let p = Param::Normal {
             mean: 0.0,
             std: 1.0,
             clamp: None,
         };
-        assert_eq!(s.per_camera("perturb.focal_scale", 1, &p), 0.05);
-        assert_eq!(s.draws[0].0, "perturb.focal_scale[1]");
+        assert_eq!(s.per_camera(Key::FocalScale, 1, &p), 0.05);
+        assert_eq!(
+            at.named(&row),
+            [("perturb.focal_scale[1]".into(), Drawn::Number(0.05))]
+        );
     }
 
     #[test]
-    fn per_camera_draws_are_independent_and_reproducible() {
+    fn per_camera_draws_are_independent_and_keyed_by_name() {
+        let plan = plan("[perturb]\nfocal_scale = { uniform = [0.0, 1.0] }\n");
         let p = Param::Uniform(0.0, 1.0);
-        let mut a = Sampler::new(NoiseKey { seed: 9, trial: 4 }, &[]);
-        let (a0, a1) = (a.per_camera("k", 0, &p), a.per_camera("k", 1, &p));
+        let noise = NoiseKey { seed: 9, trial: 4 };
+        let mut row = plan.row();
+        let mut a = Sampler::new(noise, &plan, &mut row);
+        let (a0, a1) = (
+            a.per_camera(Key::FocalScale, 0, &p),
+            a.per_camera(Key::FocalScale, 1, &p),
+        );
         assert_ne!(a0, a1);
-        let mut b = Sampler::new(NoiseKey { seed: 9, trial: 4 }, &[]);
-        // Asking in another order gives the same values: draws are keyed by name.
-        assert_eq!(b.per_camera("k", 1, &p), a1);
-        assert_eq!(b.per_camera("k", 0, &p), a0);
+        assert_eq!(a1, p.sample(key_words(noise, "perturb.focal_scale[1]", 0)));
+        let mut row = plan.row();
+        let mut b = Sampler::new(noise, &plan, &mut row);
+        // Asking in another order gives the same values.
+        assert_eq!(b.per_camera(Key::FocalScale, 1, &p), a1);
+        assert_eq!(b.per_camera(Key::FocalScale, 0, &p), a0);
+    }
+
+    #[test]
+    fn aux_streams_are_the_hashes_of_their_names() {
+        let plan = plan("");
+        let noise = NoiseKey { seed: 3, trial: 7 };
+        let mut row = plan.row();
+        let s = Sampler::new(noise, &plan, &mut row);
+        let cases = [
+            (Aux::RotationAxis(1), "perturb.camera_rotation_deg[1].axis"),
+            (
+                Aux::CenterDirection(0),
+                "perturb.camera_center_mm[0].direction",
+            ),
+            (
+                Aux::PrincipalPointDirection(1),
+                "perturb.principal_point_px[1].direction",
+            ),
+            (Aux::NormalAxis, "perturb.normal_deg.axis"),
+            (Aux::Start, "task.start"),
+            (Aux::Anchor, "task.target"),
+        ];
+        for (aux, name) in cases {
+            assert_eq!(s.words(aux, 5), key_words(noise, name, 5), "{name}");
+        }
     }
 }

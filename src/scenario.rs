@@ -40,6 +40,64 @@ pub struct Sensor {
     pub encoder_noise_rad: f64,
 }
 
+/// One item per camera of the rig (one or two), held inline: a trial's cameras cost no heap
+/// allocation. Reads as a slice.
+#[derive(Clone, Copy, Debug)]
+pub struct Rig<T: Copy> {
+    items: [T; MAX_CAMERAS],
+    len: usize,
+}
+
+impl<T: Copy> Rig<T> {
+    /// A rig of `len` items (1 ..= MAX_CAMERAS), item `i` from `f(i)`.
+    pub fn try_from_fn<E>(len: usize, mut f: impl FnMut(usize) -> Result<T, E>) -> Result<Self, E> {
+        assert!((1..=MAX_CAMERAS).contains(&len), "a rig has 1 or 2 cameras");
+        let first = f(0)?;
+        let mut items = [first; MAX_CAMERAS];
+        for (i, item) in items.iter_mut().enumerate().take(len).skip(1) {
+            *item = f(i)?;
+        }
+        Ok(Rig { items, len })
+    }
+
+    pub fn from_fn(len: usize, mut f: impl FnMut(usize) -> T) -> Self {
+        Rig::try_from_fn(len, |i| Ok::<T, std::convert::Infallible>(f(i)))
+            .unwrap_or_else(|e| match e {})
+    }
+
+    /// The rig of `items`, which must hold 1 or 2.
+    pub fn from_slice(items: &[T]) -> Self {
+        Rig::from_fn(items.len(), |i| items[i])
+    }
+}
+
+impl<T: Copy> std::ops::Deref for Rig<T> {
+    type Target = [T];
+    fn deref(&self) -> &[T] {
+        &self.items[..self.len]
+    }
+}
+
+impl<T: Copy> std::ops::DerefMut for Rig<T> {
+    fn deref_mut(&mut self) -> &mut [T] {
+        &mut self.items[..self.len]
+    }
+}
+
+impl<'a, T: Copy> IntoIterator for &'a Rig<T> {
+    type Item = &'a T;
+    type IntoIter = std::slice::Iter<'a, T>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
+impl<T: Copy + PartialEq> PartialEq for Rig<T> {
+    fn eq(&self, other: &Self) -> bool {
+        **self == **other
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
     pub sim: Sim,
@@ -47,7 +105,7 @@ pub struct Scenario {
     pub sensor: Sensor,
     pub surface: Surface,
     /// The true cameras.
-    pub cameras: Vec<Camera>,
+    pub cameras: Rig<Camera>,
     /// What the laws believe.
     pub estimate: Estimate,
     /// Unit beam direction at k = 0.
@@ -79,6 +137,33 @@ impl std::fmt::Display for BeamProblem {
     }
 }
 
+/// What is wrong with a target path, and when (for a tracking path).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathProblem {
+    pub at: Option<f64>,
+    pub what: PathFault,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PathFault {
+    MissesSurface,
+    OutsideMirrorRange,
+    NotAdmissible(BeamProblem),
+}
+
+impl std::fmt::Display for PathProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if let Some(t) = self.at {
+            write!(f, "the tracking path at t = {t:.3} s: ")?;
+        }
+        match self.what {
+            PathFault::MissesSurface => write!(f, "the target misses the surface"),
+            PathFault::OutsideMirrorRange => write!(f, "the target is outside the mirror range"),
+            PathFault::NotAdmissible(p) => write!(f, "not admissible: {p}"),
+        }
+    }
+}
+
 impl Scenario {
     /// Where the unit beam `z` meets the surface at time `t`, if that spot is admissible: inside
     /// the mirror range and visible in every camera of the rig.
@@ -102,8 +187,14 @@ impl Scenario {
 
     /// Why the target is not admissible at some step (on the surface, in the mirror range,
     /// visible everywhere), or `None` when it is at every step `k = 0 … N`.
-    pub fn target_path_problem(&self) -> Option<String> {
-        let steps = if self.target.is_tracking() {
+    pub fn target_path_problem(&self) -> Option<PathProblem> {
+        self.path_problem(&self.target)
+    }
+
+    /// Why `path` would not be an admissible target for this scenario (see
+    /// [`Scenario::target_path_problem`]).
+    pub fn path_problem(&self, path: &TargetPath) -> Option<PathProblem> {
+        let steps = if path.is_tracking() {
             self.sim.steps
         } else {
             0
@@ -111,19 +202,18 @@ impl Scenario {
         let cos_range = self.mirror.range_rad.cos();
         for k in 0..=steps {
             let t = f64::from(k) * self.sim.dt;
-            let when = if self.target.is_tracking() {
-                format!("the tracking path at t = {t:.3} s: ")
-            } else {
-                String::new()
+            let problem = |what| PathProblem {
+                at: path.is_tracking().then_some(t),
+                what,
             };
-            let Some(r) = self.target.reference(&self.surface, t) else {
-                return Some(format!("{when}the target misses the surface"));
+            let Some(r) = path.reference(&self.surface, t) else {
+                return Some(problem(PathFault::MissesSurface));
             };
             if !within_range(&r.point.normalize(), cos_range) {
-                return Some(format!("{when}the target is outside the mirror range"));
+                return Some(problem(PathFault::OutsideMirrorRange));
             }
             if let Err(p) = self.visible_everywhere(&r.point) {
-                return Some(format!("{when}not admissible: {p}"));
+                return Some(problem(PathFault::NotAdmissible(p)));
             }
         }
         None

@@ -2,12 +2,10 @@
 
 use crate::config::{ConfigError, LoadedConfig};
 use crate::cpu::metrics::Metrics;
-use crate::cpu::rng::NoiseKey;
 use crate::cpu::trial::StepRecord;
 use crate::engine::Engine;
 use crate::model::Law;
 use crate::resolve::{self, Calibration};
-use crate::sampler::Sampler;
 use crate::scenario::Scenario;
 use nalgebra::Vector2;
 use serde_json::{Value, json};
@@ -24,11 +22,7 @@ pub struct Run {
 /// which matters only for the draws of distributions and sensor noise.
 pub fn prepare(cfg: &LoadedConfig, seed: u64) -> Result<(Scenario, Vec<Law>), ConfigError> {
     let laws = resolve::controllers(cfg)?;
-    let mut sampler = Sampler::new(NoiseKey { seed, trial: 0 }, &[]);
-    Ok((
-        resolve::scenario(cfg, &mut sampler, Calibration::Exact)?,
-        laws,
-    ))
+    Ok((resolve::single(cfg, seed, Calibration::Exact)?, laws))
 }
 
 /// Runs every law on `sc` on `engine`; trajectories (from the same engine) are kept when

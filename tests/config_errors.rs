@@ -4,19 +4,13 @@
 mod common;
 
 use laservs::config::LoadedConfig;
-use laservs::cpu::rng::NoiseKey;
 use laservs::resolve::Calibration;
-use laservs::sampler::Sampler;
 
 /// The error for `source`, whether from parsing or from building the scenario.
 fn error(source: &str) -> String {
     match LoadedConfig::parse(source) {
         Err(e) => e.to_string(),
-        Ok(cfg) => match laservs::resolve::scenario(
-            &cfg,
-            &mut Sampler::new(NoiseKey { seed: 0, trial: 0 }, &[]),
-            Calibration::Exact,
-        ) {
+        Ok(cfg) => match laservs::resolve::single(&cfg, 0, Calibration::Exact) {
             Err(e) => e.to_string(),
             Ok(_) => panic!("config was accepted:\n{source}"),
         },

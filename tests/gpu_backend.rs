@@ -185,11 +185,7 @@ fn specialised_and_general_programs_agree() {
     };
     let (cfg, plan) = check_plan(400);
     let scenarios: Vec<_> = (0..400)
-        .map(|t| {
-            campaign::run::prepare_trial(&cfg, &plan, &plan.points[0], t)
-                .unwrap()
-                .0
-        })
+        .map(|t| campaign::run::prepare_trial(&cfg, &plan, 0, t).unwrap().0)
         .collect();
     let trials: Vec<_> = scenarios
         .iter()
@@ -258,11 +254,7 @@ fn gpu_trajectories_follow_the_reference() {
     let Some(engine) = gpu() else { return };
     let (cfg, plan) = check_plan(40);
     let mut scenarios = vec![common::scenario(&common::paper_source())];
-    scenarios.extend((0..40).map(|t| {
-        campaign::run::prepare_trial(&cfg, &plan, &plan.points[0], t)
-            .unwrap()
-            .0
-    }));
+    scenarios.extend((0..40).map(|t| campaign::run::prepare_trial(&cfg, &plan, 0, t).unwrap().0));
     assert!(
         scenarios
             .iter()

@@ -119,9 +119,9 @@ pub fn run(
     // Point 0's first block is prepared before any file is touched: a config whose draws are
     // inadmissible from the first trial on fails before any work. A later inadmissible trial
     // stops the run at its block, with the key and the trial named.
-    let index = schema.draw_indices();
+    let preparer = run::Preparer::new(cfg, &plan).map_err(located)?;
     let first_block = 0..engine.block_size(plan.controllers.len()).min(plan.trials);
-    let first = run::prepare_block(cfg, &plan, &schema, &index, 0, first_block).map_err(located)?;
+    let first = preparer.block(&schema, 0, first_block).map_err(located)?;
     if !quiet {
         eprintln!("backend: {}", engine.describe());
     }
@@ -152,8 +152,7 @@ pub fn run(
         let file = std::fs::File::create(&tmp_table)?;
         let mut writer = run::Writer::spawn(sink(plan.table, file, &schema, &identity)?);
         let ran = run::run_points(
-            cfg,
-            &plan,
+            &preparer,
             &engine,
             &schema,
             Some(first),

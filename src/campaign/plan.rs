@@ -2,113 +2,16 @@
 //! backend), its sweep grid, and the ranges every distribution and sweep value can take.
 
 use crate::config::{Backend, Config, ConfigError, LoadedConfig};
+use crate::keys::{Domain, Key};
 use crate::model::Law;
-use crate::param::{IntParam, Param};
 use crate::resolve;
-use crate::scenario::MAX_LATENCY_FRAMES;
 use std::path::{Path, PathBuf};
-
-/// The values a numeric key may take.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Domain {
-    lo: f64,
-    lo_open: bool,
-    hi: f64,
-    hi_open: bool,
-    integer: bool,
-}
-
-impl Domain {
-    const ANY: Domain = Domain {
-        lo: f64::NEG_INFINITY,
-        lo_open: true,
-        hi: f64::INFINITY,
-        hi_open: true,
-        integer: false,
-    };
-    const POSITIVE: Domain = Domain {
-        lo: 0.0,
-        ..Domain::ANY
-    };
-    const NON_NEGATIVE: Domain = Domain {
-        lo: 0.0,
-        lo_open: false,
-        ..Domain::ANY
-    };
-    const ABOVE_MINUS_ONE: Domain = Domain {
-        lo: -1.0,
-        ..Domain::ANY
-    };
-    const ANGLE_BELOW_90: Domain = Domain {
-        lo: 0.0,
-        hi: 90.0,
-        ..Domain::ANY
-    };
-
-    const fn integers(lo: f64, hi: f64) -> Domain {
-        Domain {
-            lo,
-            lo_open: false,
-            hi,
-            hi_open: false,
-            integer: true,
-        }
-    }
-
-    fn contains(&self, v: f64) -> bool {
-        let above = if self.lo_open {
-            v > self.lo
-        } else {
-            v >= self.lo
-        };
-        let below = if self.hi_open {
-            v < self.hi
-        } else {
-            v <= self.hi
-        };
-        above && below && (!self.integer || v.fract() == 0.0)
-    }
-
-    /// Whether every value in the support `[lo, hi]` is in the domain. Infinite ends (an
-    /// unclamped normal) are fine where the domain is unbounded on that side.
-    fn holds(&self, (lo, hi): (f64, f64)) -> bool {
-        let end = |v: f64, bound: f64| {
-            if v.is_infinite() {
-                v == bound
-            } else {
-                self.contains(v)
-            }
-        };
-        end(lo, self.lo) && end(hi, self.hi)
-    }
-
-    fn describe(&self) -> String {
-        let fmt = |v: f64| {
-            if v.is_infinite() {
-                "∞".to_string()
-            } else {
-                format!("{v}")
-            }
-        };
-        let kind = if self.integer { "integers in " } else { "" };
-        format!(
-            "{kind}{}{}, {}{}",
-            if self.lo_open { "(" } else { "[" },
-            if self.lo == f64::NEG_INFINITY {
-                "-∞".to_string()
-            } else {
-                fmt(self.lo)
-            },
-            fmt(self.hi),
-            if self.hi_open { ")" } else { "]" }
-        )
-    }
-}
 
 /// A numeric key of the config that a distribution or a sweep may set.
 #[derive(Clone, Debug)]
 pub struct NumericKey {
     pub key: &'static str,
+    pub id: Key,
     pub domain: Domain,
     /// The smallest interval holding every value the config can give it.
     pub support: (f64, f64),
@@ -116,108 +19,21 @@ pub struct NumericKey {
     pub fixed: bool,
 }
 
-fn real(key: &'static str, p: &Param, domain: Domain) -> NumericKey {
-    NumericKey {
-        key,
-        domain,
-        support: p.support(),
-        fixed: p.is_fixed(),
-    }
-}
-
-fn int(key: &'static str, p: &IntParam, domain: Domain) -> NumericKey {
-    let (lo, hi) = p.support();
-    NumericKey {
-        key,
-        domain,
-        support: (f64::from(lo), f64::from(hi)),
-        fixed: p.is_fixed(),
-    }
-}
-
-/// Every numeric key present in the config, with its domain.
+/// Every numeric key present in the config, with its domain, in the registry's order.
 pub fn numeric_keys(c: &Config) -> Vec<NumericKey> {
-    let mut keys = vec![
-        real("sim.dt", &c.sim.dt, Domain::POSITIVE),
-        int(
-            "sim.steps",
-            &c.sim.steps,
-            Domain::integers(1.0, f64::from(u32::MAX)),
-        ),
-        real("sim.gain", &c.sim.gain, Domain::POSITIVE),
-        real("sim.tolerance_px", &c.sim.tolerance_px, Domain::POSITIVE),
-        real("mirror.max_rate", &c.mirror.max_rate, Domain::POSITIVE),
-        real(
-            "mirror.range_deg",
-            &c.mirror.range_deg,
-            Domain::ANGLE_BELOW_90,
-        ),
-        real(
-            "sensor.pixel_noise_px",
-            &c.sensor.pixel_noise_px,
-            Domain::NON_NEGATIVE,
-        ),
-        int(
-            "sensor.latency_frames",
-            &c.sensor.latency_frames,
-            Domain::integers(0.0, f64::from(MAX_LATENCY_FRAMES)),
-        ),
-        real(
-            "sensor.encoder_noise_rad",
-            &c.sensor.encoder_noise_rad,
-            Domain::NON_NEGATIVE,
-        ),
-        real(
-            "perturb.camera_rotation_deg",
-            &c.perturb.camera_rotation_deg,
-            Domain::ANY,
-        ),
-        real(
-            "perturb.camera_center_mm",
-            &c.perturb.camera_center_mm,
-            Domain::ANY,
-        ),
-        real(
-            "perturb.focal_scale",
-            &c.perturb.focal_scale,
-            Domain::ABOVE_MINUS_ONE,
-        ),
-        real(
-            "perturb.principal_point_px",
-            &c.perturb.principal_point_px,
-            Domain::ANY,
-        ),
-        real("perturb.normal_deg", &c.perturb.normal_deg, Domain::ANY),
-        real(
-            "perturb.distance_scale",
-            &c.perturb.distance_scale,
-            Domain::ABOVE_MINUS_ONE,
-        ),
-    ];
-    let s = &c.surface;
-    let optional: [(&'static str, &Option<Param>, Domain); 4] = [
-        ("surface.distance", &s.distance, Domain::ANY),
-        ("surface.radius", &s.radius, Domain::POSITIVE),
-        ("surface.amplitude", &s.amplitude, Domain::ANY),
-        ("surface.wavelength", &s.wavelength, Domain::POSITIVE),
-    ];
-    let t = &c.task;
-    let task: [(&'static str, &Option<Param>, Domain); 3] = [
-        ("task.radius_mm", &t.radius_mm, Domain::POSITIVE),
-        ("task.speed_mm_s", &t.speed_mm_s, Domain::NON_NEGATIVE),
-        ("task.phase_deg", &t.phase_deg, Domain::ANY),
-    ];
-    for (key, p, domain) in optional.into_iter().chain(task) {
-        if let Some(p) = p {
-            keys.push(real(key, p, domain));
-        }
-    }
-    if let Some(m) = &s.motion {
-        keys.push(real("surface.motion.amplitude", &m.amplitude, Domain::ANY));
-        keys.push(real("surface.motion.frequency", &m.frequency, Domain::ANY));
-        keys.push(real("surface.motion.phase", &m.phase, Domain::ANY));
-    }
-    keys
+    Key::ALL
+        .into_iter()
+        .filter_map(|k| {
+            let p = k.param(c)?;
+            Some(NumericKey {
+                key: k.name(),
+                id: k,
+                domain: k.domain(),
+                support: p.support(),
+                fixed: p.is_fixed(),
+            })
+        })
+        .collect()
 }
 
 /// One point of the sweep grid: the value of each swept key.
@@ -350,25 +166,4 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
             .or(campaign.and_then(|c| c.table))
             .unwrap_or_default(),
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn domains() {
-        assert!(Domain::POSITIVE.contains(1e-9) && !Domain::POSITIVE.contains(0.0));
-        assert!(Domain::NON_NEGATIVE.contains(0.0) && !Domain::NON_NEGATIVE.contains(-1e-9));
-        assert!(!Domain::ANGLE_BELOW_90.contains(90.0) && Domain::ANGLE_BELOW_90.contains(89.9));
-        let lat = Domain::integers(0.0, 32.0);
-        assert!(lat.contains(32.0) && !lat.contains(33.0) && !lat.contains(1.5));
-        assert!(!Domain::ANY.contains(f64::NAN));
-        assert_eq!(Domain::POSITIVE.describe(), "(0, ∞)");
-        assert!(Domain::ANY.holds((f64::NEG_INFINITY, f64::INFINITY)));
-        assert!(!Domain::POSITIVE.holds((f64::NEG_INFINITY, 2.0)));
-        assert!(
-            !Domain::POSITIVE.holds((0.0, 2.0)) && Domain::POSITIVE.holds((0.5, f64::INFINITY))
-        );
-    }
 }

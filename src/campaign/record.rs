@@ -3,7 +3,7 @@
 //! again with a recorder, on the campaign's engine, and streamed into `trajectories.mcap`.
 
 use super::plan::Plan;
-use super::run::prepare_trial;
+use super::run::Preparer;
 use super::summary::RecordedTrial;
 use crate::config::LoadedConfig;
 use crate::cpu::trial::StepRecord;
@@ -91,12 +91,13 @@ pub fn record(
     selected: &[Selected],
     writer: &mut McapWriter,
 ) -> anyhow::Result<()> {
+    let preparer = Preparer::new(cfg, plan).map_err(|e| anyhow::anyhow!("{e}"))?;
     for batch in selected.chunks(BATCH) {
         let scenarios: Vec<Scenario> = batch
             .par_iter()
             .map(|s| {
-                prepare_trial(cfg, plan, &plan.points[s.point], s.trial)
-                    .map(|(sc, _)| sc)
+                preparer
+                    .scenario(s.point, s.trial)
                     .map_err(|e| anyhow::anyhow!("{e}"))
             })
             .collect::<anyhow::Result<_>>()?;

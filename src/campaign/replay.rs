@@ -39,7 +39,7 @@ pub fn replay(
     law: Law,
     engine: Option<&Engine>,
 ) -> Result<Replay, ConfigError> {
-    let p = plan.points.get(point).ok_or_else(|| ConfigError {
+    plan.points.get(point).ok_or_else(|| ConfigError {
         key: "sweep".into(),
         line: None,
         message: format!(
@@ -53,7 +53,7 @@ pub fn replay(
             format!("`{law}` is not one of the configured controllers"),
         ));
     }
-    let (scenario, draws) = prepare_trial(cfg, plan, p, trial)?;
+    let (scenario, draws) = prepare_trial(cfg, plan, point, trial)?;
     let engine = engine.unwrap_or(&Engine::Cpu);
     let engine_error = |message| ConfigError {
         key: String::new(),

@@ -2,88 +2,25 @@
 //! by block on every core, every controller run on each on the campaign's engine, and the
 //! blocks streamed to the table's sink on a thread of its own.
 
-use super::plan::{Plan, Point};
-use crate::config::{ConfigError, LoadedConfig, PathKind, TaskKind};
+use super::plan::Plan;
+use crate::config::{ConfigError, LoadedConfig, TaskKind};
 use crate::cpu::metrics::Metrics;
 use crate::cpu::rng::NoiseKey;
 use crate::cpu::trial::{Recorder, run_trial};
 use crate::engine::Engine;
 use crate::model::Law;
-use crate::resolve::{self, Calibration};
-use crate::sampler::{Drawn, Sampler};
+use crate::resolve::{Calibration, Resolver};
+use crate::sampler::{DrawPlan, Drawn, Sampler};
 use crate::scenario::Scenario;
-use crate::table::{Block, DrawColumn, DrawKind, DrawValues, NO_NAME, Schema, Sink};
+use crate::table::{Block, DrawColumn, DrawValues, NO_NAME, Schema, Sink};
 use rayon::prelude::*;
-use std::collections::HashMap;
 use std::ops::Range;
 
-/// The names under which a trial's draws are recorded, in column order: every key given as a
-/// distribution or swept (per camera for the camera perturbations), the surface kind when it
-/// is a choice, and the components of beams drawn on cones.
+/// The names under which a trial's draws are recorded, in column order: the surface kind when
+/// it is a choice, every key given as a distribution or swept (per camera for the camera
+/// perturbations), and the components of beams drawn on cones.
 pub fn draw_columns(cfg: &LoadedConfig) -> Vec<DrawColumn> {
-    let number = |name: String| DrawColumn {
-        name,
-        kind: DrawKind::Number,
-    };
-    let mut columns = vec![];
-    if matches!(cfg.config.surface.kind, crate::param::Choice::Choice(_)) {
-        columns.push(DrawColumn {
-            name: "surface.kind".into(),
-            kind: DrawKind::Name,
-        });
-    }
-    columns.extend(number_columns(cfg).into_iter().map(number));
-    columns
-}
-
-/// The numeric draw columns, in order.
-fn number_columns(cfg: &LoadedConfig) -> Vec<String> {
-    let c = &cfg.config;
-    let swept = |key: &str| c.sweeps.iter().any(|s| s.key == key);
-    let mut cols = Vec::new();
-    let per_camera = [
-        "perturb.camera_rotation_deg",
-        "perturb.camera_center_mm",
-        "perturb.focal_scale",
-        "perturb.principal_point_px",
-    ];
-    for k in super::plan::numeric_keys(c) {
-        if k.fixed && !swept(k.key) {
-            continue;
-        }
-        if per_camera.contains(&k.key) {
-            cols.extend((0..c.cameras.len()).map(|i| format!("{}[{i}]", k.key)));
-        } else {
-            cols.push(k.key.to_string());
-        }
-    }
-    let beam = |name: &str| ["x", "y", "z"].map(|a| format!("{name}.{a}"));
-    if c.scenario.start_cone_deg.is_some() {
-        cols.extend(beam("task.start"));
-    }
-    if c.scenario.target_cone_deg.is_some() {
-        let circle = c.task.kind == TaskKind::Tracking && c.task.path == Some(PathKind::Circle);
-        cols.extend(beam(if circle { "task.center" } else { "task.target" }));
-    }
-    cols
-}
-
-/// Trial `trial` of sweep point `point`: its scenario (as the controllers see it) and draws.
-pub fn prepare_trial(
-    cfg: &LoadedConfig,
-    plan: &Plan,
-    point: &Point,
-    trial: u32,
-) -> Result<(Scenario, Vec<(String, Drawn)>), ConfigError> {
-    let mut sampler = Sampler::new(
-        NoiseKey {
-            seed: plan.seed,
-            trial,
-        },
-        point,
-    );
-    let sc = resolve::scenario(cfg, &mut sampler, Calibration::Perturbed)?;
-    Ok((sc, sampler.draws))
+    DrawPlan::new(cfg).columns().to_vec()
 }
 
 /// The table's columns for this campaign.
@@ -95,74 +32,138 @@ pub fn schema(cfg: &LoadedConfig, plan: &Plan) -> Schema {
     }
 }
 
+/// Trials of one block are prepared in chunks of this many, one chunk per task on the
+/// thread pool: enough to make a task's overhead negligible, few enough to balance cores.
+const CHUNK: u32 = 256;
+
+/// A campaign's trials, ready to be prepared: the config's checks made once (the resolver),
+/// and each sweep point's draws (streams, columns, overrides) worked out once.
+pub struct Preparer<'a> {
+    plan: &'a Plan,
+    resolver: Resolver<'a>,
+    points: Vec<DrawPlan>,
+}
+
+impl<'a> Preparer<'a> {
+    pub fn new(cfg: &'a LoadedConfig, plan: &'a Plan) -> Result<Self, ConfigError> {
+        let base = DrawPlan::new(cfg);
+        Ok(Preparer {
+            plan,
+            resolver: Resolver::new(cfg, Calibration::Perturbed)?,
+            points: plan.points.iter().map(|p| base.at(p)).collect(),
+        })
+    }
+
+    /// Trial `trial` of point `p`, its draws written to `row` (one cell per draw column, all
+    /// empty on entry).
+    pub fn trial(
+        &self,
+        p: usize,
+        trial: u32,
+        row: &mut [Option<Drawn>],
+    ) -> Result<Scenario, ConfigError> {
+        let noise = NoiseKey {
+            seed: self.plan.seed,
+            trial,
+        };
+        self.resolver
+            .trial(&mut Sampler::new(noise, &self.points[p], row))
+            .map_err(|mut e| {
+                if self.plan.points.len() > 1 {
+                    e.message = format!("{} (sweep point {p})", e.message);
+                }
+                e
+            })
+    }
+
+    /// Trial `trial` of point `p`, without its draws.
+    pub fn scenario(&self, p: usize, trial: u32) -> Result<Scenario, ConfigError> {
+        self.trial(p, trial, &mut self.points[p].row())
+    }
+
+    /// Trial `trial` of point `p` and its draws by name, in column order.
+    pub fn named_trial(
+        &self,
+        p: usize,
+        trial: u32,
+    ) -> Result<(Scenario, Vec<(String, Drawn)>), ConfigError> {
+        let draws = &self.points[p];
+        let mut row = draws.row();
+        let sc = self.trial(p, trial, &mut row)?;
+        Ok((sc, draws.named(&row)))
+    }
+
+    /// Trials `range` of point `p` prepared in parallel: their scenarios, and a block holding
+    /// their draws (its outcomes still empty). An inadmissible draw is an error naming the
+    /// key and the trial (and the point, where there are several).
+    pub fn block(
+        &self,
+        schema: &Schema,
+        p: usize,
+        range: Range<u32>,
+    ) -> Result<(Vec<Scenario>, Block), ConfigError> {
+        let chunks: Vec<Range<u32>> = range
+            .clone()
+            .step_by(CHUNK as usize)
+            .map(|s| s..(s + CHUNK).min(range.end))
+            .collect();
+        let parts = chunks
+            .into_par_iter()
+            .map(|r| self.chunk(schema, p, r))
+            .collect::<Result<Vec<_>, ConfigError>>()?;
+        let mut scenarios = Vec::with_capacity(range.len());
+        let mut block = schema.block(p as u32, range.start, range.len());
+        for (scs, part) in parts {
+            scenarios.extend(scs);
+            block.append(part);
+        }
+        Ok((scenarios, block))
+    }
+
+    /// Trials `range` of point `p`, one after the other.
+    fn chunk(
+        &self,
+        schema: &Schema,
+        p: usize,
+        range: Range<u32>,
+    ) -> Result<(Vec<Scenario>, Block), ConfigError> {
+        let mut block = schema.block(p as u32, range.start, range.len());
+        let mut scenarios = Vec::with_capacity(range.len());
+        let mut row = self.points[p].row();
+        for trial in range {
+            row.fill(None);
+            scenarios.push(self.trial(p, trial, &mut row)?);
+            for (column, cell) in block.draws.iter_mut().zip(&row) {
+                match (column, cell) {
+                    (DrawValues::Number(col), Some(Drawn::Number(x))) => col.push(*x),
+                    (DrawValues::Number(col), _) => col.push(f64::NAN),
+                    (DrawValues::Name { codes, names }, Some(Drawn::Name(n))) => {
+                        codes.push(DrawValues::code(names, n))
+                    }
+                    (DrawValues::Name { codes, .. }, _) => codes.push(NO_NAME),
+                }
+            }
+            block.len += 1;
+        }
+        Ok((scenarios, block))
+    }
+}
+
+/// Trial `trial` of sweep point `p`: its scenario (as the controllers see it) and draws. For
+/// one trial (`replay`); a campaign makes one [`Preparer`] for all of them.
+pub fn prepare_trial(
+    cfg: &LoadedConfig,
+    plan: &Plan,
+    p: usize,
+    trial: u32,
+) -> Result<(Scenario, Vec<(String, Drawn)>), ConfigError> {
+    Preparer::new(cfg, plan)?.named_trial(p, trial)
+}
+
 pub fn run_prepared(sc: &Scenario, laws: &[Law], recorder: &mut impl Recorder) -> Vec<Metrics> {
     laws.iter()
         .map(|law| run_trial(sc, *law, recorder))
         .collect()
-}
-
-/// Trials `range` of point `p` prepared in parallel: their scenarios, and a block holding
-/// their draws (its outcomes still empty). An inadmissible draw is an error naming the key and
-/// the trial (and the point, where there are several).
-pub fn prepare_block(
-    cfg: &LoadedConfig,
-    plan: &Plan,
-    schema: &Schema,
-    index: &HashMap<String, usize>,
-    p: usize,
-    range: Range<u32>,
-) -> Result<(Vec<Scenario>, Block), ConfigError> {
-    let point = &plan.points[p];
-    let prepared = range
-        .clone()
-        .into_par_iter()
-        .map(|trial| prepare_trial(cfg, plan, point, trial))
-        .collect::<Result<Vec<_>, ConfigError>>()
-        .map_err(|mut e| {
-            if plan.points.len() > 1 {
-                e.message = format!("{} (sweep point {p})", e.message);
-            }
-            e
-        })?;
-    let mut block = schema.block(p as u32, range.start, 0);
-    block.len = prepared.len();
-    let mut scenarios = Vec::with_capacity(prepared.len());
-    for (sc, draws) in prepared {
-        let mut seen = vec![false; schema.draws.len()];
-        for (name, v) in draws {
-            let Some(&i) = index.get(&name) else {
-                return Err(ConfigError {
-                    key: name,
-                    line: None,
-                    message: "internal error: a draw without a column".into(),
-                });
-            };
-            seen[i] = true;
-            match (&mut block.draws[i], v) {
-                (DrawValues::Number(col), Drawn::Number(x)) => col.push(x),
-                (DrawValues::Name { codes, names }, Drawn::Name(n)) => {
-                    codes.push(DrawValues::code(names, n))
-                }
-                _ => {
-                    return Err(ConfigError {
-                        key: name,
-                        line: None,
-                        message: "internal error: a draw of the wrong kind".into(),
-                    });
-                }
-            }
-        }
-        for (i, seen) in seen.into_iter().enumerate() {
-            if !seen {
-                match &mut block.draws[i] {
-                    DrawValues::Number(col) => col.push(f64::NAN),
-                    DrawValues::Name { codes, .. } => codes.push(NO_NAME),
-                }
-            }
-        }
-        scenarios.push(sc);
-    }
-    Ok((scenarios, block))
 }
 
 /// Fills the outcomes of `block` from its trials' metrics (trial-major, law-minor).
@@ -183,15 +184,14 @@ pub fn fill_outcomes(schema: &Schema, block: &mut Block, metrics: &[Metrics]) {
 /// number of trials done. `first` is point 0's first block, prepared before any file was
 /// touched (so that an inadmissible draw there is an error before any work).
 pub fn run_points(
-    cfg: &LoadedConfig,
-    plan: &Plan,
+    preparer: &Preparer,
     engine: &Engine,
     schema: &Schema,
     first: Option<(Vec<Scenario>, Block)>,
     sink: &mut dyn FnMut(Block) -> anyhow::Result<()>,
     progress: &(dyn Fn(u64) + Sync),
 ) -> anyhow::Result<()> {
-    let index: HashMap<String, usize> = schema.draw_indices();
+    let plan = preparer.plan;
     let laws = &plan.controllers;
     let block = engine.block_size(laws.len());
     let first = std::sync::Mutex::new(first);
@@ -209,7 +209,7 @@ pub fn run_points(
                         }
                     }
                 }
-                prepare_block(cfg, plan, schema, &index, p, range).map_err(|e| e.to_string())
+                preparer.block(schema, p, range).map_err(|e| e.to_string())
             },
             |range, mut b, metrics| {
                 fill_outcomes(schema, &mut b, &metrics);

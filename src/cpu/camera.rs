@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Vector2, Vector3};
 
 /// A calibrated pinhole camera. `r` has the camera axes (x, y, z) as columns, expressed in R0.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     pub k: Matrix3<f64>,
     pub k_inv: Matrix3<f64>,

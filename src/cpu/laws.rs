@@ -8,10 +8,11 @@ use super::camera::Camera;
 use super::mirror::omega_from_beam_velocity;
 use super::surface::Plane;
 use crate::model::Law;
+use crate::scenario::Rig;
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
 
 /// What a law believes about one camera, with the matrices it derives from it.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LawCamera {
     pub k: Matrix3<f64>,
     pub k_inv: Matrix3<f64>,
@@ -41,7 +42,7 @@ impl LawCamera {
 /// The controller's model of the rig: its cameras and the plane it assumes for the scene.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Estimate {
-    pub cameras: Vec<LawCamera>,
+    pub cameras: Rig<LawCamera>,
     pub plane: Plane,
 }
 
@@ -221,10 +222,10 @@ mod tests {
 
     fn estimate() -> Estimate {
         Estimate {
-            cameras: vec![
+            cameras: Rig::from_slice(&[
                 LawCamera::from_camera(&camera([8.0, -5.0, 0.0])),
                 LawCamera::from_camera(&camera([-8.0, -5.0, 0.0])),
-            ],
+            ]),
             plane: Plane {
                 normal: Vector3::new(-(0.3f64).sin(), 0.0, (0.3f64).cos()),
                 distance: 30.0 * (0.3f64).cos(),
@@ -321,7 +322,7 @@ mod tests {
             for s in [-1.0, 0.3, -42.0, 1e5] {
                 let scaled = LawCamera {
                     e: cam.e * s,
-                    ..cam.clone()
+                    ..*cam
                 };
                 let w = epipolar(&z, &m[0], &pd[0], &scaled);
                 assert!((w - reference).norm() < 1e-12 * reference.norm());

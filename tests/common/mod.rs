@@ -3,9 +3,7 @@
 
 use laservs::campaign;
 use laservs::config::{Backend, LoadedConfig};
-use laservs::cpu::rng::NoiseKey;
 use laservs::resolve::Calibration;
-use laservs::sampler::Sampler;
 use laservs::scenario::Scenario;
 
 /// The stdout of a command that must have succeeded; its stderr otherwise.
@@ -38,8 +36,7 @@ pub fn load(source: &str) -> LoadedConfig {
 }
 
 pub fn scenario(source: &str) -> Scenario {
-    let mut sampler = Sampler::new(NoiseKey { seed: 0, trial: 0 }, &[]);
-    laservs::resolve::scenario(&load(source), &mut sampler, Calibration::Exact)
+    laservs::resolve::single(&load(source), 0, Calibration::Exact)
         .unwrap_or_else(|e| panic!("config is invalid: {e}"))
 }
 
