@@ -6,9 +6,7 @@
 
 use super::record::{Selected, worst_trial};
 use crate::model::{Failure, Law, Metric};
-use crate::stats::{
-    self, Z95, mcnemar_exact, spearman, summarize, wilcoxon_signed_rank, wilson_interval,
-};
+use crate::stats::{self, Z95, mcnemar_exact, summarize, wilcoxon_signed_rank, wilson_interval};
 use crate::table::{Schema, Source, Want};
 use indexmap::IndexMap;
 use serde::{Deserialize, Serialize};
@@ -241,6 +239,10 @@ pub fn point_summary(
 
     let mut sensitivity: IndexMap<Law, IndexMap<String, Sensitivity>> =
         laws.iter().map(|l| (*l, IndexMap::new())).collect();
+    // Every column is sorted once; each correlation then ranks its pairs in one pass.
+    let final_order: Vec<stats::Ordered> =
+        final_error.iter().map(|v| stats::Ordered::new(v)).collect();
+    let settle_order: Vec<stats::Ordered> = settle.iter().map(|v| stats::Ordered::new(v)).collect();
     for (i, column) in schema.draws.iter().enumerate() {
         let block = source.read(
             p,
@@ -253,21 +255,14 @@ pub fn point_summary(
         if values.iter().all(|v| v.is_nan()) {
             continue;
         }
+        let x = stats::Ordered::new(&values);
         for (c, law) in laws.iter().enumerate() {
-            let rho = |metric: &[f64]| {
-                let (x, y): (Vec<f64>, Vec<f64>) = values
-                    .iter()
-                    .zip(metric)
-                    .filter(|(x, y)| !x.is_nan() && !y.is_nan())
-                    .map(|(x, y)| (*x, *y))
-                    .unzip();
-                finite(spearman(&x, &y))
-            };
+            let rho = |metric: &stats::Ordered| finite(stats::spearman_where_defined(&x, metric));
             sensitivity[law].insert(
                 column.name.clone(),
                 Sensitivity {
-                    final_error_px: rho(&final_error[c]),
-                    settle_time_s: rho(&settle[c]),
+                    final_error_px: rho(&final_order[c]),
+                    settle_time_s: rho(&settle_order[c]),
                 },
             );
         }

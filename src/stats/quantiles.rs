@@ -55,7 +55,8 @@ pub fn summarize(values: &mut [f64]) -> Option<Summary> {
     if values.is_empty() {
         return None;
     }
-    values.sort_by(f64::total_cmp);
+    // Unstable is enough: values equal under total_cmp are bitwise equal.
+    values.sort_unstable_by(f64::total_cmp);
     let mean = values.iter().sum::<f64>() / values.len() as f64;
     Some(Summary {
         mean,

@@ -12,12 +12,15 @@ pub fn spearman(x: &[f64], y: &[f64]) -> Option<f64> {
     if x.len() != y.len() || x.len() < 2 || x.iter().chain(y).any(|v| v.is_nan()) {
         return None;
     }
-    let rx = average_ranks(x);
-    let ry = average_ranks(y);
+    pearson_of_ranks(&average_ranks(x), &average_ranks(y))
+}
+
+/// The Pearson correlation of two rankings of the same n ≥ 2 items (average ranks).
+fn pearson_of_ranks(rx: &[f64], ry: &[f64]) -> Option<f64> {
     // Average ranks always sum to n(n + 1)/2, so the mean is exact without summing.
-    let mean = (x.len() as f64 + 1.0) / 2.0;
+    let mean = (rx.len() as f64 + 1.0) / 2.0;
     let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for (a, b) in rx.iter().zip(&ry) {
+    for (a, b) in rx.iter().zip(ry) {
         let (da, db) = (a - mean, b - mean);
         sxy += da * db;
         sxx += da * da;
@@ -27,6 +30,97 @@ pub fn spearman(x: &[f64], y: &[f64]) -> Option<f64> {
         return None;
     }
     Some((sxy / (sxx * syy).sqrt()).clamp(-1.0, 1.0))
+}
+
+/// A column sorted once, so that the average ranks of any subset of its items take one pass
+/// instead of a sort: the sensitivities correlate each draw column with each controller's
+/// metrics over the trials where both are defined, which is a different subset for each.
+#[derive(Clone, Debug)]
+pub struct Ordered<'a> {
+    values: &'a [f64],
+    /// Indices of `values` in [`f64::total_cmp`] order.
+    order: Vec<u32>,
+}
+
+impl<'a> Ordered<'a> {
+    pub fn new(values: &'a [f64]) -> Self {
+        Ordered {
+            values,
+            order: sorted_order(values),
+        }
+    }
+
+    /// Average ranks (1-based, ties sharing their mean rank) of the items `i` with `keep[i]`,
+    /// indexed by item; items left out get NaN. Equal to [`average_ranks`] of the kept values.
+    pub fn ranks_within(&self, keep: &[bool]) -> Vec<f64> {
+        let v = self.values;
+        let mut ranks = vec![f64::NAN; v.len()];
+        let kept: Vec<u32> = self
+            .order
+            .iter()
+            .copied()
+            .filter(|&i| keep[i as usize])
+            .collect();
+        let mut i = 0;
+        while i < kept.len() {
+            let first = v[kept[i] as usize];
+            let mut j = i + 1;
+            while j < kept.len() && v[kept[j] as usize] == first {
+                j += 1;
+            }
+            let rank = (i + 1 + j) as f64 / 2.0;
+            for &k in &kept[i..j] {
+                ranks[k as usize] = rank;
+            }
+            i = j;
+        }
+        ranks
+    }
+}
+
+/// Spearman's ρ of `x` and `y` over the items where both are defined (not NaN), in item
+/// order; the same number as [`spearman`] of those pairs.
+pub fn spearman_where_defined(x: &Ordered, y: &Ordered) -> Option<f64> {
+    let keep: Vec<bool> = x
+        .values
+        .iter()
+        .zip(y.values)
+        .map(|(a, b)| !a.is_nan() && !b.is_nan())
+        .collect();
+    let n = keep.iter().filter(|k| **k).count();
+    if x.values.len() != y.values.len() || n < 2 {
+        return None;
+    }
+    let pick = |r: Vec<f64>| -> Vec<f64> {
+        r.into_iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(r, _)| r)
+            .collect()
+    };
+    pearson_of_ranks(&pick(x.ranks_within(&keep)), &pick(y.ranks_within(&keep)))
+}
+
+/// A key whose unsigned order is [`f64::total_cmp`]'s (the IEEE 754 totalOrder trick: flip
+/// every bit of a negative number, only the sign bit of a positive one).
+#[inline]
+fn total_order_key(v: f64) -> u64 {
+    let b = v.to_bits();
+    if b >> 63 == 1 { !b } else { b | (1 << 63) }
+}
+
+/// Indices of `values` in [`f64::total_cmp`] order. Sorting (key, index) pairs by key is much
+/// faster than an index sort that compares through `values`; the order within a run of equal
+/// keys (bitwise equal values) does not matter to any caller.
+fn sorted_order(values: &[f64]) -> Vec<u32> {
+    assert!(values.len() <= u32::MAX as usize, "at most 2^32 values");
+    let mut keyed: Vec<(u64, u32)> = values
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (total_order_key(*v), i as u32))
+        .collect();
+    keyed.sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
 }
 
 /// 1-based ranks of `values` in ascending order; equal values get the mean of the ranks they
@@ -42,20 +136,19 @@ pub fn average_ranks(values: &[f64]) -> Vec<f64> {
 /// Average ranks plus the size of every tie group (1 for an untied value).
 pub(super) fn ranks_and_ties(values: &[f64]) -> (Vec<f64>, Vec<usize>) {
     let n = values.len();
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
+    let order = sorted_order(values);
     let mut ranks = vec![0.0; n];
     let mut tie_sizes = Vec::new();
     let mut i = 0;
     while i < n {
         let mut j = i + 1;
-        while j < n && values[order[j]] == values[order[i]] {
+        while j < n && values[order[j] as usize] == values[order[i] as usize] {
             j += 1;
         }
         // Sorted positions i..j hold ranks i + 1 ..= j.
         let rank = (i + 1 + j) as f64 / 2.0;
         for &k in &order[i..j] {
-            ranks[k] = rank;
+            ranks[k as usize] = rank;
         }
         tie_sizes.push(j - i);
         i = j;
@@ -104,6 +197,92 @@ mod tests {
         assert_eq!(spearman(&[1.0, 2.0, 3.0], &[5.0, 5.0, 5.0]), None);
         assert_eq!(spearman(&[4.0, 4.0], &[1.0, 2.0]), None);
         assert_eq!(spearman(&[1.0, f64::NAN], &[1.0, 2.0]), None);
+    }
+
+    #[test]
+    fn total_order_keys_sort_as_total_cmp() {
+        let v = [
+            f64::NAN,
+            -f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            -0.0,
+            0.0,
+            -1.5,
+            1.5,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            1e-310,
+        ];
+        for a in v {
+            for b in v {
+                assert_eq!(
+                    total_order_key(a).cmp(&total_order_key(b)),
+                    a.total_cmp(&b),
+                    "{a} {b}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn ranks_within_a_subset_are_the_subsets_ranks() {
+        // Pseudo-random values with ties and NaNs (a fixed LCG), compared with sorting the
+        // subset itself.
+        let mut s = 12345u64;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 33) as u32
+        };
+        let x: Vec<f64> = (0..500)
+            .map(|_| match next() % 10 {
+                0 => f64::NAN,
+                1 => 3.0,
+                _ => f64::from(next() % 100) / 7.0,
+            })
+            .collect();
+        let y: Vec<f64> = (0..500)
+            .map(|_| match next() % 8 {
+                0 => f64::NAN,
+                _ => f64::from(next() % 50),
+            })
+            .collect();
+        let (px, py): (Vec<f64>, Vec<f64>) = x
+            .iter()
+            .zip(&y)
+            .filter(|(a, b)| !a.is_nan() && !b.is_nan())
+            .map(|(a, b)| (*a, *b))
+            .unzip();
+        let direct = spearman(&px, &py).unwrap();
+        let (ox, oy) = (Ordered::new(&x), Ordered::new(&y));
+        assert_eq!(spearman_where_defined(&ox, &oy), Some(direct));
+        // Not merely close: the ranks are the subset's.
+        let keep: Vec<bool> = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| !a.is_nan() && !b.is_nan())
+            .collect();
+        let within: Vec<f64> = ox
+            .ranks_within(&keep)
+            .into_iter()
+            .filter(|r| !r.is_nan())
+            .collect();
+        assert_eq!(within, average_ranks(&px));
+        // A different subset gives different ranks (the check above can fail).
+        let other: Vec<bool> = keep
+            .iter()
+            .enumerate()
+            .map(|(i, k)| *k && i % 3 != 0)
+            .collect();
+        assert_ne!(
+            ox.ranks_within(&other)
+                .into_iter()
+                .filter(|r| !r.is_nan())
+                .count(),
+            px.len()
+        );
     }
 
     #[test]
