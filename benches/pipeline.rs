@@ -9,7 +9,8 @@
 //! GPU's trial records), loop (the CPU reference's 10 steps, for scale), table (Parquet, and
 //! the CSV sink for comparison), statistics (summary.json's numbers, read back from the
 //! Parquet file). Then `campaign::run` end to end on the CPU backend, which is all of them on
-//! every core. CPU time is the process's user + system time (all threads), from /proc.
+//! every core. CPU time is the process's user + system time (all threads), from
+//! clock_gettime(CLOCK_PROCESS_CPUTIME_ID); stages are timed block by block.
 
 use laservs::campaign::{self, plan::Overrides, run};
 use laservs::config::{Backend, LoadedConfig};
@@ -19,21 +20,39 @@ use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
 
-/// User + system CPU seconds of this process so far.
+/// CPU seconds of this process so far, all threads (user + system), to the nanosecond: the
+/// stages are timed block by block, far below /proc's 10 ms ticks.
 fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").expect("/proc/self/stat");
-    // The command name (field 2) may hold spaces: count fields after its closing parenthesis.
-    let rest = &stat[stat.rfind(')').expect("a stat line") + 2..];
-    let fields: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = fields[11].parse::<f64>().unwrap() + fields[12].parse::<f64>().unwrap();
-    // USER_HZ is 100 on Linux for /proc (it does not follow CONFIG_HZ).
-    ticks / 100.0
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_PROCESS_CPUTIME_ID)");
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
 }
 
 struct Timed<T> {
     value: T,
     cpu_s: f64,
     wall_s: f64,
+}
+
+/// CPU and wall seconds summed over the blocks of one stage.
+#[derive(Default)]
+struct Stage {
+    cpu_s: f64,
+    wall_s: f64,
+}
+
+impl Stage {
+    fn time<T>(&mut self, f: impl FnOnce() -> T) -> T {
+        let t = timed(f);
+        self.cpu_s += t.cpu_s;
+        self.wall_s += t.wall_s;
+        t.value
+    }
 }
 
 fn timed<T>(f: impl FnOnce() -> T) -> Timed<T> {
@@ -77,34 +96,23 @@ fn main() {
         rayon::current_num_threads()
     );
 
-    let prepared = timed(|| {
-        ranges
-            .iter()
-            .map(|r| preparer.block(&schema, 0, r.clone()).unwrap())
-            .collect::<Vec<_>>()
-    });
-    let packed = timed(|| {
-        prepared
-            .value
-            .iter()
-            .map(|(scs, _)| scs.par_iter().map(Trial::pack).collect::<Vec<_>>())
-            .collect::<Vec<_>>()
-    });
-    drop(packed.value);
-    let ran = timed(|| {
-        prepared
-            .value
-            .into_iter()
-            .map(|(scs, mut b)| {
-                let metrics: Vec<_> = scs
-                    .par_iter()
-                    .flat_map_iter(|sc| run::run_prepared(sc, &plan.controllers, &mut ()))
-                    .collect();
-                run::fill_outcomes(&schema, &mut b, &metrics);
-                b
-            })
-            .collect::<Vec<_>>()
-    });
+    // Block by block, as a campaign runs: prepare, pack (what the GPU path adds), the CPU
+    // loop; only the finished blocks are kept, for the table and statistics stages.
+    let (mut prepare, mut pack, mut run_loop) =
+        (Stage::default(), Stage::default(), Stage::default());
+    let mut blocks = Vec::with_capacity(ranges.len());
+    for r in &ranges {
+        let (scs, mut b) = prepare.time(|| preparer.block(&schema, 0, r.clone()).unwrap());
+        let packed = pack.time(|| scs.par_iter().map(Trial::pack).collect::<Vec<_>>());
+        drop(packed);
+        let metrics = run_loop.time(|| {
+            scs.par_iter()
+                .flat_map_iter(|sc| run::run_prepared(sc, &plan.controllers, &mut ()))
+                .collect::<Vec<_>>()
+        });
+        run::fill_outcomes(&schema, &mut b, &metrics);
+        blocks.push(b);
+    }
     let identity = campaign::identity_of(&cfg, &plan);
     let mut tables = Vec::new();
     for format in [Format::Parquet, Format::Csv] {
@@ -114,7 +122,7 @@ fn main() {
         let t = timed(|| {
             let file = std::fs::File::create(&path).unwrap();
             let mut sink = campaign::sink(format, file, &schema, &identity).unwrap();
-            for b in &ran.value {
+            for b in &blocks {
                 sink.write(b).unwrap();
             }
             sink.finish().unwrap();
@@ -124,21 +132,21 @@ fn main() {
     }
     let stats = timed(|| campaign::summarize_table(&tables[0].4, &plan).unwrap());
     drop(stats.value);
-    drop(ran.value);
+    drop(blocks);
 
     let us = |s: f64| s / rows * 1e6;
     println!("{:<28} {:>12} {:>10}", "stage", "cpu_us/row", "wall_s");
     let line = |name: &str, cpu: f64, wall: f64| {
         println!("{name:<28} {:>12.3} {wall:>10.2}", us(cpu));
     };
-    line("prepare", prepared.cpu_s, prepared.wall_s);
-    line("pack (GPU records)", packed.cpu_s, packed.wall_s);
-    line("loop (CPU, 10 steps)", ran.cpu_s, ran.wall_s);
+    line("prepare", prepare.cpu_s, prepare.wall_s);
+    line("pack (GPU records)", pack.cpu_s, pack.wall_s);
+    line("loop (CPU, 10 steps)", run_loop.cpu_s, run_loop.wall_s);
     for (format, cpu, wall, _, _) in &tables {
         line(&format!("table ({})", format.name()), *cpu, *wall);
     }
     line("statistics (from parquet)", stats.cpu_s, stats.wall_s);
-    let host = prepared.cpu_s + packed.cpu_s + tables[0].1 + stats.cpu_s;
+    let host = prepare.cpu_s + pack.cpu_s + tables[0].1 + stats.cpu_s;
     line("host total (parquet)", host, f64::NAN);
     for (format, _, _, bytes, _) in &tables {
         println!(

@@ -174,7 +174,7 @@ pub fn wilcoxon_signed_rank(diffs: &[f64]) -> Option<WilcoxonResult> {
         signed_rank_normal_p(n, w_plus, &tie_sizes)
     };
     let mut sorted = diffs.to_vec();
-    sorted.sort_by(f64::total_cmp);
+    super::quantiles::sort_total(&mut sorted);
     Some(WilcoxonResult {
         n,
         w_plus,

@@ -55,8 +55,7 @@ pub fn summarize(values: &mut [f64]) -> Option<Summary> {
     if values.is_empty() {
         return None;
     }
-    // Unstable is enough: values equal under total_cmp are bitwise equal.
-    values.sort_unstable_by(f64::total_cmp);
+    sort_total(values);
     let mean = values.iter().sum::<f64>() / values.len() as f64;
     Some(Summary {
         mean,
@@ -65,6 +64,21 @@ pub fn summarize(values: &mut [f64]) -> Option<Summary> {
         p99: quantile_sorted(values, 0.99)?,
         max: *values.last()?,
     })
+}
+
+/// Sorts `values` by [`f64::total_cmp`]: a radix sort of their total-order keys for large
+/// inputs (values equal under total_cmp are bitwise equal, so the result is the same).
+pub(super) fn sort_total(values: &mut [f64]) {
+    use super::ranks::{from_total_order_key, radix_sort, total_order_key};
+    if values.len() < 1024 {
+        values.sort_unstable_by(f64::total_cmp);
+        return;
+    }
+    let mut keyed: Vec<(u64, u32)> = values.iter().map(|v| (total_order_key(*v), 0)).collect();
+    radix_sort(&mut keyed);
+    for (v, (k, _)) in values.iter_mut().zip(keyed) {
+        *v = from_total_order_key(k);
+    }
 }
 
 #[cfg(test)]
@@ -97,6 +111,30 @@ mod tests {
         // Interpolating between two infinities must not produce inf − inf = NaN.
         let inf = f64::INFINITY;
         assert_eq!(quantile_sorted(&[1.0, inf, inf], 0.75), Some(inf));
+    }
+
+    #[test]
+    fn large_inputs_sort_as_total_cmp() {
+        let mut s = 7u64;
+        let mut v: Vec<f64> = (0..5000)
+            .map(|i| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                match i % 50 {
+                    0 => f64::NAN,
+                    1 => -0.0,
+                    2 => 0.0,
+                    3 => f64::NEG_INFINITY,
+                    _ => (s >> 11) as f64 / 2f64.powi(40) - 2000.0,
+                }
+            })
+            .collect();
+        let mut expected = v.clone();
+        expected.sort_by(f64::total_cmp);
+        sort_total(&mut v);
+        let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&v), bits(&expected));
     }
 
     #[test]

@@ -104,23 +104,62 @@ pub fn spearman_where_defined(x: &Ordered, y: &Ordered) -> Option<f64> {
 /// A key whose unsigned order is [`f64::total_cmp`]'s (the IEEE 754 totalOrder trick: flip
 /// every bit of a negative number, only the sign bit of a positive one).
 #[inline]
-fn total_order_key(v: f64) -> u64 {
+pub(super) fn total_order_key(v: f64) -> u64 {
     let b = v.to_bits();
     if b >> 63 == 1 { !b } else { b | (1 << 63) }
 }
 
-/// Indices of `values` in [`f64::total_cmp`] order. Sorting (key, index) pairs by key is much
-/// faster than an index sort that compares through `values`; the order within a run of equal
-/// keys (bitwise equal values) does not matter to any caller.
-fn sorted_order(values: &[f64]) -> Vec<u32> {
+/// The inverse of [`total_order_key`].
+#[inline]
+pub(super) fn from_total_order_key(k: u64) -> f64 {
+    f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k })
+}
+
+/// Indices of `values` in [`f64::total_cmp`] order (stable: equal values keep their order).
+pub(super) fn sorted_order(values: &[f64]) -> Vec<u32> {
     assert!(values.len() <= u32::MAX as usize, "at most 2^32 values");
     let mut keyed: Vec<(u64, u32)> = values
         .iter()
         .enumerate()
         .map(|(i, v)| (total_order_key(*v), i as u32))
         .collect();
-    keyed.sort_unstable();
+    radix_sort(&mut keyed);
     keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+/// Sorts (key, payload) pairs by key, stably: an LSD radix sort on bytes, which skips the
+/// bytes every key shares (the sign and exponent bytes of a metric's values, often). Linear
+/// in n, several times faster than a comparison sort on the columns of a large campaign.
+pub(super) fn radix_sort(items: &mut Vec<(u64, u32)>) {
+    if items.len() < 256 {
+        items.sort_by_key(|(k, _)| *k);
+        return;
+    }
+    let mut counts = [[0usize; 256]; 8];
+    for (k, _) in items.iter() {
+        for (d, c) in counts.iter_mut().enumerate() {
+            c[((k >> (8 * d)) & 0xff) as usize] += 1;
+        }
+    }
+    let mut buffer = vec![(0u64, 0u32); items.len()];
+    for (d, c) in counts.iter().enumerate() {
+        // Every key has the same byte here: the pass would not move anything.
+        if c.contains(&items.len()) {
+            continue;
+        }
+        let mut next = [0usize; 256];
+        let mut sum = 0;
+        for (b, n) in c.iter().enumerate() {
+            next[b] = sum;
+            sum += n;
+        }
+        for item in items.iter() {
+            let b = ((item.0 >> (8 * d)) & 0xff) as usize;
+            buffer[next[b]] = *item;
+            next[b] += 1;
+        }
+        std::mem::swap(items, &mut buffer);
+    }
 }
 
 /// 1-based ranks of `values` in ascending order; equal values get the mean of the ranks they
@@ -222,6 +261,30 @@ mod tests {
                     "{a} {b}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn radix_sort_sorts_by_key_and_keeps_ties_in_order() {
+        let mut s = 99u64;
+        let mut items: Vec<(u64, u32)> = (0..5000)
+            .map(|i| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                // Few distinct high bytes, many ties: the skipped passes and stability matter.
+                ((s >> 40) % 300 + (7 << 56), i)
+            })
+            .collect();
+        let mut expected = items.clone();
+        expected.sort_by_key(|(k, _)| *k);
+        radix_sort(&mut items);
+        assert_eq!(items, expected);
+        for v in [-2.5, -0.0, 0.0, 1e-310, f64::INFINITY, f64::NAN] {
+            assert_eq!(
+                from_total_order_key(total_order_key(v)).to_bits(),
+                v.to_bits()
+            );
         }
     }
 
