@@ -6,8 +6,15 @@
 //! with the range: on a shared machine one run can be 15 % off. The CPU reference, ten times
 //! slower, runs once.
 //!
+//! Then, with a GPU, the end-to-end row: `laservs run` of the bench campaign
+//! (`configs/bench.toml`: epipolar, start and target cones, a camera rotation error; 1000
+//! steps) at `BENCH_E2E_TRIALS` trials (default 10^6; 0 skips it), against the kernel alone
+//! on the same packed trials (prepared once, before timing), `BENCH_E2E_REPEAT` interleaved
+//! runs of each (default 5): the medians, their ratio, and the CPU seconds of each.
+//!
 //! `cargo bench --bench throughput [-- SIZE ...]`
 
+use laservs::campaign::{self, plan::Overrides, run::Preparer};
 use laservs::config::{Backend, LoadedConfig};
 use laservs::cpu::trial::run_trial;
 use laservs::engine::Engine;
@@ -53,6 +60,9 @@ fn main() {
         "{:<10} {:>9} {:>14} {:>14} {:>19} {:>9}",
         "law", "trials", "cpu steps/s", "gpu steps/s", "gpu range", "gpu/cpu"
     );
+    let e2e_trials: u32 = std::env::var("BENCH_E2E_TRIALS").map_or(1_000_000, |r| {
+        r.parse().expect("BENCH_E2E_TRIALS: a number of trials")
+    });
     for &n in &sizes {
         for law in [Law::Epipolar, Law::Trifocal] {
             let start = Instant::now();
@@ -98,6 +108,101 @@ fn main() {
             );
         }
     }
+    if let (Some(Engine::Gpu(runner)), true) = (&gpu, e2e_trials > 0) {
+        end_to_end(runner, e2e_trials);
+    }
+}
+
+/// CPU seconds of this process so far, all threads.
+fn cpu_seconds() -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_PROCESS_CPUTIME_ID)");
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+}
+
+/// `laservs run` of the bench campaign on the GPU against the kernel alone on the same packed
+/// trials, interleaved.
+fn end_to_end(runner: &Runner, n: u32) {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let config = root.join("configs/bench.toml");
+    let cfg = LoadedConfig::parse(&std::fs::read_to_string(&config).unwrap()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let over = Overrides {
+        out: Some(dir.path().join("e2e")),
+        trials: Some(n),
+        backend: Some(Backend::Gpu),
+        ..Default::default()
+    };
+    let (plan, schema) = campaign::prepare(&cfg, &config, &over).unwrap();
+    let laws = plan.controllers.clone();
+    let steps = f64::from(cfg.config.sim.steps.sample([0; 4]));
+    let batch = runner.batch_capacity(laws.len() as u32).min(1 << 16);
+    let preparer = Preparer::new(&cfg, &plan).unwrap();
+    let packed: Vec<Trial> = (0..n.div_ceil(batch))
+        .flat_map(|k| {
+            let r = k * batch..((k + 1) * batch).min(n);
+            let (scs, _) = preparer.block(&schema, 0, r).unwrap();
+            scs.par_iter().map(Trial::pack).collect::<Vec<_>>()
+        })
+        .collect();
+    runner.run(&packed[..1], &laws, 1.0).unwrap();
+    let repeat: usize = std::env::var("BENCH_E2E_REPEAT")
+        .map_or(5, |r| {
+            r.parse().expect("BENCH_E2E_REPEAT: a number of runs")
+        })
+        .max(1);
+    let (mut kernel, mut e2e) = (Vec::new(), Vec::new());
+    for _ in 0..repeat {
+        let (c0, w0) = (cpu_seconds(), Instant::now());
+        runner
+            .run_streamed(
+                n,
+                &laws,
+                1.0,
+                batch,
+                |r| Ok(packed[r.start as usize..r.end as usize].to_vec()),
+                |_, _| Ok(()),
+            )
+            .unwrap();
+        kernel.push((w0.elapsed().as_secs_f64(), cpu_seconds() - c0));
+        let (c0, w0) = (cpu_seconds(), Instant::now());
+        campaign::run(&cfg, &config, &over, true).unwrap();
+        e2e.push((w0.elapsed().as_secs_f64(), cpu_seconds() - c0));
+    }
+    let median = |v: &mut Vec<(f64, f64)>| {
+        v.sort_by(|a, b| a.0.total_cmp(&b.0));
+        v[v.len() / 2]
+    };
+    let (k, e) = (median(&mut kernel), median(&mut e2e));
+    let rate = |wall: f64| f64::from(n) * steps * laws.len() as f64 / wall;
+    println!(
+        "end to end: configs/bench.toml, {n} trials, {} steps, median of {repeat} interleaved runs",
+        steps
+    );
+    println!(
+        "{:<22} {:>14} {:>9} {:>9}",
+        "", "steps/s", "wall_s", "cpu_s"
+    );
+    println!(
+        "{:<22} {:>14.3e} {:>9.2} {:>9.2}",
+        "kernel (packed trials)",
+        rate(k.0),
+        k.0,
+        k.1
+    );
+    println!(
+        "{:<22} {:>14.3e} {:>9.2} {:>9.2}",
+        "laservs run",
+        rate(e.0),
+        e.0,
+        e.1
+    );
+    println!("end to end / kernel: {:.1} %", 100.0 * k.0 / e.0);
 }
 
 /// One streamed run of `n` trials of `law` on the GPU, trials packed on the CPU batch by batch

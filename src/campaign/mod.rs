@@ -16,7 +16,7 @@ use sha2::{Digest, Sha256};
 use std::io::{BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use summary::{PointSummary, RunInfo, Summary};
+use summary::{PointSummary, RunInfo, Stages, Summary};
 
 /// What a finished campaign wrote and printed.
 pub struct Report {
@@ -122,6 +122,7 @@ pub fn run(
     let preparer = run::Preparer::new(cfg, &plan).map_err(located)?;
     let first_block = 0..engine.block_size(plan.controllers.len()).min(plan.trials);
     let first = preparer.block(&schema, 0, first_block).map_err(located)?;
+    let setup_s = started.elapsed().as_secs_f64();
     if !quiet {
         eprintln!("backend: {}", engine.describe());
     }
@@ -173,7 +174,9 @@ pub fn run(
         return Err(e);
     }
 
+    let trials_s = started.elapsed().as_secs_f64() - setup_s;
     let (points, selected) = summarize_table(dir, &plan)?;
+    let statistics_s = started.elapsed().as_secs_f64() - setup_s - trials_s;
     let tables = points.iter().map(summary::point_table).collect();
     let summary = Summary {
         name: plan.name.clone(),
@@ -187,6 +190,11 @@ pub fn run(
         run: RunInfo {
             elapsed_s: started.elapsed().as_secs_f64(),
             threads: rayon::current_num_threads(),
+            stages: Stages {
+                setup_s,
+                trials_s,
+                statistics_s,
+            },
         },
         record: plan.record,
         recorded: record::recorded(&selected),

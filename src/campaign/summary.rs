@@ -47,6 +47,20 @@ pub struct Adapter {
 pub struct RunInfo {
     pub elapsed_s: f64,
     pub threads: usize,
+    /// Where the time went (absent from summaries written before it was recorded).
+    #[serde(default)]
+    pub stages: Stages,
+}
+
+/// Wall seconds of a run's stages, up to the summary.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Stages {
+    /// Opening the backend and preparing the first block (before any file is written).
+    pub setup_s: f64,
+    /// Running every trial and writing the table.
+    pub trials_s: f64,
+    /// The statistics, read back from the table.
+    pub statistics_s: f64,
 }
 
 /// A trial recorded into `trajectories.mcap`.
@@ -239,10 +253,17 @@ pub fn point_summary(
 
     let mut sensitivity: IndexMap<Law, IndexMap<String, Sensitivity>> =
         laws.iter().map(|l| (*l, IndexMap::new())).collect();
-    // Every column is sorted once; each correlation then ranks its pairs in one pass.
+    // Every column is sorted once; each correlation then ranks its pairs in one pass, and a
+    // ranking within the same pairs is reused (a metric's is the same for every draw column
+    // that is defined in every trial).
     let final_order: Vec<stats::Ordered> =
         final_error.iter().map(|v| stats::Ordered::new(v)).collect();
     let settle_order: Vec<stats::Ordered> = settle.iter().map(|v| stats::Ordered::new(v)).collect();
+    let mut metric_ranks: Vec<[stats::RankCache; 2]> = final_order
+        .iter()
+        .zip(&settle_order)
+        .map(|(f, s)| [stats::RankCache::new(f), stats::RankCache::new(s)])
+        .collect();
     for (i, column) in schema.draws.iter().enumerate() {
         let block = source.read(
             p,
@@ -256,13 +277,21 @@ pub fn point_summary(
             continue;
         }
         let x = stats::Ordered::new(&values);
+        let mut x_ranks = stats::RankCache::new(&x);
         for (c, law) in laws.iter().enumerate() {
-            let rho = |metric: &stats::Ordered| finite(stats::spearman_where_defined(&x, metric));
+            let mut rho = |m: usize, y: &[f64]| {
+                let keep = stats::both_defined(&values, y);
+                let rx = x_ranks.within(&keep);
+                let ry = metric_ranks[c][m].within(&keep);
+                finite(stats::spearman_of_ranks(rx, ry, &keep))
+            };
+            let final_error_px = rho(0, &final_error[c]);
+            let settle_time_s = rho(1, &settle[c]);
             sensitivity[law].insert(
                 column.name.clone(),
                 Sensitivity {
-                    final_error_px: rho(&final_order[c]),
-                    settle_time_s: rho(&settle_order[c]),
+                    final_error_px,
+                    settle_time_s,
                 },
             );
         }

@@ -66,12 +66,18 @@ pub fn summarize(values: &mut [f64]) -> Option<Summary> {
     })
 }
 
-/// Sorts `values` by [`f64::total_cmp`]: a radix sort of their total-order keys for large
-/// inputs (values equal under total_cmp are bitwise equal, so the result is the same).
+/// Sorts `values` by [`f64::total_cmp`]: a radix sort of their total-order keys for mid-sized
+/// inputs, a parallel sort for large ones (values equal under total_cmp are bitwise equal,
+/// so the result is the same whichever sort).
 pub(super) fn sort_total(values: &mut [f64]) {
     use super::ranks::{from_total_order_key, radix_sort, total_order_key};
     if values.len() < 1024 {
         values.sort_unstable_by(f64::total_cmp);
+        return;
+    }
+    if values.len() >= super::ranks::PARALLEL_SORT {
+        use rayon::slice::ParallelSliceMut;
+        values.par_sort_unstable_by(f64::total_cmp);
         return;
     }
     let mut keyed: Vec<(u64, u32)> = values.iter().map(|v| (total_order_key(*v), 0)).collect();
@@ -115,8 +121,15 @@ mod tests {
 
     #[test]
     fn large_inputs_sort_as_total_cmp() {
+        // Below and above PARALLEL_SORT: the radix and the parallel sort.
+        for n in [5000, super::super::ranks::PARALLEL_SORT + 1000] {
+            sorts_as_total_cmp(n);
+        }
+    }
+
+    fn sorts_as_total_cmp(n: usize) {
         let mut s = 7u64;
-        let mut v: Vec<f64> = (0..5000)
+        let mut v: Vec<f64> = (0..n)
             .map(|i| {
                 s = s
                     .wrapping_mul(6364136223846793005)

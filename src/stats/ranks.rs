@@ -53,8 +53,17 @@ impl<'a> Ordered<'a> {
     /// Average ranks (1-based, ties sharing their mean rank) of the items `i` with `keep[i]`,
     /// indexed by item; items left out get NaN. Equal to [`average_ranks`] of the kept values.
     pub fn ranks_within(&self, keep: &[bool]) -> Vec<f64> {
+        self.doubled_ranks_within(keep)
+            .into_iter()
+            .map(|r| if r == LEFT_OUT { f64::NAN } else { half(r) })
+            .collect()
+    }
+
+    /// Twice the average ranks within `keep` ([`LEFT_OUT`] for the items left out): integers,
+    /// held in half the memory of the ranks themselves, and exact (see [`half`]).
+    fn doubled_ranks_within(&self, keep: &[bool]) -> Vec<u32> {
         let v = self.values;
-        let mut ranks = vec![f64::NAN; v.len()];
+        let mut ranks = vec![LEFT_OUT; v.len()];
         let kept: Vec<u32> = self
             .order
             .iter()
@@ -68,9 +77,10 @@ impl<'a> Ordered<'a> {
             while j < kept.len() && v[kept[j] as usize] == first {
                 j += 1;
             }
-            let rank = (i + 1 + j) as f64 / 2.0;
+            // Sorted positions i..j share the rank (i + 1 + j) / 2.
+            let doubled = (i + 1 + j) as u32;
             for &k in &kept[i..j] {
-                ranks[k as usize] = rank;
+                ranks[k as usize] = doubled;
             }
             i = j;
         }
@@ -78,27 +88,100 @@ impl<'a> Ordered<'a> {
     }
 }
 
+/// Marks an item outside the subset in doubled ranks.
+const LEFT_OUT: u32 = u32::MAX;
+
+/// A rank from its double: `(i + 1 + j) as f64 / 2.0`, the same number [`average_ranks`]
+/// computes.
+#[inline]
+fn half(doubled: u32) -> f64 {
+    f64::from(doubled) / 2.0
+}
+
+/// Ranks of one [`Ordered`] column within subsets of its items, each subset's ranks
+/// computed once and kept while it is in use: the first subset asked for (usually the items
+/// where a metric is defined, the same for every draw column) and the last one.
+pub struct RankCache<'a> {
+    column: &'a Ordered<'a>,
+    done: Vec<(Vec<bool>, Vec<u32>)>,
+}
+
+impl<'a> RankCache<'a> {
+    pub fn new(column: &'a Ordered<'a>) -> Self {
+        RankCache {
+            column,
+            done: Vec::new(),
+        }
+    }
+
+    /// Twice [`Ordered::ranks_within`] `keep`, for [`spearman_of_ranks`].
+    pub fn within(&mut self, keep: &[bool]) -> &[u32] {
+        let at = match self.done.iter().position(|(k, _)| k[..] == *keep) {
+            Some(i) => i,
+            None => {
+                if self.done.len() == 2 {
+                    self.done.pop();
+                }
+                self.done
+                    .push((keep.to_vec(), self.column.doubled_ranks_within(keep)));
+                self.done.len() - 1
+            }
+        };
+        &self.done[at].1
+    }
+}
+
+/// The items where both columns are defined (not NaN).
+pub fn both_defined(x: &[f64], y: &[f64]) -> Vec<bool> {
+    x.iter()
+        .zip(y)
+        .map(|(a, b)| !a.is_nan() && !b.is_nan())
+        .collect()
+}
+
+/// Spearman's ρ over the items in `keep`, from each column's doubled ranks within `keep`
+/// ([`RankCache::within`]): the same number as [`spearman`] of the kept pairs, summed in item
+/// order.
+pub fn spearman_of_ranks(rx: &[u32], ry: &[u32], keep: &[bool]) -> Option<f64> {
+    let n = keep.iter().filter(|k| **k).count();
+    if rx.len() != ry.len() || rx.len() != keep.len() || n < 2 {
+        return None;
+    }
+    let mean = (n as f64 + 1.0) / 2.0;
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for ((a, b), k) in rx.iter().zip(ry).zip(keep) {
+        if *k {
+            let (da, db) = (half(*a) - mean, half(*b) - mean);
+            sxy += da * db;
+            sxx += da * da;
+            syy += db * db;
+        }
+    }
+    if sxx == 0.0 || syy == 0.0 {
+        return None;
+    }
+    Some((sxy / (sxx * syy).sqrt()).clamp(-1.0, 1.0))
+}
+
 /// Spearman's ρ of `x` and `y` over the items where both are defined (not NaN), in item
 /// order; the same number as [`spearman`] of those pairs.
 pub fn spearman_where_defined(x: &Ordered, y: &Ordered) -> Option<f64> {
-    let keep: Vec<bool> = x
-        .values
-        .iter()
-        .zip(y.values)
-        .map(|(a, b)| !a.is_nan() && !b.is_nan())
-        .collect();
-    let n = keep.iter().filter(|k| **k).count();
-    if x.values.len() != y.values.len() || n < 2 {
+    if x.values.len() != y.values.len() {
         return None;
     }
-    let pick = |r: Vec<f64>| -> Vec<f64> {
-        r.into_iter()
-            .zip(&keep)
-            .filter(|(_, k)| **k)
-            .map(|(r, _)| r)
-            .collect()
-    };
-    pearson_of_ranks(&pick(x.ranks_within(&keep)), &pick(y.ranks_within(&keep)))
+    let keep = both_defined(x.values, y.values);
+    spearman_of_ranks(
+        &x.doubled_ranks_within(&keep),
+        &y.doubled_ranks_within(&keep),
+        &keep,
+    )
+}
+
+/// The values of an ordered column.
+impl Ordered<'_> {
+    pub fn values(&self) -> &[f64] {
+        self.values
+    }
 }
 
 /// A key whose unsigned order is [`f64::total_cmp`]'s (the IEEE 754 totalOrder trick: flip
@@ -115,7 +198,10 @@ pub(super) fn from_total_order_key(k: u64) -> f64 {
     f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k })
 }
 
-/// Indices of `values` in [`f64::total_cmp`] order (stable: equal values keep their order).
+/// Columns this long are sorted on every core.
+pub(super) const PARALLEL_SORT: usize = 1 << 16;
+
+/// Indices of `values` in [`f64::total_cmp`] order (the order of equal values unspecified).
 pub(super) fn sorted_order(values: &[f64]) -> Vec<u32> {
     assert!(values.len() <= u32::MAX as usize, "at most 2^32 values");
     let mut keyed: Vec<(u64, u32)> = values
@@ -123,7 +209,14 @@ pub(super) fn sorted_order(values: &[f64]) -> Vec<u32> {
         .enumerate()
         .map(|(i, v)| (total_order_key(*v), i as u32))
         .collect();
-    radix_sort(&mut keyed);
+    if keyed.len() >= PARALLEL_SORT {
+        // On every core: the statistics run once the device is done, with the CPU to
+        // themselves. Ties are bitwise-equal values, so the unstable order does not matter.
+        use rayon::slice::ParallelSliceMut;
+        keyed.par_sort_unstable_by_key(|(k, _)| *k);
+    } else {
+        radix_sort(&mut keyed);
+    }
     keyed.into_iter().map(|(_, i)| i).collect()
 }
 
@@ -285,6 +378,30 @@ mod tests {
                 from_total_order_key(total_order_key(v)).to_bits(),
                 v.to_bits()
             );
+        }
+    }
+
+    #[test]
+    fn large_columns_rank_as_small_ones() {
+        // Above PARALLEL_SORT: the parallel sort gives the ranks an index sort gives.
+        let n = PARALLEL_SORT + 123;
+        let v: Vec<f64> = (0..n)
+            .map(|i| f64::from((i as u32 * 7919) % 5000) - 2500.0)
+            .collect();
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+        let ranks = average_ranks(&v);
+        // Each value appears n / 5000 or n / 5000 + 1 times: its rank is the mean position.
+        let mut i = 0;
+        while i < n {
+            let mut j = i;
+            while j < n && v[order[j]] == v[order[i]] {
+                j += 1;
+            }
+            for &k in &order[i..j] {
+                assert_eq!(ranks[k], (i + 1 + j) as f64 / 2.0);
+            }
+            i = j;
         }
     }
 
