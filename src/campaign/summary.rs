@@ -256,13 +256,10 @@ pub fn point_summary(
     // Every column is sorted once; each correlation then ranks its pairs in one pass, and a
     // ranking within the same pairs is reused (a metric's is the same for every draw column
     // that is defined in every trial).
-    let final_order: Vec<stats::Ordered> =
-        final_error.iter().map(|v| stats::Ordered::new(v)).collect();
-    let settle_order: Vec<stats::Ordered> = settle.iter().map(|v| stats::Ordered::new(v)).collect();
-    let mut metric_ranks: Vec<[stats::RankCache; 2]> = final_order
+    let mut metric_ranks: Vec<[stats::DefinedRanks; 2]> = final_error
         .iter()
-        .zip(&settle_order)
-        .map(|(f, s)| [stats::RankCache::new(f), stats::RankCache::new(s)])
+        .zip(&settle)
+        .map(|(f, s)| [stats::DefinedRanks::new(f), stats::DefinedRanks::new(s)])
         .collect();
     for (i, column) in schema.draws.iter().enumerate() {
         let block = source.read(

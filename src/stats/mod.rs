@@ -20,7 +20,7 @@ pub use intervals::{Z95, wilson_interval};
 pub use paired::{WilcoxonResult, mcnemar_exact, wilcoxon_signed_rank};
 pub use quantiles::{Summary, quantile_sorted, summarize};
 pub use ranks::{
-    Ordered, RankCache, average_ranks, both_defined, spearman, spearman_of_ranks,
+    DefinedRanks, Ordered, RankCache, average_ranks, both_defined, spearman, spearman_of_ranks,
     spearman_where_defined,
 };
 pub use special::{erfc, ln_gamma, normal_cdf};

@@ -131,6 +131,42 @@ impl<'a> RankCache<'a> {
     }
 }
 
+/// A metric column's doubled ranks within the items where it is defined, computed once and
+/// kept without the column's order (the memory bound of a campaign's statistics is a few of
+/// these per controller). Ranks within another subset (a draw column undefined in some
+/// trials) sort the column again.
+pub struct DefinedRanks<'a> {
+    values: &'a [f64],
+    defined: Vec<bool>,
+    ranks: Vec<u32>,
+    other: Option<(Vec<bool>, Vec<u32>)>,
+}
+
+impl<'a> DefinedRanks<'a> {
+    pub fn new(values: &'a [f64]) -> Self {
+        let defined: Vec<bool> = values.iter().map(|v| !v.is_nan()).collect();
+        let ranks = Ordered::new(values).doubled_ranks_within(&defined);
+        DefinedRanks {
+            values,
+            defined,
+            ranks,
+            other: None,
+        }
+    }
+
+    /// Twice [`Ordered::ranks_within`] `keep`, for [`spearman_of_ranks`].
+    pub fn within(&mut self, keep: &[bool]) -> &[u32] {
+        if self.defined[..] == *keep {
+            return &self.ranks;
+        }
+        if !matches!(&self.other, Some((k, _)) if k[..] == *keep) {
+            let ranks = Ordered::new(self.values).doubled_ranks_within(keep);
+            self.other = Some((keep.to_vec(), ranks));
+        }
+        &self.other.as_ref().expect("just computed").1
+    }
+}
+
 /// The items where both columns are defined (not NaN).
 pub fn both_defined(x: &[f64], y: &[f64]) -> Vec<bool> {
     x.iter()
@@ -462,6 +498,36 @@ mod tests {
                 .filter(|r| !r.is_nan())
                 .count(),
             px.len()
+        );
+    }
+
+    #[test]
+    fn defined_ranks_serve_every_subset() {
+        let y = [3.0, f64::NAN, 1.0, 4.0, 1.0, 5.0, 9.0, f64::NAN, 6.0];
+        let full = [0.5, 0.1, 0.4, 0.3, 0.2, 0.9, 0.7, 0.8, 0.6];
+        let partial = [0.5, 0.1, f64::NAN, 0.3, 0.2, f64::NAN, 0.7, 0.8, 0.6];
+        let mut ranks = DefinedRanks::new(&y);
+        for x in [&full, &partial, &full] {
+            let keep = both_defined(x, &y);
+            let (ox, oy) = (Ordered::new(x), Ordered::new(&y));
+            let rx = ox.doubled_ranks_within(&keep);
+            assert_eq!(
+                spearman_of_ranks(&rx, ranks.within(&keep), &keep),
+                spearman_where_defined(&ox, &oy)
+            );
+        }
+        // And against ranking the kept pairs themselves.
+        let keep = both_defined(&full, &y);
+        let (px, py): (Vec<f64>, Vec<f64>) = full
+            .iter()
+            .zip(&y)
+            .filter(|(a, b)| !a.is_nan() && !b.is_nan())
+            .map(|(a, b)| (*a, *b))
+            .unzip();
+        let rx = Ordered::new(&full).doubled_ranks_within(&keep);
+        assert_eq!(
+            spearman_of_ranks(&rx, ranks.within(&keep), &keep),
+            spearman(&px, &py)
         );
     }
 
