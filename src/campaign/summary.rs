@@ -251,49 +251,6 @@ pub fn point_summary(
         }
     }
 
-    let mut sensitivity: IndexMap<Law, IndexMap<String, Sensitivity>> =
-        laws.iter().map(|l| (*l, IndexMap::new())).collect();
-    // Every column is sorted once; each correlation then ranks its pairs in one pass, and a
-    // ranking within the same pairs is reused (a metric's is the same for every draw column
-    // that is defined in every trial).
-    let mut metric_ranks: Vec<[stats::DefinedRanks; 2]> = final_error
-        .iter()
-        .zip(&settle)
-        .map(|(f, s)| [stats::DefinedRanks::new(f), stats::DefinedRanks::new(s)])
-        .collect();
-    for (i, column) in schema.draws.iter().enumerate() {
-        let block = source.read(
-            p,
-            &Want {
-                draws: vec![i],
-                ..Default::default()
-            },
-        )?;
-        let values = block.draws[i].numbers();
-        if values.iter().all(|v| v.is_nan()) {
-            continue;
-        }
-        let x = stats::Ordered::new(&values);
-        let mut x_ranks = stats::RankCache::new(&x);
-        for (c, law) in laws.iter().enumerate() {
-            let mut rho = |m: usize, y: &[f64]| {
-                let keep = stats::both_defined(&values, y);
-                let rx = x_ranks.within(&keep);
-                let ry = metric_ranks[c][m].within(&keep);
-                finite(stats::spearman_of_ranks(rx, ry, &keep))
-            };
-            let final_error_px = rho(0, &final_error[c]);
-            let settle_time_s = rho(1, &settle[c]);
-            sensitivity[law].insert(
-                column.name.clone(),
-                Sensitivity {
-                    final_error_px,
-                    settle_time_s,
-                },
-            );
-        }
-    }
-
     let mut chosen: std::collections::BTreeMap<(u32, usize), Vec<&'static str>> =
         Default::default();
     for c in 0..laws.len() {
@@ -313,6 +270,50 @@ pub fn point_summary(
             reasons,
         })
         .collect();
+
+    let mut sensitivity: IndexMap<Law, IndexMap<String, Sensitivity>> =
+        laws.iter().map(|l| (*l, IndexMap::new())).collect();
+    // Every column is sorted once; each correlation then ranks its pairs in one pass, and a
+    // ranking within the same pairs is reused (a metric's is the same for every draw column
+    // that is defined in every trial). The metrics' values are not needed past this point:
+    // their ranks replace them, in about half the memory.
+    let mut metric_ranks: Vec<[stats::DefinedRanks; 2]> = final_error
+        .into_iter()
+        .zip(settle)
+        .map(|(f, s)| [stats::DefinedRanks::new(f), stats::DefinedRanks::new(s)])
+        .collect();
+    for (i, column) in schema.draws.iter().enumerate() {
+        let block = source.read(
+            p,
+            &Want {
+                draws: vec![i],
+                ..Default::default()
+            },
+        )?;
+        let values = block.draws[i].numbers();
+        if values.iter().all(|v| v.is_nan()) {
+            continue;
+        }
+        let x = stats::Ordered::new(&values);
+        let mut x_ranks = stats::RankCache::new(&x);
+        for (c, law) in laws.iter().enumerate() {
+            let mut rho = |m: usize| {
+                let y = &mut metric_ranks[c][m];
+                let keep = y.defined_with(&values);
+                let rx = x_ranks.within(&keep);
+                finite(stats::spearman_of_ranks(rx, y.within(&keep), &keep))
+            };
+            let final_error_px = rho(0);
+            let settle_time_s = rho(1);
+            sensitivity[law].insert(
+                column.name.clone(),
+                Sensitivity {
+                    final_error_px,
+                    settle_time_s,
+                },
+            );
+        }
+    }
 
     Ok((
         PointSummary {

@@ -131,36 +131,56 @@ impl<'a> RankCache<'a> {
     }
 }
 
-/// A metric column's doubled ranks within the items where it is defined, computed once and
-/// kept without the column's order (the memory bound of a campaign's statistics is a few of
-/// these per controller). Ranks within another subset (a draw column undefined in some
-/// trials) sort the column again.
-pub struct DefinedRanks<'a> {
-    values: &'a [f64],
+/// A metric column's doubled ranks within the items where it is defined, in place of its
+/// values (the memory bound of a campaign's statistics is a few of these per controller).
+/// Ranks within a smaller subset (pairs with a draw column undefined in some trials) are
+/// ranks of these ranks: the map from a value to its rank is increasing and keeps ties.
+pub struct DefinedRanks {
     defined: Vec<bool>,
     ranks: Vec<u32>,
     other: Option<(Vec<bool>, Vec<u32>)>,
 }
 
-impl<'a> DefinedRanks<'a> {
-    pub fn new(values: &'a [f64]) -> Self {
+impl DefinedRanks {
+    pub fn new(values: Vec<f64>) -> Self {
         let defined: Vec<bool> = values.iter().map(|v| !v.is_nan()).collect();
-        let ranks = Ordered::new(values).doubled_ranks_within(&defined);
+        let ranks = Ordered::new(&values).doubled_ranks_within(&defined);
         DefinedRanks {
-            values,
             defined,
             ranks,
             other: None,
         }
     }
 
-    /// Twice [`Ordered::ranks_within`] `keep`, for [`spearman_of_ranks`].
+    /// The items where this column and `x` are both defined.
+    pub fn defined_with(&self, x: &[f64]) -> Vec<bool> {
+        self.defined
+            .iter()
+            .zip(x)
+            .map(|(d, v)| *d && !v.is_nan())
+            .collect()
+    }
+
+    /// Twice [`Ordered::ranks_within`] `keep` (a subset of the defined items), for
+    /// [`spearman_of_ranks`].
     pub fn within(&mut self, keep: &[bool]) -> &[u32] {
         if self.defined[..] == *keep {
             return &self.ranks;
         }
         if !matches!(&self.other, Some((k, _)) if k[..] == *keep) {
-            let ranks = Ordered::new(self.values).doubled_ranks_within(keep);
+            debug_assert!(keep.iter().zip(&self.defined).all(|(k, d)| !k || *d));
+            let by_rank: Vec<f64> = self
+                .ranks
+                .iter()
+                .map(|&r| {
+                    if r == LEFT_OUT {
+                        f64::NAN
+                    } else {
+                        f64::from(r)
+                    }
+                })
+                .collect();
+            let ranks = Ordered::new(&by_rank).doubled_ranks_within(keep);
             self.other = Some((keep.to_vec(), ranks));
         }
         &self.other.as_ref().expect("just computed").1
@@ -506,9 +526,10 @@ mod tests {
         let y = [3.0, f64::NAN, 1.0, 4.0, 1.0, 5.0, 9.0, f64::NAN, 6.0];
         let full = [0.5, 0.1, 0.4, 0.3, 0.2, 0.9, 0.7, 0.8, 0.6];
         let partial = [0.5, 0.1, f64::NAN, 0.3, 0.2, f64::NAN, 0.7, 0.8, 0.6];
-        let mut ranks = DefinedRanks::new(&y);
+        let mut ranks = DefinedRanks::new(y.to_vec());
         for x in [&full, &partial, &full] {
-            let keep = both_defined(x, &y);
+            let keep = ranks.defined_with(x);
+            assert_eq!(keep, both_defined(x, &y));
             let (ox, oy) = (Ordered::new(x), Ordered::new(&y));
             let rx = ox.doubled_ranks_within(&keep);
             assert_eq!(
