@@ -80,7 +80,7 @@ fn main() {
                     unreachable!("selected with Backend::Gpu")
                 };
                 // The driver may compile the pipeline on its first dispatch: not part of the rate.
-                runner.run(&[Trial::pack(&base)], &[law], 1.0).unwrap();
+                runner.run(&[Trial::pack(&base)], &[law]).unwrap();
                 let mut rates: Vec<f64> = (0..repeat)
                     .map(|_| {
                         let (rate, converged) = gpu_run(runner, &base, law, n);
@@ -150,7 +150,7 @@ fn end_to_end(runner: &Runner, n: u32) {
             scs.par_iter().map(Trial::pack).collect::<Vec<_>>()
         })
         .collect();
-    runner.run(&packed[..1], &laws, 1.0).unwrap();
+    runner.run(&packed[..1], &laws).unwrap();
     let repeat: usize = std::env::var("BENCH_E2E_REPEAT")
         .map_or(5, |r| {
             r.parse().expect("BENCH_E2E_REPEAT: a number of runs")
@@ -163,7 +163,6 @@ fn end_to_end(runner: &Runner, n: u32) {
             .run_streamed(
                 n,
                 &laws,
-                1.0,
                 batch,
                 |r| Ok(packed[r.start as usize..r.end as usize].to_vec()),
                 |_, _| Ok(()),
@@ -215,7 +214,6 @@ fn gpu_run(runner: &Runner, base: &Scenario, law: Law, n: u32) -> (f64, u32) {
         .run_streamed(
             n,
             &[law],
-            1.0,
             batch,
             |range| {
                 Ok(range

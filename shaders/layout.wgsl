@@ -99,13 +99,12 @@ struct StepRecord {
 }
 
 // Per dispatch: `count` trials, each run with laws[0 .. n_laws] (law codes of crate::model::Law);
-// the result of (trial i, law j) is results[i * n_laws + j]. `gain_factor` multiplies λ: 1 in
-// production, anything else only in the test that proves a comparison can fail. In recording
-// dispatches step k of (trial i, law j) is records[(i * n_laws + j) * record_stride + k].
+// the result of (trial i, law j) is results[i * n_laws + j]. In recording dispatches step k of
+// (trial i, law j) is records[(i * n_laws + j) * record_stride + k]. `reserved` is 0.
 struct Params {
     count: u32,
     n_laws: u32,
-    gain_factor: f32,
+    reserved: u32,
     record_stride: u32,
     laws: array<vec4<u32>, 2>,
 }

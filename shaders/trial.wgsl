@@ -80,7 +80,7 @@ fn all_finite(v: vec3<f32>) -> bool {
 }
 
 // `record_base` is where this (trial, law)'s steps go in `records` (recording variant only).
-fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialResult {
+fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
     let cam0 = trials[index].cameras[0];
     let cam1 = trials[index].cameras[1];
     let law_cam0 = trials[index].law_cameras[0];
@@ -90,7 +90,7 @@ fn run_trial(index: u32, law: u32, gain_factor: f32, record_base: u32) -> TrialR
     let plane = trials[index].plane;
     let key = trials[index].key;
     let dt = trials[index].sim.x;
-    let gain = trials[index].sim.y * gain_factor;
+    let gain = trials[index].sim.y;
     let tolerance_px = trials[index].sim.z;
     let max_rate = trials[index].sim.w;
     let sigma_px = trials[index].sensor.x;
@@ -263,7 +263,7 @@ fn run_trials(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
             return;
         }
         let j = item % params.n_laws;
-        results[item] = run_trial(item / params.n_laws, params.laws[j / 4u][j % 4u], params.gain_factor, item * params.record_stride);
+        results[item] = run_trial(item / params.n_laws, params.laws[j / 4u][j % 4u], item * params.record_stride);
     } else {
         // One invocation per trial; the host dispatches once per law.
         if (item >= params.count) {
@@ -276,7 +276,7 @@ fn run_trials(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
             }
         }
         let slot = item * params.n_laws + j;
-        results[slot] = run_trial(item, LAW, params.gain_factor, slot * params.record_stride);
+        results[slot] = run_trial(item, LAW, slot * params.record_stride);
     }
 }
 

@@ -124,7 +124,6 @@ impl Engine {
                 runner.run_streamed(
                     n_trials,
                     laws,
-                    1.0,
                     block,
                     |range| {
                         let (scenarios, kept) = prepare(range)?;

@@ -198,8 +198,8 @@ fn specialised_and_general_programs_agree() {
     let mixed: Vec<_> = smooth.iter().chain(&bumps[..1]).copied().copied().collect();
     let smooth: Vec<_> = smooth.into_iter().copied().collect();
     let laws = [Law::Epipolar, Law::Trifocal];
-    let alone = runner.run(&smooth, &laws, 1.0).unwrap();
-    let together = runner.run(&mixed, &laws, 1.0).unwrap();
+    let alone = runner.run(&smooth, &laws).unwrap();
+    let together = runner.run(&mixed, &laws).unwrap();
     assert_eq!(alone[..], together[..alone.len()]);
 }
 

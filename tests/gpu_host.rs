@@ -68,7 +68,7 @@ fn run_trials(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     r.converged = params.laws[j / 4u][j % 4u];
     r.present = t.key.z;
     r.recorded = params.n_laws;
-    r.metrics[0] = params.gain_factor * t.sim.x;
+    r.metrics[0] = f32(params.n_laws) * t.sim.x + f32(params.reserved);
     r.metrics[1] = f32(j);
     results[i * params.n_laws + j] = r;
 }
@@ -131,13 +131,13 @@ fn trials(n: u32) -> Vec<Trial> {
 }
 
 /// What the test `run_trials` writes for (trial i, law j).
-fn expected(n: u32, laws: &[Law], gain: f32) -> Vec<TrialResult> {
+fn expected(n: u32, laws: &[Law]) -> Vec<TrialResult> {
     let n_laws = laws.len() as u32;
     let mut out = Vec::new();
     for i in 0..n {
         for (j, law) in laws.iter().enumerate() {
             let mut metrics = [0.0; 8];
-            metrics[0] = gain * (i as f32 * 0.5);
+            metrics[0] = n_laws as f32 * (i as f32 * 0.5);
             metrics[1] = j as f32;
             out.push(TrialResult {
                 failure: i * n_laws + j as u32,
@@ -253,21 +253,21 @@ fn batching_keeps_every_item_in_order() {
     let Some(runner) = test_runner() else { return };
     let n = 1000;
     let input = trials(n);
-    let want = expected(n, &LAWS, 1.0);
+    let want = expected(n, &LAWS);
     let capacity = runner.batch_capacity(LAWS.len() as u32);
     assert!(capacity >= n, "capacity {capacity}");
-    let all = runner.run(&input, &LAWS, 1.0).unwrap();
+    let all = runner.run(&input, &LAWS).unwrap();
     assert_eq!(all.len(), input.len() * LAWS.len());
     assert_eq!(all, want);
     for batch in [1, 7, 64, 1000, capacity] {
-        let got = runner.run_batched(&input, &LAWS, 1.0, batch).unwrap();
+        let got = runner.run_batched(&input, &LAWS, batch).unwrap();
         assert!(
             got == want,
             "batch {batch}: first difference at {:?}",
             got.iter().zip(&want).position(|(a, b)| a != b)
         );
     }
-    // The gain factor and every law code arrive, in any order; a law listed twice is refused
+    // The number of laws and every law code arrive, in any order; a law listed twice is refused
     // (each law's dispatch writes its own slot).
     let six = [
         Law::TrifocalPrinted,
@@ -278,14 +278,14 @@ fn batching_keeps_every_item_in_order() {
         Law::Standard,
     ];
     assert_eq!(
-        runner.run_batched(&input[..100], &six, 2.5, 33).unwrap(),
-        expected(100, &six, 2.5)
+        runner.run_batched(&input[..100], &six, 33).unwrap(),
+        expected(100, &six)
     );
     let twice = runner
-        .run(&input[..10], &[Law::Epipolar, Law::Epipolar], 1.0)
+        .run(&input[..10], &[Law::Epipolar, Law::Epipolar])
         .unwrap_err();
     assert!(twice.contains("twice"), "{twice}");
-    assert_eq!(runner.run(&[], &LAWS, 1.0).unwrap(), vec![]);
+    assert_eq!(runner.run(&[], &LAWS).unwrap(), vec![]);
 }
 
 /// With a small `max_compute_workgroups_per_dimension` every dispatch is a 2D grid, and
@@ -299,16 +299,16 @@ fn two_dimensional_grid_and_small_limits() {
     assert_eq!(runner.batch_capacity(3), 341);
     assert_eq!(runner.batch_capacity(1), 1024);
     let input = trials(1000);
-    let want = expected(1000, &LAWS, 1.0);
-    assert_eq!(runner.run(&input, &LAWS, 1.0).unwrap(), want);
+    let want = expected(1000, &LAWS);
+    assert_eq!(runner.run(&input, &LAWS).unwrap(), want);
     for batch in [5, 100, 341] {
         assert_eq!(
-            runner.run_batched(&input, &LAWS, 1.0, batch).unwrap(),
+            runner.run_batched(&input, &LAWS, batch).unwrap(),
             want,
             "batch {batch}"
         );
     }
-    assert!(runner.run_batched(&input, &LAWS, 1.0, 342).is_err());
+    assert!(runner.run_batched(&input, &LAWS, 342).is_err());
 
     let Some(mut gpu) = gpu_or_skip() else { return };
     let trial_size = std::mem::size_of::<Trial>() as u64;
@@ -317,7 +317,7 @@ fn two_dimensional_grid_and_small_limits() {
     assert_eq!(runner.batch_capacity(1), 10);
     // Results (at most 8 x 48 bytes a trial) never bind before trials (864 bytes).
     assert_eq!(runner.batch_capacity(8), 10);
-    assert_eq!(runner.run(&input, &LAWS, 1.0).unwrap(), want);
+    assert_eq!(runner.run(&input, &LAWS).unwrap(), want);
 }
 
 #[test]
@@ -357,7 +357,6 @@ fn streaming_overlaps_and_keeps_order() {
         .run_streamed(
             n,
             &LAWS,
-            1.0,
             10,
             |r| {
                 events.lock().unwrap().push(Event::Prepare(r.clone()));
@@ -371,7 +370,7 @@ fn streaming_overlaps_and_keeps_order() {
             },
         )
         .unwrap();
-    assert_eq!(got, expected(n, &LAWS, 1.0));
+    assert_eq!(got, expected(n, &LAWS));
     let events = events.into_inner().unwrap();
     let ranges: Vec<_> = (0..11).map(|k| k * 10..(k * 10 + 10).min(n)).collect();
     let prepared: Vec<_> = events
@@ -412,7 +411,6 @@ fn closure_and_argument_errors_are_err() {
     let e = runner.run_streamed(
         50,
         &LAWS,
-        1.0,
         10,
         |r| {
             if r.start == 20 {
@@ -424,7 +422,7 @@ fn closure_and_argument_errors_are_err() {
         |_, _| Ok(()),
     );
     assert_eq!(e, Err("boom".to_string()));
-    let e = runner.run_streamed(50, &LAWS, 1.0, 10, ok, |r, _| {
+    let e = runner.run_streamed(50, &LAWS, 10, ok, |r, _| {
         if r.start == 30 {
             Err("full".into())
         } else {
@@ -435,7 +433,6 @@ fn closure_and_argument_errors_are_err() {
     let e = runner.run_streamed(
         50,
         &LAWS,
-        1.0,
         10,
         |r| Ok(vec![trial(0); r.len() - 1]),
         |_, _| Ok(()),
@@ -443,24 +440,17 @@ fn closure_and_argument_errors_are_err() {
     assert!(e.unwrap_err().contains("gave 9 trials"));
     assert!(
         runner
-            .run_streamed(50, &LAWS, 1.0, 0, ok, |_, _| Ok(()))
+            .run_streamed(50, &LAWS, 0, ok, |_, _| Ok(()))
             .is_err()
     );
+    assert!(runner.run_streamed(50, &[], 10, ok, |_, _| Ok(())).is_err());
     assert!(
         runner
-            .run_streamed(50, &[], 1.0, 10, ok, |_, _| Ok(()))
-            .is_err()
-    );
-    assert!(
-        runner
-            .run_streamed(50, &[Law::Standard; 9], 1.0, 10, ok, |_, _| Ok(()))
+            .run_streamed(50, &[Law::Standard; 9], 10, ok, |_, _| Ok(()))
             .is_err()
     );
     // The runner is still usable afterwards.
-    assert_eq!(
-        runner.run(&trials(20), &LAWS, 1.0).unwrap(),
-        expected(20, &LAWS, 1.0)
-    );
+    assert_eq!(runner.run(&trials(20), &LAWS).unwrap(), expected(20, &LAWS));
 }
 
 #[test]

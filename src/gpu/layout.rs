@@ -143,14 +143,15 @@ pub const MAX_LAWS: usize = 8;
 pub struct Params {
     pub count: u32,
     pub n_laws: u32,
-    pub gain_factor: f32,
+    /// 0 (keeps `laws` where WGSL puts it).
+    pub reserved: u32,
     /// Records per (trial, law) in recording dispatches, else 0.
     pub record_stride: u32,
     pub laws: [[u32; 4]; 2],
 }
 
 impl Params {
-    pub fn new(count: u32, laws: &[Law], gain_factor: f32) -> Self {
+    pub fn new(count: u32, laws: &[Law]) -> Self {
         assert!(
             laws.len() <= MAX_LAWS,
             "at most {MAX_LAWS} laws per dispatch"
@@ -162,7 +163,7 @@ impl Params {
         Self {
             count,
             n_laws: laws.len() as u32,
-            gain_factor,
+            reserved: 0,
             record_stride: 0,
             laws: codes,
         }
@@ -428,7 +429,7 @@ mod tests {
         same_layout!(
             Params,
             "Params",
-            [count, n_laws, gain_factor, record_stride, laws]
+            [count, n_laws, reserved, record_stride, laws]
         );
     }
 
@@ -447,7 +448,7 @@ mod tests {
             (m.final_error_px, m.rate, m.settle_time_s),
             (Some(1.5), Some(7.0), None)
         );
-        let p = Params::new(10, &[Law::Epipolar, Law::Trifocal], 1.0);
+        let p = Params::new(10, &[Law::Epipolar, Law::Trifocal]);
         assert_eq!((p.n_laws, p.laws[0][0], p.laws[0][1]), (2, 2, 4));
     }
 }

@@ -369,12 +369,12 @@ impl Runner {
 
     /// Uploads one batch into `slot` and submits its dispatch and the copy of its results to
     /// the slot's readback buffer.
-    fn submit(&self, slot: &Slot, trials: &[Trial], laws: &[Law], gain_factor: f32) -> InFlight {
+    fn submit(&self, slot: &Slot, trials: &[Trial], laws: &[Law]) -> InFlight {
         let count = trials.len() as u32;
         let queue = &self.gpu.queue;
         let params = Params {
             record_stride: slot.record_stride,
-            ..Params::new(count, laws, gain_factor)
+            ..Params::new(count, laws)
         };
         queue.write_buffer(&slot.params, 0, bytemuck::bytes_of(&params));
         queue.write_buffer(&slot.trials, 0, bytemuck::cast_slice(trials));
@@ -463,18 +463,8 @@ impl Runner {
 
     /// Runs every trial with every law, in batches of [`Self::batch_capacity`]; the result of
     /// (trial i, law j) is at `i * laws.len() + j`.
-    pub fn run(
-        &self,
-        trials: &[Trial],
-        laws: &[Law],
-        gain_factor: f32,
-    ) -> Result<Vec<TrialResult>, String> {
-        self.run_batched(
-            trials,
-            laws,
-            gain_factor,
-            self.batch_capacity(laws.len() as u32),
-        )
+    pub fn run(&self, trials: &[Trial], laws: &[Law]) -> Result<Vec<TrialResult>, String> {
+        self.run_batched(trials, laws, self.batch_capacity(laws.len() as u32))
     }
 
     /// [`Self::run`] with `batch` trials per dispatch (the results do not depend on it).
@@ -482,7 +472,6 @@ impl Runner {
         &self,
         trials: &[Trial],
         laws: &[Law],
-        gain_factor: f32,
         batch: u32,
     ) -> Result<Vec<TrialResult>, String> {
         let n = u32::try_from(trials.len())
@@ -491,7 +480,6 @@ impl Runner {
         self.run_streamed(
             n,
             laws,
-            gain_factor,
             batch,
             |r| Ok(trials[r.start as usize..r.end as usize].to_vec()),
             |_, results| {
@@ -516,7 +504,6 @@ impl Runner {
         &self,
         n_trials: u32,
         laws: &[Law],
-        gain_factor: f32,
         batch: u32,
         prepare: impl Fn(Range<u32>) -> Result<Vec<Trial>, String> + Sync,
         mut consume: impl FnMut(Range<u32>, Vec<TrialResult>) -> Result<(), String>,
@@ -551,7 +538,7 @@ impl Runner {
         let mut in_flight: Vec<InFlight> = Vec::with_capacity(2);
         for (k, slot) in slots.iter().enumerate() {
             let trials = fetch(k as u32)?;
-            in_flight.push(self.submit(slot, &trials, laws, gain_factor));
+            in_flight.push(self.submit(slot, &trials, laws));
         }
         self.check()?;
         for k in 0..n_batches {
@@ -568,7 +555,7 @@ impl Runner {
             });
             done?;
             if let Some(trials) = next {
-                in_flight[i] = self.submit(slot, &trials?, laws, gain_factor);
+                in_flight[i] = self.submit(slot, &trials?, laws);
             }
         }
         self.check()
@@ -599,7 +586,7 @@ impl Runner {
         let mut out = Vec::with_capacity(trials.len() * laws.len());
         for chunk in trials.chunks(batch) {
             let slot = self.slot(chunk.len() as u32, n_laws, stride);
-            let InFlight { index, items } = self.submit(&slot, chunk, laws, 1.0);
+            let InFlight { index, items } = self.submit(&slot, chunk, laws);
             let results: Vec<TrialResult> =
                 self.read_back(&slot.readback, index.clone(), items * RESULT_SIZE)?;
             let records: Vec<StepRecordGpu> = self.read_back(
