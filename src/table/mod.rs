@@ -113,15 +113,6 @@ impl Schema {
             .collect()
     }
 
-    /// Draw column index by name, built once per campaign for the per-trial lookups.
-    pub fn draw_indices(&self) -> std::collections::HashMap<String, usize> {
-        self.draws
-            .iter()
-            .enumerate()
-            .map(|(i, d)| (d.name.clone(), i))
-            .collect()
-    }
-
     pub fn draw_index(&self, name: &str) -> Option<usize> {
         self.draws.iter().position(|d| d.name == name)
     }
