@@ -9,6 +9,7 @@ use crate::model::{Failure, Law, Metric};
 use crate::stats::{self, Z95, mcnemar_exact, summarize, wilcoxon_signed_rank, wilson_interval};
 use crate::table::{Schema, Source, Want};
 use indexmap::IndexMap;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// The whole `summary.json`.
@@ -130,6 +131,29 @@ fn finite(v: Option<f64>) -> Option<f64> {
     v.filter(|x| x.is_finite())
 }
 
+/// Reads `n` items from `source` one after the other and hands each to `work` while the next
+/// is read (decoding a column and computing on the last one take turns on the cores).
+fn overlapped<T: Send>(
+    source: &mut dyn Source,
+    n: usize,
+    read: impl Fn(&mut dyn Source, usize) -> anyhow::Result<T> + Sync,
+    mut work: impl FnMut(usize, T) + Send,
+) -> anyhow::Result<()> {
+    if n == 0 {
+        return Ok(());
+    }
+    let mut next = Some(read(source, 0)?);
+    for i in 0..n {
+        let item = next.take().expect("read ahead");
+        let (_, ahead) = rayon::join(
+            || work(i, item),
+            || (i + 1 < n).then(|| read(&mut *source, i + 1)),
+        );
+        next = ahead.transpose()?;
+    }
+    Ok(())
+}
+
 /// The statistics of point `p` from the table, and the trials it records (the first `record`
 /// and each controller's worst, in trial then controller order).
 pub fn point_summary(
@@ -159,41 +183,42 @@ pub fn point_summary(
     // Kept for the paired tests, the sensitivities and the worst trials.
     let mut settle: Vec<Vec<f64>> = Vec::new();
     let mut final_error: Vec<Vec<f64>> = Vec::new();
-    for m in schema.metrics() {
-        let block = source.read(
-            p,
-            &Want {
-                metrics: vec![m],
-                ..Default::default()
-            },
-        )?;
-        let mut columns: Vec<Vec<f64>> = block
-            .outcomes
-            .into_iter()
-            .map(|o| {
-                let k = schema
-                    .metrics()
+    let metric_list = schema.metrics();
+    overlapped(
+        source,
+        metric_list.len(),
+        |source, k| {
+            let block = source.read(
+                p,
+                &Want {
+                    metrics: vec![metric_list[k]],
+                    ..Default::default()
+                },
+            )?;
+            Ok(block
+                .outcomes
+                .into_iter()
+                .map(|o| o.metrics.into_iter().nth(k).expect("requested"))
+                .collect::<Vec<Vec<f64>>>())
+        },
+        |k, mut columns| {
+            let m = metric_list[k];
+            for (c, column) in columns.iter().enumerate() {
+                let mut values: Vec<f64> = column
                     .iter()
-                    .position(|x| *x == m)
-                    .expect("in schema");
-                o.metrics.into_iter().nth(k).expect("requested")
-            })
-            .collect();
-        for (c, column) in columns.iter().enumerate() {
-            let mut values: Vec<f64> = column
-                .iter()
-                .zip(&converged[c])
-                .filter(|(v, ok)| **ok && !v.is_nan())
-                .map(|(v, _)| *v)
-                .collect();
-            metrics[c].insert(m, summarize(&mut values));
-        }
-        match m {
-            Metric::SettleTimeS => settle = std::mem::take(&mut columns),
-            Metric::FinalErrorPx => final_error = std::mem::take(&mut columns),
-            _ => {}
-        }
-    }
+                    .zip(&converged[c])
+                    .filter(|(v, ok)| **ok && !v.is_nan())
+                    .map(|(v, _)| *v)
+                    .collect();
+                metrics[c].insert(m, summarize(&mut values));
+            }
+            match m {
+                Metric::SettleTimeS => settle = std::mem::take(&mut columns),
+                Metric::FinalErrorPx => final_error = std::mem::take(&mut columns),
+                _ => {}
+            }
+        },
+    )?;
 
     let mut controllers = IndexMap::new();
     for (c, law) in laws.iter().enumerate() {
@@ -278,42 +303,48 @@ pub fn point_summary(
     // that is defined in every trial). The metrics' values are not needed past this point:
     // their ranks replace them, in about half the memory.
     let mut metric_ranks: Vec<[stats::DefinedRanks; 2]> = final_error
-        .into_iter()
+        .into_par_iter()
         .zip(settle)
         .map(|(f, s)| [stats::DefinedRanks::new(f), stats::DefinedRanks::new(s)])
         .collect();
-    for (i, column) in schema.draws.iter().enumerate() {
-        let block = source.read(
-            p,
-            &Want {
-                draws: vec![i],
-                ..Default::default()
-            },
-        )?;
-        let values = block.draws[i].numbers();
-        if values.iter().all(|v| v.is_nan()) {
-            continue;
-        }
-        let x = stats::Ordered::new(&values);
-        let mut x_ranks = stats::RankCache::new(&x);
-        for (c, law) in laws.iter().enumerate() {
-            let mut rho = |m: usize| {
-                let y = &mut metric_ranks[c][m];
-                let keep = y.defined_with(&values);
-                let rx = x_ranks.within(&keep);
-                finite(stats::spearman_of_ranks(rx, y.within(&keep), &keep))
-            };
-            let final_error_px = rho(0);
-            let settle_time_s = rho(1);
-            sensitivity[law].insert(
-                column.name.clone(),
-                Sensitivity {
-                    final_error_px,
-                    settle_time_s,
+    overlapped(
+        source,
+        schema.draws.len(),
+        |source, i| {
+            let block = source.read(
+                p,
+                &Want {
+                    draws: vec![i],
+                    ..Default::default()
                 },
-            );
-        }
-    }
+            )?;
+            Ok(block.draws[i].numbers())
+        },
+        |i, values| {
+            if values.iter().all(|v| v.is_nan()) {
+                return;
+            }
+            let x = stats::Ordered::new(&values);
+            let mut x_ranks = stats::RankCache::new(&x);
+            for (c, law) in laws.iter().enumerate() {
+                let mut rho = |m: usize| {
+                    let y = &mut metric_ranks[c][m];
+                    let keep = y.defined_with(&values);
+                    let rx = x_ranks.within(&keep);
+                    finite(stats::spearman_of_ranks(rx, y.within(&keep), &keep))
+                };
+                let final_error_px = rho(0);
+                let settle_time_s = rho(1);
+                sensitivity[law].insert(
+                    schema.draws[i].name.clone(),
+                    Sensitivity {
+                        final_error_px,
+                        settle_time_s,
+                    },
+                );
+            }
+        },
+    )?;
 
     Ok((
         PointSummary {

@@ -367,7 +367,8 @@ pub struct Identity {
 }
 
 /// A table read back, point by point.
-pub trait Source {
+/// `Send`: the statistics read the next column on one core while they work on the last.
+pub trait Source: Send {
     fn schema(&self) -> &Schema;
     /// The number of sweep points.
     fn points(&self) -> u32;
