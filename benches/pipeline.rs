@@ -14,9 +14,7 @@
 
 use laservs::campaign::{self, plan::Overrides, run};
 use laservs::config::{Backend, LoadedConfig};
-use laservs::gpu::layout::Trial;
 use laservs::table::Format;
-use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
 
@@ -103,13 +101,9 @@ fn main() {
     let mut blocks = Vec::with_capacity(ranges.len());
     for r in &ranges {
         let (scs, mut b) = prepare.time(|| preparer.block(&schema, 0, r.clone()).unwrap());
-        let packed = pack.time(|| scs.par_iter().map(Trial::pack).collect::<Vec<_>>());
+        let packed = pack.time(|| scs.pack());
         drop(packed);
-        let metrics = run_loop.time(|| {
-            scs.par_iter()
-                .flat_map_iter(|sc| run::run_prepared(sc, &plan.controllers, &mut ()))
-                .collect::<Vec<_>>()
-        });
+        let metrics = run_loop.time(|| scs.run_cpu(&plan.controllers));
         run::fill_outcomes(&schema, &mut b, &metrics);
         blocks.push(b);
     }

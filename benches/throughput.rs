@@ -147,7 +147,7 @@ fn end_to_end(runner: &Runner, n: u32) {
         .flat_map(|k| {
             let r = k * batch..((k + 1) * batch).min(n);
             let (scs, _) = preparer.block(&schema, 0, r).unwrap();
-            scs.par_iter().map(Trial::pack).collect::<Vec<_>>()
+            scs.pack()
         })
         .collect();
     runner.run(&packed[..1], &laws).unwrap();

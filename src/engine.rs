@@ -20,6 +20,70 @@ pub const CPU_BLOCK: u32 = 4096;
 /// Trials per GPU dispatch, at most (fewer where the device's limits say so).
 pub const GPU_BATCH: u32 = 1 << 16;
 
+/// A block's scenarios in trial order, in the chunks they were prepared in: handing the
+/// chunks on as they are spares a copy of every scenario into one vector.
+#[derive(Clone, Debug, Default)]
+pub struct Prepared {
+    chunks: Vec<Vec<Scenario>>,
+    len: usize,
+}
+
+impl Prepared {
+    pub fn new(chunks: Vec<Vec<Scenario>>) -> Self {
+        let len = chunks.iter().map(Vec::len).sum();
+        Prepared { chunks, len }
+    }
+
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The scenarios in trial order.
+    pub fn iter(&self) -> impl Iterator<Item = &Scenario> {
+        self.chunks.iter().flatten()
+    }
+
+    /// Every scenario with every law on the CPU reference: trial-major, law-minor.
+    pub fn run_cpu(&self, laws: &[Law]) -> Vec<Metrics> {
+        self.chunks
+            .par_iter()
+            .flat_map_iter(|chunk| {
+                chunk
+                    .iter()
+                    .flat_map(|sc| laws.iter().map(|law| run_trial(sc, *law, &mut ())))
+            })
+            .collect()
+    }
+
+    /// The GPU's trial records, packed in parallel straight into their places.
+    pub fn pack(&self) -> Vec<Trial> {
+        let mut out = vec![Trial::default(); self.len];
+        let mut rest = &mut out[..];
+        let mut pieces = Vec::with_capacity(self.chunks.len());
+        for chunk in &self.chunks {
+            let (here, after) = rest.split_at_mut(chunk.len());
+            pieces.push((here, chunk));
+            rest = after;
+        }
+        pieces.into_par_iter().for_each(|(here, chunk)| {
+            for (t, sc) in here.iter_mut().zip(chunk) {
+                *t = Trial::pack(sc);
+            }
+        });
+        out
+    }
+}
+
+impl From<Vec<Scenario>> for Prepared {
+    fn from(scenarios: Vec<Scenario>) -> Self {
+        Prepared::new(vec![scenarios])
+    }
+}
+
 pub enum Engine {
     Cpu,
     Gpu(Box<Runner>),
@@ -96,7 +160,7 @@ impl Engine {
         n_trials: u32,
         laws: &[Law],
         block: u32,
-        prepare: impl Fn(Range<u32>) -> Result<(Vec<Scenario>, P), String> + Sync,
+        prepare: impl Fn(Range<u32>) -> Result<(Prepared, P), String> + Sync,
         mut consume: impl FnMut(Range<u32>, P, Vec<Metrics>) -> Result<(), String>,
     ) -> Result<(), String> {
         if block == 0 {
@@ -108,10 +172,7 @@ impl Engine {
                 while first < n_trials {
                     let last = first.saturating_add(block).min(n_trials);
                     let (scenarios, kept) = prepare(first..last)?;
-                    let metrics: Vec<Metrics> = scenarios
-                        .par_iter()
-                        .flat_map_iter(|sc| laws.iter().map(|law| run_trial(sc, *law, &mut ())))
-                        .collect();
+                    let metrics = scenarios.run_cpu(laws);
                     consume(first..last, kept, metrics)?;
                     first = last;
                 }
@@ -127,7 +188,7 @@ impl Engine {
                     block,
                     |range| {
                         let (scenarios, kept) = prepare(range)?;
-                        let trials = scenarios.par_iter().map(Trial::pack).collect();
+                        let trials = scenarios.pack();
                         queue
                             .lock()
                             .unwrap_or_else(|e| e.into_inner())
@@ -156,7 +217,12 @@ impl Engine {
             n,
             laws,
             self.block_size(laws.len()),
-            |r| Ok((scenarios[r.start as usize..r.end as usize].to_vec(), ())),
+            |r| {
+                Ok((
+                    scenarios[r.start as usize..r.end as usize].to_vec().into(),
+                    (),
+                ))
+            },
             |_, (), metrics| {
                 out.extend(metrics.chunks(laws.len()).map(<[Metrics]>::to_vec));
                 Ok(())
@@ -190,5 +256,60 @@ impl Engine {
                     .collect())
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::LoadedConfig;
+    use crate::resolve::{Calibration, single};
+
+    const CONFIG: &str = r#"
+controllers = ["epipolar", "standard"]
+[sim]
+steps = 50
+[surface]
+kind = "plane"
+normal = [0.0, 0.0, 1.0]
+distance = 30.0
+[[camera]]
+center = [8.0, -5.0, 0.0]
+look_at = [0.0, 0.0, 30.0]
+f = 800.0
+principal_point = [320.0, 240.0]
+resolution = [640, 480]
+[task]
+start = [0.0, 0.0, 1.0]
+target = [0.05, 0.0, 1.0]
+[sensor]
+pixel_noise_px = 0.5
+"#;
+
+    /// Uneven chunks give what one flat vector gives, in trial order.
+    #[test]
+    fn chunks_pack_and_run_in_trial_order() {
+        let cfg = LoadedConfig::parse(CONFIG).unwrap();
+        let flat: Vec<Scenario> = (0..6)
+            .map(|seed| single(&cfg, seed, Calibration::Exact).unwrap())
+            .collect();
+        let chunked = Prepared::new(vec![
+            flat[..2].to_vec(),
+            flat[2..3].to_vec(),
+            flat[3..].to_vec(),
+        ]);
+        assert_eq!(chunked.len(), 6);
+        assert!(chunked.iter().eq(flat.iter()));
+        let packed: Vec<Trial> = flat.iter().map(Trial::pack).collect();
+        assert_eq!(chunked.pack(), packed);
+        let laws = [Law::Epipolar, Law::Standard];
+        let metrics: Vec<Metrics> = flat
+            .iter()
+            .flat_map(|sc| laws.iter().map(|law| run_trial(sc, *law, &mut ())))
+            .collect();
+        assert_eq!(chunked.run_cpu(&laws), metrics);
+        // The seeds differ, so the order is tested: reversed chunks do not pack the same.
+        let reversed = Prepared::new(vec![flat[3..].to_vec(), flat[..3].to_vec()]);
+        assert_ne!(reversed.pack(), packed);
     }
 }

@@ -6,9 +6,7 @@ use super::plan::Plan;
 use crate::config::{ConfigError, LoadedConfig, TaskKind};
 use crate::cpu::metrics::Metrics;
 use crate::cpu::rng::NoiseKey;
-use crate::cpu::trial::{Recorder, run_trial};
-use crate::engine::Engine;
-use crate::model::Law;
+use crate::engine::{Engine, Prepared};
 use crate::resolve::{Calibration, Resolver};
 use crate::sampler::{DrawPlan, Drawn, Sampler};
 use crate::scenario::Scenario;
@@ -101,7 +99,7 @@ impl<'a> Preparer<'a> {
         schema: &Schema,
         p: usize,
         range: Range<u32>,
-    ) -> Result<(Vec<Scenario>, Block), ConfigError> {
+    ) -> Result<(Prepared, Block), ConfigError> {
         let chunks: Vec<Range<u32>> = range
             .clone()
             .step_by(CHUNK as usize)
@@ -111,13 +109,13 @@ impl<'a> Preparer<'a> {
             .into_par_iter()
             .map(|r| self.chunk(schema, p, r))
             .collect::<Result<Vec<_>, ConfigError>>()?;
-        let mut scenarios = Vec::with_capacity(range.len());
+        let mut scenarios = Vec::with_capacity(parts.len());
         let mut block = schema.block(p as u32, range.start, range.len());
         for (scs, part) in parts {
-            scenarios.extend(scs);
+            scenarios.push(scs);
             block.append(part);
         }
-        Ok((scenarios, block))
+        Ok((Prepared::new(scenarios), block))
     }
 
     /// Trials `range` of point `p`, one after the other.
@@ -160,12 +158,6 @@ pub fn prepare_trial(
     Preparer::new(cfg, plan)?.named_trial(p, trial)
 }
 
-pub fn run_prepared(sc: &Scenario, laws: &[Law], recorder: &mut impl Recorder) -> Vec<Metrics> {
-    laws.iter()
-        .map(|law| run_trial(sc, *law, recorder))
-        .collect()
-}
-
 /// Fills the outcomes of `block` from its trials' metrics (trial-major, law-minor).
 pub fn fill_outcomes(schema: &Schema, block: &mut Block, metrics: &[Metrics]) {
     let nc = schema.controllers.len();
@@ -187,7 +179,7 @@ pub fn run_points(
     preparer: &Preparer,
     engine: &Engine,
     schema: &Schema,
-    first: Option<(Vec<Scenario>, Block)>,
+    first: Option<(Prepared, Block)>,
     sink: &mut dyn FnMut(Block) -> anyhow::Result<()>,
     progress: &(dyn Fn(u64) + Sync),
 ) -> anyhow::Result<()> {
