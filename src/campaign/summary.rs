@@ -9,7 +9,6 @@ use crate::model::{Failure, Law, Metric};
 use crate::stats::{self, Z95, mcnemar_exact, summarize, wilcoxon_signed_rank, wilson_interval};
 use crate::table::{Schema, Source, Want};
 use indexmap::IndexMap;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// The whole `summary.json`.
@@ -131,6 +130,42 @@ fn finite(v: Option<f64>) -> Option<f64> {
     v.filter(|x| x.is_finite())
 }
 
+/// McNemar's and Wilcoxon's tests for every pair of controllers (a before b), on the trials
+/// of one point: success from `converged`, settle times from `settle`.
+fn paired_tests(laws: &[Law], converged: &[Vec<bool>], settle: &[Vec<f64>]) -> Vec<Paired> {
+    let mut paired = Vec::new();
+    for a in 0..laws.len() {
+        for b in a + 1..laws.len() {
+            let (mut both, mut only_a, mut only_b, mut neither) = (0u64, 0u64, 0u64, 0u64);
+            let mut diffs = Vec::new();
+            for (i, (ca, cb)) in converged[a].iter().zip(&converged[b]).enumerate() {
+                match (ca, cb) {
+                    (true, true) => {
+                        both += 1;
+                        diffs.push(settle[a][i] - settle[b][i]);
+                    }
+                    (true, false) => only_a += 1,
+                    (false, true) => only_b += 1,
+                    (false, false) => neither += 1,
+                }
+            }
+            let w = wilcoxon_signed_rank(&diffs);
+            paired.push(Paired {
+                a: laws[a],
+                b: laws[b],
+                both,
+                only_a,
+                only_b,
+                neither,
+                mcnemar_p: mcnemar_exact(only_a, only_b),
+                wilcoxon_p: finite(w.as_ref().map(|w| w.p)),
+                median_diff_settle_s: finite(w.as_ref().map(|w| w.median_diff)),
+            });
+        }
+    }
+    paired
+}
+
 /// Reads `n` items from `source` one after the other and hands each to `work` while the next
 /// is read (decoding a column and computing on the last one take turns on the cores).
 fn overlapped<T: Send>(
@@ -180,9 +215,12 @@ pub fn point_summary(
 
     let mut metrics: Vec<IndexMap<Metric, Option<stats::Summary>>> =
         vec![IndexMap::new(); laws.len()];
-    // Kept for the paired tests, the sensitivities and the worst trials.
-    let mut settle: Vec<Vec<f64>> = Vec::new();
-    let mut final_error: Vec<Vec<f64>> = Vec::new();
+    // What the paired tests, the worst trials and the sensitivities need of the metrics, taken
+    // as each column goes by: no metric column is kept.
+    let mut ranks: Vec<[Option<stats::DefinedRanks>; 2]> =
+        (0..laws.len()).map(|_| [None, None]).collect();
+    let mut paired = Vec::new();
+    let mut worst: Vec<Option<usize>> = vec![None; laws.len()];
     let metric_list = schema.metrics();
     overlapped(
         source,
@@ -201,20 +239,40 @@ pub fn point_summary(
                 .map(|o| o.metrics.into_iter().nth(k).expect("requested"))
                 .collect::<Vec<Vec<f64>>>())
         },
-        |k, mut columns| {
+        |k, columns| {
             let m = metric_list[k];
+            // The columns the sensitivities rank are sorted once, for both.
+            let ranked = matches!(m, Metric::FinalErrorPx | Metric::SettleTimeS);
             for (c, column) in columns.iter().enumerate() {
-                let mut values: Vec<f64> = column
-                    .iter()
-                    .zip(&converged[c])
-                    .filter(|(v, ok)| **ok && !v.is_nan())
-                    .map(|(v, _)| *v)
-                    .collect();
-                metrics[c].insert(m, summarize(&mut values));
+                let converged = &converged[c];
+                if ranked {
+                    let ordered = stats::Ordered::new(column);
+                    let keep: Vec<bool> = column
+                        .iter()
+                        .zip(converged)
+                        .map(|(v, ok)| *ok && !v.is_nan())
+                        .collect();
+                    let sorted = ordered.sorted_within(&keep);
+                    metrics[c].insert(m, stats::summarize_sorted(&sorted));
+                    ranks[c][usize::from(m == Metric::SettleTimeS)] =
+                        Some(stats::DefinedRanks::of(&ordered));
+                } else {
+                    let mut values: Vec<f64> = column
+                        .iter()
+                        .zip(converged)
+                        .filter(|(v, ok)| **ok && !v.is_nan())
+                        .map(|(v, _)| *v)
+                        .collect();
+                    metrics[c].insert(m, summarize(&mut values));
+                }
             }
             match m {
-                Metric::SettleTimeS => settle = std::mem::take(&mut columns),
-                Metric::FinalErrorPx => final_error = std::mem::take(&mut columns),
+                Metric::SettleTimeS => paired = paired_tests(&laws, &converged, &columns),
+                Metric::FinalErrorPx => {
+                    worst = (0..laws.len())
+                        .map(|c| worst_trial(failures[c], &columns[c]))
+                        .collect()
+                }
                 _ => {}
             }
         },
@@ -245,44 +303,13 @@ pub fn point_summary(
         );
     }
 
-    let mut paired = Vec::new();
-    for a in 0..laws.len() {
-        for b in a + 1..laws.len() {
-            let (mut both, mut only_a, mut only_b, mut neither) = (0u64, 0u64, 0u64, 0u64);
-            let mut diffs = Vec::new();
-            for (i, (ca, cb)) in converged[a].iter().zip(&converged[b]).enumerate() {
-                match (ca, cb) {
-                    (true, true) => {
-                        both += 1;
-                        diffs.push(settle[a][i] - settle[b][i]);
-                    }
-                    (true, false) => only_a += 1,
-                    (false, true) => only_b += 1,
-                    (false, false) => neither += 1,
-                }
-            }
-            let w = wilcoxon_signed_rank(&diffs);
-            paired.push(Paired {
-                a: laws[a],
-                b: laws[b],
-                both,
-                only_a,
-                only_b,
-                neither,
-                mcnemar_p: mcnemar_exact(only_a, only_b),
-                wilcoxon_p: finite(w.as_ref().map(|w| w.p)),
-                median_diff_settle_s: finite(w.as_ref().map(|w| w.median_diff)),
-            });
-        }
-    }
-
     let mut chosen: std::collections::BTreeMap<(u32, usize), Vec<&'static str>> =
         Default::default();
     for c in 0..laws.len() {
         for trial in 0..record.min(failures[c].len() as u32) {
             chosen.entry((trial, c)).or_default().push("first");
         }
-        if let Some(w) = worst_trial(failures[c], &final_error[c]) {
+        if let Some(w) = worst[c] {
             chosen.entry((w as u32, c)).or_default().push("worst");
         }
     }
@@ -300,12 +327,10 @@ pub fn point_summary(
         laws.iter().map(|l| (*l, IndexMap::new())).collect();
     // Every column is sorted once; each correlation then ranks its pairs in one pass, and a
     // ranking within the same pairs is reused (a metric's is the same for every draw column
-    // that is defined in every trial). The metrics' values are not needed past this point:
-    // their ranks replace them, in about half the memory.
-    let mut metric_ranks: Vec<[stats::DefinedRanks; 2]> = final_error
-        .into_par_iter()
-        .zip(settle)
-        .map(|(f, s)| [stats::DefinedRanks::new(f), stats::DefinedRanks::new(s)])
+    // that is defined in every trial).
+    let mut metric_ranks: Vec<[stats::DefinedRanks; 2]> = ranks
+        .into_iter()
+        .map(|[f, s]| [f.expect("final error ranked"), s.expect("settle ranked")])
         .collect();
     overlapped(
         source,

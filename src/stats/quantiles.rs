@@ -56,6 +56,14 @@ pub fn summarize(values: &mut [f64]) -> Option<Summary> {
         return None;
     }
     sort_total(values);
+    summarize_sorted(values)
+}
+
+/// [`summarize`] of values already in [`f64::total_cmp`] order (summed in that order).
+pub fn summarize_sorted(values: &[f64]) -> Option<Summary> {
+    if values.is_empty() {
+        return None;
+    }
     let mean = values.iter().sum::<f64>() / values.len() as f64;
     Some(Summary {
         mean,

@@ -143,8 +143,13 @@ pub struct DefinedRanks {
 
 impl DefinedRanks {
     pub fn new(values: Vec<f64>) -> Self {
-        let defined: Vec<bool> = values.iter().map(|v| !v.is_nan()).collect();
-        let ranks = Ordered::new(&values).doubled_ranks_within(&defined);
+        DefinedRanks::of(&Ordered::new(&values))
+    }
+
+    /// The ranks of a column already sorted.
+    pub fn of(column: &Ordered) -> Self {
+        let defined: Vec<bool> = column.values.iter().map(|v| !v.is_nan()).collect();
+        let ranks = column.doubled_ranks_within(&defined);
         DefinedRanks {
             defined,
             ranks,
@@ -233,10 +238,19 @@ pub fn spearman_where_defined(x: &Ordered, y: &Ordered) -> Option<f64> {
     )
 }
 
-/// The values of an ordered column.
 impl Ordered<'_> {
+    /// The values of the column.
     pub fn values(&self) -> &[f64] {
         self.values
+    }
+
+    /// The values of the items in `keep`, in [`f64::total_cmp`] order.
+    pub fn sorted_within(&self, keep: &[bool]) -> Vec<f64> {
+        self.order
+            .iter()
+            .filter(|&&i| keep[i as usize])
+            .map(|&i| self.values[i as usize])
+            .collect()
     }
 }
 
