@@ -21,17 +21,35 @@ pub const CPU_BLOCK: u32 = 4096;
 pub const GPU_BATCH: u32 = 1 << 16;
 
 /// A block's scenarios in trial order, in the chunks they were prepared in: handing the
-/// chunks on as they are spares a copy of every scenario into one vector.
+/// chunks on as they are spares a copy of every scenario into one vector. Every chunk but the
+/// last has the same length, so scenario `i` is found without a search.
 #[derive(Clone, Debug, Default)]
 pub struct Prepared {
     chunks: Vec<Vec<Scenario>>,
+    chunk: usize,
     len: usize,
 }
 
 impl Prepared {
+    /// Panics unless every chunk but the last has the first one's length.
     pub fn new(chunks: Vec<Vec<Scenario>>) -> Self {
+        let chunk = chunks.first().map_or(1, Vec::len).max(1);
+        let n = chunks.len();
+        assert!(
+            chunks
+                .iter()
+                .take(n.saturating_sub(1))
+                .all(|c| c.len() == chunk)
+                && chunks.last().is_none_or(|c| c.len() <= chunk),
+            "chunks of one length, the last possibly shorter"
+        );
         let len = chunks.iter().map(Vec::len).sum();
-        Prepared { chunks, len }
+        Prepared { chunks, chunk, len }
+    }
+
+    /// Scenario `i` (in trial order).
+    pub fn get(&self, i: usize) -> &Scenario {
+        &self.chunks[i / self.chunk][i % self.chunk]
     }
 
     pub fn len(&self) -> usize {
@@ -61,19 +79,11 @@ impl Prepared {
 
     /// The GPU's trial records, packed in parallel straight into their places.
     pub fn pack(&self) -> Vec<Trial> {
-        let mut out = vec![Trial::default(); self.len];
-        let mut rest = &mut out[..];
-        let mut pieces = Vec::with_capacity(self.chunks.len());
-        for chunk in &self.chunks {
-            let (here, after) = rest.split_at_mut(chunk.len());
-            pieces.push((here, chunk));
-            rest = after;
-        }
-        pieces.into_par_iter().for_each(|(here, chunk)| {
-            for (t, sc) in here.iter_mut().zip(chunk) {
-                *t = Trial::pack(sc);
-            }
-        });
+        let mut out = Vec::new();
+        (0..self.len)
+            .into_par_iter()
+            .map(|i| Trial::pack(self.get(i)))
+            .collect_into_vec(&mut out);
         out
     }
 }
@@ -295,10 +305,11 @@ pixel_noise_px = 0.5
             .collect();
         let chunked = Prepared::new(vec![
             flat[..2].to_vec(),
-            flat[2..3].to_vec(),
-            flat[3..].to_vec(),
+            flat[2..4].to_vec(),
+            flat[4..5].to_vec(),
         ]);
-        assert_eq!(chunked.len(), 6);
+        assert_eq!(chunked.len(), 5);
+        let flat = &flat[..5];
         assert!(chunked.iter().eq(flat.iter()));
         let packed: Vec<Trial> = flat.iter().map(Trial::pack).collect();
         assert_eq!(chunked.pack(), packed);
@@ -308,8 +319,13 @@ pixel_noise_px = 0.5
             .flat_map(|sc| laws.iter().map(|law| run_trial(sc, *law, &mut ())))
             .collect();
         assert_eq!(chunked.run_cpu(&laws), metrics);
-        // The seeds differ, so the order is tested: reversed chunks do not pack the same.
-        let reversed = Prepared::new(vec![flat[3..].to_vec(), flat[..3].to_vec()]);
-        assert_ne!(reversed.pack(), packed);
+        // The seeds differ, so the order is tested: swapped chunks do not pack the same.
+        let swapped = Prepared::new(vec![flat[2..4].to_vec(), flat[..2].to_vec()]);
+        assert_ne!(swapped.pack(), packed[..4]);
+        // Chunks of different lengths (but the last) are refused.
+        let uneven = std::panic::catch_unwind(|| {
+            Prepared::new(vec![flat[..1].to_vec(), flat[1..3].to_vec()])
+        });
+        assert!(uneven.is_err());
     }
 }

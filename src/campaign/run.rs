@@ -10,7 +10,7 @@ use crate::engine::{Engine, Prepared};
 use crate::resolve::{Calibration, Resolver};
 use crate::sampler::{DrawPlan, Drawn, Sampler};
 use crate::scenario::Scenario;
-use crate::table::{Block, DrawColumn, DrawValues, NO_NAME, Schema, Sink};
+use crate::table::{Block, DrawColumn, DrawValues, NO_NAME, Schema, Sink, Want};
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -125,7 +125,12 @@ impl<'a> Preparer<'a> {
         p: usize,
         range: Range<u32>,
     ) -> Result<(Vec<Scenario>, Block), ConfigError> {
-        let mut block = schema.block(p as u32, range.start, range.len());
+        // Only the draws: the outcomes are filled in once the block has run.
+        let draws = Want {
+            draws: (0..schema.draws.len()).collect(),
+            ..Want::default()
+        };
+        let mut block = Block::empty(schema, p as u32, range.start, range.len(), &draws);
         let mut scenarios = Vec::with_capacity(range.len());
         let mut row = self.points[p].row();
         for trial in range {
