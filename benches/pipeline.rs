@@ -12,24 +12,13 @@
 //! every core. CPU time is the process's user + system time (all threads), from
 //! clock_gettime(CLOCK_PROCESS_CPUTIME_ID); stages are timed block by block.
 
+mod common;
+use common::cpu_seconds;
 use laservs::campaign::{self, plan::Overrides, run};
 use laservs::config::{Backend, LoadedConfig};
 use laservs::table::Format;
 use std::path::Path;
 use std::time::Instant;
-
-/// CPU seconds of this process so far, all threads (user + system), to the nanosecond: the
-/// stages are timed block by block, far below /proc's 10 ms ticks.
-fn cpu_seconds() -> f64 {
-    let mut t = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes one timespec through a valid pointer.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
-    assert_eq!(rc, 0, "clock_gettime(CLOCK_PROCESS_CPUTIME_ID)");
-    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
-}
 
 struct Timed<T> {
     value: T,

@@ -14,6 +14,8 @@
 //!
 //! `cargo bench --bench throughput [-- SIZE ...]`
 
+mod common;
+use common::cpu_seconds;
 use laservs::campaign::{self, plan::Overrides, run::Preparer};
 use laservs::config::{Backend, LoadedConfig};
 use laservs::cpu::trial::run_trial;
@@ -111,18 +113,6 @@ fn main() {
     if let (Some(Engine::Gpu(runner)), true) = (&gpu, e2e_trials > 0) {
         end_to_end(runner, e2e_trials);
     }
-}
-
-/// CPU seconds of this process so far, all threads.
-fn cpu_seconds() -> f64 {
-    let mut t = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes one timespec through a valid pointer.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
-    assert_eq!(rc, 0, "clock_gettime(CLOCK_PROCESS_CPUTIME_ID)");
-    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
 }
 
 /// `laservs run` of the bench campaign on the GPU against the kernel alone on the same packed

@@ -369,6 +369,32 @@ pub fn locate(source: &str, key: &str) -> Option<usize> {
     span.map(|s| line_of(source, s.start))
 }
 
+/// A small valid config for unit tests: two cameras, a plane, a fixed start and target, two
+/// laws. Tables such as `[sim]`, `[sensor]` or `[perturb]` may be appended.
+#[cfg(test)]
+pub(crate) const TEST_RIG: &str = r#"
+controllers = ["epipolar", "standard"]
+[surface]
+kind = "plane"
+normal = [0.0, 0.0, 1.0]
+distance = 30.0
+[[camera]]
+center = [8.0, -5.0, 0.0]
+look_at = [0.0, 0.0, 30.0]
+f = 800.0
+principal_point = [320.0, 240.0]
+resolution = [640, 480]
+[[camera]]
+center = [-8.0, -5.0, 0.0]
+look_at = [0.0, 0.0, 30.0]
+f = 800.0
+principal_point = [320.0, 240.0]
+resolution = [640, 480]
+[task]
+start = [0.0, 0.0, 1.0]
+target = [0.05, 0.0, 1.0]
+"#;
+
 #[cfg(test)]
 mod tests {
     use super::*;

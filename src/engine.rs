@@ -272,34 +272,14 @@ impl Engine {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::LoadedConfig;
+    use crate::config::{LoadedConfig, TEST_RIG};
     use crate::resolve::{Calibration, single};
-
-    const CONFIG: &str = r#"
-controllers = ["epipolar", "standard"]
-[sim]
-steps = 50
-[surface]
-kind = "plane"
-normal = [0.0, 0.0, 1.0]
-distance = 30.0
-[[camera]]
-center = [8.0, -5.0, 0.0]
-look_at = [0.0, 0.0, 30.0]
-f = 800.0
-principal_point = [320.0, 240.0]
-resolution = [640, 480]
-[task]
-start = [0.0, 0.0, 1.0]
-target = [0.05, 0.0, 1.0]
-[sensor]
-pixel_noise_px = 0.5
-"#;
 
     /// Uneven chunks give what one flat vector gives, in trial order.
     #[test]
     fn chunks_pack_and_run_in_trial_order() {
-        let cfg = LoadedConfig::parse(CONFIG).unwrap();
+        let source = format!("{TEST_RIG}[sim]\nsteps = 50\n[sensor]\npixel_noise_px = 0.5\n");
+        let cfg = LoadedConfig::parse(&source).unwrap();
         let flat: Vec<Scenario> = (0..6)
             .map(|seed| single(&cfg, seed, Calibration::Exact).unwrap())
             .collect();

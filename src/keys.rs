@@ -68,6 +68,20 @@ impl Domain {
         above && below && (!self.integer || v.fract() == 0.0)
     }
 
+    /// Why `v` is not a finite value of this domain, in the words of a config error, or `None`
+    /// when it is.
+    pub fn problem(&self, v: f64) -> Option<String> {
+        if self.contains(v) && v.is_finite() {
+            None
+        } else if *self == Domain::POSITIVE {
+            Some(format!("must be positive, got {v}"))
+        } else if *self == Domain::NON_NEGATIVE {
+            Some(format!("must be zero or positive, got {v}"))
+        } else {
+            Some(format!("must be in {}, got {v}", self.describe()))
+        }
+    }
+
     /// Whether every value in the support `[lo, hi]` is in the domain. Infinite ends (an
     /// unclamped normal) are fine where the domain is unbounded on that side.
     pub fn holds(&self, (lo, hi): (f64, f64)) -> bool {
@@ -268,6 +282,23 @@ mod tests {
         assert!(!Domain::POSITIVE.holds((f64::NEG_INFINITY, 2.0)));
         assert!(
             !Domain::POSITIVE.holds((0.0, 2.0)) && Domain::POSITIVE.holds((0.5, f64::INFINITY))
+        );
+    }
+
+    #[test]
+    fn problems_are_worded_as_the_config_errors() {
+        assert_eq!(Domain::POSITIVE.problem(1e-3), None);
+        assert_eq!(
+            Domain::POSITIVE.problem(-0.001).as_deref(),
+            Some("must be positive, got -0.001")
+        );
+        assert_eq!(
+            Domain::NON_NEGATIVE.problem(f64::INFINITY).as_deref(),
+            Some("must be zero or positive, got inf")
+        );
+        assert_eq!(
+            Domain::ANGLE_BELOW_90.problem(90.0).as_deref(),
+            Some("must be in (0, 90), got 90")
         );
     }
 

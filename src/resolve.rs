@@ -163,44 +163,32 @@ impl<'a> Resolver<'a> {
         let cfg = self.cfg;
         let c = &cfg.config;
         let sim = Sim {
-            dt: positive(cfg, "sim.dt", sampler.value(Key::SimDt, &c.sim.dt))?,
+            dt: drawn(cfg, sampler, Key::SimDt, &c.sim.dt)?,
             steps: sampler.int(Key::SimSteps, &c.sim.steps),
-            gain: positive(cfg, "sim.gain", sampler.value(Key::SimGain, &c.sim.gain))?,
-            tolerance_px: positive(
-                cfg,
-                "sim.tolerance_px",
-                sampler.value(Key::SimTolerancePx, &c.sim.tolerance_px),
-            )?,
+            gain: drawn(cfg, sampler, Key::SimGain, &c.sim.gain)?,
+            tolerance_px: drawn(cfg, sampler, Key::SimTolerancePx, &c.sim.tolerance_px)?,
         };
         if sim.steps == 0 {
             return Err(cfg.error("sim.steps", "must be at least 1"));
         }
-        let range_deg = sampler.value(Key::MirrorRangeDeg, &c.mirror.range_deg);
-        if !(range_deg > 0.0 && range_deg < 90.0) {
-            return Err(cfg.error(
-                "mirror.range_deg",
-                format!("must be in (0, 90), got {range_deg}"),
-            ));
-        }
+        let range_deg = drawn(cfg, sampler, Key::MirrorRangeDeg, &c.mirror.range_deg)?;
         let mirror = MirrorLimits {
-            max_rate: positive(
-                cfg,
-                "mirror.max_rate",
-                sampler.value(Key::MirrorMaxRate, &c.mirror.max_rate),
-            )?,
+            max_rate: drawn(cfg, sampler, Key::MirrorMaxRate, &c.mirror.max_rate)?,
             range_rad: range_deg.to_radians(),
         };
         let sensor = Sensor {
-            pixel_noise_px: non_negative(
+            pixel_noise_px: drawn(
                 cfg,
-                "sensor.pixel_noise_px",
-                sampler.value(Key::SensorPixelNoisePx, &c.sensor.pixel_noise_px),
+                sampler,
+                Key::SensorPixelNoisePx,
+                &c.sensor.pixel_noise_px,
             )?,
             latency_frames: sampler.int(Key::SensorLatencyFrames, &c.sensor.latency_frames),
-            encoder_noise_rad: non_negative(
+            encoder_noise_rad: drawn(
                 cfg,
-                "sensor.encoder_noise_rad",
-                sampler.value(Key::SensorEncoderNoiseRad, &c.sensor.encoder_noise_rad),
+                sampler,
+                Key::SensorEncoderNoiseRad,
+                &c.sensor.encoder_noise_rad,
             )?,
         };
         if sensor.latency_frames > MAX_LATENCY_FRAMES {
@@ -293,9 +281,7 @@ impl<'a> Resolver<'a> {
     /// The task's path shape with this trial's values.
     fn path_shape(&self, sampler: &mut Sampler) -> Result<PathShape> {
         let cfg = self.cfg;
-        let speed = |sampler: &mut Sampler, p| {
-            non_negative(cfg, "task.speed_mm_s", sampler.value(Key::TaskSpeedMmS, p))
-        };
+        let speed = |sampler: &mut Sampler, p| drawn(cfg, sampler, Key::TaskSpeedMmS, p);
         Ok(match self.path {
             PathSpec::Fixed => PathShape::Fixed,
             PathSpec::Circle {
@@ -304,11 +290,7 @@ impl<'a> Resolver<'a> {
                 phase,
             } => {
                 let speed = speed(sampler, v)?;
-                let radius = positive(
-                    cfg,
-                    "task.radius_mm",
-                    sampler.value(Key::TaskRadiusMm, radius),
-                )?;
+                let radius = drawn(cfg, sampler, Key::TaskRadiusMm, radius)?;
                 let phase = phase.map_or(0.0, |p| sampler.value(Key::TaskPhaseDeg, p));
                 PathShape::Circle {
                     radius,
@@ -346,19 +328,13 @@ fn beam_source(
     }
 }
 
-fn positive(cfg: &LoadedConfig, key: &str, v: f64) -> Result<f64> {
-    if v > 0.0 && v.is_finite() {
-        Ok(v)
-    } else {
-        Err(cfg.error(key, format!("must be positive, got {v}")))
-    }
-}
-
-fn non_negative(cfg: &LoadedConfig, key: &str, v: f64) -> Result<f64> {
-    if v >= 0.0 && v.is_finite() {
-        Ok(v)
-    } else {
-        Err(cfg.error(key, format!("must be zero or positive, got {v}")))
+/// `key`'s value for this trial if it lies in the key's domain (the registry's), else an
+/// error naming the key.
+fn drawn(cfg: &LoadedConfig, sampler: &mut Sampler, key: Key, p: &Param) -> Result<f64> {
+    let v = sampler.value(key, p);
+    match key.domain().problem(v) {
+        None => Ok(v),
+        Some(why) => Err(cfg.error(key.name(), why)),
     }
 }
 

@@ -119,19 +119,17 @@ impl DrawPlan {
                 }
             });
         }
-        let per_camera = |what: &str| {
-            std::array::from_fn(|i| {
-                let (key, rest) = what.split_once('.').unwrap_or((what, ""));
-                key_stream(&format!("perturb.{key}[{i}].{rest}"))
-            })
+        // `key[i].what`: the stream of camera i's random direction for `key`.
+        let per_camera = |key: Key, what: &str| {
+            std::array::from_fn(|i| key_stream(&format!("{}.{what}", per_camera_name(key, i))))
         };
         DrawPlan {
             keys,
             overrides: [None; Key::ALL.len()],
             surface_kind: slot("surface.kind"),
-            rotation_axis: per_camera("camera_rotation_deg.axis"),
-            center_direction: per_camera("camera_center_mm.direction"),
-            principal_point_direction: per_camera("principal_point_px.direction"),
+            rotation_axis: per_camera(Key::CameraRotationDeg, "axis"),
+            center_direction: per_camera(Key::CameraCenterMm, "direction"),
+            principal_point_direction: per_camera(Key::PrincipalPointPx, "direction"),
             normal_axis: key_stream("perturb.normal_deg.axis"),
             start: slot("task.start"),
             anchor: slot("task.target"),
@@ -169,12 +167,11 @@ impl DrawPlan {
                 slots[0].column = column(key.name().into(), DrawKind::Number);
             }
         }
+        // Three columns; the slot holds the first.
         let mut beam = |name: &str| {
-            ["x", "y", "z"]
-                .map(|a| column(format!("{name}.{a}"), DrawKind::Number))
-                .first()
-                .copied()
-                .flatten()
+            let [x, _, _] =
+                ["x", "y", "z"].map(|a| column(format!("{name}.{a}"), DrawKind::Number));
+            x
         };
         if c.scenario.start_cone_deg.is_some() {
             plan.start.column = beam("task.start");
@@ -313,33 +310,11 @@ impl<'a> Sampler<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::TEST_RIG;
     use crate::param::key_words;
 
-    const BASE: &str = r#"
-controllers = ["epipolar"]
-[surface]
-kind = "plane"
-normal = [0.0, 0.0, 1.0]
-distance = 30.0
-[[camera]]
-center = [8.0, -5.0, 0.0]
-look_at = [0.0, 0.0, 30.0]
-f = 800.0
-principal_point = [320.0, 240.0]
-resolution = [640, 480]
-[[camera]]
-center = [-8.0, -5.0, 0.0]
-look_at = [0.0, 0.0, 30.0]
-f = 800.0
-principal_point = [320.0, 240.0]
-resolution = [640, 480]
-[task]
-start = [0.0, 0.0, 1.0]
-target = [0.05, 0.0, 1.0]
-"#;
-
     fn plan(extra: &str) -> DrawPlan {
-        DrawPlan::new(&LoadedConfig::parse(&format!("{BASE}{extra}")).unwrap())
+        DrawPlan::new(&LoadedConfig::parse(&format!("{TEST_RIG}{extra}")).unwrap())
     }
 
     #[test]

@@ -19,10 +19,7 @@ mod special;
 pub use intervals::{Z95, wilson_interval};
 pub use paired::{WilcoxonResult, mcnemar_exact, wilcoxon_signed_rank};
 pub use quantiles::{Summary, quantile_sorted, summarize, summarize_sorted};
-pub use ranks::{
-    DefinedRanks, Ordered, RankCache, average_ranks, both_defined, spearman, spearman_of_ranks,
-    spearman_where_defined,
-};
+pub use ranks::{DefinedRanks, Ordered, RankCache, average_ranks, spearman, spearman_of_ranks};
 pub use special::{erfc, ln_gamma, normal_cdf};
 
 /// Comparisons shared by the unit tests of every file.

@@ -12,15 +12,17 @@ pub fn spearman(x: &[f64], y: &[f64]) -> Option<f64> {
     if x.len() != y.len() || x.len() < 2 || x.iter().chain(y).any(|v| v.is_nan()) {
         return None;
     }
-    pearson_of_ranks(&average_ranks(x), &average_ranks(y))
+    let (rx, ry) = (average_ranks(x), average_ranks(y));
+    pearson_of_ranks(x.len(), rx.into_iter().zip(ry))
 }
 
-/// The Pearson correlation of two rankings of the same n ≥ 2 items (average ranks).
-fn pearson_of_ranks(rx: &[f64], ry: &[f64]) -> Option<f64> {
+/// The Pearson correlation of two rankings of the same n ≥ 2 items (average ranks), given
+/// as (x rank, y rank) pairs, summed in the order given.
+fn pearson_of_ranks(n: usize, pairs: impl Iterator<Item = (f64, f64)>) -> Option<f64> {
     // Average ranks always sum to n(n + 1)/2, so the mean is exact without summing.
-    let mean = (rx.len() as f64 + 1.0) / 2.0;
+    let mean = (n as f64 + 1.0) / 2.0;
     let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for (a, b) in rx.iter().zip(ry) {
+    for (a, b) in pairs {
         let (da, db) = (a - mean, b - mean);
         sxy += da * db;
         sxx += da * da;
@@ -48,6 +50,15 @@ impl<'a> Ordered<'a> {
             values,
             order: sorted_order(values),
         }
+    }
+
+    /// The values of the items in `keep`, in [`f64::total_cmp`] order.
+    pub fn sorted_within(&self, keep: &[bool]) -> Vec<f64> {
+        self.order
+            .iter()
+            .filter(|&&i| keep[i as usize])
+            .map(|&i| self.values[i as usize])
+            .collect()
     }
 
     /// Average ranks (1-based, ties sharing their mean rank) of the items `i` with `keep[i]`,
@@ -192,14 +203,6 @@ impl DefinedRanks {
     }
 }
 
-/// The items where both columns are defined (not NaN).
-pub fn both_defined(x: &[f64], y: &[f64]) -> Vec<bool> {
-    x.iter()
-        .zip(y)
-        .map(|(a, b)| !a.is_nan() && !b.is_nan())
-        .collect()
-}
-
 /// Spearman's ρ over the items in `keep`, from each column's doubled ranks within `keep`
 /// ([`RankCache::within`]): the same number as [`spearman`] of the kept pairs, summed in item
 /// order.
@@ -208,50 +211,13 @@ pub fn spearman_of_ranks(rx: &[u32], ry: &[u32], keep: &[bool]) -> Option<f64> {
     if rx.len() != ry.len() || rx.len() != keep.len() || n < 2 {
         return None;
     }
-    let mean = (n as f64 + 1.0) / 2.0;
-    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for ((a, b), k) in rx.iter().zip(ry).zip(keep) {
-        if *k {
-            let (da, db) = (half(*a) - mean, half(*b) - mean);
-            sxy += da * db;
-            sxx += da * da;
-            syy += db * db;
-        }
-    }
-    if sxx == 0.0 || syy == 0.0 {
-        return None;
-    }
-    Some((sxy / (sxx * syy).sqrt()).clamp(-1.0, 1.0))
-}
-
-/// Spearman's ρ of `x` and `y` over the items where both are defined (not NaN), in item
-/// order; the same number as [`spearman`] of those pairs.
-pub fn spearman_where_defined(x: &Ordered, y: &Ordered) -> Option<f64> {
-    if x.values.len() != y.values.len() {
-        return None;
-    }
-    let keep = both_defined(x.values, y.values);
-    spearman_of_ranks(
-        &x.doubled_ranks_within(&keep),
-        &y.doubled_ranks_within(&keep),
-        &keep,
-    )
-}
-
-impl Ordered<'_> {
-    /// The values of the column.
-    pub fn values(&self) -> &[f64] {
-        self.values
-    }
-
-    /// The values of the items in `keep`, in [`f64::total_cmp`] order.
-    pub fn sorted_within(&self, keep: &[bool]) -> Vec<f64> {
-        self.order
-            .iter()
-            .filter(|&&i| keep[i as usize])
-            .map(|&i| self.values[i as usize])
-            .collect()
-    }
+    let pairs = rx
+        .iter()
+        .zip(ry)
+        .zip(keep)
+        .filter(|(_, k)| **k)
+        .map(|((a, b), _)| (half(*a), half(*b)));
+    pearson_of_ranks(n, pairs)
 }
 
 /// A key whose unsigned order is [`f64::total_cmp`]'s (the IEEE 754 totalOrder trick: flip
@@ -361,6 +327,28 @@ pub(super) fn ranks_and_ties(values: &[f64]) -> (Vec<f64>, Vec<usize>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The items where both columns are defined (not NaN).
+    fn both_defined(x: &[f64], y: &[f64]) -> Vec<bool> {
+        x.iter()
+            .zip(y)
+            .map(|(a, b)| !a.is_nan() && !b.is_nan())
+            .collect()
+    }
+
+    /// Spearman's ρ of `x` and `y` over the items where both are defined (not NaN), in item
+    /// order; the same number as [`spearman`] of those pairs.
+    fn spearman_where_defined(x: &Ordered, y: &Ordered) -> Option<f64> {
+        if x.values.len() != y.values.len() {
+            return None;
+        }
+        let keep = both_defined(x.values, y.values);
+        spearman_of_ranks(
+            &x.doubled_ranks_within(&keep),
+            &y.doubled_ranks_within(&keep),
+            &keep,
+        )
+    }
     use crate::stats::test_util::assert_close;
 
     #[test]
