@@ -68,6 +68,7 @@ pub struct Comparison {
     pub straightness_agree: u64,
     pub straightness_total: u64,
     pub max_final_diff_px: f64,
+    pub max_straightness_diff_px: f64,
     pub disagreements: Vec<Disagreement>,
 }
 
@@ -92,6 +93,7 @@ impl Comparison {
         }
         if let (Some(a), Some(b)) = (cpu.straightness_px, gpu.straightness_px) {
             self.straightness_total += 1;
+            self.max_straightness_diff_px = self.max_straightness_diff_px.max((a - b).abs());
             if (a - b).abs() <= FINAL_ERROR_ABS_PX + FINAL_ERROR_REL * a.abs() {
                 self.straightness_agree += 1;
             }
@@ -136,10 +138,14 @@ impl Comparison {
 
     pub fn report(&self, tolerance_px: f64) -> String {
         let mut s = String::new();
-        let line = |s: &mut String, name: &str, a: u64, b: u64, bound: f64| {
+        let line = |s: &mut String, name: &str, a: u64, b: u64, bound: f64, note: String| {
             let r = ratio(a, b);
             let verdict = if r >= bound { "ok" } else { "BELOW BOUND" };
-            let _ = writeln!(s, "{name:<34} {a}/{b} = {:.5} (bound {bound}) {verdict}", r);
+            let _ = writeln!(
+                s,
+                "{name:<34} {a}/{b} = {:.5} (bound {bound}) {verdict}{note}",
+                r
+            );
         };
         line(
             &mut s,
@@ -147,6 +153,7 @@ impl Comparison {
             self.outcome_agree,
             self.pairs,
             OUTCOME_BOUND,
+            String::new(),
         );
         line(
             &mut s,
@@ -154,6 +161,7 @@ impl Comparison {
             self.final_agree,
             self.both_converged,
             FINAL_ERROR_BOUND,
+            format!(" (largest difference {:.3e} px)", self.max_final_diff_px),
         );
         line(
             &mut s,
@@ -161,14 +169,15 @@ impl Comparison {
             self.settle_agree,
             self.both_converged,
             SETTLE_BOUND,
+            String::new(),
         );
         let _ = writeln!(
             s,
-            "{:<34} {}/{} (largest final-error difference {:.3e} px)",
+            "{:<34} {}/{} (no bound; largest difference {:.3e} px)",
             "straightness within 1e-3 px + 1e-3",
             self.straightness_agree,
             self.straightness_total,
-            self.max_final_diff_px
+            self.max_straightness_diff_px
         );
         for d in self.disagreements.iter().take(20) {
             let margin = d
@@ -178,14 +187,12 @@ impl Comparison {
                 });
             let _ = writeln!(
                 s,
-                "  point {} trial {} {}: cpu {} ({:?} px), gpu {} ({:?} px): {margin}",
+                "  point {} trial {} {}: cpu {}, gpu {}: {margin}",
                 d.point,
                 d.trial,
                 d.law,
-                d.cpu.failure,
-                d.cpu.final_error_px,
-                d.gpu.failure,
-                d.gpu.final_error_px
+                outcome(&d.cpu),
+                outcome(&d.gpu),
             );
         }
         if self.disagreements.len() > 20 {
@@ -204,6 +211,18 @@ impl Comparison {
     }
 }
 
+/// A trial's failure and, where it has one, its final error: `not_converged (0.5123 px)`,
+/// `left_fov`.
+fn outcome(m: &Metrics) -> String {
+    match m.final_error_px {
+        Some(e) => format!("{} ({e:.4} px)", m.failure),
+        None => m.failure.to_string(),
+    }
+}
+
+/// Trials prepared, run on both backends and compared at a time: bounded memory, and progress.
+const CHECK_BLOCK: u32 = 16_384;
+
 /// A finished comparison, with the tolerance its margins refer to.
 pub struct BackendComparison {
     pub result: Comparison,
@@ -212,44 +231,47 @@ pub struct BackendComparison {
 
 /// Runs every trial of every point of `plan` on the CPU reference and on `gpu` (with λ scaled by
 /// `gain_factor` in the GPU's trials as they are packed: 1 except in the test that proves the
-/// comparison can fail; the device program knows nothing of it).
+/// comparison can fail; the device program knows nothing of it), block by block, calling
+/// `progress` with the number of trials compared.
 pub fn compare_backends(
     cfg: &LoadedConfig,
     plan: &Plan,
     gpu: &Engine,
     gain_factor: f64,
+    progress: &dyn Fn(u64),
 ) -> anyhow::Result<BackendComparison> {
     let laws = &plan.controllers;
     let mut result = Comparison::default();
     let mut tolerance_px = f64::NAN;
     let preparer = Preparer::new(cfg, plan)?;
     for p in 0..plan.points.len() {
-        let scenarios = (0..plan.trials)
-            .into_par_iter()
-            .map(|trial| preparer.scenario(p, trial))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
-        let cpu = Engine::Cpu
-            .run(&scenarios, laws)
-            .map_err(anyhow::Error::msg)?;
-        let on_gpu = gpu
-            .run(
-                &scenarios
-                    .iter()
-                    .map(|sc| {
-                        let mut sc = sc.clone();
-                        sc.sim.gain *= gain_factor;
-                        sc
-                    })
-                    .collect::<Vec<_>>(),
-                laws,
-            )
-            .map_err(anyhow::Error::msg)?;
-        for (i, sc) in scenarios.iter().enumerate() {
-            tolerance_px = sc.sim.tolerance_px;
-            for (j, law) in laws.iter().enumerate() {
-                result.add(p, i as u32, *law, cpu[i][j], on_gpu[i][j], sc.sim.dt);
+        for first in (0..plan.trials).step_by(CHECK_BLOCK as usize) {
+            let last = first.saturating_add(CHECK_BLOCK).min(plan.trials);
+            let scenarios = (first..last)
+                .into_par_iter()
+                .map(|trial| preparer.scenario(p, trial))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            let cpu = Engine::Cpu
+                .run(&scenarios, laws)
+                .map_err(anyhow::Error::msg)?;
+            let scaled: Vec<_> = scenarios
+                .iter()
+                .map(|sc| {
+                    let mut sc = sc.clone();
+                    sc.sim.gain *= gain_factor;
+                    sc
+                })
+                .collect();
+            let on_gpu = gpu.run(&scaled, laws).map_err(anyhow::Error::msg)?;
+            for (i, sc) in scenarios.iter().enumerate() {
+                tolerance_px = sc.sim.tolerance_px;
+                for (j, law) in laws.iter().enumerate() {
+                    let trial = first + i as u32;
+                    result.add(p, trial, *law, cpu[i][j], on_gpu[i][j], sc.sim.dt);
+                }
             }
+            progress(u64::from(last - first));
         }
     }
     Ok(BackendComparison {
@@ -337,5 +359,53 @@ mod tests {
             0.001,
         );
         assert_eq!((c.final_agree, c.settle_agree), (1, 1));
+    }
+
+    /// Each line reports its own quantity, and a failure without a final error shows none.
+    #[test]
+    fn the_report_says_what_each_line_measures() {
+        let mut c = Comparison::default();
+        let mut straight = m(Failure::None, 0.01, 0.5);
+        straight.straightness_px = Some(0.25);
+        c.add(
+            0,
+            0,
+            Law::Epipolar,
+            m(Failure::None, 0.01, 0.5),
+            straight,
+            0.001,
+        );
+        let mut left = m(Failure::LeftFov, 0.0, 0.0);
+        left.final_error_px = None;
+        c.add(
+            0,
+            1,
+            Law::Epipolar,
+            left,
+            m(Failure::NotConverged, 0.51234, 0.0),
+            0.001,
+        );
+        let report = c.report(0.5);
+        let line = |start: &str| {
+            report
+                .lines()
+                .find(|l| l.starts_with(start))
+                .unwrap_or_else(|| panic!("no `{start}` in\n{report}"))
+                .to_string()
+        };
+        // The final errors of the converged pair are equal; the straightnesses differ by 0.05.
+        assert!(
+            line("final error").contains("largest difference 0.000e0 px"),
+            "{report}"
+        );
+        assert!(
+            line("straightness").contains("largest difference 5.000e-2 px"),
+            "{report}"
+        );
+        assert!(
+            report.contains("cpu left_fov, gpu not_converged (0.5123 px)"),
+            "{report}"
+        );
+        assert!(!report.contains("None"), "{report}");
     }
 }

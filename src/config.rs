@@ -302,22 +302,44 @@ pub struct LoadedConfig {
 impl LoadedConfig {
     pub fn parse(source: &str) -> Result<Self, ConfigError> {
         let config = toml::from_str::<Config>(source).map_err(|e| {
-            let line = e.span().map(|s| line_of(source, s.start));
+            let at = e.span().map(|s| s.start);
             ConfigError {
-                key: String::new(),
-                line,
+                // The deepest key whose value holds the error (`sim.gain`, `camera[0].center`):
+                // serde's message alone names neither.
+                key: at.and_then(|at| key_at(source, at)).unwrap_or_default(),
+                line: at.map(|at| line_of(source, at)),
                 message: e.message().trim_end().to_string(),
             }
         })?;
+        if let Some((key, line, text)) = non_finite(source) {
+            return Err(ConfigError {
+                key,
+                line: Some(line),
+                message: format!(
+                    "{text} is not a finite number; every number of a config must be finite"
+                ),
+            });
+        }
         Ok(Self {
             config,
             source: source.to_string(),
         })
     }
 
+    /// Reads and parses the config at `path`; every error names the path.
     pub fn read(path: &Path) -> anyhow::Result<Self> {
-        let source = std::fs::read_to_string(path)
+        let bytes = std::fs::read(path)
             .map_err(|e| anyhow::anyhow!("cannot read config {}: {e}", path.display()))?;
+        let source = String::from_utf8(bytes).map_err(|e| {
+            let at = e.utf8_error().valid_up_to();
+            let bytes = e.as_bytes();
+            let line = bytes[..at].iter().filter(|b| **b == b'\n').count() + 1;
+            anyhow::anyhow!(
+                "{}: line {line}: not UTF-8 text (byte {at} is 0x{:02x}); a config is TOML, which is UTF-8",
+                path.display(),
+                bytes[at]
+            )
+        })?;
         Self::parse(&source).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
     }
 
@@ -334,6 +356,80 @@ impl LoadedConfig {
 /// 1-based line of a byte offset.
 fn line_of(source: &str, offset: usize) -> usize {
     source[..offset.min(source.len())].matches('\n').count() + 1
+}
+
+/// Every value of a TOML document with its dotted key (`camera[1].center[2]`), depth first, in
+/// document order; `visit` returns `Some` to stop.
+fn walk<'a, T>(
+    table: &'a DeTable<'a>,
+    prefix: &str,
+    visit: &mut impl FnMut(&str, &'a toml::Spanned<DeValue<'a>>) -> Option<T>,
+) -> Option<T> {
+    fn value<'a, T>(
+        key: &str,
+        v: &'a toml::Spanned<DeValue<'a>>,
+        visit: &mut impl FnMut(&str, &'a toml::Spanned<DeValue<'a>>) -> Option<T>,
+    ) -> Option<T> {
+        if let Some(found) = visit(key, v) {
+            return Some(found);
+        }
+        match v.get_ref() {
+            DeValue::Table(t) => walk(t, key, visit),
+            DeValue::Array(items) => items
+                .iter()
+                .enumerate()
+                .find_map(|(i, item)| value(&format!("{key}[{i}]"), item, visit)),
+            _ => None,
+        }
+    }
+    table.iter().find_map(|(k, v)| {
+        let key = if prefix.is_empty() {
+            k.get_ref().to_string()
+        } else {
+            format!("{prefix}.{}", k.get_ref())
+        };
+        value(&key, v, visit)
+    })
+}
+
+/// The deepest key whose value's text holds byte `offset`, without the element indices of a
+/// number array (`camera[0].center`, not `camera[0].center[2]`).
+pub fn key_at(source: &str, offset: usize) -> Option<String> {
+    let doc = DeTable::parse(source).ok()?;
+    let mut best: Option<String> = None;
+    walk::<()>(doc.get_ref(), "", &mut |key, v| {
+        let span = v.span();
+        // An array of tables spans only its `[[name]]` headers: its items are matched below.
+        if span.start <= offset && offset < span.end.max(span.start + 1) {
+            let scalar_item =
+                key.ends_with(']') && !matches!(v.get_ref(), DeValue::Table(_) | DeValue::Array(_));
+            if !scalar_item {
+                best = Some(key.to_string());
+            }
+        }
+        None
+    });
+    best
+}
+
+/// The first number of `source` that is infinite or NaN: its key, line and text. An infinite
+/// `clamp` bound is allowed (a one-sided clamp); it cannot make a draw non-finite.
+fn non_finite(source: &str) -> Option<(String, usize, String)> {
+    let doc = DeTable::parse(source).ok()?;
+    walk(doc.get_ref(), "", &mut |key, v| {
+        let DeValue::Float(f) = v.get_ref() else {
+            return None;
+        };
+        let x: f64 = f.as_str().replace('_', "").parse().ok()?;
+        let one_sided_clamp = x.is_infinite() && key.contains(".clamp[");
+        (!x.is_finite() && !one_sided_clamp).then(|| {
+            (
+                key.to_string(),
+                line_of(source, v.span().start),
+                f.as_str().to_string(),
+            )
+        })
+    })
 }
 
 /// The line of `key` in `source`, or of the deepest part of it that exists.
@@ -400,6 +496,83 @@ mod tests {
     use super::*;
 
     const DOC: &str = "controllers = [\"standard\"]\n\n[sim]\ndt = 0.001\n\n[[camera]]\ncenter = [1, 2, 3]\n\n[[camera]]\ncenter = [4, 5, 6]\nf = 800.0\n";
+
+    /// `TEST_RIG` with line `from` replaced by `to`.
+    fn rig_with(from: &str, to: &str) -> String {
+        assert!(TEST_RIG.contains(from), "{from}");
+        TEST_RIG.replacen(from, to, 1)
+    }
+
+    #[test]
+    fn type_and_shape_errors_name_their_key() {
+        let cases = [
+            (
+                format!("{TEST_RIG}[sim]\ngain = \"ten\"\n"),
+                "sim.gain",
+                "invalid type",
+            ),
+            (
+                rig_with("center = [-8.0, -5.0, 0.0]", "center = [-8.0, -5.0]"),
+                "camera[1].center",
+                "invalid length 2",
+            ),
+            (
+                format!("{TEST_RIG}[sensor]\nlatency_frames = -3\n"),
+                "sensor.latency_frames",
+                "non-negative integer",
+            ),
+            (
+                rig_with(
+                    "f = 800.0\nprincipal_point = [320.0, 240.0]\nresolution = [640, 480]\n[task]",
+                    "f = 800.0\nprincipal_point = [320.0, \"x\"]\nresolution = [640, 480]\n[task]",
+                ),
+                "camera[1].principal_point",
+                "invalid type",
+            ),
+        ];
+        for (source, key, message) in cases {
+            let e = LoadedConfig::parse(&source).unwrap_err();
+            assert_eq!(e.key, key, "{e}");
+            assert!(e.message.contains(message), "{e}");
+            assert_eq!(e.line, locate(&source, key), "{e}");
+            assert!(e.to_string().contains(&format!("`{key}`")), "{e}");
+        }
+    }
+
+    #[test]
+    fn non_finite_numbers_are_refused_with_their_key() {
+        for (extra, key) in [
+            (
+                "[perturb]\nfocal_scale = { uniform = [-0.15, inf] }\n",
+                "perturb.focal_scale.uniform[1]",
+            ),
+            ("[sim]\ngain = nan\n", "sim.gain"),
+            ("[perturb]\nnormal_deg = -inf\n", "perturb.normal_deg"),
+        ] {
+            let source = format!("{TEST_RIG}{extra}");
+            let e = LoadedConfig::parse(&source).unwrap_err();
+            assert_eq!(e.key, key, "{e}");
+            assert!(e.message.contains("not a finite number"), "{e}");
+        }
+        let a = rig_with("distance = 30.0", "distance = inf");
+        assert_eq!(LoadedConfig::parse(&a).unwrap_err().key, "surface.distance");
+        // A one-sided clamp is allowed: no draw can be infinite.
+        let clamp = format!(
+            "{TEST_RIG}[perturb]\nfocal_scale = {{ normal = {{ std = 0.1, clamp = [-0.5, inf] }} }}\n"
+        );
+        assert!(LoadedConfig::parse(&clamp).is_ok());
+    }
+
+    #[test]
+    fn a_config_that_is_not_utf8_names_its_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.toml");
+        let mut bytes = b"controllers = [\"standard\"]\n# caf".to_vec();
+        bytes.extend([0xe9, b'\n']);
+        std::fs::write(&path, &bytes).unwrap();
+        let e = LoadedConfig::read(&path).unwrap_err().to_string();
+        assert!(e.contains("bad.toml: line 2: not UTF-8"), "{e}");
+    }
 
     #[test]
     fn keys_are_located_by_line() {

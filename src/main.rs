@@ -2,7 +2,6 @@
 //! arguments to its own function below, so that a subcommand reads top to bottom in one place
 //! and adding one touches the enum, its `Args` struct and one function, not a shared `match`.
 
-use anyhow::Context;
 use clap::{Parser, Subcommand};
 use laservs::campaign::{self, plan::Overrides};
 use laservs::config::{Backend, LoadedConfig};
@@ -55,8 +54,8 @@ struct RunArgs {
     /// Output directory (default: reports/<campaign.name>).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Trials per controller and sweep point (overrides campaign.trials).
-    #[arg(long)]
+    /// Trials per controller and sweep point (overrides campaign.trials; at least 1).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     trials: Option<u32>,
     /// Overrides campaign.seed.
     #[arg(long)]
@@ -97,8 +96,10 @@ struct ReportArgs {
 #[derive(clap::Args)]
 struct ReplayArgs {
     config: PathBuf,
+    /// The trial's index, from 0 (trial I is the last of `run --trials I+1`).
     #[arg(long)]
     trial: u32,
+    /// The controller (law) to run it with, e.g. `epipolar`.
     #[arg(long)]
     controller: String,
     /// Sweep point (default 0).
@@ -119,9 +120,10 @@ struct ReplayArgs {
 #[derive(clap::Args)]
 struct CheckArgs {
     config: PathBuf,
-    /// Trials per sweep point (default: campaign.trials, at most 10000).
-    #[arg(long)]
+    /// Trials per sweep point (default: campaign.trials, at most 10000; at least 1).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     trials: Option<u32>,
+    /// Overrides campaign.seed.
     #[arg(long)]
     seed: Option<u64>,
 }
@@ -158,8 +160,35 @@ impl From<BackendArg> for Backend {
     }
 }
 
+/// Points `XDG_RUNTIME_DIR` at a private directory when it is unset or not a directory: the
+/// Vulkan loader's window-system code (lavapipe's too) otherwise prints "error:
+/// XDG_RUNTIME_DIR is invalid or not set" dozens of times, looking like laservs's own errors,
+/// though laservs opens no window. Must run before any thread starts (`set_var`).
+fn private_runtime_dir() {
+    let usable = std::env::var_os("XDG_RUNTIME_DIR")
+        .is_some_and(|d| !d.is_empty() && Path::new(&d).is_dir());
+    if usable {
+        return;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::{DirBuilderExt, MetadataExt};
+        // Per user (the uid of this process), as the variable's specification asks: mode 0700.
+        let uid = std::fs::metadata("/proc/self").map_or(0, |m| m.uid());
+        let dir = std::env::temp_dir().join(format!("laservs-runtime-{uid}"));
+        // It may exist from an earlier run; it is used only if it is this user's directory.
+        let _ = std::fs::DirBuilder::new().mode(0o700).create(&dir);
+        let owned = std::fs::metadata(&dir).is_ok_and(|m| m.is_dir() && m.uid() == uid);
+        if owned {
+            // SAFETY: called first thing in `main`, before any other thread exists.
+            unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+        }
+    }
+}
+
 /// Parses and dispatches; every error, whichever subcommand, is printed the same way here.
 fn main() -> std::process::ExitCode {
+    private_runtime_dir();
     let result = match Cli::parse().command {
         Command::Run(args) => run(args),
         Command::Report(args) => report(args),
@@ -184,7 +213,7 @@ fn located<T>(path: &Path, r: Result<T, laservs::config::ConfigError>) -> anyhow
 
 fn write_json(path: &Path, doc: &serde_json::Value) -> anyhow::Result<()> {
     let text = serde_json::to_string_pretty(doc)?;
-    write_atomic(path, text.as_bytes()).with_context(|| format!("cannot write {}", path.display()))
+    write_atomic(path, text.as_bytes()).map_err(|e| anyhow::anyhow!("{e} (--json)"))
 }
 
 fn export(args: ExportArgs) -> anyhow::Result<()> {
@@ -279,6 +308,13 @@ fn replay(args: ReplayArgs) -> anyhow::Result<()> {
         ..Overrides::default()
     };
     let plan = located(&config, campaign::plan::plan(&cfg, &config, &over))?;
+    if trial >= plan.trials {
+        eprintln!(
+            "note: trial {trial} is past the campaign's {} trials (campaign.trials): it is the last trial that `run --trials {}` would run",
+            plan.trials,
+            u64::from(trial) + 1
+        );
+    }
     let engine = Engine::select(plan.backend).map_err(anyhow::Error::msg)?;
     eprintln!("backend: {}", engine.describe());
     let r = located(
@@ -334,7 +370,9 @@ fn check(args: CheckArgs) -> anyhow::Result<()> {
     plan.trials = trials.unwrap_or(plan.trials.min(10_000));
     let gpu = Engine::select(Backend::Gpu).map_err(anyhow::Error::msg)?;
     eprintln!("comparing cpu (f64 reference) with {}", gpu.describe());
-    let comparison = laservs::check::compare_backends(&cfg, &plan, &gpu, 1.0)?;
+    let bar = campaign::progress_bar(u64::from(plan.trials) * plan.points.len() as u64, false);
+    let comparison = laservs::check::compare_backends(&cfg, &plan, &gpu, 1.0, &|n| bar.inc(n))?;
+    bar.finish_and_clear();
     let tol = comparison.tolerance_px;
     print!("{}", comparison.result.report(tol));
     if !comparison.result.passes() {

@@ -20,11 +20,18 @@ pub fn temp_path(path: &Path, tag: &str) -> std::io::Result<PathBuf> {
     )))
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
+/// `e` with the path it happened at (and what was being done) in its message: an OS error
+/// alone ("File exists (os error 17)") does not say which file.
+pub fn at_path(what: &str, path: &Path, e: std::io::Error) -> std::io::Error {
+    std::io::Error::new(e.kind(), format!("cannot {what} {}: {e}", path.display()))
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same directory and a rename. An
+/// error names the path.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let tmp = temp_path(path, "tmp")?;
     if let Some(dir) = tmp.parent() {
-        std::fs::create_dir_all(dir)?;
+        std::fs::create_dir_all(dir).map_err(|e| at_path("create the directory", dir, e))?;
     }
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
@@ -35,7 +42,30 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    result
+    result.map_err(|e| at_path("write", path, e))
+}
+
+/// Refuses a directory to write into that cannot be one: `dir` or a parent of it is an
+/// existing file. Checked before any work, so nothing is computed for a report that cannot be
+/// written; `flag` says where the path came from (`--out`, say).
+pub fn check_directory(dir: &Path, flag: &str) -> std::io::Result<()> {
+    for d in dir.ancestors().filter(|d| !d.as_os_str().is_empty()) {
+        if let Ok(meta) = std::fs::metadata(d) {
+            if meta.is_dir() {
+                return Ok(());
+            }
+            let what = if d == dir {
+                "is a file, not a directory".to_string()
+            } else {
+                format!("is below {}, a file", d.display())
+            };
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::NotADirectory,
+                format!("{} ({flag}) {what}", dir.display()),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// A plain-text table: the first column left-aligned, the others right-aligned, two spaces

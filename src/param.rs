@@ -29,24 +29,57 @@ impl Param {
         matches!(self, Param::Fixed(_))
     }
 
-    /// The smallest closed interval that holds every value the parameter can take.
+    /// The smallest closed interval that holds every value the parameter can take. A normal's
+    /// tails end at `mean ± Z_MAX·std` ([`z_max`]): no draw of the generator lies beyond.
     pub fn support(&self) -> (f64, f64) {
         match self {
             Param::Fixed(v) => (*v, *v),
             Param::Uniform(a, b) => (a.min(*b), a.max(*b)),
-            Param::Normal {
-                clamp: Some((a, b)),
-                ..
-            } => (*a, *b),
-            Param::Normal { std, mean, .. } if *std == 0.0 => (*mean, *mean),
-            Param::Normal { .. } => (f64::NEG_INFINITY, f64::INFINITY),
-            // exp of a finite number: positive, though it may round to 0 for absurd sigma.
-            Param::LogNormal { .. } => (f64::MIN_POSITIVE, f64::INFINITY),
+            Param::Normal { mean, std, clamp } => {
+                let (lo, hi) = (mean - std * z_max(), mean + std * z_max());
+                match clamp {
+                    Some((a, b)) => (lo.clamp(*a, *b), hi.clamp(*a, *b)),
+                    None => (lo, hi),
+                }
+            }
+            Param::LogNormal { mu, sigma } => {
+                ((mu - sigma * z_max()).exp(), (mu + sigma * z_max()).exp())
+            }
             Param::Choice(v) => v
                 .iter()
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
                     (lo.min(*x), hi.max(*x))
                 }),
+        }
+    }
+
+    /// Why some draw of the parameter would not be a finite number (its numbers are finite:
+    /// the config refuses any other), or `None`.
+    pub fn overflow(&self) -> Option<String> {
+        let z = z_max();
+        match self {
+            Param::Uniform(a, b) if a.is_finite() && b.is_finite() && !(b - a).is_finite() => Some(
+                format!("uniform = [{a:e}, {b:e}]: its width overflows; draws would be infinite"),
+            ),
+            Param::Normal { mean, std, clamp } if mean.is_finite() && std.is_finite() => {
+                let (lo, hi) = (mean - std * z, mean + std * z);
+                let clamped = clamp.is_some_and(|(a, b)| a.is_finite() && b.is_finite());
+                let finite = clamped || (lo.is_finite() && hi.is_finite());
+                (!finite).then(|| {
+                    format!(
+                        "normal mean {mean:e} ± {z:.3} × std {std:e} overflows; draws could be infinite"
+                    )
+                })
+            }
+            Param::LogNormal { mu, sigma }
+                if mu.is_finite() && sigma.is_finite() && !(mu + sigma * z).exp().is_finite() =>
+            {
+                Some(format!(
+                    "lognormal exp(mu + {z:.3} × sigma) = exp({:e}) overflows; draws could be infinite",
+                    mu + sigma * z
+                ))
+            }
+            _ => None,
         }
     }
 
@@ -75,6 +108,12 @@ pub fn unit_interval(a: u32, b: u32) -> f64 {
 fn open_unit_interval(a: u32, b: u32) -> f64 {
     let bits = (u64::from(a >> 5) << 26) | u64::from(b >> 6);
     (bits as f64 + 0.5) * (1.0 / 9_007_199_254_740_992.0)
+}
+
+/// The largest |z| that [`standard_normal`] can return: the radius of Box-Muller on the
+/// smallest open uniform, 2^-54 (about 8.65).
+pub fn z_max() -> f64 {
+    (-2.0 * open_unit_interval(0, 0).ln()).sqrt()
 }
 
 /// One standard normal number from four words (Box-Muller on two 53-bit uniforms).
@@ -273,6 +312,9 @@ impl<'de> Deserialize<'de> for Param {
                         "`{extra}` after `{name}`: a distribution has exactly one kind"
                     )));
                 }
+                if let Some(why) = p.overflow() {
+                    return Err(de::Error::custom(why));
+                }
                 Ok(p)
             }
         }
@@ -451,34 +493,52 @@ mod tests {
     #[test]
     fn supports() {
         assert_eq!(Param::Uniform(-1.0, 2.0).support(), (-1.0, 2.0));
+        // Box-Muller's largest radius, sqrt(-2 ln 2^-54) = sqrt(108 ln 2), by hand.
+        let z = (108.0 * std::f64::consts::LN_2).sqrt();
+        assert!((z_max() - z).abs() < 1e-12 && (8.65..8.66).contains(&z));
+        // It is reached: the smallest uniform with cos 0.
+        assert_eq!(standard_normal([0, 0, 0, 0]), z_max());
+        let normal = |mean, std, clamp| Param::Normal { mean, std, clamp };
+        let (lo, hi) = normal(1.0, 0.05, None).support();
+        assert!((lo - (1.0 - 0.05 * z)).abs() < 1e-12 && (hi - (1.0 + 0.05 * z)).abs() < 1e-12);
+        assert_eq!(normal(0.0, 1.0, Some((0.0, 1.0))).support(), (0.0, 1.0));
+        // A clamp wider than the tails does not widen them; one beside them pins every draw.
         assert_eq!(
-            Param::Normal {
-                mean: 0.0,
-                std: 1.0,
-                clamp: None
-            }
-            .support()
-            .0,
-            f64::NEG_INFINITY
+            normal(0.0, 0.1, Some((-5.0, 5.0))).support(),
+            (-0.1 * z_max(), 0.1 * z_max())
         );
         assert_eq!(
-            Param::Normal {
-                mean: 0.0,
-                std: 1.0,
-                clamp: Some((0.0, 1.0))
-            }
-            .support(),
-            (0.0, 1.0)
+            normal(0.0, 1.0, Some((100.0, 200.0))).support(),
+            (100.0, 100.0)
         );
         assert_eq!(Param::Choice(vec![3.0, -1.0, 2.0]).support(), (-1.0, 3.0));
-        assert!(
-            Param::LogNormal {
-                mu: 0.0,
-                sigma: 1.0
-            }
-            .support()
-            .0 > 0.0
-        );
+        let (lo, hi) = Param::LogNormal {
+            mu: 0.0,
+            sigma: 1.0,
+        }
+        .support();
+        assert!((lo - (-z).exp()).abs() < 1e-15 && (hi / z.exp() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn distributions_whose_draws_overflow_are_refused() {
+        for (text, why) in [
+            ("{ uniform = [-1e308, 1e308] }", "width overflows"),
+            ("{ lognormal = { mu = 1e308, sigma = 1 } }", "overflows"),
+            ("{ lognormal = { mu = 705, sigma = 1 } }", "overflows"),
+            ("{ normal = { mean = 1e308, std = 1e308 } }", "overflows"),
+        ] {
+            let e = parse(text).unwrap_err();
+            assert!(e.contains(why), "{text}: {e}");
+        }
+        // Near the edge but finite, or bounded by a clamp: accepted.
+        for text in [
+            "{ uniform = [-8e307, 8e307] }",
+            "{ lognormal = { mu = 690, sigma = 1 } }",
+            "{ normal = { mean = 1e308, std = 1e308, clamp = [0, 1] } }",
+        ] {
+            assert!(parse(text).is_ok(), "{text}");
+        }
     }
 
     /// Moments of each distribution over 20 000 trials of the project's generator.

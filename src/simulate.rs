@@ -21,7 +21,8 @@ pub struct Run {
 /// The configured scenario with exact calibration, and the controllers: trial 0 of `seed`,
 /// which matters only for the draws of distributions and sensor noise.
 pub fn prepare(cfg: &LoadedConfig, seed: u64) -> Result<(Scenario, Vec<Law>), ConfigError> {
-    let laws = resolve::controllers(cfg)?;
+    // The checks every command makes, the sweep's included, though simulate runs no sweep.
+    let (laws, _) = crate::campaign::plan::validate(cfg)?;
     Ok((resolve::single(cfg, seed, Calibration::Exact)?, laws))
 }
 

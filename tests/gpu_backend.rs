@@ -91,7 +91,7 @@ fn check_plan(trials: u32) -> (LoadedConfig, campaign::plan::Plan) {
 fn backends_agree_trial_by_trial() {
     let Some(engine) = gpu() else { return };
     let (cfg, plan) = check_plan(10_000);
-    let c = compare_backends(&cfg, &plan, &engine, 1.0).unwrap();
+    let c = compare_backends(&cfg, &plan, &engine, 1.0, &|_| {}).unwrap();
     let report = c.result.report(c.tolerance_px);
     eprintln!("{report}");
     assert_eq!(c.result.pairs, 60_000);
@@ -109,15 +109,15 @@ fn backends_agree_trial_by_trial() {
 fn a_wrong_gain_on_the_gpu_is_caught() {
     let Some(engine) = gpu() else { return };
     let (cfg, plan) = check_plan(500);
-    let good = compare_backends(&cfg, &plan, &engine, 1.0).unwrap();
+    let good = compare_backends(&cfg, &plan, &engine, 1.0, &|_| {}).unwrap();
     assert!(good.result.passes(), "{}", good.result.report(0.5));
-    let bad = compare_backends(&cfg, &plan, &engine, 1.05).unwrap();
+    let bad = compare_backends(&cfg, &plan, &engine, 1.05, &|_| {}).unwrap();
     assert!(
         !bad.result.passes(),
         "a 5 % gain error went unnoticed:\n{}",
         bad.result.report(0.5)
     );
-    let flipped = compare_backends(&cfg, &plan, &engine, -1.0).unwrap();
+    let flipped = compare_backends(&cfg, &plan, &engine, -1.0, &|_| {}).unwrap();
     assert!(!flipped.result.passes());
 }
 

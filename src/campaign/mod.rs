@@ -96,7 +96,9 @@ impl table::Sink for SyncedCsv {
 
 fn remove_if_present(path: &Path) -> std::io::Result<()> {
     match std::fs::remove_file(path) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(crate::output::at_path("remove the stale", path, e))
+        }
         _ => Ok(()),
     }
 }
@@ -115,6 +117,14 @@ pub fn run(
     let started = Instant::now();
     let located = |e: ConfigError| anyhow::anyhow!("{}: {e}", config_path.display());
     let (plan, schema) = prepare(cfg, config_path, over).map_err(located)?;
+    let dir = &plan.out_dir;
+    // Where the directory came from, for an error that can be acted on.
+    let flag = if over.out.is_some() {
+        "--out"
+    } else {
+        "from campaign.name; --out sets another"
+    };
+    crate::output::check_directory(dir, flag)?;
     let engine = Engine::select(plan.backend).map_err(anyhow::Error::msg)?;
     // Point 0's first block is prepared before any file is touched: a config whose draws are
     // inadmissible from the first trial on fails before any work. A later inadmissible trial
@@ -126,8 +136,8 @@ pub fn run(
     if !quiet {
         eprintln!("backend: {}", engine.describe());
     }
-    let dir = &plan.out_dir;
-    std::fs::create_dir_all(dir)?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow::anyhow!("cannot create {} ({flag}): {e}", dir.display()))?;
     let table_path = dir.join(plan.table.file());
     let summary_json = dir.join(crate::report::SUMMARY);
     let mut stale = vec![
@@ -150,7 +160,8 @@ pub fn run(
     let identity = identity_of(cfg, &plan);
 
     let written = (|| -> anyhow::Result<()> {
-        let file = std::fs::File::create(&tmp_table)?;
+        let file = std::fs::File::create(&tmp_table)
+            .map_err(|e| crate::output::at_path("write", &table_path, e))?;
         let mut writer = run::Writer::spawn(sink(plan.table, file, &schema, &identity)?);
         let ran = run::run_points(
             &preparer,
@@ -161,7 +172,10 @@ pub fn run(
             &|n| bar.inc(n),
         );
         // The writer is joined either way, so that its file is closed before removal.
-        let finished = writer.finish();
+        // A sink's error (a full disk, say) names the file it could not write.
+        let finished = writer
+            .finish()
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", table_path.display()));
         ran?;
         finished?;
         std::fs::rename(&tmp_table, &table_path)
@@ -286,7 +300,7 @@ fn identity_metadata(
     m
 }
 
-fn progress_bar(total: u64, quiet: bool) -> indicatif::ProgressBar {
+pub fn progress_bar(total: u64, quiet: bool) -> indicatif::ProgressBar {
     if quiet || !std::io::stderr().is_terminal() {
         return indicatif::ProgressBar::hidden();
     }

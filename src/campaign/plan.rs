@@ -68,9 +68,10 @@ pub struct Overrides {
     pub table: Option<crate::table::Format>,
 }
 
-/// Builds the plan and makes every check that does not need a trial: controllers, cones,
-/// distribution supports against their keys' domains, sweep keys and values.
-pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<Plan, ConfigError> {
+/// What every command checks of a config before any trial (`run`, `check`, `replay` through
+/// [`plan`], `simulate` directly): the controllers, every distribution's support against its
+/// key's domain, the sweep keys and values. Returns the controllers and the sweep grid.
+pub fn validate(cfg: &LoadedConfig) -> Result<(Vec<Law>, Vec<Point>), ConfigError> {
     let c = &cfg.config;
     let controllers = resolve::controllers(cfg)?;
     let keys = numeric_keys(c);
@@ -122,6 +123,13 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
             })
             .collect();
     }
+    Ok((controllers, points))
+}
+
+/// Builds the plan: [`validate`], then the campaign's identity, sample size and outputs.
+pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<Plan, ConfigError> {
+    let c = &cfg.config;
+    let (controllers, points) = validate(cfg)?;
     let campaign = c.campaign.as_ref();
     let name = campaign.and_then(|c| c.name.clone()).unwrap_or_else(|| {
         config_path
@@ -166,4 +174,36 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
             .or(campaign.and_then(|c| c.table))
             .unwrap_or_default(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::TEST_RIG;
+
+    fn plan_of(extra: &str) -> Result<Plan, ConfigError> {
+        let cfg = LoadedConfig::parse(&format!("{TEST_RIG}{extra}")).unwrap();
+        plan(&cfg, Path::new("t.toml"), &Overrides::default())
+    }
+
+    /// A normal is accepted when mean ± z_max·std (z_max = 8.652) stays in the key's domain.
+    #[test]
+    fn a_normal_is_held_to_the_tails_the_generator_can_draw() {
+        // focal_scale's domain is (-1, inf): 0.05 × 8.652 = 0.43, 0.1 × 8.652 = 0.87.
+        for std in [0.05, 0.1] {
+            let extra = format!("[perturb]\nfocal_scale = {{ normal = {{ std = {std} }} }}\n");
+            assert!(plan_of(&extra).is_ok(), "std {std}");
+        }
+        // 0.12 × 8.652 = 1.04 reaches -1; so does the mean moved down.
+        for (mean, std) in [(0.0, 0.12), (-0.6, 0.05)] {
+            let extra = format!(
+                "[perturb]\nfocal_scale = {{ normal = {{ mean = {mean}, std = {std} }} }}\n"
+            );
+            let e = plan_of(&extra).unwrap_err();
+            assert_eq!(e.key, "perturb.focal_scale", "{e}");
+        }
+        // A positive key (sim.gain, (0, inf)) takes a normal far enough from 0.
+        assert!(plan_of("[sim]\ngain = { normal = { mean = 10, std = 1 } }\n").is_ok());
+        assert!(plan_of("[sim]\ngain = { normal = { mean = 10, std = 1.2 } }\n").is_err());
+    }
 }

@@ -145,8 +145,7 @@ pub fn build(dir: &Path, summary: &Summary) -> anyhow::Result<Built> {
         }
     };
     let page = dir.join(PAGE);
-    write_atomic(&page, html::page(&data, &plots).as_bytes())
-        .with_context(|| format!("cannot write {}", page.display()))?;
+    write_atomic(&page, html::page(&data, &plots).as_bytes())?;
     Ok(Built {
         page,
         plots: plot_paths,
