@@ -6,7 +6,7 @@ const SURFACE_CYLINDER: u32 = 2u;
 const SURFACE_BUMPS: u32 = 3u;
 const TAU: f32 = 6.283185307179586;
 const PI: f32 = 3.141592653589793;
-// MODEL.md: a bumps root is accepted at |residual| < 1e-4 mm in f32.
+// docs/model.md: a bumps root is accepted at |residual| < 1e-4 mm in f32.
 const BUMPS_RESIDUAL_TOL: f32 = 1e-4;
 // The host sets these false for batches without such a surface. lavapipe runs every case of
 // a switch masked, so each step would pay for every kind: the bumps root finder's loops make

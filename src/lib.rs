@@ -1,7 +1,7 @@
 //! laservs: how robust is each laser-steering visual servo law when calibration is wrong,
 //! sensors are noisy and the tissue is not a plane?
 //!
-//! `cpu` is the f64 reference of `MODEL.md`; `scenario` is a fully specified trial; `config` and
+//! `cpu` is the f64 reference of `docs/model.md`; `scenario` is a fully specified trial; `config` and
 //! `resolve` turn a TOML file into scenarios; `simulate` runs one scenario per law.
 
 // `!(x > 0.0)` is used on purpose throughout: unlike `x <= 0.0` it also rejects NaN.

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
-/// The control laws of MODEL.md, "The laws".
+/// The control laws of docs/model.md, "The control laws".
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 #[repr(u32)]
@@ -58,7 +58,7 @@ impl fmt::Display for Law {
     }
 }
 
-/// Why a trial ended (MODEL.md, "Metrics"). `None` and `NotConverged` let it run to the end.
+/// Why a trial ended (docs/model.md, "Metrics"). `None` and `NotConverged` let it run to the end.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 #[repr(u32)]
@@ -116,7 +116,7 @@ impl fmt::Display for Failure {
 /// all derive from this one list.
 macro_rules! metrics {
     ($( $variant:ident = $code:literal, $field:ident, $unit:literal, $tracking:literal, $meaning:literal; )*) => {
-        /// A per-trial metric (MODEL.md, "Metrics"); its code indexes `TrialResult::metrics`.
+        /// A per-trial metric (docs/model.md, "Metrics"); its code indexes `TrialResult::metrics`.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
         #[serde(rename_all = "snake_case")]
         #[repr(u32)]

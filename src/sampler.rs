@@ -328,7 +328,7 @@ mod tests {
         assert_eq!(s.value(Key::SimGain, &Param::Fixed(10.0)), 10.0);
         let p = Param::Uniform(0.0, 1.0);
         let v = s.value(Key::SensorPixelNoisePx, &p);
-        // The stream is the hash of the key's name, as MODEL.md's draw keys say.
+        // The stream is the hash of the key's name, as docs/model.md's draw keys say.
         assert_eq!(v, p.sample(key_words(noise, "sensor.pixel_noise_px", 0)));
         assert_eq!(row, [Some(Drawn::Number(v))]);
     }

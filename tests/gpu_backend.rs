@@ -31,7 +31,7 @@ fn close(got: f64, want: f64) -> bool {
     (got - want).abs() <= 1e-3 * want.abs() + 1e-3
 }
 
-/// MODEL.md's reference numbers from the GPU: e(0.1 s) as the final error of a 100-step run.
+/// docs/model.md's reference numbers from the GPU: e(0.1 s) as the final error of a 100-step run.
 #[test]
 fn reference_table_on_the_gpu() {
     let Some(engine) = gpu() else { return };

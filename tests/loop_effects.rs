@@ -114,7 +114,7 @@ fn saturation_caps_the_rate_and_slows_the_loop() {
     for s in traj.iter().filter_map(|s| s.omega) {
         assert!(s.norm() <= 0.3 * (1.0 + 1e-12));
     }
-    // Unsaturated, t90 = 0.230 s (MODEL.md).
+    // Unsaturated, t90 = 0.230 s (docs/model.md).
     assert!(m.t90_s.is_none_or(|t| t > 0.3), "t90 {:?}", m.t90_s);
     assert!(
         traj.iter()

@@ -1,4 +1,4 @@
-//! MODEL.md, "Reference numbers": `simulate configs/paper.toml` reproduces the table of an
+//! docs/model.md, "Reference numbers": `simulate configs/paper.toml` reproduces the table of an
 //! independent implementation.
 
 mod common;
@@ -6,21 +6,7 @@ mod common;
 use laservs::model::{Failure, Law};
 use laservs::simulate::{Run, simulate};
 
-/// (law, e_0, e(0.1 s), e(1 s), straightness, t90) from MODEL.md.
-const TABLE: [(Law, f64, f64, f64, f64, f64); 5] = [
-    (Law::Standard, 221.089, 80.8897, 9.537e-3, 0.0, 0.230),
-    (Law::Alternate, 221.089, 80.8897, 9.537e-3, 0.0, 0.230),
-    (Law::Epipolar, 221.089, 82.5707, 1.177e-2, 0.2122, 0.234),
-    (
-        Law::EpipolarPrinted,
-        221.089,
-        133.6603,
-        2.294,
-        6.9677,
-        0.491,
-    ),
-    (Law::Trifocal, 221.089, 86.8088, 1.069e-2, 0.8009, 0.240),
-];
+use common::REFERENCE_TABLE as TABLE;
 
 /// Within 0.5 %, or 1e-4 px where the reference is near 0.
 fn close(got: f64, want: f64) -> bool {

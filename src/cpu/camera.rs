@@ -1,4 +1,4 @@
-//! Pinhole cameras of the rig (MODEL.md, "Rig"): look-at construction, projection, visibility,
+//! Pinhole cameras of the rig (docs/model.md, "Cameras"): look-at construction, projection, visibility,
 //! and the laser-to-camera epipolar geometry the laws use.
 
 use nalgebra::{Matrix3, Vector2, Vector3};

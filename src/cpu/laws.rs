@@ -1,4 +1,4 @@
-//! The six control laws of MODEL.md, each a small function from (measurements, estimates,
+//! The six control laws of docs/model.md, each a small function from (measurements, estimates,
 //! desired image velocity) to the mirror rate ω. Equation numbers are the paper's.
 //!
 //! Inputs are homogeneous pixels `m̃ = (u, v, 1)` and desired pixel velocities
@@ -375,7 +375,7 @@ mod tests {
 
     /// With an exact model, the standard, alternate and trifocal laws turn a feasible desired
     /// pixel velocity into exactly the beam motion that produces it. (The epipolar law does not:
-    /// its in-plane term is a projection, hence its slightly curved paths in MODEL.md's table.)
+    /// its in-plane term is a projection, hence its slightly curved paths in docs/model.md's table.)
     #[test]
     fn exact_laws_realise_the_desired_image_velocity() {
         let est = estimate();

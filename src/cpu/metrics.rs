@@ -1,4 +1,4 @@
-//! Per-trial metrics (MODEL.md, "Metrics"), accumulated online: each step updates a few
+//! Per-trial metrics (docs/model.md, "Metrics"), accumulated online: each step updates a few
 //! numbers, so no trajectory has to be stored and the WGSL side can keep the same state.
 
 use crate::model::Failure;

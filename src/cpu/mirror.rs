@@ -1,4 +1,4 @@
-//! The pan/tilt mirror (MODEL.md, "Mirror" and "Discretisation"): `ż = 2 ω x z`, saturation,
+//! The pan/tilt mirror (docs/model.md, "Mirror" and "The closed loop, step by step"): `ż = 2 ω x z`, saturation,
 //! the reachable cone, the beam update and the encoder reading.
 
 use nalgebra::Vector3;

@@ -1,4 +1,4 @@
-//! The f64 CPU reference of MODEL.md. One module per stage; `shaders/<name>.wgsl` mirrors
+//! The f64 CPU reference of docs/model.md. One module per stage; `shaders/<name>.wgsl` mirrors
 //! `cpu/<name>.rs` stage by stage and name by name.
 
 pub mod camera;

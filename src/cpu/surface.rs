@@ -1,4 +1,4 @@
-//! Tissue surfaces (MODEL.md, "Surfaces"): where the beam from the pivot meets them, how far a
+//! Tissue surfaces (docs/model.md, "Surfaces"): where the beam from the pivot meets them, how far a
 //! point is from them, their normals, and their physiological motion.
 
 use nalgebra::Vector3;
@@ -75,7 +75,7 @@ pub struct Surface {
     pub direction: Vector3<f64>,
 }
 
-/// Residual below which a bumps intersection is accepted (MODEL.md: 1e-9 mm in f64).
+/// Residual below which a bumps intersection is accepted (docs/model.md: 1e-9 mm in f64).
 pub const BUMPS_RESIDUAL_TOL: f64 = 1e-9;
 
 impl Shape {
@@ -132,7 +132,7 @@ impl Shape {
         })
     }
 
-    /// Reference direction of motion (MODEL.md): `n`, `unit(s)`, or `unit(a - (a·u) u)`.
+    /// Reference direction of motion (docs/model.md): `n`, `unit(s)`, or `unit(a - (a·u) u)`.
     fn motion_direction(&self) -> Result<Vector3<f64>, SurfaceError> {
         match *self {
             Shape::Plane(p) | Shape::Bumps { base: p, .. } => Ok(p.normal),

@@ -1,7 +1,7 @@
 //! The spot's reference on the surface: a fixed target (regulation) or a point moving along a
 //! circle or a line (tracking). Paths are laid out in the tangent plane at their anchor point
 //! and carried onto the surface along the ray from the pivot; the surface is taken at rest
-//! (`t = 0`), as MODEL.md does for the regulation target.
+//! (`t = 0`), as docs/model.md does for the regulation target.
 
 use super::surface::Surface;
 use nalgebra::Vector3;

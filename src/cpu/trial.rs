@@ -1,4 +1,4 @@
-//! One closed-loop trial, step by step, exactly as MODEL.md's "Discretisation" states it.
+//! One closed-loop trial, step by step, exactly as docs/model.md's "The closed loop, step by step" states it.
 
 use super::laws::{self, LawInput};
 use super::metrics::{Metrics, MetricsAccumulator};

@@ -3,6 +3,7 @@
 
 use laservs::campaign;
 use laservs::config::{Backend, LoadedConfig};
+use laservs::model::Law;
 use laservs::resolve::Calibration;
 use laservs::scenario::Scenario;
 
@@ -15,6 +16,24 @@ pub fn stdout_of_success(out: &std::process::Output) -> String {
     );
     String::from_utf8(out.stdout.clone()).unwrap()
 }
+
+/// (law, e_0, e(0.1 s), e(1 s), straightness, t90) of the reference rig (`configs/paper.toml`),
+/// as the reference model gives them (docs/model.md, "Reference numbers"; an implementation
+/// independent of this one computed them).
+pub const REFERENCE_TABLE: [(Law, f64, f64, f64, f64, f64); 5] = [
+    (Law::Standard, 221.089, 80.8897, 9.537e-3, 0.0, 0.230),
+    (Law::Alternate, 221.089, 80.8897, 9.537e-3, 0.0, 0.230),
+    (Law::Epipolar, 221.089, 82.5707, 1.177e-2, 0.2122, 0.234),
+    (
+        Law::EpipolarPrinted,
+        221.089,
+        133.6603,
+        2.294,
+        6.9677,
+        0.491,
+    ),
+    (Law::Trifocal, 221.089, 86.8088, 1.069e-2, 0.8009, 0.240),
+];
 
 pub fn paper_source() -> String {
     std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/paper.toml")).unwrap()
