@@ -36,7 +36,7 @@ fn numbers(cell: &str) -> Result<Vec<f64>, String> {
 
 /// The reference table of `doc` as (law, e_0, e(0.1 s), e(1 s), straightness, t90), in the
 /// order of its rows.
-fn reference_table(doc: &str) -> Result<Vec<(Law, f64, f64, f64, f64, f64)>, String> {
+fn reference_table(doc: &str) -> Result<Vec<common::Reference>, String> {
     let section = doc
         .split("\n## ")
         .find(|s| s.starts_with("Reference numbers"))

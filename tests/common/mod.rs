@@ -17,10 +17,13 @@ pub fn stdout_of_success(out: &std::process::Output) -> String {
     String::from_utf8(out.stdout.clone()).unwrap()
 }
 
+/// (law, e_0, e(0.1 s), e(1 s), straightness, t90).
+pub type Reference = (Law, f64, f64, f64, f64, f64);
+
 /// (law, e_0, e(0.1 s), e(1 s), straightness, t90) of the reference rig (`configs/paper.toml`),
 /// as the reference model gives them (docs/model.md, "Reference numbers"; an implementation
 /// independent of this one computed them).
-pub const REFERENCE_TABLE: [(Law, f64, f64, f64, f64, f64); 5] = [
+pub const REFERENCE_TABLE: [Reference; 5] = [
     (Law::Standard, 221.089, 80.8897, 9.537e-3, 0.0, 0.230),
     (Law::Alternate, 221.089, 80.8897, 9.537e-3, 0.0, 0.230),
     (Law::Epipolar, 221.089, 82.5707, 1.177e-2, 0.2122, 0.234),
