@@ -50,6 +50,7 @@ enum Command {
 // Arguments of `run`.
 #[derive(clap::Args)]
 struct RunArgs {
+    /// The config (TOML) of the campaign or scenario, e.g. configs/robustness.toml.
     config: PathBuf,
     /// Output directory (default: reports/<campaign.name>).
     #[arg(long)]
@@ -77,6 +78,7 @@ struct RunArgs {
 // Arguments of `export`.
 #[derive(clap::Args)]
 struct ExportArgs {
+    /// The directory of a finished campaign (what `run` wrote, e.g. reports/robustness).
     dir: PathBuf,
     /// Write DIR/trials.csv (or the file given with --out).
     #[arg(long, required = true)]
@@ -89,12 +91,14 @@ struct ExportArgs {
 // Arguments of `report`.
 #[derive(clap::Args)]
 struct ReportArgs {
+    /// The directory of a finished campaign (what `run` wrote, e.g. reports/robustness).
     dir: PathBuf,
 }
 
 // Arguments of `replay`.
 #[derive(clap::Args)]
 struct ReplayArgs {
+    /// The config (TOML) of the campaign or scenario, e.g. configs/robustness.toml.
     config: PathBuf,
     /// The trial's index, from 0 (trial I is the last of `run --trials I+1`).
     #[arg(long)]
@@ -119,6 +123,7 @@ struct ReplayArgs {
 // Arguments of `check`.
 #[derive(clap::Args)]
 struct CheckArgs {
+    /// The config (TOML) of the campaign or scenario, e.g. configs/robustness.toml.
     config: PathBuf,
     /// Trials per sweep point (default: campaign.trials, at most 10000; at least 1).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
@@ -131,6 +136,7 @@ struct CheckArgs {
 // Arguments of `simulate`.
 #[derive(clap::Args)]
 struct SimulateArgs {
+    /// The config (TOML) of the campaign or scenario, e.g. configs/robustness.toml.
     config: PathBuf,
     /// Also write metrics and full trajectories as JSON to this file.
     #[arg(long)]

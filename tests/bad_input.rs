@@ -33,7 +33,6 @@ fn files_in(dir: &Path) -> Vec<String> {
 
 /// `simulate` makes the checks `run` makes: a sweep on a key the config lacks, or a normal
 /// that reaches outside its key's domain, is refused by both.
-#[test]
 fn simulate_validates_as_run_does() {
     let dir = tempfile::tempdir().unwrap();
     for (extra, key, words) in [
@@ -59,7 +58,6 @@ fn simulate_validates_as_run_does() {
 }
 
 /// `--trials 0` is the flag's error, said once, not a config line's.
-#[test]
 fn zero_trials_blame_the_flag() {
     for command in ["run", "check"] {
         let err = failure(
@@ -76,7 +74,6 @@ fn zero_trials_blame_the_flag() {
 
 /// `--out` at a file or below one: the path and the flag are named before any work, and the
 /// file is left as it was.
-#[test]
 fn out_at_a_file_names_the_flag_and_the_path() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("taken");
@@ -118,7 +115,6 @@ fn is_root() -> bool {
 
 /// A directory that cannot be written: the error names it and `--out`. As root (CI) nothing
 /// is read-only, so the command runs as `nobody` there.
-#[test]
 fn an_unwritable_directory_is_named() {
     use std::os::unix::fs::PermissionsExt;
     let dir = tempfile::tempdir().unwrap();
@@ -160,26 +156,21 @@ fn an_unwritable_directory_is_named() {
 }
 
 /// A full disk: the error names the table it could not write, and no table is left. The full
-/// disk is a 64 KiB tmpfs, mounted where this test may (as root, as in CI).
-#[test]
+/// disk is a 64 KiB tmpfs, which only root may mount (CI runs as root).
 fn a_full_disk_names_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let small = dir.path().join("small");
     std::fs::create_dir(&small).unwrap();
-    let mounted = is_root()
-        && Command::new("mount")
-            .args(["-t", "tmpfs", "-o", "size=64k", "tmpfs"])
-            .arg(&small)
-            .status()
-            .is_ok_and(|s| s.success());
-    if !mounted {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI runs as root and must be able to mount a small tmpfs"
-        );
-        eprintln!("SKIPPED: a full disk needs root to mount a small tmpfs");
-        return;
-    }
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=64k", "tmpfs"])
+        .arg(&small)
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(
+        mounted,
+        "cannot mount a 64 KiB tmpfs at {}",
+        small.display()
+    );
     let out = small.join("report");
     let result = laservs()
         .args([
@@ -208,7 +199,6 @@ fn a_full_disk_names_the_file() {
 
 /// lavapipe's "XDG_RUNTIME_DIR is invalid or not set" never reaches the user: laservs points
 /// the variable at a private directory when it is unset.
-#[test]
 fn no_runtime_dir_complaint_without_xdg_runtime_dir() {
     let out = laservs()
         .arg("devices")
@@ -220,7 +210,6 @@ fn no_runtime_dir_complaint_without_xdg_runtime_dir() {
 }
 
 /// `replay` past the campaign's trials says which trial it runs.
-#[test]
 fn replay_past_the_campaign_says_so() {
     let out = laservs()
         .args([
@@ -241,4 +230,27 @@ fn replay_past_the_campaign_says_so() {
         err.contains("past the campaign's") && err.contains("run --trials 1000001"),
         "{err}"
     );
+}
+
+fn main() -> std::process::ExitCode {
+    common::harness::prepare();
+    let root = if is_root() {
+        Ok(())
+    } else {
+        common::harness::missing("a full disk needs root", "to mount a small tmpfs")
+    };
+    let mut tests = crate::tests![
+        simulate_validates_as_run_does,
+        zero_trials_blame_the_flag,
+        out_at_a_file_names_the_flag_and_the_path,
+        an_unwritable_directory_is_named,
+        no_runtime_dir_complaint_without_xdg_runtime_dir,
+        replay_past_the_campaign_says_so,
+    ];
+    tests.extend(
+        crate::tests![a_full_disk_names_the_file]
+            .into_iter()
+            .map(|t| t.needs(&root)),
+    );
+    common::harness::run(tests)
 }

@@ -347,9 +347,15 @@ fn bad_distributions_and_sweeps_are_rejected() {
         assert!(err.contains(key) && err.contains(words), "{err}");
         assert!(err.contains("line "), "{err}");
     }
-    let gain = common::load(&cone_campaign("").replace(
+    // A normal's draws end at mean ± 8.652 std: 10 ± 8.652 stays positive, 10 ± 17.3 does not.
+    let accepted = common::load(&cone_campaign("").replace(
         "gain = 10.0",
         "gain = { normal = { mean = 10.0, std = 1.0 } }",
+    ));
+    assert!(campaign::plan::plan(&accepted, Path::new("t.toml"), &Overrides::default()).is_ok());
+    let gain = common::load(&cone_campaign("").replace(
+        "gain = 10.0",
+        "gain = { normal = { mean = 10.0, std = 2.0 } }",
     ));
     let err = campaign::plan::plan(&gain, Path::new("t.toml"), &Overrides::default())
         .err()

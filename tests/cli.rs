@@ -240,3 +240,33 @@ fn run_then_report() {
     );
     assert_eq!(std::fs::read_dir(empty.path()).unwrap().count(), 0);
 }
+
+/// Every argument and option of every subcommand has a description in `-h`.
+#[test]
+fn every_flag_is_described_in_help() {
+    for command in [
+        "run", "report", "export", "replay", "check", "devices", "simulate",
+    ] {
+        let out = laservs().args([command, "-h"]).output().unwrap();
+        let help = common::stdout_of_success(&out);
+        let mut section = "";
+        for line in help.lines() {
+            if line.ends_with(':') && !line.starts_with(' ') {
+                section = line;
+                continue;
+            }
+            if !matches!(section, "Arguments:" | "Options:") || line.trim().is_empty() {
+                continue;
+            }
+            // "  --trial <TRIAL>  The trial's index": the name, two spaces, the description.
+            let described = line
+                .trim_start()
+                .split_once("  ")
+                .is_some_and(|(_, text)| !text.trim().is_empty());
+            assert!(
+                described,
+                "`laservs {command} -h`: no description for `{line}`"
+            );
+        }
+    }
+}

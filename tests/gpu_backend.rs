@@ -11,18 +11,10 @@ use laservs::engine::Engine;
 use laservs::model::{Failure, Law};
 use std::path::Path;
 
-/// The engine on the best adapter; in CI (`CI=true`) a missing adapter fails the test.
-fn gpu() -> Option<Engine> {
-    match Engine::select(Backend::Gpu) {
-        Ok(engine) => Some(engine),
-        Err(e) if std::env::var("CI").as_deref() == Ok("true") => {
-            panic!("no GPU adapter in CI ({e}): .ci/run must install mesa-vulkan-drivers")
-        }
-        Err(e) => {
-            eprintln!("\n*** SKIPPED: no GPU/Vulkan adapter ({e}) ***\n");
-            None
-        }
-    }
+/// The engine on the best adapter; the harness runs the tests that call this only where there
+/// is one (in CI, `CI=true`, a missing adapter fails the harness).
+fn gpu() -> Engine {
+    Engine::select(Backend::Gpu).expect("the harness checked that there is an adapter")
 }
 
 /// Within 1e-3 relative, or 1e-3 px absolute: f32 pixels near 400 px carry ~3e-5 px of
@@ -32,9 +24,8 @@ fn close(got: f64, want: f64) -> bool {
 }
 
 /// docs/model.md's reference numbers from the GPU: e(0.1 s) as the final error of a 100-step run.
-#[test]
 fn reference_table_on_the_gpu() {
-    let Some(engine) = gpu() else { return };
+    let engine = gpu();
     let table: [(Law, f64, f64, f64, f64); 5] = [
         (Law::Standard, 80.8897, 9.537e-3, 0.0, 0.230),
         (Law::Alternate, 80.8897, 9.537e-3, 0.0, 0.230),
@@ -87,9 +78,8 @@ fn check_plan(trials: u32) -> (LoadedConfig, campaign::plan::Plan) {
 /// 10^4 trials x six laws over all four surfaces with motion, pixel and encoder noise, latency
 /// and every calibration error: the bounds of `check` hold, and every outcome split is a
 /// trial whose final error sits near the tolerance or a surface-contact case.
-#[test]
 fn backends_agree_trial_by_trial() {
-    let Some(engine) = gpu() else { return };
+    let engine = gpu();
     let (cfg, plan) = check_plan(10_000);
     let c = compare_backends(&cfg, &plan, &engine, 1.0, &|_| {}).unwrap();
     let report = c.result.report(c.tolerance_px);
@@ -105,9 +95,8 @@ fn backends_agree_trial_by_trial() {
 
 /// A shader variant with λ scaled by 1.05 must fail the comparison: a check that cannot fail
 /// is worse than none.
-#[test]
 fn a_wrong_gain_on_the_gpu_is_caught() {
-    let Some(engine) = gpu() else { return };
+    let engine = gpu();
     let (cfg, plan) = check_plan(500);
     let good = compare_backends(&cfg, &plan, &engine, 1.0, &|_| {}).unwrap();
     assert!(good.result.passes(), "{}", good.result.report(0.5));
@@ -122,9 +111,7 @@ fn a_wrong_gain_on_the_gpu_is_caught() {
 }
 
 /// The same campaign on both backends: success rates agree within their 95 % intervals.
-#[test]
 fn campaign_statistics_agree_between_backends() {
-    let Some(_) = gpu() else { return };
     let path = Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/configs/robustness.toml"
@@ -178,10 +165,9 @@ fn campaign_statistics_agree_between_backends() {
 
 /// Batches without bumps run a variant of the program without the bumps root finder; the
 /// trials they share with a mixed batch get the same results from both variants.
-#[test]
 fn specialised_and_general_programs_agree() {
-    let Some(Engine::Gpu(runner)) = gpu() else {
-        return;
+    let Engine::Gpu(runner) = gpu() else {
+        panic!("Backend::Gpu selects a GPU engine");
     };
     let (cfg, plan) = check_plan(400);
     let scenarios: Vec<_> = (0..400)
@@ -205,9 +191,8 @@ fn specialised_and_general_programs_agree() {
 
 /// Tracking runs in its own variant of the program: a circle and a line on the GPU agree with
 /// the CPU, and a regulation trial gets the same result alone or batched with a tracking one.
-#[test]
 fn tracking_on_the_gpu() {
-    let Some(engine) = gpu() else { return };
+    let engine = gpu();
     let circle = common::scenario(&common::paper_with(&[(
         "target = [0.10, -0.08, 1.0]",
         "kind = \"tracking\"\npath = \"circle\"\ncenter = [0.0, 0.0, 1.0]\nradius_mm = 3.0\nspeed_mm_s = 10.0",
@@ -249,9 +234,8 @@ fn tracking_on_the_gpu() {
 /// with every law, and a noisy, late, perturbed trial of `check.toml` per surface kind (so the
 /// recorded measurements carry the same Philox noise). The recorded metrics (the general
 /// program) equal those of the specialised programs, batched and alone.
-#[test]
 fn gpu_trajectories_follow_the_reference() {
-    let Some(engine) = gpu() else { return };
+    let engine = gpu();
     let (cfg, plan) = check_plan(40);
     let mut scenarios = vec![common::scenario(&common::paper_source())];
     scenarios.extend((0..40).map(|t| campaign::run::prepare_trial(&cfg, &plan, 0, t).unwrap().0));
@@ -321,4 +305,23 @@ fn gpu_trajectories_follow_the_reference() {
         }
     }
     assert!(compared > 100_000, "{compared} steps compared");
+}
+
+fn main() -> std::process::ExitCode {
+    common::harness::prepare();
+    let gpu = common::gpu_need();
+    common::harness::run(
+        crate::tests![
+            reference_table_on_the_gpu,
+            backends_agree_trial_by_trial,
+            a_wrong_gain_on_the_gpu_is_caught,
+            campaign_statistics_agree_between_backends,
+            specialised_and_general_programs_agree,
+            tracking_on_the_gpu,
+            gpu_trajectories_follow_the_reference,
+        ]
+        .into_iter()
+        .map(|t| t.needs(&gpu))
+        .collect(),
+    )
 }

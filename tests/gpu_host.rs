@@ -1,8 +1,11 @@
 //! The wgpu host side: adapter selection, the Philox generator on the GPU against the CPU,
 //! batching and ordering of `run_trials` results, and shader errors as `Err`.
 //!
-//! Needs a Vulkan adapter; lavapipe (`mesa-vulkan-drivers`) is enough. Without one each test is
-//! skipped with a loud message, except in CI (`CI=true`) where that is a failure.
+//! Needs a Vulkan adapter; lavapipe (`mesa-vulkan-drivers`) is enough. Without one each test
+//! that needs it is reported `ignored` (`tests/common/harness.rs`), except in CI (`CI=true`)
+//! where that is a failure.
+
+mod common;
 
 use laservs::cpu::rng::philox4x32_10;
 use laservs::gpu::device::{self, Choice, Gpu};
@@ -11,24 +14,11 @@ use laservs::gpu::runner::Runner;
 use laservs::model::Law;
 use std::sync::Mutex;
 
-fn gpu_or_skip() -> Option<Gpu> {
-    match device::select(Choice::Auto) {
-        Ok(Some(gpu)) => Some(gpu),
-        Ok(None) => {
-            if std::env::var("CI").as_deref() == Ok("true") {
-                panic!("no GPU adapter in CI: install mesa-vulkan-drivers");
-            }
-            eprintln!(
-                "\n**************************************************************************"
-            );
-            eprintln!("SKIPPED: no GPU/Vulkan adapter found; install mesa-vulkan-drivers");
-            eprintln!(
-                "**************************************************************************\n"
-            );
-            None
-        }
-        Err(e) => panic!("adapter selection failed: {e}"),
-    }
+/// The adapter; the harness runs the tests that call this only where there is one.
+fn open_gpu() -> Gpu {
+    device::select(Choice::Auto)
+        .expect("adapter selection")
+        .expect("the harness checked that there is an adapter")
 }
 
 /// A stand-in for the real program: the real layout and generator, the real `rng_test`, and
@@ -111,9 +101,8 @@ fn test_wgsl() -> String {
     .join("\n")
 }
 
-fn test_runner() -> Option<Runner> {
-    let gpu = gpu_or_skip()?;
-    Some(Runner::new(gpu, &test_wgsl()).unwrap())
+fn test_runner() -> Runner {
+    Runner::new(open_gpu(), &test_wgsl()).unwrap()
 }
 
 const LAWS: [Law; 3] = [Law::Epipolar, Law::Standard, Law::TrifocalPrinted];
@@ -188,9 +177,8 @@ fn check_philox(runner: &Runner) {
     assert_eq!(runner.philox(&[]).unwrap(), Vec::<[u32; 4]>::new());
 }
 
-#[test]
 fn select_finds_an_adapter_here() {
-    let Some(gpu) = gpu_or_skip() else {
+    let Ok(Some(gpu)) = device::select(Choice::Auto) else {
         // Without an adapter, a required GPU is an error that says what to install.
         let e = device::select(Choice::Gpu)
             .err()
@@ -223,18 +211,16 @@ fn select_finds_an_adapter_here() {
     assert!(required.unwrap().limits.max_storage_buffer_binding_size >= 128 << 20);
 }
 
-#[test]
 fn philox_on_the_gpu_equals_the_cpu() {
-    let Some(runner) = test_runner() else { return };
+    let runner = test_runner();
     check_philox(&runner);
 }
 
 /// The real program, in the variant the device gets and in the 32-bit one: each compiles on
 /// this device and its generator is bit-exact with the CPU's.
-#[test]
 fn real_program_compiles_and_its_philox_matches() {
     use laservs::gpu::shader::{Integers, source};
-    let Some(gpu) = gpu_or_skip() else { return };
+    let gpu = open_gpu();
     let best = Integers::of(&gpu.device);
     if best == Integers::Int32 {
         eprintln!("NOTE: this device has no SHADER_INT64; only the 32-bit generator is tested");
@@ -242,15 +228,14 @@ fn real_program_compiles_and_its_philox_matches() {
     let runner = Runner::new(gpu, &source(best)).unwrap_or_else(|e| panic!("{e}"));
     check_philox(&runner);
     if best == Integers::Int64 {
-        let gpu = gpu_or_skip().expect("the device opened a moment ago");
+        let gpu = open_gpu();
         let runner = Runner::new(gpu, &source(Integers::Int32)).unwrap_or_else(|e| panic!("{e}"));
         check_philox(&runner);
     }
 }
 
-#[test]
 fn batching_keeps_every_item_in_order() {
-    let Some(runner) = test_runner() else { return };
+    let runner = test_runner();
     let n = 1000;
     let input = trials(n);
     let want = expected(n, &LAWS);
@@ -290,9 +275,8 @@ fn batching_keeps_every_item_in_order() {
 
 /// With a small `max_compute_workgroups_per_dimension` every dispatch is a 2D grid, and
 /// with a small storage binding limit the capacity follows the buffer sizes.
-#[test]
 fn two_dimensional_grid_and_small_limits() {
-    let Some(mut gpu) = gpu_or_skip() else { return };
+    let mut gpu = open_gpu();
     gpu.limits.max_compute_workgroups_per_dimension = 4;
     let runner = Runner::new(gpu, &test_wgsl()).unwrap();
     // 4 x 4 workgroups of 64: 1024 items, 341 trials of 3 laws.
@@ -310,7 +294,7 @@ fn two_dimensional_grid_and_small_limits() {
     }
     assert!(runner.run_batched(&input, &LAWS, 342).is_err());
 
-    let Some(mut gpu) = gpu_or_skip() else { return };
+    let mut gpu = open_gpu();
     let trial_size = std::mem::size_of::<Trial>() as u64;
     gpu.limits.max_storage_buffer_binding_size = 10 * trial_size + 5;
     let runner = Runner::new(gpu, &test_wgsl()).unwrap();
@@ -320,9 +304,8 @@ fn two_dimensional_grid_and_small_limits() {
     assert_eq!(runner.run(&input, &LAWS).unwrap(), want);
 }
 
-#[test]
 fn default_capacity_respects_the_budget() {
-    let Some(runner) = test_runner() else { return };
+    let runner = test_runner();
     let l = &runner.gpu().limits;
     let per_buffer = l
         .max_storage_buffer_binding_size
@@ -347,9 +330,8 @@ enum Event {
 }
 
 /// `prepare` of batch k+1 happens before batch k is consumed; every range comes once, in order.
-#[test]
 fn streaming_overlaps_and_keeps_order() {
-    let Some(runner) = test_runner() else { return };
+    let runner = test_runner();
     let n = 103;
     let events = Mutex::new(Vec::new());
     let mut got = Vec::new();
@@ -404,9 +386,8 @@ fn streaming_overlaps_and_keeps_order() {
     }
 }
 
-#[test]
 fn closure_and_argument_errors_are_err() {
-    let Some(runner) = test_runner() else { return };
+    let runner = test_runner();
     let ok = |r: std::ops::Range<u32>| Ok(r.map(trial).collect());
     let e = runner.run_streamed(
         50,
@@ -453,9 +434,8 @@ fn closure_and_argument_errors_are_err() {
     assert_eq!(runner.run(&trials(20), &LAWS).unwrap(), expected(20, &LAWS));
 }
 
-#[test]
 fn shader_errors_are_err_not_panics() {
-    let Some(gpu) = gpu_or_skip() else { return };
+    let gpu = open_gpu();
     let broken = test_wgsl().replace("let i = gid.x;", "let i = gid.x");
     let e = Runner::new(gpu, &broken)
         .err()
@@ -466,10 +446,31 @@ fn shader_errors_are_err_not_panics() {
         "{e}"
     );
 
-    let Some(gpu) = gpu_or_skip() else { return };
+    let gpu = open_gpu();
     let no_entry = test_wgsl().replace("fn rng_test(", "fn rng_other(");
     let e = Runner::new(gpu, &no_entry)
         .err()
         .expect("a missing entry point must be an Err");
     eprintln!("{e}");
+}
+
+fn main() -> std::process::ExitCode {
+    common::harness::prepare();
+    let gpu = common::gpu_need();
+    let mut tests = crate::tests![
+        philox_on_the_gpu_equals_the_cpu,
+        real_program_compiles_and_its_philox_matches,
+        batching_keeps_every_item_in_order,
+        two_dimensional_grid_and_small_limits,
+        default_capacity_respects_the_budget,
+        streaming_overlaps_and_keeps_order,
+        closure_and_argument_errors_are_err,
+        shader_errors_are_err_not_panics,
+    ]
+    .into_iter()
+    .map(|t| t.needs(&gpu))
+    .collect::<Vec<_>>();
+    // It checks the error without an adapter, and the adapter with one: it always runs.
+    tests.extend(crate::tests![select_finds_an_adapter_here]);
+    common::harness::run(tests)
 }

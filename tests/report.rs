@@ -42,7 +42,6 @@ fn law(name: &str) -> Law {
     *Law::ALL.iter().find(|l| l.name() == name).unwrap()
 }
 
-#[test]
 fn recordings_round_trip_and_equal_the_replayed_trajectories() {
     let dir = tempfile::tempdir().unwrap();
     let source = campaign_source();
@@ -134,7 +133,6 @@ fn recordings_round_trip_and_equal_the_replayed_trajectories() {
 
 /// The schema and encodings as the `mcap` crate reads them off the file, not through our
 /// reader.
-#[test]
 fn channels_carry_the_json_schema() {
     let dir = tempfile::tempdir().unwrap();
     run(&campaign_source(), dir.path());
@@ -162,14 +160,11 @@ fn channels_carry_the_json_schema() {
 
 /// The Python reader: required in CI, a loud skip elsewhere when python3 or its packages are
 /// missing.
-#[test]
 fn an_independent_reader_validates_every_message() {
     let dir = tempfile::tempdir().unwrap();
     let report = run(&campaign_source(), dir.path());
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_mcap.py");
-    let Some(python) = common::python_with("mcap, jsonschema") else {
-        return;
-    };
+    let python = common::python_with("mcap, jsonschema");
     let out = std::process::Command::new(&python)
         .arg(script)
         .arg(dir.path().join(recording::FILE))
@@ -225,7 +220,6 @@ fn shown_numbers(page: &str, summary: &Value) -> usize {
     checked
 }
 
-#[test]
 fn the_page_shows_the_summary_and_nothing_external() {
     let dir = tempfile::tempdir().unwrap();
     let report = run(&campaign_source(), dir.path());
@@ -279,7 +273,6 @@ fn the_page_shows_the_summary_and_nothing_external() {
 }
 
 /// The comparison catches a page that shows a wrong number.
-#[test]
 fn a_wrong_number_on_the_page_is_caught() {
     let summary = serde_json::json!({"points": [{"x": 0.25}]});
     let page = "<td data-path=\"/points/0/x\">0.2500</td>";
@@ -290,7 +283,6 @@ fn a_wrong_number_on_the_page_is_caught() {
 
 /// `laservs report DIR` rebuilds the same plots and page from the files, and a directory
 /// without a summary is a clear error.
-#[test]
 fn report_rebuilds_from_the_files() {
     let dir = tempfile::tempdir().unwrap();
     let report = run(&campaign_source(), dir.path());
@@ -383,7 +375,6 @@ fn contains(range: &Value, v: f64) -> bool {
 /// The plots of the paper's report: every SVG parses, has the series it should (one path per
 /// recorded trial and camera, one error curve per trial, one CDF per controller) and axis
 /// ranges that contain the recorded data.
-#[test]
 fn the_paper_report_plots_its_data() {
     let dir = tempfile::tempdir().unwrap();
     let report = common::run_campaign(&common::paper_source(), "paper.toml", dir.path());
@@ -454,7 +445,6 @@ fn the_paper_report_plots_its_data() {
 
 /// The committed report of `configs/paper.toml` is what the current code writes: the same
 /// plots and the same trajectories.
-#[test]
 fn the_committed_paper_report_is_current() {
     let committed = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reports/paper"));
     let dir = tempfile::tempdir().unwrap();
@@ -477,4 +467,25 @@ fn the_committed_paper_report_is_current() {
             == std::fs::read(dir.path().join("trials.parquet")).unwrap(),
         "trials.parquet differs: rerun `laservs run configs/paper.toml --backend cpu`"
     );
+}
+
+fn main() -> std::process::ExitCode {
+    common::harness::prepare();
+    let mut tests = Vec::new();
+    tests.extend(crate::tests![
+        recordings_round_trip_and_equal_the_replayed_trajectories,
+        channels_carry_the_json_schema,
+        the_page_shows_the_summary_and_nothing_external,
+        a_wrong_number_on_the_page_is_caught,
+        report_rebuilds_from_the_files,
+        the_paper_report_plots_its_data,
+        the_committed_paper_report_is_current,
+    ]);
+    let python = common::python_need("mcap, jsonschema");
+    tests.extend(
+        crate::tests![an_independent_reader_validates_every_message,]
+            .into_iter()
+            .map(|t| t.needs(&python)),
+    );
+    common::harness::run(tests)
 }

@@ -29,11 +29,8 @@ fn run(config: &str, trials: u32, table: Format, out: &Path) -> campaign::Report
 
 /// pyarrow reads trials.parquet and finds every column and value of the trials.csv that the
 /// CSV sink wrote for the same campaign (a name draw, nullable metrics, tracking columns).
-#[test]
 fn pyarrow_reads_the_parquet_table_as_the_csv_sink_wrote_it() {
-    let Some(python) = common::python_with("pyarrow") else {
-        return;
-    };
+    let python = common::python_with("pyarrow");
     for (config, trials) in [
         ("configs/robustness.toml", 200),
         ("tests/golden/tracking/config.toml", 60),
@@ -61,11 +58,8 @@ fn pyarrow_reads_the_parquet_table_as_the_csv_sink_wrote_it() {
 
 /// The negative test of the comparison above: a CSV with one value changed in its last digit
 /// is caught by the reader.
-#[test]
 fn the_parquet_reader_check_catches_a_changed_value() {
-    let Some(python) = common::python_with("pyarrow") else {
-        return;
-    };
+    let python = common::python_with("pyarrow");
     let parquet = tempfile::tempdir().unwrap();
     let csv = tempfile::tempdir().unwrap();
     run(
@@ -97,7 +91,6 @@ fn the_parquet_reader_check_catches_a_changed_value() {
 
 /// The Parquet file's bytes depend only on the config and seed: blocks of any size give the
 /// same file, because row groups are cut at multiples of ROW_GROUP_TRIALS whatever the blocks.
-#[test]
 fn parquet_bytes_do_not_depend_on_the_block_size() {
     let dir = tempfile::tempdir().unwrap();
     run("configs/robustness.toml", 50, Format::Parquet, dir.path());
@@ -154,4 +147,20 @@ fn parquet_row_groups(path: &Path) -> usize {
     parquet::file::serialized_reader::SerializedFileReader::new(std::fs::File::open(path).unwrap())
         .unwrap()
         .num_row_groups()
+}
+
+fn main() -> std::process::ExitCode {
+    common::harness::prepare();
+    let mut tests = Vec::new();
+    let python = common::python_need("pyarrow");
+    tests.extend(
+        crate::tests![
+            pyarrow_reads_the_parquet_table_as_the_csv_sink_wrote_it,
+            the_parquet_reader_check_catches_a_changed_value,
+        ]
+        .into_iter()
+        .map(|t| t.needs(&python)),
+    );
+    tests.extend(crate::tests![parquet_bytes_do_not_depend_on_the_block_size,]);
+    common::harness::run(tests)
 }

@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod harness;
+
 use laservs::campaign;
 use laservs::config::{Backend, LoadedConfig};
 use laservs::model::Law;
@@ -80,23 +82,44 @@ pub fn run_campaign(source: &str, config_file: &str, dir: &std::path::Path) -> c
 }
 
 /// The Python that `LASERVS_PYTHON` names (else `python3`), if it imports `modules` (e.g.
-/// "mcap, jsonschema"). Without it the test is skipped loudly; under `CI=true` it fails instead.
-pub fn python_with(modules: &str) -> Option<String> {
+/// "mcap, jsonschema"); else why not.
+fn python_importing(modules: &str) -> Result<String, String> {
     let python = std::env::var("LASERVS_PYTHON").unwrap_or_else(|_| "python3".into());
     let probe = std::process::Command::new(&python)
         .args(["-c", &format!("import {modules}")])
         .output();
-    if probe.as_ref().is_ok_and(|o| o.status.success()) {
-        return Some(python);
+    match &probe {
+        Ok(o) if o.status.success() => Ok(python),
+        Ok(o) => Err(format!(
+            "`{python}` cannot import {modules}: {}",
+            String::from_utf8_lossy(&o.stderr).trim()
+        )),
+        Err(e) => Err(format!("`{python}` does not run: {e}")),
     }
-    let why = match &probe {
-        Ok(o) => String::from_utf8_lossy(&o.stderr).into_owned(),
-        Err(e) => e.to_string(),
-    };
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "CI=true but `{python}` cannot import {modules}: {why}"
-    );
-    eprintln!("SKIPPED: `{python}` with {modules} is needed: {why}");
-    None
+}
+
+/// The harness's need of a Python with `modules` (set `LASERVS_PYTHON`; `.ci/run` makes a
+/// virtual environment with them).
+pub fn python_need(modules: &str) -> harness::Need {
+    match python_importing(modules) {
+        Ok(_) => Ok(()),
+        Err(why) => harness::missing(&format!("the independent reader needs {modules}"), why),
+    }
+}
+
+/// The Python with `modules`; only tests that [`python_need`] them call it.
+pub fn python_with(modules: &str) -> String {
+    python_importing(modules).expect("the harness checked the Python readers")
+}
+
+/// The harness's need of a GPU (Vulkan) adapter; lavapipe (`mesa-vulkan-drivers`) is one.
+pub fn gpu_need() -> harness::Need {
+    match laservs::gpu::device::select(laservs::gpu::device::Choice::Auto) {
+        Ok(Some(_)) => Ok(()),
+        Ok(None) => harness::missing(
+            "no GPU/Vulkan adapter",
+            "install mesa-vulkan-drivers for lavapipe",
+        ),
+        Err(e) => harness::missing("adapter selection failed", e),
+    }
 }
