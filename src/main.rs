@@ -36,6 +36,9 @@ enum Command {
     Report(ReportArgs),
     /// Write the trial table of a finished campaign as CSV text (today's trials.csv layout).
     Export(ExportArgs),
+    /// Join the shards of a campaign (`run --shard I/N`) into its report: the same table and
+    /// summary as the unsharded run; runs no trial.
+    Merge(MergeArgs),
     /// Re-run one trial of a campaign alone and print its draws and metrics.
     Replay(ReplayArgs),
     /// Run the same trials on the CPU reference and the GPU and compare them trial by trial;
@@ -73,6 +76,21 @@ struct RunArgs {
     /// The trial table's format (overrides campaign.table; default parquet).
     #[arg(long, value_enum)]
     table: Option<Format>,
+    /// Run shard I of N (0 <= I < N): trials [I*T/N, (I+1)*T/N) of every point, T =
+    /// campaign.trials; `merge` joins the N shard directories into the campaign's report.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<campaign::plan::Shard>,
+}
+
+// Arguments of `merge`.
+#[derive(clap::Args)]
+struct MergeArgs {
+    /// Where to write the merged report (as `run --out` would).
+    out: PathBuf,
+    /// The directories the shards of one campaign wrote (`run --shard I/N --out DIR`), in any
+    /// order.
+    #[arg(required = true)]
+    shards: Vec<PathBuf>,
 }
 
 // Arguments of `export`.
@@ -199,6 +217,7 @@ fn main() -> std::process::ExitCode {
         Command::Run(args) => run(args),
         Command::Report(args) => report(args),
         Command::Export(args) => export(args),
+        Command::Merge(args) => merge(args),
         Command::Replay(args) => replay(args),
         Command::Check(args) => check(args),
         Command::Devices => devices(),
@@ -242,6 +261,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         backend,
         quiet,
         table,
+        shard,
     } = args;
     if let Some(n) = threads {
         rayon::ThreadPoolBuilder::new()
@@ -255,8 +275,38 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         seed,
         backend: backend.map(Backend::from),
         table,
+        shard,
     };
+    if over.shard.is_some() {
+        let done = campaign::shard::run(&cfg, &config, &over, quiet)?;
+        let m = &done.manifest;
+        println!(
+            "shard {}/{}: trials {}..{} of {} points, {} rows, {} recorded trials; wrote {}",
+            m.shard.index,
+            m.shard.count,
+            m.first,
+            m.end,
+            m.points,
+            m.rows,
+            done.recorded,
+            done.dir.display()
+        );
+        return Ok(());
+    }
     let report = campaign::run(&cfg, &config, &over, quiet)?;
+    print_report(&report);
+    Ok(())
+}
+
+fn merge(args: MergeArgs) -> anyhow::Result<()> {
+    let MergeArgs { out, shards } = args;
+    let report = campaign::shard::merge(&out, &shards)?;
+    print_report(&report);
+    Ok(())
+}
+
+/// What `run` and `merge` print: a table per point and the files written.
+fn print_report(report: &campaign::Report) {
     eprintln!(
         "{} trials x {} controllers x {} points",
         report.plan.trials,
@@ -279,7 +329,6 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         report.report.page.display(),
         report.summary_json.display()
     );
-    Ok(())
 }
 
 fn report(args: ReportArgs) -> anyhow::Result<()> {

@@ -307,6 +307,52 @@ fn gpu_trajectories_follow_the_reference() {
     assert!(compared > 100_000, "{compared} steps compared");
 }
 
+/// Three shards on the GPU, merged, give the unsharded GPU run's table and summary.
+fn gpu_shards_merge_to_the_unsharded_run() {
+    use laservs::campaign::plan::Shard;
+    use laservs::campaign::shard;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/rotation_sweep.toml");
+    let cfg = LoadedConfig::read(&path).unwrap();
+    let root = tempfile::tempdir().unwrap();
+    let over = |out: &Path, shard| Overrides {
+        out: Some(out.to_path_buf()),
+        trials: Some(40),
+        backend: Some(Backend::Gpu),
+        shard,
+        ..Overrides::default()
+    };
+    let whole = root.path().join("whole");
+    campaign::run(&cfg, &path, &over(&whole, None), true).unwrap();
+    let dirs: Vec<_> = (0..3)
+        .map(|index| {
+            let dir = root.path().join(format!("s{index}"));
+            shard::run(
+                &cfg,
+                &path,
+                &over(&dir, Some(Shard { index, count: 3 })),
+                true,
+            )
+            .unwrap();
+            dir
+        })
+        .collect();
+    let merged = root.path().join("merged");
+    shard::merge(&merged, &dirs).unwrap();
+    assert!(
+        std::fs::read(merged.join("trials.parquet")).unwrap()
+            == std::fs::read(whole.join("trials.parquet")).unwrap()
+    );
+    let summary = |dir: &Path| {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        v.as_object_mut().unwrap().shift_remove("run");
+        v
+    };
+    assert_eq!(summary(&merged), summary(&whole));
+    assert_eq!(summary(&merged)["backend"], "gpu");
+}
+
 fn main() -> std::process::ExitCode {
     common::harness::prepare();
     let gpu = common::gpu_need();
@@ -319,6 +365,7 @@ fn main() -> std::process::ExitCode {
             specialised_and_general_programs_agree,
             tracking_on_the_gpu,
             gpu_trajectories_follow_the_reference,
+            gpu_shards_merge_to_the_unsharded_run,
         ]
         .into_iter()
         .map(|t| t.needs(&gpu))

@@ -5,6 +5,7 @@ pub mod plan;
 pub mod record;
 pub mod replay;
 pub mod run;
+pub mod shard;
 pub mod summary;
 
 use crate::config::{ConfigError, LoadedConfig};
@@ -103,17 +104,34 @@ fn remove_if_present(path: &Path) -> std::io::Result<()> {
     }
 }
 
-/// Runs the campaign and writes the table (`trials.parquet` or `trials.csv`),
-/// `trajectories.mcap`, `plots/`, `index.html` and `summary.json` to the plan's directory.
-/// Every file is written to a temporary name and renamed when complete, `summary.json` last;
-/// the summary, page, recording and tables left from an earlier run are removed first, so an
-/// interrupted run never leaves a report that looks complete.
-pub fn run(
+/// A campaign's table, written and renamed into place: what the rest of its report (or a
+/// shard's manifest) is computed from.
+struct Ran {
+    plan: Plan,
+    engine: Engine,
+    identity: Identity,
+    table_path: PathBuf,
+    timing: Timing,
+}
+
+/// When a run started, and how long its setup and its trials took.
+#[derive(Clone, Copy)]
+struct Timing {
+    started: Instant,
+    setup_s: f64,
+    trials_s: f64,
+}
+
+/// Runs the campaign (or its shard) and writes its table to the plan's directory, through a
+/// temporary name renamed when complete. The summary, page, recording, shard manifest and
+/// tables left from an earlier run are removed first, so an interrupted run never leaves a
+/// report that looks complete.
+fn run_table(
     cfg: &LoadedConfig,
     config_path: &Path,
     over: &Overrides,
     quiet: bool,
-) -> anyhow::Result<Report> {
+) -> anyhow::Result<Ran> {
     let started = Instant::now();
     let located = |e: ConfigError| anyhow::anyhow!("{}: {e}", config_path.display());
     let (plan, schema) = prepare(cfg, config_path, over).map_err(located)?;
@@ -130,7 +148,12 @@ pub fn run(
     // inadmissible from the first trial on fails before any work. A later inadmissible trial
     // stops the run at its block, with the key and the trial named.
     let preparer = run::Preparer::new(cfg, &plan).map_err(located)?;
-    let first_block = 0..engine.block_size(plan.controllers.len()).min(plan.trials);
+    let trials = plan.trial_range();
+    let first_block = trials.start
+        ..trials.start
+            + engine
+                .block_size(plan.controllers.len())
+                .min(trials.len() as u32);
     let first = preparer.block(&schema, 0, first_block).map_err(located)?;
     let setup_s = started.elapsed().as_secs_f64();
     if !quiet {
@@ -139,9 +162,9 @@ pub fn run(
     std::fs::create_dir_all(dir)
         .map_err(|e| anyhow::anyhow!("cannot create {} ({flag}): {e}", dir.display()))?;
     let table_path = dir.join(plan.table.file());
-    let summary_json = dir.join(crate::report::SUMMARY);
     let mut stale = vec![
-        summary_json.clone(),
+        dir.join(crate::report::SUMMARY),
+        dir.join(shard::MANIFEST),
         dir.join(crate::report::PAGE),
         dir.join(crate::report::recording::FILE),
     ];
@@ -155,7 +178,7 @@ pub fn run(
         remove_if_present(path)?;
     }
     let tmp_table = crate::output::temp_path(&table_path, "tmp")?;
-    let total = u64::from(plan.trials) * plan.points.len() as u64;
+    let total = trials.len() as u64 * plan.points.len() as u64;
     let bar = progress_bar(total, quiet);
     let identity = identity_of(cfg, &plan);
 
@@ -187,9 +210,81 @@ pub fn run(
         let _ = std::fs::remove_file(&tmp_table);
         return Err(e);
     }
-
     let trials_s = started.elapsed().as_secs_f64() - setup_s;
-    let (points, selected) = summarize_table(dir, &plan)?;
+    Ok(Ran {
+        plan,
+        engine,
+        identity,
+        table_path,
+        timing: Timing {
+            started,
+            setup_s,
+            trials_s,
+        },
+    })
+}
+
+/// Runs the campaign and writes the table (`trials.parquet` or `trials.csv`),
+/// `trajectories.mcap`, `plots/`, `index.html` and `summary.json` to the plan's directory.
+/// Every file is written to a temporary name and renamed when complete, `summary.json` last, so
+/// an interrupted run never leaves a report that looks complete. A shard (`over.shard`) is run
+/// by [`shard::run`] instead.
+pub fn run(
+    cfg: &LoadedConfig,
+    config_path: &Path,
+    over: &Overrides,
+    quiet: bool,
+) -> anyhow::Result<Report> {
+    anyhow::ensure!(
+        over.shard.is_none(),
+        "a shard is run by campaign::shard::run"
+    );
+    let ran = run_table(cfg, config_path, over, quiet)?;
+    let engine = &ran.engine;
+    let on = RanOn {
+        backend: engine.name().into(),
+        adapter: engine.adapter(),
+    };
+    write_report(
+        cfg,
+        &ran.plan,
+        &ran.identity,
+        on,
+        ran.timing,
+        ran.table_path.clone(),
+        |selected, mcap| record::record(cfg, &ran.plan, engine, selected, mcap),
+    )
+}
+
+/// Where a campaign's trials ran, as its summary states it.
+struct RanOn {
+    backend: String,
+    adapter: Option<summary::Adapter>,
+}
+
+/// The report of a campaign whose table is in place: `summary.json` computed from the table,
+/// `trajectories.mcap` (its trials recorded by `record`), `plots/`, `index.html`, and
+/// `summary.json` last. `run` and `merge` share it, so a merged report is computed as a run's.
+fn write_report(
+    cfg: &LoadedConfig,
+    plan: &Plan,
+    identity: &Identity,
+    on: RanOn,
+    timing: Timing,
+    table_path: PathBuf,
+    record: impl FnOnce(
+        &[record::Selected],
+        &mut crate::report::recording::McapWriter,
+    ) -> anyhow::Result<()>,
+) -> anyhow::Result<Report> {
+    let Timing {
+        started,
+        setup_s,
+        trials_s,
+    } = timing;
+    let dir = &plan.out_dir;
+    let summary_json = dir.join(crate::report::SUMMARY);
+    let (points, selected) = summarize_table(dir, plan)?;
     let statistics_s = started.elapsed().as_secs_f64() - setup_s - trials_s;
     let tables = points.iter().map(summary::point_table).collect();
     let summary = Summary {
@@ -198,8 +293,8 @@ pub fn run(
         config_hash: identity.config_hash.clone(),
         seed: plan.seed,
         trials: plan.trials,
-        backend: engine.name().into(),
-        adapter: engine.adapter(),
+        backend: on.backend.clone(),
+        adapter: on.adapter,
         controllers: plan.controllers.clone(),
         run: RunInfo {
             elapsed_s: started.elapsed().as_secs_f64(),
@@ -212,7 +307,7 @@ pub fn run(
         },
         record: plan.record,
         recorded: record::recorded(&selected),
-        trajectory_backend: engine.name().into(),
+        trajectory_backend: on.backend,
         points,
     };
     let summary_text = serde_json::to_string_pretty(&summary)?;
@@ -221,7 +316,7 @@ pub fn run(
         &identity_metadata(cfg, &summary),
     )
     .map_err(anyhow::Error::msg)?;
-    record::record(cfg, &plan, &engine, &selected, &mut mcap)?;
+    record(&selected, &mut mcap)?;
     mcap.finish(&[
         ("config.toml", "application/toml", cfg.source.as_bytes()),
         ("summary.json", "application/json", summary_text.as_bytes()),
@@ -230,7 +325,7 @@ pub fn run(
     let report = crate::report::build(dir, &summary)?;
     write_atomic(&summary_json, summary_text.as_bytes())?;
     Ok(Report {
-        plan,
+        plan: plan.clone(),
         summary,
         tables,
         table: table_path,

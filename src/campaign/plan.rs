@@ -53,6 +53,15 @@ pub struct Plan {
     pub record: u32,
     /// The table's format.
     pub table: crate::table::Format,
+    /// The shard this run is, if it is one.
+    pub shard: Option<Shard>,
+}
+
+impl Plan {
+    /// The trials this run runs at every point: all of them, or its shard's.
+    pub fn trial_range(&self) -> std::ops::Range<u32> {
+        self.shard.map_or(0..self.trials, |s| s.range(self.trials))
+    }
 }
 
 /// MCAP channel ids are 16 bits: one channel per recorded (point, trial, controller).
@@ -66,6 +75,44 @@ pub struct Overrides {
     pub seed: Option<u64>,
     pub backend: Option<Backend>,
     pub table: Option<crate::table::Format>,
+    /// Run one shard of the campaign (`--shard I/N`).
+    pub shard: Option<Shard>,
+}
+
+/// Shard `index` of `count`: trials `[⌊index·T/count⌋, ⌊(index+1)·T/count⌋)` of every sweep
+/// point, T the trials per point. Shards are independent; `laservs merge` joins them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Shard {
+    pub index: u32,
+    pub count: u32,
+}
+
+impl Shard {
+    /// The trials of this shard at every point of a campaign of `trials` per point.
+    pub fn range(&self, trials: u32) -> std::ops::Range<u32> {
+        let at = |i: u32| (u64::from(i) * u64::from(trials) / u64::from(self.count)) as u32;
+        at(self.index)..at(self.index + 1)
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    /// `I/N`, with `0 <= I < N`.
+    fn from_str(s: &str) -> Result<Shard, String> {
+        let (i, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("`{s}`: a shard is I/N, e.g. 0/4"))?;
+        let parse = |x: &str| {
+            x.trim()
+                .parse::<u32>()
+                .map_err(|_| format!("`{s}`: `{x}` is not a whole number"))
+        };
+        let (index, count) = (parse(i)?, parse(n)?);
+        if count == 0 || index >= count {
+            return Err(format!("`{s}`: I/N needs 0 <= I < N"));
+        }
+        Ok(Shard { index, count })
+    }
 }
 
 /// What every command checks of a config before any trial (`run`, `check`, `replay` through
@@ -173,6 +220,7 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
             .table
             .or(campaign.and_then(|c| c.table))
             .unwrap_or_default(),
+        shard: over.shard,
     })
 }
 
@@ -187,6 +235,34 @@ mod tests {
     }
 
     /// A normal is accepted when mean ± z_max·std (z_max = 8.652) stays in the key's domain.
+    /// Shards tile the trials: consecutive, disjoint, every trial once, sizes within one.
+    #[test]
+    fn shards_tile_the_trials() {
+        for (trials, count) in [(10, 3), (7, 7), (5, 7), (100_000, 8), (u32::MAX, 3)] {
+            let ranges: Vec<_> = (0..count)
+                .map(|index| Shard { index, count }.range(trials))
+                .collect();
+            assert_eq!(ranges[0].start, 0);
+            assert_eq!(ranges[count as usize - 1].end, trials);
+            for w in ranges.windows(2) {
+                assert_eq!(w[0].end, w[1].start);
+            }
+            let (lo, hi) = ranges.iter().fold((u32::MAX, 0), |(lo, hi), r| {
+                (lo.min(r.len() as u32), hi.max(r.len() as u32))
+            });
+            assert!(hi - lo <= 1, "{trials} / {count}: {ranges:?}");
+        }
+        // By hand: 10 trials in 3 shards are 0..3, 3..6, 6..10.
+        assert_eq!(Shard { index: 1, count: 3 }.range(10), 3..6);
+        assert_eq!(
+            "2/3".parse::<Shard>().unwrap(),
+            Shard { index: 2, count: 3 }
+        );
+        for bad in ["3/3", "1/0", "1", "a/2", "-1/2"] {
+            assert!(bad.parse::<Shard>().is_err(), "{bad}");
+        }
+    }
+
     #[test]
     fn a_normal_is_held_to_the_tails_the_generator_can_draw() {
         // focal_scale's domain is (-1, inf): 0.05 × 8.652 = 0.43, 0.1 × 8.652 = 0.87.

@@ -192,14 +192,18 @@ pub fn run_points(
     let laws = &plan.controllers;
     let block = engine.block_size(laws.len());
     let first = std::sync::Mutex::new(first);
+    // The engine counts from 0; a shard's trials start further on.
+    let trials = plan.trial_range();
+    let shift = |r: Range<u32>| r.start + trials.start..r.end + trials.start;
     for p in 0..plan.points.len() {
         let mut failure: Option<anyhow::Error> = None;
         let result = engine.run_stream(
-            plan.trials,
+            trials.len() as u32,
             laws,
             block,
             |range| {
-                if p == 0 && range.start == 0 {
+                let range = shift(range);
+                if p == 0 && range.start == trials.start {
                     if let Some(ready) = first.lock().unwrap_or_else(|e| e.into_inner()).take() {
                         if ready.0.len() == range.len() {
                             return Ok(ready);
@@ -209,6 +213,7 @@ pub fn run_points(
                 preparer.block(schema, p, range).map_err(|e| e.to_string())
             },
             |range, mut b, metrics| {
+                let range = shift(range);
                 fill_outcomes(schema, &mut b, &metrics);
                 progress(range.len() as u64);
                 sink(b).map_err(|e| {

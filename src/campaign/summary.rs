@@ -206,6 +206,11 @@ pub fn point_summary(
             ..Default::default()
         },
     )?;
+    anyhow::ensure!(
+        outcomes.first == 0,
+        "point {p} of the table starts at trial {}: a shard's table (`laservs merge` joins the shards)",
+        outcomes.first
+    );
     let converged: Vec<Vec<bool>> = outcomes
         .outcomes
         .iter()

@@ -146,13 +146,15 @@ impl CsvSource {
                     .last()
                     .is_some_and(|b| b.point == point && b.first + b.len as u32 == trial);
                 if !continues {
-                    if trial != 0 || point as usize != points.len() {
+                    // A point may start past trial 0 (a shard's table); then its trials follow
+                    // one another.
+                    if point as usize != points.len() {
                         return Err(anyhow!(
                             "{}: point {point} trial {trial} out of order (rows go point, trial, controller)",
                             at()
                         ));
                     }
-                    points.push(schema.block(point, 0, 0));
+                    points.push(schema.block(point, trial, 0));
                 }
                 let b = points.last_mut().expect("pushed");
                 b.len += 1;

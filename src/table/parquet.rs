@@ -582,21 +582,28 @@ impl Source for ParquetSource {
     }
 
     fn read(&mut self, point: u32, want: &Want) -> anyhow::Result<Block> {
-        let mut out = Block::empty(&self.schema, point, 0, 0, want);
+        // A point's trials follow one another from its first row group's first trial (0, or a
+        // shard's first).
+        let mut out: Option<Block> = None;
         for g in 0..self.row_groups.len() {
             if self.row_groups[g][0] == point {
                 let b = self.read_group(g, want)?;
-                if b.first as usize != out.len {
-                    return Err(anyhow!(
-                        "point {point}: row group {g} starts at trial {}, {} expected",
-                        b.first,
-                        out.len
-                    ));
+                match &mut out {
+                    None => out = Some(b),
+                    Some(o) => {
+                        let next = o.first as usize + o.len;
+                        if b.first as usize != next {
+                            return Err(anyhow!(
+                                "point {point}: row group {g} starts at trial {}, {next} expected",
+                                b.first
+                            ));
+                        }
+                        o.append(b);
+                    }
                 }
-                out.append(b);
             }
         }
-        Ok(out)
+        Ok(out.unwrap_or_else(|| Block::empty(&self.schema, point, 0, 0, want)))
     }
 
     fn for_each_block(

@@ -1,0 +1,448 @@
+//! Shards and their merge: `run --shard I/N` runs trials `[⌊I·T/N⌋, ⌊(I+1)·T/N⌋)` of every
+//! sweep point into a directory of its own (the table of its rows, the recordings of its
+//! candidate trials, and a manifest written last), and `merge` joins N shards into the report
+//! the unsharded run writes: the table in trial order (the same bytes: row groups depend only on
+//! the trial index), `summary.json` from the same code, the plots, the page, and the recordings,
+//! copied from the shards (a merge runs no trial, so it needs no GPU).
+//!
+//! Exactness rests on three facts: a trial's draws depend only on (seed, trial), never on which
+//! process prepared it; the merged table holds the same rows in the same order; and each shard
+//! records the trials the merged report can select, its part of the first `campaign.record`
+//! and its own worst trial per point and controller (the worst overall is the worst of the
+//! shard that holds it, with the same tie rule: the earliest trial).
+
+use super::plan::{Overrides, Plan, Shard};
+use super::record::{Selected, worst_trial};
+use super::summary::Adapter;
+use super::{RanOn, Report, Timing, config_hash, run_table, write_report};
+use crate::config::{Backend, LoadedConfig};
+use crate::model::Metric;
+use crate::report::recording::{self, McapWriter};
+use crate::table::{self, Format, Want};
+use anyhow::{Context, anyhow, bail};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// A shard directory's manifest, written last: a shard without it is not complete.
+pub const MANIFEST: &str = "shard.json";
+
+/// What a shard is and holds; every field but the table's checksum must agree across the
+/// shards of one campaign.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub version: String,
+    pub config_hash: String,
+    /// The config's text, so that `merge` needs nothing but the shard directories.
+    pub config: String,
+    /// The file the config was read from (its stem names the campaign when `campaign.name` is
+    /// absent).
+    pub config_file: String,
+    pub seed: u64,
+    /// The command-line values the shard ran with (the same for every shard of a campaign).
+    pub overrides: ShardOverrides,
+    /// Trials per sweep point of the whole campaign.
+    pub trials: u32,
+    pub points: u32,
+    pub shard: Shard,
+    /// This shard's trials at every point: `first..end`.
+    pub first: u32,
+    pub end: u32,
+    /// Rows of its table: trials × points × controllers.
+    pub rows: u64,
+    /// `cpu` or `gpu`: f64 and f32 metrics differ, so shards of both cannot be merged.
+    pub backend: String,
+    pub adapter: Option<Adapter>,
+    pub table: Format,
+    /// SHA-256 of the table file, hex.
+    pub table_sha256: String,
+}
+
+/// The overrides of the command line a shard ran with.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ShardOverrides {
+    pub trials: Option<u32>,
+    pub seed: Option<u64>,
+    pub backend: Option<Backend>,
+    pub table: Option<Format>,
+}
+
+impl ShardOverrides {
+    fn of(over: &Overrides) -> Self {
+        ShardOverrides {
+            trials: over.trials,
+            seed: over.seed,
+            backend: over.backend,
+            table: over.table,
+        }
+    }
+}
+
+/// SHA-256 of the file at `path`, hex.
+fn sha256_of(path: &Path) -> anyhow::Result<String> {
+    let mut file =
+        std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut hasher = Sha256::new();
+    let mut buffer = vec![0u8; 1 << 20];
+    loop {
+        let n = std::io::Read::read(&mut file, &mut buffer)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        if n == 0 {
+            break;
+        }
+        hasher.update(&buffer[..n]);
+    }
+    Ok(hasher
+        .finalize()
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect())
+}
+
+/// What `run --shard` wrote.
+pub struct ShardReport {
+    pub dir: PathBuf,
+    pub manifest: Manifest,
+    pub recorded: usize,
+}
+
+/// The trials of its rows that a shard records: those among the campaign's first `record`,
+/// and its worst per point and controller (with the reasons the unsharded run would give them
+/// if they were selected there).
+fn candidates(dir: &Path, plan: &Plan) -> anyhow::Result<Vec<Selected>> {
+    let mut source = table::open(dir)?;
+    let schema = source.schema().clone();
+    let mut out = Vec::new();
+    for p in 0..plan.points.len() {
+        let block = source.read(
+            p as u32,
+            &Want {
+                outcomes: true,
+                metrics: vec![Metric::FinalErrorPx],
+                ..Want::default()
+            },
+        )?;
+        let mut chosen: BTreeMap<(u32, usize), Vec<&'static str>> = BTreeMap::new();
+        for (c, o) in block.outcomes.iter().enumerate() {
+            let end = block.first + block.len as u32;
+            for trial in block.first..plan.record.min(end) {
+                chosen.entry((trial, c)).or_default().push("first");
+            }
+            if let Some(w) = worst_trial(&o.failure, o.metric(&schema, Metric::FinalErrorPx)) {
+                chosen
+                    .entry((block.first + w as u32, c))
+                    .or_default()
+                    .push("worst");
+            }
+        }
+        out.extend(chosen.into_iter().map(|((trial, c), reasons)| Selected {
+            point: p,
+            trial,
+            law: schema.controllers[c],
+            reasons,
+        }));
+    }
+    Ok(out)
+}
+
+/// `laservs run CONFIG --shard I/N`: the shard's table, its candidates' recordings, and its
+/// manifest, last, in the plan's directory.
+pub fn run(
+    cfg: &LoadedConfig,
+    config_path: &Path,
+    over: &Overrides,
+    quiet: bool,
+) -> anyhow::Result<ShardReport> {
+    let shard = over
+        .shard
+        .ok_or_else(|| anyhow!("shard::run needs --shard"))?;
+    let unsharded = Overrides {
+        shard: None,
+        ..over.clone()
+    };
+    let ran = run_table(
+        cfg,
+        config_path,
+        &Overrides {
+            shard: Some(shard),
+            ..unsharded
+        },
+        quiet,
+    )?;
+    let plan = &ran.plan;
+    let dir = &plan.out_dir;
+    let selected = candidates(dir, plan)?;
+    let mut mcap = McapWriter::create(&dir.join(recording::FILE), &BTreeMap::new())
+        .map_err(anyhow::Error::msg)?;
+    super::record::record(cfg, plan, &ran.engine, &selected, &mut mcap)?;
+    mcap.finish(&[]).map_err(anyhow::Error::msg)?;
+    let range = plan.trial_range();
+    let manifest = Manifest {
+        version: ran.identity.version.clone(),
+        config_hash: ran.identity.config_hash.clone(),
+        config: cfg.source.clone(),
+        config_file: config_path.display().to_string(),
+        seed: plan.seed,
+        overrides: ShardOverrides::of(over),
+        trials: plan.trials,
+        points: plan.points.len() as u32,
+        shard,
+        first: range.start,
+        end: range.end,
+        rows: range.len() as u64 * plan.points.len() as u64 * plan.controllers.len() as u64,
+        backend: ran.engine.name().into(),
+        adapter: ran.engine.adapter(),
+        table: plan.table,
+        table_sha256: sha256_of(&ran.table_path)?,
+    };
+    crate::output::write_atomic(
+        &dir.join(MANIFEST),
+        serde_json::to_string_pretty(&manifest)?.as_bytes(),
+    )?;
+    Ok(ShardReport {
+        dir: dir.clone(),
+        manifest,
+        recorded: selected.len(),
+    })
+}
+
+/// The manifest of the shard in `dir`.
+pub fn manifest(dir: &Path) -> anyhow::Result<Manifest> {
+    let path = dir.join(MANIFEST);
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!(
+            "{}: no {MANIFEST}: not a shard directory, or its shard did not finish",
+            dir.display()
+        )
+    })?;
+    serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a shard manifest", path.display()))
+}
+
+/// The shards of one campaign, in index order, each checked: the same campaign (every manifest
+/// field but the shard's own), each index once, none missing, ranges as the index says, and
+/// each table as its manifest's checksum.
+fn checked(shards: &[PathBuf]) -> anyhow::Result<Vec<(PathBuf, Manifest)>> {
+    anyhow::ensure!(
+        !shards.is_empty(),
+        "merge needs at least one shard directory"
+    );
+    let mut all: Vec<(PathBuf, Manifest)> = shards
+        .iter()
+        .map(|d| Ok((d.clone(), manifest(d)?)))
+        .collect::<anyhow::Result<_>>()?;
+    let (first_dir, first) = all[0].clone();
+    // One campaign: every field that is not the shard's own agrees.
+    let same = |m: &Manifest| Manifest {
+        shard: first.shard,
+        first: first.first,
+        end: first.end,
+        rows: first.rows,
+        table_sha256: first.table_sha256.clone(),
+        ..m.clone()
+    };
+    for (dir, m) in &all[1..] {
+        if same(m) != first {
+            let fields = [
+                ("version", m.version != first.version),
+                ("config", m.config_hash != first.config_hash),
+                ("seed", m.seed != first.seed),
+                ("command-line overrides", m.overrides != first.overrides),
+                ("trials per point", m.trials != first.trials),
+                ("shard count", m.shard.count != first.shard.count),
+                ("backend", m.backend != first.backend),
+                ("adapter", m.adapter != first.adapter),
+                ("table format", m.table != first.table),
+            ];
+            let differ: Vec<&str> = fields.iter().filter(|f| f.1).map(|f| f.0).collect();
+            bail!(
+                "{} and {} are not shards of one campaign: their {} differ",
+                first_dir.display(),
+                dir.display(),
+                if differ.is_empty() {
+                    "manifests".to_string()
+                } else {
+                    differ.join(", ")
+                }
+            );
+        }
+    }
+    let n = first.shard.count;
+    all.sort_by_key(|(_, m)| m.shard.index);
+    let mut missing = Vec::new();
+    let mut duplicated = Vec::new();
+    for i in 0..n {
+        match all.iter().filter(|(_, m)| m.shard.index == i).count() {
+            0 => missing.push(i.to_string()),
+            1 => {}
+            _ => duplicated.push(i.to_string()),
+        }
+    }
+    if !missing.is_empty() || !duplicated.is_empty() {
+        let mut why = Vec::new();
+        if !missing.is_empty() {
+            why.push(format!("missing shard {}", missing.join(", ")));
+        }
+        if !duplicated.is_empty() {
+            why.push(format!(
+                "shard {} given more than once",
+                duplicated.join(", ")
+            ));
+        }
+        bail!("{} of {n} shards: {}", all.len(), why.join("; "));
+    }
+    for (dir, m) in &all {
+        let range = m.shard.range(m.trials);
+        anyhow::ensure!(
+            (m.first, m.end) == (range.start, range.end),
+            "{}: shard {}/{} holds trials {}..{}, not {range:?}",
+            dir.display(),
+            m.shard.index,
+            n,
+            m.first,
+            m.end
+        );
+        let table = dir.join(m.table.file());
+        let sum = sha256_of(&table)?;
+        anyhow::ensure!(
+            sum == m.table_sha256,
+            "{}: its checksum is not the one {MANIFEST} records (the table was changed after the shard ran)",
+            table.display()
+        );
+    }
+    Ok(all)
+}
+
+/// `laservs merge OUT SHARD_DIR...`: the report of the whole campaign, in `out`, as `run`
+/// writes it.
+pub fn merge(out: &Path, shards: &[PathBuf]) -> anyhow::Result<Report> {
+    let started = Instant::now();
+    let shards = checked(shards)?;
+    let m = shards[0].1.clone();
+    let cfg = LoadedConfig::parse(&m.config)
+        .map_err(|e| anyhow!("{}: the config of the shards: {e}", m.config_file))?;
+    anyhow::ensure!(
+        config_hash(&cfg.source) == m.config_hash,
+        "the shards' config does not match its hash"
+    );
+    crate::output::check_directory(out, "merge OUT")?;
+    let over = Overrides {
+        out: Some(out.to_path_buf()),
+        trials: m.overrides.trials,
+        seed: m.overrides.seed,
+        backend: m.overrides.backend,
+        table: m.overrides.table,
+        shard: None,
+    };
+    let config_path = Path::new(&m.config_file);
+    let (plan, schema) = super::prepare(&cfg, config_path, &over)
+        .map_err(|e| anyhow!("{}: {e}", config_path.display()))?;
+    anyhow::ensure!(
+        plan.trials == m.trials && plan.points.len() as u32 == m.points,
+        "the shards' campaign has {} trials x {} points, its config {} x {}",
+        m.trials,
+        m.points,
+        plan.trials,
+        plan.points.len()
+    );
+    std::fs::create_dir_all(out)
+        .map_err(|e| anyhow!("cannot create {} (merge OUT): {e}", out.display()))?;
+    for stale in [
+        crate::report::SUMMARY,
+        crate::report::PAGE,
+        recording::FILE,
+        Format::Csv.file(),
+        Format::Parquet.file(),
+    ] {
+        super::remove_if_present(&out.join(stale))?;
+    }
+    // The table: every shard's blocks, point by point, in trial order, through the sink a run
+    // uses (its row groups follow the trial index, so the bytes are the unsharded run's).
+    let identity = super::identity_of(&cfg, &plan);
+    let table_path = out.join(plan.table.file());
+    let tmp = crate::output::temp_path(&table_path, "tmp")?;
+    let written = (|| -> anyhow::Result<()> {
+        let file = std::fs::File::create(&tmp)
+            .map_err(|e| crate::output::at_path("write", &table_path, e))?;
+        let mut sink = super::sink(plan.table, file, &schema, &identity)?;
+        let mut sources = shards
+            .iter()
+            .map(|(dir, _)| table::open(dir))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        for p in 0..plan.points.len() as u32 {
+            for source in sources.iter_mut() {
+                source.for_each_block(p, &mut |b| sink.write(b))?;
+            }
+        }
+        sink.finish()
+            .map_err(|e| anyhow!("cannot write {}: {e}", table_path.display()))?;
+        std::fs::rename(&tmp, &table_path)
+            .map_err(|e| anyhow!("cannot write {}: {e}", table_path.display()))
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    let trials_s = started.elapsed().as_secs_f64();
+    let on = RanOn {
+        backend: m.backend.clone(),
+        adapter: m.adapter.clone(),
+    };
+    let timing = Timing {
+        started,
+        setup_s: 0.0,
+        trials_s,
+    };
+    write_report(
+        &cfg,
+        &plan,
+        &identity,
+        on,
+        timing,
+        table_path,
+        |selected, mcap| copy_recordings(&shards, selected, mcap),
+    )
+}
+
+/// The selected trials' recordings, copied from the shards that hold them, with the reasons
+/// of the merged selection.
+fn copy_recordings(
+    shards: &[(PathBuf, Manifest)],
+    selected: &[Selected],
+    mcap: &mut McapWriter,
+) -> anyhow::Result<()> {
+    let mut by_shard: Vec<Option<BTreeMap<String, crate::report::data::Recording>>> =
+        vec![None; shards.len()];
+    for s in selected {
+        let k = shards
+            .iter()
+            .position(|(_, m)| (m.first..m.end).contains(&s.trial))
+            .ok_or_else(|| anyhow!("no shard holds trial {}", s.trial))?;
+        if by_shard[k].is_none() {
+            let path = shards[k].0.join(recording::FILE);
+            let read = recording::read(&path).map_err(anyhow::Error::msg)?;
+            by_shard[k] = Some(
+                read.recordings
+                    .into_iter()
+                    .map(|r| (r.topic(), r))
+                    .collect(),
+            );
+        }
+        let topic = crate::report::data::topic(s.point, s.trial, s.law.name());
+        let mut rec = by_shard[k]
+            .as_ref()
+            .and_then(|m| m.get(&topic))
+            .cloned()
+            .ok_or_else(|| {
+                anyhow!(
+                    "{}: {topic} was not recorded; the shard's recordings are incomplete",
+                    shards[k].0.display()
+                )
+            })?;
+        rec.reasons = s.reasons.iter().map(|r| r.to_string()).collect();
+        mcap.write(&rec).map_err(anyhow::Error::msg)?;
+    }
+    Ok(())
+}
