@@ -366,18 +366,26 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> anyhow::Result<Report> {
     let written = (|| -> anyhow::Result<()> {
         let file = std::fs::File::create(&tmp)
             .map_err(|e| crate::output::at_path("write", &table_path, e))?;
-        let mut sink = super::sink(plan.table, file, &schema, &identity)?;
+        // The shards' tables are decoded here while the writer thread encodes.
+        let mut writer =
+            super::run::Writer::spawn(super::sink(plan.table, file, &schema, &identity)?);
         let mut sources = shards
             .iter()
             .map(|(dir, _)| table::open(dir))
             .collect::<anyhow::Result<Vec<_>>>()?;
-        for p in 0..plan.points.len() as u32 {
-            for source in sources.iter_mut() {
-                source.for_each_block(p, &mut |b| sink.write(b))?;
+        let read = (|| -> anyhow::Result<()> {
+            for p in 0..plan.points.len() as u32 {
+                for source in sources.iter_mut() {
+                    source.for_each_block(p, &mut |b| writer.send(b.clone()))?;
+                }
             }
-        }
-        sink.finish()
-            .map_err(|e| anyhow!("cannot write {}: {e}", table_path.display()))?;
+            Ok(())
+        })();
+        let finished = writer
+            .finish()
+            .map_err(|e| anyhow!("cannot write {}: {e}", table_path.display()));
+        read?;
+        finished?;
         std::fs::rename(&tmp, &table_path)
             .map_err(|e| anyhow!("cannot write {}: {e}", table_path.display()))
     })();
