@@ -104,7 +104,11 @@ fn main() {
         let path = table_dir.join(format.file());
         let t = timed(|| {
             let file = std::fs::File::create(&path).unwrap();
-            let mut sink = campaign::sink(format, file, &schema, &identity).unwrap();
+            let plan = campaign::plan::Plan {
+                table: format,
+                ..plan.clone()
+            };
+            let mut sink = campaign::sink(&plan, file, &schema, &identity).unwrap();
             for b in &blocks {
                 sink.write(b).unwrap();
             }

@@ -59,6 +59,9 @@ pub struct CampaignConfig {
     pub record: u32,
     /// `parquet` (default) or `csv`.
     pub table: Option<crate::table::Format>,
+    /// Trials per row group of `trials.parquet` (default 65 536): a fixed number per campaign,
+    /// so that the file's bytes depend only on the config and seed.
+    pub row_group_trials: Option<u32>,
 }
 
 fn one() -> u32 {

@@ -12,13 +12,18 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 /// `configs/rotation_sweep.toml` (a sweep of five points, four laws, every error class) with
-/// the first 10 trials recorded, so that the recorded trials cross shard boundaries, and 300
-/// steps, to keep the test short.
+/// the first 10 trials recorded, so that the recorded trials cross shard boundaries, row groups
+/// of 8 trials, so that a merge both copies whole groups and encodes again those a shard
+/// boundary cuts, and 300 steps, to keep the test short.
 fn config() -> (LoadedConfig, PathBuf) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/rotation_sweep.toml");
     let source = std::fs::read_to_string(&path)
         .unwrap()
-        .replacen("trials = 500", "trials = 500\nrecord = 10", 1)
+        .replacen(
+            "trials = 500",
+            "trials = 500\nrecord = 10\nrow_group_trials = 8",
+            1,
+        )
         .replacen("steps = 1000", "steps = 300", 1);
     (common::load(&source), path)
 }

@@ -62,13 +62,18 @@ pub fn identity_of(cfg: &LoadedConfig, plan: &Plan) -> Identity {
 
 /// A sink of `format` writing to `file`.
 pub fn sink(
-    format: Format,
+    plan: &Plan,
     file: std::fs::File,
     schema: &Schema,
     identity: &Identity,
 ) -> anyhow::Result<Box<dyn table::Sink>> {
-    Ok(match format {
-        Format::Parquet => Box::new(table::parquet::ParquetSink::create(file, schema, identity)?),
+    Ok(match plan.table {
+        Format::Parquet => Box::new(table::parquet::ParquetSink::with_row_groups(
+            file,
+            schema,
+            identity,
+            plan.row_group_trials,
+        )?),
         Format::Csv => Box::new(SyncedCsv(table::csv::CsvSink::new(
             BufWriter::with_capacity(1 << 20, file),
             schema,
@@ -185,7 +190,7 @@ fn run_table(
     let written = (|| -> anyhow::Result<()> {
         let file = std::fs::File::create(&tmp_table)
             .map_err(|e| crate::output::at_path("write", &table_path, e))?;
-        let mut writer = run::Writer::spawn(sink(plan.table, file, &schema, &identity)?);
+        let mut writer = run::Writer::spawn(sink(&plan, file, &schema, &identity)?);
         let ran = run::run_points(
             &preparer,
             &engine,

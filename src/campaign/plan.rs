@@ -55,6 +55,8 @@ pub struct Plan {
     pub table: crate::table::Format,
     /// The shard this run is, if it is one.
     pub shard: Option<Shard>,
+    /// Trials per row group of the Parquet table.
+    pub row_group_trials: usize,
 }
 
 impl Plan {
@@ -190,6 +192,12 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
     if trials == 0 {
         return Err(cfg.error("campaign.trials", "must be at least 1"));
     }
+    let row_group_trials = campaign
+        .and_then(|c| c.row_group_trials)
+        .map_or(crate::table::parquet::ROW_GROUP_TRIALS, |n| n as usize);
+    if row_group_trials == 0 {
+        return Err(cfg.error("campaign.row_group_trials", "must be at least 1"));
+    }
     let record = campaign.map_or(0, |c| c.record).min(trials);
     // The first `record` trials and the worst trial, per point and controller.
     let recorded = (u64::from(record) + 1) * controllers.len() as u64 * points.len() as u64;
@@ -221,6 +229,7 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
             .or(campaign.and_then(|c| c.table))
             .unwrap_or_default(),
         shard: over.shard,
+        row_group_trials,
     })
 }
 

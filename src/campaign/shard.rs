@@ -358,34 +358,19 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> anyhow::Result<Report> {
     ] {
         super::remove_if_present(&out.join(stale))?;
     }
-    // The table: every shard's blocks, point by point, in trial order, through the sink a run
-    // uses (its row groups follow the trial index, so the bytes are the unsharded run's).
+    // The table: every shard's rows, point by point, in trial order, in the row groups of the
+    // sink a run uses (they follow the trial index, so the bytes are the unsharded run's).
     let identity = super::identity_of(&cfg, &plan);
     let table_path = out.join(plan.table.file());
     let tmp = crate::output::temp_path(&table_path, "tmp")?;
     let written = (|| -> anyhow::Result<()> {
         let file = std::fs::File::create(&tmp)
             .map_err(|e| crate::output::at_path("write", &table_path, e))?;
-        // The shards' tables are decoded here while the writer thread encodes.
-        let mut writer =
-            super::run::Writer::spawn(super::sink(plan.table, file, &schema, &identity)?);
-        let mut sources = shards
-            .iter()
-            .map(|(dir, _)| table::open(dir))
-            .collect::<anyhow::Result<Vec<_>>>()?;
-        let read = (|| -> anyhow::Result<()> {
-            for p in 0..plan.points.len() as u32 {
-                for source in sources.iter_mut() {
-                    source.for_each_block(p, &mut |b| writer.send(b.clone()))?;
-                }
-            }
-            Ok(())
-        })();
-        let finished = writer
-            .finish()
-            .map_err(|e| anyhow!("cannot write {}: {e}", table_path.display()));
-        read?;
-        finished?;
+        if plan.table == Format::Parquet {
+            merge_parquet(&shards, &plan, &schema, &identity, file, &table_path)?;
+        } else {
+            merge_streamed(&shards, &plan, &schema, &identity, file, &table_path)?;
+        }
         std::fs::rename(&tmp, &table_path)
             .map_err(|e| anyhow!("cannot write {}: {e}", table_path.display()))
     })();
@@ -412,6 +397,83 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> anyhow::Result<Report> {
         table_path,
         |selected, mcap| copy_recordings(&shards, selected, mcap),
     )
+}
+
+/// The merged table in any format: every shard's blocks, point by point, decoded here while a
+/// writer thread encodes them.
+fn merge_streamed(
+    shards: &[(PathBuf, Manifest)],
+    plan: &Plan,
+    schema: &table::Schema,
+    identity: &table::Identity,
+    file: std::fs::File,
+    table_path: &Path,
+) -> anyhow::Result<()> {
+    let mut writer = super::run::Writer::spawn(super::sink(plan, file, schema, identity)?);
+    let mut sources = shards
+        .iter()
+        .map(|(dir, _)| table::open(dir))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let read = (|| -> anyhow::Result<()> {
+        for p in 0..plan.points.len() as u32 {
+            for source in sources.iter_mut() {
+                source.for_each_block(p, &mut |b| writer.send(b.clone()))?;
+            }
+        }
+        Ok(())
+    })();
+    let finished = writer
+        .finish()
+        .map_err(|e| anyhow!("cannot write {}: {e}", table_path.display()));
+    read?;
+    finished
+}
+
+/// The merged Parquet table: each shard's row groups that are whole cells of the grid of
+/// `campaign.row_group_trials` (a shard's sink cuts its groups on that grid) are copied as they are,
+/// encoded bytes and all; the groups cut by a shard boundary are decoded and encoded again,
+/// joined with their neighbour's, as the unsharded run's sink encoded them. So the table is the
+/// unsharded one byte for byte, and a merge costs little more than copying the files.
+fn merge_parquet(
+    shards: &[(PathBuf, Manifest)],
+    plan: &Plan,
+    schema: &table::Schema,
+    identity: &table::Identity,
+    file: std::fs::File,
+    table_path: &Path,
+) -> anyhow::Result<()> {
+    use crate::table::Sink;
+    use crate::table::parquet::{ParquetSink, ParquetSource};
+    let mut sink = ParquetSink::with_row_groups(file, schema, identity, plan.row_group_trials)?;
+    let cell = sink.group_trials();
+    let mut sources = shards
+        .iter()
+        .map(|(dir, _)| ParquetSource::open(&dir.join(Format::Parquet.file())))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let all = Want::all(schema);
+    for p in 0..plan.points.len() as u32 {
+        for source in sources.iter_mut() {
+            let groups: Vec<(usize, [u32; 3])> = source
+                .row_groups
+                .iter()
+                .copied()
+                .enumerate()
+                .filter(|(_, [point, _, _])| *point == p)
+                .collect();
+            for (g, [_, first, len]) in groups {
+                let whole = first as usize % cell == 0
+                    && (len as usize == cell || first + len == plan.trials);
+                if whole {
+                    sink.copy_group(source, g)?;
+                } else {
+                    sink.write(&source.read_group(g, &all)?)?;
+                }
+            }
+        }
+    }
+    Box::new(sink)
+        .finish()
+        .map_err(|e| anyhow!("cannot write {}: {e}", table_path.display()))
 }
 
 /// The selected trials' recordings, copied from the shards that hold them, with the reasons

@@ -302,7 +302,11 @@ impl Sink for ParquetSink {
                 }
                 None => self.schema.block(block.point, block.first, 0),
             };
-            let room = self.group_trials - pending.len;
+            // Groups lie on a grid of `group_trials` in the trial index, not from the first
+            // block: a shard's table (which starts past 0) cuts its groups where the whole
+            // campaign's table does, so that `merge` can copy them as they are.
+            let next = pending.first as usize + pending.len;
+            let room = self.group_trials - next % self.group_trials;
             if block.len < room {
                 if pending.len == 0 {
                     pending = block;
@@ -341,13 +345,56 @@ impl Sink for ParquetSink {
     }
 }
 
+impl ParquetSink {
+    /// Trials per row group.
+    pub fn group_trials(&self) -> usize {
+        self.group_trials
+    }
+
+    /// Copies row group `g` of `source` into this table as it is, its encoded bytes unchanged
+    /// (the rows a sink would have encoded to these bytes): for `merge`, whose shards' groups
+    /// lie on the same grid. Rows pending are flushed first, as a group of their own.
+    pub fn copy_group(&mut self, source: &ParquetSource, g: usize) -> anyhow::Result<()> {
+        anyhow::ensure!(
+            source.schema == self.schema,
+            "a row group of another campaign's table"
+        );
+        if let Some(p) = self.pending.take() {
+            self.flush_group(&p)?;
+        }
+        let meta = &source.page_index;
+        let rg = meta.row_group(g);
+        let index = meta.page_index_for_row_group(g);
+        let mut out = self.writer.next_row_group()?;
+        for (c, column) in rg.columns().iter().enumerate() {
+            let close = parquet::column::writer::ColumnCloseResult {
+                bytes_written: column.compressed_size() as u64,
+                rows_written: rg.num_rows() as u64,
+                metadata: column.clone(),
+                bloom_filter: None,
+                column_index: index.column_index(c).cloned(),
+                offset_index: index.offset_index(c).cloned(),
+            };
+            out.append_column(&source.file, close)?;
+        }
+        out.close()?;
+        self.row_groups.push(source.row_groups[g]);
+        Ok(())
+    }
+}
+
 /// A Parquet table read back: each request reads only the columns it names, row group by row
 /// group, so memory is bounded by one point's requested columns.
 pub struct ParquetSource {
     reader: SerializedFileReader<File>,
+    /// The file again, and its metadata with the page index, for copying row groups as they
+    /// are ([`ParquetSink::copy_group`]).
+    file: File,
+    page_index: parquet::file::metadata::ParquetMetaData,
     schema: Schema,
     pub identity: Identity,
-    row_groups: Vec<[u32; 3]>,
+    /// (point, first trial, trials) of each row group.
+    pub row_groups: Vec<[u32; 3]>,
     /// Row groups whose key columns (trial, controller) were checked: once is enough.
     checked: Vec<bool>,
 }
@@ -394,8 +441,20 @@ impl ParquetSource {
             ));
         }
         let checked = vec![false; row_groups.len()];
+        let file = File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
+        // Every detail of the metadata, the page encoding statistics in full (not the default
+        // mask): a copied row group must be described as its encoder described it.
+        let options = parquet::file::metadata::ParquetMetaDataOptions::new()
+            .with_encoding_stats_as_mask(false);
+        let page_index = parquet::file::metadata::ParquetMetaDataReader::new()
+            .with_metadata_options(Some(options))
+            .with_page_index_policy(parquet::file::metadata::PageIndexPolicy::Optional)
+            .parse_and_finish(&file)
+            .with_context(|| format!("{} is not a Parquet file", path.display()))?;
         Ok(Self {
             reader,
+            file,
+            page_index,
             schema,
             identity,
             row_groups,
@@ -403,7 +462,8 @@ impl ParquetSource {
         })
     }
 
-    fn read_group(&mut self, g: usize, want: &Want) -> anyhow::Result<Block> {
+    /// Row group `g`'s `want`ed columns.
+    pub fn read_group(&mut self, g: usize, want: &Want) -> anyhow::Result<Block> {
         let [point, first, len] = self.row_groups[g];
         let len = len as usize;
         let nc = self.schema.controllers.len();
