@@ -461,7 +461,7 @@ fn merge_parquet(
                 .filter(|(_, [point, _, _])| *point == p)
                 .collect();
             for (g, [_, first, len]) in groups {
-                let whole = first as usize % cell == 0
+                let whole = (first as usize).is_multiple_of(cell)
                     && (len as usize == cell || first + len == plan.trials);
                 if whole {
                     sink.copy_group(source, g)?;
