@@ -14,10 +14,77 @@ pub fn temp_path(path: &Path, tag: &str) -> std::io::Result<PathBuf> {
         .file_name()
         .ok_or_else(|| std::io::Error::other(format!("not a file path: {}", path.display())))?;
     Ok(dir.join(format!(
-        ".{}.{tag}-{}",
+        ".{}.{tag}-{}-{}",
         name.to_string_lossy(),
+        host(),
         std::process::id()
     )))
+}
+
+/// This machine's name (for temporary names that stay unique on a filesystem that several
+/// hosts share, as cluster nodes do), or `host` where it cannot be read.
+fn host() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .map(|h| {
+            h.trim()
+                .chars()
+                .filter(|c| c.is_ascii_alphanumeric() || *c == '-')
+                .collect::<String>()
+        })
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "host".into())
+}
+
+/// The name of the lock file of a report directory.
+pub const LOCK: &str = ".laservs.lock";
+
+/// A report directory held by one process: an exclusive lock on its [`LOCK`] file, released
+/// when this is dropped (or the process dies).
+pub struct DirectoryLock {
+    _file: std::fs::File,
+}
+
+/// Takes `dir`'s lock (creating `dir`), or says that another run holds it; then removes the
+/// temporary files and directories that killed runs left there (`.<name>.tmp-*`,
+/// `.<name>.old-*`): only a run that holds the lock writes temporaries, so any left are stale.
+pub fn lock_directory(dir: &Path, flag: &str) -> anyhow::Result<DirectoryLock> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow::anyhow!("cannot create {} ({flag}): {e}", dir.display()))?;
+    let path = dir.join(LOCK);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| anyhow::anyhow!("cannot write {} ({flag}): {e}", path.display()))?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => anyhow::bail!(
+            "{} ({flag}) is in use by another laservs run; wait for it, or choose another directory",
+            dir.display()
+        ),
+        Err(std::fs::TryLockError::Error(e)) => {
+            anyhow::bail!("cannot lock {} ({flag}): {e}", path.display())
+        }
+    }
+    for entry in std::fs::read_dir(dir)
+        .map_err(|e| anyhow::anyhow!("cannot read {} ({flag}): {e}", dir.display()))?
+        .flatten()
+    {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let stale = name.starts_with('.') && (name.contains(".tmp-") || name.contains(".old-"));
+        if stale {
+            let p = entry.path();
+            let removed = if p.is_dir() {
+                std::fs::remove_dir_all(&p)
+            } else {
+                std::fs::remove_file(&p)
+            };
+            removed.map_err(|e| at_path("remove the stale temporary", &p, e))?;
+        }
+    }
+    Ok(DirectoryLock { _file: file })
 }
 
 /// `e` with the path it happened at (and what was being done) in its message: an OS error

@@ -360,13 +360,13 @@ fn cameras(cfg: &LoadedConfig, laws: &[Law]) -> Result<Rig<Camera>> {
         ));
     }
     let cams = Rig::try_from_fn(list.len(), |i| camera(cfg, i, &list[i]))?;
-    if laws.iter().any(|l| l.uses_epipolar_geometry()) {
-        if let Some(i) = cams.iter().position(|c| c.c.norm() < 1e-9) {
-            return Err(cfg.error(
-                &format!("camera[{i}].center"),
-                "a camera at the mirror pivot has no epipolar geometry with the laser",
-            ));
-        }
+    if laws.iter().any(|l| l.uses_epipolar_geometry())
+        && let Some(i) = cams.iter().position(|c| c.c.norm() < 1e-9)
+    {
+        return Err(cfg.error(
+            &format!("camera[{i}].center"),
+            "a camera at the mirror pivot has no epipolar geometry with the laser",
+        ));
     }
     if cams.len() == 2 && laws.iter().any(|l| l.cameras_used() == 2) {
         let (a, b) = (&cams[0].c, &cams[1].c);

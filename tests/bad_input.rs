@@ -194,7 +194,8 @@ fn a_full_disk_names_the_file() {
             && err.contains("No space left on device"),
         "{err}"
     );
-    assert_eq!(listing.unwrap(), Vec::<String>::new());
+    // Nothing but the directory's lock file.
+    assert_eq!(listing.unwrap(), [".laservs.lock"]);
 }
 
 /// lavapipe's "XDG_RUNTIME_DIR is invalid or not set" never reaches the user: laservs points
@@ -232,6 +233,97 @@ fn replay_past_the_campaign_says_so() {
     );
 }
 
+/// A directory another run holds is refused before any work, naming it.
+fn a_directory_in_use_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let lock = std::fs::File::create(dir.path().join(".laservs.lock")).unwrap();
+    lock.lock().unwrap();
+    let err = failure(
+        &laservs()
+            .args([
+                "run",
+                "configs/check.toml",
+                "--trials",
+                "2",
+                "--backend",
+                "cpu",
+                "--out",
+            ])
+            .arg(dir.path())
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        err.contains("in use by another laservs run")
+            && err.contains(&dir.path().display().to_string()),
+        "{err}"
+    );
+    assert_eq!(files_in(dir.path()), [".laservs.lock"]);
+    drop(lock);
+}
+
+/// A run killed with SIGKILL leaves its temporary table and no report; the next run in that
+/// directory removes the temporary and completes.
+fn a_killed_runs_temporaries_are_removed_by_the_next_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("report");
+    let mut child = laservs()
+        .args([
+            "run",
+            "configs/check.toml",
+            "--trials",
+            "1000000",
+            "--backend",
+            "cpu",
+            "--quiet",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let temporary = |out: &Path| {
+        std::fs::read_dir(out).is_ok_and(|d| {
+            d.flatten()
+                .any(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+        })
+    };
+    let waited = std::time::Instant::now();
+    while !temporary(&out) {
+        assert!(
+            waited.elapsed().as_secs() < 120,
+            "no temporary table appeared"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(temporary(&out));
+    assert!(!out.join("summary.json").exists());
+    let rerun = laservs()
+        .args([
+            "run",
+            "configs/check.toml",
+            "--trials",
+            "2",
+            "--backend",
+            "cpu",
+            "--quiet",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        rerun.status.success(),
+        "{}",
+        String::from_utf8_lossy(&rerun.stderr)
+    );
+    assert!(!temporary(&out), "{:?}", files_in(&out));
+    assert!(out.join("summary.json").is_file());
+}
+
 fn main() -> std::process::ExitCode {
     common::harness::prepare();
     let root = if is_root() {
@@ -240,6 +332,8 @@ fn main() -> std::process::ExitCode {
         common::harness::missing("a full disk needs root", "to mount a small tmpfs")
     };
     let mut tests = crate::tests![
+        a_directory_in_use_is_refused,
+        a_killed_runs_temporaries_are_removed_by_the_next_run,
         simulate_validates_as_run_does,
         zero_trials_blame_the_flag,
         out_at_a_file_names_the_flag_and_the_path,

@@ -393,9 +393,11 @@ fn failed_run_leaves_no_report_that_looks_complete() {
         ..Overrides::default()
     };
     assert!(campaign::run(&cfg, Path::new("t.toml"), &over, true).is_err());
-    let left: Vec<String> = std::fs::read_dir(&out)
+    let mut left: Vec<String> = std::fs::read_dir(&out)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(left, vec!["trials.csv".to_string()], "{left:?}");
+    left.sort();
+    // What blocked the rename, and the directory's lock file: no temporary, no earlier report.
+    assert_eq!(left, [".laservs.lock", "trials.csv"], "{left:?}");
 }

@@ -112,6 +112,7 @@ fn remove_if_present(path: &Path) -> std::io::Result<()> {
 /// A campaign's table, written and renamed into place: what the rest of its report (or a
 /// shard's manifest) is computed from.
 struct Ran {
+    _lock: crate::output::DirectoryLock,
     plan: Plan,
     engine: Engine,
     identity: Identity,
@@ -164,8 +165,9 @@ fn run_table(
     if !quiet {
         eprintln!("backend: {}", engine.describe());
     }
-    std::fs::create_dir_all(dir)
-        .map_err(|e| anyhow::anyhow!("cannot create {} ({flag}): {e}", dir.display()))?;
+    // Held until the report is written: one run per directory; the temporaries a killed run
+    // left are removed.
+    let lock = crate::output::lock_directory(dir, flag)?;
     let table_path = dir.join(plan.table.file());
     let mut stale = vec![
         dir.join(crate::report::SUMMARY),
@@ -217,6 +219,7 @@ fn run_table(
     }
     let trials_s = started.elapsed().as_secs_f64() - setup_s;
     Ok(Ran {
+        _lock: lock,
         plan,
         engine,
         identity,

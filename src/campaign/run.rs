@@ -203,12 +203,12 @@ pub fn run_points(
             block,
             |range| {
                 let range = shift(range);
-                if p == 0 && range.start == trials.start {
-                    if let Some(ready) = first.lock().unwrap_or_else(|e| e.into_inner()).take() {
-                        if ready.0.len() == range.len() {
-                            return Ok(ready);
-                        }
-                    }
+                if p == 0
+                    && range.start == trials.start
+                    && let Some(ready) = first.lock().unwrap_or_else(|e| e.into_inner()).take()
+                    && ready.0.len() == range.len()
+                {
+                    return Ok(ready);
                 }
                 preparer.block(schema, p, range).map_err(|e| e.to_string())
             },

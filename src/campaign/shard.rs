@@ -347,8 +347,7 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> anyhow::Result<Report> {
         plan.trials,
         plan.points.len()
     );
-    std::fs::create_dir_all(out)
-        .map_err(|e| anyhow!("cannot create {} (merge OUT): {e}", out.display()))?;
+    let _lock = crate::output::lock_directory(out, "merge OUT")?;
     for stale in [
         crate::report::SUMMARY,
         crate::report::PAGE,

@@ -90,10 +90,10 @@ pub fn run(tests: Vec<Test>) -> ExitCode {
     let trials = tests
         .iter()
         .map(|t| {
-            if let Err(r) = &t.need {
-                if !reasons.contains(&r.as_str()) {
-                    reasons.push(r);
-                }
+            if let Err(r) = &t.need
+                && !reasons.contains(&r.as_str())
+            {
+                reasons.push(r);
             }
             let body = t.body;
             Trial::test(t.name, move || {
