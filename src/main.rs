@@ -184,35 +184,10 @@ impl From<BackendArg> for Backend {
     }
 }
 
-/// Points `XDG_RUNTIME_DIR` at a private directory when it is unset or not a directory: the
-/// Vulkan loader's window-system code (lavapipe's too) otherwise prints "error:
-/// XDG_RUNTIME_DIR is invalid or not set" dozens of times, looking like laservs's own errors,
-/// though laservs opens no window. Must run before any thread starts (`set_var`).
-fn private_runtime_dir() {
-    let usable = std::env::var_os("XDG_RUNTIME_DIR")
-        .is_some_and(|d| !d.is_empty() && Path::new(&d).is_dir());
-    if usable {
-        return;
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::{DirBuilderExt, MetadataExt};
-        // Per user (the uid of this process), as the variable's specification asks: mode 0700.
-        let uid = std::fs::metadata("/proc/self").map_or(0, |m| m.uid());
-        let dir = std::env::temp_dir().join(format!("laservs-runtime-{uid}"));
-        // It may exist from an earlier run; it is used only if it is this user's directory.
-        let _ = std::fs::DirBuilder::new().mode(0o700).create(&dir);
-        let owned = std::fs::metadata(&dir).is_ok_and(|m| m.is_dir() && m.uid() == uid);
-        if owned {
-            // SAFETY: called first thing in `main`, before any other thread exists.
-            unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
-        }
-    }
-}
-
 /// Parses and dispatches; every error, whichever subcommand, is printed the same way here.
 fn main() -> std::process::ExitCode {
-    private_runtime_dir();
+    // SAFETY: first thing in `main`, before any other thread exists.
+    unsafe { laservs::gpu::device::private_runtime_dir() };
     let result = match Cli::parse().command {
         Command::Run(args) => run(args),
         Command::Report(args) => report(args),

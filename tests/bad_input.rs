@@ -12,6 +12,15 @@ fn laservs() -> Command {
     c
 }
 
+/// `laservs run configs/check.toml --trials TRIALS --backend cpu --quiet --out OUT`.
+fn run_check(trials: &str, out: &Path) -> Command {
+    let mut c = laservs();
+    c.args(["run", "configs/check.toml", "--trials", trials])
+        .args(["--backend", "cpu", "--quiet", "--out"])
+        .arg(out);
+    c
+}
+
 /// The stderr of a command that must have failed.
 fn failure(out: &Output) -> String {
     assert!(
@@ -82,21 +91,7 @@ fn out_at_a_file_names_the_flag_and_the_path() {
         (file.clone(), "is a file, not a directory"),
         (file.join("report"), "is below"),
     ] {
-        let err = failure(
-            &laservs()
-                .args([
-                    "run",
-                    "configs/check.toml",
-                    "--trials",
-                    "2",
-                    "--backend",
-                    "cpu",
-                ])
-                .arg("--out")
-                .arg(&out)
-                .output()
-                .unwrap(),
-        );
+        let err = failure(&run_check("2", &out).output().unwrap());
         assert!(
             err.contains(&out.display().to_string())
                 && err.contains("--out")
@@ -172,19 +167,7 @@ fn a_full_disk_names_the_file() {
         small.display()
     );
     let out = small.join("report");
-    let result = laservs()
-        .args([
-            "run",
-            "configs/check.toml",
-            "--trials",
-            "3000",
-            "--backend",
-            "cpu",
-        ])
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let result = run_check("3000", &out).output().unwrap();
     let listing = std::fs::read_dir(&out).map(|_| files_in(&out));
     let _ = Command::new("umount").arg(&small).status();
     let err = failure(&result);
@@ -238,21 +221,7 @@ fn a_directory_in_use_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let lock = std::fs::File::create(dir.path().join(".laservs.lock")).unwrap();
     lock.lock().unwrap();
-    let err = failure(
-        &laservs()
-            .args([
-                "run",
-                "configs/check.toml",
-                "--trials",
-                "2",
-                "--backend",
-                "cpu",
-                "--out",
-            ])
-            .arg(dir.path())
-            .output()
-            .unwrap(),
-    );
+    let err = failure(&run_check("2", dir.path()).output().unwrap());
     assert!(
         err.contains("in use by another laservs run")
             && err.contains(&dir.path().display().to_string()),
@@ -267,18 +236,7 @@ fn a_directory_in_use_is_refused() {
 fn a_killed_runs_temporaries_are_removed_by_the_next_run() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("report");
-    let mut child = laservs()
-        .args([
-            "run",
-            "configs/check.toml",
-            "--trials",
-            "1000000",
-            "--backend",
-            "cpu",
-            "--quiet",
-        ])
-        .arg("--out")
-        .arg(&out)
+    let mut child = run_check("1000000", &out)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -301,20 +259,7 @@ fn a_killed_runs_temporaries_are_removed_by_the_next_run() {
     child.wait().unwrap();
     assert!(temporary(&out));
     assert!(!out.join("summary.json").exists());
-    let rerun = laservs()
-        .args([
-            "run",
-            "configs/check.toml",
-            "--trials",
-            "2",
-            "--backend",
-            "cpu",
-            "--quiet",
-        ])
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let rerun = run_check("2", &out).output().unwrap();
     assert!(
         rerun.status.success(),
         "{}",

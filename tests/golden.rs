@@ -61,13 +61,6 @@ fn run(g: &Golden, table: Format, out: &Path) -> campaign::Report {
     campaign::run(&cfg, &path, &over, true).unwrap()
 }
 
-/// `summary.json` as JSON, without the `run` key (the machine's, not the config's).
-fn summary_without_run(path: &Path) -> Value {
-    let mut v: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    v.as_object_mut().unwrap().shift_remove("run");
-    v
-}
-
 /// The first difference between two JSON values, as a pointer, for a readable failure.
 fn first_difference(a: &Value, b: &Value, at: &str) -> Option<String> {
     match (a, b) {
@@ -88,8 +81,8 @@ fn first_difference(a: &Value, b: &Value, at: &str) -> Option<String> {
 }
 
 fn assert_summary_is_golden(g: &Golden, summary: &Path) {
-    let want = summary_without_run(&golden_dir(g).join("summary.json"));
-    let got = summary_without_run(summary);
+    let want = common::summary_without_run(&golden_dir(g).join("summary.json"));
+    let got = common::summary_without_run(summary);
     if let Some(d) = first_difference(&got, &want, "") {
         panic!(
             "{}: summary.json differs from the golden one at {d}",
@@ -172,7 +165,7 @@ fn a_tampered_table_is_caught() {
     let mut got = serde_json::to_value(&report.summary).unwrap();
     got["points"] = serde_json::to_value(&points).unwrap();
     got.as_object_mut().unwrap().shift_remove("run");
-    let want = summary_without_run(&golden_dir(g).join("summary.json"));
+    let want = common::summary_without_run(&golden_dir(g).join("summary.json"));
     assert!(
         first_difference(&got, &want, "").is_some(),
         "a settle time one step later went unnoticed"

@@ -342,13 +342,7 @@ fn gpu_shards_merge_to_the_unsharded_run() {
         std::fs::read(merged.join("trials.parquet")).unwrap()
             == std::fs::read(whole.join("trials.parquet")).unwrap()
     );
-    let summary = |dir: &Path| {
-        let mut v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
-                .unwrap();
-        v.as_object_mut().unwrap().shift_remove("run");
-        v
-    };
+    let summary = |dir: &Path| common::summary_without_run(&dir.join("summary.json"));
     assert_eq!(summary(&merged), summary(&whole));
     assert_eq!(summary(&merged)["backend"], "gpu");
 }

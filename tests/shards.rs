@@ -8,7 +8,6 @@ use laservs::campaign::plan::{Overrides, Shard};
 use laservs::campaign::{self, shard};
 use laservs::config::{Backend, LoadedConfig};
 use laservs::report::recording;
-use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 /// `configs/rotation_sweep.toml` (a sweep of five points, four laws, every error class) with
@@ -36,13 +35,6 @@ fn overrides(out: &Path, backend: Backend, shard: Option<Shard>) -> Overrides {
         shard,
         ..Overrides::default()
     }
-}
-
-fn summary_without_run(dir: &Path) -> Value {
-    let mut v: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    v.as_object_mut().unwrap().shift_remove("run");
-    v
 }
 
 /// Runs the shards `0..count` of the campaign into `root/s<i>`.
@@ -85,8 +77,8 @@ fn merge_equals_the_run(backend: Backend, counts: &[u32]) {
             "{count} shards: the merged table differs"
         );
         assert_eq!(
-            summary_without_run(&merged),
-            summary_without_run(&whole),
+            common::summary_without_run(&merged.join("summary.json")),
+            common::summary_without_run(&whole.join("summary.json")),
             "{count} shards"
         );
         let copied = recording::read(&merged.join(recording::FILE)).unwrap();
@@ -181,6 +173,18 @@ fn a_merge_refuses_shards_that_are_not_one_whole_campaign() {
     .unwrap()
     .to_string();
     assert!(e.contains("a shard's table"), "{e}");
+    // A manifest edited to an impossible shard is refused, not divided by.
+    let impossible = root.path().join("impossible");
+    copy_dir(&dirs[1], &impossible);
+    let manifest = impossible.join(shard::MANIFEST);
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    std::fs::write(&manifest, text.replacen("\"count\": 3", "\"count\": 0", 1)).unwrap();
+    let e = merge_error(&out, &[dirs[0].clone(), impossible, dirs[2].clone()]);
+    assert!(e.contains("is not a shard"), "{e}");
+    // The report cannot go into a shard's own directory, whose recordings it copies.
+    let e = shard::merge(&dirs[0], &dirs).err().unwrap().to_string();
+    assert!(e.contains("is one of the shard directories"), "{e}");
+    assert!(dirs[0].join(recording::FILE).is_file());
     // And the shards as they are merge.
     shard::merge(&out, &dirs).unwrap();
 }

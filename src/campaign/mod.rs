@@ -32,10 +32,12 @@ pub struct Report {
 
 /// SHA-256 of the config text, hex.
 pub fn config_hash(source: &str) -> String {
-    Sha256::digest(source.as_bytes())
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
+    hex(&Sha256::digest(source.as_bytes()))
+}
+
+/// Bytes as lowercase hex.
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// Checks everything that can be checked before any trial runs (see [`plan::plan`]).
@@ -98,6 +100,26 @@ impl table::Sink for SyncedCsv {
         file.sync_all()?;
         Ok(())
     }
+}
+
+/// Removes what an earlier run or merge left in `dir` that would make it look complete: the
+/// summary, shard manifest, page, recording, and the table of the other format than `table`
+/// (a table of `table`'s format is replaced when the new one is renamed into place).
+fn remove_earlier_report(dir: &Path, table: Format) -> std::io::Result<()> {
+    let files = [
+        crate::report::SUMMARY,
+        shard::MANIFEST,
+        crate::report::PAGE,
+        crate::report::recording::FILE,
+    ];
+    let other_tables = Format::ALL
+        .into_iter()
+        .filter(|f| *f != table)
+        .map(Format::file);
+    for name in files.into_iter().chain(other_tables) {
+        remove_if_present(&dir.join(name))?;
+    }
+    Ok(())
 }
 
 fn remove_if_present(path: &Path) -> std::io::Result<()> {
@@ -169,21 +191,7 @@ fn run_table(
     // left are removed.
     let lock = crate::output::lock_directory(dir, flag)?;
     let table_path = dir.join(plan.table.file());
-    let mut stale = vec![
-        dir.join(crate::report::SUMMARY),
-        dir.join(shard::MANIFEST),
-        dir.join(crate::report::PAGE),
-        dir.join(crate::report::recording::FILE),
-    ];
-    stale.extend(
-        Format::ALL
-            .iter()
-            .filter(|f| **f != plan.table)
-            .map(|f| dir.join(f.file())),
-    );
-    for path in &stale {
-        remove_if_present(path)?;
-    }
+    remove_earlier_report(dir, plan.table)?;
     let tmp_table = crate::output::temp_path(&table_path, "tmp")?;
     let total = trials.len() as u64 * plan.points.len() as u64;
     let bar = progress_bar(total, quiet);

@@ -94,11 +94,7 @@ fn sha256_of(path: &Path) -> anyhow::Result<String> {
         }
         hasher.update(&buffer[..n]);
     }
-    Ok(hasher
-        .finalize()
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect())
+    Ok(super::hex(&hasher.finalize()))
 }
 
 /// What `run --shard` wrote.
@@ -158,19 +154,7 @@ pub fn run(
     let shard = over
         .shard
         .ok_or_else(|| anyhow!("shard::run needs --shard"))?;
-    let unsharded = Overrides {
-        shard: None,
-        ..over.clone()
-    };
-    let ran = run_table(
-        cfg,
-        config_path,
-        &Overrides {
-            shard: Some(shard),
-            ..unsharded
-        },
-        quiet,
-    )?;
+    let ran = run_table(cfg, config_path, over, quiet)?;
     let plan = &ran.plan;
     let dir = &plan.out_dir;
     let selected = candidates(dir, plan)?;
@@ -217,8 +201,16 @@ pub fn manifest(dir: &Path) -> anyhow::Result<Manifest> {
             dir.display()
         )
     })?;
-    serde_json::from_str(&text)
-        .with_context(|| format!("{} is not a shard manifest", path.display()))
+    let m: Manifest = serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a shard manifest", path.display()))?;
+    // As `--shard I/N` parses it: an edited manifest must not divide by zero later on.
+    let (index, count) = (m.shard.index, m.shard.count);
+    anyhow::ensure!(
+        count >= 1 && index < count,
+        "{}: shard {index}/{count} is not a shard (0 <= I < N)",
+        path.display()
+    );
+    Ok(m)
 }
 
 /// The shards of one campaign, in index order, each checked: the same campaign (every manifest
@@ -320,6 +312,17 @@ fn checked(shards: &[PathBuf]) -> anyhow::Result<Vec<(PathBuf, Manifest)>> {
 pub fn merge(out: &Path, shards: &[PathBuf]) -> anyhow::Result<Report> {
     let started = Instant::now();
     let shards = checked(shards)?;
+    // Writing the report into a shard's directory would remove the recordings it copies.
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if let Some((dir, _)) = shards.iter().find(|(dir, _)| same(dir, out)) {
+        bail!(
+            "merge OUT {} is one of the shard directories; write the report elsewhere",
+            dir.display()
+        );
+    }
     let m = shards[0].1.clone();
     let cfg = LoadedConfig::parse(&m.config)
         .map_err(|e| anyhow!("{}: the config of the shards: {e}", m.config_file))?;
@@ -348,15 +351,7 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> anyhow::Result<Report> {
         plan.points.len()
     );
     let _lock = crate::output::lock_directory(out, "merge OUT")?;
-    for stale in [
-        crate::report::SUMMARY,
-        crate::report::PAGE,
-        recording::FILE,
-        Format::Csv.file(),
-        Format::Parquet.file(),
-    ] {
-        super::remove_if_present(&out.join(stale))?;
-    }
+    super::remove_earlier_report(out, plan.table)?;
     // The table: every shard's rows, point by point, in trial order, in the row groups of the
     // sink a run uses (they follow the trial index, so the bytes are the unsharded run's).
     let identity = super::identity_of(&cfg, &plan);

@@ -145,6 +145,36 @@ pub fn select(choice: Choice) -> Result<Option<Gpu>, String> {
     Err(format!("no adapter could open a device:{errors}"))
 }
 
+/// Points `XDG_RUNTIME_DIR` at a private directory (per user, mode 0700) when it is unset or
+/// not a directory: the Vulkan loader's window-system code, lavapipe's too, otherwise prints
+/// "error: XDG_RUNTIME_DIR is invalid or not set" dozens of times, looking like laservs's own
+/// errors, though laservs opens no window.
+///
+/// # Safety
+///
+/// It sets an environment variable (`std::env::set_var`): call it before any other thread
+/// starts, first thing in `main`.
+pub unsafe fn private_runtime_dir() {
+    let usable = std::env::var_os("XDG_RUNTIME_DIR")
+        .is_some_and(|d| !d.is_empty() && std::path::Path::new(&d).is_dir());
+    if usable {
+        return;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::{DirBuilderExt, MetadataExt};
+        let uid = std::fs::metadata("/proc/self").map_or(0, |m| m.uid());
+        let dir = std::env::temp_dir().join(format!("laservs-runtime-{uid}"));
+        // It may exist from an earlier run; it is used only if it is this user's directory.
+        let _ = std::fs::DirBuilder::new().mode(0o700).create(&dir);
+        let owned = std::fs::metadata(&dir).is_ok_and(|m| m.is_dir() && m.uid() == uid);
+        if owned {
+            // SAFETY: the caller guarantees that no other thread runs.
+            unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -62,19 +62,8 @@ pub fn missing(what: &str, why: impl std::fmt::Display) -> Need {
 /// directory when it is unset, as the binary does, so that lavapipe's complaint about it does
 /// not fill the test output.
 pub fn prepare() {
-    use std::os::unix::fs::{DirBuilderExt, MetadataExt};
-    let usable = std::env::var_os("XDG_RUNTIME_DIR")
-        .is_some_and(|d| !d.is_empty() && std::path::Path::new(&d).is_dir());
-    if usable {
-        return;
-    }
-    let uid = std::fs::metadata("/proc/self").map_or(0, |m| m.uid());
-    let dir = std::env::temp_dir().join(format!("laservs-runtime-{uid}"));
-    let _ = std::fs::DirBuilder::new().mode(0o700).create(&dir);
-    if std::fs::metadata(&dir).is_ok_and(|m| m.is_dir() && m.uid() == uid) {
-        // SAFETY: called first in `main`, before the harness starts any thread.
-        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
-    }
+    // SAFETY: called first in `main`, before the harness starts any thread.
+    unsafe { laservs::gpu::device::private_runtime_dir() };
 }
 
 /// Runs `tests` as libtest would, with the command line's filters and flags.

@@ -40,6 +40,15 @@ pub const REFERENCE_TABLE: [Reference; 5] = [
     (Law::Trifocal, 221.089, 86.8088, 1.069e-2, 0.8009, 0.240),
 ];
 
+/// The `summary.json` at `path` as JSON, without its `run` key (the machine's, not the
+/// config's).
+pub fn summary_without_run(path: &std::path::Path) -> serde_json::Value {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    v.as_object_mut().unwrap().shift_remove("run");
+    v
+}
+
 pub fn paper_source() -> String {
     std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/paper.toml")).unwrap()
 }
