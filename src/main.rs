@@ -80,6 +80,11 @@ struct RunArgs {
     /// campaign.trials; `merge` joins the N shard directories into the campaign's report.
     #[arg(long, value_name = "I/N")]
     shard: Option<campaign::plan::Shard>,
+    /// Continue the run that the output directory holds (killed, or cancelled) from its last
+    /// complete part; refused when the directory holds another campaign. Without a run to
+    /// continue, the run starts afresh.
+    #[arg(long)]
+    resume: bool,
 }
 
 // Arguments of `merge`.
@@ -237,6 +242,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         quiet,
         table,
         shard,
+        resume,
     } = args;
     if let Some(n) = threads {
         rayon::ThreadPoolBuilder::new()
@@ -251,6 +257,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         backend: backend.map(Backend::from),
         table,
         shard,
+        resume,
     };
     if over.shard.is_some() {
         let done = campaign::shard::run(&cfg, &config, &over, quiet)?;
@@ -261,7 +268,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
             m.shard.count,
             m.first,
             m.end,
-            m.points,
+            m.campaign.points,
             m.rows,
             done.recorded,
             done.dir.display()

@@ -45,9 +45,9 @@ pub struct DirectoryLock {
     _file: std::fs::File,
 }
 
-/// Takes `dir`'s lock (creating `dir`), or says that another run holds it; then removes the
-/// temporary files and directories that killed runs left there (`.<name>.tmp-*`,
-/// `.<name>.old-*`): only a run that holds the lock writes temporaries, so any left are stale.
+/// Takes `dir`'s lock (creating `dir`), or says that another run holds it. Only a run that
+/// holds the lock writes temporaries there, so once it is taken any left are stale
+/// ([`remove_temporaries`]).
 pub fn lock_directory(dir: &Path, flag: &str) -> anyhow::Result<DirectoryLock> {
     std::fs::create_dir_all(dir)
         .map_err(|e| anyhow::anyhow!("cannot create {} ({flag}): {e}", dir.display()))?;
@@ -68,6 +68,12 @@ pub fn lock_directory(dir: &Path, flag: &str) -> anyhow::Result<DirectoryLock> {
             anyhow::bail!("cannot lock {} ({flag}): {e}", path.display())
         }
     }
+    Ok(DirectoryLock { _file: file })
+}
+
+/// Removes the temporary files and directories that killed runs left in `dir`
+/// (`.<name>.tmp-*`, `.<name>.old-*`); call it holding `dir`'s lock.
+pub fn remove_temporaries(dir: &Path, flag: &str) -> anyhow::Result<()> {
     for entry in std::fs::read_dir(dir)
         .map_err(|e| anyhow::anyhow!("cannot read {} ({flag}): {e}", dir.display()))?
         .flatten()
@@ -84,7 +90,20 @@ pub fn lock_directory(dir: &Path, flag: &str) -> anyhow::Result<DirectoryLock> {
             removed.map_err(|e| at_path("remove the stale temporary", &p, e))?;
         }
     }
-    Ok(DirectoryLock { _file: file })
+    Ok(())
+}
+
+/// The environment variable of the fault hook ([`fault`]).
+pub const FAULT: &str = "LASERVS_FAULT";
+
+/// A deterministic kill for tests of interruption: where `LASERVS_FAULT` names `stage`
+/// (`part:K` after the K-th part of the table, `table` once it is assembled, `statistics`,
+/// `recording`, `plots`), the process aborts there, as `kill -9` would stop it: no destructor
+/// runs and nothing more is written.
+pub fn fault(stage: &str) {
+    if std::env::var_os(FAULT).is_some_and(|v| v == stage) {
+        std::process::abort();
+    }
 }
 
 /// `e` with the path it happened at (and what was being done) in its message: an OS error

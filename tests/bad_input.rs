@@ -171,14 +171,15 @@ fn a_full_disk_names_the_file() {
     let listing = std::fs::read_dir(&out).map(|_| files_in(&out));
     let _ = Command::new("umount").arg(&small).status();
     let err = failure(&result);
-    let table = out.join("trials.parquet");
+    // The file it could not write: a part of the table, in the run's progress.
+    let part = out.join("progress").join("p000000-t");
     assert!(
-        err.contains(&format!("cannot write {}", table.display()))
+        err.contains(&format!("cannot write {}", part.display()))
             && err.contains("No space left on device"),
         "{err}"
     );
-    // Nothing but the directory's lock file.
-    assert_eq!(listing.unwrap(), [".laservs.lock"]);
+    // No table and no report: the lock, and the progress a resumed run would go on from.
+    assert_eq!(listing.unwrap(), [".laservs.lock", "progress"]);
 }
 
 /// lavapipe's "XDG_RUNTIME_DIR is invalid or not set" never reaches the user: laservs points
@@ -231,8 +232,9 @@ fn a_directory_in_use_is_refused() {
     drop(lock);
 }
 
-/// A run killed with SIGKILL leaves its temporary table and no report; the next run in that
-/// directory removes the temporary and completes.
+/// A run killed with SIGKILL leaves no report, only its progress; the next run in that
+/// directory removes the temporaries killed runs left (here, one of this host's and one of
+/// another host's on a shared filesystem, in the directory and in its progress) and completes.
 fn a_killed_runs_temporaries_are_removed_by_the_next_run() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("report");
@@ -241,31 +243,34 @@ fn a_killed_runs_temporaries_are_removed_by_the_next_run() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    let temporary = |out: &Path| {
-        std::fs::read_dir(out).is_ok_and(|d| {
-            d.flatten()
-                .any(|e| e.file_name().to_string_lossy().contains(".tmp-"))
-        })
-    };
+    let progress = out.join("progress");
     let waited = std::time::Instant::now();
-    while !temporary(&out) {
-        assert!(
-            waited.elapsed().as_secs() < 120,
-            "no temporary table appeared"
-        );
+    while !progress.join("campaign.json").exists() {
+        assert!(waited.elapsed().as_secs() < 120, "the run did not start");
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
+    std::thread::sleep(std::time::Duration::from_millis(300));
     child.kill().unwrap();
     child.wait().unwrap();
-    assert!(temporary(&out));
     assert!(!out.join("summary.json").exists());
+    assert!(!out.join("trials.parquet").exists());
+    let stale = [
+        out.join(".trials.parquet.tmp-otherhost-12"),
+        progress.join(".p000000-t0000000000.parquet.tmp-otherhost-12"),
+    ];
+    for s in &stale {
+        std::fs::write(s, b"half a file").unwrap();
+    }
     let rerun = run_check("2", &out).output().unwrap();
     assert!(
         rerun.status.success(),
         "{}",
         String::from_utf8_lossy(&rerun.stderr)
     );
-    assert!(!temporary(&out), "{:?}", files_in(&out));
+    for s in &stale {
+        assert!(!s.exists(), "{}", s.display());
+    }
+    assert!(!progress.exists(), "{:?}", files_in(&out));
     assert!(out.join("summary.json").is_file());
 }
 

@@ -4,6 +4,7 @@
 pub mod plan;
 pub mod record;
 pub mod replay;
+pub mod resume;
 pub mod run;
 pub mod shard;
 pub mod summary;
@@ -150,10 +151,86 @@ struct Timing {
     trials_s: f64,
 }
 
-/// Runs the campaign (or its shard) and writes its table to the plan's directory, through a
-/// temporary name renamed when complete. The summary, page, recording, shard manifest and
-/// tables left from an earlier run are removed first, so an interrupted run never leaves a
-/// report that looks complete.
+/// Where a run starts: afresh, after the parts an earlier run wrote, or (its table complete)
+/// at the report's stages.
+enum Start {
+    Fresh,
+    Parts(resume::State),
+    Table(Option<resume::State>),
+}
+
+/// With `--resume`, where the run in `dir` stands: its progress, checked, or a complete report
+/// of this campaign (its table is reused), or nothing (a fresh start). Another campaign's
+/// progress or report is refused. Nothing is changed here.
+fn resumable(
+    dir: &Path,
+    expected: &resume::Progress,
+    plan: &Plan,
+    table_path: &Path,
+) -> anyhow::Result<Start> {
+    if let Some(state) = resume::load(dir, expected, plan)? {
+        return Ok(if state.table {
+            Start::Table(Some(state))
+        } else {
+            Start::Parts(state)
+        });
+    }
+    let refuse = |what: &str| {
+        anyhow::anyhow!(
+            "{} holds the report of another campaign (its {what} differ): nothing was changed; run without --resume to replace it, or choose another --out",
+            dir.display()
+        )
+    };
+    let c = &expected.campaign;
+    if let Some(shard) = plan.shard
+        && dir.join(shard::MANIFEST).is_file()
+    {
+        let m = shard::manifest(dir)?;
+        let mut differ = c.differences(&m.campaign);
+        if m.shard != shard {
+            differ.push("shard");
+        }
+        if !differ.is_empty() {
+            return Err(refuse(&differ.join(", ")));
+        }
+        return Ok(
+            if shard::sha256_of(table_path).ok().as_deref() == Some(&m.table_sha256) {
+                Start::Table(None)
+            } else {
+                Start::Fresh
+            },
+        );
+    }
+    let summary_path = dir.join(crate::report::SUMMARY);
+    if plan.shard.is_none() && summary_path.is_file() {
+        let text = std::fs::read_to_string(&summary_path)
+            .map_err(|e| crate::output::at_path("read", &summary_path, e))?;
+        let s: Summary = serde_json::from_str(&text)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", summary_path.display()))?;
+        let fields = [
+            ("version", s.version != c.version),
+            ("config", s.config_hash != c.config_hash),
+            ("seed", s.seed != c.seed),
+            ("trials per point", s.trials != c.trials),
+            ("backend", s.backend != c.backend),
+            ("adapter", s.adapter != c.adapter),
+        ];
+        let differ: Vec<&str> = fields.iter().filter(|f| f.1).map(|f| f.0).collect();
+        if !differ.is_empty() {
+            return Err(refuse(&differ.join(", ")));
+        }
+        if table_path.is_file() {
+            return Ok(Start::Table(None));
+        }
+    }
+    Ok(Start::Fresh)
+}
+
+/// Runs the campaign (or its shard) and writes its table to the plan's directory: part by
+/// part into `progress/` (see [`resume`]), then assembled and renamed into place. The summary,
+/// page, recording, shard manifest and tables left from an earlier run are removed first, so
+/// an interrupted run never leaves a report that looks complete. With `over.resume`, a run
+/// that was killed goes on where it stopped.
 fn run_table(
     cfg: &LoadedConfig,
     config_path: &Path,
@@ -172,59 +249,87 @@ fn run_table(
     };
     crate::output::check_directory(dir, flag)?;
     let engine = Engine::select(plan.backend).map_err(anyhow::Error::msg)?;
-    // Point 0's first block is prepared before any file is touched: a config whose draws are
+    let table_path = dir.join(plan.table.file());
+    let progress = resume::progress_of(cfg, &plan, over, &engine);
+    let start = if over.resume {
+        resumable(dir, &progress, &plan, &table_path)?
+    } else {
+        Start::Fresh
+    };
+    let cells = resume::cells(&plan);
+    let done = match &start {
+        Start::Fresh => 0,
+        Start::Parts(s) => s.parts,
+        Start::Table(_) => cells.len(),
+    };
+    // The first block to run is prepared before any file is touched: a config whose draws are
     // inadmissible from the first trial on fails before any work. A later inadmissible trial
     // stops the run at its block, with the key and the trial named.
     let preparer = run::Preparer::new(cfg, &plan).map_err(located)?;
+    let from = cells.get(done).map(|(p, r)| (*p as usize, r.start));
     let trials = plan.trial_range();
-    let first_block = trials.start
-        ..trials.start
-            + engine
+    let first = match from {
+        Some((p, t)) => {
+            let n = engine
                 .block_size(plan.controllers.len())
-                .min(trials.len() as u32);
-    let first = preparer.block(&schema, 0, first_block).map_err(located)?;
+                .min(trials.end - t);
+            Some(preparer.block(&schema, p, t..t + n).map_err(located)?)
+        }
+        None => None,
+    };
     let setup_s = started.elapsed().as_secs_f64();
     if !quiet {
         eprintln!("backend: {}", engine.describe());
+        if done > 0 {
+            eprintln!(
+                "resuming {}: {done} of {} parts of the table are complete",
+                dir.display(),
+                cells.len()
+            );
+        }
     }
-    // Held until the report is written: one run per directory; the temporaries a killed run
-    // left are removed.
+    // Held until the report is written: one run per directory.
     let lock = crate::output::lock_directory(dir, flag)?;
-    let table_path = dir.join(plan.table.file());
+    if let Start::Parts(s) | Start::Table(Some(s)) = &start {
+        anyhow::ensure!(
+            resume::unchanged(dir, s),
+            "{} was changed by another run while this one prepared; run again",
+            dir.display()
+        );
+    }
+    crate::output::remove_temporaries(dir, flag)?;
+    resume::remove_temporaries(dir)?;
     remove_earlier_report(dir, plan.table)?;
-    let tmp_table = crate::output::temp_path(&table_path, "tmp")?;
-    let total = trials.len() as u64 * plan.points.len() as u64;
-    let bar = progress_bar(total, quiet);
+    if matches!(start, Start::Fresh) {
+        resume::start(dir, &progress)?;
+    }
     let identity = identity_of(cfg, &plan);
-
-    let written = (|| -> anyhow::Result<()> {
-        let file = std::fs::File::create(&tmp_table)
-            .map_err(|e| crate::output::at_path("write", &table_path, e))?;
-        let mut writer = run::Writer::spawn(sink(&plan, file, &schema, &identity)?);
+    if let Some(from) = from {
+        // Trials left to run.
+        let left: u64 = cells[done..].iter().map(|(_, r)| r.len() as u64).sum();
+        let bar = progress_bar(left, quiet);
+        let sink = resume::PartsSink::new(dir, &plan, &schema, &identity, done);
+        let mut writer = run::Writer::spawn(Box::new(sink));
         let ran = run::run_points(
             &preparer,
             &engine,
             &schema,
-            Some(first),
+            from,
+            first,
             &mut |b| writer.send(b),
             &|n| bar.inc(n),
         );
-        // The writer is joined either way, so that its file is closed before removal.
-        // A sink's error (a full disk, say) names the file it could not write.
-        let finished = writer
-            .finish()
-            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", table_path.display()));
+        // The writer is joined either way, so that its files are closed. A sink's error (a
+        // full disk, say) names the file it could not write.
+        let finished = writer.finish();
+        bar.finish_and_clear();
         ran?;
         finished?;
-        std::fs::rename(&tmp_table, &table_path)
-            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", table_path.display()))?;
-        Ok(())
-    })();
-    bar.finish_and_clear();
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp_table);
-        return Err(e);
     }
+    if !matches!(start, Start::Table(_)) {
+        resume::assemble(dir, &plan, &schema, &identity, &table_path)?;
+    }
+    crate::output::fault("table");
     let trials_s = started.elapsed().as_secs_f64() - setup_s;
     Ok(Ran {
         _lock: lock,
@@ -301,6 +406,7 @@ fn write_report(
     let dir = &plan.out_dir;
     let summary_json = dir.join(crate::report::SUMMARY);
     let (points, selected) = summarize_table(dir, plan)?;
+    crate::output::fault("statistics");
     let statistics_s = started.elapsed().as_secs_f64() - setup_s - trials_s;
     let tables = points.iter().map(summary::point_table).collect();
     let summary = Summary {
@@ -338,8 +444,12 @@ fn write_report(
         ("summary.json", "application/json", summary_text.as_bytes()),
     ])
     .map_err(anyhow::Error::msg)?;
+    crate::output::fault("recording");
     let report = crate::report::build(dir, &summary)?;
+    crate::output::fault("plots");
     write_atomic(&summary_json, summary_text.as_bytes())?;
+    // The report is complete: what a resumed run would need is not.
+    resume::remove(dir)?;
     Ok(Report {
         plan: plan.clone(),
         summary,

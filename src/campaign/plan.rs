@@ -79,6 +79,8 @@ pub struct Overrides {
     pub table: Option<crate::table::Format>,
     /// Run one shard of the campaign (`--shard I/N`).
     pub shard: Option<Shard>,
+    /// Continue the run that the output directory holds (`--resume`), if any.
+    pub resume: bool,
 }
 
 /// Shard `index` of `count`: trials `[⌊index·T/count⌋, ⌊(index+1)·T/count⌋)` of every sweep

@@ -177,13 +177,15 @@ pub fn fill_outcomes(schema: &Schema, block: &mut Block, metrics: &[Metrics]) {
     }
 }
 
-/// Runs every point of the campaign on `engine` into `sink`, calling `progress` with the
-/// number of trials done. `first` is point 0's first block, prepared before any file was
-/// touched (so that an inadmissible draw there is an error before any work).
+/// Runs the campaign's trials on `engine` into `sink`, from trial `from.1` of point `from.0`
+/// on (the start of its trial range, or where a resumed run stopped), calling `progress` with
+/// the number of trials done. `first` is the first block, prepared before any file was touched
+/// (so that an inadmissible draw there is an error before any work).
 pub fn run_points(
     preparer: &Preparer,
     engine: &Engine,
     schema: &Schema,
+    from: (usize, u32),
     first: Option<(Prepared, Block)>,
     sink: &mut dyn FnMut(Block) -> anyhow::Result<()>,
     progress: &(dyn Fn(u64) + Sync),
@@ -192,19 +194,20 @@ pub fn run_points(
     let laws = &plan.controllers;
     let block = engine.block_size(laws.len());
     let first = std::sync::Mutex::new(first);
-    // The engine counts from 0; a shard's trials start further on.
     let trials = plan.trial_range();
-    let shift = |r: Range<u32>| r.start + trials.start..r.end + trials.start;
-    for p in 0..plan.points.len() {
+    for p in from.0..plan.points.len() {
+        // The engine counts from 0; a shard's trials, or a resumed run's, start further on.
+        let start = if p == from.0 { from.1 } else { trials.start };
+        let shift = |r: Range<u32>| r.start + start..r.end + start;
         let mut failure: Option<anyhow::Error> = None;
         let result = engine.run_stream(
-            trials.len() as u32,
+            trials.end - start,
             laws,
             block,
             |range| {
                 let range = shift(range);
-                if p == 0
-                    && range.start == trials.start
+                if p == from.0
+                    && range.start == from.1
                     && let Some(ready) = first.lock().unwrap_or_else(|e| e.into_inner()).take()
                     && ready.0.len() == range.len()
                 {

@@ -16,6 +16,7 @@ use super::record::{Selected, worst_trial};
 use super::summary::Adapter;
 use super::{RanOn, Report, Timing, config_hash, run_table, write_report};
 use crate::config::{Backend, LoadedConfig};
+use crate::engine::Engine;
 use crate::model::Metric;
 use crate::report::recording::{self, McapWriter};
 use crate::table::{self, Format, Want};
@@ -29,38 +30,80 @@ use std::time::Instant;
 /// A shard directory's manifest, written last: a shard without it is not complete.
 pub const MANIFEST: &str = "shard.json";
 
-/// What a shard is and holds; every field but the table's checksum must agree across the
-/// shards of one campaign.
+/// What a run of a campaign is: every field that two shards of one campaign, or a run and its
+/// resumption, must share. One definition, so that `merge` and `--resume` check the same
+/// fields and name the same ones when they differ.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Manifest {
+pub struct Campaign {
     pub version: String,
     pub config_hash: String,
+    pub seed: u64,
+    /// The command-line values it ran with.
+    pub overrides: ShardOverrides,
+    /// Trials per sweep point of the whole campaign.
+    pub trials: u32,
+    pub points: u32,
+    /// `cpu` or `gpu`: f64 and f32 metrics differ, so rows of both cannot be joined.
+    pub backend: String,
+    pub adapter: Option<Adapter>,
+    pub table: Format,
+}
+
+impl Campaign {
+    /// The campaign `plan` runs on `engine`.
+    pub fn of(cfg: &LoadedConfig, plan: &Plan, over: &Overrides, engine: &Engine) -> Campaign {
+        Campaign {
+            version: env!("CARGO_PKG_VERSION").into(),
+            config_hash: config_hash(&cfg.source),
+            seed: plan.seed,
+            overrides: ShardOverrides::of(over),
+            trials: plan.trials,
+            points: plan.points.len() as u32,
+            backend: engine.name().into(),
+            adapter: engine.adapter(),
+            table: plan.table,
+        }
+    }
+
+    /// The names of the fields in which `other` differs from this one.
+    pub fn differences(&self, other: &Campaign) -> Vec<&'static str> {
+        let fields = [
+            ("version", self.version != other.version),
+            ("config", self.config_hash != other.config_hash),
+            ("seed", self.seed != other.seed),
+            ("command-line overrides", self.overrides != other.overrides),
+            ("trials per point", self.trials != other.trials),
+            ("sweep points", self.points != other.points),
+            ("backend", self.backend != other.backend),
+            ("adapter", self.adapter != other.adapter),
+            ("table format", self.table != other.table),
+        ];
+        fields.iter().filter(|f| f.1).map(|f| f.0).collect()
+    }
+}
+
+/// What a shard is and holds; every field but its own (index, range, rows, checksum) must
+/// agree across the shards of one campaign.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    #[serde(flatten)]
+    pub campaign: Campaign,
     /// The config's text, so that `merge` needs nothing but the shard directories.
     pub config: String,
     /// The file the config was read from (its stem names the campaign when `campaign.name` is
     /// absent).
     pub config_file: String,
-    pub seed: u64,
-    /// The command-line values the shard ran with (the same for every shard of a campaign).
-    pub overrides: ShardOverrides,
-    /// Trials per sweep point of the whole campaign.
-    pub trials: u32,
-    pub points: u32,
     pub shard: Shard,
     /// This shard's trials at every point: `first..end`.
     pub first: u32,
     pub end: u32,
     /// Rows of its table: trials × points × controllers.
     pub rows: u64,
-    /// `cpu` or `gpu`: f64 and f32 metrics differ, so shards of both cannot be merged.
-    pub backend: String,
-    pub adapter: Option<Adapter>,
-    pub table: Format,
     /// SHA-256 of the table file, hex.
     pub table_sha256: String,
 }
 
-/// The overrides of the command line a shard ran with.
+/// The overrides of the command line a run used (those that change its results).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ShardOverrides {
     pub trials: Option<u32>,
@@ -81,7 +124,7 @@ impl ShardOverrides {
 }
 
 /// SHA-256 of the file at `path`, hex.
-fn sha256_of(path: &Path) -> anyhow::Result<String> {
+pub fn sha256_of(path: &Path) -> anyhow::Result<String> {
     let mut file =
         std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
     let mut hasher = Sha256::new();
@@ -162,29 +205,23 @@ pub fn run(
         .map_err(anyhow::Error::msg)?;
     super::record::record(cfg, plan, &ran.engine, &selected, &mut mcap)?;
     mcap.finish(&[]).map_err(anyhow::Error::msg)?;
+    crate::output::fault("recording");
     let range = plan.trial_range();
     let manifest = Manifest {
-        version: ran.identity.version.clone(),
-        config_hash: ran.identity.config_hash.clone(),
+        campaign: Campaign::of(cfg, plan, over, &ran.engine),
         config: cfg.source.clone(),
         config_file: config_path.display().to_string(),
-        seed: plan.seed,
-        overrides: ShardOverrides::of(over),
-        trials: plan.trials,
-        points: plan.points.len() as u32,
         shard,
         first: range.start,
         end: range.end,
         rows: range.len() as u64 * plan.points.len() as u64 * plan.controllers.len() as u64,
-        backend: ran.engine.name().into(),
-        adapter: ran.engine.adapter(),
-        table: plan.table,
         table_sha256: sha256_of(&ran.table_path)?,
     };
     crate::output::write_atomic(
         &dir.join(MANIFEST),
         serde_json::to_string_pretty(&manifest)?.as_bytes(),
     )?;
+    super::resume::remove(dir)?;
     Ok(ShardReport {
         dir: dir.clone(),
         manifest,
@@ -226,38 +263,20 @@ fn checked(shards: &[PathBuf]) -> anyhow::Result<Vec<(PathBuf, Manifest)>> {
         .map(|d| Ok((d.clone(), manifest(d)?)))
         .collect::<anyhow::Result<_>>()?;
     let (first_dir, first) = all[0].clone();
-    // One campaign: every field that is not the shard's own agrees.
-    let same = |m: &Manifest| Manifest {
-        shard: first.shard,
-        first: first.first,
-        end: first.end,
-        rows: first.rows,
-        table_sha256: first.table_sha256.clone(),
-        ..m.clone()
-    };
     for (dir, m) in &all[1..] {
-        if same(m) != first {
-            let fields = [
-                ("version", m.version != first.version),
-                ("config", m.config_hash != first.config_hash),
-                ("seed", m.seed != first.seed),
-                ("command-line overrides", m.overrides != first.overrides),
-                ("trials per point", m.trials != first.trials),
-                ("shard count", m.shard.count != first.shard.count),
-                ("backend", m.backend != first.backend),
-                ("adapter", m.adapter != first.adapter),
-                ("table format", m.table != first.table),
-            ];
-            let differ: Vec<&str> = fields.iter().filter(|f| f.1).map(|f| f.0).collect();
+        let mut differ = first.campaign.differences(&m.campaign);
+        if m.shard.count != first.shard.count {
+            differ.push("shard count");
+        }
+        if first.config != m.config || first.config_file != m.config_file {
+            differ.push("config text or file");
+        }
+        if !differ.is_empty() {
             bail!(
                 "{} and {} are not shards of one campaign: their {} differ",
                 first_dir.display(),
                 dir.display(),
-                if differ.is_empty() {
-                    "manifests".to_string()
-                } else {
-                    differ.join(", ")
-                }
+                differ.join(", ")
             );
         }
     }
@@ -286,7 +305,7 @@ fn checked(shards: &[PathBuf]) -> anyhow::Result<Vec<(PathBuf, Manifest)>> {
         bail!("{} of {n} shards: {}", all.len(), why.join("; "));
     }
     for (dir, m) in &all {
-        let range = m.shard.range(m.trials);
+        let range = m.shard.range(m.campaign.trials);
         anyhow::ensure!(
             (m.first, m.end) == (range.start, range.end),
             "{}: shard {}/{} holds trials {}..{}, not {range:?}",
@@ -296,7 +315,7 @@ fn checked(shards: &[PathBuf]) -> anyhow::Result<Vec<(PathBuf, Manifest)>> {
             m.first,
             m.end
         );
-        let table = dir.join(m.table.file());
+        let table = dir.join(m.campaign.table.file());
         let sum = sha256_of(&table)?;
         anyhow::ensure!(
             sum == m.table_sha256,
@@ -326,31 +345,33 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> anyhow::Result<Report> {
     let m = shards[0].1.clone();
     let cfg = LoadedConfig::parse(&m.config)
         .map_err(|e| anyhow!("{}: the config of the shards: {e}", m.config_file))?;
+    let c = &m.campaign;
     anyhow::ensure!(
-        config_hash(&cfg.source) == m.config_hash,
+        config_hash(&cfg.source) == c.config_hash,
         "the shards' config does not match its hash"
     );
     crate::output::check_directory(out, "merge OUT")?;
     let over = Overrides {
         out: Some(out.to_path_buf()),
-        trials: m.overrides.trials,
-        seed: m.overrides.seed,
-        backend: m.overrides.backend,
-        table: m.overrides.table,
-        shard: None,
+        trials: c.overrides.trials,
+        seed: c.overrides.seed,
+        backend: c.overrides.backend,
+        table: c.overrides.table,
+        ..Overrides::default()
     };
     let config_path = Path::new(&m.config_file);
     let (plan, schema) = super::prepare(&cfg, config_path, &over)
         .map_err(|e| anyhow!("{}: {e}", config_path.display()))?;
     anyhow::ensure!(
-        plan.trials == m.trials && plan.points.len() as u32 == m.points,
+        plan.trials == c.trials && plan.points.len() as u32 == c.points,
         "the shards' campaign has {} trials x {} points, its config {} x {}",
-        m.trials,
-        m.points,
+        c.trials,
+        c.points,
         plan.trials,
         plan.points.len()
     );
     let _lock = crate::output::lock_directory(out, "merge OUT")?;
+    crate::output::remove_temporaries(out, "merge OUT")?;
     super::remove_earlier_report(out, plan.table)?;
     // The table: every shard's rows, point by point, in trial order, in the row groups of the
     // sink a run uses (they follow the trial index, so the bytes are the unsharded run's).
@@ -374,8 +395,8 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> anyhow::Result<Report> {
     }
     let trials_s = started.elapsed().as_secs_f64();
     let on = RanOn {
-        backend: m.backend.clone(),
-        adapter: m.adapter.clone(),
+        backend: c.backend.clone(),
+        adapter: c.adapter.clone(),
     };
     let timing = Timing {
         started,

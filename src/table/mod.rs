@@ -348,6 +348,92 @@ impl Want {
     }
 }
 
+/// Cuts a stream of blocks (in (point, trial) order) into row groups that lie on a grid of
+/// `trials` in the trial index and never span points. The groups depend only on the trial
+/// index, not on how the stream was cut into blocks: a shard's table (which starts past 0), or
+/// a resumed run's, cuts its groups where the whole campaign's table does, so whole groups can
+/// be copied from one table into another as they are.
+pub struct Grid {
+    trials: usize,
+    pending: Option<Block>,
+}
+
+impl Grid {
+    pub fn new(trials: usize) -> Grid {
+        assert!(trials > 0, "a row group holds at least one trial");
+        Grid {
+            trials,
+            pending: None,
+        }
+    }
+
+    /// Trials per group.
+    pub fn trials(&self) -> usize {
+        self.trials
+    }
+
+    /// Takes `block`, calling `flush` with every group it completes.
+    pub fn push(
+        &mut self,
+        schema: &Schema,
+        block: &Block,
+        flush: &mut dyn FnMut(Block) -> anyhow::Result<()>,
+    ) -> anyhow::Result<()> {
+        let mut block = block.clone();
+        loop {
+            let mut pending = match self.pending.take() {
+                Some(p) if p.point == block.point => p,
+                Some(p) => {
+                    flush(p)?;
+                    schema.block(block.point, block.first, 0)
+                }
+                None => schema.block(block.point, block.first, 0),
+            };
+            let next = pending.first as usize + pending.len;
+            let room = self.trials - next % self.trials;
+            if block.len < room {
+                if pending.len == 0 {
+                    pending = block;
+                } else {
+                    pending.append(block);
+                }
+                self.pending = Some(pending);
+                return Ok(());
+            }
+            let head = block.slice(0, room);
+            let rest = block.slice(room, block.len);
+            if pending.len == 0 {
+                pending = head;
+            } else {
+                pending.append(head);
+            }
+            flush(pending)?;
+            if rest.len == 0 {
+                return Ok(());
+            }
+            block = rest;
+        }
+    }
+
+    /// The rows still waiting for their group to fill (a point's or a shard's last group).
+    pub fn take(&mut self) -> Option<Block> {
+        self.pending.take().filter(|b| b.len > 0)
+    }
+}
+
+/// The groups of `grid_trials` that trials `range` of one point fall into, in order: the
+/// cells a table of those trials is cut into.
+pub fn grid_cells(range: std::ops::Range<u32>, grid_trials: usize) -> Vec<std::ops::Range<u32>> {
+    let mut cells = Vec::new();
+    let mut at = range.start;
+    while at < range.end {
+        let next = ((at as usize / grid_trials + 1) * grid_trials).min(range.end as usize) as u32;
+        cells.push(at..next);
+        at = next;
+    }
+    cells
+}
+
 /// Where a table is written: whole blocks, in (point, trial) order.
 pub trait Sink: Send {
     fn write(&mut self, block: &Block) -> anyhow::Result<()>;

@@ -12,7 +12,8 @@
 //!   row group), all JSON.
 
 use super::{
-    Block, DrawKind, DrawValues, Identity, NO_NAME, Schema, Sink, Source, Want, column_meanings,
+    Block, DrawKind, DrawValues, Grid, Identity, NO_NAME, Schema, Sink, Source, Want,
+    column_meanings,
 };
 use crate::model::{Failure, Metric};
 use anyhow::{Context, anyhow};
@@ -129,9 +130,8 @@ pub struct ParquetSink {
     writer: SerializedFileWriter<File>,
     schema: Schema,
     /// Rows waiting for their row group to fill.
-    pending: Option<Block>,
+    grid: Grid,
     row_groups: Vec<[u32; 3]>,
-    group_trials: usize,
 }
 
 impl ParquetSink {
@@ -161,9 +161,8 @@ impl ParquetSink {
         Ok(Self {
             writer,
             schema: schema.clone(),
-            pending: None,
+            grid: Grid::new(group_trials),
             row_groups: Vec::new(),
-            group_trials,
         })
     }
 
@@ -291,48 +290,16 @@ impl ParquetSink {
 
 impl Sink for ParquetSink {
     fn write(&mut self, block: &Block) -> anyhow::Result<()> {
-        // Row groups never span points and always start at a multiple of `group_trials`.
-        let mut block = block.clone();
-        loop {
-            let mut pending = match self.pending.take() {
-                Some(p) if p.point == block.point => p,
-                Some(p) => {
-                    self.flush_group(&p)?;
-                    self.schema.block(block.point, block.first, 0)
-                }
-                None => self.schema.block(block.point, block.first, 0),
-            };
-            // Groups lie on a grid of `group_trials` in the trial index, not from the first
-            // block: a shard's table (which starts past 0) cuts its groups where the whole
-            // campaign's table does, so that `merge` can copy them as they are.
-            let next = pending.first as usize + pending.len;
-            let room = self.group_trials - next % self.group_trials;
-            if block.len < room {
-                if pending.len == 0 {
-                    pending = block;
-                } else {
-                    pending.append(block);
-                }
-                self.pending = Some(pending);
-                return Ok(());
-            }
-            let head = block.slice(0, room);
-            let rest = block.slice(room, block.len);
-            if pending.len == 0 {
-                pending = head;
-            } else {
-                pending.append(head);
-            }
-            self.flush_group(&pending)?;
-            if rest.len == 0 {
-                return Ok(());
-            }
-            block = rest;
-        }
+        let trials = self.grid.trials();
+        let mut grid = std::mem::replace(&mut self.grid, Grid::new(trials));
+        let schema = self.schema.clone();
+        let written = grid.push(&schema, block, &mut |g| self.flush_group(&g));
+        self.grid = grid;
+        written
     }
 
     fn finish(mut self: Box<Self>) -> anyhow::Result<()> {
-        if let Some(p) = self.pending.take() {
+        if let Some(p) = self.grid.take() {
             self.flush_group(&p)?;
         }
         let groups = serde_json::to_string(&self.row_groups)?;
@@ -348,7 +315,7 @@ impl Sink for ParquetSink {
 impl ParquetSink {
     /// Trials per row group.
     pub fn group_trials(&self) -> usize {
-        self.group_trials
+        self.grid.trials()
     }
 
     /// Copies row group `g` of `source` into this table as it is, its encoded bytes unchanged
@@ -359,7 +326,7 @@ impl ParquetSink {
             source.schema == self.schema,
             "a row group of another campaign's table"
         );
-        if let Some(p) = self.pending.take() {
+        if let Some(p) = self.grid.take() {
             self.flush_group(&p)?;
         }
         let meta = &source.page_index;
