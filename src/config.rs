@@ -41,6 +41,17 @@ pub enum Backend {
     Cpu,
 }
 
+impl Backend {
+    /// As the config and `--backend` spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Auto => "auto",
+            Backend::Gpu => "gpu",
+            Backend::Cpu => "cpu",
+        }
+    }
+}
+
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CampaignConfig {

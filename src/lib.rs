@@ -23,5 +23,6 @@ pub mod resolve;
 pub mod sampler;
 pub mod scenario;
 pub mod simulate;
+pub mod slurm;
 pub mod stats;
 pub mod table;

@@ -39,6 +39,12 @@ enum Command {
     /// Join the shards of a campaign (`run --shard I/N`) into its report: the same table and
     /// summary as the unsharded run; runs no trial.
     Merge(MergeArgs),
+    /// Write a Slurm job array that runs the campaign's shards (`run --shard i/N --resume`)
+    /// and a merge job after it, to DIR/slurm/; with --submit, submit both.
+    Slurm(SlurmArgs),
+    /// Say which shards of a campaign written by `slurm` are complete, queued or running,
+    /// interrupted or missing, and whether it is merged.
+    Status(StatusArgs),
     /// Re-run one trial of a campaign alone and print its draws and metrics.
     Replay(ReplayArgs),
     /// Run the same trials on the CPU reference and the GPU and compare them trial by trial;
@@ -85,6 +91,63 @@ struct RunArgs {
     /// continue, the run starts afresh.
     #[arg(long)]
     resume: bool,
+}
+
+// Arguments of `slurm`.
+#[derive(clap::Args)]
+struct SlurmArgs {
+    /// The config (TOML) of the campaign, e.g. configs/robustness.toml.
+    config: PathBuf,
+    /// Shards, one array task each (at most the cluster's MaxArraySize).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    shards: u32,
+    /// The campaign's directory: DIR/slurm/ (scripts, logs, jobs.json), DIR/shards/<i>/,
+    /// and the merged report in DIR.
+    #[arg(long)]
+    out: PathBuf,
+    /// sbatch --partition.
+    #[arg(long)]
+    partition: Option<String>,
+    /// sbatch --time (e.g. 02:00:00).
+    #[arg(long)]
+    time: Option<String>,
+    /// sbatch --gpus-per-task of the array tasks (needs GRES on the cluster).
+    #[arg(long)]
+    gpus_per_task: Option<u32>,
+    /// sbatch --cpus-per-task.
+    #[arg(long)]
+    cpus_per_task: Option<u32>,
+    /// sbatch --account.
+    #[arg(long)]
+    account: Option<String>,
+    /// At most this many array tasks at once (--array=0-(N-1)%K).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    max_running: Option<u32>,
+    /// Submit the array and the merge (sbatch), the merge after the array.
+    #[arg(long)]
+    submit: bool,
+    /// Submit again only the shards that are neither complete nor queued, and the merge.
+    #[arg(long, conflicts_with = "submit")]
+    resubmit: bool,
+    /// Trials per controller and sweep point, for every shard (overrides campaign.trials).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    trials: Option<u32>,
+    /// Overrides campaign.seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Overrides campaign.backend.
+    #[arg(long, value_enum)]
+    backend: Option<BackendArg>,
+    /// The trial table's format (overrides campaign.table).
+    #[arg(long, value_enum)]
+    table: Option<Format>,
+}
+
+// Arguments of `status`.
+#[derive(clap::Args)]
+struct StatusArgs {
+    /// The campaign's directory (`slurm --out DIR`).
+    dir: PathBuf,
 }
 
 // Arguments of `merge`.
@@ -198,6 +261,8 @@ fn main() -> std::process::ExitCode {
         Command::Report(args) => report(args),
         Command::Export(args) => export(args),
         Command::Merge(args) => merge(args),
+        Command::Slurm(args) => slurm(args),
+        Command::Status(args) => status(args),
         Command::Replay(args) => replay(args),
         Command::Check(args) => check(args),
         Command::Devices => devices(),
@@ -311,6 +376,95 @@ fn print_report(report: &campaign::Report) {
         report.report.page.display(),
         report.summary_json.display()
     );
+}
+
+fn slurm(args: SlurmArgs) -> anyhow::Result<()> {
+    let SlurmArgs {
+        config,
+        shards,
+        out,
+        partition,
+        time,
+        gpus_per_task,
+        cpus_per_task,
+        account,
+        max_running,
+        submit,
+        resubmit,
+        trials,
+        seed,
+        backend,
+        table,
+    } = args;
+    let opts = laservs::slurm::Options {
+        shards,
+        out,
+        partition,
+        time,
+        gpus_per_task,
+        cpus_per_task,
+        account,
+        max_running,
+        trials,
+        seed,
+        backend: backend.map(Backend::from),
+        table,
+    };
+    laservs::slurm::write(&config, &opts)?;
+    let sdir = laservs::slurm::slurm_dir(&opts.out);
+    println!(
+        "wrote {} and {}",
+        sdir.join("run.sbatch").display(),
+        sdir.join("merge.sbatch").display()
+    );
+    if !(submit || resubmit) {
+        println!(
+            "submit them with `laservs slurm ... --submit`, or by hand: sbatch {}, then sbatch --dependency=afterok:<its id> {}",
+            sdir.join("run.sbatch").display(),
+            sdir.join("merge.sbatch").display()
+        );
+        return Ok(());
+    }
+    let s = laservs::slurm::submit(&opts, resubmit)?;
+    match &s.array {
+        Some(a) => println!("submitted shards {} as job array {a}", s.tasks),
+        None => println!("no shard to submit"),
+    }
+    println!("submitted the merge as job {} (after the shards)", s.merge);
+    println!(
+        "watch them: squeue -j {}; laservs status {}; logs in {}",
+        s.array
+            .iter()
+            .chain([&s.merge])
+            .cloned()
+            .collect::<Vec<_>>()
+            .join(","),
+        opts.out.display(),
+        sdir.join("logs").display()
+    );
+    Ok(())
+}
+
+fn status(args: StatusArgs) -> anyhow::Result<()> {
+    let StatusArgs { dir } = args;
+    let st = laservs::slurm::status(&dir)?;
+    for (i, s) in st.shards.iter().enumerate() {
+        println!("shard {i}: {}", s.describe());
+    }
+    let complete = st
+        .shards
+        .iter()
+        .filter(|s| **s == laservs::slurm::ShardState::Complete)
+        .count();
+    println!(
+        "{complete} of {} shards complete; merge: {}",
+        st.shards.len(),
+        st.merge
+    );
+    if st.shards.iter().any(|s| s.needs_submission()) {
+        println!("submit the missing ones with `laservs slurm CONFIG ... --resubmit`");
+    }
+    Ok(())
 }
 
 fn report(args: ReportArgs) -> anyhow::Result<()> {

@@ -195,6 +195,23 @@ pub fn load(dir: &Path, expected: &Progress, plan: &Plan) -> anyhow::Result<Opti
     Ok(Some(state))
 }
 
+/// How many of its parts the run in `dir` has written, and of how many (`None` when `dir`
+/// holds no run in progress); read without checking checksums, for `status`.
+pub fn parts_done(dir: &Path) -> Option<(usize, usize)> {
+    let p = progress_dir(dir);
+    let progress: Progress =
+        serde_json::from_str(&std::fs::read_to_string(p.join(CAMPAIGN)).ok()?).ok()?;
+    let log = std::fs::read_to_string(p.join(LOG)).unwrap_or_default();
+    let parts = log
+        .split_inclusive('\n')
+        .filter(|l| {
+            l.ends_with('\n')
+                && matches!(serde_json::from_str(l.trim_end()), Ok(Entry::Part { .. }))
+        })
+        .count();
+    Some((parts, progress.parts))
+}
+
 /// Whether `dir`'s log is still the one `state` was read from (no other run wrote it since).
 pub fn unchanged(dir: &Path, state: &State) -> bool {
     std::fs::read_to_string(progress_dir(dir).join(LOG)).unwrap_or_default() == state.log
