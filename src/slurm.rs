@@ -221,18 +221,31 @@ fn overrides(opts: &Options, out: Option<PathBuf>) -> Overrides {
 pub fn write(config: &Path, opts: &Options) -> anyhow::Result<Scripts> {
     let s = scripts(config, opts)?;
     let dir = slurm_dir(&opts.out);
-    std::fs::create_dir_all(dir.join("logs"))
-        .with_context(|| format!("cannot create {} (--out)", dir.display()))?;
-    write_atomic(&dir.join("run.sbatch"), s.run.as_bytes())?;
-    write_atomic(&dir.join("merge.sbatch"), s.merge.as_bytes())?;
-    if !dir.join("jobs.json").exists() {
+    let config = config.canonicalize()?;
+    if dir.join("jobs.json").exists() {
+        // One campaign per directory: its shards' directories are numbered for its N.
+        let jobs = jobs(&opts.out)?;
+        anyhow::ensure!(
+            jobs.config == config && jobs.shards == opts.shards,
+            "{} (--out) holds the campaign of {} in {} shards; choose another --out for {} in {}",
+            opts.out.display(),
+            jobs.config.display(),
+            jobs.shards,
+            config.display(),
+            opts.shards
+        );
+    } else {
         let jobs = Jobs {
-            config: config.canonicalize()?,
+            config,
             shards: opts.shards,
             submissions: Vec::new(),
         };
+        std::fs::create_dir_all(dir.join("logs"))
+            .with_context(|| format!("cannot create {} (--out)", dir.display()))?;
         save_jobs(&opts.out, &jobs)?;
     }
+    write_atomic(&dir.join("run.sbatch"), s.run.as_bytes())?;
+    write_atomic(&dir.join("merge.sbatch"), s.merge.as_bytes())?;
     Ok(s)
 }
 

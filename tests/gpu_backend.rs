@@ -347,6 +347,49 @@ fn gpu_shards_merge_to_the_unsharded_run() {
     assert_eq!(summary(&merged)["backend"], "gpu");
 }
 
+/// A GPU run killed part way (the fault hook, after 7 of 25 parts: inside point 1) and
+/// resumed on the GPU writes the table of an uninterrupted GPU run, byte for byte: a trial's
+/// f32 results do not depend on the block it ran in.
+fn a_killed_gpu_run_resumes_to_the_same_table() {
+    let root = tempfile::tempdir().unwrap();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/rotation_sweep.toml");
+    let source = std::fs::read_to_string(&path).unwrap().replacen(
+        "trials = 500",
+        "trials = 500\nrow_group_trials = 8",
+        1,
+    );
+    let cfg = root.path().join("rotation_sweep.toml");
+    std::fs::write(&cfg, source).unwrap();
+    let run = |out: &Path, extra: &[&str], fault: Option<&str>| {
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_laservs"));
+        c.arg("run")
+            .arg(&cfg)
+            .arg("--out")
+            .arg(out)
+            .args(["--trials", "40", "--backend", "gpu", "--quiet"])
+            .args(extra)
+            .env_remove(laservs::output::FAULT);
+        if let Some(f) = fault {
+            c.env(laservs::output::FAULT, f);
+        }
+        c.output().unwrap()
+    };
+    let whole = root.path().join("whole");
+    let o = run(&whole, &[], None);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let killed = root.path().join("killed");
+    assert!(!run(&killed, &[], Some("part:7")).status.success());
+    let o = run(&killed, &["--resume"], None);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("7 of 25 parts"));
+    assert!(
+        std::fs::read(killed.join("trials.parquet")).unwrap()
+            == std::fs::read(whole.join("trials.parquet")).unwrap()
+    );
+    let summary = |dir: &Path| common::summary_without_run(&dir.join("summary.json"));
+    assert_eq!(summary(&killed), summary(&whole));
+}
+
 fn main() -> std::process::ExitCode {
     common::harness::prepare();
     let gpu = common::gpu_need();
@@ -360,6 +403,7 @@ fn main() -> std::process::ExitCode {
             tracking_on_the_gpu,
             gpu_trajectories_follow_the_reference,
             gpu_shards_merge_to_the_unsharded_run,
+            a_killed_gpu_run_resumes_to_the_same_table,
         ]
         .into_iter()
         .map(|t| t.needs(&gpu))

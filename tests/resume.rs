@@ -194,6 +194,21 @@ fn a_killed_shard_resumes_to_the_same_shard() {
             "{stage}"
         );
     }
+    // A complete shard whose table was edited is refused, not run again over it.
+    let table = whole.join("trials.parquet");
+    let mut bytes = std::fs::read(&table).unwrap();
+    bytes[200] ^= 1;
+    std::fs::write(&table, &bytes).unwrap();
+    let err = refused(
+        run(&cfg, &whole, 60, &["--shard", "1/3", "--resume"])
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        err.contains("checksum") && err.contains("nothing was changed"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&table).unwrap(), bytes);
 }
 
 /// A small deterministic generator, for kill moments that differ from run to run of the test

@@ -270,6 +270,23 @@ fn the_scripts_carry_every_option() {
         !merge.contains("gpus-per-task"),
         "the merge needs no GPU:\n{merge}"
     );
+    // One campaign per directory: another shard count there is refused.
+    let again = laservs()
+        .arg("slurm")
+        .arg(&cfg)
+        .args(["--shards", "4", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        !again.status.success() && err.contains("in 8 shards"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("slurm/run.sbatch")).unwrap(),
+        run
+    );
     // Beyond MaxArraySize (Slurm's default, 1001, on the test cluster).
     let over = laservs()
         .arg("slurm")

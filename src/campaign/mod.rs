@@ -193,13 +193,13 @@ fn resumable(
         if !differ.is_empty() {
             return Err(refuse(&differ.join(", ")));
         }
-        return Ok(
-            if shard::sha256_of(table_path).ok().as_deref() == Some(&m.table_sha256) {
-                Start::Table(None)
-            } else {
-                Start::Fresh
-            },
+        anyhow::ensure!(
+            shard::sha256_of(table_path).ok().as_deref() == Some(&m.table_sha256),
+            "{}: missing, or its checksum is not the one {} records: nothing was changed; run without --resume to start over",
+            table_path.display(),
+            shard::MANIFEST
         );
+        return Ok(Start::Table(None));
     }
     let summary_path = dir.join(crate::report::SUMMARY);
     if plan.shard.is_none() && summary_path.is_file() {
@@ -280,13 +280,15 @@ fn run_table(
     let setup_s = started.elapsed().as_secs_f64();
     if !quiet {
         eprintln!("backend: {}", engine.describe());
-        if done > 0 {
-            eprintln!(
-                "resuming {}: {done} of {} parts of the table are complete",
-                dir.display(),
-                cells.len()
-            );
-        }
+    }
+    // Said even with --quiet (which only hides the progress bar): a resumed run's log should
+    // say that it was one.
+    if over.resume && done > 0 {
+        eprintln!(
+            "resuming {}: {done} of {} parts of the table are complete",
+            dir.display(),
+            cells.len()
+        );
     }
     // Held until the report is written: one run per directory.
     let lock = crate::output::lock_directory(dir, flag)?;
