@@ -146,8 +146,8 @@ impl ParamRef<'_> {
 }
 
 macro_rules! keys {
-    ($( $variant:ident = $name:literal, $unit:literal, $domain:expr, $per_camera:literal,
-        |$c:ident| $param:expr, $meaning:literal; )*) => {
+    ($( $variant:ident = $name:literal, $label:literal, $unit:literal, $direction:ident,
+        $domain:expr, $per_camera:literal, |$c:ident| $param:expr, $meaning:literal; )*) => {
         /// A numeric config key, in the order of the table's draw columns.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
         #[repr(u8)]
@@ -163,6 +163,18 @@ macro_rules! keys {
 
             pub fn unit(self) -> &'static str {
                 match self { $(Key::$variant => $unit,)* }
+            }
+
+            /// A human name for figures and tables, without the unit (per-camera keys begin
+            /// with "camera", where [`column_label`] puts the camera's index).
+            pub fn label(self) -> &'static str {
+                match self { $(Key::$variant => $label,)* }
+            }
+
+            /// Which way success goes as the key grows (for margins: the largest tolerable
+            /// error, the smallest sufficient resource).
+            pub fn direction(self) -> Direction {
+                match self { $(Key::$variant => Direction::$direction,)* }
             }
 
             pub fn domain(self) -> Domain {
@@ -190,69 +202,171 @@ macro_rules! keys {
 use ParamRef::{Int, Real};
 
 keys! {
-    SimDt = "sim.dt", "s", Domain::POSITIVE, false,
+    SimDt = "sim.dt", "step length", "s", Setting,
+        Domain::POSITIVE, false,
         |c| Some(Real(&c.sim.dt)), "step length";
-    SimSteps = "sim.steps", "", Domain::integers(1.0, u32::MAX as f64), false,
+    SimSteps = "sim.steps", "steps", "", Resource,
+        Domain::integers(1.0, u32::MAX as f64), false,
         |c| Some(Int(&c.sim.steps)), "number of steps N (metrics use k = 0 … N)";
-    SimGain = "sim.gain", "1/s", Domain::POSITIVE, false,
+    SimGain = "sim.gain", "gain λ", "1/s", Setting,
+        Domain::POSITIVE, false,
         |c| Some(Real(&c.sim.gain)), "the gain λ of every law";
-    SimTolerancePx = "sim.tolerance_px", "px", Domain::POSITIVE, false,
+    SimTolerancePx = "sim.tolerance_px", "settling tolerance", "px", Resource,
+        Domain::POSITIVE, false,
         |c| Some(Real(&c.sim.tolerance_px)), "image error below which a trial has settled";
-    MirrorMaxRate = "mirror.max_rate", "rad/s", Domain::POSITIVE, false,
+    MirrorMaxRate = "mirror.max_rate", "mirror rate limit", "rad/s", Resource,
+        Domain::POSITIVE, false,
         |c| Some(Real(&c.mirror.max_rate)), "largest mirror rate |ω|";
-    MirrorRangeDeg = "mirror.range_deg", "deg", Domain::ANGLE_BELOW_90, false,
+    MirrorRangeDeg = "mirror.range_deg", "mirror range", "deg", Resource,
+        Domain::ANGLE_BELOW_90, false,
         |c| Some(Real(&c.mirror.range_deg)), "half-angle of the reachable cone around z_nom";
-    SensorPixelNoisePx = "sensor.pixel_noise_px", "px", Domain::NON_NEGATIVE, false,
+    SensorPixelNoisePx = "sensor.pixel_noise_px", "pixel noise", "px", Error,
+        Domain::NON_NEGATIVE, false,
         |c| Some(Real(&c.sensor.pixel_noise_px)), "standard deviation of the pixel noise, per axis";
-    SensorLatencyFrames = "sensor.latency_frames", "frames",
+    SensorLatencyFrames = "sensor.latency_frames", "measurement latency", "frames", Error,
         Domain::integers(0.0, MAX_LATENCY_FRAMES as f64), false,
         |c| Some(Int(&c.sensor.latency_frames)), "delay of the camera measurements";
-    SensorEncoderNoiseRad = "sensor.encoder_noise_rad", "rad", Domain::NON_NEGATIVE, false,
+    SensorEncoderNoiseRad = "sensor.encoder_noise_rad", "encoder noise", "rad", Error,
+        Domain::NON_NEGATIVE, false,
         |c| Some(Real(&c.sensor.encoder_noise_rad)), "standard deviation of the encoder noise";
-    CameraRotationDeg = "perturb.camera_rotation_deg", "deg", Domain::ANY, true,
+    CameraRotationDeg = "perturb.camera_rotation_deg", "camera rotation error", "deg", Error,
+        Domain::ANY, true,
         |c| Some(Real(&c.perturb.camera_rotation_deg)),
         "rotation error of a camera about a uniformly random axis";
-    CameraCenterMm = "perturb.camera_center_mm", "mm", Domain::ANY, true,
+    CameraCenterMm = "perturb.camera_center_mm", "camera centre error", "mm", Error,
+        Domain::ANY, true,
         |c| Some(Real(&c.perturb.camera_center_mm)),
         "centre error of a camera in a uniformly random direction";
-    FocalScale = "perturb.focal_scale", "", Domain::ABOVE_MINUS_ONE, true,
+    FocalScale = "perturb.focal_scale", "camera focal length error", "", Error,
+        Domain::ABOVE_MINUS_ONE, true,
         |c| Some(Real(&c.perturb.focal_scale)), "s in f̂ = f (1 + s)";
-    PrincipalPointPx = "perturb.principal_point_px", "px", Domain::ANY, true,
+    PrincipalPointPx = "perturb.principal_point_px", "camera principal point error", "px", Error,
+        Domain::ANY, true,
         |c| Some(Real(&c.perturb.principal_point_px)),
         "principal point offset in a uniformly random image direction";
-    NormalDeg = "perturb.normal_deg", "deg", Domain::ANY, false,
+    NormalDeg = "perturb.normal_deg", "plane normal error", "deg", Error,
+        Domain::ANY, false,
         |c| Some(Real(&c.perturb.normal_deg)),
         "tilt of the estimated plane's normal about a random axis";
-    DistanceScale = "perturb.distance_scale", "", Domain::ABOVE_MINUS_ONE, false,
+    DistanceScale = "perturb.distance_scale", "plane distance error", "", Error,
+        Domain::ABOVE_MINUS_ONE, false,
         |c| Some(Real(&c.perturb.distance_scale)), "s in δ̂ = δ (1 + s)";
-    SurfaceDistance = "surface.distance", "mm", Domain::ANY, false,
+    SurfaceDistance = "surface.distance", "surface distance", "mm", Setting,
+        Domain::ANY, false,
         |c| c.surface.distance.as_ref().map(Real), "distance of a plane (or bumps) from the pivot";
-    SurfaceRadius = "surface.radius", "mm", Domain::POSITIVE, false,
+    SurfaceRadius = "surface.radius", "surface radius", "mm", Setting,
+        Domain::POSITIVE, false,
         |c| c.surface.radius.as_ref().map(Real), "radius of a sphere or cylinder";
-    SurfaceAmplitude = "surface.amplitude", "mm", Domain::ANY, false,
+    SurfaceAmplitude = "surface.amplitude", "bump height", "mm", Setting,
+        Domain::ANY, false,
         |c| c.surface.amplitude.as_ref().map(Real), "height of the bumps";
-    SurfaceWavelength = "surface.wavelength", "mm", Domain::POSITIVE, false,
+    SurfaceWavelength = "surface.wavelength", "bump wavelength", "mm", Setting,
+        Domain::POSITIVE, false,
         |c| c.surface.wavelength.as_ref().map(Real), "wavelength of the bumps";
-    TaskRadiusMm = "task.radius_mm", "mm", Domain::POSITIVE, false,
+    TaskRadiusMm = "task.radius_mm", "path radius", "mm", Setting,
+        Domain::POSITIVE, false,
         |c| c.task.radius_mm.as_ref().map(Real), "radius of a circular tracking path";
-    TaskSpeedMmS = "task.speed_mm_s", "mm/s", Domain::NON_NEGATIVE, false,
+    TaskSpeedMmS = "task.speed_mm_s", "path speed", "mm/s", Error,
+        Domain::NON_NEGATIVE, false,
         |c| c.task.speed_mm_s.as_ref().map(Real), "speed along a tracking path";
-    TaskPhaseDeg = "task.phase_deg", "deg", Domain::ANY, false,
+    TaskPhaseDeg = "task.phase_deg", "path phase", "deg", Setting,
+        Domain::ANY, false,
         |c| c.task.phase_deg.as_ref().map(Real), "starting phase on a circular path";
-    MotionAmplitude = "surface.motion.amplitude", "mm", Domain::ANY, false,
+    MotionAmplitude = "surface.motion.amplitude", "surface motion amplitude", "mm", Error,
+        Domain::ANY, false,
         |c| c.surface.motion.as_ref().map(|m| Real(&m.amplitude)),
         "amplitude of the surface's sinusoidal motion";
-    MotionFrequency = "surface.motion.frequency", "Hz", Domain::ANY, false,
+    MotionFrequency = "surface.motion.frequency", "surface motion frequency", "Hz", Error,
+        Domain::ANY, false,
         |c| c.surface.motion.as_ref().map(|m| Real(&m.frequency)),
         "frequency of the surface's motion";
-    MotionPhase = "surface.motion.phase", "rad", Domain::ANY, false,
+    MotionPhase = "surface.motion.phase", "surface motion phase", "rad", Setting,
+        Domain::ANY, false,
         |c| c.surface.motion.as_ref().map(|m| Real(&m.phase)), "phase of the surface's motion";
+}
+
+/// Which way success goes as a key grows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Direction {
+    /// An error or a disturbance: success falls as its magnitude grows (a perturbation's sign
+    /// is a direction drawn at random, so its magnitude is what matters).
+    Error,
+    /// A resource: success grows with it (more steps, a wider tolerance, a faster mirror).
+    Resource,
+    /// A setting with no expected direction (the gain, the surface's shape).
+    Setting,
 }
 
 impl Key {
     pub fn from_name(name: &str) -> Option<Key> {
         Key::ALL.into_iter().find(|k| k.name() == name)
     }
+
+    /// The label with its unit: `camera rotation error (deg)`.
+    pub fn label_with_unit(self) -> String {
+        with_unit(self.label(), self.unit())
+    }
+}
+
+/// The registry as the README's table of labels and directions (a test holds the README to
+/// it): key, label, unit, direction.
+pub fn markdown_table() -> String {
+    let mut out = String::from("| key | label | unit | direction |\n|---|---|---|---|\n");
+    for k in Key::ALL {
+        let direction = match k.direction() {
+            Direction::Error => "error: success falls as it grows",
+            Direction::Resource => "resource: success grows with it",
+            Direction::Setting => "setting",
+        };
+        let unit = if k.unit().is_empty() { "–" } else { k.unit() };
+        out += &format!(
+            "| `{}` | {} | {unit} | {direction} |\n",
+            k.name(),
+            k.label()
+        );
+    }
+    out
+}
+
+fn with_unit(label: &str, unit: &str) -> String {
+    if unit.is_empty() {
+        label.to_string()
+    } else {
+        format!("{label} ({unit})")
+    }
+}
+
+/// The human name, with its unit, of a table column or sweep key: a key's label
+/// (`perturb.camera_rotation_deg[1]` → `camera 1 rotation error (deg)`), a beam drawn on a cone
+/// (`task.start.x` → `start beam x`), `surface.kind` → `surface kind`; any other name as it is.
+pub fn column_label(column: &str) -> String {
+    let (base, camera) = match column.strip_suffix(']').and_then(|c| c.rsplit_once('[')) {
+        Some((base, i)) if i.parse::<u32>().is_ok() => (base, Some(i)),
+        _ => (column, None),
+    };
+    if let Some(k) = Key::from_name(base) {
+        let label = match (camera, k.label().strip_prefix("camera ")) {
+            (Some(i), Some(rest)) => format!("camera {i} {rest}"),
+            (Some(i), None) => format!("{} [camera {i}]", k.label()),
+            (None, _) => k.label().to_string(),
+        };
+        return with_unit(&label, k.unit());
+    }
+    for (beam, name) in [
+        ("task.start.", "start beam"),
+        ("task.target.", "target beam"),
+    ] {
+        if let Some(axis) = column.strip_prefix(beam)
+            && ["x", "y", "z"].contains(&axis)
+        {
+            return format!("{name} {axis}");
+        }
+    }
+    if column == "surface.kind" {
+        return "surface kind".into();
+    }
+    column.to_string()
 }
 
 #[cfg(test)]
@@ -267,6 +381,44 @@ mod tests {
             assert!(Key::ALL[..i].iter().all(|o| o.name() != k.name()));
         }
         assert_eq!(Key::from_name("sim.gains"), None);
+    }
+
+    #[test]
+    fn labels_name_every_key_and_column() {
+        for k in Key::ALL {
+            assert!(!k.label().is_empty() && !k.label().contains('.'), "{k:?}");
+            // A per-camera key's label says "camera", where the index goes.
+            assert_eq!(k.per_camera(), k.label().starts_with("camera "), "{k:?}");
+        }
+        assert_eq!(
+            column_label("perturb.camera_rotation_deg[0]"),
+            "camera 0 rotation error (deg)"
+        );
+        assert_eq!(
+            column_label("perturb.camera_rotation_deg"),
+            "camera rotation error (deg)"
+        );
+        assert_eq!(
+            column_label("perturb.focal_scale[1]"),
+            "camera 1 focal length error"
+        );
+        assert_eq!(column_label("sensor.pixel_noise_px"), "pixel noise (px)");
+        assert_eq!(column_label("task.target.z"), "target beam z");
+        assert_eq!(column_label("surface.kind"), "surface kind");
+        assert_eq!(column_label("something.else[2]"), "something.else[2]");
+    }
+
+    #[test]
+    fn errors_are_errors() {
+        // Every calibration perturbation and every sensor disturbance is an error.
+        for k in Key::ALL {
+            let perturbation = k.name().starts_with("perturb.") || k.name().starts_with("sensor.");
+            if perturbation {
+                assert_eq!(k.direction(), Direction::Error, "{k:?}");
+            }
+        }
+        assert_eq!(Key::SimSteps.direction(), Direction::Resource);
+        assert_eq!(Key::SimGain.direction(), Direction::Setting);
     }
 
     #[test]

@@ -231,8 +231,9 @@ fn sensitivity(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
             let at = format!("{base}/{}", segment(k));
             let _ = writeln!(
                 rows,
-                "<tr><td>{}</td><td>{}</td>{}{}</tr>",
+                "<tr><td>{}</td><td>{} <code>{}</code></td>{}{}</tr>",
                 escape(c),
+                escape(&crate::keys::column_label(k)),
                 escape(k),
                 td(s, &format!("{at}/final_error_px")),
                 td(s, &format!("{at}/settle_time_s")),

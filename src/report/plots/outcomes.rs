@@ -212,6 +212,8 @@ pub(super) fn success_vs_key(
         bars.push(b);
     }
     let key = &keys[k];
+    // Figures name a key by its label and unit; the file keeps the config's name.
+    let label = crate::keys::column_label(key);
     let pooled_note = if keys.len() > 1 {
         " (pooled over the other keys)"
     } else {
@@ -223,13 +225,13 @@ pub(super) fn success_vs_key(
     let y = Span::new(0.0, 1.0).padded();
     plot(
         format!("success_vs_{}.svg", file_part(key)),
-        format!("Success rate vs {key}{pooled_note}, 95 % Wilson intervals"),
+        format!("Success rate vs {label}{pooled_note}, 95 % Wilson intervals"),
         None,
         "success_vs_key",
         SIZE,
         |area| {
             let mut chart = chart(area, None, x.range(), y.range())?;
-            axes(&mut chart, key, "success rate", [None, None])?;
+            axes(&mut chart, &label, "success rate", [None, None])?;
             for (c, (s, b)) in series.iter().zip(&bars).enumerate() {
                 chart
                     .draw_series(b.iter().map(|&(v, lo, hi)| {
@@ -282,6 +284,7 @@ pub(super) fn success_heatmap(
     // Cell i spans i ± 0.5 whatever the spacing of the values (sweeps are often uneven).
     let cell_span = |n: usize| Span::new(-0.5, n as f64 - 0.5);
     let (x, y) = (cell_span(xv.len()), cell_span(yv.len()));
+    let labels = [0, 1].map(|k| crate::keys::column_label(&keys[k]));
     let pooled_note = if keys.len() > 2 {
         " (pooled over the other keys)"
     } else {
@@ -291,7 +294,7 @@ pub(super) fn success_heatmap(
         format!("success_heatmap_{}.svg", file_part(controller)),
         format!(
             "Success rate of {controller} over {} and {}{pooled_note}",
-            keys[0], keys[1]
+            labels[0], labels[1]
         ),
         None,
         "success_heatmap",
@@ -301,8 +304,8 @@ pub(super) fn success_heatmap(
             let (x_ticks, y_ticks) = (cell_ticks(&xv), cell_ticks(&yv));
             axes(
                 &mut chart,
-                &keys[0],
-                &keys[1],
+                &labels[0],
+                &labels[1],
                 [Some(&x_ticks), Some(&y_ticks)],
             )?;
             chart
