@@ -401,3 +401,64 @@ fn failed_run_leaves_no_report_that_looks_complete() {
     // What blocked the rename, and the directory's lock file: no temporary, no earlier report.
     assert_eq!(left, [".laservs.lock", "trials.csv"], "{left:?}");
 }
+
+/// Standard and alternate are one law under every estimate (docs/model.md, "Corrections"):
+/// the summary says they are identical on every trial (their metrics differ by rounding only,
+/// 7e-15 relative in one metric of one trial), and no other pair is. One value of alternate's
+/// changed in the table by 1e-6 relative makes them differ. Holm's adjusted
+/// p-values are at least the raw ones, at most 1, and the smallest is m times its raw p.
+#[test]
+fn identical_laws_are_detected_and_p_values_adjusted() {
+    let dir = tempfile::tempdir().unwrap();
+    let source = cone_campaign("table = \"csv\"\n");
+    let report = run(&source, dir.path());
+    let paired = &report.summary.points[0].paired;
+    let laws = &report.summary.controllers;
+    assert!(laws.contains(&Law::Standard) && laws.contains(&Law::Alternate));
+    for q in paired {
+        let pair = [q.a, q.b];
+        let expected = pair.contains(&Law::Standard) && pair.contains(&Law::Alternate);
+        assert_eq!(q.identical, expected, "{pair:?}");
+    }
+    let m = paired.len() as f64;
+    for q in paired {
+        assert!(q.mcnemar_p_holm >= q.mcnemar_p && q.mcnemar_p_holm <= 1.0);
+    }
+    let smallest = paired
+        .iter()
+        .min_by(|x, y| x.mcnemar_p.total_cmp(&y.mcnemar_p))
+        .unwrap();
+    assert_eq!(smallest.mcnemar_p_holm, (m * smallest.mcnemar_p).min(1.0));
+
+    // Alternate's final error in trial 7, changed by 1e-6 relative.
+    let table = dir.path().join("trials.csv");
+    let text = std::fs::read_to_string(&table).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let column = header.iter().position(|h| *h == "final_error_px").unwrap();
+    let mut changed = false;
+    let edited: Vec<String> = text
+        .lines()
+        .map(|line| {
+            let mut cells: Vec<String> = line.split(',').map(str::to_string).collect();
+            if !changed && cells[1] == "7" && cells[2] == "alternate" {
+                let v: f64 = cells[column].parse().unwrap();
+                cells[column] = format!("{}", v * (1.0 + 1e-6));
+                changed = true;
+            }
+            cells.join(",")
+        })
+        .collect();
+    assert!(changed);
+    std::fs::write(&table, edited.join("\n") + "\n").unwrap();
+    let (plan, _) = campaign::prepare(
+        &common::load(&source),
+        Path::new("t.toml"),
+        &Overrides {
+            out: Some(dir.path().to_path_buf()),
+            ..Overrides::default()
+        },
+    )
+    .unwrap();
+    let (points, _) = campaign::summarize_table(dir.path(), &plan).unwrap();
+    assert!(points[0].paired.iter().all(|q| !q.identical));
+}

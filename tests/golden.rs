@@ -61,15 +61,22 @@ fn run(g: &Golden, table: Format, out: &Path) -> campaign::Report {
     campaign::run(&cfg, &path, &over, true).unwrap()
 }
 
+/// Fields of `summary.json` added after the landed code the goldens come from (the paired
+/// comparisons' identity flag and Holm-adjusted p-values, `tests/campaign.rs`).
+const ADDED: [&str; 3] = ["identical", "mcnemar_p_holm", "wilcoxon_p_holm"];
+
 /// The first difference between two JSON values, as a pointer, for a readable failure.
 fn first_difference(a: &Value, b: &Value, at: &str) -> Option<String> {
     match (a, b) {
         (Value::Object(x), Value::Object(y)) => {
-            if x.keys().ne(y.keys()) {
+            // The summary's fields added since the landed code are checked by their own tests;
+            // every other field is the golden one.
+            let kept = x.keys().filter(|k| !ADDED.contains(&k.as_str()));
+            if kept.ne(y.keys()) {
                 return Some(format!("{at}: keys {:?} vs {:?}", x.keys(), y.keys()));
             }
-            x.iter()
-                .find_map(|(k, v)| first_difference(v, &y[k], &format!("{at}/{k}")))
+            y.iter()
+                .find_map(|(k, w)| first_difference(&x[k], w, &format!("{at}/{k}")))
         }
         (Value::Array(x), Value::Array(y)) if x.len() == y.len() => x
             .iter()

@@ -112,6 +112,17 @@ pub struct Paired {
     /// Wilcoxon signed-rank test on the settle times of trials both converged in.
     pub wilcoxon_p: Option<f64>,
     pub median_diff_settle_s: Option<f64>,
+    /// `mcnemar_p` adjusted by Holm's step-down method over the point's pairs.
+    #[serde(default)]
+    pub mcnemar_p_holm: f64,
+    /// `wilcoxon_p` adjusted by Holm's method over the point's pairs that have one.
+    #[serde(default)]
+    pub wilcoxon_p_holm: Option<f64>,
+    /// The two laws gave the same outcome on every trial and the same metrics within 1e-9
+    /// relative (1e-12 absolute): one law written two ways (standard and alternate are, for
+    /// every estimate: docs/model.md, "Corrections").
+    #[serde(default)]
+    pub identical: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -160,10 +171,46 @@ fn paired_tests(laws: &[Law], converged: &[Vec<bool>], settle: &[Vec<f64>]) -> V
                 mcnemar_p: mcnemar_exact(only_a, only_b),
                 wilcoxon_p: finite(w.as_ref().map(|w| w.p)),
                 median_diff_settle_s: finite(w.as_ref().map(|w| w.median_diff)),
+                mcnemar_p_holm: f64::NAN,
+                wilcoxon_p_holm: None,
+                identical: false,
             });
         }
     }
+    let holm = stats::holm(&paired.iter().map(|q| q.mcnemar_p).collect::<Vec<_>>());
+    let defined: Vec<usize> = (0..paired.len())
+        .filter(|i| paired[*i].wilcoxon_p.is_some())
+        .collect();
+    let wilcoxon = stats::holm(
+        &defined
+            .iter()
+            .filter_map(|i| paired[*i].wilcoxon_p)
+            .collect::<Vec<_>>(),
+    );
+    for (q, h) in paired.iter_mut().zip(holm) {
+        q.mcnemar_p_holm = h;
+    }
+    for (i, h) in defined.into_iter().zip(wilcoxon) {
+        paired[i].wilcoxon_p_holm = Some(h);
+    }
     paired
+}
+
+/// Relative and absolute tolerances within which two laws' metrics count as one: the same
+/// law written two ways (standard and alternate) rounds differently in the last bits (one
+/// metric of one trial in 40 of a cone campaign differs at 7e-15), while a real difference
+/// is orders of magnitude larger.
+pub const IDENTICAL_RELATIVE: f64 = 1e-9;
+pub const IDENTICAL_ABSOLUTE: f64 = 1e-12;
+
+/// Whether two metric columns agree within [`IDENTICAL_RELATIVE`] and [`IDENTICAL_ABSOLUTE`]
+/// (NaN, "does not apply", agrees only with NaN).
+fn same_column(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len()
+        && a.iter().zip(b).all(|(x, y)| {
+            (x.is_nan() && y.is_nan())
+                || (x - y).abs() <= IDENTICAL_ABSOLUTE + IDENTICAL_RELATIVE * x.abs().max(y.abs())
+        })
 }
 
 /// Reads `n` items from `source` one after the other and hands each to `work` while the next
@@ -226,6 +273,18 @@ pub fn point_summary(
         (0..laws.len()).map(|_| [None, None]).collect();
     let mut paired = Vec::new();
     let mut worst: Vec<Option<usize>> = vec![None; laws.len()];
+    // `same[a][b]`: controllers a and b agree on every trial so far (outcomes, then each metric
+    // column as it goes by).
+    let mut same: Vec<Vec<bool>> = (0..laws.len())
+        .map(|a| {
+            (0..laws.len())
+                .map(|b| {
+                    failures[a] == failures[b]
+                        && outcomes.outcomes[a].converged == outcomes.outcomes[b].converged
+                })
+                .collect()
+        })
+        .collect();
     let metric_list = schema.metrics();
     overlapped(
         source,
@@ -271,6 +330,11 @@ pub fn point_summary(
                     metrics[c].insert(m, summarize(&mut values));
                 }
             }
+            for a in 0..laws.len() {
+                for b in a + 1..laws.len() {
+                    same[a][b] = same[a][b] && same_column(&columns[a], &columns[b]);
+                }
+            }
             match m {
                 Metric::SettleTimeS => paired = paired_tests(&laws, &converged, &columns),
                 Metric::FinalErrorPx => {
@@ -282,6 +346,15 @@ pub fn point_summary(
             }
         },
     )?;
+
+    for q in paired.iter_mut() {
+        let index = |l: Law| {
+            laws.iter()
+                .position(|x| *x == l)
+                .expect("a law of the point")
+        };
+        q.identical = same[index(q.a)][index(q.b)];
+    }
 
     let mut controllers = IndexMap::new();
     for (c, law) in laws.iter().enumerate() {

@@ -188,13 +188,31 @@ fn paired(out: &mut String, s: &Value, p: usize) {
         let base = format!("/points/{p}/paired/{i}");
         let name = |k: &str| escape(pair[k].as_str().unwrap_or("?"));
         let (a, b) = (name("a"), name("b"));
+        if pair["identical"] == Value::Bool(true) {
+            let _ = writeln!(
+                out,
+                "<li><b>{a}</b> ≡ <b>{b}</b>: identical on every trial (the same outcome, every \
+                 metric equal to 1e-9), so no test between them; both converged in {}.</li>",
+                span(s, &format!("{base}/both")),
+            );
+            continue;
+        }
+        // Holm's adjustment over the point's pairs, where the summary has it.
+        let adjusted = |k: &str| {
+            if pair[k].is_number() {
+                format!(", Holm-adjusted {}", span(s, &format!("{base}/{k}")))
+            } else {
+                String::new()
+            }
+        };
         let _ = write!(
             out,
             "<li><b>{a}</b> converged in {} trials where <b>{b}</b> did not, {} the other way \
-             (McNemar p = {}); both converged in {}, neither in {}.",
+             (McNemar p = {}{}); both converged in {}, neither in {}.",
             span(s, &format!("{base}/only_a")),
             span(s, &format!("{base}/only_b")),
             span(s, &format!("{base}/mcnemar_p")),
+            adjusted("mcnemar_p_holm"),
             span(s, &format!("{base}/both")),
             span(s, &format!("{base}/neither")),
         );
@@ -202,9 +220,10 @@ fn paired(out: &mut String, s: &Value, p: usize) {
             let _ = write!(
                 out,
                 " Where both converged, the median settle-time difference {a} − {b} is {} s \
-                 (Wilcoxon signed-rank p = {}).",
+                 (Wilcoxon signed-rank p = {}{}).",
                 span(s, &format!("{base}/median_diff_settle_s")),
                 span(s, &format!("{base}/wilcoxon_p")),
+                adjusted("wilcoxon_p_holm"),
             );
         }
         out.push_str("</li>\n");

@@ -17,7 +17,7 @@ mod ranks;
 mod special;
 
 pub use intervals::{Z95, wilson_interval};
-pub use paired::{WilcoxonResult, mcnemar_exact, wilcoxon_signed_rank};
+pub use paired::{WilcoxonResult, holm, mcnemar_exact, wilcoxon_signed_rank};
 pub use quantiles::{Summary, quantile_sorted, summarize, summarize_sorted};
 pub use ranks::{DefinedRanks, Ordered, RankCache, average_ranks, spearman, spearman_of_ranks};
 pub use special::{erfc, ln_gamma, normal_cdf};

@@ -398,3 +398,40 @@ mod tests {
         assert_eq!((r.w_plus, r.p), (1.5, 1.0));
     }
 }
+
+/// Holm's step-down adjustment of the p-values of one family of tests, in their order: the
+/// i-th smallest p is multiplied by (m − i + 1), the products made non-decreasing in that order
+/// and capped at 1. It controls the family-wise error rate without assuming independence.
+pub fn holm(p: &[f64]) -> Vec<f64> {
+    let m = p.len();
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_by(|a, b| p[*a].total_cmp(&p[*b]));
+    let mut adjusted = vec![f64::NAN; m];
+    let mut running: f64 = 0.0;
+    for (rank, &i) in order.iter().enumerate() {
+        running = running.max(((m - rank) as f64 * p[i]).min(1.0));
+        adjusted[i] = running;
+    }
+    adjusted
+}
+
+#[cfg(test)]
+mod holm_tests {
+    use super::holm;
+
+    #[test]
+    fn holm_by_hand() {
+        // Sorted: 0.005 × 4 = 0.02; 0.01 × 3 = 0.03; 0.03 × 2 = 0.06; 0.04 × 1 = 0.04, raised
+        // to 0.06 (adjusted p-values never decrease with the raw ones). statsmodels'
+        // multipletests(method="holm") gives the same.
+        let got = holm(&[0.01, 0.04, 0.03, 0.005]);
+        let want = [0.03, 0.06, 0.06, 0.02];
+        for (g, w) in got.iter().zip(want) {
+            assert!((g - w).abs() < 1e-15, "{got:?}");
+        }
+        // Capped at 1; one test is its own family.
+        assert_eq!(holm(&[0.6, 0.7]), vec![1.0, 1.0]);
+        assert_eq!(holm(&[0.2]), vec![0.2]);
+        assert!(holm(&[]).is_empty());
+    }
+}
