@@ -462,3 +462,51 @@ fn identical_laws_are_detected_and_p_values_adjusted() {
     let (points, _) = campaign::summarize_table(dir.path(), &plan).unwrap();
     assert!(points[0].paired.iter().all(|q| !q.identical));
 }
+
+/// Settle times over all trials: a law that always fails settles "beyond the horizon"; where
+/// every trial converged they are the converged-only quantiles; and the median over all trials
+/// is computed here from the table's rows (the unsettled counted last).
+#[test]
+fn settle_times_over_all_trials_count_the_unsettled() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = run(&cone_campaign("table = \"csv\"\n"), dir.path());
+    let point = &report.summary.points[0];
+    let rows = read_rows(&dir.path().join("trials.csv"));
+    for (law, c) in &point.controllers {
+        let all = c.settle_all_trials.as_ref().expect("a regulation task");
+        assert_eq!(all.n, c.n);
+        assert_eq!(all.settled, c.converged);
+        let converged_p50 = c.metrics[&laservs::model::Metric::SettleTimeS]
+            .as_ref()
+            .map(|m| m.p50);
+        if c.converged == c.n {
+            assert_eq!(all.p50.value, converged_p50, "{law}");
+        }
+        if c.converged == 0 {
+            assert!(all.p50.beyond_horizon && all.p90.beyond_horizon, "{law}");
+        }
+        // The median of n values, unsettled last, by hand (n = 40: the mean of the 20th and
+        // 21st).
+        let mut times: Vec<f64> = rows
+            .iter()
+            .filter(|r| r["controller"] == law.name())
+            .map(|r| {
+                if r["converged"] == "true" {
+                    num(r, "settle_time_s")
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .collect();
+        times.sort_by(f64::total_cmp);
+        assert_eq!(times.len(), 40);
+        let median = (times[19] + times[20]) / 2.0;
+        if median.is_finite() {
+            assert!((all.p50.value.unwrap() - median).abs() < 1e-12, "{law}");
+        } else {
+            assert!(all.p50.beyond_horizon, "{law}");
+        }
+    }
+    // Trifocal-printed never converges: its settle times are all beyond the horizon.
+    assert!(point.controllers[&Law::TrifocalPrinted].converged == 0);
+}

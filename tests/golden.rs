@@ -62,8 +62,14 @@ fn run(g: &Golden, table: Format, out: &Path) -> campaign::Report {
 }
 
 /// Fields of `summary.json` added after the landed code the goldens come from (the paired
-/// comparisons' identity flag and Holm-adjusted p-values, `tests/campaign.rs`).
-const ADDED: [&str; 3] = ["identical", "mcnemar_p_holm", "wilcoxon_p_holm"];
+/// comparisons' identity flag and Holm-adjusted p-values, the settle times over all trials:
+/// `tests/campaign.rs`).
+const ADDED: [&str; 4] = [
+    "identical",
+    "mcnemar_p_holm",
+    "wilcoxon_p_holm",
+    "settle_all_trials",
+];
 
 /// The first difference between two JSON values, as a pointer, for a readable failure.
 fn first_difference(a: &Value, b: &Value, at: &str) -> Option<String> {

@@ -97,6 +97,60 @@ pub struct ControllerSummary {
     pub failures: IndexMap<Failure, u64>,
     /// Over converged trials; `null` when no converged trial has the metric.
     pub metrics: IndexMap<Metric, Option<stats::Summary>>,
+    /// Settle-time quantiles over every trial, one that did not converge counting as "not
+    /// settled by the horizon": no survivorship bias (absent for tracking, which has no
+    /// settle time).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settle_all_trials: Option<SettleAllTrials>,
+}
+
+/// Quantiles of the settle time over all `n` trials, of which `settled` converged.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SettleAllTrials {
+    pub n: u64,
+    pub settled: u64,
+    pub p50: Censored,
+    pub p90: Censored,
+    pub p99: Censored,
+}
+
+/// A quantile of a time censored at the horizon: `value` when it falls among the trials that
+/// settled, else `null` with `beyond_horizon` (the quantile is later than the horizon: more
+/// than that fraction of trials did not settle).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Censored {
+    pub value: Option<f64>,
+    pub beyond_horizon: bool,
+}
+
+impl SettleAllTrials {
+    /// From the settle times of the converged trials, sorted, and the number of trials: the
+    /// others sort after every one of them (Hyndman & Fan 7, as the other quantiles).
+    pub fn of(settled_sorted: &[f64], n: usize) -> SettleAllTrials {
+        let mut all = settled_sorted.to_vec();
+        all.resize(n, f64::INFINITY);
+        let q = |q: f64| match stats::quantile_sorted(&all, q) {
+            Some(v) if v.is_finite() => Censored {
+                value: Some(v),
+                beyond_horizon: false,
+            },
+            Some(_) => Censored {
+                value: None,
+                beyond_horizon: true,
+            },
+            None => Censored {
+                value: None,
+                beyond_horizon: false,
+            },
+        };
+        SettleAllTrials {
+            n: n as u64,
+            settled: settled_sorted.len() as u64,
+            p50: q(0.5),
+            p90: q(0.9),
+            p99: q(0.99),
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -273,6 +327,7 @@ pub fn point_summary(
         (0..laws.len()).map(|_| [None, None]).collect();
     let mut paired = Vec::new();
     let mut worst: Vec<Option<usize>> = vec![None; laws.len()];
+    let mut settle_all: Vec<Option<SettleAllTrials>> = vec![None; laws.len()];
     // `same[a][b]`: controllers a and b agree on every trial so far (outcomes, then each metric
     // column as it goes by).
     let mut same: Vec<Vec<bool>> = (0..laws.len())
@@ -317,6 +372,9 @@ pub fn point_summary(
                         .map(|(v, ok)| *ok && !v.is_nan())
                         .collect();
                     let sorted = ordered.sorted_within(&keep);
+                    if m == Metric::SettleTimeS {
+                        settle_all[c] = Some(SettleAllTrials::of(&sorted, column.len()));
+                    }
                     metrics[c].insert(m, stats::summarize_sorted(&sorted));
                     ranks[c][usize::from(m == Metric::SettleTimeS)] =
                         Some(stats::DefinedRanks::of(&ordered));
@@ -377,6 +435,7 @@ pub fn point_summary(
                 success_ci95: [lo, hi],
                 failures: counts,
                 metrics: std::mem::take(&mut metrics[c]),
+                settle_all_trials: settle_all[c].take(),
             },
         );
     }
@@ -515,4 +574,45 @@ pub fn point_table(point: &PointSummary) -> String {
     }
     out += &crate::output::text_table(&header, &rows);
     out
+}
+
+#[cfg(test)]
+mod settle_tests {
+    use super::{Censored, SettleAllTrials};
+
+    fn value(v: f64) -> Censored {
+        Censored {
+            value: Some(v),
+            beyond_horizon: false,
+        }
+    }
+
+    const BEYOND: Censored = Censored {
+        value: None,
+        beyond_horizon: true,
+    };
+
+    #[test]
+    fn quantiles_over_all_trials_by_hand() {
+        // Five trials, three settled: [0.2, 0.4, 0.6, >H, >H]. Definition 7: h = 4q; the median
+        // is the third value, 0.6; p90 (h = 3.6) lies between two unsettled trials.
+        let s = SettleAllTrials::of(&[0.2, 0.4, 0.6], 5);
+        assert_eq!((s.n, s.settled), (5, 3));
+        assert_eq!(s.p50, value(0.6));
+        assert_eq!((s.p90, s.p99), (BEYOND, BEYOND));
+        // Six trials, three settled: h = 2.5 for the median interpolates 0.6 with >H.
+        assert_eq!(SettleAllTrials::of(&[0.2, 0.4, 0.6], 6).p50, BEYOND);
+        // All settled: p90 at h = 1.8 is 0.4 + 0.8 × (0.6 − 0.4) = 0.56.
+        let all = SettleAllTrials::of(&[0.2, 0.4, 0.6], 3);
+        assert!((all.p90.value.unwrap() - 0.56).abs() < 1e-15);
+        // No trial: no quantile, and none beyond the horizon.
+        let none = SettleAllTrials::of(&[], 0);
+        assert_eq!(
+            none.p50,
+            Censored {
+                value: None,
+                beyond_horizon: false
+            }
+        );
+    }
 }

@@ -145,26 +145,37 @@ fn identity(out: &mut String, s: &Value, recordings: usize) {
 fn point_table(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
     out.push_str(
         "<table>\n<tr><th>controller</th><th>trials</th><th>converged</th><th>success rate</th>\
-         <th>95 % interval</th><th>settle p50, s</th><th>settle p90, s</th><th>settle p99, s</th>\
+         <th>95 % interval</th><th>settle p50, s, all trials</th><th>settle p90, s, all trials</th>\
+         <th>settle p50, s, converged only</th><th>settle p90, s, converged only</th>\
          <th>final error p50, px</th><th>final error p99, px</th><th>failures</th></tr>\n",
     );
     for c in controllers {
         let base = format!("/points/{p}/controllers/{}", segment(c));
         let metric = |m: &str, q: &str| td(s, &format!("{base}/metrics/{m}/{q}"));
+        // Over every trial, a trial that did not settle counting as later than the horizon.
+        let all = |q: &str| {
+            let at = format!("{base}/settle_all_trials/{q}");
+            match s.pointer(&format!("{at}/beyond_horizon")) {
+                Some(Value::Bool(true)) => "<td>&gt; horizon</td>".to_string(),
+                Some(_) => td(s, &format!("{at}/value")),
+                None => "<td>–</td>".to_string(),
+            }
+        };
         let failures =
             keyed_spans(s, &format!("{base}/failures"), " ").unwrap_or_else(|| "–".into());
         let _ = writeln!(
             out,
-            "<tr><td>{}</td>{}{}{}<td>[{}, {}]</td>{}{}{}{}{}<td>{failures}</td></tr>",
+            "<tr><td>{}</td>{}{}{}<td>[{}, {}]</td>{}{}{}{}{}{}<td>{failures}</td></tr>",
             escape(c),
             td(s, &format!("{base}/n")),
             td(s, &format!("{base}/converged")),
             td(s, &format!("{base}/success_rate")),
             span(s, &format!("{base}/success_ci95/0")),
             span(s, &format!("{base}/success_ci95/1")),
+            all("p50"),
+            all("p90"),
             metric("settle_time_s", "p50"),
             metric("settle_time_s", "p90"),
-            metric("settle_time_s", "p99"),
             metric("final_error_px", "p50"),
             metric("final_error_px", "p99"),
         );
