@@ -14,6 +14,7 @@
 
 mod common;
 use common::cpu_seconds;
+use laservs::campaign::summary::Precision;
 use laservs::campaign::{self, plan::Overrides, run};
 use laservs::config::{Backend, LoadedConfig};
 use laservs::table::Format;
@@ -117,7 +118,7 @@ fn main() {
         let bytes = std::fs::metadata(&path).unwrap().len();
         tables.push((format, t.cpu_s, t.wall_s, bytes, table_dir));
     }
-    let stats = timed(|| campaign::summarize_table(&tables[0].4, &plan).unwrap());
+    let stats = timed(|| campaign::summarize_table(&tables[0].4, &plan, Precision::F64).unwrap());
     drop(stats.value);
     drop(blocks);
 

@@ -4,6 +4,7 @@
 
 mod common;
 
+use laservs::campaign::summary::Precision;
 use laservs::campaign::{self, plan::Overrides, replay};
 use laservs::config::LoadedConfig;
 use laservs::model::Law;
@@ -259,6 +260,21 @@ fn robustness_config_separates_the_laws() {
         !significant.is_empty(),
         "no pair differs in success at p < 0.01"
     );
+    // The verdict: standard and alternate identical, leading; the page opens with it.
+    let verdict = report.summary.points[0].verdict.as_ref().unwrap();
+    assert!(verdict.tested);
+    assert!(
+        verdict.statement.starts_with("standard ≡ alternate ("),
+        "{}",
+        verdict.statement
+    );
+    assert_eq!(verdict.ranking[0].group, verdict.ranking[1].group);
+    let rates: Vec<f64> = verdict.ranking.iter().map(|r| r.success_rate).collect();
+    assert!(rates.windows(2).all(|w| w[0] >= w[1]), "{rates:?}");
+    let page = std::fs::read_to_string(dir.path().join("index.html")).unwrap();
+    let verdict_at = page.find("<h2>Verdict</h2>").expect("a verdict section");
+    assert!(verdict_at < page.find("<h2>Point 0").unwrap());
+    assert!(page.contains(&verdict.statement.replace('>', "&gt;")));
     // The perturbation classes all show up in the sensitivities.
     let sens = point["sensitivity"]["epipolar"].as_object().unwrap();
     for key in [
@@ -459,7 +475,7 @@ fn identical_laws_are_detected_and_p_values_adjusted() {
         },
     )
     .unwrap();
-    let (points, _) = campaign::summarize_table(dir.path(), &plan).unwrap();
+    let (points, _) = campaign::summarize_table(dir.path(), &plan, Precision::F64).unwrap();
     assert!(points[0].paired.iter().all(|q| !q.identical));
 }
 

@@ -5,6 +5,7 @@
 
 mod common;
 
+use laservs::campaign::summary::Precision;
 use laservs::campaign::{self, plan::Overrides};
 use laservs::config::Backend;
 use laservs::table::Format;
@@ -62,13 +63,15 @@ fn run(g: &Golden, table: Format, out: &Path) -> campaign::Report {
 }
 
 /// Fields of `summary.json` added after the landed code the goldens come from (the paired
-/// comparisons' identity flag and Holm-adjusted p-values, the settle times over all trials:
+/// comparisons' identity flag and Holm-adjusted p-values, the settle times over all trials, the
+/// verdict:
 /// `tests/campaign.rs`).
-const ADDED: [&str; 4] = [
+const ADDED: [&str; 5] = [
     "identical",
     "mcnemar_p_holm",
     "wilcoxon_p_holm",
     "settle_all_trials",
+    "verdict",
 ];
 
 /// The first difference between two JSON values, as a pointer, for a readable failure.
@@ -156,7 +159,7 @@ fn a_tampered_table_is_caught() {
     let n = report.plan.controllers.len();
     let shorter = lines[..lines.len() - n].join("\n") + "\n";
     std::fs::write(dir.path().join("trials.csv"), &shorter).unwrap();
-    let err = campaign::summarize_table(dir.path(), &report.plan)
+    let err = campaign::summarize_table(dir.path(), &report.plan, Precision::F64)
         .expect_err("a table one trial short is an error")
         .to_string();
     assert!(err.contains("299 trials"), "{err}");
@@ -174,7 +177,7 @@ fn a_tampered_table_is_caught() {
     let mut tampered: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
     tampered[row] = cells.join(",");
     std::fs::write(dir.path().join("trials.csv"), tampered.join("\n") + "\n").unwrap();
-    let (points, _) = campaign::summarize_table(dir.path(), &report.plan).unwrap();
+    let (points, _) = campaign::summarize_table(dir.path(), &report.plan, Precision::F64).unwrap();
     let mut got = serde_json::to_value(&report.summary).unwrap();
     got["points"] = serde_json::to_value(&points).unwrap();
     got.as_object_mut().unwrap().shift_remove("run");

@@ -163,12 +163,16 @@ fn a_merge_refuses_shards_that_are_not_one_whole_campaign() {
     let e = merge_error(&out, &[dirs[0].clone(), unfinished, dirs[2].clone()]);
     assert!(e.contains("no shard.json"), "{e}");
     // A shard's table is not a campaign's: its statistics are refused.
-    let e = campaign::summarize_table(&dirs[1], &{
-        let (cfg, path) = config();
-        campaign::prepare(&cfg, &path, &overrides(&dirs[1], Backend::Cpu, None))
-            .unwrap()
-            .0
-    })
+    let e = campaign::summarize_table(
+        &dirs[1],
+        &{
+            let (cfg, path) = config();
+            campaign::prepare(&cfg, &path, &overrides(&dirs[1], Backend::Cpu, None))
+                .unwrap()
+                .0
+        },
+        laservs::campaign::summary::Precision::F64,
+    )
     .err()
     .unwrap()
     .to_string();

@@ -8,6 +8,7 @@ pub mod resume;
 pub mod run;
 pub mod shard;
 pub mod summary;
+pub mod verdict;
 
 use crate::config::{ConfigError, LoadedConfig};
 use crate::engine::Engine;
@@ -407,7 +408,8 @@ fn write_report(
     } = timing;
     let dir = &plan.out_dir;
     let summary_json = dir.join(crate::report::SUMMARY);
-    let (points, selected) = summarize_table(dir, plan)?;
+    let (points, selected) =
+        summarize_table(dir, plan, summary::Precision::of_backend(&on.backend))?;
     crate::output::fault("statistics");
     let statistics_s = started.elapsed().as_secs_f64() - setup_s - trials_s;
     let tables = points.iter().map(summary::point_table).collect();
@@ -466,6 +468,7 @@ fn write_report(
 pub fn summarize_table(
     dir: &Path,
     plan: &Plan,
+    precision: summary::Precision,
 ) -> anyhow::Result<(Vec<PointSummary>, Vec<record::Selected>)> {
     let mut source = table::open(dir)?;
     if source.points() as usize != plan.points.len() {
@@ -479,7 +482,8 @@ pub fn summarize_table(
     let mut points = Vec::new();
     let mut selected = Vec::new();
     for (p, sweep) in plan.points.iter().enumerate() {
-        let (point, chosen) = summary::point_summary(&mut *source, p as u32, sweep, plan.record)?;
+        let (point, chosen) =
+            summary::point_summary(&mut *source, p as u32, sweep, plan.record, precision)?;
         if let Some((law, c)) = point
             .controllers
             .iter()

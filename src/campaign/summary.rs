@@ -84,6 +84,9 @@ pub struct PointSummary {
     pub paired: Vec<Paired>,
     /// Per controller, per draw column: Spearman's ρ with two metrics.
     pub sensitivity: IndexMap<Law, IndexMap<String, Sensitivity>>,
+    /// The laws ranked and grouped by the paired tests ([`super::verdict`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub verdict: Option<super::verdict::Verdict>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -172,9 +175,9 @@ pub struct Paired {
     /// `wilcoxon_p` adjusted by Holm's method over the point's pairs that have one.
     #[serde(default)]
     pub wilcoxon_p_holm: Option<f64>,
-    /// The two laws gave the same outcome on every trial and the same metrics within 1e-9
-    /// relative (1e-12 absolute): one law written two ways (standard and alternate are, for
-    /// every estimate: docs/model.md, "Corrections").
+    /// The two laws gave the same outcome on every trial and the same metrics within the
+    /// table's rounding ([`Precision::identical_tolerances`]): one law written two ways
+    /// (standard and alternate are, for every estimate: docs/model.md, "Corrections").
     #[serde(default)]
     pub identical: bool,
 }
@@ -250,20 +253,45 @@ fn paired_tests(laws: &[Law], converged: &[Vec<bool>], settle: &[Vec<f64>]) -> V
     paired
 }
 
-/// Relative and absolute tolerances within which two laws' metrics count as one: the same
-/// law written two ways (standard and alternate) rounds differently in the last bits (one
-/// metric of one trial in 40 of a cone campaign differs at 7e-15), while a real difference
-/// is orders of magnitude larger.
-pub const IDENTICAL_RELATIVE: f64 = 1e-9;
-pub const IDENTICAL_ABSOLUTE: f64 = 1e-12;
+/// The precision of a table's metrics: f64 from the CPU reference, f32 from the GPU.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Precision {
+    F64,
+    F32,
+}
 
-/// Whether two metric columns agree within [`IDENTICAL_RELATIVE`] and [`IDENTICAL_ABSOLUTE`]
-/// (NaN, "does not apply", agrees only with NaN).
-fn same_column(a: &[f64], b: &[f64]) -> bool {
+impl Precision {
+    /// The precision of the metrics a backend (`cpu`, `gpu`) writes.
+    pub fn of_backend(backend: &str) -> Precision {
+        if backend == "gpu" {
+            Precision::F32
+        } else {
+            Precision::F64
+        }
+    }
+
+    /// Relative and absolute tolerances within which two laws' metrics count as one: the same
+    /// law written two ways (standard and alternate) rounds differently. On the CPU (f64) one
+    /// metric of one trial in 40 of a cone campaign differs by 7e-15 relative; on the GPU
+    /// (f32, 1000 closed-loop steps) final errors differ by up to 1.2e-3 relative (2.3e-5 px)
+    /// in 2000 trials of `configs/robustness.toml`. Real differences between laws are far
+    /// larger, and show in outcomes and settle steps over many trials.
+    pub fn identical_tolerances(self) -> (f64, f64) {
+        match self {
+            Precision::F64 => (1e-9, 1e-12),
+            Precision::F32 => (1e-2, 1e-5),
+        }
+    }
+}
+
+/// Whether two metric columns agree within `precision`'s tolerances (NaN, "does not apply",
+/// agrees only with NaN).
+fn same_column(a: &[f64], b: &[f64], precision: Precision) -> bool {
+    let (relative, absolute) = precision.identical_tolerances();
     a.len() == b.len()
         && a.iter().zip(b).all(|(x, y)| {
             (x.is_nan() && y.is_nan())
-                || (x - y).abs() <= IDENTICAL_ABSOLUTE + IDENTICAL_RELATIVE * x.abs().max(y.abs())
+                || (x - y).abs() <= absolute + relative * x.abs().max(y.abs())
         })
 }
 
@@ -297,6 +325,7 @@ pub fn point_summary(
     p: u32,
     sweep: &[(String, f64)],
     record: u32,
+    precision: Precision,
 ) -> anyhow::Result<(PointSummary, Vec<Selected>)> {
     let schema: Schema = source.schema().clone();
     let laws = schema.controllers.clone();
@@ -390,7 +419,7 @@ pub fn point_summary(
             }
             for a in 0..laws.len() {
                 for b in a + 1..laws.len() {
-                    same[a][b] = same[a][b] && same_column(&columns[a], &columns[b]);
+                    same[a][b] = same[a][b] && same_column(&columns[a], &columns[b], precision);
                 }
             }
             match m {
@@ -511,6 +540,7 @@ pub fn point_summary(
     Ok((
         PointSummary {
             sweep: sweep.iter().cloned().collect(),
+            verdict: Some(super::verdict::verdict(&controllers, &paired)),
             controllers,
             paired,
             sensitivity,

@@ -280,6 +280,71 @@ fn sensitivity(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
     }
 }
 
+/// The verdict of every point, first on the page: the one-line ranking and a table of the
+/// groups (summaries written before the verdict have none, and show none).
+fn verdicts(out: &mut String, s: &Value) {
+    let Some(points) = s["points"].as_array() else {
+        return;
+    };
+    if points.iter().all(|p| p["verdict"].is_null()) {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "<h2>Verdict</h2>\n<p>Per point, the laws by success rate, best first: <code>≡</code> \
+         identical on every trial, <code>≈</code> not separated by the paired test (McNemar, \
+         Holm-adjusted over the point's pairs, p ≥ {}), <code>&gt;</code> separated. A law's \
+         group is that of the law leading it, tested against it.</p>",
+        crate::campaign::verdict::ALPHA
+    );
+    for (p, point) in points.iter().enumerate() {
+        let v = &point["verdict"];
+        let Some(ranking) = v["ranking"].as_array() else {
+            continue;
+        };
+        let sweep = keyed_spans(s, &format!("/points/{p}/sweep"), " = ");
+        let _ = writeln!(
+            out,
+            "<p class=\"verdict\"><b>Point {p}{}</b>: {}</p>",
+            sweep.map_or(String::new(), |t| format!(" ({t})")),
+            escape(v["statement"].as_str().unwrap_or(""))
+        );
+        out.push_str(
+            "<table>\n<tr><th>group</th><th>controller</th><th>success rate</th>\
+             <th>95 % interval</th><th>against</th><th>Holm-adjusted McNemar p</th></tr>\n",
+        );
+        for (i, r) in ranking.iter().enumerate() {
+            let law = r["law"].as_str().unwrap_or("?");
+            let base = format!("/points/{p}/controllers/{}", segment(law));
+            let leader = r["leader"].as_str().unwrap_or("?");
+            let against = if leader != law {
+                escape(leader)
+            } else if i > 0 {
+                escape(ranking[i - 1]["leader"].as_str().unwrap_or("?"))
+            } else {
+                "–".into()
+            };
+            let p_cell = if r["identical_to_leader"] == Value::Bool(true) {
+                "<td>identical</td>".to_string()
+            } else if r["p_holm"].is_number() {
+                td(s, &format!("/points/{p}/verdict/ranking/{i}/p_holm"))
+            } else {
+                "<td>–</td>".to_string()
+            };
+            let _ = writeln!(
+                out,
+                "<tr><td>{}</td><td>{}</td>{}<td>[{}, {}]</td><td>{against}</td>{p_cell}</tr>",
+                r["group"],
+                escape(law),
+                td(s, &format!("{base}/success_rate")),
+                span(s, &format!("{base}/success_ci95/0")),
+                span(s, &format!("{base}/success_ci95/1")),
+            );
+        }
+        out.push_str("</table>\n");
+    }
+}
+
 /// The whole page.
 pub fn page(data: &ReportData, plots: &[Plot]) -> String {
     let s = &data.summary;
@@ -293,6 +358,7 @@ pub fn page(data: &ReportData, plots: &[Plot]) -> String {
         escape(name),
         escape(name)
     );
+    verdicts(&mut out, s);
     identity(&mut out, s, data.recordings.len());
     let _ = writeln!(
         out,

@@ -1,0 +1,235 @@
+//! A point's verdict: the laws ranked by success rate and grouped where the paired test does
+//! not separate them, in one line (`standard ≡ alternate (99.8 %) > epipolar (97.1 %) > ...`).
+//!
+//! The rule, stated so a reader can check it by hand: walk the laws from the highest success
+//! rate down (config order among equal rates). A law joins the group of the law that leads the
+//! current group when the two are identical on every trial, or when their McNemar test,
+//! Holm-adjusted over the point's pairs, gives p ≥ [`ALPHA`]; otherwise it leads a new group.
+//! With fewer than [`MIN_TRIALS`] trials no test is made: only identical laws are joined.
+
+use super::summary::{ControllerSummary, Paired};
+use crate::model::Law;
+use indexmap::IndexMap;
+use serde::{Deserialize, Serialize};
+
+/// The level at which a Holm-adjusted McNemar p separates two laws.
+pub const ALPHA: f64 = 0.05;
+/// Below this many trials a point's laws are not tested against each other.
+pub const MIN_TRIALS: u64 = 10;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Verdict {
+    /// Best first.
+    pub ranking: Vec<Ranked>,
+    /// The ranking in one line.
+    pub statement: String,
+    /// False when there were too few trials to test (only identity groups the laws).
+    pub tested: bool,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Ranked {
+    pub law: Law,
+    pub success_rate: f64,
+    /// 1 for the best group.
+    pub group: u32,
+    /// The law that leads its group (itself for a leader).
+    pub leader: Law,
+    /// Identical on every trial to its leader.
+    pub identical_to_leader: bool,
+    /// The Holm-adjusted McNemar p against its leader (a member), or against the leader of
+    /// the group above (a leader after the first); `null` for the best law, or untested.
+    pub p_holm: Option<f64>,
+}
+
+fn pair(paired: &[Paired], a: Law, b: Law) -> Option<&Paired> {
+    paired
+        .iter()
+        .find(|p| (p.a == a && p.b == b) || (p.a == b && p.b == a))
+}
+
+/// The verdict of a point with these controllers and pairs.
+pub fn verdict(controllers: &IndexMap<Law, ControllerSummary>, paired: &[Paired]) -> Verdict {
+    let mut order: Vec<(Law, f64)> = controllers
+        .iter()
+        .map(|(l, c)| (*l, c.success_rate))
+        .collect();
+    // A stable sort: config order among equal rates.
+    order.sort_by(|x, y| y.1.total_cmp(&x.1));
+    let tested = controllers.values().all(|c| c.n >= MIN_TRIALS);
+    let mut ranking: Vec<Ranked> = Vec::new();
+    let mut group = 0;
+    let mut leader: Option<Law> = None;
+    for (law, rate) in order {
+        let against = leader.and_then(|l| pair(paired, law, l));
+        let identical = against.is_some_and(|p| p.identical);
+        let joins = identical || (tested && against.is_some_and(|p| p.mcnemar_p_holm >= ALPHA));
+        if !joins {
+            group += 1;
+        }
+        let lead = if joins {
+            leader.expect("a group to join")
+        } else {
+            law
+        };
+        ranking.push(Ranked {
+            law,
+            success_rate: rate,
+            group,
+            leader: lead,
+            identical_to_leader: identical,
+            p_holm: against.filter(|_| tested).map(|p| p.mcnemar_p_holm),
+        });
+        leader = Some(lead);
+    }
+    let statement = statement(&ranking, tested, controllers);
+    Verdict {
+        ranking,
+        statement,
+        tested,
+    }
+}
+
+/// `standard ≡ alternate (99.8 %) ≈ epipolar (99.5 %) > trifocal (70.0 %)`: `≡` identical,
+/// `≈` not separated by the test, `>` separated (`|` between untested groups).
+fn statement(
+    ranking: &[Ranked],
+    tested: bool,
+    controllers: &IndexMap<Law, ControllerSummary>,
+) -> String {
+    let mut out = String::new();
+    for (i, r) in ranking.iter().enumerate() {
+        if i > 0 {
+            let previous = &ranking[i - 1];
+            out += if r.group != previous.group {
+                // Untested groups are not ordered by a test: only listed by rate.
+                if tested { " > " } else { " | " }
+            } else if r.identical_to_leader
+                && (previous.law == r.leader || previous.identical_to_leader)
+            {
+                " ≡ "
+            } else {
+                " ≈ "
+            };
+        }
+        out += r.law.name();
+        // Identical laws share one rate, written after the last of them.
+        let next_identical = ranking.get(i + 1).is_some_and(|n| {
+            n.group == r.group
+                && n.identical_to_leader
+                && (n.leader == r.law || r.identical_to_leader)
+        });
+        if !next_identical {
+            out += &format!(" ({:.1} %)", 100.0 * r.success_rate);
+        }
+    }
+    if !tested {
+        let n = controllers.values().map(|c| c.n).min().unwrap_or(0);
+        out += &format!(
+            "; {n} trial{}: too few to test (at least {MIN_TRIALS}), so only identical laws are grouped",
+            if n == 1 { "" } else { "s" }
+        );
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn controller(n: u64, converged: u64) -> ControllerSummary {
+        ControllerSummary {
+            n,
+            converged,
+            success_rate: converged as f64 / n as f64,
+            success_ci95: [0.0, 1.0],
+            failures: IndexMap::new(),
+            metrics: IndexMap::new(),
+            settle_all_trials: None,
+        }
+    }
+
+    fn pair_of(a: Law, b: Law, p: f64, identical: bool) -> Paired {
+        Paired {
+            a,
+            b,
+            both: 0,
+            only_a: 0,
+            only_b: 0,
+            neither: 0,
+            mcnemar_p: p,
+            wilcoxon_p: None,
+            median_diff_settle_s: None,
+            mcnemar_p_holm: p,
+            wilcoxon_p_holm: None,
+            identical,
+        }
+    }
+
+    #[test]
+    fn groups_by_hand() {
+        use Law::*;
+        // Rates: standard = alternate 0.95, epipolar 0.94, trifocal 0.70. Standard and
+        // alternate identical; epipolar not separated from standard (p = 0.3); trifocal
+        // separated from standard (p = 1e-6).
+        let controllers: IndexMap<Law, ControllerSummary> = [
+            (Trifocal, controller(100, 70)),
+            (Standard, controller(100, 95)),
+            (Alternate, controller(100, 95)),
+            (Epipolar, controller(100, 94)),
+        ]
+        .into_iter()
+        .collect();
+        let paired = [
+            pair_of(Trifocal, Standard, 1e-6, false),
+            pair_of(Trifocal, Alternate, 1e-6, false),
+            pair_of(Trifocal, Epipolar, 1e-5, false),
+            pair_of(Standard, Alternate, 1.0, true),
+            pair_of(Standard, Epipolar, 0.3, false),
+            pair_of(Alternate, Epipolar, 0.3, false),
+        ];
+        let v = verdict(&controllers, &paired);
+        let groups: Vec<(Law, u32)> = v.ranking.iter().map(|r| (r.law, r.group)).collect();
+        assert_eq!(
+            groups,
+            [(Standard, 1), (Alternate, 1), (Epipolar, 1), (Trifocal, 2)]
+        );
+        assert_eq!(
+            v.statement,
+            "standard ≡ alternate (95.0 %) ≈ epipolar (94.0 %) > trifocal (70.0 %)"
+        );
+        assert_eq!(v.ranking[3].p_holm, Some(1e-6));
+        assert!(v.tested);
+        // Epipolar separated from standard as well: three groups.
+        let mut separated = paired.clone();
+        separated[4].mcnemar_p_holm = 0.01;
+        let v = verdict(&controllers, &separated);
+        assert_eq!(
+            v.statement,
+            "standard ≡ alternate (95.0 %) > epipolar (94.0 %) > trifocal (70.0 %)"
+        );
+    }
+
+    #[test]
+    fn too_few_trials_group_only_identical_laws() {
+        use Law::*;
+        let controllers: IndexMap<Law, ControllerSummary> = [
+            (Standard, controller(1, 1)),
+            (Alternate, controller(1, 1)),
+            (Epipolar, controller(1, 1)),
+        ]
+        .into_iter()
+        .collect();
+        let paired = [
+            pair_of(Standard, Alternate, 1.0, true),
+            pair_of(Standard, Epipolar, 1.0, false),
+            pair_of(Alternate, Epipolar, 1.0, false),
+        ];
+        let v = verdict(&controllers, &paired);
+        assert!(!v.tested);
+        assert_eq!(
+            v.statement,
+            "standard ≡ alternate (100.0 %) | epipolar (100.0 %); 1 trial: too few to test (at least 10), so only identical laws are grouped"
+        );
+    }
+}
