@@ -38,6 +38,30 @@ impl Law {
         }
     }
 
+    /// What the law is, in a sentence, for the page's legend.
+    pub fn description(self) -> &'static str {
+        match self {
+            Law::Standard => {
+                "the interaction matrix of the spot's image, inverted; needs the plane's normal and distance"
+            }
+            Law::Alternate => {
+                "the same law without the inversion (the paper's Fig. 3 \"better solution\"); identical to standard under every estimate"
+            }
+            Law::Epipolar => {
+                "the laser-to-camera epipolar geometry, no 3-D scene estimate (with the paper's units corrected)"
+            }
+            Law::EpipolarPrinted => {
+                "epipolar as printed in the paper (pixels where normalised coordinates belong): a negative control"
+            }
+            Law::Trifocal => {
+                "both cameras and the laser, weak calibration (F only), no encoder reading (with the sign of (37) corrected)"
+            }
+            Law::TrifocalPrinted => {
+                "trifocal with the sign of (37) as printed: positive feedback, a negative control that must fail"
+            }
+        }
+    }
+
     /// How many cameras the law reads (camera 0, or cameras 0 and 1).
     pub fn cameras_used(self) -> usize {
         match self {

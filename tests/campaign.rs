@@ -275,6 +275,20 @@ fn robustness_config_separates_the_laws() {
     let verdict_at = page.find("<h2>Verdict</h2>").expect("a verdict section");
     assert!(verdict_at < page.find("<h2>Point 0").unwrap());
     assert!(page.contains(&verdict.statement.replace('>', "&gt;")));
+    // Each law explained; a software adapter said to be one.
+    for law in &report.summary.controllers {
+        assert!(
+            page.contains(&format!("<li><b>{law}</b>: {}", law.description())),
+            "{law}"
+        );
+    }
+    if let Some(a) = &report.summary.adapter {
+        assert_eq!(
+            a.device_type == "Cpu",
+            page.contains("a software renderer on the CPU"),
+            "{a:?}"
+        );
+    }
     // The perturbation classes all show up in the sensitivities.
     let sens = point["sensitivity"]["epipolar"].as_object().unwrap();
     for key in [

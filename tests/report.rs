@@ -256,12 +256,13 @@ fn the_page_shows_the_summary_and_nothing_external() {
         assert!(page.contains(&format!("data-path=\"/points/{p}/paired/0/mcnemar_p\"")));
     }
     assert!(checked > 40, "only {checked} numbers shown");
-    // The comparison in words.
+    // The comparisons as a table: the pair's row with its counts and tests.
     let pair = &s["points"][0]["paired"][0];
     assert!(page.contains(&format!(
-        "<b>standard</b> converged in <span data-path=\"/points/0/paired/0/only_a\">{}</span> trials where <b>trifocal</b> did not",
-        pair["only_a"]
+        "<tr><td><b>standard</b></td><td><b>trifocal</b></td><td data-path=\"/points/0/paired/0/both\">{}</td><td data-path=\"/points/0/paired/0/only_a\">{}</td>",
+        pair["both"], pair["only_a"]
     )));
+    assert!(page.contains("data-path=\"/points/0/paired/0/mcnemar_p_holm\""));
     // Every plot is inline.
     for plot in &report.report.plots {
         let file = plot.file_name().unwrap().to_string_lossy();

@@ -104,12 +104,21 @@ fn identity(out: &mut String, s: &Value, recordings: usize) {
     let text = |v: &Value| v.as_str().map_or_else(|| v.to_string(), str::to_string);
     let adapter = match &s["adapter"] {
         Value::Null => "none (CPU reference)".to_string(),
-        a => format!(
-            "{} ({}, {})",
-            text(&a["name"]),
-            text(&a["backend"]),
-            text(&a["driver"])
-        ),
+        a => {
+            // A software renderer (lavapipe's llvmpipe) runs the same WGSL on the CPU, so its
+            // results stand for a hardware GPU's; the reader should not think otherwise.
+            let software = if a["device_type"].as_str() == Some("Cpu") {
+                "; a software renderer on the CPU: the WGSL program a hardware GPU runs, in f32, results equal up to rounding; only the speed differs"
+            } else {
+                ""
+            };
+            format!(
+                "{} ({}, {}{software})",
+                text(&a["name"]),
+                text(&a["backend"]),
+                text(&a["driver"])
+            )
+        }
     };
     let rows = [
         ("campaign", escape(&text(&s["name"]))),
@@ -183,7 +192,11 @@ fn point_table(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
     out.push_str("</table>\n");
 }
 
-/// "trifocal converged in 312 trials where epipolar did not, 4 the other way (McNemar p = …)".
+/// The paired comparisons of a point as one table: for each pair, the trials both, only a,
+/// only b and neither converged, McNemar's p on success and Wilcoxon's on the settle times
+/// where both converged, each with its Holm adjustment. Identical pairs are said so instead of
+/// tested, and below [`MIN_TRIALS`](crate::campaign::verdict::MIN_TRIALS) trials no test is
+/// shown (the counts still are).
 fn paired(out: &mut String, s: &Value, p: usize) {
     let Some(pairs) = s
         .pointer(&format!("/points/{p}/paired"))
@@ -194,52 +207,67 @@ fn paired(out: &mut String, s: &Value, p: usize) {
     if pairs.is_empty() {
         return;
     }
-    out.push_str("<ul class=\"paired\">\n");
+    let n = s["trials"].as_u64().unwrap_or(0);
+    let tested = n >= crate::campaign::verdict::MIN_TRIALS;
+    let _ = writeln!(
+        out,
+        "<p>Paired comparisons, on the same trials: where both laws, only a, only b or neither \
+         converged; McNemar's exact test on success; Wilcoxon's signed-rank test on the settle \
+         time a − b where both converged (its median difference, s); Holm's adjustment over the \
+         point's pairs.{}</p>",
+        if tested {
+            String::new()
+        } else {
+            format!(
+                " With {n} trial{} there are too few for a test (at least {}).",
+                if n == 1 { "" } else { "s" },
+                crate::campaign::verdict::MIN_TRIALS
+            )
+        }
+    );
+    out.push_str(
+        "<table class=\"paired\">\n<tr><th>a</th><th>b</th><th>both</th><th>only a</th>\
+         <th>only b</th><th>neither</th><th>McNemar p</th><th>Holm</th>\
+         <th>median a − b, s</th><th>Wilcoxon p</th><th>Holm</th></tr>\n",
+    );
     for (i, pair) in pairs.iter().enumerate() {
         let base = format!("/points/{p}/paired/{i}");
         let name = |k: &str| escape(pair[k].as_str().unwrap_or("?"));
-        let (a, b) = (name("a"), name("b"));
-        if pair["identical"] == Value::Bool(true) {
-            let _ = writeln!(
-                out,
-                "<li><b>{a}</b> ≡ <b>{b}</b>: identical on every trial (the same outcome, every \
-                 metric equal to 1e-9), so no test between them; both converged in {}.</li>",
-                span(s, &format!("{base}/both")),
-            );
-            continue;
-        }
-        // Holm's adjustment over the point's pairs, where the summary has it.
-        let adjusted = |k: &str| {
-            if pair[k].is_number() {
-                format!(", Holm-adjusted {}", span(s, &format!("{base}/{k}")))
-            } else {
-                String::new()
-            }
-        };
-        let _ = write!(
-            out,
-            "<li><b>{a}</b> converged in {} trials where <b>{b}</b> did not, {} the other way \
-             (McNemar p = {}{}); both converged in {}, neither in {}.",
-            span(s, &format!("{base}/only_a")),
-            span(s, &format!("{base}/only_b")),
-            span(s, &format!("{base}/mcnemar_p")),
-            adjusted("mcnemar_p_holm"),
-            span(s, &format!("{base}/both")),
-            span(s, &format!("{base}/neither")),
+        let cell = |k: &str| td(s, &format!("{base}/{k}"));
+        let counts = format!(
+            "{}{}{}{}",
+            cell("both"),
+            cell("only_a"),
+            cell("only_b"),
+            cell("neither")
         );
-        if pair["wilcoxon_p"].is_number() {
-            let _ = write!(
-                out,
-                " Where both converged, the median settle-time difference {a} − {b} is {} s \
-                 (Wilcoxon signed-rank p = {}{}).",
-                span(s, &format!("{base}/median_diff_settle_s")),
-                span(s, &format!("{base}/wilcoxon_p")),
-                adjusted("wilcoxon_p_holm"),
-            );
-        }
-        out.push_str("</li>\n");
+        let tests = if pair["identical"] == Value::Bool(true) {
+            "<td colspan=\"5\">identical on every trial: no test</td>".to_string()
+        } else if !tested {
+            "<td colspan=\"5\" class=\"muted\">too few trials for a test</td>".to_string()
+        } else {
+            format!(
+                "{}{}{}{}{}",
+                cell("mcnemar_p"),
+                cell("mcnemar_p_holm"),
+                cell("median_diff_settle_s"),
+                cell("wilcoxon_p"),
+                cell("wilcoxon_p_holm")
+            )
+        };
+        let sign = if pair["identical"] == Value::Bool(true) {
+            " ≡"
+        } else {
+            ""
+        };
+        let _ = writeln!(
+            out,
+            "<tr><td><b>{}</b>{sign}</td><td><b>{}</b></td>{counts}{tests}</tr>",
+            name("a"),
+            name("b")
+        );
     }
-    out.push_str("</ul>\n");
+    out.push_str("</table>\n");
 }
 
 /// The drawn parameters whose Spearman correlation with the final error is largest, per
@@ -345,6 +373,21 @@ fn verdicts(out: &mut String, s: &Value) {
     }
 }
 
+/// What each law of the campaign is (what `-printed` means).
+fn legend(out: &mut String, controllers: &[String]) {
+    out.push_str("<p>The laws:</p>\n<ul class=\"laws\">\n");
+    for c in controllers {
+        let law: Option<crate::model::Law> = serde_json::from_value(Value::String(c.clone())).ok();
+        let _ = writeln!(
+            out,
+            "<li><b>{}</b>: {}</li>",
+            escape(c),
+            escape(law.map_or("", |l| l.description()))
+        );
+    }
+    out.push_str("</ul>\n");
+}
+
 /// The whole page.
 pub fn page(data: &ReportData, plots: &[Plot]) -> String {
     let s = &data.summary;
@@ -359,6 +402,7 @@ pub fn page(data: &ReportData, plots: &[Plot]) -> String {
         escape(name)
     );
     verdicts(&mut out, s);
+    legend(&mut out, &controllers);
     identity(&mut out, s, data.recordings.len());
     let _ = writeln!(
         out,
