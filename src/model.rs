@@ -45,7 +45,7 @@ impl Law {
                 "the interaction matrix of the spot's image, inverted; needs the plane's normal and distance"
             }
             Law::Alternate => {
-                "the same law without the inversion (the paper's Fig. 3 \"better solution\"); identical to standard under every estimate"
+                "the same law without the inversion (the paper's Fig. 3 “better solution”); identical to standard under every estimate"
             }
             Law::Epipolar => {
                 "the laser-to-camera epipolar geometry, no 3-D scene estimate (with the paper's units corrected)"
