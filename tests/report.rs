@@ -210,6 +210,16 @@ fn shown_numbers(page: &str, summary: &Value) -> usize {
             .unwrap_or_else(|| panic!("{path} is not in the summary"))
             .as_f64()
             .unwrap();
+        // A p-value below 1e-10 is shown as such.
+        if let Some(floor) = text.strip_prefix("&lt; ") {
+            let floor: f64 = floor.parse().unwrap_or_else(|_| panic!("{path}: `{text}`"));
+            assert!(
+                path.contains("_p") && value < floor,
+                "{path}: `{text}` for {value}"
+            );
+            checked += 1;
+            continue;
+        }
         let shown: f64 = text.parse().unwrap_or_else(|_| panic!("{path}: `{text}`"));
         assert!(
             (shown - value).abs() <= 5e-4 * value.abs() + 1e-300,

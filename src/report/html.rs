@@ -9,7 +9,7 @@ use serde_json::Value;
 use std::fmt::Write;
 
 const STYLE: &str = "body{font-family:sans-serif;max-width:80em;margin:2em auto;padding:0 1em;color:#222}\
-table{border-collapse:collapse;margin:0.5em 0 1.5em}td,th{border:1px solid #ccc;padding:0.25em 0.6em;text-align:right}\
+table{border-collapse:collapse;margin:0.5em 0 1.5em}td,th{border:1px solid #ccc;padding:0.25em 0.6em;text-align:right;white-space:nowrap}\
 th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}figure{display:inline-block;margin:0.5em;vertical-align:top}\
 figcaption{font-size:0.9em;color:#555}code{background:#f3f3f3;padding:0 0.2em}.muted{color:#777}";
 
@@ -40,13 +40,25 @@ fn significant(v: f64) -> String {
     }
 }
 
+/// Below this a p-value is shown as "< 1e-10".
+const P_FLOOR: f64 = 1e-10;
+
+/// Whether the summary's value at `path` is a p-value (`mcnemar_p`, `wilcoxon_p_holm`, ...).
+fn is_p_value(path: &str) -> bool {
+    let last = path.rsplit('/').next().unwrap_or("");
+    last.ends_with("_p") || last.ends_with("_p_holm") || last == "p_holm"
+}
+
 /// A number of the summary at `path` in a `tag` element, or a dash where it is absent.
 fn number(summary: &Value, path: &str, tag: &str) -> String {
     match summary.pointer(path) {
         Some(Value::Number(n)) => {
+            let v = n.as_f64().unwrap_or(f64::NAN);
             let text = match n.as_u64() {
                 Some(i) => i.to_string(),
-                None => significant(n.as_f64().unwrap_or(f64::NAN)),
+                // A p-value this small says only that it is small.
+                None if is_p_value(path) && v < P_FLOOR => format!("&lt; {P_FLOOR:e}"),
+                None => significant(v),
             };
             format!("<{tag} data-path=\"{}\">{text}</{tag}>", escape(path))
         }
@@ -437,6 +449,25 @@ pub fn page(data: &ReportData, plots: &[Plot]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tiny_p_values_are_shown_as_below_the_floor() {
+        let summary =
+            serde_json::json!({"a": {"mcnemar_p": 3e-12, "wilcoxon_p_holm": 0.02, "n": 3e-12}});
+        assert_eq!(
+            number(&summary, "/a/mcnemar_p", "td"),
+            "<td data-path=\"/a/mcnemar_p\">&lt; 1e-10</td>"
+        );
+        assert_eq!(
+            number(&summary, "/a/wilcoxon_p_holm", "td"),
+            "<td data-path=\"/a/wilcoxon_p_holm\">0.02000</td>"
+        );
+        // Not a p-value: shown as it is.
+        assert_eq!(
+            number(&summary, "/a/n", "td"),
+            "<td data-path=\"/a/n\">3.000e-12</td>"
+        );
+    }
 
     #[test]
     fn four_significant_digits() {
