@@ -445,7 +445,13 @@ fn the_paper_report_plots_its_data() {
     let summary = report.summary.to_json();
     let point = &summary["points"][0]["controllers"];
     for (s, law) in series.iter().zip(Law::ALL) {
-        assert_eq!(s["name"], law.name());
+        // Alternate is identical to standard on every trial: its legend says so.
+        let name = if law == Law::Alternate {
+            "alternate ≡ standard".to_string()
+        } else {
+            law.name().to_string()
+        };
+        assert_eq!(s["name"], name);
         let rate = point[law.name()]["success_rate"].as_f64().unwrap();
         assert!(contains(&panel["y_range"], 0.0) && contains(&panel["y_range"], rate));
         if let Some(t) = point[law.name()]["metrics"]["settle_time_s"]["max"].as_f64() {

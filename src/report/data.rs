@@ -66,6 +66,44 @@ impl ReportData {
             .collect()
     }
 
+    /// The earlier controller that `controller` is identical to on every trial (the summary's
+    /// `paired[].identical`) at point `p`, or at every point when `p` is `None`: its series
+    /// is drawn under that one's, and its legend says so.
+    pub fn identical_to(&self, p: Option<usize>, controller: &str) -> Option<String> {
+        let points: Vec<&Value> = match p {
+            Some(p) => self.points().get(p).into_iter().collect(),
+            None => self.points().iter().collect(),
+        };
+        if points.is_empty() {
+            return None;
+        }
+        let controllers = self.controllers();
+        let at = controllers.iter().position(|c| c == controller)?;
+        controllers[..at]
+            .iter()
+            .find(|earlier| {
+                points.iter().all(|point| {
+                    point["paired"].as_array().is_some_and(|pairs| {
+                        pairs.iter().any(|q| {
+                            q["identical"] == Value::Bool(true)
+                                && ((q["a"] == earlier.as_str() && q["b"] == controller)
+                                    || (q["b"] == earlier.as_str() && q["a"] == controller))
+                        })
+                    })
+                })
+            })
+            .cloned()
+    }
+
+    /// `controller`'s name in a legend: `alternate ≡ standard` when it is identical to an
+    /// earlier one ([`ReportData::identical_to`]).
+    pub fn legend_name(&self, p: Option<usize>, controller: &str) -> String {
+        match self.identical_to(p, controller) {
+            Some(earlier) => format!("{controller} ≡ {earlier}"),
+            None => controller.to_string(),
+        }
+    }
+
     pub fn points(&self) -> &[Value] {
         self.summary["points"].as_array().map_or(&[], Vec::as_slice)
     }

@@ -47,7 +47,10 @@ pub(super) fn settle_cdf(data: &ReportData, p: usize, recs: &[&Recording]) -> Re
             ));
         }
         let steps = cdf_steps(&s.times, s.trials, end);
-        series.push(Series::new(name.clone(), steps.into_iter().map(Some)));
+        series.push(Series::new(
+            data.legend_name(Some(p), name),
+            steps.into_iter().map(Some),
+        ));
     }
     let x = Span::of(xs(&series))
         .unwrap_or(Span::new(0.0, end))
@@ -208,7 +211,7 @@ pub(super) fn success_vs_key(
             pts.push(Some((v, t.rate())));
             b.push((v, lo, hi));
         }
-        series.push(Series::new(name.clone(), pts));
+        series.push(Series::new(data.legend_name(None, name), pts));
         bars.push(b);
     }
     let key = &keys[k];

@@ -208,7 +208,11 @@ pub(super) fn error_vs_time(
             }
             for (c, name) in controllers.iter().enumerate() {
                 if recs.iter().any(|r| &r.controller == name) {
-                    legend_entry(&mut chart, name, swatch(colour(c)))?;
+                    legend_entry(
+                        &mut chart,
+                        &data.legend_name(Some(p), name),
+                        swatch(colour(c)),
+                    )?;
                 }
             }
             legend(&mut chart, SeriesLabelPosition::UpperRight)?;
