@@ -280,12 +280,10 @@ where
         .max_light_lines(4)
         .x_desc(x_desc)
         .y_desc(y_desc);
-    if let Some(x) = ticks[0] {
-        mesh.x_label_formatter(x);
-    }
-    if let Some(y) = ticks[1] {
-        mesh.y_label_formatter(y);
-    }
+    // Plotters' own labels keep a decimal the data do not have ("0.0, 50.0"): by default, the
+    // shortest decimal of the tick, without trailing zeros.
+    mesh.x_label_formatter(ticks[0].unwrap_or(&plain_tick));
+    mesh.y_label_formatter(ticks[1].unwrap_or(&plain_tick));
     mesh.draw().map_err(drawing)?;
     let frame = chart.plotting_area().strip_coord_spec();
     let (w, h) = frame.dim_in_pixel();
@@ -418,6 +416,14 @@ pub(super) fn cell_ticks(values: &[f64]) -> impl Fn(&f64) -> String + '_ {
 }
 
 /// Tick labels of a log axis: plotters prints its powers of ten as computed (9.999999999e-5).
+/// A tick on a linear axis: at most six decimals, trailing zeros dropped (`50`, `0.25`, `1e-7`
+/// rounds to `0`).
+pub(super) fn plain_tick(v: &f64) -> String {
+    let s = format!("{v:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.to_string() }
+}
+
 pub(super) fn log_tick(v: &f64) -> String {
     if (1e-3..1e4).contains(&v.abs()) {
         let s = format!("{v:.3}");

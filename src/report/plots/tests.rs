@@ -463,3 +463,14 @@ fn inconsistent_input_is_an_error() {
             .contains("trifocal reads 2 cameras")
     );
 }
+
+#[test]
+fn linear_ticks_have_no_needless_decimals() {
+    use super::canvas::plain_tick;
+    assert_eq!(plain_tick(&0.0), "0");
+    assert_eq!(plain_tick(&50.0), "50");
+    assert_eq!(plain_tick(&0.25), "0.25");
+    assert_eq!(plain_tick(&(0.1 + 0.2)), "0.3");
+    assert_eq!(plain_tick(&-1e-9), "0");
+    assert_eq!(plain_tick(&-2.5), "-2.5");
+}
