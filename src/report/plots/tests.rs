@@ -474,3 +474,18 @@ fn linear_ticks_have_no_needless_decimals() {
     assert_eq!(plain_tick(&-1e-9), "0");
     assert_eq!(plain_tick(&-2.5), "-2.5");
 }
+
+#[test]
+fn error_plots_say_which_trials_they_show() {
+    use super::trajectories::which_trials;
+    let path = [(1.0, 1.0), (2.0, 2.0)];
+    let first = |t| recording(0, t, "standard", &["first"], path, |_| {});
+    let worst = recording(0, 7, "epipolar", &["worst"], path, |_| {});
+    let (a, b) = (first(0), first(3));
+    assert_eq!(
+        which_trials(&[&a, &b, &worst]),
+        "trials 0-3 and each law's worst"
+    );
+    assert_eq!(which_trials(&[&a]), "trial 0");
+    assert_eq!(which_trials(&[&worst]), "each law's worst trial");
+}

@@ -152,6 +152,27 @@ fn image_panel(
 }
 
 /// `p{p}_error_vs_time.svg`: every trial recorded at point `p`.
+/// Which recorded trials a plot covers, for its title: "trials 0-9 and each law's worst".
+pub(super) fn which_trials(recs: &[&Recording]) -> String {
+    let first: std::collections::BTreeSet<u32> = recs
+        .iter()
+        .filter(|r| r.reasons.iter().any(|x| x == "first"))
+        .map(|r| r.trial)
+        .collect();
+    let worst = recs.iter().any(|r| r.reasons.iter().any(|x| x == "worst"));
+    let first = match (first.first(), first.last()) {
+        (Some(a), Some(b)) if a == b => Some(format!("trial {a}")),
+        (Some(a), Some(b)) => Some(format!("trials {a}-{b}")),
+        _ => None,
+    };
+    match (first, worst) {
+        (Some(f), true) => format!("{f} and each law's worst"),
+        (Some(f), false) => f,
+        (None, true) => "each law's worst trial".into(),
+        (None, false) => "the recorded trials".into(),
+    }
+}
+
 pub(super) fn error_vs_time(
     data: &ReportData,
     p: usize,
@@ -190,7 +211,11 @@ pub(super) fn error_vs_time(
         .padded_log();
     plot(
         format!("p{p}_error_vs_time.svg"),
-        format!("{}: image error vs time", point_label(data, p)),
+        format!(
+            "{}: image error vs time, {}",
+            point_label(data, p),
+            which_trials(recs)
+        ),
         Some(p),
         "error_vs_time",
         SIZE,
