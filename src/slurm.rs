@@ -114,7 +114,7 @@ pub fn scripts(config: &Path, opts: &Options) -> anyhow::Result<Scripts> {
         max - 1
     );
     let cfg = LoadedConfig::read(config)?;
-    let over = overrides(opts, None);
+    let over = overrides(opts);
     crate::campaign::prepare(&cfg, config, &over)
         .map_err(|e| anyhow!("{}: {e}", config.display()))?;
     let exe = std::env::current_exe().context("cannot find the laservs binary")?;
@@ -206,9 +206,8 @@ fn absolute(p: &Path) -> anyhow::Result<PathBuf> {
 }
 
 /// The overrides a shard runs with (as the run script passes them).
-fn overrides(opts: &Options, out: Option<PathBuf>) -> Overrides {
+fn overrides(opts: &Options) -> Overrides {
     Overrides {
-        out,
         trials: opts.trials,
         seed: opts.seed,
         backend: opts.backend,
@@ -381,17 +380,17 @@ fn queue(jobs: &Jobs) -> anyhow::Result<Vec<Queued>> {
 pub fn status(dir: &Path) -> anyhow::Result<Status> {
     let jobs = jobs(dir)?;
     let queued = queue(&jobs)?;
+    let arrays: Vec<&str> = jobs
+        .submissions
+        .iter()
+        .filter_map(|s| s.array.as_deref())
+        .collect();
     let shards = (0..jobs.shards)
         .map(|i| {
             let d = shard_dir(dir, i);
             if crate::campaign::shard::manifest(&d).is_ok() {
                 return ShardState::Complete;
             }
-            let arrays: Vec<&str> = jobs
-                .submissions
-                .iter()
-                .filter_map(|s| s.array.as_deref())
-                .collect();
             if let Some(q) = queued
                 .iter()
                 .find(|q| arrays.contains(&q.array.as_str()) && q.task == Some(i))

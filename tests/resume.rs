@@ -11,21 +11,10 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// `configs/rotation_sweep.toml` (five sweep points, four laws) with row groups of 8 trials,
-/// so that a run of 60 trials has 40 parts, the first 10 trials recorded, 300 steps, on the CPU.
+/// [`common::small_rotation_sweep`] (row groups of 8 trials: a run of 60 trials has 40 parts)
+/// as a file in `root`.
 fn config(root: &Path) -> PathBuf {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/rotation_sweep.toml");
-    let source = std::fs::read_to_string(&path)
-        .unwrap()
-        .replacen(
-            "trials = 500",
-            "trials = 500\nrecord = 10\nrow_group_trials = 8",
-            1,
-        )
-        .replacen("steps = 1000", "steps = 300", 1);
-    let file = root.join("rotation_sweep.toml");
-    std::fs::write(&file, source).unwrap();
-    file
+    common::small_rotation_sweep_file(root)
 }
 
 /// `laservs run CONFIG --out OUT --trials TRIALS --backend cpu --quiet` and `extra`.

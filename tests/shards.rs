@@ -10,21 +10,10 @@ use laservs::config::{Backend, LoadedConfig};
 use laservs::report::recording;
 use std::path::{Path, PathBuf};
 
-/// `configs/rotation_sweep.toml` (a sweep of five points, four laws, every error class) with
-/// the first 10 trials recorded, so that the recorded trials cross shard boundaries, row groups
-/// of 8 trials, so that a merge both copies whole groups and encodes again those a shard
-/// boundary cuts, and 300 steps, to keep the test short.
+/// The campaign of [`common::small_rotation_sweep`], and the config file it stands for.
 fn config() -> (LoadedConfig, PathBuf) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/rotation_sweep.toml");
-    let source = std::fs::read_to_string(&path)
-        .unwrap()
-        .replacen(
-            "trials = 500",
-            "trials = 500\nrecord = 10\nrow_group_trials = 8",
-            1,
-        )
-        .replacen("steps = 1000", "steps = 300", 1);
-    (common::load(&source), path)
+    (common::load(&common::small_rotation_sweep()), path)
 }
 
 fn overrides(out: &Path, backend: Backend, shard: Option<Shard>) -> Overrides {

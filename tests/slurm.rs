@@ -32,29 +32,12 @@ fn slurm(tool: &str) -> Command {
 }
 
 fn succeeded(out: Output) -> String {
-    assert!(
-        out.status.success(),
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
+    common::stdout_of_success(&out)
 }
 
-/// `configs/rotation_sweep.toml` with row groups of 8 trials, 10 trials recorded, 300 steps.
+/// [`common::small_rotation_sweep`] as a file in `root`.
 fn config(root: &Path) -> PathBuf {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/rotation_sweep.toml");
-    let source = std::fs::read_to_string(&path)
-        .unwrap()
-        .replacen(
-            "trials = 500",
-            "trials = 500\nrecord = 10\nrow_group_trials = 8",
-            1,
-        )
-        .replacen("steps = 1000", "steps = 300", 1);
-    let file = root.join("rotation_sweep.toml");
-    std::fs::write(&file, source).unwrap();
-    file
+    common::small_rotation_sweep_file(root)
 }
 
 const CAMPAIGN: [&str; 4] = ["--trials", "48", "--backend", "cpu"];

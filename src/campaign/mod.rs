@@ -208,15 +208,21 @@ fn resumable(
             .map_err(|e| crate::output::at_path("read", &summary_path, e))?;
         let s: Summary = serde_json::from_str(&text)
             .map_err(|e| anyhow::anyhow!("{}: {e}", summary_path.display()))?;
-        let fields = [
-            ("version", s.version != c.version),
-            ("config", s.config_hash != c.config_hash),
-            ("seed", s.seed != c.seed),
-            ("trials per point", s.trials != c.trials),
-            ("backend", s.backend != c.backend),
-            ("adapter", s.adapter != c.adapter),
-        ];
-        let differ: Vec<&str> = fields.iter().filter(|f| f.1).map(|f| f.0).collect();
+        // The summary's campaign; what it does not record (the overrides as given, the table
+        // format) is taken as this run's: the resolved trials and seed, and the table file,
+        // stand for them.
+        let found = shard::Campaign {
+            version: s.version,
+            config_hash: s.config_hash,
+            seed: s.seed,
+            overrides: c.overrides.clone(),
+            trials: s.trials,
+            points: s.points.len() as u32,
+            backend: s.backend,
+            adapter: s.adapter,
+            table: c.table,
+        };
+        let differ = c.differences(&found);
         if !differ.is_empty() {
             return Err(refuse(&differ.join(", ")));
         }

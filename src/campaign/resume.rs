@@ -122,16 +122,18 @@ pub fn load(dir: &Path, expected: &Progress, plan: &Plan) -> anyhow::Result<Opti
     };
     let expected_cells = cells(plan);
     let mut state = State::default();
+    // The parts' files and checksums, checked once the whole log is read (an assembled table
+    // replaces them).
+    let mut parts: Vec<(PathBuf, String)> = Vec::new();
     let lines: Vec<&str> = log.split_inclusive('\n').collect();
     for (i, line) in lines.iter().enumerate() {
-        let whole = line.ends_with('\n');
-        let entry = serde_json::from_str::<Entry>(line.trim_end());
-        let entry = match (entry, whole, i + 1 == lines.len()) {
-            (Ok(e), true, _) => e,
+        let last = i + 1 == lines.len();
+        let entry = match serde_json::from_str::<Entry>(line.trim_end()) {
+            Ok(e) if line.ends_with('\n') => e,
             // A kill while the last line was appended: that part is written again.
-            (_, _, true) => break,
-            (Err(e), _, false) => bail!("{}, line {}: {e}", log_path.display(), i + 1),
-            (Ok(_), false, false) => unreachable!("only the last piece lacks a newline"),
+            _ if last => break,
+            Ok(_) => unreachable!("only the last piece lacks a newline"),
+            Err(e) => bail!("{}, line {}: {e}", log_path.display(), i + 1),
         };
         let bad = |why: String| anyhow!("{}, line {}: {why}", log_path.display(), i + 1);
         match entry {
@@ -142,7 +144,7 @@ pub fn load(dir: &Path, expected: &Progress, plan: &Plan) -> anyhow::Result<Opti
                 sha256,
             } => {
                 let (p, r) = expected_cells
-                    .get(state.parts)
+                    .get(parts.len())
                     .ok_or_else(|| bad("more parts than the run has".into()))?;
                 if state.table || (point, first, first + len) != (*p, r.start, r.end) {
                     return Err(bad(format!(
@@ -150,12 +152,10 @@ pub fn load(dir: &Path, expected: &Progress, plan: &Plan) -> anyhow::Result<Opti
                         first + len
                     )));
                 }
-                // Checked below, once the whole log is read (the table replaces the parts).
-                state.parts += 1;
-                let _ = sha256;
+                parts.push((progress.join(part_name(point, first)), sha256));
             }
             Entry::Table { file, sha256 } => {
-                if state.parts != expected_cells.len() || file != plan.table.file() {
+                if parts.len() != expected_cells.len() || file != plan.table.file() {
                     return Err(bad(format!("the table {file} before its parts")));
                 }
                 let path = dir.join(&file);
@@ -170,24 +170,16 @@ pub fn load(dir: &Path, expected: &Progress, plan: &Plan) -> anyhow::Result<Opti
             }
         }
     }
+    state.parts = parts.len();
     if !state.table {
         // Every logged part is in place, as it was written.
-        for line in lines.iter().take(state.parts) {
-            if let Ok(Entry::Part {
-                point,
-                first,
-                sha256,
-                ..
-            }) = serde_json::from_str::<Entry>(line.trim_end())
-            {
-                let path = progress.join(part_name(point, first));
-                if sha256_of(&path).ok().as_deref() != Some(&sha256) {
-                    bail!(
-                        "{}: missing, or its checksum is not the one {} records: nothing was changed; run without --resume to start over",
-                        path.display(),
-                        log_path.display()
-                    );
-                }
+        for (path, sha256) in &parts {
+            if sha256_of(path).ok().as_deref() != Some(sha256) {
+                bail!(
+                    "{}: missing, or its checksum is not the one {} records: nothing was changed; run without --resume to start over",
+                    path.display(),
+                    log_path.display()
+                );
             }
         }
     }

@@ -9,6 +9,31 @@ use laservs::model::Law;
 use laservs::resolve::Calibration;
 use laservs::scenario::Scenario;
 
+/// `configs/rotation_sweep.toml` (five sweep points, four laws, every error class) made small
+/// for the shard, resume and Slurm tests: row groups of 8 trials (so that a run has many parts
+/// and shard boundaries cut groups), the first 10 trials recorded (so that recorded trials
+/// cross shard boundaries), 300 steps.
+#[allow(dead_code)]
+pub fn small_rotation_sweep() -> String {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/rotation_sweep.toml");
+    std::fs::read_to_string(path)
+        .unwrap()
+        .replacen(
+            "trials = 500",
+            "trials = 500\nrecord = 10\nrow_group_trials = 8",
+            1,
+        )
+        .replacen("steps = 1000", "steps = 300", 1)
+}
+
+/// [`small_rotation_sweep`] written to `dir/rotation_sweep.toml`, for the binary.
+#[allow(dead_code)]
+pub fn small_rotation_sweep_file(dir: &std::path::Path) -> std::path::PathBuf {
+    let file = dir.join("rotation_sweep.toml");
+    std::fs::write(&file, small_rotation_sweep()).unwrap();
+    file
+}
+
 /// The stdout of a command that must have succeeded; its stderr otherwise.
 pub fn stdout_of_success(out: &std::process::Output) -> String {
     assert!(
