@@ -78,7 +78,7 @@ struct TrialResult {
     converged: u32,
     present: u32,
     recorded: u32,
-    metrics: array<f32, 8>,
+    metrics: array<f32, 9>,
 }
 
 // One recorded step (cpu::trial::StepRecord). flags: bit 0 omega is present; bit 1 + i camera i

@@ -10,6 +10,9 @@ const METRIC_T90_S: u32 = 4u;
 const METRIC_RATE: u32 = 5u;
 const METRIC_TRACKING_RMS_PX: u32 = 6u;
 const METRIC_TRACKING_MAX_PX: u32 = 7u;
+const METRIC_TAIL_RATE_PER_S: u32 = 8u;
+// Below this error (px) ln e is taken at the floor (cpu::metrics::TAIL_ERROR_FLOOR_PX).
+const TAIL_ERROR_FLOOR_PX: f32 = 1e-30;
 
 const FAILURE_NONE: u32 = 0u;
 const FAILURE_NOT_CONVERGED: u32 = 1u;
@@ -41,10 +44,25 @@ struct MetricsAccumulator {
     tracking_sum_sq: f32,
     tracking_count: u32,
     tracking_max: f32,
+    // The tail fit (cpu::metrics::TailFit): first step, centre, and the centred sums.
+    tail_from: u32,
+    tail_centre: f32,
+    tail_n: u32,
+    tail_sk: f32,
+    tail_skk: f32,
+    tail_sy: f32,
+    tail_sky: f32,
 }
 
-fn metrics_new(dt: f32, tolerance_px: f32, tracking: bool, target_px: vec2<f32>) -> MetricsAccumulator {
-    return MetricsAccumulator(dt, tolerance_px, tracking, target_px, target_px, 0.0, 0.0, 0.0, NO_STEP, NO_STEP, 0.0, false, 0.0, 0u, 0.0);
+// ceil(0.8 steps), as cpu::metrics::tail_from.
+fn tail_from(steps: u32) -> u32 {
+    return (4u * steps + 4u) / 5u;
+}
+
+fn metrics_new(dt: f32, steps: u32, tolerance_px: f32, tracking: bool, target_px: vec2<f32>) -> MetricsAccumulator {
+    let first = tail_from(steps);
+    let centre = 0.5 * (f32(first) + f32(steps));
+    return MetricsAccumulator(dt, tolerance_px, tracking, target_px, target_px, 0.0, 0.0, 0.0, NO_STEP, NO_STEP, 0.0, false, 0.0, 0u, 0.0, first, centre, 0u, 0.0, 0.0, 0.0, 0.0);
 }
 
 fn distance_to_segment(p: vec2<f32>, a: vec2<f32>, b: vec2<f32>) -> f32 {
@@ -81,6 +99,15 @@ fn metrics_update(acc: ptr<function, MetricsAccumulator>, k: u32, e_px: f32, e_m
         (*acc).tracking_count = (*acc).tracking_count + 1u;
         (*acc).tracking_max = max((*acc).tracking_max, e_px);
     }
+    if (k >= (*acc).tail_from) {
+        let x = f32(k) - (*acc).tail_centre;
+        let y = log(max(e_px, TAIL_ERROR_FLOOR_PX));
+        (*acc).tail_n = (*acc).tail_n + 1u;
+        (*acc).tail_sk = (*acc).tail_sk + x;
+        (*acc).tail_skk = (*acc).tail_skk + x * x;
+        (*acc).tail_sy = (*acc).tail_sy + y;
+        (*acc).tail_sky = (*acc).tail_sky + x * y;
+    }
 }
 
 // The result after the last step, or after the step at which `failure` ended the trial
@@ -113,6 +140,12 @@ fn metrics_finish(acc: MetricsAccumulator, failure: u32) -> TrialResult {
         r.present = r.present | (1u << METRIC_SETTLE_TIME_S);
     } else {
         r.failure = FAILURE_NOT_CONVERGED;
+        let n = f32(acc.tail_n);
+        let det = n * acc.tail_skk - acc.tail_sk * acc.tail_sk;
+        if (acc.tail_n >= 2u && det > 0.0) {
+            r.metrics[METRIC_TAIL_RATE_PER_S] = -(n * acc.tail_sky - acc.tail_sk * acc.tail_sy) / det / acc.dt;
+            r.present = r.present | (1u << METRIC_TAIL_RATE_PER_S);
+        }
     }
     r.metrics[METRIC_FINAL_ERROR_PX] = acc.last_error_px;
     r.metrics[METRIC_FINAL_ERROR_MM] = acc.last_error_mm;

@@ -104,7 +104,7 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
 
     // A regulation target does not move: its images are computed once.
     let fixed_target = target_images(cam0, cam1, n_cams, path, surface, 0.0);
-    var acc = metrics_new(dt, tolerance_px, tracking, fixed_target.pixels[0]);
+    var acc = metrics_new(dt, steps, tolerance_px, tracking, fixed_target.pixels[0]);
     // Measurements of the last latency + 1 steps, per camera.
     var history0: array<vec2<f32>, 33>;
     var history1: array<vec2<f32>, 33>;

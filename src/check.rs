@@ -2,7 +2,9 @@
 //!
 //! Bounds (issue "GPU backend"): outcome (converged / failure reason) agrees for >= 99.9 % of
 //! (trial, law) pairs; the final error agrees within 1e-3 px + 1e-3 relative for >= 99.9 % of
-//! the pairs both backends converged; the settle time within one step for >= 99 %.
+//! the pairs both backends converged; the settle time within one step for >= 99 %; the tail rate
+//! (`tail_rate_per_s`) within 1e-2 /s + 1e-2 relative for >= 99 % of the pairs both backends ran
+//! to the horizon unconverged (issue "statistics a reviewer asks for").
 
 use crate::campaign::plan::Plan;
 use crate::campaign::run::Preparer;
@@ -18,6 +20,9 @@ pub const FINAL_ERROR_BOUND: f64 = 0.999;
 pub const SETTLE_BOUND: f64 = 0.99;
 pub const FINAL_ERROR_ABS_PX: f64 = 1e-3;
 pub const FINAL_ERROR_REL: f64 = 1e-3;
+pub const TAIL_RATE_BOUND: f64 = 0.99;
+pub const TAIL_RATE_ABS: f64 = 1e-2;
+pub const TAIL_RATE_REL: f64 = 1e-2;
 
 /// One (trial, law) whose outcome differs between the backends.
 #[derive(Clone, Debug)]
@@ -69,6 +74,10 @@ pub struct Comparison {
     pub straightness_total: u64,
     pub max_final_diff_px: f64,
     pub max_straightness_diff_px: f64,
+    /// Pairs with a tail rate on both backends, and those that agree within the bound.
+    pub tail_total: u64,
+    pub tail_agree: u64,
+    pub max_tail_diff: f64,
     pub disagreements: Vec<Disagreement>,
 }
 
@@ -96,6 +105,13 @@ impl Comparison {
             self.max_straightness_diff_px = self.max_straightness_diff_px.max((a - b).abs());
             if (a - b).abs() <= FINAL_ERROR_ABS_PX + FINAL_ERROR_REL * a.abs() {
                 self.straightness_agree += 1;
+            }
+        }
+        if let (Some(a), Some(b)) = (cpu.tail_rate_per_s, gpu.tail_rate_per_s) {
+            self.tail_total += 1;
+            self.max_tail_diff = self.max_tail_diff.max((a - b).abs());
+            if (a - b).abs() <= TAIL_RATE_ABS + TAIL_RATE_REL * a.abs() {
+                self.tail_agree += 1;
             }
         }
         if cpu.converged && gpu.converged {
@@ -129,11 +145,16 @@ impl Comparison {
         ratio(self.settle_agree, self.both_converged)
     }
 
+    pub fn tail_rate(&self) -> f64 {
+        ratio(self.tail_agree, self.tail_total)
+    }
+
     pub fn passes(&self) -> bool {
         self.pairs > 0
             && self.outcome_rate() >= OUTCOME_BOUND
             && self.final_rate() >= FINAL_ERROR_BOUND
             && self.settle_rate() >= SETTLE_BOUND
+            && self.tail_rate() >= TAIL_RATE_BOUND
     }
 
     pub fn report(&self, tolerance_px: f64) -> String {
@@ -170,6 +191,14 @@ impl Comparison {
             self.both_converged,
             SETTLE_BOUND,
             String::new(),
+        );
+        line(
+            &mut s,
+            "tail rate within 1e-2 /s + 1e-2",
+            self.tail_agree,
+            self.tail_total,
+            TAIL_RATE_BOUND,
+            format!(" (largest difference {:.3e} /s)", self.max_tail_diff),
         );
         let _ = writeln!(
             s,
@@ -298,6 +327,7 @@ mod tests {
             rate: Some(11.0),
             tracking_rms_px: None,
             tracking_max_px: None,
+            tail_rate_per_s: (failure == Failure::NotConverged).then_some(-1.0),
         }
     }
 
@@ -336,6 +366,25 @@ mod tests {
         );
         assert!(!c.passes());
         assert!(c.report(0.5).contains("check FAILED"));
+    }
+
+    /// Tail rates 1.5 % apart fail their bound though every outcome agrees; 0.5 % apart pass.
+    #[test]
+    fn tail_rates_have_their_own_bound() {
+        let tail = |r: f64| {
+            let mut x = m(Failure::NotConverged, 0.7, 0.0);
+            x.tail_rate_per_s = Some(r);
+            x
+        };
+        let mut close = Comparison::default();
+        let mut apart = Comparison::default();
+        for i in 0..100 {
+            close.add(0, i, Law::Standard, tail(4.0), tail(4.02), 0.001);
+            apart.add(0, i, Law::Standard, tail(4.0), tail(4.06), 0.001);
+        }
+        assert!(close.passes(), "{}", close.report(0.5));
+        assert_eq!((apart.tail_total, apart.tail_agree), (100, 0));
+        assert!(!apart.passes());
     }
 
     #[test]

@@ -213,9 +213,20 @@ metrics! {
         "tracking only: RMS image error from the first settle on";
     TrackingMaxPx = 7, tracking_max_px, "px", true,
         "tracking only: largest image error from the first settle on";
+    TailRatePerS = 8, tail_rate_per_s, "1/s", false,
+        "-d ln e/dt, least squares over the steps k >= 0.8 N; trials that reach the horizon unconverged only";
 }
 
 impl Metric {
+    /// The README's table of the table's metric columns (a test holds the README to it).
+    pub fn markdown_table() -> String {
+        let mut out = String::from("| column | unit | meaning |\n|---|---|---|\n");
+        for m in Metric::ALL {
+            out += &format!("| `{}` | {} | {} |\n", m.name(), m.unit(), m.meaning());
+        }
+        out
+    }
+
     /// The metrics of a task, in column order: tracking metrics only for tracking tasks.
     pub fn of_task(tracking: bool) -> impl Iterator<Item = Metric> {
         Metric::ALL

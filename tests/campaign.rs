@@ -540,3 +540,56 @@ fn settle_times_over_all_trials_count_the_unsettled() {
     // Trifocal-printed never converges: its settle times are all beyond the horizon.
     assert!(point.controllers[&Law::TrifocalPrinted].converged == 0);
 }
+
+/// With exact calibration and no noise the image error decays as exp(-λ t) (docs/model.md), so
+/// over a 0.2 s horizon every trial ends unconverged with a tail rate near λ. At λ = 10 /s the
+/// tolerance is then a fraction of a second away, far within ten horizons (2 s): all slow. At
+/// λ = 0.5 /s it is ln(e_N / 0.5) / 0.5 > 10 s away: all stalled. The split is also recounted
+/// from the table's rows by its definition.
+#[test]
+fn tail_rates_tell_slow_from_stalled() {
+    for (gain, slow) in [(10.0, true), (0.5, false)] {
+        let dir = tempfile::tempdir().unwrap();
+        let source = cone_campaign("table = \"csv\"\n")
+            .replacen("steps = 1000", "steps = 200", 1)
+            .replacen("gain = 10.0", &format!("gain = {gain}"), 1);
+        let report = run(&source, dir.path());
+        let rows = read_rows(&dir.path().join("trials.csv"));
+        for (law, c) in &report.summary.points[0].controllers {
+            if c.failures.get(&laservs::model::Failure::NotConverged) != Some(&c.n) {
+                continue; // a law that fails otherwise (trifocal-printed) is not the point here
+            }
+            let split = c.not_converged_split.expect("a split");
+            let mut by_hand = (0, 0);
+            for r in rows.iter().filter(|r| r["controller"] == law.name()) {
+                let rate = num(r, "tail_rate_per_s");
+                let e = num(r, "final_error_px");
+                if matches!(law, Law::Standard | Law::Alternate | Law::Epipolar) {
+                    assert!(
+                        (rate - gain).abs() < 0.1 * gain,
+                        "{law}: tail rate {rate} at λ = {gain}"
+                    );
+                }
+                if rate > 0.0 && (e / 0.5).ln() / rate <= 10.0 * 0.2 {
+                    by_hand.0 += 1;
+                } else {
+                    by_hand.1 += 1;
+                }
+            }
+            assert_eq!((split.slow, split.stalled), by_hand, "{law}");
+            if matches!(law, Law::Standard | Law::Alternate | Law::Epipolar) {
+                let want = if slow { (40, 0) } else { (0, 40) };
+                assert_eq!((split.slow, split.stalled), want, "{law} at λ = {gain}");
+            }
+        }
+        // Not vacuous: the ideal laws all ran to the horizon unconverged.
+        for law in [Law::Standard, Law::Alternate, Law::Epipolar] {
+            let c = &report.summary.points[0].controllers[&law];
+            assert_eq!(
+                c.failures.get(&laservs::model::Failure::NotConverged),
+                Some(&40),
+                "{law}"
+            );
+        }
+    }
+}

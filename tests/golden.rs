@@ -66,7 +66,9 @@ fn run(g: &Golden, table: Format, out: &Path) -> campaign::Report {
 /// comparisons' identity flag and Holm-adjusted p-values, the settle times over all trials, the
 /// verdict:
 /// `tests/campaign.rs`).
-const ADDED: [&str; 11] = [
+const ADDED: [&str; 13] = [
+    "tail_rate_per_s",
+    "not_converged_split",
     "identical",
     "mcnemar_p_holm",
     "wilcoxon_p_holm",
@@ -79,6 +81,33 @@ const ADDED: [&str; 11] = [
     "wilcoxon_all_p",
     "wilcoxon_all_p_holm",
 ];
+
+/// Metric columns added to the table after the landed code (checked by their own tests).
+const ADDED_COLUMNS: [&str; 1] = ["tail_rate_per_s"];
+
+/// The CSV text without the added columns: what the landed code wrote, if the rest is right.
+fn landed_columns(csv: &[u8]) -> Vec<u8> {
+    let text = std::str::from_utf8(csv).expect("CSV is UTF-8");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let keep: Vec<bool> = header.iter().map(|h| !ADDED_COLUMNS.contains(h)).collect();
+    assert!(
+        keep.iter().filter(|k| !**k).count() == ADDED_COLUMNS.len(),
+        "the table lacks an added column"
+    );
+    let mut out = String::new();
+    for line in std::iter::once(header.join(",").as_str()).chain(text.lines().skip(1)) {
+        let cells: Vec<&str> = line
+            .split(',')
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(c, _)| c)
+            .collect();
+        out += &cells.join(",");
+        out.push('\n');
+    }
+    out.into_bytes()
+}
 
 /// The first difference between two JSON values, as a pointer, for a readable failure.
 fn first_difference(a: &Value, b: &Value, at: &str) -> Option<String> {
@@ -118,7 +147,7 @@ fn csv_table_summary_and_printed_tables_equal_the_landed_code() {
     for g in &GOLDEN {
         let dir = tempfile::tempdir().unwrap();
         let report = run(g, Format::Csv, dir.path());
-        let csv = std::fs::read(dir.path().join("trials.csv")).unwrap();
+        let csv = landed_columns(&std::fs::read(dir.path().join("trials.csv")).unwrap());
         let want = std::fs::read(golden_dir(g).join("trials.csv")).unwrap();
         assert!(
             csv == want,
@@ -144,7 +173,7 @@ fn parquet_table_gives_the_same_summary_and_exports_the_same_csv() {
         laservs::table::export_csv(dir.path(), &exported).unwrap();
         let want = std::fs::read(golden_dir(g).join("trials.csv")).unwrap();
         assert!(
-            std::fs::read(&exported).unwrap() == want,
+            landed_columns(&std::fs::read(&exported).unwrap()) == want,
             "{}: export --csv differs from the golden trials.csv",
             g.name
         );

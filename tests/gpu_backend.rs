@@ -106,6 +106,12 @@ fn a_wrong_gain_on_the_gpu_is_caught() {
         "a 5 % gain error went unnoticed:\n{}",
         bad.result.report(0.5)
     );
+    // The tail rate scales with the gain, so its own bound catches it too.
+    assert!(
+        bad.result.tail_total > 100 && bad.result.tail_rate() < laservs::check::TAIL_RATE_BOUND,
+        "a 5 % gain error left the tail rates within their bound:\n{}",
+        bad.result.report(0.5)
+    );
     let flipped = compare_backends(&cfg, &plan, &engine, -1.0, &|_| {}).unwrap();
     assert!(!flipped.result.passes());
 }

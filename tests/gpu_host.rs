@@ -125,7 +125,7 @@ fn expected(n: u32, laws: &[Law]) -> Vec<TrialResult> {
     let mut out = Vec::new();
     for i in 0..n {
         for (j, law) in laws.iter().enumerate() {
-            let mut metrics = [0.0; 8];
+            let mut metrics = [0.0; laservs::model::Metric::ALL.len()];
             metrics[0] = n_laws as f32 * (i as f32 * 0.5);
             metrics[1] = j as f32;
             out.push(TrialResult {

@@ -1,5 +1,6 @@
 //! The README's table of key labels and directions is the registry's (`keys::markdown_table`):
-//! a key added, renamed or relabelled in `src/keys.rs` without the README fails here.
+//! a key added, renamed or relabelled in `src/keys.rs` without the README fails here. Likewise
+//! its table of metric columns is `Metric::markdown_table`.
 
 fn readme() -> String {
     std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap()
@@ -31,4 +32,16 @@ fn a_relabelled_key_in_the_readme_is_caught() {
         "the README's table has no camera rotation row"
     );
     assert!(check(&edited).is_err());
+}
+
+#[test]
+fn the_readme_lists_every_metric_column_as_the_model_defines_it() {
+    let table = laservs::model::Metric::markdown_table();
+    assert!(
+        readme().contains(&table),
+        "README.md lacks the metric columns as src/model.rs defines them; paste this under \"Outputs\":\n{table}"
+    );
+    // The check can fail: a reworded meaning is not the model's table.
+    let edited = readme().replacen("least squares over the steps", "fitted over the steps", 1);
+    assert!(!edited.contains(&table));
 }

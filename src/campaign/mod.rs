@@ -503,6 +503,7 @@ pub fn summarize_table(
             plan.record,
             precision,
             &plan.analysis,
+            &plan.horizons[p],
         )?;
         if let Some((law, c)) = result
             .summary

@@ -39,6 +39,51 @@ pub fn numeric_keys(c: &Config) -> Vec<NumericKey> {
 /// One point of the sweep grid: the value of each swept key.
 pub type Point = Vec<(String, f64)>;
 
+/// Where a per-trial setting that the statistics need comes from at one point: one value for
+/// every trial (fixed or swept), or the trial's own draw, in the table's column of that name.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Setting {
+    Fixed(f64),
+    Drawn(String),
+}
+
+/// What the split of `not_converged` into slow and stalled needs at a point: the tolerance and
+/// the horizon `steps · dt`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Horizon {
+    pub dt: Setting,
+    pub steps: Setting,
+    pub tolerance_px: Setting,
+}
+
+impl Horizon {
+    fn at(cfg: &LoadedConfig, point: &Point) -> Horizon {
+        let sim = &cfg.config.sim;
+        let setting = |key: Key, fixed: Option<f64>| {
+            let name = key.name();
+            match point.iter().find(|(k, _)| k == name) {
+                Some((_, v)) => Setting::Fixed(*v),
+                None => fixed.map_or_else(|| Setting::Drawn(name.to_string()), Setting::Fixed),
+            }
+        };
+        let fixed = |p: &crate::param::Param| match p {
+            crate::param::Param::Fixed(v) => Some(*v),
+            _ => None,
+        };
+        Horizon {
+            dt: setting(Key::SimDt, fixed(&sim.dt)),
+            steps: setting(
+                Key::SimSteps,
+                match sim.steps {
+                    crate::param::IntParam::Fixed(n) => Some(f64::from(n)),
+                    _ => None,
+                },
+            ),
+            tolerance_px: setting(Key::SimTolerancePx, fixed(&sim.tolerance_px)),
+        }
+    }
+}
+
 /// A campaign ready to run.
 #[derive(Clone, Debug)]
 pub struct Plan {
@@ -59,6 +104,8 @@ pub struct Plan {
     pub row_group_trials: usize,
     /// How the margins are computed (`[analysis]`).
     pub analysis: super::margins::Settings,
+    /// Per point, the tolerance and horizon (the slow/stalled split of `not_converged`).
+    pub horizons: Vec<Horizon>,
 }
 
 impl Plan {
@@ -232,6 +279,7 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
             ),
         ));
     }
+    let horizons = points.iter().map(|p| Horizon::at(cfg, p)).collect();
     Ok(Plan {
         out_dir: over
             .out
@@ -254,6 +302,7 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
         shard: over.shard,
         row_group_trials,
         analysis,
+        horizons,
     })
 }
 

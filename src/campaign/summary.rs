@@ -4,6 +4,7 @@
 //! controllers (McNemar on success, Wilcoxon on settle time), Spearman sensitivities to each
 //! drawn parameter, and the trials to record (each controller's worst).
 
+use super::plan::{Horizon, Setting};
 use super::record::{Selected, worst_trial};
 use crate::model::{Failure, Law, Metric};
 use crate::stats::{self, Z95, mcnemar_exact, summarize, wilcoxon_signed_rank, wilson_interval};
@@ -116,6 +117,76 @@ pub struct ControllerSummary {
     /// settle time).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub settle_all_trials: Option<SettleAllTrials>,
+    /// The `not_converged` trials split by their tail ([`NotConvergedSplit`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub not_converged_split: Option<NotConvergedSplit>,
+}
+
+/// A slow trial would have settled within this many horizons at its tail rate.
+pub const SLOW_WITHIN_HORIZONS: f64 = 10.0;
+
+/// The trials that ran to the horizon without converging, told apart by `tail_rate_per_s`: a
+/// *slow* one still decays and, at that rate, would reach the tolerance within
+/// [`SLOW_WITHIN_HORIZONS`] horizons, ln(e_N / tol) / rate <= 10 N dt; every other one
+/// (growing, flat, too slow, or too short a tail to fit) is *stalled*. A longer horizon would
+/// rescue the slow ones, not the stalled.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NotConvergedSplit {
+    pub slow: u64,
+    pub stalled: u64,
+}
+
+impl NotConvergedSplit {
+    /// Whether a trial with final error `e_px` and tail rate `rate` (1/s) is slow, for
+    /// tolerance `tol_px` and horizon `horizon_s`.
+    pub fn is_slow(e_px: f64, rate: f64, tol_px: f64, horizon_s: f64) -> bool {
+        rate > 0.0 && (e_px / tol_px).ln() / rate <= SLOW_WITHIN_HORIZONS * horizon_s
+    }
+}
+
+/// The tolerance and horizon of each trial of a point, from the plan's [`Horizon`]: drawn
+/// settings are read from their columns.
+struct TrialHorizons {
+    dt: Vec<f64>,
+    steps: Vec<f64>,
+    tolerance_px: Vec<f64>,
+}
+
+impl TrialHorizons {
+    fn read(source: &mut dyn Source, p: u32, h: &Horizon) -> anyhow::Result<TrialHorizons> {
+        let schema = source.schema().clone();
+        let mut column = |s: &Setting| -> anyhow::Result<Vec<f64>> {
+            match s {
+                Setting::Fixed(v) => Ok(vec![*v]),
+                Setting::Drawn(name) => {
+                    let i = schema
+                        .draws
+                        .iter()
+                        .position(|d| d.name == *name)
+                        .ok_or_else(|| anyhow::anyhow!("the table has no column `{name}`"))?;
+                    let block = source.read(
+                        p,
+                        &Want {
+                            draws: vec![i],
+                            ..Default::default()
+                        },
+                    )?;
+                    Ok(block.draws[i].numbers())
+                }
+            }
+        };
+        Ok(TrialHorizons {
+            dt: column(&h.dt)?,
+            steps: column(&h.steps)?,
+            tolerance_px: column(&h.tolerance_px)?,
+        })
+    }
+
+    /// Trial `i`'s (tolerance, horizon in s): a fixed setting is one value for all.
+    fn of(&self, i: usize) -> (f64, f64) {
+        let at = |v: &[f64]| if v.len() == 1 { v[0] } else { v[i] };
+        (at(&self.tolerance_px), at(&self.steps) * at(&self.dt))
+    }
 }
 
 /// Quantiles of the settle time over all `n` trials, of which `settled` converged.
@@ -382,6 +453,7 @@ pub fn point_summary(
     record: u32,
     precision: Precision,
     analysis: &super::margins::Settings,
+    horizon: &Horizon,
 ) -> anyhow::Result<PointResult> {
     let schema: Schema = source.schema().clone();
     let laws = schema.controllers.clone();
@@ -413,6 +485,11 @@ pub fn point_summary(
     let mut paired = Vec::new();
     let mut worst: Vec<Option<usize>> = vec![None; laws.len()];
     let mut settle_all: Vec<Option<SettleAllTrials>> = vec![None; laws.len()];
+    // The slow/stalled split: the final error of each `not_converged` trial (taken with the
+    // final-error column), classified when the tail-rate column goes by.
+    let horizons = TrialHorizons::read(source, p, horizon)?;
+    let mut unconverged: Vec<Vec<(usize, f64)>> = vec![Vec::new(); laws.len()];
+    let mut split: Vec<Option<NotConvergedSplit>> = vec![None; laws.len()];
     // `same[a][b]`: controllers a and b agree on every trial so far (outcomes, then each metric
     // column as it goes by). On f32 tables how a failed trial failed is not compared, for the
     // reason its metrics are not ([`same_column`]).
@@ -486,7 +563,29 @@ pub fn point_summary(
                 Metric::FinalErrorPx => {
                     worst = (0..laws.len())
                         .map(|c| worst_trial(failures[c], &columns[c]))
-                        .collect()
+                        .collect();
+                    for (c, column) in columns.iter().enumerate() {
+                        unconverged[c] = failures[c]
+                            .iter()
+                            .enumerate()
+                            .filter(|(_, f)| **f == Failure::NotConverged)
+                            .map(|(i, _)| (i, column[i]))
+                            .collect();
+                    }
+                }
+                Metric::TailRatePerS => {
+                    for (c, column) in columns.iter().enumerate() {
+                        let mut s = NotConvergedSplit::default();
+                        for &(i, e) in &unconverged[c] {
+                            let (tol, horizon_s) = horizons.of(i);
+                            if NotConvergedSplit::is_slow(e, column[i], tol, horizon_s) {
+                                s.slow += 1;
+                            } else {
+                                s.stalled += 1;
+                            }
+                        }
+                        split[c] = Some(s);
+                    }
                 }
                 _ => {}
             }
@@ -524,6 +623,7 @@ pub fn point_summary(
                 failures: counts,
                 metrics: std::mem::take(&mut metrics[c]),
                 settle_all_trials: settle_all[c].take(),
+                not_converged_split: split[c].take(),
             },
         );
     }

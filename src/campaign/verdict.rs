@@ -187,6 +187,7 @@ mod tests {
             failures: IndexMap::new(),
             metrics: IndexMap::new(),
             settle_all_trials: None,
+            not_converged_split: None,
         }
     }
 

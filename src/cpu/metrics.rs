@@ -25,11 +25,76 @@ pub struct MetricsAccumulator {
     tracking_sum_sq: f64,
     tracking_count: u32,
     tracking_max: f64,
+    tail: TailFit,
+}
+
+/// The least-squares slope of ln e against the step over the tail window k >= ceil(0.8 N), the
+/// step index centred on the window's middle so that the sums stay small (the WGSL side keeps
+/// them in f32).
+#[derive(Clone, Debug)]
+struct TailFit {
+    from: u32,
+    centre: f64,
+    n: u32,
+    sk: f64,
+    skk: f64,
+    sy: f64,
+    sky: f64,
+}
+
+/// Below this error (px) ln e is taken at the floor: an exact zero would make the slope infinite.
+pub const TAIL_ERROR_FLOOR_PX: f64 = 1e-30;
+
+/// The first step of the tail window of a trial of `steps` steps: ceil(0.8 steps).
+pub fn tail_from(steps: u32) -> u32 {
+    (4 * steps).div_ceil(5)
+}
+
+impl TailFit {
+    fn new(steps: u32) -> Self {
+        let from = tail_from(steps);
+        Self {
+            from,
+            centre: 0.5 * (f64::from(from) + f64::from(steps)),
+            n: 0,
+            sk: 0.0,
+            skk: 0.0,
+            sy: 0.0,
+            sky: 0.0,
+        }
+    }
+
+    fn add(&mut self, k: u32, e: f64) {
+        if k < self.from {
+            return;
+        }
+        let x = f64::from(k) - self.centre;
+        let y = e.max(TAIL_ERROR_FLOOR_PX).ln();
+        self.n += 1;
+        self.sk += x;
+        self.skk += x * x;
+        self.sy += y;
+        self.sky += x * y;
+    }
+
+    /// -d ln e / dt in 1/s (positive while the error decays), from two points on.
+    fn rate(&self, dt: f64) -> Option<f64> {
+        let n = f64::from(self.n);
+        let det = n * self.skk - self.sk * self.sk;
+        (self.n >= 2 && det > 0.0).then(|| -(n * self.sky - self.sk * self.sy) / det / dt)
+    }
 }
 
 impl MetricsAccumulator {
-    /// `target` is the target pixel in camera 0; the start comes with the first update.
-    pub fn new(dt: f64, tolerance_px: f64, tracking: bool, target: Vector2<f64>) -> Self {
+    /// `target` is the target pixel in camera 0; the start comes with the first update. The
+    /// trial runs steps k = 0..=`steps`.
+    pub fn new(
+        dt: f64,
+        steps: u32,
+        tolerance_px: f64,
+        tracking: bool,
+        target: Vector2<f64>,
+    ) -> Self {
         Self {
             dt,
             tolerance_px,
@@ -45,6 +110,7 @@ impl MetricsAccumulator {
             tracking_sum_sq: 0.0,
             tracking_count: 0,
             tracking_max: 0.0,
+            tail: TailFit::new(steps),
         }
     }
 
@@ -74,6 +140,7 @@ impl MetricsAccumulator {
             self.tracking_count += 1;
             self.tracking_max = self.tracking_max.max(e_px);
         }
+        self.tail.add(k, e_px);
     }
 
     /// The metrics after the last step, or after the step at which `failure` ended the trial.
@@ -94,6 +161,7 @@ impl MetricsAccumulator {
                 rate,
                 tracking_rms_px: None,
                 tracking_max_px: None,
+                tail_rate_per_s: None,
             };
         }
         let converged = self.last_error_px <= self.tolerance_px;
@@ -115,6 +183,11 @@ impl MetricsAccumulator {
             tracking_rms_px: tracked
                 .then(|| (self.tracking_sum_sq / f64::from(self.tracking_count)).sqrt()),
             tracking_max_px: tracked.then_some(self.tracking_max),
+            tail_rate_per_s: if converged {
+                None
+            } else {
+                self.tail.rate(self.dt)
+            },
         }
     }
 }
@@ -163,7 +236,7 @@ mod tests {
     #[test]
     fn regulation_metrics_by_hand() {
         let errors = [100.0, 50.0, 9.0, 0.6, 0.4, 0.7, 0.3, 0.2];
-        let mut acc = MetricsAccumulator::new(0.01, 0.5, false, v(0.0, 0.0));
+        let mut acc = MetricsAccumulator::new(0.01, 7, 0.5, false, v(0.0, 0.0));
         for (k, e) in errors.iter().enumerate() {
             // The pixel leaves the straight line by 2 px at step 2.
             let off = if k == 2 { 2.0 } else { 0.0 };
@@ -183,7 +256,7 @@ mod tests {
 
     #[test]
     fn failures_blank_the_final_metrics_but_keep_t90() {
-        let mut acc = MetricsAccumulator::new(0.001, 0.5, false, v(0.0, 0.0));
+        let mut acc = MetricsAccumulator::new(0.001, 1, 0.5, false, v(0.0, 0.0));
         acc.update(0, 10.0, 1.0, v(10.0, 0.0));
         acc.update(1, 0.9, 0.1, v(0.9, 0.0));
         let m = acc.finish(Some(Failure::LeftFov));
@@ -197,7 +270,7 @@ mod tests {
 
     #[test]
     fn unconverged_trials_report_their_final_error() {
-        let mut acc = MetricsAccumulator::new(0.001, 0.5, false, v(0.0, 0.0));
+        let mut acc = MetricsAccumulator::new(0.001, 1, 0.5, false, v(0.0, 0.0));
         acc.update(0, 10.0, 1.0, v(10.0, 0.0));
         acc.update(1, 3.0, 0.3, v(3.0, 0.0));
         let m = acc.finish(None);
@@ -206,11 +279,53 @@ mod tests {
         assert_eq!(m.settle_time_s, None);
         assert_eq!(m.t90_s, None);
         assert_eq!(m.rate, None);
+        // One step: the tail window (k >= 1) holds a single point, so no slope.
+        assert_eq!(m.tail_rate_per_s, None);
+    }
+
+    /// e_k = 50 exp(-3 k dt) over 20 steps, never within tolerance: the tail window is
+    /// k = 16..=20 (ceil(0.8 * 20) = 16) and the fitted rate is exactly 3 /s.
+    #[test]
+    fn tail_rate_of_an_exponential_decay() {
+        assert_eq!(
+            [tail_from(20), tail_from(10), tail_from(5), tail_from(1)],
+            [16, 8, 4, 1]
+        );
+        let dt = 0.01;
+        let mut acc = MetricsAccumulator::new(dt, 20, 0.5, false, v(0.0, 0.0));
+        for k in 0..=20u32 {
+            // Before the window the sequence jumps about: only k >= 16 may count.
+            let e = if k < 16 {
+                1e3 * f64::from(k % 3 + 1)
+            } else {
+                50.0 * (-3.0 * f64::from(k) * dt).exp()
+            };
+            acc.update(k, e, 0.0, v(e, 0.0));
+        }
+        let m = acc.finish(None);
+        assert_eq!(m.failure, Failure::NotConverged);
+        assert!(
+            (m.tail_rate_per_s.unwrap() - 3.0).abs() < 1e-9,
+            "{:?}",
+            m.tail_rate_per_s
+        );
+        // A growing error has a negative rate; a converged trial has none.
+        let mut grow = MetricsAccumulator::new(dt, 20, 0.5, false, v(0.0, 0.0));
+        let mut done = MetricsAccumulator::new(dt, 20, 0.5, false, v(0.0, 0.0));
+        for k in 0..=20u32 {
+            let e = (0.5 * f64::from(k) * dt).exp();
+            grow.update(k, e, 0.0, v(e, 0.0));
+            done.update(k, 0.1, 0.0, v(0.1, 0.0));
+        }
+        assert!((grow.finish(None).tail_rate_per_s.unwrap() + 0.5).abs() < 1e-9);
+        assert_eq!(done.finish(None).tail_rate_per_s, None);
+        // A trial ended by a failure has none either.
+        assert_eq!(acc.finish(Some(Failure::LeftFov)).tail_rate_per_s, None);
     }
 
     #[test]
     fn tracking_error_counts_from_the_first_settle() {
-        let mut acc = MetricsAccumulator::new(0.001, 0.5, true, v(0.0, 0.0));
+        let mut acc = MetricsAccumulator::new(0.001, 3, 0.5, true, v(0.0, 0.0));
         for (k, e) in [10.0, 0.4, 0.6, 0.2].iter().enumerate() {
             acc.update(k as u32, *e, 0.0, v(0.0, 0.0));
         }

@@ -107,7 +107,7 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
     };
     let target_px0 =
         target_images(sc, 0.0).map_or(Vector2::repeat(f64::NAN), |r| pixel(&r.pixels[0]));
-    let mut acc = MetricsAccumulator::new(dt, sc.sim.tolerance_px, tracking, target_px0);
+    let mut acc = MetricsAccumulator::new(dt, steps, sc.sim.tolerance_px, tracking, target_px0);
     let mut history = [[nan; MAX_CAMERAS]; MAX_LATENCY_FRAMES as usize + 1];
     let mut diverge_above = f64::INFINITY;
     let mut z = sc.start;

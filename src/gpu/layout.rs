@@ -440,7 +440,7 @@ mod tests {
             converged: 0,
             present: 0b10_0010,
             recorded: 0,
-            metrics: [0.0, 1.5, 0.0, 0.0, 0.0, 7.0, 0.0, 0.0],
+            metrics: [0.0, 1.5, 0.0, 0.0, 0.0, 7.0, 0.0, 0.0, 0.0],
         };
         let m = r.metrics();
         assert_eq!(m.failure, Failure::LeftFov);

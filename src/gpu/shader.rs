@@ -201,6 +201,21 @@ mod tests {
             let name = format!("METRIC_{}", m.name().to_uppercase());
             assert_eq!(value(&name), m as u32, "{name}");
         }
+        match module.global_expressions[module
+            .constants
+            .iter()
+            .find(|(_, c)| c.name.as_deref() == Some("TAIL_ERROR_FLOOR_PX"))
+            .expect("no const TAIL_ERROR_FLOOR_PX")
+            .1
+            .init]
+        {
+            naga::Expression::Literal(naga::Literal::F32(v)) => assert_eq!(
+                v,
+                crate::cpu::metrics::TAIL_ERROR_FLOOR_PX as f32,
+                "TAIL_ERROR_FLOOR_PX"
+            ),
+            ref e => panic!("TAIL_ERROR_FLOOR_PX = {e:?}"),
+        }
         assert_eq!(value("STREAM_PIXEL_NOISE"), Stream::PixelNoise as u32);
         assert_eq!(value("STREAM_ENCODER_NOISE"), Stream::EncoderNoise as u32);
         assert_eq!(

@@ -183,8 +183,14 @@ fn point_table(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
                 None => "<td>–</td>".to_string(),
             }
         };
-        let failures =
+        let mut failures =
             keyed_spans(s, &format!("{base}/failures"), " ").unwrap_or_else(|| "–".into());
+        let split = |k: &str| s.pointer(&format!("{base}/not_converged_split/{k}"));
+        if let (Some(slow), Some(stalled)) = (split("slow"), split("stalled"))
+            && slow.as_u64().unwrap_or(0) + stalled.as_u64().unwrap_or(0) > 0
+        {
+            let _ = write!(failures, " (slow {slow}, stalled {stalled})");
+        }
         let _ = writeln!(
             out,
             "<tr><td>{}</td>{}{}{}<td>[{}, {}]</td>{}{}{}{}{}{}<td>{failures}</td></tr>",
@@ -203,6 +209,14 @@ fn point_table(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
         );
     }
     out.push_str("</table>\n");
+    let _ = writeln!(
+        out,
+        "<p>A <code>not_converged</code> trial is <em>slow</em> when its error still decays and, \
+         at its tail rate (<code>tail_rate_per_s</code>, over the last 20 % of the steps), would \
+         reach the tolerance within {} horizons; otherwise <em>stalled</em>. A longer horizon \
+         rescues the slow ones only.</p>",
+        crate::campaign::summary::SLOW_WITHIN_HORIZONS
+    );
 }
 
 /// The paired comparisons of a point as one table: for each pair, the trials both, only a,
