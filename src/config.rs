@@ -49,6 +49,11 @@ pub struct AnalysisConfig {
     /// They cost about 3 µs per trial and controller; `false` skips them where host time
     /// matters more (the swept keys' margins are kept).
     pub drawn_fits: bool,
+    /// Saltelli designs: inputs that count as one (group name → its members: a draw column,
+    /// a per-camera key for all its cameras, a beam, or `noise`).
+    pub sobol_groups: indexmap::IndexMap<String, Vec<String>>,
+    /// Saltelli designs: bootstrap resamples behind each index's interval.
+    pub sobol_resamples: u32,
 }
 
 impl Default for AnalysisConfig {
@@ -59,6 +64,8 @@ impl Default for AnalysisConfig {
             margin_confidence: d.confidence,
             margin_scale: d.scale,
             drawn_fits: d.drawn_fits,
+            sobol_groups: indexmap::IndexMap::new(),
+            sobol_resamples: crate::campaign::sobol::DEFAULT_RESAMPLES,
         }
     }
 }
@@ -104,6 +111,19 @@ pub struct CampaignConfig {
     /// Trials per row group of `trials.parquet` (default 65 536): a fixed number per campaign,
     /// so that the file's bytes depend only on the config and seed.
     pub row_group_trials: Option<u32>,
+    /// `fixed` (default: `trials` independent trials) or `saltelli` (`trials` base samples of
+    /// a Saltelli design for Sobol' indices, `campaign::sobol`).
+    #[serde(default)]
+    pub design: DesignKind,
+}
+
+/// How a campaign's trials are drawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DesignKind {
+    #[default]
+    Fixed,
+    Saltelli,
 }
 
 fn one() -> u32 {

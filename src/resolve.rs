@@ -626,7 +626,7 @@ fn draw_on_cone<T>(
         cone_key,
         format!(
             "no admissible {name} in {MAX_CONE_ATTEMPTS} draws on a {cone_deg}° cone (trial {}; the last: {last})",
-            sampler.noise.trial
+            sampler.trial
         ),
     ))
 }

@@ -63,11 +63,41 @@ pub enum Beam {
     Anchor,
 }
 
-/// A key's stream and the table column its value goes to (if it is recorded).
+/// A key's stream, the table column its value goes to (if it is recorded), and the input of
+/// a Saltelli design it belongs to (if there is one).
 #[derive(Clone, Copy, Debug, Default)]
 struct Slot {
     stream: u32,
     column: Option<u16>,
+    input: Option<u8>,
+}
+
+/// Where each draw of one trial comes from. A plain trial draws everything with one key. A run
+/// of a Saltelli design (`campaign::sobol`) has two draw sets, `a` and `b` (the base sample's
+/// two independent sets of draws), and takes input i from `b` where bit i of `from_b` is set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Mix {
+    pub a: NoiseKey,
+    pub b: NoiseKey,
+    pub from_b: u64,
+}
+
+impl Mix {
+    /// Every draw from `noise`.
+    pub fn single(noise: NoiseKey) -> Mix {
+        Mix {
+            a: noise,
+            b: noise,
+            from_b: 0,
+        }
+    }
+
+    fn of(&self, input: Option<u8>) -> NoiseKey {
+        match input {
+            Some(i) if self.from_b >> i & 1 == 1 => self.b,
+            _ => self.a,
+        }
+    }
 }
 
 /// The draws of a campaign at one sweep point: every key's stream and column, and the point's
@@ -86,6 +116,19 @@ pub struct DrawPlan {
     start: Slot,
     anchor: Slot,
     columns: Vec<DrawColumn>,
+    /// The Saltelli input of the per-step noise (pixel and encoder), if any.
+    noise_input: Option<u8>,
+}
+
+/// The input of a Saltelli design each random source of a trial belongs to (`None`: no input,
+/// drawn from the first set).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct InputMap {
+    pub keys: [[Option<u8>; MAX_CAMERAS]; Key::ALL.len()],
+    pub surface_kind: Option<u8>,
+    pub start: Option<u8>,
+    pub anchor: Option<u8>,
+    pub noise: Option<u8>,
 }
 
 /// `key[i]`: the recorded name of a per-camera key's draw for camera `i`.
@@ -108,6 +151,7 @@ impl DrawPlan {
         let slot = |name: &str| Slot {
             stream: key_stream(name),
             column: None,
+            input: None,
         };
         let mut keys = [[Slot::default(); MAX_CAMERAS]; Key::ALL.len()];
         for key in Key::ALL {
@@ -134,6 +178,7 @@ impl DrawPlan {
             start: slot("task.start"),
             anchor: slot("task.target"),
             columns: Vec::new(),
+            noise_input: None,
         }
     }
 
@@ -194,6 +239,21 @@ impl DrawPlan {
         plan
     }
 
+    /// Assigns the inputs of a Saltelli design (`campaign::sobol`). A key's random direction
+    /// (a rotation axis, an offset direction) goes with its key, a beam's cone attempts with
+    /// its components.
+    pub fn assign_inputs(&mut self, map: &InputMap) {
+        for (slots, inputs) in self.keys.iter_mut().zip(&map.keys) {
+            for (slot, input) in slots.iter_mut().zip(inputs) {
+                slot.input = *input;
+            }
+        }
+        self.surface_kind.input = map.surface_kind;
+        self.start.input = map.start;
+        self.anchor.input = map.anchor;
+        self.noise_input = map.noise;
+    }
+
     /// The table's draw columns, in order.
     pub fn columns(&self) -> &[DrawColumn] {
         &self.columns
@@ -217,7 +277,11 @@ impl DrawPlan {
 /// One trial's draws: values come from the plan's overrides, the config, or the trial's
 /// generator, and drawn or overridden values are written to `row` (one cell per column).
 pub struct Sampler<'a> {
+    /// The key of the per-step noise (the scenario's).
     pub noise: NoiseKey,
+    /// The trial's index in the campaign's table (for messages).
+    pub trial: u32,
+    mix: Mix,
     plan: &'a DrawPlan,
     row: &'a mut [Option<Drawn>],
 }
@@ -226,8 +290,19 @@ impl<'a> Sampler<'a> {
     /// A sampler writing into `row`, which must have one cell per column of `plan` and be
     /// empty.
     pub fn new(noise: NoiseKey, plan: &'a DrawPlan, row: &'a mut [Option<Drawn>]) -> Self {
+        Self::mixed(noise.trial, Mix::single(noise), plan, row)
+    }
+
+    /// Trial `trial` of a design whose draws come from `mix`.
+    pub fn mixed(trial: u32, mix: Mix, plan: &'a DrawPlan, row: &'a mut [Option<Drawn>]) -> Self {
         debug_assert_eq!(row.len(), plan.columns.len());
-        Self { noise, plan, row }
+        Self {
+            noise: mix.of(plan.noise_input),
+            trial,
+            mix,
+            plan,
+            row,
+        }
     }
 
     fn put(&mut self, column: Option<u16>, v: Drawn) {
@@ -241,7 +316,7 @@ impl<'a> Sampler<'a> {
         let v = match self.plan.overrides[key as usize] {
             Some(v) => v,
             None if p.is_fixed() => return p.sample([0; 4]),
-            None => p.sample(key_words_in(self.noise, slot.stream, 0)),
+            None => p.sample(key_words_in(self.mix.of(slot.input), slot.stream, 0)),
         };
         self.put(slot.column, Drawn::Number(v));
         v
@@ -265,7 +340,7 @@ impl<'a> Sampler<'a> {
             // Sweep values of integer keys are checked to be integers before any work.
             Some(v) => v as u32,
             None if p.is_fixed() => return p.sample([0; 4]),
-            None => p.sample(key_words_in(self.noise, slot.stream, 0)),
+            None => p.sample(key_words_in(self.mix.of(slot.input), slot.stream, 0)),
         };
         self.put(slot.column, Drawn::Number(f64::from(v)));
         v
@@ -274,7 +349,7 @@ impl<'a> Sampler<'a> {
     /// The trial's surface kind (recorded when the config gives a choice).
     pub fn surface_kind(&mut self, c: &Choice<SurfaceKind>) -> SurfaceKind {
         let slot = self.plan.surface_kind;
-        let v = c.sample(key_words_in(self.noise, slot.stream, 0));
+        let v = c.sample(key_words_in(self.mix.of(slot.input), slot.stream, 0));
         self.put(slot.column, Drawn::Name(v.name()));
         v
     }
@@ -282,15 +357,20 @@ impl<'a> Sampler<'a> {
     /// The `j`-th words of a draw that is not a config value.
     pub fn words(&self, aux: Aux, j: u32) -> [u32; 4] {
         let p = self.plan;
-        let stream = match aux {
-            Aux::RotationAxis(i) => p.rotation_axis[i],
-            Aux::CenterDirection(i) => p.center_direction[i],
-            Aux::PrincipalPointDirection(i) => p.principal_point_direction[i],
-            Aux::NormalAxis => p.normal_axis,
-            Aux::Start => p.start.stream,
-            Aux::Anchor => p.anchor.stream,
+        // A random direction belongs to the input of its key.
+        let key = |k: Key, i: usize| p.keys[k as usize][i].input;
+        let (stream, input) = match aux {
+            Aux::RotationAxis(i) => (p.rotation_axis[i], key(Key::CameraRotationDeg, i)),
+            Aux::CenterDirection(i) => (p.center_direction[i], key(Key::CameraCenterMm, i)),
+            Aux::PrincipalPointDirection(i) => (
+                p.principal_point_direction[i],
+                key(Key::PrincipalPointPx, i),
+            ),
+            Aux::NormalAxis => (p.normal_axis, key(Key::NormalDeg, 0)),
+            Aux::Start => (p.start.stream, p.start.input),
+            Aux::Anchor => (p.anchor.stream, p.anchor.input),
         };
-        key_words_in(self.noise, stream, j)
+        key_words_in(self.mix.of(input), stream, j)
     }
 
     /// Records the components of a beam drawn on a cone.

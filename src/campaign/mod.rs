@@ -9,6 +9,7 @@ pub mod replay;
 pub mod resume;
 pub mod run;
 pub mod shard;
+pub mod sobol;
 pub mod summary;
 pub mod verdict;
 
@@ -426,7 +427,7 @@ fn write_report(
         version: identity.version.clone(),
         config_hash: identity.config_hash.clone(),
         seed: plan.seed,
-        trials: plan.trials,
+        trials: plan.statistic_trials(),
         backend: on.backend.clone(),
         adapter: on.adapter,
         controllers: plan.controllers.clone(),
@@ -443,6 +444,7 @@ fn write_report(
         recorded: record::recorded(&selected),
         trajectory_backend: on.backend,
         margins,
+        sobol: plan.design.as_ref().map(sobol::Design::summary),
         points,
     };
     let summary_text = serde_json::to_string_pretty(&summary)?;
@@ -496,26 +498,57 @@ pub fn summarize_table(
     let mut selected = Vec::new();
     let mut successes = Vec::new();
     for (p, sweep) in plan.points.iter().enumerate() {
-        let result = summary::point_summary(
-            &mut *source,
-            p as u32,
-            sweep,
-            plan.record,
-            precision,
-            &plan.analysis,
-            &plan.horizons[p],
-        )?;
+        // A Saltelli design's usual statistics come from its A runs, its indices from all.
+        let result = match &plan.design {
+            None => summary::point_summary(
+                &mut *source,
+                p as u32,
+                sweep,
+                plan.record,
+                precision,
+                &plan.analysis,
+                &plan.horizons[p],
+            )?,
+            Some(d) => {
+                let step = d.step();
+                let mut a = sobol::ARuns {
+                    inner: &mut *source,
+                    step: step as usize,
+                };
+                let mut result = summary::point_summary(
+                    &mut a,
+                    p as u32,
+                    sweep,
+                    plan.record,
+                    precision,
+                    &plan.analysis,
+                    &plan.horizons[p],
+                )?;
+                // The trials to record are named by their run in the table.
+                for s in result.selected.iter_mut() {
+                    s.trial *= step;
+                }
+                result.summary.sobol = Some(sobol::point(
+                    &mut *source,
+                    p as u32,
+                    d,
+                    &plan.horizons[p],
+                    plan.seed,
+                )?);
+                result
+            }
+        };
         if let Some((law, c)) = result
             .summary
             .controllers
             .iter()
-            .find(|(_, c)| c.n != u64::from(plan.trials))
+            .find(|(_, c)| c.n != u64::from(plan.statistic_trials()))
         {
             return Err(anyhow::anyhow!(
                 "{}: {} trials of {law} at point {p}, the campaign has {}",
                 dir.display(),
                 c.n,
-                plan.trials
+                plan.statistic_trials()
             ));
         }
         points.push(result.summary);

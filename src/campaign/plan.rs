@@ -106,9 +106,18 @@ pub struct Plan {
     pub analysis: super::margins::Settings,
     /// Per point, the tolerance and horizon (the slow/stalled split of `not_converged`).
     pub horizons: Vec<Horizon>,
+    /// A Saltelli design (`[campaign] design = "saltelli"`): then `trials` is its runs per
+    /// point, N (d + 2), and the design's `base` is the config's `trials`.
+    pub design: Option<super::sobol::Design>,
 }
 
 impl Plan {
+    /// The trials per controller and point that the statistics are computed from: every trial,
+    /// or a Saltelli design's A runs (one per base sample).
+    pub fn statistic_trials(&self) -> u32 {
+        self.design.as_ref().map_or(self.trials, |d| d.base)
+    }
+
     /// The trials this run runs at every point: all of them, or its shard's.
     pub fn trial_range(&self) -> std::ops::Range<u32> {
         self.shard.map_or(0..self.trials, |s| s.range(self.trials))
@@ -268,7 +277,13 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
         scale: a.margin_scale,
         drawn_fits: a.drawn_fits,
     };
+    // A Saltelli design runs N (d + 2) trials per point for its N base samples.
+    let design = match campaign.map(|c| c.design).unwrap_or_default() {
+        crate::config::DesignKind::Fixed => None,
+        crate::config::DesignKind::Saltelli => Some(super::sobol::Design::new(cfg, trials)?),
+    };
     let record = campaign.map_or(0, |c| c.record).min(trials);
+    let trials = design.as_ref().map_or(trials, |d| d.runs());
     // The first `record` trials and the worst trial, per point and controller.
     let recorded = (u64::from(record) + 1) * controllers.len() as u64 * points.len() as u64;
     if recorded > MAX_RECORDED {
@@ -303,6 +318,7 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
         row_group_trials,
         analysis,
         horizons,
+        design,
     })
 }
 

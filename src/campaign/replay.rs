@@ -20,6 +20,10 @@ use nalgebra::{Matrix3, Vector3};
 use serde_json::{Map, Value, json};
 
 pub struct Replay {
+    /// The trial's index in the table (a Saltelli run's; its noise key may be another).
+    pub trial: u32,
+    /// What the run is in a Saltelli design (`A of base sample 3`, …).
+    pub design_run: Option<String>,
     pub scenario: Scenario,
     pub draws: Vec<(String, Drawn)>,
     /// From the engine the campaign runs on, so that they equal the trial's row.
@@ -67,6 +71,8 @@ pub fn replay(
         .ok_or_else(|| engine_error("the engine recorded nothing".into()))?;
     let backend = engine.name();
     Ok(Replay {
+        trial,
+        design_run: plan.design.as_ref().map(|d| d.describe(trial)),
         scenario,
         draws,
         metrics,
@@ -209,9 +215,9 @@ pub fn draws_json(draws: &[(String, Drawn)]) -> Value {
 
 pub fn to_json(r: &Replay, point: usize, law: Law) -> Value {
     let n_cams = r.scenario.cameras.len();
-    json!({
+    let mut doc = json!({
         "point": point,
-        "trial": r.scenario.noise.trial,
+        "trial": r.trial,
         "controller": law.name(),
         "draws": draws_json(&r.draws),
         "metrics": r.metrics,
@@ -219,5 +225,9 @@ pub fn to_json(r: &Replay, point: usize, law: Law) -> Value {
         "trajectory_backend": r.backend,
         "trajectory": r.trajectory.iter().map(|s| step_json(s, n_cams)).collect::<Vec<_>>(),
         "scenario": scenario_json(&r.scenario),
-    })
+    });
+    if let Some(run) = &r.design_run {
+        doc["design_run"] = json!(run);
+    }
+    doc
 }

@@ -8,7 +8,7 @@ use crate::cpu::metrics::Metrics;
 use crate::cpu::rng::NoiseKey;
 use crate::engine::{Engine, Prepared};
 use crate::resolve::{Calibration, Resolver};
-use crate::sampler::{DrawPlan, Drawn, Sampler};
+use crate::sampler::{DrawPlan, Drawn, Mix, Sampler};
 use crate::scenario::Scenario;
 use crate::table::{Block, DrawColumn, DrawValues, NO_NAME, Schema, Sink, Want};
 use rayon::prelude::*;
@@ -44,7 +44,10 @@ pub struct Preparer<'a> {
 
 impl<'a> Preparer<'a> {
     pub fn new(cfg: &'a LoadedConfig, plan: &'a Plan) -> Result<Self, ConfigError> {
-        let base = DrawPlan::new(cfg);
+        let mut base = DrawPlan::new(cfg);
+        if let Some(d) = &plan.design {
+            base.assign_inputs(&d.map);
+        }
         Ok(Preparer {
             plan,
             resolver: Resolver::new(cfg, Calibration::Perturbed)?,
@@ -64,8 +67,12 @@ impl<'a> Preparer<'a> {
             seed: self.plan.seed,
             trial,
         };
+        let mix = match &self.plan.design {
+            Some(d) => d.mix(self.plan.seed, trial),
+            None => Mix::single(noise),
+        };
         self.resolver
-            .trial(&mut Sampler::new(noise, &self.points[p], row))
+            .trial(&mut Sampler::mixed(trial, mix, &self.points[p], row))
             .map_err(|mut e| {
                 if self.plan.points.len() > 1 {
                     e.message = format!("{} (sweep point {p})", e.message);

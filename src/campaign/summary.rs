@@ -36,6 +36,9 @@ pub struct Summary {
     /// every margin (the drawn keys' are in `points[].margins`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub margins: Option<super::margins::Margins>,
+    /// A Saltelli design's inputs and settings (its indices are in `points[].sobol`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sobol: Option<super::sobol::SobolDesign>,
     pub points: Vec<PointSummary>,
 }
 
@@ -99,6 +102,9 @@ pub struct PointSummary {
     /// odds ratios per standard deviation ([`super::odds`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub success_sensitivity: Option<super::odds::SuccessSensitivity>,
+    /// A Saltelli design's Sobol' indices at this point ([`super::sobol`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sobol: Option<super::sobol::PointSobol>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -146,14 +152,18 @@ impl NotConvergedSplit {
 
 /// The tolerance and horizon of each trial of a point, from the plan's [`Horizon`]: drawn
 /// settings are read from their columns.
-struct TrialHorizons {
+pub(crate) struct TrialHorizons {
     dt: Vec<f64>,
     steps: Vec<f64>,
     tolerance_px: Vec<f64>,
 }
 
 impl TrialHorizons {
-    fn read(source: &mut dyn Source, p: u32, h: &Horizon) -> anyhow::Result<TrialHorizons> {
+    pub(crate) fn read(
+        source: &mut dyn Source,
+        p: u32,
+        h: &Horizon,
+    ) -> anyhow::Result<TrialHorizons> {
         let schema = source.schema().clone();
         let mut column = |s: &Setting| -> anyhow::Result<Vec<f64>> {
             match s {
@@ -183,7 +193,7 @@ impl TrialHorizons {
     }
 
     /// Trial `i`'s (tolerance, horizon in s): a fixed setting is one value for all.
-    fn of(&self, i: usize) -> (f64, f64) {
+    pub(crate) fn of(&self, i: usize) -> (f64, f64) {
         let at = |v: &[f64]| if v.len() == 1 { v[0] } else { v[i] };
         (at(&self.tolerance_px), at(&self.steps) * at(&self.dt))
     }
@@ -729,6 +739,7 @@ pub fn point_summary(
             sensitivity,
             margins,
             success_sensitivity,
+            sobol: None,
         },
         selected,
         successes: converged

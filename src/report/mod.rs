@@ -33,7 +33,19 @@ pub struct Built {
 /// an error: it would draw plots that contradict the page.
 pub fn read_settle(dir: &Path, summary: &Summary) -> anyhow::Result<Vec<Vec<SettleTimes>>> {
     let (_, path) = crate::table::find(dir)?;
-    let mut source = crate::table::open(dir)?;
+    let mut table = crate::table::open(dir)?;
+    // A Saltelli design's statistics (and so its plots) are of its A runs.
+    let mut a_runs;
+    let source: &mut dyn crate::table::Source = match &summary.sobol {
+        Some(d) => {
+            a_runs = crate::campaign::sobol::ARuns {
+                inner: &mut *table,
+                step: d.inputs.len() + 2,
+            };
+            &mut a_runs
+        }
+        None => &mut *table,
+    };
     let schema = source.schema().clone();
     if schema.controllers != summary.controllers {
         return Err(anyhow!(

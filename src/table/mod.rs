@@ -286,6 +286,37 @@ impl Block {
         }
     }
 
+    /// Every `step`-th trial of this block (0, step, 2 step, …) as a block of its own, whose
+    /// trial i is this block's trial i · step.
+    pub fn every(&self, step: usize) -> Block {
+        let pick = |v: &[f64]| -> Vec<f64> { v.iter().step_by(step).copied().collect() };
+        Block {
+            point: self.point,
+            first: self.first,
+            len: self.len.div_ceil(step),
+            draws: self
+                .draws
+                .iter()
+                .map(|d| match d {
+                    DrawValues::Number(v) => DrawValues::Number(pick(v)),
+                    DrawValues::Name { codes, names } => DrawValues::Name {
+                        codes: codes.iter().step_by(step).copied().collect(),
+                        names: names.clone(),
+                    },
+                })
+                .collect(),
+            outcomes: self
+                .outcomes
+                .iter()
+                .map(|o| Outcomes {
+                    converged: o.converged.iter().step_by(step).copied().collect(),
+                    failure: o.failure.iter().step_by(step).copied().collect(),
+                    metrics: o.metrics.iter().map(|m| pick(m)).collect(),
+                })
+                .collect(),
+        }
+    }
+
     /// Trials `from..to` (indices into this block) as a block of their own.
     pub fn slice(&self, from: usize, to: usize) -> Block {
         let part = |v: &Vec<f64>| {

@@ -1,0 +1,560 @@
+//! Sobol' indices from a Saltelli design (`[campaign] design = "saltelli"`).
+//!
+//! **The design.** `trials = N` base samples. Each has two independent draw sets, A and B:
+//! the key streams of `sampler` keyed by trial 2j and 2j + 1 of the campaign's seed, so every
+//! run is replayable from its row like any trial. The *inputs* are the trial's random sources:
+//! each drawn key (per camera for the camera keys), the random direction of a perturbation
+//! whose magnitude is fixed or swept, each beam drawn on a cone (its three components and its
+//! attempts), the surface kind when it is a choice, and the per-step pixel and encoder noise
+//! (`noise`), unless `[analysis] sobol_groups` joins some. With d inputs, base sample j is the
+//! d + 2 runs `A, AB^1, …, AB^d, B` (AB^i: A with input i from B), in that order in the
+//! table: run t = j (d + 2) + m. This is SALib's order, so the outputs of a point, read in
+//! trial order, are what `SALib.analyze.sobol.analyze(..., calc_second_order=False)` takes.
+//!
+//! **Independence.** The estimators assume independent inputs. A draw that depends on another
+//! drawn key is refused before any work: a surface key only some drawn surface kinds have,
+//! and a cone (whose admissible draws depend on the surface, the mirror range, the path and
+//! the horizon) while any of those is drawn.
+//!
+//! **The statistics.** The usual summary (success rates, paired tests, verdict, margins) is
+//! computed from the A runs alone, N independent trials. The indices
+//! ([`crate::stats::sobol_indices`]) are computed per law for success (0/1) and for the settle
+//! time censored at the horizon (a trial that did not settle counts as the horizon), and, since
+//! the runs are paired across laws, for the difference of two laws' outcomes: which input
+//! drives the gap between them.
+
+use super::plan::Horizon;
+use super::summary::TrialHorizons;
+use crate::config::{ConfigError, LoadedConfig};
+use crate::cpu::rng::NoiseKey;
+use crate::keys::Key;
+use crate::model::{Failure, Law, Metric};
+use crate::param::{Choice, Param};
+use crate::sampler::{InputMap, Mix, anchor_key, per_camera_name};
+use crate::stats::{SobolIndex, SobolUndefined, sobol_indices};
+use crate::table::{Block, Schema, Source, Want};
+use indexmap::IndexMap;
+use serde::{Deserialize, Serialize};
+
+/// Bootstrap resamples behind each interval unless `[analysis] sobol_resamples` says otherwise.
+pub const DEFAULT_RESAMPLES: u32 = 200;
+/// The fewest resamples accepted (a 95 % percentile interval from fewer is mostly noise).
+pub const MIN_RESAMPLES: u32 = 100;
+/// The input bits of a run are one `u64`.
+pub const MAX_INPUTS: usize = 64;
+/// The name of the per-step noise as an input.
+pub const NOISE: &str = "noise";
+
+/// One input of the design: its name (a source's, or a group's) and the random sources in it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Input {
+    pub name: String,
+    pub members: Vec<String>,
+}
+
+/// A Saltelli design: N base samples, the inputs, and which input each source belongs to.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Design {
+    pub base: u32,
+    pub inputs: Vec<Input>,
+    pub map: InputMap,
+    pub resamples: u32,
+}
+
+/// Where a source lives in the sampler.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Origin {
+    Key(Key, usize),
+    SurfaceKind,
+    Start,
+    Anchor,
+    Noise,
+}
+
+/// The keys whose draws decide which cone draws are admissible.
+fn cone_depends_on(key: Key) -> bool {
+    matches!(
+        key,
+        Key::SurfaceDistance
+            | Key::SurfaceRadius
+            | Key::SurfaceAmplitude
+            | Key::SurfaceWavelength
+            | Key::MotionAmplitude
+            | Key::MotionFrequency
+            | Key::MotionPhase
+            | Key::MirrorRangeDeg
+            | Key::TaskRadiusMm
+            | Key::TaskSpeedMmS
+            | Key::TaskPhaseDeg
+            | Key::SimDt
+            | Key::SimSteps
+    )
+}
+
+/// The keys with a random direction beside their magnitude.
+fn has_direction(key: Key) -> bool {
+    matches!(
+        key,
+        Key::CameraRotationDeg | Key::CameraCenterMm | Key::PrincipalPointPx | Key::NormalDeg
+    )
+}
+
+impl Design {
+    /// The design of `cfg` with `base` base samples, or why it cannot be one.
+    pub fn new(cfg: &LoadedConfig, base: u32) -> Result<Design, ConfigError> {
+        const KEY: &str = "campaign.design";
+        let c = &cfg.config;
+        let swept = |key: Key| c.sweeps.iter().any(|s| s.key == key.name());
+        let mut sources: Vec<(String, Origin)> = Vec::new();
+        let kind_drawn = matches!(c.surface.kind, Choice::Choice(_));
+        if kind_drawn {
+            sources.push(("surface.kind".into(), Origin::SurfaceKind));
+        }
+        let cameras = c.cameras.len().min(crate::scenario::MAX_CAMERAS);
+        let mut drawn_keys = Vec::new();
+        for key in Key::ALL {
+            let Some(p) = key.param(c) else { continue };
+            let drawn = !p.is_fixed() && !swept(key);
+            let zero = matches!(p, crate::keys::ParamRef::Real(Param::Fixed(v)) if *v == 0.0);
+            let direction = has_direction(key) && (drawn || swept(key) || !zero);
+            if drawn {
+                drawn_keys.push(key);
+            }
+            if !(drawn || direction) {
+                continue;
+            }
+            if key.per_camera() {
+                for i in 0..cameras {
+                    sources.push((per_camera_name(key, i), Origin::Key(key, i)));
+                }
+            } else {
+                sources.push((key.name().into(), Origin::Key(key, 0)));
+            }
+        }
+        let cones = [
+            (
+                c.scenario.start_cone_deg.is_some(),
+                "task.start",
+                Origin::Start,
+                "start",
+            ),
+            (
+                c.scenario.target_cone_deg.is_some(),
+                anchor_key(c),
+                Origin::Anchor,
+                "target",
+            ),
+        ];
+        for (drawn, name, source, _) in cones {
+            if drawn {
+                sources.push((name.into(), source));
+            }
+        }
+        let quiet = |p: &Param, key: Key| matches!(p, Param::Fixed(v) if *v == 0.0) && !swept(key);
+        if !(quiet(&c.sensor.pixel_noise_px, Key::SensorPixelNoisePx)
+            && quiet(&c.sensor.encoder_noise_rad, Key::SensorEncoderNoiseRad))
+        {
+            sources.push((NOISE.into(), Origin::Noise));
+        }
+
+        // Independent inputs only.
+        let surface_keys = [
+            Key::SurfaceDistance,
+            Key::SurfaceRadius,
+            Key::SurfaceAmplitude,
+            Key::SurfaceWavelength,
+        ];
+        if kind_drawn && let Some(k) = drawn_keys.iter().find(|k| surface_keys.contains(k)) {
+            return Err(cfg.error(
+                KEY,
+                format!(
+                    "a Saltelli design needs independent inputs, but `{}` applies only to some of the drawn `surface.kind`s; fix `surface.kind` or `{}`",
+                    k.name(),
+                    k.name()
+                ),
+            ));
+        }
+        for (drawn, _, _, which) in cones {
+            if !drawn {
+                continue;
+            }
+            let on = drawn_keys
+                .iter()
+                .find(|k| cone_depends_on(**k))
+                .map(|k| k.name())
+                .or(kind_drawn.then_some("surface.kind"));
+            if let Some(k) = on {
+                return Err(cfg.error(
+                    KEY,
+                    format!(
+                        "a Saltelli design needs independent inputs, but which {which} beams the cone admits depends on `{k}`, which is drawn too; fix `{k}` or give the {which} beam"
+                    ),
+                ));
+            }
+        }
+
+        // Groups.
+        let groups = &c.analysis.sobol_groups;
+        let mut group_of: Vec<Option<usize>> = vec![None; sources.len()];
+        for (g, (name, members)) in groups.iter().enumerate() {
+            let at = format!("analysis.sobol_groups.{name}");
+            if members.is_empty() {
+                return Err(cfg.error(&at, "an empty group"));
+            }
+            for m in members {
+                let matched: Vec<usize> = sources
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, (s, _))| {
+                        s == m
+                            || s.strip_prefix(m.as_str())
+                                .is_some_and(|r| r.starts_with('['))
+                    })
+                    .map(|(i, _)| i)
+                    .collect();
+                if matched.is_empty() {
+                    let names: Vec<&str> = sources.iter().map(|(s, _)| s.as_str()).collect();
+                    return Err(cfg.error(
+                        &at,
+                        format!(
+                            "`{m}` is no input of this design (its inputs: {})",
+                            names.join(", ")
+                        ),
+                    ));
+                }
+                for i in matched {
+                    if let Some(other) = group_of[i].filter(|o| *o != g) {
+                        return Err(cfg.error(
+                            &at,
+                            format!(
+                                "`{}` is in group `{}` already",
+                                sources[i].0,
+                                groups.get_index(other).expect("a group").0
+                            ),
+                        ));
+                    }
+                    group_of[i] = Some(g);
+                }
+            }
+        }
+        let mut inputs: Vec<Input> = Vec::new();
+        let mut input_of_group: Vec<Option<usize>> = vec![None; groups.len()];
+        let mut map = InputMap::default();
+        for (i, (name, source)) in sources.iter().enumerate() {
+            let k = match group_of[i] {
+                Some(g) => *input_of_group[g].get_or_insert_with(|| {
+                    inputs.push(Input {
+                        name: groups.get_index(g).expect("a group").0.clone(),
+                        members: Vec::new(),
+                    });
+                    inputs.len() - 1
+                }),
+                None => {
+                    inputs.push(Input {
+                        name: name.clone(),
+                        members: Vec::new(),
+                    });
+                    inputs.len() - 1
+                }
+            };
+            inputs[k].members.push(name.clone());
+            let id = u8::try_from(k).ok();
+            match source {
+                Origin::Key(key, cam) => map.keys[*key as usize][*cam] = id,
+                Origin::SurfaceKind => map.surface_kind = id,
+                Origin::Start => map.start = id,
+                Origin::Anchor => map.anchor = id,
+                Origin::Noise => map.noise = id,
+            }
+        }
+        if inputs.is_empty() {
+            return Err(cfg.error(
+                KEY,
+                "a Saltelli design needs at least one drawn input; this config draws nothing",
+            ));
+        }
+        if inputs.len() > MAX_INPUTS {
+            return Err(cfg.error(
+                KEY,
+                format!(
+                    "{} inputs; a Saltelli design takes at most {MAX_INPUTS} (join some with `[analysis] sobol_groups`)",
+                    inputs.len()
+                ),
+            ));
+        }
+        let runs = u64::from(base) * (inputs.len() as u64 + 2);
+        if runs > u64::from(u32::MAX) || 2 * u64::from(base) > u64::from(u32::MAX) {
+            return Err(cfg.error(
+                "campaign.trials",
+                format!(
+                    "{base} base samples make {runs} runs per point with {} inputs, more than a table holds",
+                    inputs.len()
+                ),
+            ));
+        }
+        let resamples = c.analysis.sobol_resamples;
+        if resamples < MIN_RESAMPLES {
+            return Err(cfg.error(
+                "analysis.sobol_resamples",
+                format!("at least {MIN_RESAMPLES}, got {resamples}"),
+            ));
+        }
+        Ok(Design {
+            base,
+            inputs,
+            map,
+            resamples,
+        })
+    }
+
+    /// Runs per base sample: d + 2.
+    pub fn step(&self) -> u32 {
+        self.inputs.len() as u32 + 2
+    }
+
+    /// Runs per point: N (d + 2).
+    pub fn runs(&self) -> u32 {
+        self.base * self.step()
+    }
+
+    /// Where run `t`'s draws come from: A is trial 2j of the seed, B trial 2j + 1.
+    pub fn mix(&self, seed: u64, t: u32) -> Mix {
+        let (j, m) = (t / self.step(), t % self.step());
+        let d = self.inputs.len() as u32;
+        Mix {
+            a: NoiseKey { seed, trial: 2 * j },
+            b: NoiseKey {
+                seed,
+                trial: 2 * j + 1,
+            },
+            from_b: match m {
+                0 => 0,
+                m if m == d + 1 => u64::MAX >> (64 - d),
+                m => 1 << (m - 1),
+            },
+        }
+    }
+
+    /// What run `t` is, in words: `A`, `B` or `AB[input]`, of base sample j.
+    pub fn describe(&self, t: u32) -> String {
+        let (j, m) = (t / self.step(), t % self.step());
+        let d = self.inputs.len() as u32;
+        match m {
+            0 => format!("A of base sample {j}"),
+            m if m == d + 1 => format!("B of base sample {j}"),
+            m => format!(
+                "AB of base sample {j} with `{}` from B",
+                self.inputs[(m - 1) as usize].name
+            ),
+        }
+    }
+}
+
+/// The table's A runs only, as a table of their own (trial j of it is run j (d + 2)): what the
+/// usual statistics are computed from.
+pub struct ARuns<'a> {
+    pub inner: &'a mut dyn Source,
+    pub step: usize,
+}
+
+impl Source for ARuns<'_> {
+    fn schema(&self) -> &Schema {
+        self.inner.schema()
+    }
+    fn points(&self) -> u32 {
+        self.inner.points()
+    }
+    fn read(&mut self, point: u32, want: &Want) -> anyhow::Result<Block> {
+        Ok(self.inner.read(point, want)?.every(self.step))
+    }
+    fn for_each_block(
+        &mut self,
+        _point: u32,
+        _f: &mut dyn FnMut(&Block) -> anyhow::Result<()>,
+    ) -> anyhow::Result<()> {
+        anyhow::bail!("the A runs of a Saltelli design are read whole")
+    }
+}
+
+/// The indices of one output, or why they are not defined.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Output {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub undefined: Option<SobolUndefined>,
+    /// Per input, in the design's order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub indices: Vec<Entry>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Entry {
+    pub input: String,
+    #[serde(flatten)]
+    pub index: SobolIndex,
+}
+
+/// A law's indices, or a pair's (of the difference a − b).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Outputs {
+    /// Success, 0 or 1.
+    pub success: Output,
+    /// The settle time, a trial that did not settle counting as the horizon.
+    pub settle_time_s: Output,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PairOutputs {
+    pub a: Law,
+    pub b: Law,
+    #[serde(flatten)]
+    pub outputs: Outputs,
+}
+
+/// A point's Sobol' indices.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PointSobol {
+    pub controllers: IndexMap<Law, Outputs>,
+    /// The difference of each pair's outcomes, a before b in controller order.
+    pub differences: Vec<PairOutputs>,
+}
+
+/// The design as the summary states it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SobolDesign {
+    pub base_samples: u32,
+    pub runs_per_point: u32,
+    pub inputs: Vec<Input>,
+    pub resamples: u32,
+    /// The estimators, in words.
+    pub estimators: String,
+}
+
+impl Design {
+    pub fn summary(&self) -> SobolDesign {
+        SobolDesign {
+            base_samples: self.base,
+            runs_per_point: self.runs(),
+            inputs: self.inputs.clone(),
+            resamples: self.resamples,
+            estimators: "first order: Saltelli 2010; total: Jansen 1999; outputs centred by their mean over all runs (as SALib); 95 % bootstrap percentile intervals over the base samples".into(),
+        }
+    }
+}
+
+/// The indices at point `p` from the whole table (every run), for `laws` in the table's order.
+pub fn point(
+    source: &mut dyn Source,
+    p: u32,
+    design: &Design,
+    horizon: &Horizon,
+    seed: u64,
+) -> anyhow::Result<PointSobol> {
+    let schema = source.schema().clone();
+    let laws = schema.controllers.clone();
+    let block = source.read(
+        p,
+        &Want {
+            outcomes: true,
+            metrics: vec![Metric::SettleTimeS],
+            ..Default::default()
+        },
+    )?;
+    anyhow::ensure!(
+        block.len == design.runs() as usize,
+        "point {p}: {} runs in the table, the design has {}",
+        block.len,
+        design.runs()
+    );
+    let horizons = TrialHorizons::read(source, p, horizon)?;
+    let settle_at = schema
+        .metrics()
+        .iter()
+        .position(|m| *m == Metric::SettleTimeS)
+        .expect("a settle-time column");
+    let outputs: Vec<[Vec<f64>; 2]> = block
+        .outcomes
+        .iter()
+        .map(|o| {
+            let success = o
+                .failure
+                .iter()
+                .map(|f| f64::from(u8::from(*f == Failure::None)))
+                .collect();
+            let settle = o
+                .failure
+                .iter()
+                .zip(&o.metrics[settle_at])
+                .enumerate()
+                .map(|(t, (f, s))| {
+                    if *f == Failure::None && s.is_finite() {
+                        *s
+                    } else {
+                        horizons.of(t).1
+                    }
+                })
+                .collect();
+            [success, settle]
+        })
+        .collect();
+    let d = design.inputs.len();
+    // Each analysis has its own bootstrap key: the seed, the point and the analysis' index.
+    let analyze = |y: &[f64], k: u64| -> Output {
+        let key = seed ^ (u64::from(p) << 40) ^ (k << 20) ^ 0x50b0_1000_0000_0000;
+        match sobol_indices(y, d, design.resamples, key) {
+            Ok(indices) => Output {
+                undefined: None,
+                indices: indices
+                    .into_iter()
+                    .zip(&design.inputs)
+                    .map(|(index, input)| Entry {
+                        input: input.name.clone(),
+                        index,
+                    })
+                    .collect(),
+            },
+            Err(u) => Output {
+                undefined: Some(u),
+                indices: Vec::new(),
+            },
+        }
+    };
+    let mut k = 0u64;
+    let mut next = || {
+        k += 1;
+        k
+    };
+    let mut controllers = IndexMap::new();
+    for (c, law) in laws.iter().enumerate() {
+        controllers.insert(
+            *law,
+            Outputs {
+                success: analyze(&outputs[c][0], next()),
+                settle_time_s: analyze(&outputs[c][1], next()),
+            },
+        );
+    }
+    let mut differences = Vec::new();
+    for a in 0..laws.len() {
+        for b in a + 1..laws.len() {
+            let diff = |o: usize| -> Vec<f64> {
+                outputs[a][o]
+                    .iter()
+                    .zip(&outputs[b][o])
+                    .map(|(x, y)| x - y)
+                    .collect()
+            };
+            differences.push(PairOutputs {
+                a: laws[a],
+                b: laws[b],
+                outputs: Outputs {
+                    success: analyze(&diff(0), next()),
+                    settle_time_s: analyze(&diff(1), next()),
+                },
+            });
+        }
+    }
+    Ok(PointSobol {
+        controllers,
+        differences,
+    })
+}
