@@ -49,7 +49,21 @@ pub const NOISE: &str = "noise";
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Input {
     pub name: String,
+    /// In words, with its unit (the page and the plots use it).
+    pub label: String,
     pub members: Vec<String>,
+}
+
+/// An input's name in words: a key's label (`camera 0 rotation error (deg)`), a beam's, the
+/// noise's, or a group's own name.
+pub fn input_label(name: &str) -> String {
+    match name {
+        "task.start" => "start beam".into(),
+        "task.target" => "target beam".into(),
+        "task.center" => "path centre beam".into(),
+        NOISE => "per-step pixel and encoder noise".into(),
+        _ => crate::keys::column_label(name),
+    }
 }
 
 /// A Saltelli design: N base samples, the inputs, and which input each source belongs to.
@@ -243,8 +257,10 @@ impl Design {
         for (i, (name, source)) in sources.iter().enumerate() {
             let k = match group_of[i] {
                 Some(g) => *input_of_group[g].get_or_insert_with(|| {
+                    let name = groups.get_index(g).expect("a group").0.clone();
                     inputs.push(Input {
-                        name: groups.get_index(g).expect("a group").0.clone(),
+                        label: name.clone(),
+                        name,
                         members: Vec::new(),
                     });
                     inputs.len() - 1
@@ -252,6 +268,7 @@ impl Design {
                 None => {
                     inputs.push(Input {
                         name: name.clone(),
+                        label: input_label(name),
                         members: Vec::new(),
                     });
                     inputs.len() - 1
@@ -381,6 +398,9 @@ impl Source for ARuns<'_> {
 pub struct Output {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub undefined: Option<SobolUndefined>,
+    /// The base samples whose d + 2 runs do not all give the same output: all the information
+    /// the indices rest on (with rare failures, few, and the success indices are noisy).
+    pub varied: u64,
     /// Per input, in the design's order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub indices: Vec<Entry>,
@@ -500,9 +520,14 @@ pub fn point(
     // Each analysis has its own bootstrap key: the seed, the point and the analysis' index.
     let analyze = |y: &[f64], k: u64| -> Output {
         let key = seed ^ (u64::from(p) << 40) ^ (k << 20) ^ 0x50b0_1000_0000_0000;
+        let varied = y
+            .chunks(d + 2)
+            .filter(|runs| runs.iter().any(|v| *v != runs[0]))
+            .count() as u64;
         match sobol_indices(y, d, design.resamples, key) {
             Ok(indices) => Output {
                 undefined: None,
+                varied,
                 indices: indices
                     .into_iter()
                     .zip(&design.inputs)
@@ -514,6 +539,7 @@ pub fn point(
             },
             Err(u) => Output {
                 undefined: Some(u),
+                varied,
                 indices: Vec::new(),
             },
         }

@@ -301,6 +301,156 @@ fn paired(out: &mut String, s: &Value, p: usize) {
     out.push_str("</table>\n");
 }
 
+/// A Saltelli design's Sobol' indices at point `p`: per output a table of every input's
+/// first-order and total index per controller (each with its 95 % bootstrap interval), then
+/// the inputs that drive each pair's difference most.
+fn sobol(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
+    let Some(inputs) = s["sobol"]["inputs"].as_array() else {
+        return;
+    };
+    let base = format!("/points/{p}/sobol");
+    if s.pointer(&base).is_none() {
+        return;
+    }
+    let design = &s["sobol"];
+    let _ = writeln!(
+        out,
+        "<h3>Which input matters: Sobol' indices</h3>\n<p>A Saltelli design of {} base samples \
+         ({} runs per point, {} inputs); the usual statistics above are of its A runs. First \
+         order S: the share of the output's variance an input explains alone; total T: with \
+         all its interactions (T − S is what it does only together with others). {} bootstrap \
+         resamples give each 95 % interval. The settle time counts a trial that did not settle \
+         as the horizon.</p>",
+        design["base_samples"],
+        design["runs_per_point"],
+        inputs.len(),
+        design["resamples"],
+    );
+    let cell = |at: &str, which: &str| {
+        format!(
+            "{} [{}, {}]",
+            span(s, &format!("{at}/{which}")),
+            span(s, &format!("{at}/{which}_ci95/0")),
+            span(s, &format!("{at}/{which}_ci95/1"))
+        )
+    };
+    for (output, words) in [("success", "success"), ("settle_time_s", "settle time")] {
+        let mut head = String::from("<tr><th>input</th>");
+        let mut undefined = Vec::new();
+        let mut shown = Vec::new();
+        for c in controllers {
+            let at = format!("{base}/controllers/{}/{output}", segment(c));
+            match s
+                .pointer(&format!("{at}/undefined"))
+                .and_then(Value::as_str)
+            {
+                Some(why) => undefined.push(format!("{} ({})", escape(c), escape(why))),
+                None if s.pointer(&at).is_some() => {
+                    let _ = write!(head, "<th>{} S</th><th>{} T</th>", escape(c), escape(c));
+                    shown.push(at);
+                }
+                None => {}
+            }
+        }
+        let _ = write!(out, "<p>Sobol' indices of {words}.");
+        if !undefined.is_empty() {
+            let _ = write!(
+                out,
+                " Undefined for {} (A and B runs all alike: nothing to apportion).",
+                undefined.join(", ")
+            );
+        }
+        out.push_str("</p>\n");
+        if shown.is_empty() {
+            continue;
+        }
+        let _ = writeln!(out, "<table>\n{head}</tr>");
+        for (i, input) in inputs.iter().enumerate() {
+            let _ = write!(
+                out,
+                "<tr><td>{} <code>{}</code></td>",
+                escape(input["label"].as_str().unwrap_or("")),
+                escape(input["name"].as_str().unwrap_or(""))
+            );
+            for at in &shown {
+                let e = format!("{at}/indices/{i}");
+                let _ = write!(
+                    out,
+                    "<td>{}</td><td>{}</td>",
+                    cell(&e, "first"),
+                    cell(&e, "total")
+                );
+            }
+            out.push_str("</tr>\n");
+        }
+        out.push_str("<tr><td>base samples whose runs differ (what the indices rest on)</td>");
+        for at in &shown {
+            let _ = write!(
+                out,
+                "<td colspan=\"2\">{}</td>",
+                span(s, &format!("{at}/varied"))
+            );
+        }
+        out.push_str("</tr>\n</table>\n");
+    }
+    // The difference of two laws: the inputs with the largest total index of it.
+    let Some(pairs) = s
+        .pointer(&format!("{base}/differences"))
+        .and_then(Value::as_array)
+    else {
+        return;
+    };
+    let mut rows = String::new();
+    for (k, pair) in pairs.iter().enumerate() {
+        for (output, words) in [("success", "success"), ("settle_time_s", "settle time")] {
+            let at = format!("{base}/differences/{k}/{output}");
+            let name = format!(
+                "{} − {}",
+                escape(pair["a"].as_str().unwrap_or("")),
+                escape(pair["b"].as_str().unwrap_or(""))
+            );
+            if let Some(why) = pair[output]["undefined"].as_str() {
+                let _ = writeln!(
+                    rows,
+                    "<tr><td>{name}</td><td>{words}</td><td class=\"muted\">undefined ({})</td></tr>",
+                    escape(why)
+                );
+                continue;
+            }
+            let Some(indices) = pair[output]["indices"].as_array() else {
+                continue;
+            };
+            let mut order: Vec<usize> = (0..indices.len()).collect();
+            let total = |i: usize| indices[i]["total"].as_f64().unwrap_or(f64::NEG_INFINITY);
+            order.sort_by(|a, b| total(*b).total_cmp(&total(*a)));
+            let top: Vec<String> = order
+                .iter()
+                .take(3)
+                .map(|&i| {
+                    format!(
+                        "{}: T {}",
+                        escape(indices[i]["input"].as_str().unwrap_or("")),
+                        cell(&format!("{at}/indices/{i}"), "total")
+                    )
+                })
+                .collect();
+            let _ = writeln!(
+                rows,
+                "<tr><td>{name}</td><td>{words}</td><td>{}</td></tr>",
+                top.join("; ")
+            );
+        }
+    }
+    if !rows.is_empty() {
+        let _ = write!(
+            out,
+            "<p>What drives the gap between two laws: the Sobol' indices of the difference of \
+             their outcomes on the same runs (the three largest total indices).</p>\n<table>\n\
+             <tr><th>pair</th><th>output</th><th>inputs</th></tr>\n{rows}</table>\n"
+        );
+    }
+}
+
 /// The sensitivity of success (the multivariable logistic regression, `success_sensitivity`):
 /// per controller the keys with the smallest p, their odds ratio per standard deviation and its
 /// interval. It leads the sensitivity section: it sees the failures, which ρ with the final
@@ -722,6 +872,7 @@ pub fn page(data: &ReportData, plots: &[Plot]) -> String {
             explained = true;
         }
         point_margins(&mut out, s, p, &controllers);
+        sobol(&mut out, s, p, &controllers);
         success_sensitivity(&mut out, s, p, &controllers);
         sensitivity(&mut out, s, p, &controllers);
         let here: Vec<&Plot> = plots.iter().filter(|pl| pl.point == Some(p)).collect();

@@ -18,6 +18,9 @@
 //!    one-sided bound as guides.
 //! 6. `success_heatmap_{controller}.svg`, with two sweep keys or more: success rate over the
 //!    first two keys (pooled over the others), printed in each cell.
+//! 7. `p{p}_sobol_{controller}.svg`, for a Saltelli design, per point and controller: the
+//!    first-order and total Sobol' index of every input as bars with their 95 % intervals as
+//!    whiskers (guides), a panel for success and one for the censored settle time.
 //!
 //! Names are sanitised for file names: anything outside `[A-Za-z0-9_-]` becomes `_`.
 //!
@@ -32,7 +35,7 @@
 //!
 //! ```text
 //! {"kind": "image_paths" | "error_vs_time" | "settle_cdf" | "success_vs_key" | "margin_fit"
-//!          | "success_heatmap",
+//!          | "success_heatmap" | "sobol_bars",
 //!  "panels": [{"x_range": [lo, hi], "y_range": [lo, hi], "log_y": bool, "y_down": bool,
 //!              "series": [{"name": "...", "points": N, "pieces": K}], "guides": G,
 //!              "cells": [{"i": .., "j": .., "x": .., "y": .., "converged": .., "n": ..}]}]}
@@ -64,6 +67,7 @@
 
 mod canvas;
 mod outcomes;
+mod sobol;
 #[cfg(test)]
 mod tests;
 mod trajectories;
@@ -149,6 +153,9 @@ pub fn render(data: &ReportData) -> Result<Vec<Plot>, String> {
         for name in &controllers {
             plots.push(success_heatmap(data, &keys, &values, name)?);
         }
+    }
+    for p in 0..points.len() {
+        plots.extend(sobol::sobol_bars(data, p)?);
     }
     Ok(plots)
 }

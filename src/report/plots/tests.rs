@@ -540,3 +540,73 @@ fn a_fitted_margin_is_drawn_with_its_band_and_guides() {
     let link = crate::stats::Link::Logit;
     assert!((link.mean(3.0 - 2.0 * margin) - 0.8).abs() < 1e-12);
 }
+
+/// A Saltelli design's bars: per law and point one plot, a panel per output, a whisker (guide)
+/// per finite interval, every input labelled, the ranges holding every value; an undefined
+/// output is a panel that says so and draws nothing.
+#[test]
+fn sobol_indices_are_drawn_as_bars_with_whiskers() {
+    let mut data = synthetic();
+    data.summary["sobol"] = json!({
+        "base_samples": 10, "runs_per_point": 40, "resamples": 200, "estimators": "",
+        "inputs": [{"name": "perturb.a", "label": "error a", "members": ["perturb.a"]},
+                   {"name": "noise", "label": "per-step noise", "members": ["noise"]}]
+    });
+    let index = |first: f64, total: f64, finite: bool| {
+        let ci = |v: f64| {
+            if finite {
+                json!([v - 0.1, v + 0.2])
+            } else {
+                json!([null, null])
+            }
+        };
+        json!({"first": first, "first_ci95": ci(first), "total": total, "total_ci95": ci(total)})
+    };
+    let output = json!({"varied": 9, "indices": [index(-0.05, 0.7, true), index(0.2, 1.3, false)]});
+    for p in 0..6 {
+        data.summary["points"][p]["sobol"] = json!({
+            "controllers": {
+                "standard": {"success": output, "settle_time_s": {"varied": 0, "undefined": "constant"}},
+                "trifocal": {"success": output, "settle_time_s": output}
+            },
+            "differences": []
+        });
+    }
+    let plots = render(&data).unwrap();
+    let bars: Vec<_> = plots
+        .iter()
+        .filter(|p| p.file.contains("_sobol_"))
+        .collect();
+    assert_eq!(bars.len(), 6 * CONTROLLERS.len());
+    assert_eq!(bars[0].file, "p0_sobol_standard.svg");
+    for plot in bars {
+        let parsed = parse(plot);
+        assert_eq!(parsed.meta["kind"], "sobol_bars");
+        let panels = parsed.meta["panels"].as_array().unwrap();
+        assert_eq!(panels.len(), 2);
+        // Two intervals are finite (input a's first and total): two whiskers per defined panel.
+        let standard = plot.file.ends_with("standard.svg");
+        assert_eq!(panels[0]["guides"], 2);
+        assert_eq!(panels[1]["guides"], if standard { 0 } else { 2 });
+        assert_eq!(
+            parsed.polylines,
+            if standard { 2 } else { 4 },
+            "{}",
+            plot.file
+        );
+        for l in ["error a", "per-step noise", "first order", "total", "index"] {
+            assert!(parsed.texts.iter().any(|t| t == l), "{}: {l}", plot.file);
+        }
+        assert_eq!(
+            parsed
+                .texts
+                .iter()
+                .any(|t| t.contains("undefined (constant)")),
+            standard,
+            "{}",
+            plot.file
+        );
+        holds(&panels[0]["x_range"], [-0.15, 0.5, 1.3, 0.0, 1.0], "x");
+        holds(&panels[0]["y_range"], [0.0, 1.0], "rows");
+    }
+}

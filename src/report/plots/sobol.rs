@@ -1,0 +1,187 @@
+//! `p{p}_sobol_{controller}.svg`: a Saltelli design's Sobol' indices of one law at one point,
+//! one panel per output (success, then the censored settle time): per input a bar for the
+//! first-order index and one for the total, each with its 95 % bootstrap interval as a whisker
+//! (a guide). An output whose indices are undefined is a panel saying why.
+
+use super::Plot;
+use super::canvas::{
+    Area, FIRST_COLOUR, FONT, Panel, Span, WORST_COLOUR, drawing, file_part, legend, legend_entry,
+    plain_tick, plot, point_label, swatch,
+};
+use crate::report::data::ReportData;
+use plotters::prelude::*;
+use serde_json::Value;
+
+/// One output's bars: (first, its interval, total, its interval) per input.
+type Bars = Vec<(f64, [f64; 2], f64, [f64; 2])>;
+
+fn bars(output: &Value) -> Result<Bars, String> {
+    if let Some(why) = output["undefined"].as_str() {
+        return Err(why.to_string());
+    }
+    let number = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+    let pair = |v: &Value| [number(&v[0]), number(&v[1])];
+    Ok(output["indices"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|e| {
+                    (
+                        number(&e["first"]),
+                        pair(&e["first_ci95"]),
+                        number(&e["total"]),
+                        pair(&e["total_ci95"]),
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default())
+}
+
+/// The plots of point `p` (none without a Saltelli design).
+pub(super) fn sobol_bars(data: &ReportData, p: usize) -> Result<Vec<Plot>, String> {
+    let s = &data.summary;
+    let Some(inputs) = s["sobol"]["inputs"].as_array() else {
+        return Ok(Vec::new());
+    };
+    let labels: Vec<String> = inputs
+        .iter()
+        .map(|i| {
+            i["label"]
+                .as_str()
+                .or(i["name"].as_str())
+                .unwrap_or("?")
+                .to_string()
+        })
+        .collect();
+    let d = labels.len();
+    let mut plots = Vec::new();
+    for controller in data.controllers() {
+        let outputs = &s["points"][p]["sobol"]["controllers"][&controller];
+        if outputs.is_null() {
+            continue;
+        }
+        let panels = [
+            ("success", bars(&outputs["success"])),
+            (
+                "settle time, unsettled = horizon",
+                bars(&outputs["settle_time_s"]),
+            ),
+        ];
+        let size = (1100, 120 + 30 * d as u32);
+        plots.push(plot(
+            format!("p{p}_sobol_{}.svg", file_part(&controller)),
+            format!(
+                "{}: Sobol' indices of {}",
+                point_label(data, p),
+                data.legend_name(Some(p), &controller)
+            ),
+            Some(p),
+            "sobol_bars",
+            size,
+            |area: &Area| {
+                let (left, right) = area.split_horizontally(size.0 / 2 + 130);
+                let mut metas = Vec::new();
+                for (i, (panel, (name, b))) in [left, right].iter().zip(&panels).enumerate() {
+                    metas.push(bar_panel(panel, name, b, &labels, i == 0)?);
+                }
+                Ok(metas)
+            },
+        )?);
+    }
+    Ok(plots)
+}
+
+fn bar_panel(
+    area: &Area,
+    output: &str,
+    bars: &Result<Bars, String>,
+    labels: &[String],
+    with_labels: bool,
+) -> Result<Panel, String> {
+    let d = labels.len();
+    let y = Span::new(-0.5, d as f64 - 0.5);
+    let values = match bars {
+        Ok(b) => b
+            .iter()
+            .flat_map(|(f, fi, t, ti)| [*f, fi[0], fi[1], *t, ti[0], ti[1]])
+            .filter(|v| v.is_finite())
+            .collect::<Vec<_>>(),
+        Err(_) => Vec::new(),
+    };
+    let x = Span::of(values.iter().copied().chain([0.0, 1.0]))
+        .unwrap_or(Span::new(0.0, 1.0))
+        .padded();
+    let caption = match bars {
+        Ok(_) => output.to_string(),
+        Err(why) => format!("{output}: undefined ({why})"),
+    };
+    let mut chart = ChartBuilder::on(area)
+        .caption(&caption, (FONT, 16))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(if with_labels { 250 } else { 10 })
+        .build_cartesian_2d(x.range(), y.range())
+        .map_err(drawing)?;
+    // Input i is the row d − 1 − i: the first input at the top.
+    let row = |i: usize| (d - 1 - i) as f64;
+    let tick = |v: &f64| {
+        let r = v.round();
+        if !with_labels || (v - r).abs() > 1e-9 || r < 0.0 || r as usize >= d {
+            return String::new();
+        }
+        labels[d - 1 - r as usize].clone()
+    };
+    // Every input labelled (plotters' default would label every other row): the mesh by hand,
+    // as `canvas::axes` draws it otherwise.
+    chart
+        .configure_mesh()
+        .axis_style(TRANSPARENT)
+        .max_light_lines(4)
+        .y_labels(2 * d + 1)
+        .x_desc("index")
+        .x_label_formatter(&plain_tick)
+        .y_label_formatter(&tick)
+        .draw()
+        .map_err(drawing)?;
+    let frame = chart.plotting_area().strip_coord_spec();
+    let (w, h) = frame.dim_in_pixel();
+    frame
+        .draw(&Rectangle::new(
+            [(0, 0), (w as i32 - 1, h as i32 - 1)],
+            BLACK,
+        ))
+        .map_err(drawing)?;
+    let mut guides = 0;
+    if let Ok(b) = bars {
+        for (i, (first, fi, total, ti)) in b.iter().enumerate() {
+            for (offset, v, ci, c) in [
+                (0.17, *first, *fi, FIRST_COLOUR),
+                (-0.17, *total, *ti, WORST_COLOUR),
+            ] {
+                let at = row(i) + offset;
+                if v.is_finite() {
+                    chart
+                        .draw_series(std::iter::once(Rectangle::new(
+                            [(0.0, at - 0.14), (v, at + 0.14)],
+                            c.mix(0.8).filled(),
+                        )))
+                        .map_err(drawing)?;
+                }
+                if ci.iter().all(|v| v.is_finite()) {
+                    chart
+                        .draw_series(std::iter::once(PathElement::new(
+                            vec![(ci[0], at), (ci[1], at)],
+                            BLACK.stroke_width(2),
+                        )))
+                        .map_err(drawing)?;
+                    guides += 1;
+                }
+            }
+        }
+        legend_entry(&mut chart, "first order", swatch(FIRST_COLOUR))?;
+        legend_entry(&mut chart, "total", swatch(WORST_COLOUR))?;
+        legend(&mut chart, SeriesLabelPosition::LowerRight)?;
+    }
+    Ok(Panel::new(x, y, &[], guides))
+}
