@@ -115,6 +115,9 @@ pub struct CampaignConfig {
     /// a Saltelli design for Sobol' indices, `campaign::sobol`).
     #[serde(default)]
     pub design: DesignKind,
+    /// Adaptive sample size: trials added `block` at a time until every Wilson half-width is
+    /// at most `success_ci_halfwidth`, or `max_trials` (`campaign::adaptive`).
+    pub until: Option<crate::campaign::adaptive::Until>,
 }
 
 /// How a campaign's trials are drawn.

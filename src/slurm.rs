@@ -114,7 +114,11 @@ pub fn scripts(config: &Path, opts: &Options) -> anyhow::Result<Scripts> {
         max - 1
     );
     let cfg = LoadedConfig::read(config)?;
-    let over = overrides(opts);
+    // Checked as a shard's run checks it (a shard of an adaptive campaign is refused there).
+    let over = Overrides {
+        shard: Some(crate::campaign::plan::Shard { index: 0, count: n }),
+        ..overrides(opts)
+    };
     crate::campaign::prepare(&cfg, config, &over)
         .map_err(|e| anyhow!("{}: {e}", config.display()))?;
     let exe = std::env::current_exe().context("cannot find the laservs binary")?;

@@ -1,6 +1,7 @@
 //! Monte Carlo campaigns: many trials per controller and sweep point, each with its own draws,
 //! summarised with statistics. Results depend only on the config and the seed.
 
+pub mod adaptive;
 pub mod margins;
 pub mod odds;
 pub mod plan;
@@ -315,37 +316,59 @@ fn run_table(
     if matches!(start, Start::Fresh) {
         resume::start(dir, &progress)?;
     }
-    let identity = identity_of(cfg, &plan);
+    let mut identity = identity_of(cfg, &plan);
+    // An adaptive campaign's plan of the trials that ran.
+    let mut adapted: Option<Plan> = None;
     if let Some(from) = from {
         // Trials left to run.
         let left: u64 = cells[done..].iter().map(|(_, r)| r.len() as u64).sum();
         let bar = progress_bar(left, quiet);
         let sink = resume::PartsSink::new(dir, &plan, &schema, &identity, done);
         let mut writer = run::Writer::spawn(Box::new(sink));
-        let ran = run::run_points(
-            &preparer,
-            &engine,
-            &schema,
-            from,
-            first,
-            &mut |b| writer.send(b),
-            &|n| bar.inc(n),
-        );
+        let ran = match plan.until {
+            // An adaptive campaign: rounds until the rule holds, then the plan of what ran.
+            Some(until) => adaptive::run(
+                cfg,
+                &plan,
+                until,
+                &engine,
+                &schema,
+                first,
+                &mut |b| writer.send(b),
+                &|n| bar.inc(n),
+            )
+            .map(Some),
+            None => run::run_points(
+                &preparer,
+                &engine,
+                &schema,
+                from,
+                first,
+                &mut |b| writer.send(b),
+                &|n| bar.inc(n),
+            )
+            .map(|()| None),
+        };
         // The writer is joined either way, so that its files are closed. A sink's error (a
         // full disk, say) names the file it could not write.
         let finished = writer.finish();
         bar.finish_and_clear();
-        ran?;
+        let ran = ran?;
         finished?;
+        if let Some(ran) = ran {
+            identity = identity_of(cfg, &ran);
+            adapted = Some(ran);
+        }
     }
     if !matches!(start, Start::Table(_)) {
-        resume::assemble(dir, &plan, &schema, &identity, &table_path)?;
+        let ran = adapted.as_ref().unwrap_or(&plan);
+        resume::assemble(dir, ran, &schema, &identity, &table_path)?;
     }
     crate::output::fault("table");
     let trials_s = started.elapsed().as_secs_f64() - setup_s;
     Ok(Ran {
         _lock: lock,
-        plan,
+        plan: adapted.unwrap_or(plan),
         engine,
         identity,
         table_path,
@@ -445,6 +468,7 @@ fn write_report(
         trajectory_backend: on.backend,
         margins,
         sobol: plan.design.as_ref().map(sobol::Design::summary),
+        until: plan.stopped.clone(),
         points,
     };
     let summary_text = serde_json::to_string_pretty(&summary)?;

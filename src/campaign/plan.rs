@@ -109,6 +109,12 @@ pub struct Plan {
     /// A Saltelli design (`[campaign] design = "saltelli"`): then `trials` is its runs per
     /// point, N (d + 2), and the design's `base` is the config's `trials`.
     pub design: Option<super::sobol::Design>,
+    /// An adaptive campaign's rule (`[campaign] until`): then `trials` is `max_trials` until
+    /// the campaign has run, and the final plan's `stopped` says what it did.
+    pub until: Option<super::adaptive::Until>,
+    pub stopped: Option<super::adaptive::Stopped>,
+    /// The trials a round of an adaptive campaign runs at every point (internal).
+    pub window: Option<std::ops::Range<u32>>,
 }
 
 impl Plan {
@@ -120,6 +126,9 @@ impl Plan {
 
     /// The trials this run runs at every point: all of them, or its shard's.
     pub fn trial_range(&self) -> std::ops::Range<u32> {
+        if let Some(w) = &self.window {
+            return w.clone();
+        }
         self.shard.map_or(0..self.trials, |s| s.range(self.trials))
     }
 }
@@ -282,6 +291,57 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
         crate::config::DesignKind::Fixed => None,
         crate::config::DesignKind::Saltelli => Some(super::sobol::Design::new(cfg, trials)?),
     };
+    let until = campaign.and_then(|c| c.until);
+    if let Some(u) = until {
+        let key = "campaign.until";
+        if !(u.success_ci_halfwidth > 0.0 && u.success_ci_halfwidth < 0.5) {
+            return Err(cfg.error(
+                key,
+                format!(
+                    "success_ci_halfwidth must be in (0, 0.5), got {}",
+                    u.success_ci_halfwidth
+                ),
+            ));
+        }
+        if u.block == 0 || u.max_trials < u.block {
+            return Err(cfg.error(
+                key,
+                format!(
+                    "needs 1 <= block <= max_trials, got block = {} and max_trials = {}",
+                    u.block, u.max_trials
+                ),
+            ));
+        }
+        let refuse = |why: &str| Err(cfg.error(key, why.to_string()));
+        if design.is_some() {
+            return refuse(
+                "an adaptive Saltelli design (sobol_ci_width) is not supported yet: give `trials`",
+            );
+        }
+        if over.trials.is_some() {
+            return refuse("sets the number of trials; --trials would contradict it");
+        }
+        if over.shard.is_some() {
+            return refuse("stops on every point's counts, which no shard has: run it whole");
+        }
+        if over.resume {
+            return refuse("cannot be resumed yet: run it again");
+        }
+        if campaign
+            .and_then(|c| c.row_group_trials)
+            .is_some_and(|r| r != u.block)
+        {
+            return Err(cfg.error(
+                "campaign.row_group_trials",
+                format!(
+                    "an adaptive campaign's row groups are its blocks ({} trials)",
+                    u.block
+                ),
+            ));
+        }
+    }
+    let trials = until.map_or(trials, |u| u.max_trials);
+    let row_group_trials = until.map_or(row_group_trials, |u| u.block as usize);
     let record = campaign.map_or(0, |c| c.record).min(trials);
     let trials = design.as_ref().map_or(trials, |d| d.runs());
     // The first `record` trials and the worst trial, per point and controller.
@@ -319,6 +379,9 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
         analysis,
         horizons,
         design,
+        until,
+        stopped: None,
+        window: None,
     })
 }
 

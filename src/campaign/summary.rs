@@ -39,6 +39,9 @@ pub struct Summary {
     /// A Saltelli design's inputs and settings (its indices are in `points[].sobol`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sobol: Option<super::sobol::SobolDesign>,
+    /// An adaptive campaign's rule, the trials it ran and why it stopped.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub until: Option<super::adaptive::Stopped>,
     pub points: Vec<PointSummary>,
 }
 

@@ -140,7 +140,33 @@ fn identity(out: &mut String, s: &Value, recordings: usize) {
             format!("<code>{}</code>", escape(&text(&s["config_hash"]))),
         ),
         ("seed", span(s, "/seed")),
-        ("trials per controller and point", span(s, "/trials")),
+        (
+            "trials per controller and point",
+            match s.get("until") {
+                Some(u) => format!(
+                    "{} (adaptive: {} rounds of {}, {}; the widest Wilson half-width {} for {} at point {}; intervals after a data-dependent stop are approximate)",
+                    span(s, "/trials"),
+                    span(s, "/until/rounds"),
+                    span(s, "/until/rule/block"),
+                    if u["reason"] == "target_met" {
+                        format!(
+                            "stopped when every half-width was at most {}",
+                            span(s, "/until/rule/success_ci_halfwidth")
+                        )
+                    } else {
+                        format!(
+                            "stopped at max_trials = {}, the target {} not met",
+                            span(s, "/until/rule/max_trials"),
+                            span(s, "/until/rule/success_ci_halfwidth")
+                        )
+                    },
+                    span(s, "/until/widest/halfwidth"),
+                    escape(&text(&u["widest"]["controller"])),
+                    span(s, "/until/widest/point"),
+                ),
+                None => span(s, "/trials"),
+            },
+        ),
         (
             "sweep points",
             s["points"].as_array().map_or(0, Vec::len).to_string(),
