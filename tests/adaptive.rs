@@ -112,7 +112,7 @@ fn stops_at_the_first_block_that_meets_the_target_and_equals_the_fixed_campaign(
             "the target was met at {m} trials already"
         );
     }
-    assert!((widest(n) - stopped.widest.halfwidth).abs() < 1e-12);
+    assert!((widest(n) - stopped.widest.value).abs() < 1e-12);
     assert!(widest(n) <= target);
     assert_eq!(stopped.rounds, n / block);
     // The page says it.
@@ -173,11 +173,21 @@ fn bad_rules_are_refused_before_any_work() {
             "row groups are its blocks",
         ),
         (
-            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/sobol.toml"))
-                .unwrap()
-                .replacen("trials = 2000", &format!("until = {{ {ok} }}"), 1),
+            adaptive("sobol_ci_width = 0.1, max_trials = 100, block = 10"),
             None,
-            "not supported yet",
+            "sobol_ci_width needs a Saltelli design",
+        ),
+        (
+            adaptive(
+                "success_ci_halfwidth = 0.01, sobol_ci_width = 0.1, max_trials = 100, block = 10",
+            ),
+            None,
+            "needs one rule",
+        ),
+        (
+            adaptive("max_trials = 100, block = 10"),
+            None,
+            "needs one rule",
         ),
     ];
     for (source, trials, words) in cases {
@@ -196,4 +206,66 @@ fn bad_rules_are_refused_before_any_work() {
         panic!("an unknown field was accepted")
     };
     assert!(e.to_string().contains("sobol"), "{e}");
+}
+
+/// The widest 95 % interval of any settle-time Sobol' index in a summary.
+fn widest_settle_interval(summary: &laservs::campaign::summary::Summary) -> f64 {
+    let mut widest: f64 = 0.0;
+    for p in &summary.points {
+        for o in p.sobol.as_ref().expect("indices").controllers.values() {
+            for e in &o.settle_time_s.indices {
+                for ci in [e.index.first_ci95, e.index.total_ci95] {
+                    widest = widest.max(ci[1] - ci[0]);
+                }
+            }
+        }
+    }
+    widest
+}
+
+/// A Saltelli design with OpenTURNS' rule: blocks of base samples until every settle-time
+/// index's interval is at most 0.8 wide. Its table and indices are the fixed design's of that
+/// many base samples, the interval it stopped on is the summary's widest, and one block fewer
+/// had a wider one.
+#[test]
+fn a_saltelli_design_stops_when_its_indices_are_narrow_enough() {
+    let sobol = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/sobol.toml"))
+        .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let (width, block) = (0.8, 50u32);
+    let source = sobol.replacen(
+        "trials = 2000",
+        &format!("until = {{ sobol_ci_width = {width}, max_trials = 400, block = {block} }}"),
+        1,
+    );
+    let report = run(&source, &dir.path().join("adaptive"), None).unwrap();
+    let stopped = report.summary.until.clone().unwrap();
+    assert_eq!(stopped.reason, Reason::TargetMet);
+    let n = stopped.trials;
+    assert!(
+        stopped.rounds >= 2 && n == stopped.rounds * block,
+        "{stopped:?}"
+    );
+    let design = report.summary.sobol.clone().unwrap();
+    assert_eq!((design.base_samples, report.summary.trials), (n, n));
+    assert!((widest_settle_interval(&report.summary) - stopped.widest.value).abs() < 1e-12);
+    assert!(stopped.widest.value <= width);
+    let step = design.inputs.len() as u32 + 2;
+    let fixed = |base: u32, out: &str| {
+        let source = sobol.replacen(
+            "trials = 2000",
+            &format!("trials = {base}\nrow_group_trials = {}", block * step),
+            1,
+        );
+        run(&source, &dir.path().join(out), None).unwrap()
+    };
+    let same = fixed(n, "fixed");
+    let table = |d: &str| std::fs::read(dir.path().join(d).join("trials.csv")).unwrap();
+    assert!(table("adaptive") == table("fixed"), "the tables differ");
+    assert_eq!(
+        serde_json::to_value(&report.summary.points).unwrap(),
+        serde_json::to_value(&same.summary.points).unwrap()
+    );
+    let earlier = fixed(n - block, "earlier");
+    assert!(widest_settle_interval(&earlier.summary) > width);
 }

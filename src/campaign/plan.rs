@@ -294,54 +294,69 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
     let until = campaign.and_then(|c| c.until);
     if let Some(u) = until {
         let key = "campaign.until";
-        if !(u.success_ci_halfwidth > 0.0 && u.success_ci_halfwidth < 0.5) {
-            return Err(cfg.error(
-                key,
-                format!(
-                    "success_ci_halfwidth must be in (0, 0.5), got {}",
-                    u.success_ci_halfwidth
-                ),
-            ));
+        let refuse = |why: String| Err(cfg.error(key, why));
+        match (u.success_ci_halfwidth, u.sobol_ci_width) {
+            (Some(h), None) if !(h > 0.0 && h < 0.5) => {
+                return refuse(format!("success_ci_halfwidth must be in (0, 0.5), got {h}"));
+            }
+            (None, Some(w)) if !(w > 0.0) => {
+                return refuse(format!("sobol_ci_width must be positive, got {w}"));
+            }
+            (None, Some(_)) if design.is_none() => {
+                return refuse(
+                    "sobol_ci_width needs a Saltelli design (campaign.design = \"saltelli\")"
+                        .into(),
+                );
+            }
+            (Some(_), None) | (None, Some(_)) => {}
+            _ => return refuse("needs one rule: success_ci_halfwidth or sobol_ci_width".into()),
         }
         if u.block == 0 || u.max_trials < u.block {
-            return Err(cfg.error(
-                key,
-                format!(
-                    "needs 1 <= block <= max_trials, got block = {} and max_trials = {}",
-                    u.block, u.max_trials
-                ),
+            return refuse(format!(
+                "needs 1 <= block <= max_trials, got block = {} and max_trials = {}",
+                u.block, u.max_trials
             ));
         }
-        let refuse = |why: &str| Err(cfg.error(key, why.to_string()));
-        if design.is_some() {
-            return refuse(
-                "an adaptive Saltelli design (sobol_ci_width) is not supported yet: give `trials`",
-            );
-        }
         if over.trials.is_some() {
-            return refuse("sets the number of trials; --trials would contradict it");
+            return refuse("sets the number of trials; --trials would contradict it".into());
         }
         if over.shard.is_some() {
-            return refuse("stops on every point's counts, which no shard has: run it whole");
+            return refuse(
+                "stops on every point's counts, which no shard has: run it whole".into(),
+            );
         }
         if over.resume {
-            return refuse("cannot be resumed yet: run it again");
+            return refuse("cannot be resumed yet: run it again".into());
         }
+        let step = design.as_ref().map_or(1, |d| d.step());
+        let rows = u
+            .block
+            .checked_mul(step)
+            .filter(|_| u.max_trials.checked_mul(step).is_some());
+        let Some(rows) = rows else {
+            return refuse(format!(
+                "{} base samples of {step} runs are more than a table holds",
+                u.max_trials
+            ));
+        };
         if campaign
             .and_then(|c| c.row_group_trials)
-            .is_some_and(|r| r != u.block)
+            .is_some_and(|r| r != rows)
         {
             return Err(cfg.error(
                 "campaign.row_group_trials",
-                format!(
-                    "an adaptive campaign's row groups are its blocks ({} trials)",
-                    u.block
-                ),
+                format!("an adaptive campaign's row groups are its blocks ({rows} trials)"),
             ));
         }
     }
+    // An adaptive campaign is planned at its largest; its blocks are the row groups.
+    let design = match (design, until) {
+        (Some(_), Some(u)) => Some(super::sobol::Design::new(cfg, u.max_trials)?),
+        (d, _) => d,
+    };
     let trials = until.map_or(trials, |u| u.max_trials);
-    let row_group_trials = until.map_or(row_group_trials, |u| u.block as usize);
+    let step = design.as_ref().map_or(1, |d| d.step());
+    let row_group_trials = until.map_or(row_group_trials, |u| (u.block * step) as usize);
     let record = campaign.map_or(0, |c| c.record).min(trials);
     let trials = design.as_ref().map_or(trials, |d| d.runs());
     // The first `record` trials and the worst trial, per point and controller.

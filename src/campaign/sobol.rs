@@ -461,6 +461,64 @@ impl Design {
     }
 }
 
+/// The indices of one output `y` (every run of point `p`, in table order): analysis `k` of the
+/// point (1, 2 the first law's success and settle time, …, then the pairs' differences), whose
+/// bootstrap key is the seed, the point and `k`. The adaptive rule uses it too, so the
+/// intervals it stops on are the summary's.
+pub fn analyze_output(y: &[f64], design: &Design, seed: u64, p: u32, k: u64) -> Output {
+    let d = design.inputs.len();
+    let key = seed ^ (u64::from(p) << 40) ^ (k << 20) ^ 0x50b0_1000_0000_0000;
+    let varied = y
+        .chunks(d + 2)
+        .filter(|runs| runs.iter().any(|v| *v != runs[0]))
+        .count() as u64;
+    match sobol_indices(y, d, design.resamples, key) {
+        Ok(indices) => Output {
+            undefined: None,
+            varied,
+            indices: indices
+                .into_iter()
+                .zip(&design.inputs)
+                .map(|(index, input)| Entry {
+                    input: input.name.clone(),
+                    index,
+                })
+                .collect(),
+        },
+        Err(u) => Output {
+            undefined: Some(u),
+            varied,
+            indices: Vec::new(),
+        },
+    }
+}
+
+/// The outputs of one law's runs: success (0/1) and the settle time, a run that did not settle
+/// counting as its horizon (`horizon(t)`, run t's, in s).
+pub fn outputs_of(
+    failure: &[Failure],
+    settle: &[f64],
+    horizon: impl Fn(usize) -> f64,
+) -> [Vec<f64>; 2] {
+    let success = failure
+        .iter()
+        .map(|f| f64::from(u8::from(*f == Failure::None)))
+        .collect();
+    let settle = failure
+        .iter()
+        .zip(settle)
+        .enumerate()
+        .map(|(t, (f, s))| {
+            if *f == Failure::None && s.is_finite() {
+                *s
+            } else {
+                horizon(t)
+            }
+        })
+        .collect();
+    [success, settle]
+}
+
 /// The indices at point `p` from the whole table (every run), for `laws` in the table's order.
 pub fn point(
     source: &mut dyn Source,
@@ -494,56 +552,9 @@ pub fn point(
     let outputs: Vec<[Vec<f64>; 2]> = block
         .outcomes
         .iter()
-        .map(|o| {
-            let success = o
-                .failure
-                .iter()
-                .map(|f| f64::from(u8::from(*f == Failure::None)))
-                .collect();
-            let settle = o
-                .failure
-                .iter()
-                .zip(&o.metrics[settle_at])
-                .enumerate()
-                .map(|(t, (f, s))| {
-                    if *f == Failure::None && s.is_finite() {
-                        *s
-                    } else {
-                        horizons.of(t).1
-                    }
-                })
-                .collect();
-            [success, settle]
-        })
+        .map(|o| outputs_of(&o.failure, &o.metrics[settle_at], |t| horizons.of(t).1))
         .collect();
-    let d = design.inputs.len();
-    // Each analysis has its own bootstrap key: the seed, the point and the analysis' index.
-    let analyze = |y: &[f64], k: u64| -> Output {
-        let key = seed ^ (u64::from(p) << 40) ^ (k << 20) ^ 0x50b0_1000_0000_0000;
-        let varied = y
-            .chunks(d + 2)
-            .filter(|runs| runs.iter().any(|v| *v != runs[0]))
-            .count() as u64;
-        match sobol_indices(y, d, design.resamples, key) {
-            Ok(indices) => Output {
-                undefined: None,
-                varied,
-                indices: indices
-                    .into_iter()
-                    .zip(&design.inputs)
-                    .map(|(index, input)| Entry {
-                        input: input.name.clone(),
-                        index,
-                    })
-                    .collect(),
-            },
-            Err(u) => Output {
-                undefined: Some(u),
-                varied,
-                indices: Vec::new(),
-            },
-        }
-    };
+    let analyze = |y: &[f64], k: u64| analyze_output(y, design, seed, p, k);
     let mut k = 0u64;
     let mut next = || {
         k += 1;
