@@ -512,7 +512,10 @@ fn replay(args: ReplayArgs) -> anyhow::Result<()> {
         &config,
         campaign::replay::replay(&cfg, &plan, point, trial, law, Some(&engine)),
     )?;
-    println!("point {point}, trial {trial}, {law}");
+    match &r.design_run {
+        Some(run) => println!("point {point}, trial {trial} ({run}), {law}"),
+        None => println!("point {point}, trial {trial}, {law}"),
+    }
     for (k, v) in &r.draws {
         println!("  {k} = {v}");
     }

@@ -323,7 +323,7 @@ fn dependent_and_unknown_inputs_are_refused() {
         (
             sobol_source().replacen("sobol_resamples = 200", "sobol_resamples = 20", 1),
             "analysis.sobol_resamples",
-            "at least 100",
+            "at least 200",
         ),
     ];
     for (source, key, words) in cases {

@@ -38,8 +38,9 @@ use serde::{Deserialize, Serialize};
 
 /// Bootstrap resamples behind each interval unless `[analysis] sobol_resamples` says otherwise.
 pub const DEFAULT_RESAMPLES: u32 = 200;
-/// The fewest resamples accepted (a 95 % percentile interval from fewer is mostly noise).
-pub const MIN_RESAMPLES: u32 = 100;
+/// The fewest resamples accepted: a 95 % percentile interval from fewer rests on a handful of
+/// resamples in each tail.
+pub const MIN_RESAMPLES: u32 = 200;
 /// The input bits of a run are one `u64`.
 pub const MAX_INPUTS: usize = 64;
 /// The name of the per-step noise as an input.
