@@ -37,17 +37,7 @@ fn read_rows(table: &Path) -> Vec<HashMap<String, String>> {
     } else {
         table.to_path_buf()
     };
-    let mut r = csv::Reader::from_path(&path).unwrap();
-    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
-    r.records()
-        .map(|rec| {
-            header
-                .iter()
-                .cloned()
-                .zip(rec.unwrap().iter().map(String::from))
-                .collect()
-        })
-        .collect()
+    common::csv_rows(&path)
 }
 
 fn num(row: &HashMap<String, String>, key: &str) -> f64 {

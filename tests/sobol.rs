@@ -8,7 +8,6 @@ mod common;
 use laservs::campaign::{self, plan::Overrides};
 use laservs::config::Backend;
 use serde_json::Value;
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 const MODULES: &str = "SALib, pyarrow";
@@ -148,20 +147,6 @@ fn ishigami_from_salib_agrees() {
     }
 }
 
-fn rows(csv_path: &Path) -> Vec<HashMap<String, String>> {
-    let mut r = csv::Reader::from_path(csv_path).unwrap();
-    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
-    r.records()
-        .map(|rec| {
-            header
-                .iter()
-                .cloned()
-                .zip(rec.unwrap().iter().map(String::from))
-                .collect()
-        })
-        .collect()
-}
-
 /// In the table, run AB^i of base sample j has input i's drawn columns from B_j and every other
 /// one from A_j; `noise` (no column) changes the outcome and nothing drawn; the usual statistics
 /// are those of the A runs alone; replay names what a run is.
@@ -178,8 +163,8 @@ fn runs_mix_a_and_b_and_statistics_use_a() {
     let inputs: Vec<String> = design.inputs.iter().map(|i| i.name.clone()).collect();
     let d = inputs.len();
     let step = d + 2;
-    let all = rows(&dir.path().join("trials.csv"));
-    let standard: Vec<&HashMap<String, String>> = all
+    let all = common::csv_rows(&dir.path().join("trials.csv"));
+    let standard: Vec<_> = all
         .iter()
         .filter(|r| r["controller"] == "standard")
         .collect();

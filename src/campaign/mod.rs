@@ -523,45 +523,39 @@ pub fn summarize_table(
     let mut successes = Vec::new();
     for (p, sweep) in plan.points.iter().enumerate() {
         // A Saltelli design's usual statistics come from its A runs, its indices from all.
-        let result = match &plan.design {
-            None => summary::point_summary(
+        let step = plan.design.as_ref().map_or(1, |d| d.step());
+        let mut a_runs;
+        let usual: &mut dyn table::Source = if step > 1 {
+            a_runs = sobol::ARuns {
+                inner: &mut *source,
+                step: step as usize,
+            };
+            &mut a_runs
+        } else {
+            &mut *source
+        };
+        let mut result = summary::point_summary(
+            usual,
+            p as u32,
+            sweep,
+            plan.record,
+            precision,
+            &plan.analysis,
+            &plan.horizons[p],
+        )?;
+        if let Some(d) = &plan.design {
+            // The trials to record are named by their run in the table.
+            for s in result.selected.iter_mut() {
+                s.trial *= step;
+            }
+            result.summary.sobol = Some(sobol::point(
                 &mut *source,
                 p as u32,
-                sweep,
-                plan.record,
-                precision,
-                &plan.analysis,
+                d,
                 &plan.horizons[p],
-            )?,
-            Some(d) => {
-                let step = d.step();
-                let mut a = sobol::ARuns {
-                    inner: &mut *source,
-                    step: step as usize,
-                };
-                let mut result = summary::point_summary(
-                    &mut a,
-                    p as u32,
-                    sweep,
-                    plan.record,
-                    precision,
-                    &plan.analysis,
-                    &plan.horizons[p],
-                )?;
-                // The trials to record are named by their run in the table.
-                for s in result.selected.iter_mut() {
-                    s.trial *= step;
-                }
-                result.summary.sobol = Some(sobol::point(
-                    &mut *source,
-                    p as u32,
-                    d,
-                    &plan.horizons[p],
-                    plan.seed,
-                )?);
-                result
-            }
-        };
+                plan.seed,
+            )?);
+        }
         if let Some((law, c)) = result
             .summary
             .controllers

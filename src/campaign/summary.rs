@@ -153,6 +153,18 @@ impl NotConvergedSplit {
     }
 }
 
+/// Draw column `i` of point `p`, as numbers (`NaN` where absent or a name).
+fn draw_column(source: &mut dyn Source, p: u32, i: usize) -> anyhow::Result<Vec<f64>> {
+    let block = source.read(
+        p,
+        &Want {
+            draws: vec![i],
+            ..Default::default()
+        },
+    )?;
+    Ok(block.draws[i].numbers())
+}
+
 /// The tolerance and horizon of each trial of a point, from the plan's [`Horizon`]: drawn
 /// settings are read from their columns.
 pub(crate) struct TrialHorizons {
@@ -173,18 +185,9 @@ impl TrialHorizons {
                 Setting::Fixed(v) => Ok(vec![*v]),
                 Setting::Drawn(name) => {
                     let i = schema
-                        .draws
-                        .iter()
-                        .position(|d| d.name == *name)
+                        .draw_index(name)
                         .ok_or_else(|| anyhow::anyhow!("the table has no column `{name}`"))?;
-                    let block = source.read(
-                        p,
-                        &Want {
-                            draws: vec![i],
-                            ..Default::default()
-                        },
-                    )?;
-                    Ok(block.draws[i].numbers())
+                    draw_column(source, p, i)
                 }
             }
         };
@@ -676,16 +679,7 @@ pub fn point_summary(
     overlapped(
         source,
         schema.draws.len(),
-        |source, i| {
-            let block = source.read(
-                p,
-                &Want {
-                    draws: vec![i],
-                    ..Default::default()
-                },
-            )?;
-            Ok(block.draws[i].numbers())
-        },
+        |source, i| draw_column(source, p, i),
         |i, values| {
             if values.iter().all(|v| v.is_nan()) {
                 return;

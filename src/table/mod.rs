@@ -289,58 +289,28 @@ impl Block {
     /// Every `step`-th trial of this block (0, step, 2 step, …) as a block of its own, whose
     /// trial i is this block's trial i · step.
     pub fn every(&self, step: usize) -> Block {
-        let pick = |v: &[f64]| -> Vec<f64> { v.iter().step_by(step).copied().collect() };
-        Block {
-            point: self.point,
-            first: self.first,
-            len: self.len.div_ceil(step),
-            draws: self
-                .draws
-                .iter()
-                .map(|d| match d {
-                    DrawValues::Number(v) => DrawValues::Number(pick(v)),
-                    DrawValues::Name { codes, names } => DrawValues::Name {
-                        codes: codes.iter().step_by(step).copied().collect(),
-                        names: names.clone(),
-                    },
-                })
-                .collect(),
-            outcomes: self
-                .outcomes
-                .iter()
-                .map(|o| Outcomes {
-                    converged: o.converged.iter().step_by(step).copied().collect(),
-                    failure: o.failure.iter().step_by(step).copied().collect(),
-                    metrics: o.metrics.iter().map(|m| pick(m)).collect(),
-                })
-                .collect(),
-        }
+        self.rows(self.first, self.len.div_ceil(step), Rows::Every(step))
     }
 
     /// Trials `from..to` (indices into this block) as a block of their own.
     pub fn slice(&self, from: usize, to: usize) -> Block {
-        let part = |v: &Vec<f64>| {
-            if v.is_empty() {
-                Vec::new()
-            } else {
-                v[from..to].to_vec()
-            }
-        };
+        self.rows(self.first + from as u32, to - from, Rows::Range(from, to))
+    }
+
+    /// The trials `rows` picks, as a block of `len` trials from trial `first`; a column not
+    /// requested stays empty.
+    fn rows(&self, first: u32, len: usize, rows: Rows) -> Block {
         Block {
             point: self.point,
-            first: self.first + from as u32,
-            len: to - from,
+            first,
+            len,
             draws: self
                 .draws
                 .iter()
                 .map(|d| match d {
-                    DrawValues::Number(v) => DrawValues::Number(part(v)),
+                    DrawValues::Number(v) => DrawValues::Number(rows.pick(v)),
                     DrawValues::Name { codes, names } => DrawValues::Name {
-                        codes: if codes.is_empty() {
-                            Vec::new()
-                        } else {
-                            codes[from..to].to_vec()
-                        },
+                        codes: rows.pick(codes),
                         names: names.clone(),
                     },
                 })
@@ -349,11 +319,31 @@ impl Block {
                 .outcomes
                 .iter()
                 .map(|o| Outcomes {
-                    converged: o.converged.get(from..to).unwrap_or(&[]).to_vec(),
-                    failure: o.failure.get(from..to).unwrap_or(&[]).to_vec(),
-                    metrics: o.metrics.iter().map(part).collect(),
+                    converged: rows.pick(&o.converged),
+                    failure: rows.pick(&o.failure),
+                    metrics: o.metrics.iter().map(|m| rows.pick(m)).collect(),
                 })
                 .collect(),
+        }
+    }
+}
+
+/// Which trials of a block [`Block::rows`] keeps.
+#[derive(Clone, Copy)]
+enum Rows {
+    Range(usize, usize),
+    Every(usize),
+}
+
+impl Rows {
+    /// The kept values of a column (an empty column, not requested, stays empty).
+    fn pick<T: Copy>(self, v: &[T]) -> Vec<T> {
+        if v.is_empty() {
+            return Vec::new();
+        }
+        match self {
+            Rows::Range(from, to) => v[from..to].to_vec(),
+            Rows::Every(step) => v.iter().step_by(step).copied().collect(),
         }
     }
 }

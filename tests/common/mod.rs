@@ -34,6 +34,21 @@ pub fn small_rotation_sweep_file(dir: &std::path::Path) -> std::path::PathBuf {
     file
 }
 
+/// The rows of a CSV table, each a map from column name to cell.
+pub fn csv_rows(path: &std::path::Path) -> Vec<std::collections::HashMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    r.records()
+        .map(|rec| {
+            header
+                .iter()
+                .cloned()
+                .zip(rec.unwrap().iter().map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
 /// The stdout of a command that must have succeeded; its stderr otherwise.
 pub fn stdout_of_success(out: &std::process::Output) -> String {
     assert!(

@@ -285,6 +285,11 @@ where
     mesh.x_label_formatter(ticks[0].unwrap_or(&plain_tick));
     mesh.y_label_formatter(ticks[1].unwrap_or(&plain_tick));
     mesh.draw().map_err(drawing)?;
+    frame(chart)
+}
+
+/// The plot's frame, a rectangle (axis lines would be `<polyline>`s).
+pub(super) fn frame<X: Ranged, Y: Ranged>(chart: &Chart<'_, '_, X, Y>) -> Result<(), String> {
     let frame = chart.plotting_area().strip_coord_spec();
     let (w, h) = frame.dim_in_pixel();
     frame

@@ -5,8 +5,8 @@
 
 use super::Plot;
 use super::canvas::{
-    Area, FIRST_COLOUR, FONT, Panel, Span, WORST_COLOUR, drawing, file_part, legend, legend_entry,
-    plain_tick, plot, point_label, swatch,
+    Area, FIRST_COLOUR, FONT, Panel, Span, WORST_COLOUR, drawing, file_part, frame, legend,
+    legend_entry, plain_tick, plot, point_label, swatch,
 };
 use crate::report::data::ReportData;
 use plotters::prelude::*;
@@ -133,7 +133,7 @@ fn bar_panel(
         labels[d - 1 - r as usize].clone()
     };
     // Every input labelled (plotters' default would label every other row): the mesh by hand,
-    // as `canvas::axes` draws it otherwise.
+    // as `canvas::axes` draws it otherwise, and its frame.
     chart
         .configure_mesh()
         .axis_style(TRANSPARENT)
@@ -144,14 +144,7 @@ fn bar_panel(
         .y_label_formatter(&tick)
         .draw()
         .map_err(drawing)?;
-    let frame = chart.plotting_area().strip_coord_spec();
-    let (w, h) = frame.dim_in_pixel();
-    frame
-        .draw(&Rectangle::new(
-            [(0, 0), (w as i32 - 1, h as i32 - 1)],
-            BLACK,
-        ))
-        .map_err(drawing)?;
+    frame(&chart)?;
     let mut guides = 0;
     if let Ok(b) = bars {
         for (i, (first, fi, total, ti)) in b.iter().enumerate() {
