@@ -4,10 +4,10 @@ use crate::config::{ConfigError, LoadedConfig};
 use crate::cpu::metrics::Metrics;
 use crate::cpu::trial::StepRecord;
 use crate::engine::Engine;
-use crate::model::Law;
+use crate::model::{Failure, Law};
+use crate::report::step::StepMessage;
 use crate::resolve::{self, Calibration};
 use crate::scenario::Scenario;
-use nalgebra::Vector2;
 use serde_json::{Value, json};
 
 /// One controller's run.
@@ -63,25 +63,13 @@ pub fn simulate(cfg: &LoadedConfig, seed: u64, record: bool) -> Result<Vec<Run>,
     Ok(run(&sc, &laws, &Engine::Cpu, record).expect("the CPU reference does not fail"))
 }
 
-fn pair(p: &Option<Vector2<f64>>) -> Value {
-    p.map_or(Value::Null, |p| json!([p.x, p.y]))
-}
-
-/// One step as the `trajectory` entries of `--json`; per-camera arrays hold `n_cams` entries.
-pub fn step_json(s: &StepRecord, n_cams: usize) -> Value {
-    let per_camera =
-        |a: &[Option<Vector2<f64>>]| Value::Array(a[..n_cams].iter().map(pair).collect());
-    json!({
-        "k": s.k,
-        "t": s.t,
-        "error_px": s.error_px,
-        "error_mm": s.error_mm,
-        "p_true": per_camera(&s.p_true),
-        "p_meas": per_camera(&s.p_meas),
-        "p_target": per_camera(&s.p_target),
-        "z": [s.z.x, s.z.y, s.z.z],
-        "omega": s.omega.map_or(Value::Null, |w| json!([w.x, w.y, w.z])),
-    })
+/// A trial's trajectory as JSON: one [`StepMessage`] per step, the form `trajectories.mcap`
+/// stores (the last step's `state` says how the trial ended).
+pub fn trajectory_json(steps: &[StepRecord], n_cams: usize, failure: Failure) -> Vec<Value> {
+    StepMessage::of_trial(steps, n_cams, failure)
+        .iter()
+        .map(|m| serde_json::to_value(m).expect("a step serialises"))
+        .collect()
 }
 
 /// `{"backend": ..., "controllers": {"<law>": {"metrics": {...}, "trajectory": [...]}}}`.
@@ -89,8 +77,7 @@ pub fn to_json(runs: &[Run], n_cams: usize, backend: &str) -> Value {
     let controllers = runs
         .iter()
         .map(|r| {
-            let trajectory: Vec<Value> =
-                r.trajectory.iter().map(|s| step_json(s, n_cams)).collect();
+            let trajectory = trajectory_json(&r.trajectory, n_cams, r.metrics.failure);
             (
                 r.law.name().to_string(),
                 json!({"metrics": r.metrics, "trajectory": trajectory}),

@@ -20,9 +20,6 @@ const METRICS: [&str; 8] = [
     "t90_s",
     "rate",
 ];
-const STEP: [&str; 8] = [
-    "t", "error_px", "error_mm", "p_true", "p_meas", "p_target", "z", "omega",
-];
 
 #[test]
 fn simulate_writes_metrics_and_trajectories() {
@@ -50,17 +47,33 @@ fn simulate_writes_metrics_and_trajectories() {
         for key in METRICS {
             assert!(metrics.contains_key(key), "{law}: no metrics.{key}");
         }
+        // The steps are the MCAP's: every key of `laservs.Step` and no other, two cameras, and
+        // the last step's state says how the trial ended.
         let traj = entry["trajectory"].as_array().unwrap();
-        for step in traj {
-            for key in STEP {
-                assert!(step.get(key).is_some(), "{law}: no {key} in a step");
-            }
-            assert_eq!(step["p_true"].as_array().unwrap().len(), 2);
+        let schema = laservs::report::step::schema();
+        let keys: Vec<&String> = schema["properties"].as_object().unwrap().keys().collect();
+        for (k, step) in traj.iter().enumerate() {
+            let fields: Vec<&String> = step.as_object().unwrap().keys().collect();
+            assert_eq!(fields, keys, "{law}: step {k}");
+            let m: laservs::report::step::StepMessage =
+                serde_json::from_value(step.clone()).unwrap();
+            assert_eq!((m.k as usize, m.cameras.len()), (k, 2), "{law}");
+            let last = k + 1 == traj.len();
+            assert_eq!(
+                m.state == "running",
+                !last,
+                "{law}: step {k} is {}",
+                m.state
+            );
         }
+        let end = &traj.last().unwrap()["state"];
         if metrics["converged"] == true {
             assert_eq!(traj.len(), 1001, "{law}");
             assert!(traj[1000]["omega"].is_null());
             assert_eq!(traj[1000]["t"].as_f64().unwrap(), 1.0);
+            assert_eq!(end, "converged");
+        } else {
+            assert_eq!(end, &metrics["failure"], "{law}");
         }
     }
     let standard = &controllers["standard"]["metrics"];

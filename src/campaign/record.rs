@@ -68,17 +68,12 @@ pub fn recording(
     n_cams: usize,
     failure: Failure,
 ) -> Recording {
-    let last = trajectory.len().saturating_sub(1);
     Recording {
         point: s.point,
         trial: s.trial,
         controller: s.law.name().to_string(),
         reasons: s.reasons.iter().map(|r| r.to_string()).collect(),
-        steps: trajectory
-            .iter()
-            .enumerate()
-            .map(|(i, step)| StepMessage::new(step, n_cams, i == last, failure))
-            .collect(),
+        steps: StepMessage::of_trial(trajectory, n_cams, failure),
     }
 }
 

@@ -15,7 +15,7 @@ use crate::engine::Engine;
 use crate::model::Law;
 use crate::sampler::Drawn;
 use crate::scenario::Scenario;
-use crate::simulate::step_json;
+use crate::simulate::trajectory_json;
 use nalgebra::{Matrix3, Vector3};
 use serde_json::{Map, Value, json};
 
@@ -223,7 +223,7 @@ pub fn to_json(r: &Replay, point: usize, law: Law) -> Value {
         "metrics": r.metrics,
         "backend": r.backend,
         "trajectory_backend": r.backend,
-        "trajectory": r.trajectory.iter().map(|s| step_json(s, n_cams)).collect::<Vec<_>>(),
+        "trajectory": trajectory_json(&r.trajectory, n_cams, r.metrics.failure),
         "scenario": scenario_json(&r.scenario),
     });
     if let Some(run) = &r.design_run {

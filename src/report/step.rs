@@ -73,6 +73,16 @@ pub fn final_state(failure: Failure) -> &'static str {
 }
 
 impl StepMessage {
+    /// Every step of a trial that ended with `failure` (its last step carries it).
+    pub fn of_trial(trajectory: &[StepRecord], n_cams: usize, failure: Failure) -> Vec<Self> {
+        let last = trajectory.len().saturating_sub(1);
+        trajectory
+            .iter()
+            .enumerate()
+            .map(|(i, step)| Self::new(step, n_cams, i == last, failure))
+            .collect()
+    }
+
     /// `last` marks the trial's last recorded step, which carries `failure`.
     pub fn new(s: &StepRecord, n_cams: usize, last: bool, failure: Failure) -> Self {
         Self {
