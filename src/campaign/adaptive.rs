@@ -135,16 +135,9 @@ struct Outputs {
 
 impl Outputs {
     fn add(&mut self, plan: &Plan, schema: &Schema, b: &Block) {
-        use super::plan::Setting;
         let p = b.point as usize;
-        let h = &plan.horizons[p];
-        let value = |s: &Setting, i: usize| match s {
-            Setting::Fixed(v) => *v,
-            Setting::Drawn(name) => schema
-                .draw_index(name)
-                .map_or(f64::NAN, |c| b.draws[c].numbers()[i]),
-        };
-        let horizon = |i: usize| value(&h.steps, i) * value(&h.dt, i);
+        let h = super::summary::TrialHorizons::of_block(schema, b, &plan.horizons[p]);
+        let horizon = |i: usize| h.of(i).1;
         for (c, o) in b.outcomes.iter().enumerate() {
             let [success, settle] =
                 super::sobol::outputs_of(&o.failure, &o.metrics[self.settle_at], horizon);

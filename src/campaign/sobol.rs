@@ -450,6 +450,13 @@ pub struct SobolDesign {
     pub estimators: String,
 }
 
+impl SobolDesign {
+    /// Runs per base sample, d + 2 (as [`Design::step`]).
+    pub fn step(&self) -> usize {
+        self.inputs.len() + 2
+    }
+}
+
 impl Design {
     pub fn summary(&self) -> SobolDesign {
         SobolDesign {

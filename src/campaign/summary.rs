@@ -198,6 +198,22 @@ impl TrialHorizons {
         })
     }
 
+    /// The same for the trials of `block` (which holds the drawn columns, as a run's blocks do;
+    /// a drawn setting whose column it lacks is `NaN`).
+    pub(crate) fn of_block(schema: &Schema, block: &crate::table::Block, h: &Horizon) -> Self {
+        let column = |s: &Setting| match s {
+            Setting::Fixed(v) => vec![*v],
+            Setting::Drawn(name) => schema
+                .draw_index(name)
+                .map_or_else(|| vec![f64::NAN; block.len], |i| block.draws[i].numbers()),
+        };
+        TrialHorizons {
+            dt: column(&h.dt),
+            steps: column(&h.steps),
+            tolerance_px: column(&h.tolerance_px),
+        }
+    }
+
     /// Trial `i`'s (tolerance, horizon in s): a fixed setting is one value for all.
     pub(crate) fn of(&self, i: usize) -> (f64, f64) {
         let at = |v: &[f64]| if v.len() == 1 { v[0] } else { v[i] };

@@ -40,7 +40,7 @@ pub fn read_settle(dir: &Path, summary: &Summary) -> anyhow::Result<Vec<Vec<Sett
         Some(d) => {
             a_runs = crate::campaign::sobol::ARuns {
                 inner: &mut *table,
-                step: d.inputs.len() + 2,
+                step: d.step(),
             };
             &mut a_runs
         }

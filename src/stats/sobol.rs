@@ -88,8 +88,8 @@ fn resample(seed: u64, r: u32, n: usize) -> impl Iterator<Item = usize> + Clone 
     })
 }
 
-/// The point estimates for outputs `y` in SALib's order (d inputs): (first, total) per input.
-pub fn sobol_point_estimates(y: &[f64], d: usize) -> Result<Vec<(f64, f64)>, SobolUndefined> {
+/// `y` centred by its mean over every run, after checking its shape: N (d + 2) outputs, N ≥ 2.
+fn centred(y: &[f64], d: usize) -> Result<Vec<f64>, SobolUndefined> {
     let n = y.len() / (d + 2);
     assert_eq!(
         n * (d + 2),
@@ -100,8 +100,13 @@ pub fn sobol_point_estimates(y: &[f64], d: usize) -> Result<Vec<(f64, f64)>, Sob
         return Err(SobolUndefined::TooFew);
     }
     let mean = y.iter().sum::<f64>() / y.len() as f64;
-    let yc: Vec<f64> = y.iter().map(|v| v - mean).collect();
-    estimate(&yc, d, 0..n).ok_or(SobolUndefined::Constant)
+    Ok(y.iter().map(|v| v - mean).collect())
+}
+
+/// The point estimates for outputs `y` in SALib's order (d inputs): (first, total) per input.
+pub fn sobol_point_estimates(y: &[f64], d: usize) -> Result<Vec<(f64, f64)>, SobolUndefined> {
+    let yc = centred(y, d)?;
+    estimate(&yc, d, 0..y.len() / (d + 2)).ok_or(SobolUndefined::Constant)
 }
 
 /// The indices with `resamples` bootstrap resamples of the base samples (percentile 95 %
@@ -113,33 +118,27 @@ pub fn sobol_indices(
     seed: u64,
 ) -> Result<Vec<SobolIndex>, SobolUndefined> {
     use rayon::prelude::*;
-    let point = sobol_point_estimates(y, d)?;
+    let yc = centred(y, d)?;
     let n = y.len() / (d + 2);
-    let mean = y.iter().sum::<f64>() / y.len() as f64;
-    let yc: Vec<f64> = y.iter().map(|v| v - mean).collect();
+    let point = estimate(&yc, d, 0..n).ok_or(SobolUndefined::Constant)?;
     let boot: Vec<Vec<(f64, f64)>> = (0..resamples)
         .into_par_iter()
         .filter_map(|r| estimate(&yc, d, resample(seed, r, n)))
         .collect();
-    let interval = |values: &mut Vec<f64>| -> [f64; 2] {
+    // The percentile interval of one estimate (`pick` takes it from a resample's list).
+    let interval = |i: usize, pick: fn(&(f64, f64)) -> f64| -> [f64; 2] {
+        let mut values: Vec<f64> = boot.iter().map(|b| pick(&b[i])).collect();
         values.sort_by(f64::total_cmp);
-        [
-            super::quantile_sorted(values, 0.025).unwrap_or(f64::NAN),
-            super::quantile_sorted(values, 0.975).unwrap_or(f64::NAN),
-        ]
+        [0.025, 0.975].map(|q| super::quantile_sorted(&values, q).unwrap_or(f64::NAN))
     };
     Ok(point
         .iter()
         .enumerate()
-        .map(|(i, &(first, total))| {
-            let mut f: Vec<f64> = boot.iter().map(|b| b[i].0).collect();
-            let mut t: Vec<f64> = boot.iter().map(|b| b[i].1).collect();
-            SobolIndex {
-                first,
-                first_ci95: interval(&mut f),
-                total,
-                total_ci95: interval(&mut t),
-            }
+        .map(|(i, &(first, total))| SobolIndex {
+            first,
+            first_ci95: interval(i, |e| e.0),
+            total,
+            total_ci95: interval(i, |e| e.1),
         })
         .collect())
 }
