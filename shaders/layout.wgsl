@@ -64,7 +64,8 @@ struct Trial {
     sim: vec4<f32>,
     // pixel_noise_px, encoder_noise_rad, cos(range), 0
     sensor: vec4<f32>,
-    // steps, latency_frames, number of cameras, 0
+    // steps, latency_frames, number of cameras, the failure decided before the first step
+    // (crate::model::Failure; 0 when the trial runs)
     ints: vec4<u32>,
     // seed (low, high word), trial, 0
     key: vec4<u32>,

@@ -81,6 +81,13 @@ fn all_finite(v: vec3<f32>) -> bool {
 
 // `record_base` is where this (trial, law)'s steps go in `records` (recording variant only).
 fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
+    // A failure decided before the first step (calibration_failed): no step runs.
+    let failed_before = trials[index].ints.w;
+    if (failed_before != FAILURE_NONE) {
+        var out: TrialResult;
+        out.failure = failed_before;
+        return out;
+    }
     let cam0 = trials[index].cameras[0];
     let cam1 = trials[index].cameras[1];
     let law_cam0 = trials[index].law_cameras[0];

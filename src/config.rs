@@ -28,6 +28,8 @@ pub struct Config {
     pub scenario: ScenarioConfig,
     #[serde(default)]
     pub perturb: PerturbConfig,
+    #[serde(default)]
+    pub calibration: CalibrationConfig,
     #[serde(default, rename = "sweep")]
     pub sweeps: Vec<SweepConfig>,
     #[serde(default)]
@@ -172,6 +174,78 @@ impl Default for PerturbConfig {
             distance_scale: Param::Fixed(0.0),
         }
     }
+}
+
+/// How the beliefs are made: perturbed by `[perturb]` (the default), or estimated by a
+/// simulated lab calibration (`crate::calibration`, docs/model.md "Calibration by procedure").
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CalibrationConfig {
+    pub method: CalibrationMethod,
+    /// Calibration poses of the beam.
+    pub points: IntParam,
+    /// Half-angle of the cap the poses are drawn on, deg; default half the mirror range.
+    pub cone_deg: Option<Param>,
+    pub scene: CalibrationScene,
+    /// Depths of the calibration planes from the base plane, mm (`scene = "planes"`).
+    pub depths_mm: Vec<f64>,
+    /// Standard deviation of the spot detection during calibration, px per axis.
+    pub pixel_noise_px: Param,
+    /// Standard deviation of the encoder during calibration, rad.
+    pub encoder_noise_rad: Param,
+    /// Relative error of each measured `|C_i|` (the metric scale of the standard laws).
+    pub baseline_scale: Param,
+    pub plane: PlaneBelief,
+    /// Spots on the tissue for the plane fit.
+    pub plane_points: IntParam,
+}
+
+impl Default for CalibrationConfig {
+    fn default() -> Self {
+        Self {
+            method: CalibrationMethod::Perturb,
+            points: IntParam::Fixed(24),
+            cone_deg: None,
+            scene: CalibrationScene::Planes,
+            depths_mm: vec![-5.0, 0.0, 5.0],
+            pixel_noise_px: Param::Fixed(0.3),
+            encoder_noise_rad: Param::Fixed(0.0),
+            baseline_scale: Param::Fixed(0.0),
+            plane: PlaneBelief::Fit,
+            plane_points: IntParam::Fixed(12),
+        }
+    }
+}
+
+impl CalibrationConfig {
+    pub fn estimates(&self) -> bool {
+        self.method == CalibrationMethod::Estimate
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CalibrationMethod {
+    #[default]
+    Perturb,
+    Estimate,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CalibrationScene {
+    #[default]
+    Planes,
+    Surface,
+}
+
+/// Where the plane of the standard and alternate laws comes from under `estimate`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlaneBelief {
+    #[default]
+    Fit,
+    Perturb,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -458,6 +532,14 @@ fn walk<'a, T>(
         };
         value(&key, v, visit)
     })
+}
+
+/// Whether `source` gives the dotted `key` itself (not merely a table above it).
+pub fn locate_exact(source: &str, key: &str) -> bool {
+    let Ok(doc) = DeTable::parse(source) else {
+        return false;
+    };
+    walk(doc.get_ref(), "", &mut |k, _| (k == key).then_some(())).is_some()
 }
 
 /// The deepest key whose value's text holds byte `offset`, without the element indices of a

@@ -251,6 +251,31 @@ keys! {
     DistanceScale = "perturb.distance_scale", "plane distance error", "", Error,
         Domain::ABOVE_MINUS_ONE, false,
         |c| Some(Real(&c.perturb.distance_scale)), "s in δ̂ = δ (1 + s)";
+    CalibrationPoints = "calibration.points", "calibration poses", "", Resource,
+        Domain::integers(crate::calibration::MIN_POSES as f64, crate::calibration::MAX_POSES as f64), false,
+        |c| c.calibration.estimates().then_some(Int(&c.calibration.points)),
+        "beam poses of the calibration (method = \"estimate\")";
+    CalibrationConeDeg = "calibration.cone_deg", "calibration cone", "deg", Resource,
+        Domain::ANGLE_BELOW_90, false,
+        |c| c.calibration.cone_deg.as_ref().filter(|_| c.calibration.estimates()).map(Real),
+        "half-angle of the cap of calibration poses (default: half the mirror range)";
+    CalibrationPixelNoisePx = "calibration.pixel_noise_px", "calibration spot noise", "px", Error,
+        Domain::NON_NEGATIVE, false,
+        |c| c.calibration.estimates().then_some(Real(&c.calibration.pixel_noise_px)),
+        "standard deviation of the spot detection during calibration, per axis";
+    CalibrationEncoderNoiseRad = "calibration.encoder_noise_rad", "calibration encoder noise", "rad", Error,
+        Domain::NON_NEGATIVE, false,
+        |c| c.calibration.estimates().then_some(Real(&c.calibration.encoder_noise_rad)),
+        "standard deviation of the encoder during calibration";
+    CalibrationBaselineScale = "calibration.baseline_scale", "baseline length error", "", Error,
+        Domain::ABOVE_MINUS_ONE, false,
+        |c| c.calibration.estimates().then_some(Real(&c.calibration.baseline_scale)),
+        "s in |Ĉ| = |C| (1 + s), the measured metric scale of each camera";
+    CalibrationPlanePoints = "calibration.plane_points", "plane-fit spots", "", Resource,
+        Domain::integers(crate::calibration::MIN_PLANE_SPOTS as f64, crate::calibration::MAX_POSES as f64), false,
+        |c| (c.calibration.estimates() && c.calibration.plane == crate::config::PlaneBelief::Fit)
+            .then_some(Int(&c.calibration.plane_points)),
+        "spots on the tissue triangulated for the plane fit (plane = \"fit\")";
     SurfaceDistance = "surface.distance", "surface distance", "mm", Setting,
         Domain::ANY, false,
         |c| c.surface.distance.as_ref().map(Real), "distance of a plane (or bumps) from the pivot";
@@ -412,7 +437,10 @@ mod tests {
     fn errors_are_errors() {
         // Every calibration perturbation and every sensor disturbance is an error.
         for k in Key::ALL {
-            let perturbation = k.name().starts_with("perturb.") || k.name().starts_with("sensor.");
+            let perturbation = k.name().starts_with("perturb.")
+                || k.name().starts_with("sensor.")
+                || k.name().ends_with("noise_px")
+                || k.name().ends_with("noise_rad");
             if perturbation {
                 assert_eq!(k.direction(), Direction::Error, "{k:?}");
             }

@@ -95,10 +95,11 @@ pub enum Failure {
     MirrorLimit = 5,
     Singular = 6,
     NonFinite = 7,
+    CalibrationFailed = 8,
 }
 
 impl Failure {
-    pub const ALL: [Failure; 8] = [
+    pub const ALL: [Failure; 9] = [
         Failure::None,
         Failure::NotConverged,
         Failure::Diverged,
@@ -107,6 +108,7 @@ impl Failure {
         Failure::MirrorLimit,
         Failure::Singular,
         Failure::NonFinite,
+        Failure::CalibrationFailed,
     ];
 
     pub fn name(self) -> &'static str {
@@ -119,6 +121,7 @@ impl Failure {
             Failure::MirrorLimit => "mirror_limit",
             Failure::Singular => "singular",
             Failure::NonFinite => "non_finite",
+            Failure::CalibrationFailed => "calibration_failed",
         }
     }
 

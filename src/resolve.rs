@@ -2,9 +2,10 @@
 //! draw made once per campaign ([`Resolver::new`]), the rest per trial, each failing with the
 //! key it concerns.
 
+use crate::calibration;
 use crate::config::{
-    CameraConfig, ConfigError, LoadedConfig, PathKind, SurfaceConfig, SurfaceKind, TaskConfig,
-    TaskKind,
+    CalibrationScene, CameraConfig, ConfigError, LoadedConfig, PathKind, PlaneBelief,
+    SurfaceConfig, SurfaceKind, TaskConfig, TaskKind,
 };
 use crate::cpu::camera::{Camera, CameraError, intrinsics, look_at_rotation};
 use crate::cpu::laws::{Estimate, LawCamera};
@@ -79,6 +80,69 @@ pub fn single(cfg: &LoadedConfig, seed: u64, calibration: Calibration) -> Result
     scenario(cfg, &mut Sampler::new(noise, &draws, &mut row), calibration)
 }
 
+/// Why a calibration scene on one plane is refused.
+const PLANAR_SCENE: &str = "every calibration spot would lie on one plane, and the \
+    correspondences of a plane do not determine F (every [a]x H⁻¹ fits, H the plane's homography)";
+
+/// The config-level checks of calibration by procedure; whether it is on.
+fn calibration_checked(cfg: &LoadedConfig) -> Result<bool> {
+    let c = &cfg.config;
+    let k = &c.calibration;
+    if !k.estimates() {
+        return Ok(false);
+    }
+    let given = |key: &str| {
+        crate::config::locate_exact(&cfg.source, key) || c.sweeps.iter().any(|s| s.key == key)
+    };
+    let mut replaced = vec!["perturb.camera_rotation_deg", "perturb.camera_center_mm"];
+    if k.plane == PlaneBelief::Fit {
+        replaced.extend(["perturb.normal_deg", "perturb.distance_scale"]);
+    }
+    if let Some(key) = replaced.into_iter().find(|k| given(k)) {
+        return Err(cfg.error(
+            key,
+            "is what `calibration.method = \"estimate\"` estimates: give one or the other",
+        ));
+    }
+    match k.scene {
+        CalibrationScene::Planes => {
+            let mut depths = k.depths_mm.clone();
+            depths.sort_by(f64::total_cmp);
+            depths.dedup();
+            if depths.len() < 2 {
+                return Err(cfg.error(
+                    "calibration.depths_mm",
+                    format!("{PLANAR_SCENE}: give two or more different depths"),
+                ));
+            }
+        }
+        CalibrationScene::Surface => {
+            let kinds = c.surface.kind.options();
+            if kinds.contains(&SurfaceKind::Plane) {
+                return Err(cfg.error(
+                    "calibration.scene",
+                    format!(
+                        "\"surface\" on a planar surface: {PLANAR_SCENE}; use \"planes\" with two or more depths"
+                    ),
+                ));
+            }
+            let zero_amplitude = c.surface.amplitude.as_ref().is_some_and(|a| {
+                a.support() == (0.0, 0.0)
+                    || c.sweeps
+                        .iter()
+                        .any(|s| s.key == "surface.amplitude" && s.values.contains(&0.0))
+            });
+            if kinds.contains(&SurfaceKind::Bumps) && zero_amplitude {
+                return Err(cfg.error(
+                    "surface.amplitude",
+                    format!("bumps of amplitude 0 are a plane: {PLANAR_SCENE}"),
+                ));
+            }
+        }
+    }
+    Ok(true)
+}
+
 /// Where a beam comes from: the config, or a cone it is drawn on.
 #[derive(Clone, Copy, Debug)]
 enum BeamSource {
@@ -113,6 +177,8 @@ pub struct Resolver<'a> {
     /// `task.target` or `task.center`.
     anchor_key: &'static str,
     anchor: BeamSource,
+    /// Calibration by procedure (`method = "estimate"`), checked once.
+    procedure: bool,
 }
 
 impl<'a> Resolver<'a> {
@@ -146,7 +212,9 @@ impl<'a> Resolver<'a> {
                 task_name(&c.task)
             ),
         )?;
+        let procedure = calibration_checked(cfg)?;
         Ok(Resolver {
+            procedure,
             cfg,
             calibration,
             exact: Rig::from_fn(cameras.len(), |i| LawCamera::from_camera(&cameras[i])),
@@ -218,6 +286,7 @@ impl<'a> Resolver<'a> {
             start: Vector3::z(),
             target: TargetPath::Fixed { beam: Vector3::z() },
             noise: sampler.noise,
+            failed: None,
         };
         sc.start = self.start_beam(&sc, sampler)?;
         sc.target = self.target(&sc, sampler)?;
@@ -227,15 +296,105 @@ impl<'a> Resolver<'a> {
         sc.estimate.plane = true_plane;
         if self.calibration == Calibration::Perturbed {
             let p = &c.perturb;
+            let cameras = Rig::try_from_fn(sc.cameras.len(), |i| {
+                perturb::camera(&sc.cameras[i], i, p, sampler)
+            })
+            .map_err(|key| cfg.error(&key, "makes a focal length non-positive"))?;
             sc.estimate = Estimate {
-                cameras: Rig::try_from_fn(sc.cameras.len(), |i| {
-                    perturb::camera(&sc.cameras[i], i, p, sampler)
-                })
-                .map_err(|key| cfg.error(&key, "makes a focal length non-positive"))?,
+                cameras,
                 plane: perturb::plane(&true_plane, p, sampler),
             };
+            if self.procedure {
+                let outcome = self.calibrate(&sc, &true_plane, sampler, &mut ())?;
+                sampler.record_diagnostics(&outcome.diagnostics, sc.cameras.len());
+                match outcome.beliefs {
+                    Ok(b) => {
+                        sc.estimate.cameras = b.cameras;
+                        if let Some(plane) = b.plane {
+                            sc.estimate.plane = plane;
+                        }
+                    }
+                    Err(_) => sc.failed = Some(crate::model::Failure::CalibrationFailed),
+                }
+            }
         }
         Ok(sc)
+    }
+
+    /// The trial's calibration by procedure, from the scenario whose beliefs hold the
+    /// intrinsics as `[perturb]` gives them (the rest is replaced). `observer` sees the poses.
+    pub fn calibrate(
+        &self,
+        sc: &Scenario,
+        tangent: &Plane,
+        sampler: &mut Sampler,
+        observer: &mut dyn calibration::Observer,
+    ) -> Result<calibration::Outcome> {
+        let cfg = self.cfg;
+        let k = &cfg.config.calibration;
+        let range_deg = sc.mirror.range_rad.to_degrees();
+        let cone_deg = match &k.cone_deg {
+            Some(p) => drawn(cfg, sampler, Key::CalibrationConeDeg, p)?,
+            None => range_deg / 2.0,
+        };
+        if cone_deg > range_deg {
+            return Err(cfg.error(
+                "calibration.cone_deg",
+                format!(
+                    "{cone_deg} deg is beyond the mirror range ({range_deg} deg) in trial {}",
+                    sampler.trial
+                ),
+            ));
+        }
+        let scene = match k.scene {
+            CalibrationScene::Planes => calibration::Scene::Planes {
+                base: match sc.surface.shape {
+                    Shape::Plane(p) => p,
+                    Shape::Bumps { base, .. } => base,
+                    // A curved surface: its tangent plane at the target.
+                    _ => *tangent,
+                },
+                depths: &k.depths_mm,
+            },
+            CalibrationScene::Surface => {
+                if let Shape::Bumps { amplitude, .. } = sc.surface.shape
+                    && amplitude == 0.0
+                {
+                    return Err(cfg.error(
+                        "surface.amplitude",
+                        format!(
+                            "is 0 in trial {}: {PLANAR_SCENE} (with `calibration.scene = \"surface\"`)",
+                            sampler.trial
+                        ),
+                    ));
+                }
+                calibration::Scene::Surface
+            }
+        };
+        let settings = calibration::Settings {
+            points: sampler.int(Key::CalibrationPoints, &k.points) as usize,
+            cone_deg,
+            scene,
+            pixel_noise_px: drawn(cfg, sampler, Key::CalibrationPixelNoisePx, &k.pixel_noise_px)?,
+            encoder_noise_rad: drawn(
+                cfg,
+                sampler,
+                Key::CalibrationEncoderNoiseRad,
+                &k.encoder_noise_rad,
+            )?,
+            baseline_scale: drawn(cfg, sampler, Key::CalibrationBaselineScale, &k.baseline_scale)?,
+            plane_points: (k.plane == PlaneBelief::Fit)
+                .then(|| sampler.int(Key::CalibrationPlanePoints, &k.plane_points) as usize),
+        };
+        let words = |d, j| sampler.words(Aux::Calibration(d), j);
+        Ok(calibration::calibrate(
+            &sc.cameras,
+            &sc.estimate.cameras,
+            &sc.surface,
+            &settings,
+            &words,
+            observer,
+        ))
     }
 
     fn start_beam(&self, sc: &Scenario, sampler: &mut Sampler) -> Result<Vector3<f64>> {

@@ -54,6 +54,8 @@ pub enum Aux {
     Start,
     /// The target beam (or the circle's centre) on its cone.
     Anchor,
+    /// A draw of the calibration procedure (`crate::calibration`), indexed by its pose.
+    Calibration(crate::calibration::Draw),
 }
 
 /// A drawn beam whose components are recorded.
@@ -116,8 +118,14 @@ pub struct DrawPlan {
     start: Slot,
     anchor: Slot,
     columns: Vec<DrawColumn>,
-    /// The Saltelli input of the per-step noise (pixel and encoder), if any.
+    /// The Saltelli input of the per-step noise (pixel and encoder), if any; the calibration's
+    /// draws go with it.
     noise_input: Option<u8>,
+    /// The calibration procedure's streams, in `calibration::Draw::ALL` order.
+    calibration: [u32; crate::calibration::Draw::ALL.len()],
+    /// The columns of the calibration's diagnostics (`method = "estimate"`): the used poses,
+    /// then per camera its residual, F error and inverse condition number.
+    diagnostics: Option<u16>,
 }
 
 /// The input of a Saltelli design each random source of a trial belongs to (`None`: no input,
@@ -179,6 +187,8 @@ impl DrawPlan {
             anchor: slot("task.target"),
             columns: Vec::new(),
             noise_input: None,
+            calibration: crate::calibration::Draw::ALL.map(|d| key_stream(d.name())),
+            diagnostics: None,
         }
     }
 
@@ -223,6 +233,13 @@ impl DrawPlan {
         }
         if c.scenario.target_cone_deg.is_some() {
             plan.anchor.column = beam(anchor_key(c));
+        }
+        if c.calibration.estimates() {
+            let first: Vec<Option<u16>> = crate::calibration::diagnostic_columns(cameras)
+                .into_iter()
+                .map(|n| column(n, DrawKind::Output))
+                .collect();
+            plan.diagnostics = first[0];
         }
         plan
     }
@@ -369,8 +386,28 @@ impl<'a> Sampler<'a> {
             Aux::NormalAxis => (p.normal_axis, key(Key::NormalDeg, 0)),
             Aux::Start => (p.start.stream, p.start.input),
             Aux::Anchor => (p.anchor.stream, p.anchor.input),
+            Aux::Calibration(d) => (p.calibration[d as usize], p.noise_input),
         };
         key_words_in(self.mix.of(input), stream, j)
+    }
+
+    /// Records the calibration's diagnostics (absent where a camera's F̂ was not estimated).
+    pub fn record_diagnostics(&mut self, d: &crate::calibration::Diagnostics, cameras: usize) {
+        let Some(first) = self.plan.diagnostics else {
+            return;
+        };
+        self.put(Some(first), Drawn::Number(f64::from(d.poses_used)));
+        for (i, cam) in d.cameras.iter().take(cameras).enumerate() {
+            if let Some(c) = cam {
+                let at = first + 1 + 3 * i as u16;
+                for (k, v) in [c.residual_px, c.f_error_deg, c.inv_condition]
+                    .into_iter()
+                    .enumerate()
+                {
+                    self.put(Some(at + k as u16), Drawn::Number(v));
+                }
+            }
+        }
     }
 
     /// Records the components of a beam drawn on a cone.

@@ -112,6 +112,8 @@ pub struct Scenario {
     pub start: Vector3<f64>,
     pub target: TargetPath,
     pub noise: NoiseKey,
+    /// A failure decided before the first step (`calibration_failed`): the trial does not run.
+    pub failed: Option<crate::model::Failure>,
 }
 
 /// Why a beam direction is not admissible as a start or target.

@@ -90,6 +90,10 @@ fn encoder_noise_of(w: [u32; 4]) -> (f64, f64) {
 
 /// Runs `law` on `sc` and returns its metrics; each step goes to `recorder`.
 pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metrics {
+    if let Some(failure) = sc.failed {
+        // Decided before the first step (calibration_failed): no step runs, no metric applies.
+        return Metrics::empty(false, failure);
+    }
     let cams = &sc.cameras;
     let n_cams = cams.len();
     let used = law.cameras_used();

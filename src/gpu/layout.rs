@@ -316,7 +316,7 @@ impl Trial {
                 sc.sim.steps,
                 sc.sensor.latency_frames,
                 sc.cameras.len() as u32,
-                0,
+                sc.failed.map_or(Failure::None as u32, |f| f as u32),
             ],
             key: [
                 sc.noise.seed as u32,

@@ -75,6 +75,10 @@ pub enum DrawKind {
     Number,
     /// A name, e.g. `surface.kind` when it is a choice.
     Name,
+    /// A number computed while the trial was prepared, not drawn: the calibration's
+    /// diagnostics (`calibration.residual_px[i]`, ...). Stored like a number; an output, so
+    /// never an input of margins, sensitivities or Sobol' indices.
+    Output,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -220,7 +224,9 @@ impl Block {
             .map(|(i, d)| {
                 let n = if want.draws.contains(&i) { len } else { 0 };
                 match d.kind {
-                    DrawKind::Number => DrawValues::Number(Vec::with_capacity(n)),
+                    DrawKind::Number | DrawKind::Output => {
+                        DrawValues::Number(Vec::with_capacity(n))
+                    }
                     DrawKind::Name => DrawValues::Name {
                         codes: Vec::with_capacity(n),
                         names: Vec::new(),
@@ -498,7 +504,10 @@ pub fn column_meanings(schema: &Schema) -> Vec<serde_json::Value> {
         serde_json::json!({"name": "controller", "meaning": "control law"}),
     ];
     for d in &schema.draws {
-        out.push(serde_json::json!({"name": d.name, "meaning": "value drawn or swept for this trial (config key)"}));
+        out.push(match crate::calibration::diagnostic(&d.name) {
+            Some(c) => serde_json::json!({"name": d.name, "unit": c.unit, "meaning": c.meaning}),
+            None => serde_json::json!({"name": d.name, "meaning": "value drawn or swept for this trial (config key)"}),
+        });
     }
     out.push(
         serde_json::json!({"name": "converged", "meaning": "final image error within tolerance"}),

@@ -65,7 +65,7 @@ fn parquet_schema(schema: &Schema) -> anyhow::Result<Type> {
     ];
     for d in &schema.draws {
         fields.push(match d.kind {
-            DrawKind::Number => double(&d.name)?,
+            DrawKind::Number | DrawKind::Output => double(&d.name)?,
             DrawKind::Name => string(&d.name, Repetition::OPTIONAL)?,
         });
     }
@@ -113,7 +113,9 @@ fn properties(
             DrawKind::Name => p.set_column_dictionary_enabled(col(&d.name), true),
             // Byte-stream split puts the exponent bytes of neighbouring values side by side,
             // which zstd compresses; repeats (every controller's row) compress either way.
-            DrawKind::Number => p.set_column_encoding(col(&d.name), Encoding::BYTE_STREAM_SPLIT),
+            DrawKind::Number | DrawKind::Output => {
+                p.set_column_encoding(col(&d.name), Encoding::BYTE_STREAM_SPLIT)
+            }
         };
     }
     for m in schema.metrics() {

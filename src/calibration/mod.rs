@@ -1,0 +1,457 @@
+//! Calibration by procedure (`[calibration] method = "estimate"`, docs/model.md): instead of
+//! perturbing the beliefs by given magnitudes, each trial calibrates the rig as a lab would
+//! (poses of the beam on a calibration scene, spots detected in every camera, the normalised
+//! 8-point algorithm, the essential matrix's factors, a plane fitted to triangulated spots), and
+//! the laws believe what that yields.
+//!
+//! It runs on the host in f64 during trial preparation, once per trial and shared by every
+//! controller. The poses live in a fixed array on the stack: no allocation per trial.
+
+pub mod eight_point;
+pub mod essential;
+
+use crate::cpu::camera::Camera;
+use crate::cpu::laws::LawCamera;
+use crate::cpu::mirror::encoder_reading;
+use crate::cpu::rng::normal_pair;
+use crate::cpu::surface::{Plane, Surface};
+use crate::resolve::cap_direction;
+use crate::scenario::{MAX_CAMERAS, Rig};
+use nalgebra::{Matrix3, Vector2, Vector3};
+use serde::Serialize;
+
+/// The most calibration poses (and plane-fit spots) a trial may take.
+pub const MAX_POSES: usize = 512;
+/// Poses the 8-point algorithm needs.
+pub const MIN_POSES: usize = 8;
+/// Spots the plane fit needs.
+pub const MIN_PLANE_SPOTS: usize = 3;
+
+/// A diagnostic column of the table: `calibration.<name>` (per camera: `…[i]`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DiagnosticColumn {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub per_camera: bool,
+    pub meaning: &'static str,
+}
+
+/// The calibration's diagnostics, defined once: the table's columns, their metadata, the
+/// summary's quantiles and the README's list derive from it.
+pub const DIAGNOSTICS: [DiagnosticColumn; 4] = [
+    DiagnosticColumn {
+        name: "poses_used",
+        unit: "",
+        per_camera: false,
+        meaning: "calibration poses seen by every camera of the rig (the 8-point algorithm's input)",
+    },
+    DiagnosticColumn {
+        name: "residual_px",
+        unit: "px",
+        per_camera: true,
+        meaning: "RMS distance of camera i's detected calibration spots from their epipolar lines F̂ᵀ x̃",
+    },
+    DiagnosticColumn {
+        name: "f_error_deg",
+        unit: "deg",
+        per_camera: true,
+        meaning: "angle between camera i's estimated and true F as unit 9-vectors, sign aligned",
+    },
+    DiagnosticColumn {
+        name: "inv_condition",
+        unit: "",
+        per_camera: true,
+        meaning: "σ8/σ1 of camera i's normalised 8-point design matrix (near 0: F is ill-determined)",
+    },
+];
+
+/// The diagnostic columns of a rig of `cameras`, in table order: the pose count, then each
+/// camera's residual, F error and inverse condition number.
+pub fn diagnostic_columns(cameras: usize) -> Vec<String> {
+    let mut names = vec![format!("calibration.{}", DIAGNOSTICS[0].name)];
+    for i in 0..cameras {
+        for d in &DIAGNOSTICS[1..] {
+            names.push(format!("calibration.{}[{i}]", d.name));
+        }
+    }
+    names
+}
+
+/// The diagnostic a table column holds, if it is one.
+pub fn diagnostic(column: &str) -> Option<&'static DiagnosticColumn> {
+    let rest = column.strip_prefix("calibration.")?;
+    let (base, camera) = match rest.strip_suffix(']').and_then(|r| r.split_once('[')) {
+        Some((base, i)) => (base, Some(i.parse::<usize>().ok().filter(|i| *i < MAX_CAMERAS)?)),
+        None => (rest, None),
+    };
+    DIAGNOSTICS
+        .iter()
+        .find(|d| d.name == base && d.per_camera == camera.is_some())
+}
+
+/// The random draws of the procedure, each a keyed stream indexed by the pose.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Draw {
+    /// `calibration.z`: pose `j`'s beam on the cap.
+    Z,
+    /// `calibration.pixel_noise`: the detection noise of pose `j` (camera 0, then camera 1).
+    PixelNoise,
+    /// `calibration.encoder_noise`: the encoder's error at pose `j`.
+    EncoderNoise,
+    /// `calibration.plane_z`: plane-fit spot `j`'s beam.
+    PlaneZ,
+    /// `calibration.plane_noise`: spot `j`'s detection noise (camera 0) and encoder error.
+    PlaneNoise,
+}
+
+impl Draw {
+    pub const ALL: [Draw; 5] = [
+        Draw::Z,
+        Draw::PixelNoise,
+        Draw::EncoderNoise,
+        Draw::PlaneZ,
+        Draw::PlaneNoise,
+    ];
+
+    /// The stream's name (its Philox stream is the name's hash, like every keyed draw).
+    pub fn name(self) -> &'static str {
+        match self {
+            Draw::Z => "calibration.z",
+            Draw::PixelNoise => "calibration.pixel_noise",
+            Draw::EncoderNoise => "calibration.encoder_noise",
+            Draw::PlaneZ => "calibration.plane_z",
+            Draw::PlaneNoise => "calibration.plane_noise",
+        }
+    }
+}
+
+/// Where the calibration spots lie.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Scene<'a> {
+    /// Planes parallel to `base` at `δ + depth` for each depth; pose `j` on depth `j mod D`.
+    Planes { base: Plane, depths: &'a [f64] },
+    /// The trial's surface at rest.
+    Surface,
+}
+
+/// One trial's procedure, its values drawn.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings<'a> {
+    pub points: usize,
+    pub cone_deg: f64,
+    pub scene: Scene<'a>,
+    pub pixel_noise_px: f64,
+    pub encoder_noise_rad: f64,
+    /// Relative error of the measured `|C_i|`.
+    pub baseline_scale: f64,
+    /// Spots of the plane fit, or `None` with `plane = "perturb"`.
+    pub plane_points: Option<usize>,
+}
+
+/// A pose the rig saw: the encoder's reading and the detected pixel in each camera.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Seen {
+    z_hat: Vector3<f64>,
+    pixels: [Vector2<f64>; MAX_CAMERAS],
+}
+
+const UNSEEN: Seen = Seen {
+    z_hat: Vector3::new(0.0, 0.0, 1.0),
+    pixels: [Vector2::new(0.0, 0.0); MAX_CAMERAS],
+};
+
+/// A calibration pose, for the record (`replay --json`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Pose {
+    /// The true beam.
+    pub z: [f64; 3],
+    /// The encoder's reading of it.
+    pub z_measured: [f64; 3],
+    /// The spot on the calibration scene; `None` when the beam misses it.
+    pub point: Option<[f64; 3]>,
+    /// The detected pixel per camera of the rig; `None` where the camera does not see it.
+    pub pixels: Vec<Option<[f64; 2]>>,
+    /// Whether every camera saw it (only those poses are used).
+    pub used: bool,
+}
+
+/// What the procedure tells an observer (a replay records it; a campaign ignores it).
+pub trait Observer {
+    fn pose(&mut self, _pose: Pose) {}
+    fn plane_spot(&mut self, _pose: Pose) {}
+}
+
+impl Observer for () {}
+
+/// The poses and plane-fit spots, recorded.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Record {
+    pub poses: Vec<Pose>,
+    pub plane_spots: Vec<Pose>,
+}
+
+impl Observer for Record {
+    fn pose(&mut self, pose: Pose) {
+        self.poses.push(pose);
+    }
+    fn plane_spot(&mut self, pose: Pose) {
+        self.plane_spots.push(pose);
+    }
+}
+
+/// The diagnostics of one camera's estimate.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CameraDiagnostics {
+    /// RMS distance (px) of the detected spots from their epipolar lines `F̂ᵀ x̃_j`.
+    pub residual_px: f64,
+    /// Angle (deg) between `F̂` and the true `F` as unit 9-vectors, sign aligned.
+    pub f_error_deg: f64,
+    /// σ8/σ1 of the normalised design matrix.
+    pub inv_condition: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Diagnostics {
+    pub poses_used: u32,
+    /// Per camera of the rig, where its `F̂` was estimated.
+    pub cameras: [Option<CameraDiagnostics>; MAX_CAMERAS],
+}
+
+/// Why a trial's calibration failed (the trial then fails as `calibration_failed`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Failed {
+    /// Fewer than [`MIN_POSES`] poses seen by every camera.
+    TooFewPoses,
+    /// The spots of some camera collapse to one point.
+    Degenerate,
+    /// Fewer than [`MIN_PLANE_SPOTS`] plane-fit spots seen by camera 0, or all on one line.
+    TooFewPlaneSpots,
+}
+
+impl std::fmt::Display for Failed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Failed::TooFewPoses => "fewer than 8 calibration poses are seen by every camera",
+            Failed::Degenerate => "a camera's calibration spots collapse to one point",
+            Failed::TooFewPlaneSpots => {
+                "fewer than 3 plane-fit spots are seen by camera 0 (or they lie on one line)"
+            }
+        })
+    }
+}
+
+/// What the laws believe after calibration: every camera (`K̂` as given, `R̂`, `Ĉ`, `Ê`, `F̂`
+/// estimated), and the fitted plane (`None` with `plane = "perturb"`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Beliefs {
+    pub cameras: Rig<LawCamera>,
+    pub plane: Option<Plane>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Outcome {
+    pub diagnostics: Diagnostics,
+    pub beliefs: Result<Beliefs, Failed>,
+}
+
+/// Calibrates the rig `truth` whose intrinsics are believed as in `intrinsics` (its other
+/// fields are replaced). `words(draw, j)` gives the random words of each draw.
+pub fn calibrate(
+    truth: &Rig<Camera>,
+    intrinsics: &Rig<LawCamera>,
+    surface: &Surface,
+    s: &Settings,
+    words: &dyn Fn(Draw, u32) -> [u32; 4],
+    observer: &mut dyn Observer,
+) -> Outcome {
+    let mut seen = [UNSEEN; MAX_POSES];
+    let mut n = 0;
+    for j in 0..s.points.min(MAX_POSES) as u32 {
+        let z = cap_direction(words(Draw::Z, j), s.cone_deg);
+        let z_hat = reading(&z, s.encoder_noise_rad, words(Draw::EncoderNoise, j), 0);
+        let point = hit(&s.scene, surface, &z, j).map(|d| z * d);
+        let noise = noise_of(s.pixel_noise_px, words(Draw::PixelNoise, j));
+        let mut pixels = [None; MAX_CAMERAS];
+        if let Some(p) = point {
+            for (i, cam) in truth.iter().enumerate() {
+                pixels[i] = cam.visible(&p).map(|px| px.xy() + noise[i]);
+            }
+        }
+        let used = pixels[..truth.len()].iter().all(Option::is_some);
+        if used {
+            seen[n] = Seen {
+                z_hat,
+                pixels: pixels.map(|p| p.unwrap_or_default()),
+            };
+            n += 1;
+        }
+        observer.pose(pose(&z, &z_hat, point, &pixels[..truth.len()], used));
+    }
+    let seen = &seen[..n];
+    let mut diagnostics = Diagnostics {
+        poses_used: n as u32,
+        cameras: [None; MAX_CAMERAS],
+    };
+    if n < MIN_POSES {
+        return Outcome {
+            diagnostics,
+            beliefs: Err(Failed::TooFewPoses),
+        };
+    }
+    let laser = |j: usize| seen[j].z_hat.xy() / seen[j].z_hat.z;
+    let mut cameras = *intrinsics;
+    for (i, cam) in cameras.iter_mut().enumerate() {
+        let Some(est) = eight_point::estimate(n, laser, |j| seen[j].pixels[i]) else {
+            return Outcome {
+                diagnostics,
+                beliefs: Err(Failed::Degenerate),
+            };
+        };
+        let residual2 = seen
+            .iter()
+            .enumerate()
+            .map(|(j, p)| eight_point::line_distance(&est.f, &laser(j), &p.pixels[i]).powi(2))
+            .sum::<f64>()
+            / n as f64;
+        diagnostics.cameras[i] = Some(CameraDiagnostics {
+            residual_px: residual2.sqrt(),
+            f_error_deg: eight_point::angle_deg(&est.f, &truth[i].fundamental()),
+            inv_condition: est.inv_condition,
+        });
+        let Some(e) = essential::project(&(est.f * cam.k)) else {
+            return Outcome {
+                diagnostics,
+                beliefs: Err(Failed::Degenerate),
+            };
+        };
+        let factors = essential::factors(&e).expect("an SVD of a 3 x 3 matrix");
+        let k_inv = cam.k_inv;
+        let (r, t) = essential::choose(&factors, n, |j| {
+            (seen[j].z_hat, k_inv * seen[j].pixels[i].push(1.0))
+        });
+        let c = t * (truth[i].c.norm() * (1.0 + s.baseline_scale));
+        *cam = LawCamera {
+            r,
+            c,
+            e,
+            f: est.f,
+            ..*cam
+        };
+    }
+    let plane = match s.plane_points {
+        None => None,
+        Some(m) => match fit_plane(&truth[0], &cameras[0], surface, s, m, words, observer) {
+            Some(p) => Some(p),
+            None => {
+                return Outcome {
+                    diagnostics,
+                    beliefs: Err(Failed::TooFewPlaneSpots),
+                };
+            }
+        },
+    };
+    Outcome {
+        diagnostics,
+        beliefs: Ok(Beliefs { cameras, plane }),
+    }
+}
+
+/// The distance along `z` to the calibration scene for pose `j`, if the beam meets it in
+/// front of the pivot.
+fn hit(scene: &Scene, surface: &Surface, z: &Vector3<f64>, j: u32) -> Option<f64> {
+    match scene {
+        Scene::Planes { base, depths } => {
+            let depth = depths[j as usize % depths.len()];
+            let d = (base.distance + depth) / base.normal.dot(z);
+            (d > 0.0 && d.is_finite()).then_some(d)
+        }
+        Scene::Surface => surface.intersect(z, 0.0),
+    }
+}
+
+fn reading(z: &Vector3<f64>, sigma: f64, w: [u32; 4], half: usize) -> Vector3<f64> {
+    if sigma == 0.0 {
+        return *z;
+    }
+    let (a, b) = normal_pair(w[2 * half], w[2 * half + 1]);
+    encoder_reading(z, sigma, a, b)
+}
+
+/// The detection noise of one pose in each camera (px).
+fn noise_of(sigma: f64, w: [u32; 4]) -> [Vector2<f64>; MAX_CAMERAS] {
+    if sigma == 0.0 {
+        return [Vector2::zeros(); MAX_CAMERAS];
+    }
+    let (a, b) = normal_pair(w[0], w[1]);
+    let (c, d) = normal_pair(w[2], w[3]);
+    [Vector2::new(a, b) * sigma, Vector2::new(c, d) * sigma]
+}
+
+fn pose(
+    z: &Vector3<f64>,
+    z_hat: &Vector3<f64>,
+    point: Option<Vector3<f64>>,
+    pixels: &[Option<Vector2<f64>>],
+    used: bool,
+) -> Pose {
+    Pose {
+        z: (*z).into(),
+        z_measured: (*z_hat).into(),
+        point: point.map(Into::into),
+        pixels: pixels.iter().map(|p| p.map(Into::into)).collect(),
+        used,
+    }
+}
+
+/// The least-squares plane (orthogonal distances) through `m` spots on the true surface at
+/// rest, each detected in camera 0 and triangulated with the calibrated camera 0 and the
+/// encoder's reading; `None` when fewer than 3 are seen or they lie on one line.
+fn fit_plane(
+    truth: &Camera,
+    believed: &LawCamera,
+    surface: &Surface,
+    s: &Settings,
+    m: usize,
+    words: &dyn Fn(Draw, u32) -> [u32; 4],
+    observer: &mut dyn Observer,
+) -> Option<Plane> {
+    let (mut count, mut sum, mut outer) = (0usize, Vector3::zeros(), Matrix3::zeros());
+    for j in 0..m.min(MAX_POSES) as u32 {
+        let z = cap_direction(words(Draw::PlaneZ, j), s.cone_deg);
+        let w = words(Draw::PlaneNoise, j);
+        let z_hat = reading(&z, s.encoder_noise_rad, w, 1);
+        let point = surface.intersect(&z, 0.0).map(|d| z * d);
+        let noise = noise_of(s.pixel_noise_px, w)[0];
+        let pixel = point.and_then(|p| truth.visible(&p)).map(|px| px.xy() + noise);
+        observer.plane_spot(pose(&z, &z_hat, point, &[pixel], pixel.is_some()));
+        let Some(px) = pixel else { continue };
+        let ray = believed.r * (believed.k_inv * px.push(1.0));
+        let Some((q, _, _)) = essential::midpoint(&z_hat, &believed.c, &ray) else {
+            continue;
+        };
+        count += 1;
+        sum += q;
+        outer += q * q.transpose();
+    }
+    if count < MIN_PLANE_SPOTS {
+        return None;
+    }
+    let centroid = sum / count as f64;
+    let scatter = outer / count as f64 - centroid * centroid.transpose();
+    let eig = scatter.symmetric_eigen();
+    let mut order = [0, 1, 2];
+    order.sort_by(|a, b| eig.eigenvalues[*a].total_cmp(&eig.eigenvalues[*b]));
+    // Spots on one line leave two directions without spread: no plane.
+    let (mid, high) = (eig.eigenvalues[order[1]], eig.eigenvalues[order[2]]);
+    if !(mid > 1e-12 * high) {
+        return None;
+    }
+    let mut normal: Vector3<f64> = eig.eigenvectors.column(order[0]).into();
+    if normal.dot(&centroid) < 0.0 {
+        normal = -normal;
+    }
+    Some(Plane {
+        normal,
+        distance: normal.dot(&centroid),
+    })
+}
