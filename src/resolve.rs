@@ -226,6 +226,11 @@ impl<'a> Resolver<'a> {
         })
     }
 
+    /// Whether the beliefs come from calibration by procedure.
+    pub fn estimates(&self) -> bool {
+        self.procedure && self.calibration == Calibration::Perturbed
+    }
+
     /// The scenario of one trial.
     pub fn trial(&self, sampler: &mut Sampler) -> Result<Scenario> {
         let cfg = self.cfg;

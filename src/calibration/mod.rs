@@ -455,3 +455,195 @@ fn fit_plane(
         distance: normal.dot(&centroid),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cpu::camera::{intrinsics, look_at_rotation};
+    use crate::cpu::laws::{LawInput, omega};
+    use crate::cpu::rng::NoiseKey;
+    use crate::cpu::surface::Shape;
+    use crate::model::Law;
+    use crate::param::key_words_in;
+
+    fn camera(center: [f64; 3]) -> Camera {
+        let c = Vector3::from(center);
+        let r = look_at_rotation(c, Vector3::new(0.0, 0.0, 30.0), Vector3::y()).unwrap();
+        Camera::new(intrinsics(800.0, 800.0, 320.0, 240.0), r, c, 640.0, 480.0).unwrap()
+    }
+
+    fn rig() -> Rig<Camera> {
+        Rig::from_slice(&[camera([8.0, -5.0, 0.0]), camera([-8.0, -5.0, 0.0])])
+    }
+
+    fn tilted() -> Plane {
+        Plane {
+            normal: Vector3::new(-(0.3f64).sin(), 0.0, (0.3f64).cos()),
+            distance: 30.0 * (0.3f64).cos(),
+        }
+    }
+
+    fn settings(depths: &[f64]) -> Settings<'_> {
+        Settings {
+            points: 24,
+            cone_deg: 15.0,
+            scene: Scene::Planes {
+                base: tilted(),
+                depths,
+            },
+            pixel_noise_px: 0.0,
+            encoder_noise_rad: 0.0,
+            baseline_scale: 0.0,
+            plane_points: Some(12),
+        }
+    }
+
+    fn run(s: &Settings, trial: u32) -> Outcome {
+        let truth = rig();
+        let exact = Rig::from_fn(2, |i| LawCamera::from_camera(&truth[i]));
+        let surface = Surface::at_rest(Shape::Plane(tilted()));
+        let noise = NoiseKey { seed: 5, trial };
+        let words = |d: Draw, j| key_words_in(noise, crate::param::key_stream(d.name()), j);
+        calibrate(&truth, &exact, &surface, s, &words, &mut ())
+    }
+
+    #[test]
+    fn noise_free_calibration_recovers_the_rig_and_the_plane() {
+        let depths = [-5.0, 0.0, 5.0];
+        for trial in 0..10 {
+            let out = run(&settings(&depths), trial);
+            let b = out.beliefs.unwrap();
+            assert_eq!(out.diagnostics.poses_used, 24);
+            for (i, cam) in rig().iter().enumerate() {
+                let d = out.diagnostics.cameras[i].unwrap();
+                assert!(d.f_error_deg < 1e-6, "{d:?}");
+                assert!(d.residual_px < 1e-6, "{d:?}");
+                assert!(d.inv_condition > 1e-3, "{d:?}");
+                assert!((b.cameras[i].r - cam.r).norm() < 1e-9);
+                assert!((b.cameras[i].c - cam.c).norm() < 1e-9);
+                assert!(eight_point::angle_deg(&b.cameras[i].e, &cam.essential()) < 1e-6);
+            }
+            let plane = b.plane.unwrap();
+            assert!((plane.normal - tilted().normal).norm() < 1e-9);
+            assert!((plane.distance - tilted().distance).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn noisy_calibration_errs_and_says_so() {
+        let depths = [-5.0, 0.0, 5.0];
+        let s = Settings {
+            pixel_noise_px: 0.5,
+            ..settings(&depths)
+        };
+        let out = run(&s, 0);
+        let d = out.diagnostics.cameras[0].unwrap();
+        // The residual of 24 spots with 0.5 px of noise per axis is of the order of the noise.
+        assert!(d.residual_px > 0.05 && d.residual_px < 1.5, "{d:?}");
+        assert!(d.f_error_deg > 1e-4, "{d:?}");
+        assert!(out.beliefs.is_ok());
+    }
+
+    #[test]
+    fn a_global_scale_error_cancels_in_the_standard_law_with_a_fitted_plane() {
+        let depths = [-5.0, 0.0, 5.0];
+        let s = Settings {
+            pixel_noise_px: 0.3,
+            ..settings(&depths)
+        };
+        let scaled = Settings {
+            baseline_scale: 0.2,
+            ..s
+        };
+        let (a, b) = (run(&s, 3).beliefs.unwrap(), run(&scaled, 3).beliefs.unwrap());
+        // Ĉ and the fitted plane scale together ...
+        assert!((b.cameras[0].c - a.cameras[0].c * 1.2).norm() < 1e-9);
+        let (pa, pb) = (a.plane.unwrap(), b.plane.unwrap());
+        assert!((pb.distance - 1.2 * pa.distance).abs() < 1e-9);
+        assert!((pb.normal - pa.normal).norm() < 1e-9);
+        // ... so d̂/Ẑ, and with it the standard and alternate laws, do not change.
+        let est = |b: &Beliefs| crate::cpu::laws::Estimate {
+            cameras: b.cameras,
+            plane: b.plane.unwrap(),
+        };
+        let (ea, eb) = (est(&a), est(&b));
+        for law in [Law::Standard, Law::Alternate] {
+            let input = |e| LawInput {
+                z_hat: Vector3::new(0.02, -0.01, 1.0).normalize(),
+                measured: [Vector3::new(300.0, 250.0, 1.0); 2],
+                pd_dot: [Vector3::new(40.0, -30.0, 0.0); 2],
+                estimate: e,
+            };
+            let (wa, wb) = (
+                omega(law, &input(&ea)).unwrap(),
+                omega(law, &input(&eb)).unwrap(),
+            );
+            assert!((wa - wb).norm() < 1e-9 * wa.norm(), "{law}");
+        }
+    }
+
+    #[test]
+    fn near_planar_scenes_run_and_report_a_small_inverse_condition() {
+        let near = [0.0, 1e-4];
+        let out = run(&settings(&near), 0);
+        let d = out.diagnostics.cameras[0].unwrap();
+        let good = run(&settings(&[-5.0, 0.0, 5.0]), 0).diagnostics.cameras[0].unwrap();
+        assert!(d.inv_condition < 1e-4 * good.inv_condition, "{d:?} {good:?}");
+    }
+
+    #[test]
+    fn too_few_poses_or_plane_spots_fail() {
+        // Depth -1000 puts the plane behind the pivot: half the poses miss it.
+        let depths = [-1000.0, 0.0];
+        let s = Settings {
+            points: 14,
+            ..settings(&depths)
+        };
+        let out = run(&s, 0);
+        assert_eq!(out.diagnostics.poses_used, 7);
+        assert_eq!(out.beliefs, Err(Failed::TooFewPoses));
+        assert!(out.diagnostics.cameras.iter().all(Option::is_none));
+        let depths = [-5.0, 5.0];
+        let s = Settings {
+            plane_points: Some(2),
+            ..settings(&depths)
+        };
+        let out = run(&s, 0);
+        assert_eq!(out.beliefs, Err(Failed::TooFewPlaneSpots));
+        // F was estimated: its diagnostics are reported.
+        assert!(out.diagnostics.cameras[1].is_some());
+    }
+
+    #[test]
+    fn the_record_holds_every_pose() {
+        let depths = [-1000.0, 0.0];
+        let truth = rig();
+        let exact = Rig::from_fn(2, |i| LawCamera::from_camera(&truth[i]));
+        let surface = Surface::at_rest(Shape::Plane(tilted()));
+        let noise = NoiseKey { seed: 5, trial: 0 };
+        let words = |d: Draw, j| key_words_in(noise, crate::param::key_stream(d.name()), j);
+        let mut record = Record::default();
+        let s = Settings {
+            points: 20,
+            ..settings(&depths)
+        };
+        calibrate(&truth, &exact, &surface, &s, &words, &mut record);
+        assert_eq!(record.poses.len(), 20);
+        assert_eq!(record.poses.iter().filter(|p| p.used).count(), 10);
+        assert!(record.poses.iter().step_by(2).all(|p| p.point.is_none()));
+        assert_eq!(record.plane_spots.len(), 12);
+    }
+
+    #[test]
+    fn diagnostic_columns_are_named_once() {
+        let names = diagnostic_columns(2);
+        assert_eq!(names.len(), 7);
+        for n in &names {
+            assert!(diagnostic(n).is_some(), "{n}");
+        }
+        assert_eq!(names[2], "calibration.f_error_deg[0]");
+        assert!(diagnostic("calibration.points").is_none());
+        assert!(diagnostic("calibration.residual_px").is_none());
+        assert!(diagnostic("calibration.residual_px[2]").is_none());
+    }
+}

@@ -3,7 +3,6 @@
 //! can re-simulate it independently.
 
 use super::plan::Plan;
-use super::run::prepare_trial;
 use crate::config::{ConfigError, LoadedConfig};
 use crate::cpu::camera::Camera;
 use crate::cpu::laws::LawCamera;
@@ -31,6 +30,77 @@ pub struct Replay {
     pub backend: &'static str,
     /// Recorded on the same engine.
     pub trajectory: Vec<StepRecord>,
+    /// Calibration by procedure: what the lab measured and what it estimated.
+    pub calibration: Option<CalibrationJson>,
+}
+
+/// `scenario.calibration` of `replay --json`: every pose with its true and measured beam and
+/// each camera's detected pixel, so that anyone can re-estimate F from the same
+/// correspondences; the estimates; the fitted plane; the diagnostics.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct CalibrationJson {
+    pub poses: Vec<crate::calibration::Pose>,
+    pub poses_used: u32,
+    /// Per camera of the rig; `null` where its F̂ was not estimated.
+    pub cameras: Vec<Option<CalibratedCamera>>,
+    pub plane_spots: Vec<crate::calibration::Pose>,
+    /// The fitted plane (`plane = "fit"`), if the fit succeeded.
+    pub plane: Option<PlaneJson>,
+    /// Why the calibration failed (the trial then fails as `calibration_failed`).
+    pub failure: Option<String>,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+#[allow(non_snake_case)]
+pub struct CalibratedCamera {
+    /// `F̂`, rows; `x̃ᵀ F̂ m̃ = 0` with `x̃ = ẑ / ẑ_z`; unit Frobenius norm.
+    pub F: [[f64; 3]; 3],
+    pub E: [[f64; 3]; 3],
+    pub R: [[f64; 3]; 3],
+    pub C: [f64; 3],
+    #[serde(flatten)]
+    pub diagnostics: crate::calibration::CameraDiagnostics,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PlaneJson {
+    pub normal: [f64; 3],
+    pub distance: f64,
+}
+
+fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    std::array::from_fn(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)]])
+}
+
+impl CalibrationJson {
+    fn of(outcome: &crate::calibration::Outcome, record: crate::calibration::Record) -> Self {
+        let beliefs = outcome.beliefs.as_ref().ok();
+        let cameras = (0..record.poses.first().map_or(0, |p| p.pixels.len()))
+            .map(|i| {
+                let d = outcome.diagnostics.cameras[i]?;
+                let b = beliefs?;
+                let cam = &b.cameras[i];
+                Some(CalibratedCamera {
+                    F: rows(&cam.f),
+                    E: rows(&cam.e),
+                    R: rows(&cam.r),
+                    C: cam.c.into(),
+                    diagnostics: d,
+                })
+            })
+            .collect();
+        CalibrationJson {
+            poses: record.poses,
+            poses_used: outcome.diagnostics.poses_used,
+            cameras,
+            plane_spots: record.plane_spots,
+            plane: beliefs.and_then(|b| b.plane).map(|p| PlaneJson {
+                normal: p.normal.into(),
+                distance: p.distance,
+            }),
+            failure: outcome.beliefs.as_ref().err().map(|f| f.to_string()),
+        }
+    }
 }
 
 /// Trial `trial` of sweep point `point` with `law`: metrics and trajectory from `engine` (the
@@ -57,7 +127,11 @@ pub fn replay(
             format!("`{law}` is not one of the configured controllers"),
         ));
     }
-    let (scenario, draws) = prepare_trial(cfg, plan, point, trial)?;
+    let preparer = super::run::Preparer::new(cfg, plan)?;
+    let (scenario, draws) = preparer.named_trial(point, trial)?;
+    let calibration = preparer
+        .calibration(point, trial, &scenario)?
+        .map(|(outcome, record)| CalibrationJson::of(&outcome, record));
     let engine = engine.unwrap_or(&Engine::Cpu);
     let engine_error = |message| ConfigError {
         key: String::new(),
@@ -78,6 +152,7 @@ pub fn replay(
         metrics,
         backend,
         trajectory,
+        calibration,
     })
 }
 
@@ -106,8 +181,13 @@ fn true_camera(cam: &Camera) -> Value {
     camera_json(&cam.k, &cam.r, &cam.c, [cam.width, cam.height])
 }
 
+/// A camera as a law believes it, with the matrices the laws read (`E` and `F` are estimated
+/// themselves under calibration by procedure, not `[C]x R`).
 fn law_camera(law: &LawCamera, truth: &Camera) -> Value {
-    camera_json(&law.k, &law.r, &law.c, [truth.width, truth.height])
+    let mut v = camera_json(&law.k, &law.r, &law.c, [truth.width, truth.height]);
+    v["E"] = mat3(&law.e);
+    v["F"] = mat3(&law.f);
+    v
 }
 
 /// The resolved scenario in the keys of the config, with cameras as matrices.
@@ -226,6 +306,9 @@ pub fn to_json(r: &Replay, point: usize, law: Law) -> Value {
         "trajectory": trajectory_json(&r.trajectory, n_cams, r.metrics.failure),
         "scenario": scenario_json(&r.scenario),
     });
+    if let Some(c) = &r.calibration {
+        doc["scenario"]["calibration"] = serde_json::to_value(c).expect("plain data");
+    }
     if let Some(run) = &r.design_run {
         doc["design_run"] = json!(run);
     }

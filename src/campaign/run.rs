@@ -55,6 +55,17 @@ impl<'a> Preparer<'a> {
         })
     }
 
+    /// Where trial `trial`'s draws come from.
+    fn mix(&self, trial: u32) -> Mix {
+        match &self.plan.design {
+            Some(d) => d.mix(self.plan.seed, trial),
+            None => Mix::single(NoiseKey {
+                seed: self.plan.seed,
+                trial,
+            }),
+        }
+    }
+
     /// Trial `trial` of point `p`, its draws written to `row` (one cell per draw column, all
     /// empty on entry).
     pub fn trial(
@@ -63,14 +74,7 @@ impl<'a> Preparer<'a> {
         trial: u32,
         row: &mut [Option<Drawn>],
     ) -> Result<Scenario, ConfigError> {
-        let noise = NoiseKey {
-            seed: self.plan.seed,
-            trial,
-        };
-        let mix = match &self.plan.design {
-            Some(d) => d.mix(self.plan.seed, trial),
-            None => Mix::single(noise),
-        };
+        let mix = self.mix(trial);
         self.resolver
             .trial(&mut Sampler::mixed(trial, mix, &self.points[p], row))
             .map_err(|mut e| {
@@ -79,6 +83,32 @@ impl<'a> Preparer<'a> {
                 }
                 e
             })
+    }
+
+    /// The calibration by procedure of trial `trial` of point `p` (whose scenario is `sc`)
+    /// again, with every pose recorded; `None` unless `method = "estimate"`. The draws are the
+    /// trial's own, so the outcome is the one its laws believe.
+    pub fn calibration(
+        &self,
+        p: usize,
+        trial: u32,
+        sc: &Scenario,
+    ) -> Result<Option<(crate::calibration::Outcome, crate::calibration::Record)>, ConfigError>
+    {
+        if !self.resolver.estimates() {
+            return Ok(None);
+        }
+        let mix = self.mix(trial);
+        let mut row = self.points[p].row();
+        let mut sampler = Sampler::mixed(trial, mix, &self.points[p], &mut row);
+        let tangent = sc
+            .target_tangent_plane()
+            .expect("a prepared trial's target hits the surface");
+        let mut record = crate::calibration::Record::default();
+        let outcome = self
+            .resolver
+            .calibrate(sc, &tangent, &mut sampler, &mut record)?;
+        Ok(Some((outcome, record)))
     }
 
     /// Trial `trial` of point `p`, without its draws.

@@ -108,6 +108,10 @@ pub struct PointSummary {
     /// A Saltelli design's Sobol' indices at this point ([`super::sobol`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sobol: Option<super::sobol::PointSobol>,
+    /// Calibration by procedure: each diagnostic column's mean and quantiles over the trials
+    /// where it is defined (`crate::calibration::DIAGNOSTICS`).
+    #[serde(default, skip_serializing_if = "IndexMap::is_empty")]
+    pub calibration: IndexMap<String, stats::Summary>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -685,6 +689,7 @@ pub fn point_summary(
     let mut margins = Vec::new();
     // The key columns, kept for the multivariable regression of success.
     let mut key_columns: Vec<(usize, Vec<f64>)> = Vec::new();
+    let mut calibration = IndexMap::new();
     // Every column is sorted once; each correlation then ranks its pairs in one pass, and a
     // ranking within the same pairs is reused (a metric's is the same for every draw column
     // that is defined in every trial).
@@ -697,6 +702,14 @@ pub fn point_summary(
         schema.draws.len(),
         |source, i| draw_column(source, p, i),
         |i, values| {
+            if schema.draws[i].kind == crate::table::DrawKind::Output {
+                // An output of the trial's preparation, never an input of a fit.
+                let mut defined: Vec<f64> = values.into_iter().filter(|v| !v.is_nan()).collect();
+                if let Some(q) = stats::summarize(&mut defined) {
+                    calibration.insert(schema.draws[i].name.clone(), q);
+                }
+                return;
+            }
             if values.iter().all(|v| v.is_nan()) {
                 return;
             }
@@ -753,6 +766,7 @@ pub fn point_summary(
             margins,
             success_sensitivity,
             sobol: None,
+            calibration,
         },
         selected,
         successes: converged
