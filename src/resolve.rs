@@ -380,14 +380,24 @@ impl<'a> Resolver<'a> {
             points: sampler.int(Key::CalibrationPoints, &k.points) as usize,
             cone_deg,
             scene,
-            pixel_noise_px: drawn(cfg, sampler, Key::CalibrationPixelNoisePx, &k.pixel_noise_px)?,
+            pixel_noise_px: drawn(
+                cfg,
+                sampler,
+                Key::CalibrationPixelNoisePx,
+                &k.pixel_noise_px,
+            )?,
             encoder_noise_rad: drawn(
                 cfg,
                 sampler,
                 Key::CalibrationEncoderNoiseRad,
                 &k.encoder_noise_rad,
             )?,
-            baseline_scale: drawn(cfg, sampler, Key::CalibrationBaselineScale, &k.baseline_scale)?,
+            baseline_scale: drawn(
+                cfg,
+                sampler,
+                Key::CalibrationBaselineScale,
+                &k.baseline_scale,
+            )?,
             plane_points: (k.plane == PlaneBelief::Fit)
                 .then(|| sampler.int(Key::CalibrationPlanePoints, &k.plane_points) as usize),
         };

@@ -107,7 +107,11 @@ mod tests {
             // Points in front of the pivot, seen from a camera at t (camera axes r).
             let points: Vec<Vector3<f64>> = (0..20)
                 .map(|j| {
-                    let d = sphere_direction(draw(NoiseKey { seed: 3, trial: i }, Stream::PixelNoise, j));
+                    let d = sphere_direction(draw(
+                        NoiseKey { seed: 3, trial: i },
+                        Stream::PixelNoise,
+                        j,
+                    ));
                     t * 3.0 + d
                 })
                 .filter(|p| p.z.abs() > 0.1)
@@ -128,7 +132,10 @@ mod tests {
             for (ri, ti) in &f {
                 assert!((ri.determinant() - 1.0).abs() < 1e-12);
                 assert!((ri.transpose() * ri - Matrix3::identity()).norm() < 1e-12);
-                assert!(crate::calibration::eight_point::angle_deg(&(ti.cross_matrix() * ri), &e) < 1e-9);
+                assert!(
+                    crate::calibration::eight_point::angle_deg(&(ti.cross_matrix() * ri), &e)
+                        < 1e-9
+                );
             }
             let (rc, tc) = choose(&f, visible.len(), |k| rays(visible[k]));
             assert!((rc - r).norm() < 1e-9, "rig {i}: rotation");
@@ -140,12 +147,8 @@ mod tests {
     fn midpoint_by_hand() {
         // The x axis and the line through (1, 1, 2) along z: the closest points are (1, 0, 0)
         // (λ = 1) and (1, 1, 0) (μ = -2).
-        let (p, l, m) = midpoint(
-            &Vector3::x(),
-            &Vector3::new(1.0, 1.0, 2.0),
-            &Vector3::z(),
-        )
-        .unwrap();
+        let (p, l, m) =
+            midpoint(&Vector3::x(), &Vector3::new(1.0, 1.0, 2.0), &Vector3::z()).unwrap();
         assert!((l - 1.0).abs() < 1e-12 && (m + 2.0).abs() < 1e-12);
         assert!((p - Vector3::new(1.0, 0.5, 0.0)).norm() < 1e-12);
         assert!(midpoint(&Vector3::x(), &Vector3::y(), &(Vector3::x() * 2.0)).is_none());

@@ -81,7 +81,10 @@ pub fn diagnostic_columns(cameras: usize) -> Vec<String> {
 pub fn diagnostic(column: &str) -> Option<&'static DiagnosticColumn> {
     let rest = column.strip_prefix("calibration.")?;
     let (base, camera) = match rest.strip_suffix(']').and_then(|r| r.split_once('[')) {
-        Some((base, i)) => (base, Some(i.parse::<usize>().ok().filter(|i| *i < MAX_CAMERAS)?)),
+        Some((base, i)) => (
+            base,
+            Some(i.parse::<usize>().ok().filter(|i| *i < MAX_CAMERAS)?),
+        ),
         None => (rest, None),
     };
     DIAGNOSTICS
@@ -422,7 +425,9 @@ fn fit_plane(
         let z_hat = reading(&z, s.encoder_noise_rad, w, 1);
         let point = surface.intersect(&z, 0.0).map(|d| z * d);
         let noise = noise_of(s.pixel_noise_px, w)[0];
-        let pixel = point.and_then(|p| truth.visible(&p)).map(|px| px.xy() + noise);
+        let pixel = point
+            .and_then(|p| truth.visible(&p))
+            .map(|px| px.xy() + noise);
         observer.plane_spot(pose(&z, &z_hat, point, &[pixel], pixel.is_some()));
         let Some(px) = pixel else { continue };
         let ray = believed.r * (believed.k_inv * px.push(1.0));
@@ -555,7 +560,10 @@ mod tests {
             baseline_scale: 0.2,
             ..s
         };
-        let (a, b) = (run(&s, 3).beliefs.unwrap(), run(&scaled, 3).beliefs.unwrap());
+        let (a, b) = (
+            run(&s, 3).beliefs.unwrap(),
+            run(&scaled, 3).beliefs.unwrap(),
+        );
         // Ĉ and the fitted plane scale together ...
         assert!((b.cameras[0].c - a.cameras[0].c * 1.2).norm() < 1e-9);
         let (pa, pb) = (a.plane.unwrap(), b.plane.unwrap());
@@ -588,7 +596,10 @@ mod tests {
         let out = run(&settings(&near), 0);
         let d = out.diagnostics.cameras[0].unwrap();
         let good = run(&settings(&[-5.0, 0.0, 5.0]), 0).diagnostics.cameras[0].unwrap();
-        assert!(d.inv_condition < 1e-4 * good.inv_condition, "{d:?} {good:?}");
+        assert!(
+            d.inv_condition < 1e-4 * good.inv_condition,
+            "{d:?} {good:?}"
+        );
     }
 
     #[test]
