@@ -8,7 +8,9 @@
 //! Stages: prepare (draws, perturbations, admissibility, the block's draw columns), pack (the
 //! GPU's trial records), loop (the CPU reference's 10 steps, for scale), table (Parquet, and
 //! the CSV sink for comparison), statistics (summary.json's numbers, read back from the
-//! Parquet file). Then `campaign::run` end to end on the CPU backend, which is all of them on
+//! Parquet file), calibration (`[calibration] method = "estimate"`'s procedure per trial: 24
+//! poses on three depth planes seen by two cameras, and a 12-spot plane fit; in µs per trial,
+//! on every core). Then `campaign::run` end to end on the CPU backend, which is all of them on
 //! every core. CPU time is the process's user + system time (all threads), from
 //! clock_gettime(CLOCK_PROCESS_CPUTIME_ID); stages are timed block by block.
 
@@ -144,6 +146,63 @@ fn main() {
         );
     }
 
+    calibration(root, trials.min(50_000));
+
     let e2e = timed(|| campaign::run(&cfg, Path::new("bench.toml"), &over, true).unwrap());
     line("campaign::run, cpu backend", e2e.cpu_s, e2e.wall_s);
+}
+
+/// The calibration by procedure of `n` trials' rigs (`configs/calibration.toml`'s two
+/// cameras), in parallel as the preparation runs it.
+fn calibration(root: &Path, n: u32) {
+    use laservs::calibration::{Draw, Scene, Settings, calibrate};
+    use laservs::param::{key_stream, key_words_in};
+    use rayon::prelude::*;
+    let source = std::fs::read_to_string(root.join("configs/calibration.toml")).unwrap();
+    let cfg = LoadedConfig::parse(&source).unwrap();
+    let over = Overrides {
+        trials: Some(n),
+        ..Default::default()
+    };
+    let plan = campaign::plan::plan(&cfg, Path::new("calibration.toml"), &over).unwrap();
+    let preparer = run::Preparer::new(&cfg, &plan).unwrap();
+    let scenarios: Vec<_> = (0..n).map(|t| preparer.scenario(0, t).unwrap()).collect();
+    let depths = [-5.0, 0.0, 5.0];
+    let t = timed(|| {
+        scenarios
+            .par_iter()
+            .map(|sc| {
+                let settings = Settings {
+                    points: 24,
+                    cone_deg: 15.0,
+                    scene: Scene::Planes {
+                        base: sc.target_tangent_plane().unwrap(),
+                        depths: &depths,
+                    },
+                    pixel_noise_px: 0.3,
+                    encoder_noise_rad: 5e-4,
+                    baseline_scale: 0.0,
+                    plane_points: Some(12),
+                };
+                let words = |d: Draw, j| key_words_in(sc.noise, key_stream(d.name()), j);
+                let out = calibrate(
+                    &sc.cameras,
+                    &sc.estimate.cameras,
+                    &sc.surface,
+                    &settings,
+                    &words,
+                    &mut (),
+                );
+                u64::from(out.beliefs.is_ok())
+            })
+            .sum::<u64>()
+    });
+    assert!(t.value > u64::from(n) / 2, "most calibrations succeed");
+    println!(
+        "{:<28} {:>12.3} {:>10.2}   ({n} trials, {} cameras)",
+        "calibration, us/trial",
+        t.cpu_s / f64::from(n) * 1e6,
+        t.wall_s,
+        scenarios[0].cameras.len()
+    );
 }
