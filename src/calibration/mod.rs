@@ -178,10 +178,34 @@ pub struct Pose {
     pub used: bool,
 }
 
-/// What the procedure tells an observer (a replay records it; a campaign ignores it).
+/// One pose as the procedure saw it: the true beam, the encoder's reading, the spot (if the
+/// beam met the scene), each camera's detected pixel (if it saw the spot), and whether the
+/// pose was used.
+pub struct Seeing<'a> {
+    pub z: &'a Vector3<f64>,
+    pub z_hat: &'a Vector3<f64>,
+    pub point: Option<Vector3<f64>>,
+    pub pixels: &'a [Option<Vector2<f64>>],
+    pub used: bool,
+}
+
+impl Seeing<'_> {
+    pub fn to_pose(&self) -> Pose {
+        Pose {
+            z: (*self.z).into(),
+            z_measured: (*self.z_hat).into(),
+            point: self.point.map(Into::into),
+            pixels: self.pixels.iter().map(|p| p.map(Into::into)).collect(),
+            used: self.used,
+        }
+    }
+}
+
+/// What the procedure tells an observer (a replay records it; a campaign ignores it, and
+/// nothing is built or allocated for it).
 pub trait Observer {
-    fn pose(&mut self, _pose: Pose) {}
-    fn plane_spot(&mut self, _pose: Pose) {}
+    fn pose(&mut self, _seen: &Seeing) {}
+    fn plane_spot(&mut self, _seen: &Seeing) {}
 }
 
 impl Observer for () {}
@@ -194,11 +218,11 @@ pub struct Record {
 }
 
 impl Observer for Record {
-    fn pose(&mut self, pose: Pose) {
-        self.poses.push(pose);
+    fn pose(&mut self, seen: &Seeing) {
+        self.poses.push(seen.to_pose());
     }
-    fn plane_spot(&mut self, pose: Pose) {
-        self.plane_spots.push(pose);
+    fn plane_spot(&mut self, seen: &Seeing) {
+        self.plane_spots.push(seen.to_pose());
     }
 }
 
@@ -288,7 +312,13 @@ pub fn calibrate(
             };
             n += 1;
         }
-        observer.pose(pose(&z, &z_hat, point, &pixels[..truth.len()], used));
+        observer.pose(&Seeing {
+            z: &z,
+            z_hat: &z_hat,
+            point,
+            pixels: &pixels[..truth.len()],
+            used,
+        });
     }
     let seen = &seen[..n];
     let mut diagnostics = Diagnostics {
@@ -390,22 +420,6 @@ fn noise_of(sigma: f64, w: [u32; 4]) -> [Vector2<f64>; MAX_CAMERAS] {
     [Vector2::new(a, b) * sigma, Vector2::new(c, d) * sigma]
 }
 
-fn pose(
-    z: &Vector3<f64>,
-    z_hat: &Vector3<f64>,
-    point: Option<Vector3<f64>>,
-    pixels: &[Option<Vector2<f64>>],
-    used: bool,
-) -> Pose {
-    Pose {
-        z: (*z).into(),
-        z_measured: (*z_hat).into(),
-        point: point.map(Into::into),
-        pixels: pixels.iter().map(|p| p.map(Into::into)).collect(),
-        used,
-    }
-}
-
 /// The least-squares plane (orthogonal distances) through `m` spots on the true surface at
 /// rest, each detected in camera 0 and triangulated with the calibrated camera 0 and the
 /// encoder's reading; `None` when fewer than 3 are seen or they lie on one line.
@@ -428,7 +442,13 @@ fn fit_plane(
         let pixel = point
             .and_then(|p| truth.visible(&p))
             .map(|px| px.xy() + noise);
-        observer.plane_spot(pose(&z, &z_hat, point, &[pixel], pixel.is_some()));
+        observer.plane_spot(&Seeing {
+            z: &z,
+            z_hat: &z_hat,
+            point,
+            pixels: &[pixel],
+            used: pixel.is_some(),
+        });
         let Some(px) = pixel else { continue };
         let ray = believed.r * (believed.k_inv * px.push(1.0));
         let Some((q, _, _)) = essential::midpoint(&z_hat, &believed.c, &ray) else {
