@@ -5,6 +5,8 @@
 
 mod common;
 
+use laservs::report::foxglove;
+
 use laservs::campaign::{self, replay};
 use laservs::model::Law;
 use laservs::report::{self, recording, step};
@@ -138,15 +140,59 @@ fn channels_carry_the_json_schema() {
     run(&campaign_source(), dir.path());
     let bytes = std::fs::read(dir.path().join(recording::FILE)).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-    assert_eq!(summary.schemas.len(), 1);
-    let schema = summary.schemas.values().next().unwrap();
+    assert_eq!(summary.schemas.len(), 4);
+    let by_name = |name: &str| {
+        summary
+            .schemas
+            .values()
+            .find(|s| s.name == name)
+            .unwrap_or_else(|| panic!("no schema {name}"))
+    };
+    let schema = by_name("laservs.Step");
     assert_eq!(schema.encoding, "jsonschema");
     let doc: Value = serde_json::from_slice(&schema.data).unwrap();
     assert_eq!(doc, step::schema());
+    // Foxglove's schemas go in byte for byte as vendored.
+    for (name, file, _) in foxglove::SCHEMAS {
+        let vendored = std::fs::read(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("schemas/foxglove")
+                .join(file),
+        )
+        .unwrap();
+        let s = by_name(name);
+        assert_eq!(s.encoding, "jsonschema");
+        assert!(
+            *s.data == vendored[..],
+            "{name} differs from schemas/foxglove/{file}"
+        );
+    }
+    let steps = summary
+        .channels
+        .values()
+        .filter(|c| c.schema.as_ref().unwrap().id == schema.id)
+        .count();
+    assert!(steps > 0);
     for channel in summary.channels.values() {
         assert_eq!(channel.message_encoding, "json");
-        assert_eq!(channel.schema.as_ref().unwrap().id, schema.id);
+        let name = &channel.schema.as_ref().unwrap().name;
+        let expected = if name == "laservs.Step" {
+            None
+        } else {
+            let kind = channel.topic.rsplit('/').next().unwrap();
+            Some(match kind {
+                "calibration" => "foxglove.CameraCalibration",
+                "image" => "foxglove.CompressedImage",
+                "annotations" | "path" => "foxglove.ImageAnnotations",
+                other => panic!("{}: unexpected topic kind {other}", channel.topic),
+            })
+        };
+        if let Some(e) = expected {
+            assert_eq!(name, e, "{}", channel.topic);
+        }
     }
+    // Four topics per camera (two) beside each trial's steps.
+    assert_eq!(summary.channels.len(), steps * (1 + 2 * 4));
     let stats = summary.stats.unwrap();
     assert_eq!(stats.attachment_count, 2);
     assert_eq!(stats.metadata_count, 1);
@@ -172,7 +218,45 @@ fn an_independent_reader_validates_every_message() {
         .unwrap();
     let seen: Value = serde_json::from_str(&common::stdout_of_success(&out)).unwrap();
     let ours = recording::read(&dir.path().join(recording::FILE)).unwrap();
-    assert_eq!(seen["schemas"], 1);
+    assert_eq!(
+        seen["schemas"],
+        serde_json::json!([
+            "foxglove.CameraCalibration",
+            "foxglove.CompressedImage",
+            "foxglove.ImageAnnotations",
+            "laservs.Step"
+        ])
+    );
+    // A blank PNG per camera of every trial, of its calibrated size.
+    assert_eq!(seen["images"], 2 * ours.recordings.len());
+    for rec in &ours.recordings {
+        for i in 0..2 {
+            let count = |t: foxglove::Topic| seen["foxglove"][t.of(&rec.topic(), i)].as_u64();
+            assert_eq!(count(foxglove::Topic::Calibration), Some(1));
+            assert_eq!(count(foxglove::Topic::Image), Some(1));
+            assert_eq!(
+                count(foxglove::Topic::Annotations),
+                Some(rec.steps.len() as u64)
+            );
+            let path = count(foxglove::Topic::Path).unwrap();
+            assert!(
+                path >= 1 && path <= foxglove::PATH_MESSAGES as u64 + 1,
+                "{path}"
+            );
+        }
+    }
+    // Every topic the shipped layout names is in the recording.
+    let layout: Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join(foxglove::LAYOUT_FILE)).unwrap())
+            .unwrap();
+    let topics = foxglove::layout_topics(&layout);
+    assert_eq!(topics.len(), 8 + ours.recordings.len(), "{topics:?}");
+    for t in &topics {
+        assert!(
+            seen["messages"].get(t).is_some() || seen["foxglove"].get(t).is_some(),
+            "the layout names {t}, which the recording lacks"
+        );
+    }
     assert_eq!(ours.recordings.len(), report.summary.recorded.len());
     assert_eq!(
         seen["messages"].as_object().unwrap().len(),
@@ -479,11 +563,106 @@ fn the_committed_paper_report_is_current() {
     let ours = recording::read(&dir.path().join(recording::FILE)).unwrap();
     let theirs = recording::read(&committed.join(recording::FILE)).unwrap();
     assert_eq!(ours.recordings, theirs.recordings);
+    let channels = |path: &Path| {
+        let bytes = std::fs::read(path).unwrap();
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        let mut topics: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
+        topics.sort();
+        topics
+    };
+    assert_eq!(
+        channels(&committed.join(recording::FILE)),
+        channels(&dir.path().join(recording::FILE)),
+        "the recording's topics differ: rerun `laservs run configs/paper.toml --backend cpu`"
+    );
+    assert!(
+        std::fs::read(committed.join(foxglove::LAYOUT_FILE)).ok()
+            == std::fs::read(dir.path().join(foxglove::LAYOUT_FILE)).ok(),
+        "foxglove-layout.json differs: rerun `laservs run configs/paper.toml --backend cpu`"
+    );
     assert!(
         std::fs::read(committed.join("trials.parquet")).unwrap()
             == std::fs::read(dir.path().join("trials.parquet")).unwrap(),
         "trials.parquet differs: rerun `laservs run configs/paper.toml --backend cpu`"
     );
+}
+
+/// An MCAP of one camera's calibration (640 x 480) and image, the image `png`, at `image_ns`.
+fn foxglove_mcap(path: &Path, png: &[u8], image_ns: u64) {
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(
+        std::fs::File::create(path).unwrap(),
+    ))
+    .unwrap();
+    let schema = |w: &mut mcap::Writer<_>, i: usize| {
+        let (name, _, text) = foxglove::SCHEMAS[i];
+        w.add_schema(name, "jsonschema", text.as_bytes()).unwrap()
+    };
+    let (cal, img) = (schema(&mut w, 0), schema(&mut w, 1));
+    let meta = std::collections::BTreeMap::new();
+    let c = w
+        .add_channel(cal, "/t/camera_0/calibration", "json", &meta)
+        .unwrap();
+    let i = w
+        .add_channel(img, "/t/camera_0/image", "json", &meta)
+        .unwrap();
+    let ts = |ns: u64| serde_json::json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000});
+    let calibration = serde_json::json!({
+        "timestamp": ts(0), "frame_id": "camera_0", "width": 640, "height": 480,
+        "distortion_model": "plumb_bob", "D": [0.0, 0.0, 0.0, 0.0, 0.0],
+        "K": [800.0, 0.0, 320.0, 0.0, 800.0, 240.0, 0.0, 0.0, 1.0],
+        "R": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        "P": [800.0, 0.0, 320.0, 0.0, 0.0, 800.0, 240.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+    });
+    let image = serde_json::json!({
+        "timestamp": ts(0), "frame_id": "camera_0", "format": "png",
+        "data": foxglove::base64(png),
+    });
+    for (channel, payload, time) in [(c, calibration, 0), (i, image, image_ns)] {
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: 0,
+            log_time: time,
+            publish_time: time,
+        };
+        w.write_to_known_channel(&header, &serde_json::to_vec(&payload).unwrap())
+            .unwrap();
+    }
+    w.finish().unwrap();
+}
+
+/// The reader catches a blank image of the wrong size, a corrupted one and a log time that is
+/// not the message's: it is a check that can fail.
+fn the_reader_catches_bad_foxglove_messages() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_mcap.py");
+    let python = common::python_with("mcap, jsonschema");
+    let read = |png: &[u8], ns: u64| {
+        let path = dir.path().join("t.mcap");
+        foxglove_mcap(&path, png, ns);
+        std::process::Command::new(&python)
+            .arg(script)
+            .arg(&path)
+            .output()
+            .unwrap()
+    };
+    let good = read(&foxglove::blank_png(640, 480), 0);
+    assert!(
+        good.status.success(),
+        "{}",
+        String::from_utf8_lossy(&good.stderr)
+    );
+    let mut corrupt = foxglove::blank_png(640, 480);
+    let n = corrupt.len();
+    corrupt[n - 20] ^= 1;
+    for (png, ns, why) in [
+        (foxglove::blank_png(64, 48), 0, "image sizes"),
+        (corrupt, 0, "bad CRC"),
+        (foxglove::blank_png(640, 480), 5, "log_time 5"),
+    ] {
+        let out = read(&png, ns);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(why), "{why}: {err}");
+    }
 }
 
 fn main() -> std::process::ExitCode {
@@ -500,9 +679,12 @@ fn main() -> std::process::ExitCode {
     ]);
     let python = common::python_need("mcap, jsonschema");
     tests.extend(
-        crate::tests![an_independent_reader_validates_every_message,]
-            .into_iter()
-            .map(|t| t.needs(&python)),
+        crate::tests![
+            an_independent_reader_validates_every_message,
+            the_reader_catches_bad_foxglove_messages,
+        ]
+        .into_iter()
+        .map(|t| t.needs(&python)),
     );
     common::harness::run(tests)
 }

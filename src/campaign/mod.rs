@@ -109,13 +109,15 @@ impl table::Sink for SyncedCsv {
 }
 
 /// Removes what an earlier run or merge left in `dir` that would make it look complete: the
-/// summary, shard manifest, page, recording, and the table of the other format than `table`
+/// summary, shard manifest, page, Foxglove layout, recording, and the table of the other
+/// format than `table`
 /// (a table of `table`'s format is replaced when the new one is renamed into place).
 fn remove_earlier_report(dir: &Path, table: Format) -> std::io::Result<()> {
     let files = [
         crate::report::SUMMARY,
         shard::MANIFEST,
         crate::report::PAGE,
+        crate::report::foxglove::LAYOUT_FILE,
         crate::report::recording::FILE,
     ];
     let other_tables = Format::ALL
@@ -475,6 +477,7 @@ fn write_report(
     let mut mcap = crate::report::recording::McapWriter::create(
         &dir.join(crate::report::recording::FILE),
         &identity_metadata(cfg, &summary),
+        &camera_infos(cfg),
     )
     .map_err(anyhow::Error::msg)?;
     record(&selected, &mut mcap)?;
@@ -497,6 +500,15 @@ fn write_report(
         summary_json,
         report,
     })
+}
+
+/// The rig's cameras as the recording's Foxglove topics describe them.
+pub fn camera_infos(cfg: &LoadedConfig) -> Vec<crate::report::foxglove::CameraInfo> {
+    cfg.config
+        .cameras
+        .iter()
+        .map(crate::report::foxglove::CameraInfo::of_config)
+        .collect()
 }
 
 /// Every point's statistics from the table in `dir`, and the trials to record.

@@ -201,8 +201,12 @@ pub fn run(
     let plan = &ran.plan;
     let dir = &plan.out_dir;
     let selected = candidates(dir, plan)?;
-    let mut mcap = McapWriter::create(&dir.join(recording::FILE), &BTreeMap::new())
-        .map_err(anyhow::Error::msg)?;
+    let mut mcap = McapWriter::create(
+        &dir.join(recording::FILE),
+        &BTreeMap::new(),
+        &super::camera_infos(cfg),
+    )
+    .map_err(anyhow::Error::msg)?;
     super::record::record(cfg, plan, &ran.engine, &selected, &mut mcap)?;
     mcap.finish(&[]).map_err(anyhow::Error::msg)?;
     crate::output::fault("recording");

@@ -3,6 +3,7 @@
 //! of `laservs run` call the same [`build`].
 
 pub mod data;
+pub mod foxglove;
 pub mod html;
 pub mod plots;
 pub mod recording;
@@ -156,6 +157,13 @@ pub fn build(dir: &Path, summary: &Summary) -> anyhow::Result<Built> {
             return Err(anyhow!("cannot write {}: {e}", final_dir.display()));
         }
     };
+    let trials: Vec<(String, usize)> = data
+        .recordings
+        .iter()
+        .map(|r| (r.topic(), r.steps.first().map_or(0, |s| s.cameras.len())))
+        .collect();
+    let layout = serde_json::to_string_pretty(&foxglove::layout(&trials))?;
+    write_atomic(&dir.join(foxglove::LAYOUT_FILE), layout.as_bytes())?;
     let page = dir.join(PAGE);
     write_atomic(&page, html::page(&data, &plots).as_bytes())?;
     Ok(Built {

@@ -4,6 +4,7 @@
 //! metadata record.
 
 use super::data::{Recording, topic};
+use super::foxglove::{self, CameraInfo};
 use super::step::{StepMessage, schema};
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -24,18 +25,28 @@ fn mcap_error(path: &Path, e: impl std::fmt::Display) -> String {
 pub struct McapWriter {
     writer: Option<mcap::Writer<BufWriter<File>>>,
     schema_id: u16,
+    /// The Foxglove schemas' ids, in `foxglove::SCHEMAS` order.
+    foxglove_ids: [u16; 3],
+    cameras: Vec<CameraInfo>,
     tmp: PathBuf,
     path: PathBuf,
 }
 
 impl McapWriter {
-    /// `identity` becomes the `laservs` metadata record.
-    pub fn create(path: &Path, identity: &BTreeMap<String, String>) -> Result<Self, String> {
+    /// `identity` becomes the `laservs` metadata record; `cameras` (the rig's, in order) give
+    /// the Foxglove topics their calibration and image size.
+    pub fn create(
+        path: &Path,
+        identity: &BTreeMap<String, String>,
+        cameras: &[CameraInfo],
+    ) -> Result<Self, String> {
         let tmp = crate::output::temp_path(path, "tmp").map_err(|e| mcap_error(path, e))?;
         let file = File::create(&tmp).map_err(|e| mcap_error(&tmp, e))?;
         let mut this = Self {
             writer: None,
             schema_id: 0,
+            foxglove_ids: [0; 3],
+            cameras: cameras.to_vec(),
             tmp,
             path: path.to_path_buf(),
         };
@@ -57,6 +68,12 @@ impl McapWriter {
                     .as_bytes(),
             )
             .map_err(|e| mcap_error(path, e))?;
+        for (id, (name, _, text)) in this.foxglove_ids.iter_mut().zip(foxglove::SCHEMAS) {
+            // Byte for byte the vendored file.
+            *id = writer
+                .add_schema(name, "jsonschema", text.as_bytes())
+                .map_err(|e| mcap_error(path, e))?;
+        }
         writer
             .write_metadata(&mcap::records::Metadata {
                 name: METADATA.into(),
@@ -97,6 +114,48 @@ impl McapWriter {
                         publish_time: time,
                     },
                     &data,
+                )
+                .map_err(|e| mcap_error(&path, e))?;
+        }
+        let ids = self.foxglove_ids;
+        let messages = foxglove::messages(&rec.steps, &self.cameras);
+        let writer = self.writer();
+        let mut channels = BTreeMap::new();
+        for m in messages {
+            let key = (m.camera, m.topic as u8);
+            let (channel, sequence) = match channels.get_mut(&key) {
+                Some((c, n)) => {
+                    *n += 1;
+                    (*c, *n)
+                }
+                None => {
+                    let schema = foxglove::SCHEMAS
+                        .iter()
+                        .position(|(name, _, _)| *name == m.topic.schema())
+                        .expect("a vendored schema");
+                    let mut meta = metadata.clone();
+                    meta.insert("camera".into(), m.camera.to_string());
+                    let c = writer
+                        .add_channel(
+                            ids[schema],
+                            &m.topic.of(&rec.topic(), m.camera),
+                            "json",
+                            &meta,
+                        )
+                        .map_err(|e| mcap_error(&path, e))?;
+                    channels.insert(key, (c, 0u32));
+                    (c, 0)
+                }
+            };
+            writer
+                .write_to_known_channel(
+                    &mcap::records::MessageHeader {
+                        channel_id: channel,
+                        sequence,
+                        log_time: m.log_time,
+                        publish_time: m.log_time,
+                    },
+                    &m.data,
                 )
                 .map_err(|e| mcap_error(&path, e))?;
         }
@@ -171,6 +230,14 @@ pub fn read(path: &Path) -> Result<Recorded, String> {
     for message in mcap::MessageStream::new(&bytes).map_err(err)? {
         let message = message.map_err(err)?;
         let channel = &message.channel;
+        // The Foxglove topics beside each trial are for viewers; the report reads the steps.
+        if channel
+            .schema
+            .as_ref()
+            .is_none_or(|s| s.name != SCHEMA_NAME)
+        {
+            continue;
+        }
         let slot = match index.get(&channel.id) {
             Some(&i) => i,
             None => {
