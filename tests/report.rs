@@ -288,12 +288,22 @@ fn shown_numbers(page: &str, summary: &Value) -> usize {
     for piece in page.split("data-path=\"").skip(1) {
         let (path, rest) = piece.split_once('"').unwrap();
         let path = path.replace("&quot;", "\"").replace("&amp;", "&");
-        let text = rest[1..].split('<').next().unwrap();
         let value = summary
             .pointer(&path)
             .unwrap_or_else(|| panic!("{path} is not in the summary"))
             .as_f64()
             .unwrap();
+        // The exact value rides beside the rounded text.
+        let exact = rest
+            .strip_prefix(" data-value=\"")
+            .and_then(|r| r.split('"').next())
+            .unwrap_or_else(|| panic!("{path}: no data-value"));
+        assert_eq!(
+            exact.parse::<f64>().unwrap(),
+            value,
+            "{path}: data-value {exact}"
+        );
+        let text = rest.split_once('>').unwrap().1.split('<').next().unwrap();
         // A p-value below 1e-10 is shown as such.
         if let Some(floor) = text.strip_prefix("&lt; ") {
             let floor: f64 = floor.parse().unwrap_or_else(|_| panic!("{path}: `{text}`"));
@@ -353,8 +363,8 @@ fn the_page_shows_the_summary_and_nothing_external() {
     // The comparisons as a table: the pair's row with its counts and tests.
     let pair = &s["points"][0]["paired"][0];
     assert!(page.contains(&format!(
-        "<tr><td><b>standard</b></td><td><b>trifocal</b></td><td data-path=\"/points/0/paired/0/both\">{}</td><td data-path=\"/points/0/paired/0/only_a\">{}</td>",
-        pair["both"], pair["only_a"]
+        "<tr><td><b>standard</b></td><td><b>trifocal</b></td><td data-path=\"/points/0/paired/0/both\" data-value=\"{}\">{}</td><td data-path=\"/points/0/paired/0/only_a\" data-value=\"{}\">{}</td>",
+        pair["both"], pair["both"], pair["only_a"], pair["only_a"]
     )));
     assert!(page.contains("data-path=\"/points/0/paired/0/mcnemar_p_holm\""));
     // Every plot is inline.
@@ -370,10 +380,12 @@ fn the_page_shows_the_summary_and_nothing_external() {
 /// The comparison catches a page that shows a wrong number.
 fn a_wrong_number_on_the_page_is_caught() {
     let summary = serde_json::json!({"points": [{"x": 0.25}]});
-    let page = "<td data-path=\"/points/0/x\">0.2500</td>";
+    let page = "<td data-path=\"/points/0/x\" data-value=\"0.25\">0.2500</td>";
     assert_eq!(shown_numbers(page, &summary), 1);
-    let wrong = "<td data-path=\"/points/0/x\">0.2600</td>";
+    let wrong = "<td data-path=\"/points/0/x\" data-value=\"0.25\">0.2600</td>";
     assert!(std::panic::catch_unwind(|| shown_numbers(wrong, &summary)).is_err());
+    let wrong_exact = "<td data-path=\"/points/0/x\" data-value=\"0.2500001\">0.2500</td>";
+    assert!(std::panic::catch_unwind(|| shown_numbers(wrong_exact, &summary)).is_err());
 }
 
 /// `laservs report DIR` rebuilds the same plots and page from the files, and a directory

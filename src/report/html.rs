@@ -61,7 +61,11 @@ fn number(summary: &Value, path: &str, tag: &str) -> String {
                 None if is_p_value(path) && v < P_FLOOR => format!("&lt; {P_FLOOR:e}"),
                 None => significant(v),
             };
-            format!("<{tag} data-path=\"{}\">{text}</{tag}>", escape(path))
+            // The exact value beside the rounded one: a reader (or a test) gets every digit.
+            format!(
+                "<{tag} data-path=\"{}\" data-value=\"{n}\">{text}</{tag}>",
+                escape(path)
+            )
         }
         _ => format!("<{tag} class=\"muted\">–</{tag}>"),
     }
@@ -917,21 +921,21 @@ mod tests {
         let summary = serde_json::json!({"a": {"mcnemar_p": 3e-12, "wilcoxon_p_holm": 0.02, "n": 3e-12, "p": 0.0}});
         assert_eq!(
             number(&summary, "/a/mcnemar_p", "td"),
-            "<td data-path=\"/a/mcnemar_p\">&lt; 1e-10</td>"
+            "<td data-path=\"/a/mcnemar_p\" data-value=\"3e-12\">&lt; 1e-10</td>"
         );
         assert_eq!(
             number(&summary, "/a/wilcoxon_p_holm", "td"),
-            "<td data-path=\"/a/wilcoxon_p_holm\">0.02000</td>"
+            "<td data-path=\"/a/wilcoxon_p_holm\" data-value=\"0.02\">0.02000</td>"
         );
         // An odds ratio's or a goodness of fit's `p`, underflowed to 0.
         assert_eq!(
             number(&summary, "/a/p", "td"),
-            "<td data-path=\"/a/p\">&lt; 1e-10</td>"
+            "<td data-path=\"/a/p\" data-value=\"0.0\">&lt; 1e-10</td>"
         );
         // Not a p-value: shown as it is.
         assert_eq!(
             number(&summary, "/a/n", "td"),
-            "<td data-path=\"/a/n\">3.000e-12</td>"
+            "<td data-path=\"/a/n\" data-value=\"3e-12\">3.000e-12</td>"
         );
     }
 
