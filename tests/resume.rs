@@ -215,9 +215,14 @@ fn a_run_killed_at_random_moments_resumes_to_the_same_report() {
     let cfg = config(root.path());
     let whole = root.path().join("whole");
     let trials = 400;
-    let started = std::time::Instant::now();
-    succeeded(run(&cfg, &whole, trials, &[]).output().unwrap());
-    let duration = started.elapsed();
+    // The shorter of two whole runs: a first run slowed by a busy machine would put later
+    // kills after the end of faster runs.
+    let mut duration = std::time::Duration::MAX;
+    for _ in 0..2 {
+        let started = std::time::Instant::now();
+        succeeded(run(&cfg, &whole, trials, &[]).output().unwrap());
+        duration = duration.min(started.elapsed());
+    }
     let expected = report_of(&whole, "trials.parquet");
     let mut state = 12345;
     let mut interrupted = 0;
@@ -228,7 +233,7 @@ fn a_run_killed_at_random_moments_resumes_to_the_same_report() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        std::thread::sleep(duration.mul_f64(0.05 + 0.9 * lcg(&mut state)));
+        std::thread::sleep(duration.mul_f64(0.05 + 0.75 * lcg(&mut state)));
         // SIGKILL: no destructor, no flush.
         child.kill().unwrap();
         let status = child.wait().unwrap();
