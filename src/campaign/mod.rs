@@ -476,7 +476,7 @@ fn write_report(
     let summary_text = serde_json::to_string_pretty(&summary)?;
     let mut mcap = crate::report::recording::McapWriter::create(
         &dir.join(crate::report::recording::FILE),
-        &identity_metadata(cfg, &summary),
+        &identity_metadata(cfg, plan, &summary),
         &camera_infos(cfg),
     )
     .map_err(anyhow::Error::msg)?;
@@ -612,6 +612,7 @@ pub fn summarize_table(
 /// report needs that is not in the summary (the image sizes).
 fn identity_metadata(
     cfg: &LoadedConfig,
+    plan: &Plan,
     summary: &Summary,
 ) -> std::collections::BTreeMap<String, String> {
     let json = summary.to_json();
@@ -630,6 +631,20 @@ fn identity_metadata(
     .collect();
     let sizes: Vec<[u32; 2]> = cfg.config.cameras.iter().map(|c| c.resolution).collect();
     m.insert("image_sizes".into(), serde_json::json!(sizes).to_string());
+    // Each point's settling tolerance where it is one number (`null` where it is drawn), for
+    // the tolerance line of the error plots.
+    let tolerances: Vec<Option<f64>> = plan
+        .horizons
+        .iter()
+        .map(|h| match h.tolerance_px {
+            plan::Setting::Fixed(v) => Some(v),
+            plan::Setting::Drawn(_) => None,
+        })
+        .collect();
+    m.insert(
+        "tolerance_px".into(),
+        serde_json::json!(tolerances).to_string(),
+    );
     m
 }
 

@@ -52,6 +52,9 @@ pub struct ReportData {
     pub settle: Vec<Vec<SettleTimes>>,
     /// Width and height of each camera's image, px.
     pub image_sizes: Vec<[f64; 2]>,
+    /// Each point's settling tolerance, px, where it is one number (`None` where it is drawn,
+    /// or unknown to a recording written before it was kept).
+    pub tolerance_px: Vec<Option<f64>>,
     /// The trial table's file name (`trials.parquet` or `trials.csv`), for the page's links.
     pub table: String,
 }

@@ -120,8 +120,15 @@ pub fn load(dir: &Path, summary: &Summary) -> anyhow::Result<ReportData> {
         .ok_or_else(|| anyhow!("{}: no image_sizes in its metadata", mcap.display()))?;
     let image_sizes: Vec<[f64; 2]> =
         serde_json::from_str(sizes).with_context(|| format!("{}: image_sizes", mcap.display()))?;
+    let tolerance_px: Vec<Option<f64>> = match recorded.identity.get("tolerance_px") {
+        Some(t) => {
+            serde_json::from_str(t).with_context(|| format!("{}: tolerance_px", mcap.display()))?
+        }
+        None => Vec::new(),
+    };
     let table = crate::table::find(dir)?.0;
     Ok(ReportData {
+        tolerance_px,
         summary: summary.to_json(),
         recordings: recorded.recordings,
         settle,

@@ -6,8 +6,11 @@
 //!    one panel per camera the law reads, the image with v pointing down, and for up to
 //!    [`MAX_PATHS`] recorded trials (every `worst` one, then the first ones) the true spot's path,
 //!    the straight segment from its start to the target, a start dot and a target cross.
-//! 2. `p{p}_error_vs_time.svg`, for each point with recordings: the image error of every
-//!    recorded trial against time, log y axis, one colour per controller.
+//! 2. `p{p}_error_vs_time.svg`, for each point with recordings: the image error against time,
+//!    log y axis, one colour per controller: per law the median (a series) and 5-95 % band (a
+//!    `<polygon>`) of its first recorded trials, its worst and first few trials as paths (one
+//!    series each), a cross where a failure stopped a recorded trial, and the tolerance (a
+//!    guide) when the point has one number for it.
 //! 3. `p{p}_settle_cdf.svg`, for each point: per controller, the fraction of all its trials
 //!    settled by time t. It tops out at the success rate.
 //! 4. `success_vs_{key}.svg`, for each sweep key: success rate against the key's values with

@@ -141,6 +141,7 @@ pub(super) fn synthetic() -> ReportData {
         recordings,
         settle,
         image_sizes: SIZES.to_vec(),
+        tolerance_px: vec![Some(0.5); 6],
         table: "trials.parquet".into(),
     }
 }
@@ -319,10 +320,35 @@ fn ranges_hold_every_plotted_input_value() {
                 let smallest = positive().fold(f64::INFINITY, f64::min);
                 let [lo, _] = range(&panel["y_range"]);
                 assert!(0.0 < lo && lo <= smallest / 10.0, "{f}: {lo}");
+                // A path per law's worst trial and first few, and a median per law with two
+                // first trials or more.
+                let drawn = recs(p, None)
+                    .filter(|r| {
+                        r.is_worst()
+                            || data
+                                .recordings
+                                .iter()
+                                .filter(|o| o.point == p && o.controller == r.controller)
+                                .filter(|o| o.reasons.iter().any(|x| x == "first"))
+                                .take(super::trajectories::SAMPLE_PATHS)
+                                .any(|o| o.trial == r.trial)
+                    })
+                    .count();
+                let medians = CONTROLLERS
+                    .iter()
+                    .filter(|c| {
+                        recs(p, Some(c))
+                            .filter(|r| r.reasons.iter().any(|x| x == "first"))
+                            .count()
+                            >= 2
+                    })
+                    .count();
                 assert_eq!(
                     panel["series"].as_array().unwrap().len(),
-                    recs(p, None).count()
+                    drawn + medians,
+                    "{f}"
                 );
+                assert_eq!(panel["guides"], 1, "{f}: the tolerance line");
             }
             "settle_cdf" => {
                 let p = plot.point.unwrap();
@@ -473,6 +499,64 @@ fn linear_ticks_have_no_needless_decimals() {
     assert_eq!(plain_tick(&(0.1 + 0.2)), "0.3");
     assert_eq!(plain_tick(&-1e-9), "0");
     assert_eq!(plain_tick(&-2.5), "-2.5");
+}
+
+/// The band by hand: errors 1, 2 and 4 px at a step give the type-7 quantiles 1.1, 2 and 3.8;
+/// once the third trial has stopped on a failure it counts as infinite (1, 2, ∞): the median
+/// stays 2 and the 95 % quantile is infinite. Worst trials are not in it.
+#[test]
+fn the_error_band_keeps_stopped_trials_in_its_denominator() {
+    use super::trajectories::band;
+    let path = [(1.0, 1.0), (2.0, 2.0)];
+    let with = |t: u32, e: f64, stop: Option<usize>| {
+        let mut r = recording(0, t, "standard", &["first"], path, move |s| s.error_px = e);
+        if let Some(n) = stop {
+            r.steps.truncate(n);
+            r.steps.last_mut().unwrap().state = "diverged".into();
+        }
+        r
+    };
+    let (a, b, c) = (
+        with(0, 1.0, None),
+        with(1, 2.0, None),
+        with(2, 4.0, Some(10)),
+    );
+    let got = band(&[&a, &b, &c]).unwrap();
+    assert_eq!(got.trials, 3);
+    assert_eq!(got.rows.len(), 40);
+    let close = |x: f64, y: f64| (x - y).abs() < 1e-12;
+    let [t, lo, mid, hi] = got.rows[5];
+    assert!(close(t, 0.1) && close(lo, 1.1) && close(mid, 2.0) && close(hi, 3.8));
+    let [_, lo, mid, hi] = got.rows[20];
+    assert!(close(lo, 1.1) && close(mid, 2.0) && hi == f64::INFINITY);
+    assert!(band(&[&a]).is_none(), "one trial makes no band");
+}
+
+/// The error plot of a point draws a band per law with two first trials (a `<polygon>`), a
+/// cross where a failure stopped a trial, and the tolerance line (a guide).
+#[test]
+fn the_error_plot_draws_bands_crosses_and_the_tolerance() {
+    let data = synthetic();
+    let plot = render(&data)
+        .unwrap()
+        .into_iter()
+        .find(|p| p.file == "p0_error_vs_time.svg")
+        .unwrap();
+    let parsed = parse(&plot);
+    let recs: Vec<_> = data.recordings.iter().filter(|r| r.point == 0).collect();
+    let laws_with_bands = CONTROLLERS
+        .iter()
+        .filter(|c| {
+            recs.iter()
+                .filter(|r| &r.controller == *c && r.reasons.iter().any(|x| x == "first"))
+                .count()
+                >= 2
+        })
+        .count();
+    assert!(laws_with_bands > 0);
+    assert_eq!(plot.svg.matches("<polygon").count(), laws_with_bands);
+    assert!(parsed.texts.iter().any(|t| t == "tolerance 0.5 px"));
+    assert!(plot.title.contains("median and 5-95 %"), "{}", plot.title);
 }
 
 #[test]

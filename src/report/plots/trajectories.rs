@@ -12,6 +12,9 @@ use crate::report::data::{Recording, ReportData};
 use crate::report::step::{CameraStep, Pixel, StepMessage};
 use plotters::prelude::*;
 
+/// Sample paths per law in the error plot (beside its worst trial and its band).
+pub(super) const SAMPLE_PATHS: usize = 3;
+
 /// One image-path panel (one camera).
 const PANEL_SIZE: (u32, u32) = (500, 520);
 
@@ -151,7 +154,6 @@ fn image_panel(
     })
 }
 
-/// `p{p}_error_vs_time.svg`: every trial recorded at point `p`.
 /// Which recorded trials a plot covers, for its title: "trials 0-9 and each law's worst".
 pub(super) fn which_trials(recs: &[&Recording]) -> String {
     let first: std::collections::BTreeSet<u32> = recs
@@ -173,6 +175,65 @@ pub(super) fn which_trials(recs: &[&Recording]) -> String {
     }
 }
 
+/// The median and the 5-95 % band of the image error over a law's first recorded trials, step
+/// by step. A trial stopped early by a failure counts as an infinite error from then on (as does
+/// a non-finite error): it stays in the band's denominator instead of leaving it.
+pub(super) struct Band {
+    pub(super) trials: usize,
+    /// Per step: time, 5 %, 50 % and 95 % quantiles (type 7); infinite where lost trials reach
+    /// that quantile.
+    pub(super) rows: Vec<[f64; 4]>,
+}
+
+/// The band of `firsts`, or `None` with fewer than two trials or steps that are not at the same
+/// times in each (a drawn step length).
+pub(super) fn band(firsts: &[&Recording]) -> Option<Band> {
+    if firsts.len() < 2 {
+        return None;
+    }
+    let longest = firsts.iter().max_by_key(|r| r.steps.len())?;
+    let aligned = firsts.iter().all(|r| {
+        r.steps
+            .iter()
+            .zip(&longest.steps)
+            .all(|(a, b)| (a.t - b.t).abs() <= 1e-12 * (1.0 + b.t.abs()))
+    });
+    if !aligned {
+        return None;
+    }
+    let mut values = Vec::with_capacity(firsts.len());
+    let rows = longest
+        .steps
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            values.clear();
+            values.extend(firsts.iter().map(|r| match r.steps.get(k) {
+                Some(step) if step.error_px.is_finite() => step.error_px,
+                _ => f64::INFINITY,
+            }));
+            values.sort_by(f64::total_cmp);
+            let q = |q| crate::stats::quantile_sorted(&values, q).unwrap_or(f64::NAN);
+            [s.t, q(0.05), q(0.5), q(0.95)]
+        })
+        .collect();
+    Some(Band {
+        trials: firsts.len(),
+        rows,
+    })
+}
+
+/// Whether the trial ended on a failure that stopped it before the horizon.
+fn stopped_early(r: &Recording) -> bool {
+    r.steps
+        .last()
+        .is_some_and(|s| !matches!(s.state.as_str(), "converged" | "not_converged" | "running"))
+}
+
+/// `p{p}_error_vs_time.svg`: per law, the median and 5-95 % band of the image error over the
+/// first recorded trials at point `p` (not the worst ones, which would bias it), its worst
+/// trial and first [`SAMPLE_PATHS`] trials as thin paths, a cross where a failure stopped any
+/// recorded trial, and the tolerance.
 pub(super) fn error_vs_time(
     data: &ReportData,
     p: usize,
@@ -191,31 +252,70 @@ pub(super) fn error_vs_time(
     } else {
         ERROR_FLOOR_PX
     };
-    let series: Vec<Series> = recs
-        .iter()
-        .map(|r| {
-            let pts = r.steps.iter().map(|s| {
-                // A non-finite error breaks the line.
-                s.error_px
-                    .is_finite()
-                    .then_some((s.t, s.error_px.max(floor)))
-            });
-            Series::new(format!("{} trial {}", r.controller, r.trial), pts)
-        })
-        .collect();
-    let x = Span::of(xs(&series))
+    let line = |r: &Recording| {
+        let pts = r.steps.iter().map(|s| {
+            // A non-finite error breaks the line.
+            s.error_px
+                .is_finite()
+                .then_some((s.t, s.error_px.max(floor)))
+        });
+        Series::new(format!("{} trial {}", r.controller, r.trial), pts)
+    };
+    let every: Vec<Series> = recs.iter().map(|r| line(r)).collect();
+    // Drawn as paths: each law's worst trial and its first few, not every recorded trial.
+    let mut shown = vec![0usize; controllers.len()];
+    let mut drawn = Vec::new();
+    for (i, r) in recs.iter().enumerate() {
+        let c = index_of(&controllers, &r.controller)?;
+        let first = r.reasons.iter().any(|x| x == "first");
+        if r.is_worst() || (first && shown[c] < SAMPLE_PATHS) {
+            shown[c] += usize::from(first);
+            drawn.push(i);
+        }
+    }
+    let mut series: Vec<Series> = drawn.iter().map(|i| line(recs[*i])).collect();
+    let paths = series.len();
+    // Per law with two first trials or more: its band, and its median as a series; a law
+    // identical to an earlier one on every trial is drawn once, under the earlier one's name.
+    let mut bands = Vec::new();
+    for (c, name) in controllers.iter().enumerate() {
+        if data.identical_to(Some(p), name).is_some() {
+            continue;
+        }
+        let firsts: Vec<&Recording> = recs
+            .iter()
+            .copied()
+            .filter(|r| &r.controller == name && r.reasons.iter().any(|x| x == "first"))
+            .collect();
+        if let Some(b) = band(&firsts) {
+            let median = b.rows.iter().map(|r| Some((r[0], r[2].max(floor))));
+            series.push(Series::new(format!("{name} median"), median));
+            bands.push((c, b));
+        }
+    }
+    // The axes hold every recorded trial, drawn or not (its failure is marked).
+    let x = Span::of(xs(&series).chain(xs(&every)))
         .unwrap_or(Span::new(0.0, 1.0))
         .padded();
-    let y = Span::of(ys(&series))
+    let tolerance = data.tolerance_px.get(p).copied().flatten();
+    let y = Span::of(ys(&series).chain(ys(&every)).chain(tolerance))
         .unwrap_or(Span::new(floor, 1.0))
         .padded_log();
-    plot(
-        format!("p{p}_error_vs_time.svg"),
-        format!(
+    let banded = bands.first().map(|(_, b)| b.trials);
+    let title = match banded {
+        Some(n) => format!(
+            "{}: image error, median and 5-95 % of the first {n} trials per law, sample paths",
+            point_label(data, p)
+        ),
+        None => format!(
             "{}: image error vs time, {}",
             point_label(data, p),
             which_trials(recs)
         ),
+    };
+    plot(
+        format!("p{p}_error_vs_time.svg"),
+        title,
         Some(p),
         "error_vs_time",
         SIZE,
@@ -227,9 +327,54 @@ pub(super) fn error_vs_time(
                 "error px (log)",
                 [None, Some(&log_tick)],
             )?;
-            for (s, r) in series.iter().zip(recs) {
-                let c = index_of(&controllers, &r.controller)?;
-                draw_lines(&mut chart, s, colour(c).mix(0.8).stroke_width(1))?;
+            for (c, b) in &bands {
+                // Infinite quantiles (lost trials) are clipped to the top of the axis.
+                let clip = |v: f64| v.clamp(y.lo, y.hi);
+                let mut outline: Vec<(f64, f64)> =
+                    b.rows.iter().map(|r| (r[0], clip(r[3]))).collect();
+                outline.extend(b.rows.iter().rev().map(|r| (r[0], clip(r[1].max(floor)))));
+                chart
+                    .draw_series(std::iter::once(Polygon::new(
+                        outline,
+                        colour(*c).mix(0.18).filled(),
+                    )))
+                    .map_err(drawing)?;
+            }
+            for (s, i) in series.iter().zip(&drawn) {
+                let c = index_of(&controllers, &recs[*i].controller)?;
+                draw_lines(&mut chart, s, colour(c).mix(0.45).stroke_width(1))?;
+            }
+            for (s, (c, _)) in series[paths..].iter().zip(&bands) {
+                draw_lines(&mut chart, s, colour(*c).stroke_width(3))?;
+            }
+            let mut stops = false;
+            for (s, r) in every.iter().zip(recs) {
+                if let (true, Some(end)) = (stopped_early(r), s.points().last()) {
+                    let c = index_of(&controllers, &r.controller)?;
+                    chart
+                        .draw_series(std::iter::once(Cross::new(
+                            end,
+                            5,
+                            colour(c).stroke_width(2),
+                        )))
+                        .map_err(drawing)?;
+                    stops = true;
+                }
+            }
+            let mut guides = 0;
+            if let Some(tol) = tolerance {
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![(x.lo, tol), (x.hi, tol)],
+                        GUIDE_COLOUR.stroke_width(1),
+                    )))
+                    .map_err(drawing)?;
+                guides += 1;
+                legend_entry(
+                    &mut chart,
+                    &format!("tolerance {tol} px"),
+                    swatch(GUIDE_COLOUR),
+                )?;
             }
             for (c, name) in controllers.iter().enumerate() {
                 if recs.iter().any(|r| &r.controller == name) {
@@ -240,10 +385,15 @@ pub(super) fn error_vs_time(
                     )?;
                 }
             }
+            if stops {
+                legend_entry(&mut chart, "a failure stopped the trial", |(x, y)| {
+                    Cross::new((x + 7, y), 4, BLACK.stroke_width(2))
+                })?;
+            }
             legend(&mut chart, SeriesLabelPosition::UpperRight)?;
             Ok(vec![Panel {
                 log_y: true,
-                ..Panel::new(x, y, &series, 0)
+                ..Panel::new(x, y, &series, guides)
             }])
         },
     )
