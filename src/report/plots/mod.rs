@@ -14,7 +14,8 @@
 //! 3. `p{p}_settle_cdf.svg`, for each point: per controller, the fraction of all its trials
 //!    settled by time t. It tops out at the success rate.
 //! 4. `success_vs_{key}.svg`, for each sweep key: success rate against the key's values with
-//!    95 % Wilson intervals, pooled over the other keys.
+//!    95 % Wilson intervals (bars, guides) and a shaded Wilson band per law (a `<polygon>`, once
+//!    for identical laws), pooled over the other keys.
 //! 5. `margin_{key}.svg`, for each sweep key with a fitted robustness margin in the summary:
 //!    per law the fitted success curve (the better link) with its pointwise 95 % band (a
 //!    `<polygon>`), the pooled rates with Wilson intervals, the level, and the margin and its

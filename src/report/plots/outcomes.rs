@@ -229,13 +229,28 @@ pub(super) fn success_vs_key(
     let y = Span::new(0.0, 1.0).padded();
     plot(
         format!("success_vs_{}.svg", file_part(key)),
-        format!("Success rate vs {label}{pooled_note}, 95 % Wilson intervals"),
+        format!("Success rate vs {label}{pooled_note}, 95 % Wilson intervals and band"),
         None,
         "success_vs_key",
         SIZE,
         |area| {
             let mut chart = chart(area, None, x.range(), y.range())?;
             axes(&mut chart, &label, "success rate", [None, None])?;
+            // The Wilson band, shaded, under every line (once for laws identical on every
+            // trial): a `<polygon>` per law with two values or more.
+            for (c, b) in bars.iter().enumerate() {
+                if b.len() < 2 || data.identical_to(None, &controllers[c]).is_some() {
+                    continue;
+                }
+                let mut outline: Vec<(f64, f64)> = b.iter().map(|&(v, _, hi)| (v, hi)).collect();
+                outline.extend(b.iter().rev().map(|&(v, lo, _)| (v, lo)));
+                chart
+                    .draw_series(std::iter::once(Polygon::new(
+                        outline,
+                        colour(c).mix(0.15).filled(),
+                    )))
+                    .map_err(drawing)?;
+            }
             for (c, (s, b)) in series.iter().zip(&bars).enumerate() {
                 chart
                     .draw_series(b.iter().map(|&(v, lo, hi)| {

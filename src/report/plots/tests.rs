@@ -387,6 +387,12 @@ fn ranges_hold_every_plotted_input_value() {
                     CONTROLLERS.len() * n_values,
                     "{f}: one bar per point"
                 );
+                // A shaded Wilson band per law (no two laws are identical here).
+                assert_eq!(
+                    plot.svg.matches("<polygon").count(),
+                    CONTROLLERS.len(),
+                    "{f}: one band per law"
+                );
             }
             "success_heatmap" => {
                 let [panel] = panels.as_slice() else {
