@@ -51,6 +51,10 @@ pub(super) struct Panel {
     pub(super) guides: usize,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub(super) cells: Vec<CellMeta>,
+    /// The plotting area in pixels, where its aspect matters (image panels: the image at its
+    /// true proportions).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(super) plot_px: Option<[u32; 2]>,
 }
 
 impl Panel {
@@ -63,6 +67,7 @@ impl Panel {
             series: series.iter().map(Series::meta).collect(),
             guides,
             cells: Vec::new(),
+            plot_px: None,
         }
     }
 }

@@ -42,7 +42,8 @@
 //!          | "success_heatmap" | "sobol_bars",
 //!  "panels": [{"x_range": [lo, hi], "y_range": [lo, hi], "log_y": bool, "y_down": bool,
 //!              "series": [{"name": "...", "points": N, "pieces": K}], "guides": G,
-//!              "cells": [{"i": .., "j": .., "x": .., "y": .., "converged": .., "n": ..}]}]}
+//!              "cells": [{"i": .., "j": .., "x": .., "y": .., "converged": .., "n": ..}],
+//!              "plot_px": [w, h]}]}
 //! ```
 //!
 //! There is always a `panels` array, one entry per chart, left to right (a camera each for
@@ -53,6 +54,9 @@
 //! they make (a path breaks where the spot is not seen, an error curve where it is not finite;
 //! errors at or below zero are drawn at a floor, see [`ERROR_FLOOR_PX`]). `guides` counts the
 //! straight helper segments (start-to-target segments and error bars).
+//!
+//! `plot_px` (image panels only) is the plotting area in pixels: its aspect is the data's, so the
+//! image is drawn at its true proportions (with its border, a `<rect>`).
 //!
 //! `cells` only appears in heat maps, whose axes count cells: cell (i, j) is centred on (i, j)
 //! and spans ± 0.5, whatever the spacing of the sweep values (ticks are labelled with them), so

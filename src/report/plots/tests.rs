@@ -565,6 +565,36 @@ fn the_error_plot_draws_bands_crosses_and_the_tolerance() {
     assert!(plot.title.contains("median and 5-95 %"), "{}", plot.title);
 }
 
+/// Image panels show the image at its true proportions: the plotting area's aspect in pixels
+/// is the data's (within rounding to a pixel), for 640 x 480 and for a widened panel alike.
+#[test]
+fn image_panels_keep_the_image_aspect() {
+    let data = synthetic();
+    let mut checked = 0;
+    for plot in render(&data).unwrap() {
+        let meta = parse(&plot).meta;
+        if meta["kind"] != "image_paths" {
+            continue;
+        }
+        for panel in meta["panels"].as_array().unwrap() {
+            let [x0, x1] = range(&panel["x_range"]);
+            let [y0, y1] = range(&panel["y_range"]);
+            let px = &panel["plot_px"];
+            let (w, h) = (px[0].as_f64().unwrap(), px[1].as_f64().unwrap());
+            let (data_aspect, drawn) = ((x1 - x0) / (y1 - y0), w / h);
+            assert!(
+                (drawn / data_aspect - 1.0).abs() < 2.0 / h.min(w),
+                "{}: drawn {drawn:.4} for data {data_aspect:.4}",
+                plot.file
+            );
+            checked += 1;
+        }
+        // The image's border is drawn (a rectangle besides the frame).
+        assert!(plot.svg.matches("<rect").count() >= 2 * meta["panels"].as_array().unwrap().len());
+    }
+    assert!(checked >= 4, "{checked}");
+}
+
 #[test]
 fn error_plots_say_which_trials_they_show() {
     use super::trajectories::which_trials;

@@ -2,9 +2,9 @@
 //! against time.
 
 use super::canvas::{
-    Area, FIRST_COLOUR, GUIDE_COLOUR, Panel, SIZE, Series, Span, WORST_COLOUR, axes, chart, colour,
-    draw_lines, drawing, file_part, finite, legend, legend_entry, log_tick, plot, point_label,
-    swatch, xs, ys,
+    Area, FIRST_COLOUR, FONT, GUIDE_COLOUR, Panel, SIZE, Series, Span, WORST_COLOUR, axes, chart,
+    colour, draw_lines, drawing, file_part, finite, legend, legend_entry, log_tick, plot,
+    point_label, swatch, xs, ys,
 };
 use super::{ERROR_FLOOR_PX, MAX_PATHS, Plot};
 use crate::model::Law;
@@ -16,7 +16,7 @@ use plotters::prelude::*;
 pub(super) const SAMPLE_PATHS: usize = 3;
 
 /// One image-path panel (one camera).
-const PANEL_SIZE: (u32, u32) = (500, 520);
+const PANEL_SIZE: (u32, u32) = (500, 430);
 
 /// `p{p}_image_paths_{controller}.svg`: `controller`'s trials recorded at point `p`.
 pub(super) fn image_paths(
@@ -101,8 +101,33 @@ fn image_panel(
     let marks = starts.iter().chain(&targets);
     let x = Span::new(0.0, width).cover(Span::of(xs(&paths).chain(marks.clone().map(|p| p.0))));
     let y = Span::new(0.0, height).cover(Span::of(ys(&paths).chain(marks.map(|p| p.1))));
-    let mut chart = chart(area, Some(&format!("camera {cam}")), x.range(), y.hi..y.lo)?;
+    // The image at its true proportions: measure the plotting area a chart of the whole
+    // panel would get (building a chart draws nothing without a caption), then narrow the
+    // panel by margins until its aspect is the data's.
+    let titled = area
+        .titled(&format!("camera {cam}"), (FONT, 16))
+        .map_err(drawing)?;
+    let (pw, ph) = chart(&titled, None, x.range(), y.hi..y.lo)?
+        .plotting_area()
+        .dim_in_pixel();
+    let aspect = (x.hi - x.lo) / (y.hi - y.lo);
+    let (pw, ph) = (f64::from(pw), f64::from(ph));
+    let (mx, my) = if pw / ph > aspect {
+        (((pw - ph * aspect) / 2.0).round() as u32, 0)
+    } else {
+        (0, ((ph - pw / aspect) / 2.0).round() as u32)
+    };
+    let inner = titled.margin(my, my, mx, mx);
+    let mut chart = chart(&inner, None, x.range(), y.hi..y.lo)?;
     axes(&mut chart, "u (px)", "v (px)", [None, None])?;
+    // The image's border.
+    chart
+        .draw_series(std::iter::once(Rectangle::new(
+            [(0.0, 0.0), (width, height)],
+            BLACK.stroke_width(1),
+        )))
+        .map_err(drawing)?;
+    let plot_px = chart.plotting_area().dim_in_pixel();
 
     let guide_style = GUIDE_COLOUR.mix(0.8).stroke_width(1);
     chart
@@ -150,6 +175,7 @@ fn image_panel(
     }
     Ok(Panel {
         y_down: true,
+        plot_px: Some([plot_px.0, plot_px.1]),
         ..Panel::new(x, y, &paths, guides.len())
     })
 }
