@@ -484,7 +484,7 @@ fn fit_plane(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cpu::camera::{intrinsics, look_at_rotation};
+
     use crate::cpu::laws::{LawInput, omega};
     use crate::cpu::rng::NoiseKey;
     use crate::cpu::surface::Shape;
@@ -492,9 +492,7 @@ mod tests {
     use crate::param::key_words_in;
 
     fn camera(center: [f64; 3]) -> Camera {
-        let c = Vector3::from(center);
-        let r = look_at_rotation(c, Vector3::new(0.0, 0.0, 30.0), Vector3::y()).unwrap();
-        Camera::new(intrinsics(800.0, 800.0, 320.0, 240.0), r, c, 640.0, 480.0).unwrap()
+        crate::cpu::camera::paper_rig_camera(center)
     }
 
     fn rig() -> Rig<Camera> {

@@ -143,14 +143,21 @@ impl Camera {
     }
 }
 
+/// A camera of the paper's rig at `center`, looking at (0, 0, 30): f = 800 px, 640 x 480, the
+/// principal point at the centre (unit tests of several modules).
+#[cfg(test)]
+pub(crate) fn paper_rig_camera(center: [f64; 3]) -> Camera {
+    let c = Vector3::from(center);
+    let r = look_at_rotation(c, Vector3::new(0.0, 0.0, 30.0), Vector3::y()).unwrap();
+    Camera::new(intrinsics(800.0, 800.0, 320.0, 240.0), r, c, 640.0, 480.0).unwrap()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn paper_camera() -> Camera {
-        let c = Vector3::new(8.0, -5.0, 0.0);
-        let r = look_at_rotation(c, Vector3::new(0.0, 0.0, 30.0), Vector3::y()).unwrap();
-        Camera::new(intrinsics(800.0, 800.0, 320.0, 240.0), r, c, 640.0, 480.0).unwrap()
+        paper_rig_camera([8.0, -5.0, 0.0])
     }
 
     #[test]
