@@ -107,6 +107,22 @@ impl ReportData {
         }
     }
 
+    /// The legend name of a line drawn once for `controller` and every later controller
+    /// identical to it (at point `p`, or at every point): `standard ≡ alternate`; `None` when
+    /// `controller` is itself identical to an earlier one (its line is that one's).
+    pub fn drawn_once_name(&self, p: Option<usize>, controller: &str) -> Option<String> {
+        if self.identical_to(p, controller).is_some() {
+            return None;
+        }
+        let mut names = vec![controller.to_string()];
+        names.extend(
+            self.controllers()
+                .into_iter()
+                .filter(|c| self.identical_to(p, c).as_deref() == Some(controller)),
+        );
+        Some(names.join(" ≡ "))
+    }
+
     pub fn points(&self) -> &[Value] {
         self.summary["points"].as_array().map_or(&[], Vec::as_slice)
     }

@@ -77,6 +77,9 @@ pub(super) struct SeriesMeta {
     name: String,
     points: usize,
     pieces: usize,
+    /// The law's marker drawn along the line, where it has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    marker: Option<&'static str>,
 }
 
 /// A heat-map cell in the metadata: where it is and how many trials it pools. Plain counts, so
@@ -160,6 +163,7 @@ impl Span {
 pub(super) struct Series {
     pub(super) name: String,
     pieces: Vec<Vec<(f64, f64)>>,
+    marker: Option<Marker>,
 }
 
 impl Series {
@@ -171,7 +175,19 @@ impl Series {
             .filter(|piece| !piece.is_empty())
             .map(|piece| piece.iter().flatten().copied().collect())
             .collect();
-        Series { name, pieces }
+        Series {
+            name,
+            pieces,
+            marker: None,
+        }
+    }
+
+    /// The series with the marker of controller `c` along it.
+    pub(super) fn marked(self, c: usize) -> Self {
+        Series {
+            marker: Some(Marker::of(c)),
+            ..self
+        }
     }
 
     pub(super) fn points(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
@@ -183,6 +199,7 @@ impl Series {
             name: self.name.clone(),
             points: self.pieces.iter().map(Vec::len).sum(),
             pieces: self.pieces.len(),
+            marker: self.marker.map(Marker::name),
         }
     }
 }
@@ -359,6 +376,127 @@ pub(super) fn legend<'a, 'b: 'a, CT: CoordTranslate>(
         .label_font((FONT, 13))
         .draw()
         .map_err(drawing)
+}
+
+// ---- markers: a law's shape, so that its lines read in greyscale too ----
+
+/// A marker shape. None is a `<polyline>` or a `<polygon>` (see "Polylines" in the `plots`
+/// module documentation): circles, rectangles and crossed lines.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Marker {
+    Disc,
+    Square,
+    Cross,
+    Ring,
+    Box,
+    Dot,
+}
+
+impl Marker {
+    const ALL: [Marker; 6] = [
+        Marker::Disc,
+        Marker::Square,
+        Marker::Cross,
+        Marker::Ring,
+        Marker::Box,
+        Marker::Dot,
+    ];
+
+    /// The marker of the controller at index `c` of `summary.controllers`.
+    pub(super) fn of(c: usize) -> Marker {
+        Marker::ALL[c % Marker::ALL.len()]
+    }
+
+    pub(super) fn name(self) -> &'static str {
+        match self {
+            Marker::Disc => "disc",
+            Marker::Square => "square",
+            Marker::Cross => "cross",
+            Marker::Ring => "ring",
+            Marker::Box => "box",
+            Marker::Dot => "dot",
+        }
+    }
+}
+
+/// Marker radius, px.
+const MARKER_R: i32 = 4;
+
+/// Markers along a drawn line: `count` of its vertices, evenly spaced and shifted by the
+/// controller's index so that the markers of lines on top of each other do not coincide.
+pub(super) fn draw_markers<CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
+    series: &Series,
+    c: usize,
+    count: usize,
+) -> Result<(), String> {
+    let points: Vec<(f64, f64)> = series.points().collect();
+    if points.is_empty() {
+        return Ok(());
+    }
+    let step = (points.len() / count.max(1)).max(1);
+    let offset = (c * step / Marker::ALL.len()).min(step - 1);
+    let at: Vec<(f64, f64)> = points.into_iter().skip(offset).step_by(step).collect();
+    let (col, r) = (colour(c), MARKER_R);
+    let square = |p: (f64, f64), style: ShapeStyle| {
+        EmptyElement::at(p) + Rectangle::new([(-r, -r), (r, r)], style)
+    };
+    let drawn = match Marker::of(c) {
+        Marker::Disc => chart
+            .draw_series(at.iter().map(|p| Circle::new(*p, r, col.filled())))
+            .map(|_| ()),
+        Marker::Square => chart
+            .draw_series(at.iter().map(|p| square(*p, col.filled())))
+            .map(|_| ()),
+        Marker::Cross => chart
+            .draw_series(at.iter().map(|p| Cross::new(*p, r, col.stroke_width(2))))
+            .map(|_| ()),
+        Marker::Ring => chart
+            .draw_series(at.iter().map(|p| Circle::new(*p, r, col.stroke_width(2))))
+            .map(|_| ()),
+        Marker::Box => chart
+            .draw_series(at.iter().map(|p| square(*p, col.stroke_width(2))))
+            .map(|_| ()),
+        Marker::Dot => chart
+            .draw_series(at.iter().map(|p| Circle::new(*p, r / 2 + 1, col.filled())))
+            .map(|_| ()),
+    };
+    drawn.map_err(drawing)
+}
+
+/// A law's legend entry: its colour as a swatch with its marker on it.
+pub(super) fn law_legend<'a, 'b: 'a, CT>(
+    chart: &mut ChartContext<'a, SVGBackend<'b>, CT>,
+    name: &str,
+    c: usize,
+) -> Result<(), String>
+where
+    CT: CoordTranslate<From = (f64, f64)>,
+{
+    let (col, r) = (colour(c), MARKER_R);
+    let bar = move |(x, y): (i32, i32)| {
+        EmptyElement::at((x, y)) + Rectangle::new([(0, -2), (16, 2)], col.filled())
+    };
+    match Marker::of(c) {
+        Marker::Disc => legend_entry(chart, name, move |p| {
+            bar(p) + Circle::new((8, 0), r, col.filled())
+        }),
+        Marker::Square => legend_entry(chart, name, move |p| {
+            bar(p) + Rectangle::new([(8 - r, -r), (8 + r, r)], col.filled())
+        }),
+        Marker::Cross => legend_entry(chart, name, move |p| {
+            bar(p) + Cross::new((8, 0), r, col.stroke_width(2))
+        }),
+        Marker::Ring => legend_entry(chart, name, move |p| {
+            bar(p) + Circle::new((8, 0), r, col.stroke_width(2))
+        }),
+        Marker::Box => legend_entry(chart, name, move |p| {
+            bar(p) + Rectangle::new([(8 - r, -r), (8 + r, r)], col.stroke_width(2))
+        }),
+        Marker::Dot => legend_entry(chart, name, move |p| {
+            bar(p) + Circle::new((8, 0), r / 2 + 1, col.filled())
+        }),
+    }
 }
 
 // ---- colours ----

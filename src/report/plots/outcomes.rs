@@ -3,8 +3,8 @@
 
 use super::canvas::{
     CellMeta, FONT, Panel, SIZE, Series, Span, axes, cell_ticks, chart, colour, draw_lines,
-    drawing, file_part, legend, legend_entry, plain_tick, plot, point_label, rate_colour, swatch,
-    xs,
+    draw_markers, drawing, file_part, law_legend, legend, legend_entry, plain_tick, plot,
+    point_label, rate_colour, swatch, xs,
 };
 use super::{CDF_MAX_POINTS, Plot};
 use crate::report::data::{Recording, ReportData};
@@ -38,6 +38,7 @@ pub(super) fn settle_cdf(data: &ReportData, p: usize, recs: &[&Recording]) -> Re
         .fold(0.0, f64::max);
     let end = if end > 0.0 { end } else { 1.0 };
     let mut series = Vec::new();
+    let mut drawn = Vec::new();
     for (c, name) in controllers.iter().enumerate() {
         let s = settle(c)?;
         if s.times.len() as u64 > s.trials {
@@ -47,11 +48,13 @@ pub(super) fn settle_cdf(data: &ReportData, p: usize, recs: &[&Recording]) -> Re
                 s.trials
             ));
         }
+        // A law identical to an earlier one on every trial is drawn once, with it.
+        let Some(label) = data.drawn_once_name(Some(p), name) else {
+            continue;
+        };
         let steps = cdf_steps(&s.times, s.trials, end);
-        series.push(Series::new(
-            data.legend_name(Some(p), name),
-            steps.into_iter().map(Some),
-        ));
+        series.push(Series::new(label, steps.into_iter().map(Some)).marked(c));
+        drawn.push(c);
     }
     let x = Span::of(xs(&series))
         .unwrap_or(Span::new(0.0, end))
@@ -74,9 +77,10 @@ pub(super) fn settle_cdf(data: &ReportData, p: usize, recs: &[&Recording]) -> Re
                 "fraction of trials settled",
                 [None, None],
             )?;
-            for (c, s) in series.iter().enumerate() {
+            for (s, &c) in series.iter().zip(&drawn) {
                 draw_lines(&mut chart, s, colour(c).stroke_width(2))?;
-                legend_entry(&mut chart, &s.name, swatch(colour(c)))?;
+                draw_markers(&mut chart, s, c, 8)?;
+                law_legend(&mut chart, &s.name, c)?;
             }
             legend(&mut chart, SeriesLabelPosition::LowerRight)?;
             Ok(vec![Panel::new(x, y, &series, 0)])
@@ -215,6 +219,14 @@ pub(super) fn success_vs_key(
         series.push(Series::new(data.legend_name(None, name), pts));
         bars.push(b);
     }
+    // Laws identical on every trial at every point: one line, named for all of them.
+    let mut drawn = Vec::new();
+    for (c, name) in controllers.iter().enumerate() {
+        if let Some(label) = data.drawn_once_name(None, name) {
+            series[c].name = label;
+            drawn.push(c);
+        }
+    }
     let key = &keys[k];
     // Figures name a key by its label and unit; the file keeps the config's name.
     let label = crate::keys::column_label(key);
@@ -251,21 +263,28 @@ pub(super) fn success_vs_key(
                     )))
                     .map_err(drawing)?;
             }
-            for (c, (s, b)) in series.iter().zip(&bars).enumerate() {
+            let mut guides = 0;
+            for &c in &drawn {
+                let (s, b) = (&series[c], &bars[c]);
                 chart
                     .draw_series(b.iter().map(|&(v, lo, hi)| {
                         PathElement::new(vec![(v, lo), (v, hi)], colour(c).stroke_width(1))
                     }))
                     .map_err(drawing)?;
+                guides += b.len();
                 draw_lines(&mut chart, s, colour(c).stroke_width(2))?;
-                chart
-                    .draw_series(s.points().map(|p| Circle::new(p, 3, colour(c).filled())))
-                    .map_err(drawing)?;
-                legend_entry(&mut chart, &s.name, swatch(colour(c)))?;
+                draw_markers(&mut chart, s, c, usize::MAX)?;
+                law_legend(&mut chart, &s.name, c)?;
             }
             legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
-            let guides = bars.iter().map(Vec::len).sum();
-            Ok(vec![Panel::new(x, y, &series, guides)])
+            let shown: Vec<Series> = drawn
+                .iter()
+                .map(|&c| {
+                    let s = &series[c];
+                    Series::new(s.name.clone(), s.points().map(Some)).marked(c)
+                })
+                .collect();
+            Ok(vec![Panel::new(x, y, &shown, guides)])
         },
     )
 }

@@ -595,6 +595,42 @@ fn image_panels_keep_the_image_aspect() {
     assert!(checked >= 4, "{checked}");
 }
 
+/// Every law's line carries its own marker (lines read in greyscale too), and laws identical on
+/// every trial are drawn once, under one name: `a ≡ b`.
+#[test]
+fn laws_have_markers_and_identical_ones_are_drawn_once() {
+    let mut data = synthetic();
+    let distinct = |data: &ReportData, kind: &str| {
+        for plot in render(data).unwrap() {
+            let meta = parse(&plot).meta;
+            if meta["kind"] != kind {
+                continue;
+            }
+            let series = meta["panels"][0]["series"].as_array().unwrap().clone();
+            let markers: std::collections::BTreeSet<&str> = series
+                .iter()
+                .map(|s| s["marker"].as_str().expect("a marker"))
+                .collect();
+            assert_eq!(markers.len(), series.len(), "{}", plot.file);
+            return series;
+        }
+        panic!("no {kind} plot");
+    };
+    for kind in ["settle_cdf", "success_vs_key"] {
+        assert_eq!(distinct(&data, kind).len(), CONTROLLERS.len(), "{kind}");
+    }
+    // The first two laws identical at every point.
+    let (a, b) = (CONTROLLERS[0], CONTROLLERS[1]);
+    for point in data.summary["points"].as_array_mut().unwrap() {
+        point["paired"] = json!([{"a": a, "b": b, "identical": true}]);
+    }
+    for kind in ["settle_cdf", "success_vs_key"] {
+        let series = distinct(&data, kind);
+        assert_eq!(series.len(), CONTROLLERS.len() - 1, "{kind}");
+        assert_eq!(series[0]["name"], format!("{a} ≡ {b}"), "{kind}");
+    }
+}
+
 #[test]
 fn error_plots_say_which_trials_they_show() {
     use super::trajectories::which_trials;

@@ -3,8 +3,8 @@
 
 use super::canvas::{
     Area, FIRST_COLOUR, FONT, GUIDE_COLOUR, Panel, SIZE, Series, Span, WORST_COLOUR, axes, chart,
-    colour, draw_lines, drawing, file_part, finite, legend, legend_entry, log_tick, plot,
-    point_label, swatch, xs, ys,
+    colour, draw_lines, draw_markers, drawing, file_part, finite, law_legend, legend, legend_entry,
+    log_tick, plot, point_label, swatch, xs, ys,
 };
 use super::{ERROR_FLOOR_PX, MAX_PATHS, Plot};
 use crate::model::Law;
@@ -315,7 +315,7 @@ pub(super) fn error_vs_time(
             .collect();
         if let Some(b) = band(&firsts) {
             let median = b.rows.iter().map(|r| Some((r[0], r[2].max(floor))));
-            series.push(Series::new(format!("{name} median"), median));
+            series.push(Series::new(format!("{name} median"), median).marked(c));
             bands.push((c, b));
         }
     }
@@ -372,6 +372,7 @@ pub(super) fn error_vs_time(
             }
             for (s, (c, _)) in series[paths..].iter().zip(&bands) {
                 draw_lines(&mut chart, s, colour(*c).stroke_width(3))?;
+                draw_markers(&mut chart, s, *c, 8)?;
             }
             let mut stops = false;
             for (s, r) in every.iter().zip(recs) {
@@ -404,11 +405,7 @@ pub(super) fn error_vs_time(
             }
             for (c, name) in controllers.iter().enumerate() {
                 if recs.iter().any(|r| &r.controller == name) {
-                    legend_entry(
-                        &mut chart,
-                        &data.legend_name(Some(p), name),
-                        swatch(colour(c)),
-                    )?;
+                    law_legend(&mut chart, &data.legend_name(Some(p), name), c)?;
                 }
             }
             if stops {
