@@ -537,13 +537,14 @@ fn the_paper_report_plots_its_data() {
     let meta = plot_metadata(&svg("p0_settle_cdf.svg"));
     let panel = &meta["panels"][0];
     let series = panel["series"].as_array().unwrap();
-    assert_eq!(series.len(), 6);
+    // Alternate is identical to standard on every trial: one line for both, named so.
+    assert_eq!(series.len(), 5);
     let summary = report.summary.to_json();
     let point = &summary["points"][0]["controllers"];
-    for (s, law) in series.iter().zip(Law::ALL) {
-        // Alternate is identical to standard on every trial: its legend says so.
-        let name = if law == Law::Alternate {
-            "alternate ≡ standard".to_string()
+    let drawn = Law::ALL.into_iter().filter(|l| *l != Law::Alternate);
+    for (s, law) in series.iter().zip(drawn) {
+        let name = if law == Law::Standard {
+            "standard ≡ alternate".to_string()
         } else {
             law.name().to_string()
         };
