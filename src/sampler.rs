@@ -397,13 +397,11 @@ impl<'a> Sampler<'a> {
             return;
         };
         self.put(Some(first), Drawn::Number(f64::from(d.poses_used)));
+        let per_camera = crate::calibration::DIAGNOSTICS.len() - 1;
         for (i, cam) in d.cameras.iter().take(cameras).enumerate() {
             if let Some(c) = cam {
-                let at = first + 1 + 3 * i as u16;
-                for (k, v) in [c.residual_px, c.f_error_deg, c.inv_condition]
-                    .into_iter()
-                    .enumerate()
-                {
+                let at = first + 1 + (per_camera * i) as u16;
+                for (k, v) in c.values().into_iter().enumerate() {
                     self.put(Some(at + k as u16), Drawn::Number(v));
                 }
             }

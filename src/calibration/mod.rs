@@ -237,6 +237,13 @@ pub struct CameraDiagnostics {
     pub inv_condition: f64,
 }
 
+impl CameraDiagnostics {
+    /// The values in the order of the per-camera entries of [`DIAGNOSTICS`] (the table's).
+    pub fn values(&self) -> [f64; DIAGNOSTICS.len() - 1] {
+        [self.residual_px, self.f_error_deg, self.inv_condition]
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Diagnostics {
     pub poses_used: u32,
@@ -291,6 +298,35 @@ pub fn calibrate(
     words: &dyn Fn(Draw, u32) -> [u32; 4],
     observer: &mut dyn Observer,
 ) -> Outcome {
+    let mut diagnostics = Diagnostics {
+        poses_used: 0,
+        cameras: [None; MAX_CAMERAS],
+    };
+    let beliefs = beliefs(
+        truth,
+        intrinsics,
+        surface,
+        s,
+        words,
+        observer,
+        &mut diagnostics,
+    );
+    Outcome {
+        diagnostics,
+        beliefs,
+    }
+}
+
+/// The procedure itself; `diagnostics` gets what was measured before any failure.
+fn beliefs(
+    truth: &Rig<Camera>,
+    intrinsics: &Rig<LawCamera>,
+    surface: &Surface,
+    s: &Settings,
+    words: &dyn Fn(Draw, u32) -> [u32; 4],
+    observer: &mut dyn Observer,
+    diagnostics: &mut Diagnostics,
+) -> Result<Beliefs, Failed> {
     let mut seen = [UNSEEN; MAX_POSES];
     let mut n = 0;
     for j in 0..s.points.min(MAX_POSES) as u32 {
@@ -321,25 +357,15 @@ pub fn calibrate(
         });
     }
     let seen = &seen[..n];
-    let mut diagnostics = Diagnostics {
-        poses_used: n as u32,
-        cameras: [None; MAX_CAMERAS],
-    };
+    diagnostics.poses_used = n as u32;
     if n < MIN_POSES {
-        return Outcome {
-            diagnostics,
-            beliefs: Err(Failed::TooFewPoses),
-        };
+        return Err(Failed::TooFewPoses);
     }
     let laser = |j: usize| seen[j].z_hat.xy() / seen[j].z_hat.z;
     let mut cameras = *intrinsics;
     for (i, cam) in cameras.iter_mut().enumerate() {
-        let Some(est) = eight_point::estimate(n, laser, |j| seen[j].pixels[i]) else {
-            return Outcome {
-                diagnostics,
-                beliefs: Err(Failed::Degenerate),
-            };
-        };
+        let est =
+            eight_point::estimate(n, laser, |j| seen[j].pixels[i]).ok_or(Failed::Degenerate)?;
         let residual2 = seen
             .iter()
             .enumerate()
@@ -351,12 +377,7 @@ pub fn calibrate(
             f_error_deg: eight_point::angle_deg(&est.f, &truth[i].fundamental()),
             inv_condition: est.inv_condition,
         });
-        let Some(e) = essential::project(&(est.f * cam.k)) else {
-            return Outcome {
-                diagnostics,
-                beliefs: Err(Failed::Degenerate),
-            };
-        };
+        let e = essential::project(&(est.f * cam.k)).ok_or(Failed::Degenerate)?;
         let factors = essential::factors(&e).expect("an SVD of a 3 x 3 matrix");
         let k_inv = cam.k_inv;
         let (r, t) = essential::choose(&factors, n, |j| {
@@ -373,20 +394,12 @@ pub fn calibrate(
     }
     let plane = match s.plane_points {
         None => None,
-        Some(m) => match fit_plane(&truth[0], &cameras[0], surface, s, m, words, observer) {
-            Some(p) => Some(p),
-            None => {
-                return Outcome {
-                    diagnostics,
-                    beliefs: Err(Failed::TooFewPlaneSpots),
-                };
-            }
-        },
+        Some(m) => Some(
+            fit_plane(&truth[0], &cameras[0], surface, s, m, words, observer)
+                .ok_or(Failed::TooFewPlaneSpots)?,
+        ),
     };
-    Outcome {
-        diagnostics,
-        beliefs: Ok(Beliefs { cameras, plane }),
-    }
+    Ok(Beliefs { cameras, plane })
 }
 
 /// The distance along `z` to the calibration scene for pose `j`, if the beam meets it in
@@ -674,5 +687,14 @@ mod tests {
         assert!(diagnostic("calibration.points").is_none());
         assert!(diagnostic("calibration.residual_px").is_none());
         assert!(diagnostic("calibration.residual_px[2]").is_none());
+        // `values` follows the table's order of the per-camera columns.
+        let d = CameraDiagnostics {
+            residual_px: 1.0,
+            f_error_deg: 2.0,
+            inv_condition: 3.0,
+        };
+        let named: Vec<&str> = DIAGNOSTICS[1..].iter().map(|c| c.name).collect();
+        assert_eq!(named, ["residual_px", "f_error_deg", "inv_condition"]);
+        assert_eq!(d.values(), [1.0, 2.0, 3.0]);
     }
 }

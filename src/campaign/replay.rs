@@ -73,9 +73,13 @@ fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
 }
 
 impl CalibrationJson {
-    fn of(outcome: &crate::calibration::Outcome, record: crate::calibration::Record) -> Self {
+    fn of(
+        outcome: &crate::calibration::Outcome,
+        record: crate::calibration::Record,
+        cameras: usize,
+    ) -> Self {
         let beliefs = outcome.beliefs.as_ref().ok();
-        let cameras = (0..record.poses.first().map_or(0, |p| p.pixels.len()))
+        let cameras = (0..cameras)
             .map(|i| {
                 let d = outcome.diagnostics.cameras[i]?;
                 let b = beliefs?;
@@ -131,7 +135,7 @@ pub fn replay(
     let (scenario, draws) = preparer.named_trial(point, trial)?;
     let calibration = preparer
         .calibration(point, trial, &scenario)?
-        .map(|(outcome, record)| CalibrationJson::of(&outcome, record));
+        .map(|(outcome, record)| CalibrationJson::of(&outcome, record, scenario.cameras.len()));
     let engine = engine.unwrap_or(&Engine::Cpu);
     let engine_error = |message| ConfigError {
         key: String::new(),
@@ -161,11 +165,7 @@ fn vec3(v: &Vector3<f64>) -> Value {
 }
 
 fn mat3(m: &Matrix3<f64>) -> Value {
-    json!(
-        (0..3)
-            .map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)]])
-            .collect::<Vec<_>>()
-    )
+    json!(rows(m))
 }
 
 fn camera_json(

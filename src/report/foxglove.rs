@@ -96,11 +96,12 @@ impl Topic {
         format!("{trial_topic}/camera_{camera}/{what}")
     }
 
-    pub fn schema(self) -> &'static str {
+    /// The index of its schema in [`SCHEMAS`].
+    pub fn schema(self) -> usize {
         match self {
-            Topic::Calibration => SCHEMAS[0].0,
-            Topic::Image => SCHEMAS[1].0,
-            Topic::Annotations | Topic::Path => SCHEMAS[2].0,
+            Topic::Calibration => 0,
+            Topic::Image => 1,
+            Topic::Annotations | Topic::Path => 2,
         }
     }
 }
@@ -249,7 +250,6 @@ pub fn messages(steps: &[StepMessage], cameras: &[CameraInfo]) -> Vec<Message> {
     let Some(first) = steps.first() else {
         return out;
     };
-    let json = |v: &dyn erased::Json| v.to_vec();
     let stride = steps.len().div_ceil(PATH_MESSAGES).max(1);
     for (i, cam) in cameras.iter().enumerate().take(first.cameras.len()) {
         let frame_id = format!("camera_{i}");
@@ -350,16 +350,8 @@ pub fn messages(steps: &[StepMessage], cameras: &[CameraInfo]) -> Vec<Message> {
     out
 }
 
-/// `serde_json::to_vec` behind a trait object, so one closure serves every message type.
-mod erased {
-    pub trait Json {
-        fn to_vec(&self) -> Vec<u8>;
-    }
-    impl<T: serde::Serialize> Json for T {
-        fn to_vec(&self) -> Vec<u8> {
-            serde_json::to_vec(self).expect("plain data serialises")
-        }
-    }
+fn json<T: Serialize>(v: &T) -> Vec<u8> {
+    serde_json::to_vec(v).expect("plain data serialises")
 }
 
 /// A black `width` x `height` PNG, 1 bit per pixel, its image data in stored (uncompressed)

@@ -129,10 +129,7 @@ impl McapWriter {
                     (*c, *n)
                 }
                 None => {
-                    let schema = foxglove::SCHEMAS
-                        .iter()
-                        .position(|(name, _, _)| *name == m.topic.schema())
-                        .expect("a vendored schema");
+                    let schema = m.topic.schema();
                     let mut meta = metadata.clone();
                     meta.insert("camera".into(), m.camera.to_string());
                     let c = writer
