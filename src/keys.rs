@@ -394,9 +394,42 @@ pub fn column_label(column: &str) -> String {
     column.to_string()
 }
 
+/// A sweep key at a value, for a title: `camera rotation error = 20 deg`, `surface kind = 1`
+/// (a key without a unit, or a name outside the registry, gets no unit).
+pub fn value_label(key: &str, value: f64) -> String {
+    let unit = Key::from_name(key).map_or("", Key::unit);
+    let label = column_label(key);
+    let label = label.strip_suffix(&format!(" ({unit})")).unwrap_or(&label);
+    let value = shortest(value);
+    if unit.is_empty() {
+        format!("{label} = {value}")
+    } else {
+        format!("{label} = {value} {unit}")
+    }
+}
+
+/// The shortest decimal that reads back as `v` (`20`, not `20.0`).
+fn shortest(v: f64) -> String {
+    let s = format!("{v}");
+    s.strip_suffix(".0").map_or(s.clone(), str::to_string)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_value_reads_with_its_label_and_unit() {
+        assert_eq!(
+            value_label("perturb.camera_rotation_deg", 20.0),
+            "camera rotation error = 20 deg"
+        );
+        assert_eq!(
+            value_label("perturb.camera_rotation_deg", 0.25),
+            "camera rotation error = 0.25 deg"
+        );
+        assert_eq!(value_label("noise px", 2.0), "noise px = 2");
+    }
 
     #[test]
     fn names_are_unique_and_round_trip() {

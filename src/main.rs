@@ -364,7 +364,7 @@ fn print_report(report: &campaign::Report) {
         println!("{t}");
     }
     println!(
-        "wrote {}, {} recorded trials in {}, {} plots, {} and {}",
+        "wrote {}, {} recorded trials in {}, {} plots (SVG and PDF), {} and {}",
         report.table.display(),
         report.report.recordings,
         report
@@ -471,7 +471,7 @@ fn report(args: ReportArgs) -> anyhow::Result<()> {
     let ReportArgs { dir } = args;
     let built = laservs::report::rebuild(&dir)?;
     println!(
-        "wrote {} plots in {} and {} from {} recorded trials",
+        "wrote {} plots (SVG and PDF) in {} and {} from {} recorded trials",
         built.plots.len(),
         dir.join(laservs::report::PLOTS).display(),
         built.page.display(),

@@ -397,6 +397,7 @@ fn report_rebuilds_from_the_files() {
         paths.iter().map(|p| std::fs::read(p).unwrap()).collect()
     };
     let plots = read_all(&report.report.plots);
+    let pdfs = read_all(&report.report.pdfs);
     let page = std::fs::read(&report.report.page).unwrap();
     std::fs::remove_dir_all(dir.path().join(report::PLOTS)).unwrap();
     std::fs::remove_file(&report.report.page).unwrap();
@@ -405,6 +406,8 @@ fn report_rebuilds_from_the_files() {
     let rebuilt = report::rebuild(dir.path()).unwrap();
     assert_eq!(rebuilt.plots, report.report.plots);
     assert_eq!(read_all(&rebuilt.plots), plots);
+    // PDFs included: the conversion is deterministic.
+    assert_eq!(read_all(&rebuilt.pdfs), pdfs);
     assert_eq!(std::fs::read(&rebuilt.page).unwrap(), page);
     // A plot left from elsewhere does not survive a rebuild.
     std::fs::write(dir.path().join(report::PLOTS).join("stale.svg"), "<svg/>").unwrap();
@@ -563,7 +566,13 @@ fn the_committed_paper_report_is_current() {
     let committed = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/reports/paper"));
     let dir = tempfile::tempdir().unwrap();
     let report = common::run_campaign(&common::paper_source(), "paper.toml", dir.path());
-    for plot in &report.report.plots {
+    let committed_files = std::fs::read_dir(committed.join("plots")).unwrap().count();
+    assert_eq!(
+        committed_files,
+        report.report.plots.len() + report.report.pdfs.len(),
+        "reports/paper/plots has other files: rerun `laservs run configs/paper.toml --backend cpu`"
+    );
+    for plot in report.report.plots.iter().chain(&report.report.pdfs) {
         let name = plot.file_name().unwrap();
         let theirs = std::fs::read(committed.join("plots").join(name))
             .unwrap_or_else(|e| panic!("reports/paper/plots/{}: {e}", name.to_string_lossy()));
@@ -678,6 +687,73 @@ fn the_reader_catches_bad_foxglove_messages() {
     }
 }
 
+/// pypdf reads every figure's PDF: one page of the SVG's size, every font embedded and it the
+/// shipped DejaVu Sans (subset), every text of the SVG in the PDF's text.
+fn every_pdf_embeds_the_font_and_holds_the_svg_text() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = run(&campaign_source(), dir.path());
+    assert_eq!(report.report.pdfs.len(), report.report.plots.len());
+    let seen = read_pdfs(&dir.path().join("plots"));
+    assert_eq!(seen.as_object().unwrap().len(), report.report.pdfs.len());
+    for (file, pdf) in seen.as_object().unwrap() {
+        assert_eq!(pdf["size_pt"], pdf["svg_px"], "{file}");
+        assert_eq!(pdf["embedded"], true, "{file}");
+        let fonts = pdf["fonts"].as_array().unwrap();
+        assert_eq!(fonts.len(), 1, "{file}: {fonts:?}");
+        // A subset's name is a six-letter tag, `+`, the font's PostScript name.
+        let name = fonts[0].as_str().unwrap();
+        assert!(
+            name.len() == 18 && name.ends_with("+DejaVuSans"),
+            "{file}: {name}"
+        );
+        assert!(pdf["texts"].as_u64().unwrap() >= 5, "{file}");
+        assert_eq!(pdf["missing_text"], serde_json::json!([]), "{file}");
+    }
+}
+
+fn read_pdfs(plots: &Path) -> Value {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_pdf.py");
+    let out = std::process::Command::new(common::python_with("pypdf"))
+        .arg(script)
+        .arg(plots)
+        .output()
+        .unwrap();
+    serde_json::from_str(&common::stdout_of_success(&out)).unwrap()
+}
+
+/// The PDF reader is a check that can fail: it reports a text of the SVG that the PDF lacks, and
+/// a font the PDF does not embed (a hand-written PDF naming Helvetica).
+fn the_pdf_reader_catches_missing_text_and_fonts() {
+    let dir = tempfile::tempdir().unwrap();
+    let svg = |extra: &str| {
+        format!(
+            "<svg width=\"100\" height=\"50\" viewBox=\"0 0 100 50\" \
+             xmlns=\"http://www.w3.org/2000/svg\"><text x=\"5\" y=\"20\" \
+             font-family=\"DejaVu Sans, sans-serif\" font-size=\"16\">kept</text>{extra}</svg>"
+        )
+    };
+    let pdf = laservs::report::plots::font::pdf(&svg("")).unwrap();
+    std::fs::write(dir.path().join("a.pdf"), &pdf).unwrap();
+    let lost = "<text x=\"5\" y=\"40\" font-size=\"16\">lost</text>";
+    std::fs::write(dir.path().join("a.svg"), svg(lost)).unwrap();
+    // Helvetica, named and not embedded (offsets are rebuilt by the reader).
+    let helvetica = "%PDF-1.4\n1 0 obj << /Type /Catalog /Pages 2 0 R >> endobj\n\
+        2 0 obj << /Type /Pages /Kids [3 0 R] /Count 1 >> endobj\n\
+        3 0 obj << /Type /Page /Parent 2 0 R /MediaBox [0 0 100 50] \
+        /Resources << /Font << /F1 4 0 R >> >> /Contents 5 0 R >> endobj\n\
+        4 0 obj << /Type /Font /Subtype /Type1 /BaseFont /Helvetica >> endobj\n\
+        5 0 obj << /Length 38 >> stream\nBT /F1 16 Tf 5 30 Td (kept) Tj ET\nendstream endobj\n\
+        trailer << /Root 1 0 R >>\n%%EOF\n";
+    std::fs::write(dir.path().join("b.pdf"), helvetica).unwrap();
+    std::fs::write(dir.path().join("b.svg"), svg("")).unwrap();
+    let seen = read_pdfs(dir.path());
+    assert_eq!(seen["a.pdf"]["missing_text"], serde_json::json!(["lost"]));
+    assert_eq!(seen["a.pdf"]["embedded"], true);
+    assert_eq!(seen["b.pdf"]["embedded"], false);
+    assert_eq!(seen["b.pdf"]["fonts"], serde_json::json!(["/Helvetica"]));
+    assert_eq!(seen["b.pdf"]["missing_text"], serde_json::json!([]));
+}
+
 fn main() -> std::process::ExitCode {
     common::harness::prepare();
     let mut tests = Vec::new();
@@ -698,6 +774,15 @@ fn main() -> std::process::ExitCode {
         ]
         .into_iter()
         .map(|t| t.needs(&python)),
+    );
+    let pypdf = common::python_need("pypdf");
+    tests.extend(
+        crate::tests![
+            every_pdf_embeds_the_font_and_holds_the_svg_text,
+            the_pdf_reader_catches_missing_text_and_fonts,
+        ]
+        .into_iter()
+        .map(|t| t.needs(&pypdf)),
     );
     common::harness::run(tests)
 }

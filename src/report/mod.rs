@@ -25,7 +25,10 @@ pub const PLOTS: &str = "plots";
 #[derive(Clone, Debug)]
 pub struct Built {
     pub page: PathBuf,
+    /// The SVG figures, in `plots::render`'s order.
     pub plots: Vec<PathBuf>,
+    /// The same figures as PDF, in the same order.
+    pub pdfs: Vec<PathBuf>,
     pub recordings: usize,
 }
 
@@ -142,13 +145,23 @@ pub fn load(dir: &Path, summary: &Summary) -> anyhow::Result<ReportData> {
 pub fn build(dir: &Path, summary: &Summary) -> anyhow::Result<Built> {
     let data = load(dir, summary)?;
     let plots = plots::render(&data).map_err(anyhow::Error::msg)?;
+    // Each figure also as PDF, converted in parallel (about 10 ms each).
+    let pdfs: Vec<Vec<u8>> = {
+        use rayon::prelude::*;
+        plots
+            .par_iter()
+            .map(plots::Plot::pdf)
+            .collect::<Result<_, _>>()
+            .map_err(anyhow::Error::msg)?
+    };
     let final_dir = dir.join(PLOTS);
     let tmp_dir = crate::output::temp_path(&final_dir, "tmp")?;
     let old_dir = crate::output::temp_path(&final_dir, "old")?;
     let written = (|| -> std::io::Result<Vec<PathBuf>> {
         std::fs::create_dir_all(&tmp_dir)?;
-        for plot in &plots {
+        for (plot, pdf) in plots.iter().zip(&pdfs) {
             std::fs::write(tmp_dir.join(&plot.file), &plot.svg)?;
+            std::fs::write(tmp_dir.join(plot.pdf_file()), pdf)?;
         }
         if final_dir.exists() {
             std::fs::rename(&final_dir, &old_dir)?;
@@ -175,6 +188,7 @@ pub fn build(dir: &Path, summary: &Summary) -> anyhow::Result<Built> {
     write_atomic(&page, html::page(&data, &plots).as_bytes())?;
     Ok(Built {
         page,
+        pdfs: plots.iter().map(|p| final_dir.join(p.pdf_file())).collect(),
         plots: plot_paths,
         recordings: data.recordings.len(),
     })

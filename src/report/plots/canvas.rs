@@ -1,17 +1,22 @@
-//! What every plot is drawn with: the SVG document and its metadata ([`plot`]), axis ranges
-//! ([`Span`]), data lines ([`Series`]), axes, legends, colours and labels.
+//! What every plot is drawn with: the SVG document and its metadata ([`plot`]), its title and
+//! legend, axis ranges ([`Span`]), data lines ([`Series`]), axes, markers and dashes, colours
+//! and labels.
 
 use super::Plot;
+pub(super) use super::font::FONT;
+use super::font::{self, TEXT_PX, TICK_PX, WIDTH};
 use crate::report::data::ReportData;
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
-use plotters::element::IntoDynElement;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde::Serialize;
 use std::ops::Range;
 
-pub(super) const SIZE: (u32, u32) = (760, 500);
-pub(super) const FONT: &str = "sans-serif";
+/// The chart height of a single-chart figure (title and legend come on top of it).
+pub(super) const CHART_HEIGHT: u32 = 330;
+/// The stroke width of a law's data line: the one a law's dash is given to (see [`dash`]).
+pub(super) const LAW_LINE: u32 = 2;
 
 /// Tableau 10: one colour per controller, by its index in `summary.controllers`.
 const PALETTE: [RGBColor; 10] = [
@@ -80,6 +85,11 @@ pub(super) struct SeriesMeta {
     /// The law's marker drawn along the line, where it has one.
     #[serde(skip_serializing_if = "Option::is_none")]
     marker: Option<&'static str>,
+    /// The law's dash (`stroke-dasharray`, px) on the line, where it has one ("" is solid).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    dash: Option<&'static str>,
+    #[serde(skip)]
+    law: Option<usize>,
 }
 
 /// A heat-map cell in the metadata: where it is and how many trials it pools. Plain counts, so
@@ -163,7 +173,8 @@ impl Span {
 pub(super) struct Series {
     pub(super) name: String,
     pieces: Vec<Vec<(f64, f64)>>,
-    marker: Option<Marker>,
+    /// The controller (index in `summary.controllers`) whose marker and dash the line wears.
+    law: Option<usize>,
 }
 
 impl Series {
@@ -178,14 +189,15 @@ impl Series {
         Series {
             name,
             pieces,
-            marker: None,
+            law: None,
         }
     }
 
-    /// The series with the marker of controller `c` along it.
+    /// The series as controller `c`'s line: its marker along it and its dash (drawn with
+    /// [`draw_law`]).
     pub(super) fn marked(self, c: usize) -> Self {
         Series {
-            marker: Some(Marker::of(c)),
+            law: Some(c),
             ..self
         }
     }
@@ -199,7 +211,9 @@ impl Series {
             name: self.name.clone(),
             points: self.pieces.iter().map(Vec::len).sum(),
             pieces: self.pieces.len(),
-            marker: self.marker.map(Marker::name),
+            marker: self.law.map(|c| Marker::of(c).name()),
+            dash: self.law.map(dash),
+            law: self.law,
         }
     }
 }
@@ -216,41 +230,184 @@ pub(super) fn ys(series: &[Series]) -> impl Iterator<Item = f64> + '_ {
     series.iter().flat_map(|s| s.points().map(|p| p.1))
 }
 
-// ---- drawing helpers shared by the plots ----
+// ---- the document: title, charts, legend ----
 
 pub(super) fn drawing(e: impl std::fmt::Display) -> String {
     format!("drawing a plot: {e}")
 }
 
-/// Draws a titled SVG document with `draw` and inserts the metadata of the panels it returns.
+/// What a legend entry shows beside its name.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Key {
+    /// Controller `c`'s line: its colour, dash and marker.
+    Law(usize),
+    /// A filled area or a bar of this colour.
+    Swatch(RGBColor),
+    /// A thin line (a guide, a path) of this colour.
+    Line(RGBColor),
+    /// A black dot (a start).
+    Dot,
+    /// A cross of this colour (a target, a stopped trial).
+    Cross(RGBColor),
+}
+
+/// One legend entry.
+pub(super) struct Entry {
+    pub(super) name: String,
+    pub(super) key: Key,
+}
+
+impl Entry {
+    pub(super) fn new(name: impl Into<String>, key: Key) -> Entry {
+        Entry {
+            name: name.into(),
+            key,
+        }
+    }
+}
+
+/// Space around the title, legend and charts, px.
+const MARGIN: i32 = 8;
+/// The height of a title or legend line, px.
+const LINE_HEIGHT: i32 = 24;
+/// The width of a legend key (line, swatch, marker), px.
+const KEY_WIDTH: i32 = 32;
+
+/// The style of text whose SVG `font-size` is `px`.
+pub(super) fn text_style(px: f64) -> TextStyle<'static> {
+    (FONT, font::size(px)).into_font().color(&BLACK)
+}
+
+/// The laid-out width of `text` at `px`, with the shipped font's metrics.
+fn text_width(text: &str, px: f64) -> Result<i32, String> {
+    font::register();
+    let (w, _) = text_style(px).font.box_size(text).map_err(drawing)?;
+    Ok(w as i32)
+}
+
+/// `text` broken at spaces into lines no wider than `width` (a word wider than that keeps a
+/// line of its own): a long title wraps instead of shrinking below the print size.
+fn wrap(text: &str, px: f64, width: i32) -> Result<Vec<String>, String> {
+    let mut lines = Vec::new();
+    let mut line = String::new();
+    // A lone `%` stays with its number ("95 %" never breaks).
+    let mut words: Vec<String> = Vec::new();
+    for word in text.split(' ') {
+        match words.last_mut() {
+            Some(last) if word.starts_with('%') => *last = format!("{last} {word}"),
+            _ => words.push(word.to_string()),
+        }
+    }
+    for word in &words {
+        let longer = if line.is_empty() {
+            word.clone()
+        } else {
+            format!("{line} {word}")
+        };
+        if !line.is_empty() && text_width(&longer, px)? > width {
+            lines.push(std::mem::replace(&mut line, word.clone()));
+        } else {
+            line = longer;
+        }
+    }
+    if !line.is_empty() {
+        lines.push(line);
+    }
+    Ok(lines)
+}
+
+/// Where the legend's entries go: a grid of one to three columns, an entry wider than a column
+/// spanning as many as it needs, the column count the one giving the fewest rows (the fewest
+/// columns among those).
+struct LegendLayout {
+    /// Each entry's column and row.
+    cells: Vec<(i32, i32)>,
+    rows: i32,
+    column_width: i32,
+}
+
+impl LegendLayout {
+    fn of(entries: &[Entry]) -> Result<LegendLayout, String> {
+        let space = WIDTH as i32 - 2 * MARGIN;
+        let widths = entries
+            .iter()
+            .map(|e| Ok(KEY_WIDTH + 8 + text_width(&e.name, TEXT_PX)? + 16))
+            .collect::<Result<Vec<i32>, String>>()?;
+        let place = |columns: i32| {
+            let column_width = space / columns;
+            let (mut col, mut row) = (0, 0);
+            let mut cells = Vec::new();
+            for w in &widths {
+                let span = (w + column_width - 1) / column_width;
+                if col > 0 && col + span > columns {
+                    (col, row) = (0, row + 1);
+                }
+                cells.push((col, row));
+                col += span;
+            }
+            let rows = if cells.is_empty() { 0 } else { row + 1 };
+            LegendLayout {
+                cells,
+                rows,
+                column_width,
+            }
+        };
+        Ok((1..=3)
+            .map(place)
+            .min_by_key(|l| l.rows)
+            .expect("three layouts"))
+    }
+
+    fn height(&self) -> u32 {
+        if self.rows == 0 {
+            0
+        } else {
+            (self.rows * LINE_HEIGHT + MARGIN) as u32
+        }
+    }
+}
+
+/// Draws a titled SVG document of width [`WIDTH`]: the title (wrapped) on top, `draw`'s
+/// charts in an area `chart_height` high, the legend under them (outside every chart, so it
+/// never hides data); and inserts the metadata of the panels `draw` returns.
 pub(super) fn plot(
     file: String,
     title: String,
     point: Option<usize>,
     kind: &'static str,
-    size: (u32, u32),
+    chart_height: u32,
+    legend: &[Entry],
     draw: impl FnOnce(&Area) -> Result<Vec<Panel>, String>,
 ) -> Result<Plot, String> {
+    font::register();
+    let lines = wrap(&title, TEXT_PX, WIDTH as i32 - 2 * MARGIN)?;
+    let title_height = (lines.len() as i32 * LINE_HEIGHT + MARGIN) as u32;
+    let layout = LegendLayout::of(legend)?;
+    let size = (WIDTH, title_height + chart_height + layout.height());
     let mut svg = String::new();
     let panels = {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         root.fill(&WHITE).map_err(drawing)?;
-        // A long sweep description must still fit: the title shrinks to the width.
-        let (width, _) = root
-            .estimate_text_size(&title, &(FONT, 20).into_font().into())
-            .map_err(drawing)?;
-        let font =
-            (20.0 * f64::from(size.0.saturating_sub(20)) / f64::from(width.max(1))).min(20.0);
-        let area = root.titled(&title, (FONT, font)).map_err(drawing)?;
-        let panels = draw(&area)?;
+        let centred = text_style(TEXT_PX).pos(Pos::new(HPos::Center, VPos::Center));
+        for (i, line) in lines.iter().enumerate() {
+            let y = MARGIN / 2 + i as i32 * LINE_HEIGHT + LINE_HEIGHT / 2;
+            root.draw_text(line, &centred, (WIDTH as i32 / 2, y))
+                .map_err(drawing)?;
+        }
+        let (_, rest) = root.split_vertically(title_height);
+        let (charts, strip) = rest.split_vertically(chart_height);
+        draw_legend(&strip, legend, &layout)?;
+        let panels = draw(&charts)?;
         root.present().map_err(drawing)?;
         panels
     };
+    let svg = with_dashes(svg, &panels);
     let json = serde_json::to_string(&Meta { kind, panels }).map_err(drawing)?;
     let json = json
         .replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;");
+    let mut svg = svg;
     // Attribute values are escaped, so the first `>` closes the `<svg ...>` tag.
     let end = svg.find('>').ok_or("plotters wrote no <svg> tag")? + 1;
     svg.insert_str(
@@ -265,6 +422,72 @@ pub(super) fn plot(
     })
 }
 
+fn draw_legend(strip: &Area, entries: &[Entry], layout: &LegendLayout) -> Result<(), String> {
+    let style = text_style(TEXT_PX).pos(Pos::new(HPos::Left, VPos::Center));
+    for (e, &(col, row)) in entries.iter().zip(&layout.cells) {
+        let x = MARGIN + col * layout.column_width;
+        let y = row * LINE_HEIGHT + LINE_HEIGHT / 2;
+        draw_key(strip, e.key, (x, y))?;
+        strip
+            .draw_text(&e.name, &style, (x + KEY_WIDTH + 8, y))
+            .map_err(drawing)?;
+    }
+    Ok(())
+}
+
+/// A legend key with its left end at `(x, y)`. Lines are thin rectangles (see "Polylines" in
+/// the `plots` module documentation), a law's in its dash.
+fn draw_key(area: &Area, key: Key, (x, y): (i32, i32)) -> Result<(), String> {
+    let draw = |e: Rectangle<(i32, i32)>| area.draw(&e).map_err(drawing);
+    let middle = (x + KEY_WIDTH / 2, y);
+    match key {
+        Key::Law(c) => {
+            let col = colour(c);
+            let pattern: Vec<i32> = dash(c).split(' ').filter_map(|d| d.parse().ok()).collect();
+            let mut at = x;
+            let mut on = true;
+            for len in pattern
+                .iter()
+                .cycle()
+                .take(if pattern.is_empty() { 0 } else { 64 })
+            {
+                if at >= x + KEY_WIDTH {
+                    break;
+                }
+                let end = (at + len).min(x + KEY_WIDTH);
+                if on {
+                    draw(Rectangle::new([(at, y - 1), (end, y + 1)], col.filled()))?;
+                }
+                (at, on) = (end, !on);
+            }
+            if pattern.is_empty() {
+                draw(Rectangle::new(
+                    [(x, y - 1), (x + KEY_WIDTH, y + 1)],
+                    col.filled(),
+                ))?;
+            }
+            draw_marker(area, Marker::of(c), middle, col)
+        }
+        Key::Swatch(col) => draw(Rectangle::new(
+            [(x, y - 6), (x + KEY_WIDTH, y + 6)],
+            col.mix(0.5).filled(),
+        )),
+        Key::Line(col) => draw(Rectangle::new(
+            [(x, y), (x + KEY_WIDTH, y + 1)],
+            col.filled(),
+        )),
+        Key::Dot => area
+            .draw(&Circle::new(middle, 3, BLACK.filled()))
+            .map_err(drawing),
+        Key::Cross(col) => area
+            .draw(&Cross::new(middle, 5, col.stroke_width(2)))
+            .map_err(drawing),
+    }
+}
+
+// ---- charts ----
+
+/// A chart filling `area`, its tick labels and axis names at print size.
 pub(super) fn chart<'a, 'b, X: AsRangedCoord, Y: AsRangedCoord>(
     area: &'a Area<'b>,
     caption: Option<&str>,
@@ -273,12 +496,13 @@ pub(super) fn chart<'a, 'b, X: AsRangedCoord, Y: AsRangedCoord>(
 ) -> Result<Chart<'a, 'b, X::CoordDescType, Y::CoordDescType>, String> {
     let mut builder = ChartBuilder::on(area);
     if let Some(c) = caption {
-        builder.caption(c, (FONT, 16));
+        builder.caption(c, text_style(TEXT_PX));
     }
     builder
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(65)
+        .margin(MARGIN as u32)
+        .margin_right(2 * MARGIN as u32)
+        .x_label_area_size(54)
+        .y_label_area_size(84)
         .build_cartesian_2d(x, y)
         .map_err(drawing)
 }
@@ -295,11 +519,39 @@ where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
+    axes_with(chart, x_desc, y_desc, ticks, 6)
+}
+
+/// The y ticks of a log axis over `y`: one per decade. plotters labels every power of ten when
+/// asked for at least as many labels as there are decades (and fewer than ten per decade,
+/// which would add the 2, 3, … between them).
+pub(super) fn decades(y: Span) -> usize {
+    let (lo, hi) = (y.lo.log10().ceil(), y.hi.log10().floor());
+    if hi >= lo { (hi - lo) as usize + 1 } else { 1 }
+}
+
+/// [`axes`] with about `y_labels` y tick labels.
+pub(super) fn axes_with<X, Y>(
+    chart: &mut Chart<'_, '_, X, Y>,
+    x_desc: &str,
+    y_desc: &str,
+    ticks: [TickLabels; 2],
+    y_labels: usize,
+) -> Result<(), String>
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
     // Axis lines and tick marks would be `<polyline>`s, which are kept for data (see "Polylines" in
     // the `plots` module documentation): transparent, the SVG backend skips them; a rectangle frames the plot.
     let mut mesh = chart.configure_mesh();
     mesh.axis_style(TRANSPARENT)
         .max_light_lines(4)
+        // Print-size labels: about five per axis, so that they never touch.
+        .x_labels(5)
+        .y_labels(y_labels)
+        .label_style(text_style(TICK_PX))
+        .axis_desc_style(text_style(TEXT_PX))
         .x_desc(x_desc)
         .y_desc(y_desc);
     // Plotters' own labels keep a decimal the data do not have ("0.0, 50.0"): by default, the
@@ -339,43 +591,49 @@ pub(super) fn draw_lines<CT: CoordTranslate<From = (f64, f64)>>(
     Ok(())
 }
 
-/// A legend entry of its own (an empty series), so that the legend does not depend on which
-/// data series happen to be drawn first.
-pub(super) fn legend_entry<'a, 'b, CT, E>(
-    chart: &mut ChartContext<'a, SVGBackend<'b>, CT>,
-    name: &str,
-    glyph: impl Fn((i32, i32)) -> E + 'a,
-) -> Result<(), String>
-where
-    CT: CoordTranslate<From = (f64, f64)>,
-    E: IntoDynElement<'a, SVGBackend<'b>, (i32, i32)>,
-{
-    chart
-        .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
-        .map_err(drawing)?
-        .label(name)
-        .legend(glyph);
-    Ok(())
-}
-
-/// A legend swatch: a rectangle, not a line (see "Polylines" in the `plots` module
-/// documentation).
-pub(super) fn swatch(c: RGBColor) -> impl Fn((i32, i32)) -> Rectangle<(i32, i32)> {
-    move |(x, y)| Rectangle::new([(x, y - 3), (x + 14, y + 3)], c.filled())
-}
-
-pub(super) fn legend<'a, 'b: 'a, CT: CoordTranslate>(
-    chart: &mut ChartContext<'a, SVGBackend<'b>, CT>,
-    at: SeriesLabelPosition,
+/// A law's line (a [`Series::marked`] one): in its colour at [`LAW_LINE`] (which gets its
+/// dash), with `markers` of its markers along it.
+pub(super) fn draw_law<CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
+    series: &Series,
+    markers: usize,
 ) -> Result<(), String> {
-    chart
-        .configure_series_labels()
-        .position(at)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 13))
-        .draw()
-        .map_err(drawing)
+    let c = series.law.ok_or("a law's line without its law")?;
+    draw_lines(chart, series, colour(c).stroke_width(LAW_LINE))?;
+    draw_markers(chart, series, c, markers)
+}
+
+// ---- dashes: a law's line pattern, so that its lines read in greyscale too ----
+
+/// `stroke-dasharray` of each law, by index (px; "" is solid).
+const DASHES: [&str; 6] = ["", "9 4", "2 3", "9 3 2 3", "14 4", "5 5"];
+
+/// The dash of the controller at index `c` of `summary.controllers`.
+pub(super) fn dash(c: usize) -> &'static str {
+    DASHES[c % DASHES.len()]
+}
+
+/// `svg` with each law's dash on its lines. plotters' SVG backend has no dashes: a law's line
+/// is the only `<polyline>` in its exact colour, opaque, at [`LAW_LINE`] (everything else of
+/// its colour is translucent or of another width), so the attribute is added there.
+fn with_dashes(svg: String, panels: &[Panel]) -> String {
+    let mut laws: Vec<usize> = panels
+        .iter()
+        .flat_map(|p| &p.series)
+        .filter_map(|s| s.law)
+        .collect();
+    laws.sort_unstable();
+    laws.dedup();
+    laws.into_iter()
+        .filter(|&c| !dash(c).is_empty())
+        .fold(svg, |svg, c| {
+            let RGBColor(r, g, b) = colour(c);
+            let tag = format!(
+                "<polyline fill=\"none\" opacity=\"1\" stroke=\"#{r:02X}{g:02X}{b:02X}\" \
+                 stroke-width=\"{LAW_LINE}\" "
+            );
+            svg.replace(&tag, &format!("{tag}stroke-dasharray=\"{}\" ", dash(c)))
+        })
 }
 
 // ---- markers: a law's shape, so that its lines read in greyscale too ----
@@ -422,6 +680,31 @@ impl Marker {
 /// Marker radius, px.
 const MARKER_R: i32 = 4;
 
+/// One marker at `p`, in any coordinates (a chart's data or a legend's pixels).
+fn draw_marker<CT>(
+    area: &DrawingArea<SVGBackend<'_>, CT>,
+    m: Marker,
+    p: CT::From,
+    col: RGBColor,
+) -> Result<(), String>
+where
+    CT: CoordTranslate,
+    CT::From: Clone,
+{
+    let r = MARKER_R;
+    let square =
+        |style: ShapeStyle| EmptyElement::at(p.clone()) + Rectangle::new([(-r, -r), (r, r)], style);
+    match m {
+        Marker::Disc => area.draw(&Circle::new(p.clone(), r, col.filled())),
+        Marker::Square => area.draw(&square(col.filled())),
+        Marker::Cross => area.draw(&Cross::new(p.clone(), r, col.stroke_width(2))),
+        Marker::Ring => area.draw(&Circle::new(p.clone(), r, col.stroke_width(2))),
+        Marker::Box => area.draw(&square(col.stroke_width(2))),
+        Marker::Dot => area.draw(&Circle::new(p.clone(), r / 2 + 1, col.filled())),
+    }
+    .map_err(drawing)
+}
+
 /// Markers along a drawn line: `count` of its vertices, evenly spaced and shifted by the
 /// controller's index so that the markers of lines on top of each other do not coincide.
 pub(super) fn draw_markers<CT: CoordTranslate<From = (f64, f64)>>(
@@ -436,67 +719,10 @@ pub(super) fn draw_markers<CT: CoordTranslate<From = (f64, f64)>>(
     }
     let step = (points.len() / count.max(1)).max(1);
     let offset = (c * step / Marker::ALL.len()).min(step - 1);
-    let at: Vec<(f64, f64)> = points.into_iter().skip(offset).step_by(step).collect();
-    let (col, r) = (colour(c), MARKER_R);
-    let square = |p: (f64, f64), style: ShapeStyle| {
-        EmptyElement::at(p) + Rectangle::new([(-r, -r), (r, r)], style)
-    };
-    let drawn = match Marker::of(c) {
-        Marker::Disc => chart
-            .draw_series(at.iter().map(|p| Circle::new(*p, r, col.filled())))
-            .map(|_| ()),
-        Marker::Square => chart
-            .draw_series(at.iter().map(|p| square(*p, col.filled())))
-            .map(|_| ()),
-        Marker::Cross => chart
-            .draw_series(at.iter().map(|p| Cross::new(*p, r, col.stroke_width(2))))
-            .map(|_| ()),
-        Marker::Ring => chart
-            .draw_series(at.iter().map(|p| Circle::new(*p, r, col.stroke_width(2))))
-            .map(|_| ()),
-        Marker::Box => chart
-            .draw_series(at.iter().map(|p| square(*p, col.stroke_width(2))))
-            .map(|_| ()),
-        Marker::Dot => chart
-            .draw_series(at.iter().map(|p| Circle::new(*p, r / 2 + 1, col.filled())))
-            .map(|_| ()),
-    };
-    drawn.map_err(drawing)
-}
-
-/// A law's legend entry: its colour as a swatch with its marker on it.
-pub(super) fn law_legend<'a, 'b: 'a, CT>(
-    chart: &mut ChartContext<'a, SVGBackend<'b>, CT>,
-    name: &str,
-    c: usize,
-) -> Result<(), String>
-where
-    CT: CoordTranslate<From = (f64, f64)>,
-{
-    let (col, r) = (colour(c), MARKER_R);
-    let bar = move |(x, y): (i32, i32)| {
-        EmptyElement::at((x, y)) + Rectangle::new([(0, -2), (16, 2)], col.filled())
-    };
-    match Marker::of(c) {
-        Marker::Disc => legend_entry(chart, name, move |p| {
-            bar(p) + Circle::new((8, 0), r, col.filled())
-        }),
-        Marker::Square => legend_entry(chart, name, move |p| {
-            bar(p) + Rectangle::new([(8 - r, -r), (8 + r, r)], col.filled())
-        }),
-        Marker::Cross => legend_entry(chart, name, move |p| {
-            bar(p) + Cross::new((8, 0), r, col.stroke_width(2))
-        }),
-        Marker::Ring => legend_entry(chart, name, move |p| {
-            bar(p) + Circle::new((8, 0), r, col.stroke_width(2))
-        }),
-        Marker::Box => legend_entry(chart, name, move |p| {
-            bar(p) + Rectangle::new([(8 - r, -r), (8 + r, r)], col.stroke_width(2))
-        }),
-        Marker::Dot => legend_entry(chart, name, move |p| {
-            bar(p) + Circle::new((8, 0), r / 2 + 1, col.filled())
-        }),
+    for p in points.into_iter().skip(offset).step_by(step) {
+        draw_marker(chart.plotting_area(), Marker::of(c), p, colour(c))?;
     }
+    Ok(())
 }
 
 // ---- colours ----
@@ -530,7 +756,10 @@ pub(super) fn point_label(data: &ReportData, p: usize) -> String {
         .as_object()
         .into_iter()
         .flatten()
-        .map(|(k, v)| format!("{k} = {v}"))
+        .map(|(k, v)| match v.as_f64() {
+            Some(x) => crate::keys::value_label(k, x),
+            None => format!("{k} = {v}"),
+        })
         .collect();
     if sweep.is_empty() {
         format!("Point {p}")

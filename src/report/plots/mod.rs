@@ -74,6 +74,7 @@
 //! not re-export what a custom element drawing a `<line>` would need to name.)
 
 mod canvas;
+pub mod font;
 mod outcomes;
 mod sobol;
 #[cfg(test)]
@@ -94,6 +95,19 @@ pub struct Plot {
     pub point: Option<usize>,
     /// The SVG document, metadata included.
     pub svg: String,
+}
+
+impl Plot {
+    /// The PDF's file name: `file` with `.pdf` for `.svg`.
+    pub fn pdf_file(&self) -> String {
+        let stem = self.file.strip_suffix(".svg").unwrap_or(&self.file);
+        format!("{stem}.pdf")
+    }
+
+    /// The figure as PDF (see [`font::pdf`]).
+    pub fn pdf(&self) -> Result<Vec<u8>, String> {
+        font::pdf(&self.svg).map_err(|e| format!("{}: {e}", self.file))
+    }
 }
 
 /// Most trials drawn in one image-path panel; more would hide each other.

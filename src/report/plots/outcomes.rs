@@ -2,10 +2,10 @@
 //! against each sweep key and success heat maps, pooling trials over the other keys.
 
 use super::canvas::{
-    CellMeta, FONT, Panel, SIZE, Series, Span, axes, cell_ticks, chart, colour, draw_lines,
-    draw_markers, drawing, file_part, law_legend, legend, legend_entry, plain_tick, plot,
-    point_label, rate_colour, swatch, xs,
+    CHART_HEIGHT, CellMeta, Entry, Key, Panel, Series, Span, axes, cell_ticks, chart, colour,
+    draw_law, drawing, file_part, plain_tick, plot, point_label, rate_colour, text_style, xs,
 };
+use super::font::TICK_PX;
 use super::{CDF_MAX_POINTS, Plot};
 use crate::report::data::{Recording, ReportData};
 use crate::stats::{Z95, wilson_interval};
@@ -68,7 +68,8 @@ pub(super) fn settle_cdf(data: &ReportData, p: usize, recs: &[&Recording]) -> Re
         ),
         Some(p),
         "settle_cdf",
-        SIZE,
+        CHART_HEIGHT,
+        &law_entries(&series, &drawn),
         |area| {
             let mut chart = chart(area, None, x.range(), y.range())?;
             axes(
@@ -77,15 +78,21 @@ pub(super) fn settle_cdf(data: &ReportData, p: usize, recs: &[&Recording]) -> Re
                 "fraction of trials settled",
                 [None, None],
             )?;
-            for (s, &c) in series.iter().zip(&drawn) {
-                draw_lines(&mut chart, s, colour(c).stroke_width(2))?;
-                draw_markers(&mut chart, s, c, 8)?;
-                law_legend(&mut chart, &s.name, c)?;
+            for s in &series {
+                draw_law(&mut chart, s, 8)?;
             }
-            legend(&mut chart, SeriesLabelPosition::LowerRight)?;
             Ok(vec![Panel::new(x, y, &series, 0)])
         },
     )
+}
+
+/// A legend entry per drawn law: `series[i]` is law `drawn[i]`'s line.
+fn law_entries(series: &[Series], drawn: &[usize]) -> Vec<Entry> {
+    series
+        .iter()
+        .zip(drawn)
+        .map(|(s, &c)| Entry::new(s.name.clone(), Key::Law(c)))
+        .collect()
 }
 
 /// The vertices of the step line of `#{times ≤ t} / trials`, from t = 0 to `end`.
@@ -239,12 +246,20 @@ pub(super) fn success_vs_key(
         .unwrap_or(Span::new(0.0, 1.0))
         .padded();
     let y = Span::new(0.0, 1.0).padded();
+    let shown: Vec<Series> = drawn
+        .iter()
+        .map(|&c| {
+            let s = &series[c];
+            Series::new(s.name.clone(), s.points().map(Some)).marked(c)
+        })
+        .collect();
     plot(
         format!("success_vs_{}.svg", file_part(key)),
         format!("Success rate vs {label}{pooled_note}, 95 % Wilson intervals and band"),
         None,
         "success_vs_key",
-        SIZE,
+        CHART_HEIGHT,
+        &law_entries(&shown, &drawn),
         |area| {
             let mut chart = chart(area, None, x.range(), y.range())?;
             axes(&mut chart, &label, "success rate", [None, None])?;
@@ -264,26 +279,16 @@ pub(super) fn success_vs_key(
                     .map_err(drawing)?;
             }
             let mut guides = 0;
-            for &c in &drawn {
-                let (s, b) = (&series[c], &bars[c]);
+            for (s, &c) in shown.iter().zip(&drawn) {
+                let b = &bars[c];
                 chart
                     .draw_series(b.iter().map(|&(v, lo, hi)| {
                         PathElement::new(vec![(v, lo), (v, hi)], colour(c).stroke_width(1))
                     }))
                     .map_err(drawing)?;
                 guides += b.len();
-                draw_lines(&mut chart, s, colour(c).stroke_width(2))?;
-                draw_markers(&mut chart, s, c, usize::MAX)?;
-                law_legend(&mut chart, &s.name, c)?;
+                draw_law(&mut chart, s, usize::MAX)?;
             }
-            legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
-            let shown: Vec<Series> = drawn
-                .iter()
-                .map(|&c| {
-                    let s = &series[c];
-                    Series::new(s.name.clone(), s.points().map(Some)).marked(c)
-                })
-                .collect();
             Ok(vec![Panel::new(x, y, &shown, guides)])
         },
     )
@@ -372,15 +377,18 @@ pub(super) fn margin_fit(
     for (c, f) in fitted.iter().enumerate() {
         let Some(f) = f else { continue };
         let at = |x: f64| predictor(x).map(|z| (z, x));
-        series.push(Series::new(
-            format!(
-                "{} ({})",
-                data.legend_name(None, &controllers[c]),
-                f.link.name()
-            ),
-            grid.iter()
-                .map(|x| at(*x).map(|(z, x)| (x, f.link.mean(f.beta[0] + f.beta[1] * z)))),
-        ));
+        series.push(
+            Series::new(
+                format!(
+                    "{} ({})",
+                    data.legend_name(None, &controllers[c]),
+                    f.link.name()
+                ),
+                grid.iter()
+                    .map(|x| at(*x).map(|(z, x)| (x, f.link.mean(f.beta[0] + f.beta[1] * z)))),
+            )
+            .marked(c),
+        );
         let band: Vec<(f64, f64, f64)> = grid
             .iter()
             .filter_map(|x| at(*x))
@@ -414,7 +422,8 @@ pub(super) fn margin_fit(
         ),
         None,
         "margin_fit",
-        SIZE,
+        CHART_HEIGHT,
+        &law_entries(&series, &drawn),
         |area| {
             let mut chart = chart(area, None, x.range(), y.range())?;
             axes(&mut chart, &label, "success rate", [None, None])?;
@@ -436,8 +445,7 @@ pub(super) fn margin_fit(
                         col.mix(0.15).filled(),
                     )))
                     .map_err(drawing)?;
-                draw_lines(&mut chart, &series[i], col.stroke_width(2))?;
-                legend_entry(&mut chart, &series[i].name, swatch(col))?;
+                draw_law(&mut chart, &series[i], 4)?;
                 chart
                     .draw_series(rates[i].iter().map(|&(v, _, lo, hi)| {
                         PathElement::new(vec![(v, lo), (v, hi)], col.stroke_width(1))
@@ -467,7 +475,6 @@ pub(super) fn margin_fit(
                         .map_err(drawing)?;
                 }
             }
-            legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
             Ok(vec![Panel::new(x, y, &series, guides)])
         },
     )
@@ -521,7 +528,8 @@ pub(super) fn success_heatmap(
         ),
         None,
         "success_heatmap",
-        SIZE,
+        CHART_HEIGHT + 40,
+        &[],
         |area| {
             let mut chart = chart(area, None, x.range(), y.range())?;
             let (x_ticks, y_ticks) = (cell_ticks(&xv), cell_ticks(&yv));
@@ -540,10 +548,7 @@ pub(super) fn success_heatmap(
                     )
                 }))
                 .map_err(drawing)?;
-            let text = (FONT, 14)
-                .into_font()
-                .color(&BLACK)
-                .pos(Pos::new(HPos::Center, VPos::Center));
+            let text = text_style(TICK_PX).pos(Pos::new(HPos::Center, VPos::Center));
             chart
                 .draw_series(cells.iter().zip(&rates).map(|(c, rate)| {
                     let at = (c.i as f64, c.j as f64);

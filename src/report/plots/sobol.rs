@@ -1,13 +1,15 @@
 //! `p{p}_sobol_{controller}.svg`: a Saltelli design's Sobol' indices of one law at one point,
-//! one panel per output (success, then the censored settle time): per input a bar for the
+//! one panel per output (success on top, the censored settle time under it, so that the figure
+//! keeps a column's width and the inputs' names are written once per panel): per input a bar for the
 //! first-order index and one for the total, each with its 95 % bootstrap interval as a whisker
 //! (a guide). An output whose indices are undefined is a panel saying why.
 
 use super::Plot;
 use super::canvas::{
-    Area, FIRST_COLOUR, FONT, Panel, Span, WORST_COLOUR, drawing, file_part, frame, legend,
-    legend_entry, plain_tick, plot, point_label, swatch,
+    Area, Entry, FIRST_COLOUR, Key, Panel, Span, WORST_COLOUR, drawing, file_part, frame,
+    plain_tick, plot, point_label, text_style,
 };
+use super::font::{TEXT_PX, TICK_PX};
 use crate::report::data::ReportData;
 use plotters::prelude::*;
 use serde_json::Value;
@@ -68,7 +70,11 @@ pub(super) fn sobol_bars(data: &ReportData, p: usize) -> Result<Vec<Plot>, Strin
                 bars(&outputs["settle_time_s"]),
             ),
         ];
-        let size = (1100, 120 + 30 * d as u32);
+        let panel_height = 90 + 40 * d as u32;
+        let legend = [
+            Entry::new("first order", Key::Swatch(FIRST_COLOUR)),
+            Entry::new("total", Key::Swatch(WORST_COLOUR)),
+        ];
         plots.push(plot(
             format!("p{p}_sobol_{}.svg", file_part(&controller)),
             format!(
@@ -78,12 +84,12 @@ pub(super) fn sobol_bars(data: &ReportData, p: usize) -> Result<Vec<Plot>, Strin
             ),
             Some(p),
             "sobol_bars",
-            size,
+            2 * panel_height,
+            &legend,
             |area: &Area| {
-                let (left, right) = area.split_horizontally(size.0 / 2 + 130);
                 let mut metas = Vec::new();
-                for (i, (panel, (name, b))) in [left, right].iter().zip(&panels).enumerate() {
-                    metas.push(bar_panel(panel, name, b, &labels, i == 0)?);
+                for (panel, (name, b)) in area.split_evenly((2, 1)).iter().zip(&panels) {
+                    metas.push(bar_panel(panel, name, b, &labels)?);
                 }
                 Ok(metas)
             },
@@ -97,7 +103,6 @@ fn bar_panel(
     output: &str,
     bars: &Result<Bars, String>,
     labels: &[String],
-    with_labels: bool,
 ) -> Result<Panel, String> {
     let d = labels.len();
     let y = Span::new(-0.5, d as f64 - 0.5);
@@ -116,18 +121,24 @@ fn bar_panel(
         Ok(_) => output.to_string(),
         Err(why) => format!("{output}: undefined ({why})"),
     };
+    // The inputs' names fit beside the bars, up to half the width.
+    let mut widest = 0;
+    for l in labels {
+        widest = widest.max(text_style(TEXT_PX).font.box_size(l).map_err(drawing)?.0);
+    }
     let mut chart = ChartBuilder::on(area)
-        .caption(&caption, (FONT, 16))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(if with_labels { 250 } else { 10 })
+        .caption(&caption, text_style(TEXT_PX))
+        .margin(8)
+        .margin_right(16)
+        .x_label_area_size(54)
+        .y_label_area_size((widest + 16).min(area.dim_in_pixel().0 / 2))
         .build_cartesian_2d(x.range(), y.range())
         .map_err(drawing)?;
     // Input i is the row d − 1 − i: the first input at the top.
     let row = |i: usize| (d - 1 - i) as f64;
     let tick = |v: &f64| {
         let r = v.round();
-        if !with_labels || (v - r).abs() > 1e-9 || r < 0.0 || r as usize >= d {
+        if (v - r).abs() > 1e-9 || r < 0.0 || r as usize >= d {
             return String::new();
         }
         labels[d - 1 - r as usize].clone()
@@ -139,6 +150,11 @@ fn bar_panel(
         .axis_style(TRANSPARENT)
         .max_light_lines(4)
         .y_labels(2 * d + 1)
+        .x_labels(5)
+        // The inputs' names are text, not numbers: at the text size.
+        .x_label_style(text_style(TICK_PX))
+        .y_label_style(text_style(TEXT_PX))
+        .axis_desc_style(text_style(TEXT_PX))
         .x_desc("index")
         .x_label_formatter(&plain_tick)
         .y_label_formatter(&tick)
@@ -172,9 +188,6 @@ fn bar_panel(
                 }
             }
         }
-        legend_entry(&mut chart, "first order", swatch(FIRST_COLOUR))?;
-        legend_entry(&mut chart, "total", swatch(WORST_COLOUR))?;
-        legend(&mut chart, SeriesLabelPosition::LowerRight)?;
     }
     Ok(Panel::new(x, y, &[], guides))
 }

@@ -236,7 +236,10 @@ fn every_svg_is_well_formed_labelled_and_counts_its_polylines() {
             "{}: only xmlns",
             plot.file
         );
-        assert!(parsed.texts.contains(&plot.title), "{}: title", plot.file);
+        // The title, wrapped: its lines are the first texts.
+        let lines = (1..=parsed.texts.len()).find(|&n| parsed.texts[..n].join(" ") == plot.title);
+        assert!(lines.is_some(), "{}: title", plot.file);
+        assert_prints(&plot);
         let label = |l: &str| parsed.texts.iter().any(|t| t == l);
         let (x, y) = match parsed.meta["kind"].as_str().expect("kind") {
             "image_paths" => ("u (px)", "v (px)"),
@@ -680,6 +683,7 @@ fn a_fitted_margin_is_drawn_with_its_band_and_guides() {
         .expect("the margin plot");
     assert!(!plots.iter().any(|p| p.file == "margin_noise_px.svg"));
     let parsed = parse(plot);
+    assert_prints(plot);
     assert_eq!(parsed.meta["kind"], "margin_fit");
     let panel = &parsed.meta["panels"][0];
     let series = panel["series"].as_array().unwrap();
@@ -737,6 +741,7 @@ fn sobol_indices_are_drawn_as_bars_with_whiskers() {
     assert_eq!(bars[0].file, "p0_sobol_standard.svg");
     for plot in bars {
         let parsed = parse(plot);
+        assert_prints(plot);
         assert_eq!(parsed.meta["kind"], "sobol_bars");
         let panels = parsed.meta["panels"].as_array().unwrap();
         assert_eq!(panels.len(), 2);
@@ -765,4 +770,157 @@ fn sobol_indices_are_drawn_as_bars_with_whiskers() {
         holds(&panels[0]["x_range"], [-0.15, 0.5, 1.3, 0.0, 1.0], "x");
         holds(&panels[0]["y_range"], [0.0, 1.0], "rows");
     }
+}
+
+/// The scale of an SVG `transform` list (the square root of its determinant's magnitude):
+/// rotations and translations keep sizes, `scale` and `matrix` change them.
+fn transform_scale(t: &str) -> f64 {
+    let mut scale = 1.0;
+    for part in t.split(')').map(str::trim).filter(|p| !p.is_empty()) {
+        let (name, args) = part.split_once('(').expect("name(args)");
+        let args: Vec<f64> = args
+            .split([',', ' '])
+            .filter(|a| !a.is_empty())
+            .map(|a| a.parse().expect("a number"))
+            .collect();
+        scale *= match name.trim() {
+            "rotate" | "translate" | "skewX" | "skewY" => 1.0,
+            "scale" => (args[0] * args.get(1).unwrap_or(&args[0])).abs().sqrt(),
+            "matrix" => (args[0] * args[3] - args[1] * args[2]).abs().sqrt(),
+            other => panic!("unknown transform {other}"),
+        };
+    }
+    scale
+}
+
+/// Every text of `svg` too small once the figure is scaled to a 3.5-inch column: its size in
+/// points is `font-size` × the transforms' scale (its own and its ancestors') × column width /
+/// the `viewBox` width, at least 8 pt for tick labels (numbers) and 9 pt for everything else.
+/// Also every figure is [`WIDTH`] wide.
+pub(super) fn print_size_problems(svg: &str) -> Vec<String> {
+    use super::font::COLUMN_PT;
+    let doc = roxmltree::Document::parse(svg).expect("XML");
+    let root = doc.root_element();
+    let view: Vec<f64> = root
+        .attribute("viewBox")
+        .expect("a viewBox")
+        .split(' ')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let mut problems = Vec::new();
+    if view[2] != f64::from(super::font::WIDTH) {
+        problems.push(format!("viewBox width {}", view[2]));
+    }
+    let pt_per_unit = COLUMN_PT / view[2];
+    for t in root.descendants().filter(|e| e.has_tag_name("text")) {
+        let text = t.text().unwrap_or("").trim();
+        if text.is_empty() {
+            continue;
+        }
+        let size: f64 = t
+            .attribute("font-size")
+            .expect("every text has a size")
+            .parse()
+            .unwrap();
+        let scale: f64 = t
+            .ancestors()
+            .filter_map(|a| a.attribute("transform"))
+            .map(transform_scale)
+            .product();
+        let pt = size * scale * pt_per_unit;
+        let number = text.parse::<f64>().is_ok();
+        let floor = if number { 8.0 } else { 9.0 };
+        if pt < floor {
+            problems.push(format!("\"{text}\" at {pt:.2} pt < {floor} pt"));
+        }
+    }
+    problems
+}
+
+fn assert_prints(plot: &Plot) {
+    let problems = print_size_problems(&plot.svg);
+    assert!(problems.is_empty(), "{}: {problems:?}", plot.file);
+}
+
+/// The print-size check can fail: a smaller font, a scaling transform, a wider figure.
+#[test]
+fn small_text_is_caught() {
+    let plots = render(&synthetic()).unwrap();
+    let svg = &plots[0].svg;
+    assert!(print_size_problems(svg).is_empty());
+    let smaller = svg.replacen("font-size=\"16\"", "font-size=\"14\"", 1);
+    assert_eq!(print_size_problems(&smaller).len(), 1, "a tick at 7.35 pt");
+    let scaled = svg.replacen(
+        "<text ",
+        "<text transform=\"scale(0.8) rotate(90, 1, 1)\" ",
+        1,
+    );
+    assert_eq!(print_size_problems(&scaled).len(), 1);
+    let wider = svg.replacen("viewBox=\"0 0 480 ", "viewBox=\"0 0 960 ", 1);
+    assert!(print_size_problems(&wider).len() > 10);
+    assert!((transform_scale("matrix(2 0 0 2 5 5)") - 2.0).abs() < 1e-12);
+}
+
+/// Every law's line has its law's dash (solid for the first): the `<polyline>`s dashed with a
+/// pattern are exactly the pieces of the series given it, and no two laws share one.
+#[test]
+fn law_lines_are_dashed_by_law() {
+    let mut checked = 0;
+    for plot in render(&synthetic()).unwrap() {
+        let parsed = parse(&plot);
+        let doc = roxmltree::Document::parse(&plot.svg).unwrap();
+        let mut dashed = std::collections::BTreeMap::<String, u64>::new();
+        for p in doc.descendants().filter(|e| e.has_tag_name("polyline")) {
+            if let Some(d) = p.attribute("stroke-dasharray") {
+                *dashed.entry(d.to_string()).or_default() += 1;
+            }
+        }
+        let mut expected = std::collections::BTreeMap::<String, u64>::new();
+        let mut laws = std::collections::BTreeSet::new();
+        for s in parsed.meta["panels"][0]["series"].as_array().unwrap() {
+            if let Some(d) = s["dash"].as_str() {
+                assert!(laws.insert(d.to_string()), "{}: dash {d} twice", plot.file);
+                if !d.is_empty() {
+                    *expected.entry(d.to_string()).or_default() += s["pieces"].as_u64().unwrap();
+                }
+            }
+        }
+        assert_eq!(dashed, expected, "{}", plot.file);
+        checked += expected.len();
+    }
+    assert!(checked >= 3, "{checked}");
+}
+
+/// A log axis has a labelled tick at every decade of its range.
+#[test]
+fn log_axes_label_every_decade() {
+    use super::canvas::log_tick;
+    let mut data = synthetic();
+    // Errors down to 1e-5 px: seven decades.
+    for r in &mut data.recordings {
+        for (k, s) in r.steps.iter_mut().enumerate() {
+            s.error_px = 300.0 * 10f64.powf(-(k as f64) / 5.0);
+        }
+    }
+    let mut checked = 0;
+    for plot in render(&data).unwrap() {
+        let parsed = parse(&plot);
+        let panel = &parsed.meta["panels"][0];
+        if panel["log_y"] != true {
+            continue;
+        }
+        let [lo, hi] = range(&panel["y_range"]);
+        let decades: Vec<i32> = (lo.log10().ceil() as i32..=hi.log10().floor() as i32).collect();
+        assert!(decades.len() >= 7, "{}: {decades:?}", plot.file);
+        for d in decades {
+            let label = log_tick(&10f64.powi(d));
+            assert!(
+                parsed.texts.contains(&label),
+                "{}: no tick at {label}",
+                plot.file
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 14, "{checked}");
 }

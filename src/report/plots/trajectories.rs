@@ -2,10 +2,11 @@
 //! against time.
 
 use super::canvas::{
-    Area, FIRST_COLOUR, FONT, GUIDE_COLOUR, Panel, SIZE, Series, Span, WORST_COLOUR, axes, chart,
-    colour, draw_lines, draw_markers, drawing, file_part, finite, law_legend, legend, legend_entry,
-    log_tick, plot, point_label, swatch, xs, ys,
+    Area, CHART_HEIGHT, Entry, FIRST_COLOUR, GUIDE_COLOUR, Key, Panel, Series, Span, WORST_COLOUR,
+    axes, axes_with, chart, colour, decades, draw_law, draw_lines, drawing, file_part, finite,
+    log_tick, plot, point_label, text_style, xs, ys,
 };
+use super::font::TEXT_PX;
 use super::{ERROR_FLOOR_PX, MAX_PATHS, Plot};
 use crate::model::Law;
 use crate::report::data::{Recording, ReportData};
@@ -15,8 +16,9 @@ use plotters::prelude::*;
 /// Sample paths per law in the error plot (beside its worst trial and its band).
 pub(super) const SAMPLE_PATHS: usize = 3;
 
-/// One image-path panel (one camera).
-const PANEL_SIZE: (u32, u32) = (500, 430);
+/// The height of one image-path panel (one camera); panels are stacked, so that the figure
+/// keeps a column's width.
+const PANEL_HEIGHT: u32 = 400;
 
 /// `p{p}_image_paths_{controller}.svg`: `controller`'s trials recorded at point `p`.
 pub(super) fn image_paths(
@@ -35,17 +37,29 @@ pub(super) fn image_paths(
     })?;
     let chosen = choose_paths(recs);
     let title = format!("{}: image paths, {controller}", point_label(data, p));
-    let size = (PANEL_SIZE.0 * cameras as u32, PANEL_SIZE.1);
+    let mut legend = Vec::new();
+    if chosen.iter().any(|r| !r.is_worst()) {
+        legend.push(Entry::new("first trials", Key::Line(FIRST_COLOUR)));
+    }
+    if chosen.iter().any(|r| r.is_worst()) {
+        legend.push(Entry::new("worst trial", Key::Line(WORST_COLOUR)));
+    }
+    legend.extend([
+        Entry::new("straight to target", Key::Line(GUIDE_COLOUR)),
+        Entry::new("start", Key::Dot),
+        Entry::new("target", Key::Cross(BLACK)),
+    ]);
     plot(
         format!("p{p}_image_paths_{}.svg", file_part(controller)),
         title,
         Some(p),
         "image_paths",
-        size,
+        PANEL_HEIGHT * cameras as u32,
+        &legend,
         |area| {
             let mut panels = Vec::new();
             for (cam, (panel, &[width, height])) in area
-                .split_evenly((1, cameras))
+                .split_evenly((cameras, 1))
                 .iter()
                 .zip(sizes)
                 .enumerate()
@@ -105,7 +119,7 @@ fn image_panel(
     // panel would get (building a chart draws nothing without a caption), then narrow the
     // panel by margins until its aspect is the data's.
     let titled = area
-        .titled(&format!("camera {cam}"), (FONT, 16))
+        .titled(&format!("camera {cam}"), text_style(TEXT_PX))
         .map_err(drawing)?;
     let (pw, ph) = chart(&titled, None, x.range(), y.hi..y.lo)?
         .plotting_area()
@@ -156,23 +170,6 @@ fn image_panel(
         )
         .map_err(drawing)?;
 
-    // One legend, in the first panel: the others show the same trials.
-    if cam == 0 {
-        if recs.iter().any(|r| !r.is_worst()) {
-            legend_entry(&mut chart, "first trials", swatch(FIRST_COLOUR))?;
-        }
-        if recs.iter().any(|r| r.is_worst()) {
-            legend_entry(&mut chart, "worst trial", swatch(WORST_COLOUR))?;
-        }
-        legend_entry(&mut chart, "straight to target", swatch(GUIDE_COLOUR))?;
-        legend_entry(&mut chart, "start", |(x, y)| {
-            Circle::new((x + 7, y), 3, BLACK.filled())
-        })?;
-        legend_entry(&mut chart, "target", |(x, y)| {
-            Cross::new((x + 7, y), 4, BLACK.stroke_width(2))
-        })?;
-        legend(&mut chart, SeriesLabelPosition::UpperRight)?;
-    }
     Ok(Panel {
         y_down: true,
         plot_px: Some([plot_px.0, plot_px.1]),
@@ -339,19 +336,47 @@ pub(super) fn error_vs_time(
             which_trials(recs)
         ),
     };
+    // The legend: the tolerance, each recorded law (its line where its median is drawn, its
+    // colour where only its paths are), the crosses.
+    let mut legend = Vec::new();
+    if let Some(tol) = tolerance {
+        legend.push(Entry::new(
+            format!("tolerance {tol} px"),
+            Key::Line(GUIDE_COLOUR),
+        ));
+    }
+    for (c, name) in controllers.iter().enumerate() {
+        if recs.iter().any(|r| &r.controller == name) {
+            let key = if bands.iter().any(|(b, _)| *b == c) {
+                Key::Law(c)
+            } else {
+                Key::Line(colour(c))
+            };
+            legend.push(Entry::new(data.legend_name(Some(p), name), key));
+        }
+    }
+    let stops = every
+        .iter()
+        .zip(recs)
+        .any(|(s, r)| stopped_early(r) && s.points().last().is_some());
+    if stops {
+        legend.push(Entry::new("a failure stopped the trial", Key::Cross(BLACK)));
+    }
     plot(
         format!("p{p}_error_vs_time.svg"),
         title,
         Some(p),
         "error_vs_time",
-        SIZE,
+        CHART_HEIGHT,
+        &legend,
         |area| {
             let mut chart = chart(area, None, x.range(), y.range().log_scale())?;
-            axes(
+            axes_with(
                 &mut chart,
                 "t (s)",
                 "error px (log)",
                 [None, Some(&log_tick)],
+                decades(y),
             )?;
             for (c, b) in &bands {
                 // Infinite quantiles (lost trials) are clipped to the top of the axis.
@@ -370,11 +395,9 @@ pub(super) fn error_vs_time(
                 let c = index_of(&controllers, &recs[*i].controller)?;
                 draw_lines(&mut chart, s, colour(c).mix(0.45).stroke_width(1))?;
             }
-            for (s, (c, _)) in series[paths..].iter().zip(&bands) {
-                draw_lines(&mut chart, s, colour(*c).stroke_width(3))?;
-                draw_markers(&mut chart, s, *c, 8)?;
+            for s in &series[paths..] {
+                draw_law(&mut chart, s, 8)?;
             }
-            let mut stops = false;
             for (s, r) in every.iter().zip(recs) {
                 if let (true, Some(end)) = (stopped_early(r), s.points().last()) {
                     let c = index_of(&controllers, &r.controller)?;
@@ -385,7 +408,6 @@ pub(super) fn error_vs_time(
                             colour(c).stroke_width(2),
                         )))
                         .map_err(drawing)?;
-                    stops = true;
                 }
             }
             let mut guides = 0;
@@ -397,23 +419,7 @@ pub(super) fn error_vs_time(
                     )))
                     .map_err(drawing)?;
                 guides += 1;
-                legend_entry(
-                    &mut chart,
-                    &format!("tolerance {tol} px"),
-                    swatch(GUIDE_COLOUR),
-                )?;
             }
-            for (c, name) in controllers.iter().enumerate() {
-                if recs.iter().any(|r| &r.controller == name) {
-                    law_legend(&mut chart, &data.legend_name(Some(p), name), c)?;
-                }
-            }
-            if stops {
-                legend_entry(&mut chart, "a failure stopped the trial", |(x, y)| {
-                    Cross::new((x + 7, y), 4, BLACK.stroke_width(2))
-                })?;
-            }
-            legend(&mut chart, SeriesLabelPosition::UpperRight)?;
             Ok(vec![Panel {
                 log_y: true,
                 ..Panel::new(x, y, &series, guides)
