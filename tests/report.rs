@@ -405,9 +405,9 @@ fn report_rebuilds_from_the_files() {
     std::fs::remove_file(dir.path().join(report::PLOTS)).unwrap();
     let rebuilt = report::rebuild(dir.path()).unwrap();
     assert_eq!(rebuilt.plots, report.report.plots);
-    assert_eq!(read_all(&rebuilt.plots), plots);
+    assert!(read_all(&rebuilt.plots) == plots, "the SVGs differ");
     // PDFs included: the conversion is deterministic.
-    assert_eq!(read_all(&rebuilt.pdfs), pdfs);
+    assert!(read_all(&rebuilt.pdfs) == pdfs, "the PDFs differ");
     assert_eq!(std::fs::read(&rebuilt.page).unwrap(), page);
     // A plot left from elsewhere does not survive a rebuild.
     std::fs::write(dir.path().join(report::PLOTS).join("stale.svg"), "<svg/>").unwrap();
@@ -609,6 +609,73 @@ fn the_committed_paper_report_is_current() {
     );
 }
 
+/// The trials of the committed `reports/rotation_sweep/` (`--trials 100`).
+const ROTATION_SWEEP_TRIALS: u32 = 100;
+
+/// The committed report of `configs/rotation_sweep.toml --trials 100` is what the current code
+/// writes: the same plots (SVG and PDF), trial table, layout and summary (but for `run`, its
+/// timings). Its recording (about 5 MB) is left out of the repository.
+fn the_committed_rotation_sweep_report_is_current() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let committed = root.join("reports/rotation_sweep");
+    let rerun = "rerun `laservs run configs/rotation_sweep.toml --backend cpu --trials 100` \
+                 and delete reports/rotation_sweep/trajectories.mcap";
+    let source = std::fs::read_to_string(root.join("configs/rotation_sweep.toml")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let over = campaign::plan::Overrides {
+        out: Some(dir.path().to_path_buf()),
+        backend: Some(laservs::config::Backend::Cpu),
+        trials: Some(ROTATION_SWEEP_TRIALS),
+        ..Default::default()
+    };
+    let report = campaign::run(
+        &common::load(&source),
+        Path::new("configs/rotation_sweep.toml"),
+        &over,
+        true,
+    )
+    .unwrap();
+    let names = |d: &Path| -> BTreeSet<String> {
+        std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect()
+    };
+    assert_eq!(
+        names(&committed.join("plots")),
+        names(&dir.path().join("plots")),
+        "{rerun}"
+    );
+    for file in report.report.plots.iter().chain(&report.report.pdfs) {
+        let name = file.file_name().unwrap();
+        assert!(
+            std::fs::read(committed.join("plots").join(name)).ok()
+                == Some(std::fs::read(file).unwrap()),
+            "plots/{} differs: {rerun}",
+            name.to_string_lossy()
+        );
+    }
+    for name in ["trials.parquet", foxglove::LAYOUT_FILE] {
+        assert!(
+            std::fs::read(committed.join(name)).ok()
+                == Some(std::fs::read(dir.path().join(name)).unwrap()),
+            "{name} differs: {rerun}"
+        );
+    }
+    let summary = |d: &Path| {
+        let mut v: Value =
+            serde_json::from_slice(&std::fs::read(d.join(report::SUMMARY)).unwrap()).unwrap();
+        v.as_object_mut().unwrap().remove("run");
+        v
+    };
+    assert!(
+        summary(&committed) == summary(dir.path()),
+        "summary.json differs: {rerun}"
+    );
+    assert!(committed.join(report::PAGE).exists());
+    assert!(!committed.join(recording::FILE).exists(), "{rerun}");
+}
+
 /// An MCAP of one camera's calibration (640 x 480) and image, the image `png`, at `image_ns`.
 fn foxglove_mcap(path: &Path, png: &[u8], image_ns: u64) {
     let mut w = mcap::Writer::new(std::io::BufWriter::new(
@@ -743,7 +810,7 @@ fn the_pdf_reader_catches_missing_text_and_fonts() {
         /Resources << /Font << /F1 4 0 R >> >> /Contents 5 0 R >> endobj\n\
         4 0 obj << /Type /Font /Subtype /Type1 /BaseFont /Helvetica >> endobj\n\
         5 0 obj << /Length 38 >> stream\nBT /F1 16 Tf 5 30 Td (kept) Tj ET\nendstream endobj\n\
-        trailer << /Root 1 0 R >>\n%%EOF\n";
+        trailer << /Root 1 0 R >>\nstartxref\n0\n%%EOF\n";
     std::fs::write(dir.path().join("b.pdf"), helvetica).unwrap();
     std::fs::write(dir.path().join("b.svg"), svg("")).unwrap();
     let seen = read_pdfs(dir.path());
@@ -765,6 +832,7 @@ fn main() -> std::process::ExitCode {
         report_rebuilds_from_the_files,
         the_paper_report_plots_its_data,
         the_committed_paper_report_is_current,
+        the_committed_rotation_sweep_report_is_current,
     ]);
     let python = common::python_need("mcap, jsonschema");
     tests.extend(

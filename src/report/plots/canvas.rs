@@ -519,7 +519,7 @@ where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
-    axes_with(chart, x_desc, y_desc, ticks, 6)
+    axes_with(chart, x_desc, y_desc, ticks, [5, 6])
 }
 
 /// The y ticks of a log axis over `y`: one per decade. plotters labels every power of ten when
@@ -530,13 +530,13 @@ pub(super) fn decades(y: Span) -> usize {
     if hi >= lo { (hi - lo) as usize + 1 } else { 1 }
 }
 
-/// [`axes`] with about `y_labels` y tick labels.
+/// [`axes`] with about `labels[0]` x and `labels[1]` y tick labels.
 pub(super) fn axes_with<X, Y>(
     chart: &mut Chart<'_, '_, X, Y>,
     x_desc: &str,
     y_desc: &str,
     ticks: [TickLabels; 2],
-    y_labels: usize,
+    labels: [usize; 2],
 ) -> Result<(), String>
 where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
@@ -547,9 +547,9 @@ where
     let mut mesh = chart.configure_mesh();
     mesh.axis_style(TRANSPARENT)
         .max_light_lines(4)
-        // Print-size labels: about five per axis, so that they never touch.
-        .x_labels(5)
-        .y_labels(y_labels)
+        // Print-size labels: about five per axis by default, so that they never touch.
+        .x_labels(labels[0])
+        .y_labels(labels[1])
         .label_style(text_style(TICK_PX))
         .axis_desc_style(text_style(TEXT_PX))
         .x_desc(x_desc)

@@ -69,7 +69,66 @@ pub fn pdf(svg: &str) -> Result<Vec<u8>, String> {
         svg2pdf::ConversionOptions::default(),
         svg2pdf::PageOptions::default(),
     )
+    .map(canonical)
     .map_err(|e| format!("writing a plot's PDF: {e}"))
+}
+
+/// `pdf` with the entries of each resource dictionary sorted. svg2pdf writes them in hash
+/// order, which changes from run to run, one `/name N 0 R` line each: sorting a run of such
+/// lines permutes lines of the dictionary, so every byte offset (and the cross-reference table
+/// that lists them) stays valid, and the same figure always gives the same bytes. Stream data
+/// (between `stream` and `endstream`) is copied as it is.
+fn canonical(pdf: Vec<u8>) -> Vec<u8> {
+    const START: &[u8] = b">>\nstream\n";
+    const END: &[u8] = b"\nendstream\n";
+    let find = |from: usize, what: &[u8]| {
+        pdf[from..]
+            .windows(what.len())
+            .position(|w| w == what)
+            .map(|i| from + i)
+    };
+    let mut out = Vec::with_capacity(pdf.len());
+    let mut at = 0;
+    while at < pdf.len() {
+        let (text_end, stream_end) = match find(at, START) {
+            Some(s) => {
+                let body = s + START.len();
+                let end = find(body, END).map_or(pdf.len(), |e| e + END.len());
+                (body, end)
+            }
+            None => (pdf.len(), pdf.len()),
+        };
+        sort_reference_runs(&pdf[at..text_end], &mut out);
+        out.extend_from_slice(&pdf[text_end..stream_end]);
+        at = stream_end;
+    }
+    out
+}
+
+/// Appends `text` to `out` with every run of consecutive `  /name N 0 R` lines sorted.
+fn sort_reference_runs(text: &[u8], out: &mut Vec<u8>) {
+    let is_reference = |line: &[u8]| {
+        let s = String::from_utf8_lossy(line);
+        let t = s.trim_start();
+        t.len() < s.len() && t.starts_with('/') && t.ends_with(" 0 R") && t.split(' ').count() == 4
+    };
+    let mut run: Vec<&[u8]> = Vec::new();
+    let flush = |run: &mut Vec<&[u8]>, out: &mut Vec<u8>| {
+        run.sort_unstable();
+        for line in run.drain(..) {
+            out.extend_from_slice(line);
+        }
+    };
+    // Lines with their `\n`, so that the last (unterminated) piece is kept as it is.
+    for line in text.split_inclusive(|b| *b == b'\n') {
+        if line.ends_with(b"\n") && is_reference(&line[..line.len() - 1]) {
+            run.push(line);
+        } else {
+            flush(&mut run, out);
+            out.extend_from_slice(line);
+        }
+    }
+    flush(&mut run, out);
 }
 
 #[cfg(test)]
@@ -93,6 +152,17 @@ mod tests {
 
     fn ab_glyph_parses(bytes: &'static [u8]) -> bool {
         plotters::style::register_font("test-font", FontStyle::Normal, bytes).is_ok()
+    }
+
+    #[test]
+    fn resource_entries_are_sorted_in_place() {
+        let pdf = b"1 0 obj\n<<\n  /XObject <<\n    /xo2 9 0 R\n    /xo10 8 0 R\n  >>\n>>\nstream\n    /b 1 0 R\n    /a 2 0 R\n\nendstream\nx".to_vec();
+        let sorted = canonical(pdf.clone());
+        assert_eq!(sorted.len(), pdf.len());
+        let text = String::from_utf8(sorted).unwrap();
+        assert!(text.contains("    /xo10 8 0 R\n    /xo2 9 0 R\n"), "{text}");
+        // Stream data is left alone.
+        assert!(text.contains("    /b 1 0 R\n    /a 2 0 R\n"), "{text}");
     }
 
     #[test]

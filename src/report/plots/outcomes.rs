@@ -2,8 +2,9 @@
 //! against each sweep key and success heat maps, pooling trials over the other keys.
 
 use super::canvas::{
-    CHART_HEIGHT, CellMeta, Entry, Key, Panel, Series, Span, axes, cell_ticks, chart, colour,
-    draw_law, drawing, file_part, plain_tick, plot, point_label, rate_colour, text_style, xs,
+    CHART_HEIGHT, CellMeta, Entry, Key, Panel, Series, Span, axes, axes_with, cell_ticks, chart,
+    colour, draw_law, drawing, file_part, plain_tick, plot, point_label, rate_colour, text_style,
+    xs,
 };
 use super::font::TICK_PX;
 use super::{CDF_MAX_POINTS, Plot};
@@ -533,11 +534,13 @@ pub(super) fn success_heatmap(
         |area| {
             let mut chart = chart(area, None, x.range(), y.range())?;
             let (x_ticks, y_ticks) = (cell_ticks(&xv), cell_ticks(&yv));
-            axes(
+            // A label per cell.
+            axes_with(
                 &mut chart,
                 &labels[0],
                 &labels[1],
                 [Some(&x_ticks), Some(&y_ticks)],
+                [xv.len(), yv.len()],
             )?;
             chart
                 .draw_series(cells.iter().zip(&rates).map(|(c, &rate)| {

@@ -70,7 +70,7 @@ pub(super) fn sobol_bars(data: &ReportData, p: usize) -> Result<Vec<Plot>, Strin
                 bars(&outputs["settle_time_s"]),
             ),
         ];
-        let panel_height = 90 + 40 * d as u32;
+        let panel_height = 100 + 28 * d as u32;
         let legend = [
             Entry::new("first order", Key::Swatch(FIRST_COLOUR)),
             Entry::new("total", Key::Swatch(WORST_COLOUR)),
@@ -121,17 +121,17 @@ fn bar_panel(
         Ok(_) => output.to_string(),
         Err(why) => format!("{output}: undefined ({why})"),
     };
-    // The inputs' names fit beside the bars, up to half the width.
+    // The inputs' names (tick labels) fit beside the bars, up to 62 % of the width.
     let mut widest = 0;
     for l in labels {
-        widest = widest.max(text_style(TEXT_PX).font.box_size(l).map_err(drawing)?.0);
+        widest = widest.max(text_style(TICK_PX).font.box_size(l).map_err(drawing)?.0);
     }
     let mut chart = ChartBuilder::on(area)
         .caption(&caption, text_style(TEXT_PX))
         .margin(8)
         .margin_right(16)
         .x_label_area_size(54)
-        .y_label_area_size((widest + 16).min(area.dim_in_pixel().0 / 2))
+        .y_label_area_size((widest + 16).min(area.dim_in_pixel().0 * 62 / 100))
         .build_cartesian_2d(x.range(), y.range())
         .map_err(drawing)?;
     // Input i is the row d − 1 − i: the first input at the top.
@@ -151,9 +151,7 @@ fn bar_panel(
         .max_light_lines(4)
         .y_labels(2 * d + 1)
         .x_labels(5)
-        // The inputs' names are text, not numbers: at the text size.
-        .x_label_style(text_style(TICK_PX))
-        .y_label_style(text_style(TEXT_PX))
+        .label_style(text_style(TICK_PX))
         .axis_desc_style(text_style(TEXT_PX))
         .x_desc("index")
         .x_label_formatter(&plain_tick)

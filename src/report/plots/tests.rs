@@ -795,7 +795,8 @@ fn transform_scale(t: &str) -> f64 {
 
 /// Every text of `svg` too small once the figure is scaled to a 3.5-inch column: its size in
 /// points is `font-size` × the transforms' scale (its own and its ancestors') × column width /
-/// the `viewBox` width, at least 8 pt for tick labels (numbers) and 9 pt for everything else.
+/// the `viewBox` width, at least 8 pt for tick labels (numbers, and right-aligned y-axis
+/// names: nothing else is right-aligned) and 9 pt for everything else.
 /// Also every figure is [`WIDTH`] wide.
 pub(super) fn print_size_problems(svg: &str) -> Vec<String> {
     use super::font::COLUMN_PT;
@@ -828,8 +829,9 @@ pub(super) fn print_size_problems(svg: &str) -> Vec<String> {
             .map(transform_scale)
             .product();
         let pt = size * scale * pt_per_unit;
-        let number = text.parse::<f64>().is_ok();
-        let floor = if number { 8.0 } else { 9.0 };
+        // Tick labels: numbers, and the right-aligned names of a y axis (Sobol' inputs).
+        let tick = text.parse::<f64>().is_ok() || t.attribute("text-anchor") == Some("end");
+        let floor = if tick { 8.0 } else { 9.0 };
         if pt < floor {
             problems.push(format!("\"{text}\" at {pt:.2} pt < {floor} pt"));
         }

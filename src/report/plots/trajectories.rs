@@ -376,7 +376,7 @@ pub(super) fn error_vs_time(
                 "t (s)",
                 "error px (log)",
                 [None, Some(&log_tick)],
-                decades(y),
+                [5, decades(y)],
             )?;
             for (c, b) in &bands {
                 // Infinite quantiles (lost trials) are clipped to the top of the axis.
