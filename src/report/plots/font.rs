@@ -18,12 +18,12 @@ static TTF: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 pub const COLUMN_PT: f64 = 252.0;
 /// Every single-chart figure's width in SVG pixels (`viewBox` units); figures with several
 /// panels stack them, so every figure has this width.
-pub(super) const WIDTH: u32 = 480;
+pub const WIDTH: u32 = 480;
 /// Text sizes as the SVG's `font-size` (pixels of a [`WIDTH`]-wide figure): tick labels at
 /// 16 px print at 8.4 pt, every other text at 18 px at 9.45 pt, once the figure is scaled to
 /// [`COLUMN_PT`] (the print floors are 8 and 9 pt).
-pub(super) const TICK_PX: f64 = 16.0;
-pub(super) const TEXT_PX: f64 = 18.0;
+pub const TICK_PX: f64 = 16.0;
+pub const TEXT_PX: f64 = 18.0;
 
 /// plotters' size of a font whose SVG `font-size` is `px` (its SVG backend writes the size
 /// divided by 1.24).

@@ -1,4 +1,5 @@
-//! The report's plots: SVG documents drawn with plotters from a campaign's [`ReportData`].
+//! The report's plots: SVG documents drawn with plotters from a campaign's [`ReportData`], and
+//! their PDFs.
 //!
 //! [`render`] returns, in this order:
 //!
@@ -41,7 +42,8 @@
 //! {"kind": "image_paths" | "error_vs_time" | "settle_cdf" | "success_vs_key" | "margin_fit"
 //!          | "success_heatmap" | "sobol_bars",
 //!  "panels": [{"x_range": [lo, hi], "y_range": [lo, hi], "log_y": bool, "y_down": bool,
-//!              "series": [{"name": "...", "points": N, "pieces": K}], "guides": G,
+//!              "series": [{"name": "...", "points": N, "pieces": K, "marker": "disc",
+//!                          "dash": "9 4"}], "guides": G,
 //!              "cells": [{"i": .., "j": .., "x": .., "y": .., "converged": .., "n": ..}],
 //!              "plot_px": [w, h]}]}
 //! ```
@@ -70,8 +72,16 @@
 //! `<polyline>` (a guide's has two points). Nothing else is: plotters draws axis lines and tick
 //! marks as paths too, so they are made transparent (the backend then writes nothing) and the
 //! plot is framed by a `<rect>`; grid lines are `<line>`, markers `<circle>` (dots) or `<line>`
-//! (crosses), legend swatches and heat-map cells `<rect>`, labels `<text>`. (plotters 0.3 does
-//! not re-export what a custom element drawing a `<line>` would need to name.)
+//! (crosses), legend keys (lines and dashes included) and heat-map cells `<rect>`, labels
+//! `<text>`. (plotters 0.3 does not re-export what a custom element drawing a `<line>` would need
+//! to name.) A law's line (a series with a `marker`) also has a `dash` in the metadata: its
+//! pieces' `<polyline>`s carry it as `stroke-dasharray` (none for "", solid).
+//!
+//! # Layout and print sizes
+//!
+//! Every document is [`font::WIDTH`] (480) px wide: the title on top (wrapped), the charts, the
+//! legend under them. Text is measured with the shipped font ([`font`]); its sizes are chosen
+//! for a 3.5-inch column (see [`font::TICK_PX`]). [`Plot::pdf`] gives the PDF of a document.
 
 mod canvas;
 pub mod font;
