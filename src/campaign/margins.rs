@@ -2,7 +2,7 @@
 //! falls to `[analysis] margin_level` (an error key: the largest tolerable error) or rises to it
 //! (a resource: the smallest sufficient one), with a one-sided bound at `margin_confidence` on
 //! the conservative side. The a90/95 of probability-of-detection studies (MIL-HDBK-1823A), with
-//! Fieller's bound instead of the delta method ([`crate::stats::glm`]).
+//! Fieller's bound instead of the delta method (`stats/glm.rs`).
 //!
 //! - A **swept** key is fitted over the sweep's points, one group per point, pooled over every
 //!   other draw. With common random numbers trial i has the same draws at every point, so the
