@@ -67,6 +67,10 @@ struct RunArgs {
     /// Trials per controller and sweep point (overrides campaign.trials; at least 1).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     trials: Option<u32>,
+    /// The first N trials of each point recorded for every controller, besides each one's
+    /// worst (overrides campaign.record).
+    #[arg(long, value_name = "N")]
+    record: Option<u32>,
     /// Overrides campaign.seed.
     #[arg(long)]
     seed: Option<u64>,
@@ -301,6 +305,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         config,
         out,
         trials,
+        record,
         seed,
         threads,
         backend,
@@ -318,6 +323,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     let over = Overrides {
         out,
         trials,
+        record,
         seed,
         backend: backend.map(Backend::from),
         table,

@@ -609,16 +609,18 @@ fn the_committed_paper_report_is_current() {
     );
 }
 
-/// The trials of the committed `reports/rotation_sweep/` (`--trials 100`).
+/// The trials and recorded trials of the committed `reports/rotation_sweep/` (`--trials 100
+/// --record 5`: five first trials per law make the error plots' bands).
 const ROTATION_SWEEP_TRIALS: u32 = 100;
+const ROTATION_SWEEP_RECORD: u32 = 5;
 
-/// The committed report of `configs/rotation_sweep.toml --trials 100` is what the current code
-/// writes: the same plots (SVG and PDF), trial table, layout and summary (but for `run`, its
-/// timings). Its recording (about 5 MB) is left out of the repository.
+/// The committed report of `configs/rotation_sweep.toml --trials 100 --record 5` is what the
+/// current code writes: the same plots (SVG and PDF), trial table, layout and summary (but for
+/// `run`, its timings). Its recording (30 MB) is left out of the repository.
 fn the_committed_rotation_sweep_report_is_current() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let committed = root.join("reports/rotation_sweep");
-    let rerun = "rerun `laservs run configs/rotation_sweep.toml --backend cpu --trials 100` \
+    let rerun = "rerun `laservs run configs/rotation_sweep.toml --backend cpu --trials 100 --record 5` \
                  and delete reports/rotation_sweep/trajectories.mcap";
     let source = std::fs::read_to_string(root.join("configs/rotation_sweep.toml")).unwrap();
     let dir = tempfile::tempdir().unwrap();
@@ -626,6 +628,7 @@ fn the_committed_rotation_sweep_report_is_current() {
         out: Some(dir.path().to_path_buf()),
         backend: Some(laservs::config::Backend::Cpu),
         trials: Some(ROTATION_SWEEP_TRIALS),
+        record: Some(ROTATION_SWEEP_RECORD),
         ..Default::default()
     };
     let report = campaign::run(

@@ -141,6 +141,8 @@ pub const MAX_RECORDED: u64 = u16::MAX as u64;
 pub struct Overrides {
     pub out: Option<PathBuf>,
     pub trials: Option<u32>,
+    /// Overrides `campaign.record` (`--record`).
+    pub record: Option<u32>,
     pub seed: Option<u64>,
     pub backend: Option<Backend>,
     pub table: Option<crate::table::Format>,
@@ -357,7 +359,11 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
     let trials = until.map_or(trials, |u| u.max_trials);
     let step = design.as_ref().map_or(1, |d| d.step());
     let row_group_trials = until.map_or(row_group_trials, |u| (u.block * step) as usize);
-    let record = campaign.map_or(0, |c| c.record).min(trials);
+    let record = over
+        .record
+        .or(campaign.map(|c| c.record))
+        .unwrap_or(0)
+        .min(trials);
     let trials = design.as_ref().map_or(trials, |d| d.runs());
     // The first `record` trials and the worst trial, per point and controller.
     let recorded = (u64::from(record) + 1) * controllers.len() as u64 * points.len() as u64;

@@ -107,6 +107,9 @@ pub struct Manifest {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ShardOverrides {
     pub trials: Option<u32>,
+    /// `--record` (absent from shards written before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub record: Option<u32>,
     pub seed: Option<u64>,
     pub backend: Option<Backend>,
     pub table: Option<Format>,
@@ -116,6 +119,7 @@ impl ShardOverrides {
     fn of(over: &Overrides) -> Self {
         ShardOverrides {
             trials: over.trials,
+            record: over.record,
             seed: over.seed,
             backend: over.backend,
             table: over.table,
@@ -358,6 +362,7 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> anyhow::Result<Report> {
     let over = Overrides {
         out: Some(out.to_path_buf()),
         trials: c.overrides.trials,
+        record: c.overrides.record,
         seed: c.overrides.seed,
         backend: c.overrides.backend,
         table: c.overrides.table,

@@ -31,6 +31,9 @@ const PALETTE: [RGBColor; 10] = [
     RGBColor(188, 189, 34),
     RGBColor(23, 190, 207),
 ];
+/// Grid lines, opaque: a translucent line costs the PDF a transparency group of its own.
+pub(super) const GRID_BOLD: RGBColor = RGBColor(204, 204, 204);
+pub(super) const GRID_LIGHT: RGBColor = RGBColor(235, 235, 235);
 pub(super) const FIRST_COLOUR: RGBColor = PALETTE[0];
 pub(super) const WORST_COLOUR: RGBColor = PALETTE[3];
 pub(super) const GUIDE_COLOUR: RGBColor = PALETTE[7];
@@ -546,6 +549,8 @@ where
     // the `plots` module documentation): transparent, the SVG backend skips them; a rectangle frames the plot.
     let mut mesh = chart.configure_mesh();
     mesh.axis_style(TRANSPARENT)
+        .bold_line_style(GRID_BOLD)
+        .light_line_style(GRID_LIGHT)
         .max_light_lines(4)
         // Print-size labels: about five per axis by default, so that they never touch.
         .x_labels(labels[0])
@@ -574,21 +579,85 @@ pub(super) fn frame<X: Ranged, Y: Ranged>(chart: &Chart<'_, '_, X, Y>) -> Result
         .map_err(drawing)
 }
 
-/// One `<polyline>` per piece.
+/// One `<polyline>` per piece, simplified at the drawing's resolution ([`simplified`]).
 pub(super) fn draw_lines<CT: CoordTranslate<From = (f64, f64)>>(
     chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
     series: &Series,
     style: ShapeStyle,
 ) -> Result<(), String> {
+    let pieces: Vec<Vec<(f64, f64)>> = series.pieces.iter().map(|p| simplified(chart, p)).collect();
     chart
-        .draw_series(
-            series
-                .pieces
-                .iter()
-                .map(|p| PathElement::new(p.clone(), style)),
-        )
+        .draw_series(pieces.into_iter().map(|p| PathElement::new(p, style)))
         .map_err(drawing)?;
     Ok(())
+}
+
+/// A filled area (a band) with outline `outline`, simplified like a line.
+pub(super) fn draw_area<CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
+    outline: &[(f64, f64)],
+    style: ShapeStyle,
+) -> Result<(), String> {
+    let outline = simplified(chart, outline);
+    chart
+        .draw_series(std::iter::once(Polygon::new(outline, style)))
+        .map_err(drawing)?;
+    Ok(())
+}
+
+/// How far (px) a dropped vertex may lie from the drawn line: half a pixel, the rounding the
+/// SVG's integer coordinates make anyway (a pixel is 0.53 pt in a 3.5-inch column).
+const SIMPLIFY_PX: f64 = 0.5;
+
+/// `points` without the vertices that lie within [`SIMPLIFY_PX`] of the line through the kept
+/// ones, measured where the chart draws them (Ramer-Douglas-Peucker): a recorded trial's 1000
+/// steps become the few dozen vertices that its picture needs, and a figure's files shrink by
+/// as much. The first and last vertices are always kept.
+pub(super) fn simplified<CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &ChartContext<'_, SVGBackend<'_>, CT>,
+    points: &[(f64, f64)],
+) -> Vec<(f64, f64)> {
+    if points.len() <= 2 {
+        return points.to_vec();
+    }
+    let px: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| {
+            let (x, y) = chart.as_coord_spec().translate(p);
+            (f64::from(x), f64::from(y))
+        })
+        .collect();
+    let mut keep = vec![false; px.len()];
+    keep[0] = true;
+    keep[px.len() - 1] = true;
+    let mut stack = vec![(0, px.len() - 1)];
+    while let Some((a, b)) = stack.pop() {
+        let ((ax, ay), (bx, by)) = (px[a], px[b]);
+        let (dx, dy) = (bx - ax, by - ay);
+        let len = dx.hypot(dy);
+        let distance = |&(x, y): &(f64, f64)| {
+            if len == 0.0 {
+                (x - ax).hypot(y - ay)
+            } else {
+                (dy * (x - ax) - dx * (y - ay)).abs() / len
+            }
+        };
+        let far = (a + 1..b)
+            .map(|i| (i, distance(&px[i])))
+            .max_by(|x, y| x.1.total_cmp(&y.1));
+        if let Some((i, d)) = far
+            && d > SIMPLIFY_PX
+        {
+            keep[i] = true;
+            stack.push((a, i));
+            stack.push((i, b));
+        }
+    }
+    points
+        .iter()
+        .zip(keep)
+        .filter_map(|(p, k)| k.then_some(*p))
+        .collect()
 }
 
 /// A law's line (a [`Series::marked`] one): in its colour at [`LAW_LINE`] (which gets its

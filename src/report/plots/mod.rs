@@ -52,7 +52,8 @@
 //! image paths, one otherwise). `x_range` and `y_range` are the axis ranges as drawn, low value
 //! first even where `y_down` (image convention, v growing downwards) reverses the axis; every
 //! plotted value lies inside them. `series` are the data lines (paths, error curves, CDFs,
-//! success curves): `points` is how many vertices are drawn and `pieces` how many unbroken runs
+//! success curves): `points` is how many data vertices a series has (its `<polyline>`s drop those
+//! within half a pixel of the line through the vertices kept, see `canvas::draw_lines`) and `pieces` how many unbroken runs
 //! they make (a path breaks where the spot is not seen, an error curve where it is not finite;
 //! errors at or below zero are drawn at a floor, see [`ERROR_FLOOR_PX`]). `guides` counts the
 //! straight helper segments (start-to-target segments and error bars).

@@ -3,8 +3,8 @@
 
 use super::canvas::{
     CHART_HEIGHT, CellMeta, Entry, Key, Panel, Series, Span, axes, axes_with, cell_ticks, chart,
-    colour, draw_law, drawing, file_part, plain_tick, plot, point_label, rate_colour, text_style,
-    xs,
+    colour, draw_area, draw_law, drawing, file_part, plain_tick, plot, point_label, rate_colour,
+    text_style, xs,
 };
 use super::font::TICK_PX;
 use super::{CDF_MAX_POINTS, Plot};
@@ -272,12 +272,7 @@ pub(super) fn success_vs_key(
                 }
                 let mut outline: Vec<(f64, f64)> = b.iter().map(|&(v, _, hi)| (v, hi)).collect();
                 outline.extend(b.iter().rev().map(|&(v, lo, _)| (v, lo)));
-                chart
-                    .draw_series(std::iter::once(Polygon::new(
-                        outline,
-                        colour(c).mix(0.15).filled(),
-                    )))
-                    .map_err(drawing)?;
+                draw_area(&mut chart, &outline, colour(c).mix(0.15).filled())?;
             }
             let mut guides = 0;
             for (s, &c) in shown.iter().zip(&drawn) {
@@ -440,12 +435,7 @@ pub(super) fn margin_fit(
                 let mut outline: Vec<(f64, f64)> =
                     bands[i].iter().map(|(x, _, hi)| (*x, *hi)).collect();
                 outline.extend(bands[i].iter().rev().map(|(x, lo, _)| (*x, *lo)));
-                chart
-                    .draw_series(std::iter::once(Polygon::new(
-                        outline,
-                        col.mix(0.15).filled(),
-                    )))
-                    .map_err(drawing)?;
+                draw_area(&mut chart, &outline, col.mix(0.15).filled())?;
                 draw_law(&mut chart, &series[i], 4)?;
                 chart
                     .draw_series(rates[i].iter().map(|&(v, _, lo, hi)| {

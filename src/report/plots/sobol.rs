@@ -6,8 +6,8 @@
 
 use super::Plot;
 use super::canvas::{
-    Area, Entry, FIRST_COLOUR, Key, Panel, Span, WORST_COLOUR, drawing, file_part, frame,
-    plain_tick, plot, point_label, text_style,
+    Area, Entry, FIRST_COLOUR, GRID_BOLD, GRID_LIGHT, Key, Panel, Span, WORST_COLOUR, drawing,
+    file_part, frame, plain_tick, plot, point_label, text_style,
 };
 use super::font::{TEXT_PX, TICK_PX};
 use crate::report::data::ReportData;
@@ -148,6 +148,8 @@ fn bar_panel(
     chart
         .configure_mesh()
         .axis_style(TRANSPARENT)
+        .bold_line_style(GRID_BOLD)
+        .light_line_style(GRID_LIGHT)
         .max_light_lines(4)
         .y_labels(2 * d + 1)
         .x_labels(5)

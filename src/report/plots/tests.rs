@@ -926,3 +926,34 @@ fn log_axes_label_every_decade() {
     }
     assert!(checked >= 14, "{checked}");
 }
+
+/// Lines are drawn with the vertices their picture needs: a straight run of 1000 collinear
+/// points is its two ends, a corner is kept, and no kept line strays from a dropped vertex by
+/// more than half a pixel.
+#[test]
+fn drawn_lines_keep_only_the_vertices_they_need() {
+    use super::canvas::simplified;
+    use plotters::prelude::*;
+    let mut svg = String::new();
+    let root = SVGBackend::with_string(&mut svg, (400, 300)).into_drawing_area();
+    let chart = ChartBuilder::on(&root)
+        .build_cartesian_2d(0.0..1.0, 0.0..1.0)
+        .unwrap();
+    let straight: Vec<(f64, f64)> = (0..1000).map(|i| (i as f64 / 999.0, 0.5)).collect();
+    assert_eq!(simplified(&chart, &straight), [(0.0, 0.5), (1.0, 0.5)]);
+    let corner: Vec<(f64, f64)> = (0..=100)
+        .map(|i| {
+            let x = i as f64 / 100.0;
+            (x, if x < 0.5 { x } else { 1.0 - x })
+        })
+        .collect();
+    let kept = simplified(&chart, &corner);
+    // Its ends and its corner, and at most a vertex or two more where whole pixels round.
+    assert!(kept.contains(&(0.5, 0.5)) && kept.len() <= 5, "{kept:?}");
+    assert_eq!((kept[0], *kept.last().unwrap()), ((0.0, 0.0), (1.0, 0.0)));
+    // A wiggle of a tenth of the height is kept in full.
+    let wiggle: Vec<(f64, f64)> = (0..50)
+        .map(|i| (i as f64 / 49.0, 0.5 + 0.1 * (i % 2) as f64))
+        .collect();
+    assert_eq!(simplified(&chart, &wiggle).len(), 50);
+}

@@ -3,8 +3,8 @@
 
 use super::canvas::{
     Area, CHART_HEIGHT, Entry, FIRST_COLOUR, GUIDE_COLOUR, Key, Panel, Series, Span, WORST_COLOUR,
-    axes, axes_with, chart, colour, decades, draw_law, draw_lines, drawing, file_part, finite,
-    log_tick, plot, point_label, text_style, xs, ys,
+    axes, axes_with, chart, colour, decades, draw_area, draw_law, draw_lines, drawing, file_part,
+    finite, log_tick, plot, point_label, text_style, xs, ys,
 };
 use super::font::TEXT_PX;
 use super::{ERROR_FLOOR_PX, MAX_PATHS, Plot};
@@ -384,12 +384,7 @@ pub(super) fn error_vs_time(
                 let mut outline: Vec<(f64, f64)> =
                     b.rows.iter().map(|r| (r[0], clip(r[3]))).collect();
                 outline.extend(b.rows.iter().rev().map(|r| (r[0], clip(r[1].max(floor)))));
-                chart
-                    .draw_series(std::iter::once(Polygon::new(
-                        outline,
-                        colour(*c).mix(0.18).filled(),
-                    )))
-                    .map_err(drawing)?;
+                draw_area(&mut chart, &outline, colour(*c).mix(0.18).filled())?;
             }
             for (s, i) in series.iter().zip(&drawn) {
                 let c = index_of(&controllers, &recs[*i].controller)?;
