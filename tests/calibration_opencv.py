@@ -11,8 +11,9 @@ are handed to OpenCV's 8-point algorithm:
 with `laser` = the encoder's readings as x = z / z_z, so that OpenCV's convention
 (p2ᵀ F p1 = 0) is laservs's x̃ᵀ F̂ m̃ = 0. laservs's F̂ must equal OpenCV's up to scale and sign
 to 1e-6 (both scaled to unit Frobenius norm). The diagnostics are recomputed here from their
-definitions, with the true F_i = [C_i]x R_i K_i⁻¹ built in numpy from the replay's true cameras
-(not by laservs): f_error_deg to 1e-6 deg, residual_px to 1e-6 relative.
+definitions, with the true E_i = [C_i]x R_i built in numpy from the replay's true cameras (not by
+laservs): f_error_deg (the angle between F̂_i K_i and E_i, in normalised image coordinates) to
+1e-6 deg, residual_px to 1e-6 relative.
 
 Prints {"compared": N, "worst": ...} and exits 1 naming the first disagreement.
 """
@@ -75,8 +76,8 @@ def main():
             k = np.array(truth[i]["K"], dtype=np.float64)
             r = np.array(truth[i]["R"], dtype=np.float64)
             c = np.array(truth[i]["C"], dtype=np.float64)
-            f_true = cross(c) @ r @ np.linalg.inv(k)
-            e = abs(angle_deg(cam["F"], f_true) - cam["f_error_deg"])
+            e_true = cross(c) @ r
+            e = abs(angle_deg(np.array(cam["F"]) @ k, e_true) - cam["f_error_deg"])
             worst["f_error_deg"] = max(worst["f_error_deg"], e)
             if e > 1e-6:
                 sys.exit(f"{name}: camera {i}: f_error_deg {cam['f_error_deg']} is {e:.3e} off")

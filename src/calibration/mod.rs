@@ -55,7 +55,7 @@ pub const DIAGNOSTICS: [DiagnosticColumn; 4] = [
         name: "f_error_deg",
         unit: "deg",
         per_camera: true,
-        meaning: "angle between camera i's estimated and true F as unit 9-vectors, sign aligned",
+        meaning: "angle between camera i's estimated and true F in normalised image coordinates (F̂K and E = FK as unit 9-vectors, sign aligned)",
     },
     DiagnosticColumn {
         name: "inv_condition",
@@ -374,7 +374,7 @@ fn beliefs(
             / n as f64;
         diagnostics.cameras[i] = Some(CameraDiagnostics {
             residual_px: residual2.sqrt(),
-            f_error_deg: eight_point::angle_deg(&est.f, &truth[i].fundamental()),
+            f_error_deg: f_error_deg(&est.f, &truth[i]),
             inv_condition: est.inv_condition,
         });
         let e = essential::project(&(est.f * cam.k)).ok_or(Failed::Degenerate)?;
@@ -424,6 +424,16 @@ fn reading(z: &Vector3<f64>, sigma: f64, w: [u32; 4], half: usize) -> Vector3<f6
 }
 
 /// The detection noise of one pose in each camera (px).
+/// The angle between an estimated F̂ and camera `truth`'s F, both taken to normalised image
+/// coordinates (F̂K against E = FK, with the true K). In pixels the angle between two F's as
+/// 9-vectors weights their entries by the pixel coordinates they multiply (hundreds in the
+/// third column), so the same geometric error reads differently in two mirrored cameras (one
+/// measured 3-4 times the other's on the paper rig, at equal residuals); normalised
+/// coordinates are the same in both.
+fn f_error_deg(f_hat: &Matrix3<f64>, truth: &Camera) -> f64 {
+    eight_point::angle_deg(&(f_hat * truth.k), &truth.essential())
+}
+
 fn noise_of(sigma: f64, w: [u32; 4]) -> [Vector2<f64>; MAX_CAMERAS] {
     if sigma == 0.0 {
         return [Vector2::zeros(); MAX_CAMERAS];
@@ -563,6 +573,31 @@ mod tests {
             assert!((plane.normal - tilted().normal).norm() < 1e-9);
             assert!((plane.distance - tilted().distance).abs() < 1e-9);
         }
+    }
+
+    /// The F error is the same for mirror-image cameras given mirror-image errors: camera 1 is
+    /// camera 0 mirrored in x = 0, its F is -M F₀ P (M = diag(-1, 1, 1), P the pixel mirror
+    /// u → 640 - u), and so is its perturbed estimate. In pixels the angles differed.
+    #[test]
+    fn the_f_error_is_the_same_in_mirrored_cameras() {
+        let cams = rig();
+        let m = Matrix3::from_diagonal(&Vector3::new(-1.0, 1.0, 1.0));
+        let p = Matrix3::new(-1.0, 0.0, 640.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
+        let f0 = cams[0].fundamental();
+        let mirrored = -m * f0 * p;
+        // The rig is mirror-symmetric: the mirrored F is camera 1's.
+        assert!(eight_point::angle_deg(&mirrored, &cams[1].fundamental()) < 1e-9);
+        let delta = Matrix3::new(1.0, -2.0, 0.5, 0.3, 1.5, -1.0, 2.0, 0.7, -0.4) * 1e-3 * f0.norm();
+        let e0 = f_error_deg(&(f0 + delta), &cams[0]);
+        let e1 = f_error_deg(&(-m * (f0 + delta) * p), &cams[1]);
+        assert!(e0 > 1e-3 && (e0 - e1).abs() < 1e-9 * e0, "{e0} {e1}");
+        // In pixels they are not.
+        let pixels = |f: &Matrix3<f64>, c: &Camera| eight_point::angle_deg(f, &c.fundamental());
+        let (p0, p1) = (
+            pixels(&(f0 + delta), &cams[0]),
+            pixels(&(-m * (f0 + delta) * p), &cams[1]),
+        );
+        assert!((p0 - p1).abs() > 0.1 * p0, "{p0} {p1}");
     }
 
     #[test]
