@@ -69,6 +69,8 @@ struct Trial {
     ints: vec4<u32>,
     // seed (low, high word), trial, 0
     key: vec4<u32>,
+    // The given targets' offsets from the target's images (task.target_noise_px): u0, v0, u1, v1.
+    target_offset: vec4<f32>,
 }
 
 // One (trial, law): failure code (crate::model::Failure), converged (0/1), bit i of present set

@@ -30,15 +30,17 @@ struct TargetImages {
 
 // Cameras are passed one by one, not as an indexed array: a dynamically indexed array of
 // structs lives in memory on most devices (lavapipe included) and costs more than the math.
-fn target_images(cam0: Camera, cam1: Camera, n_cams: u32, path: Target, s: Surface, t: f32) -> TargetImages {
+// Each camera's given target is the point's image moved by `offset` (task.target_noise_px).
+fn target_images(cam0: Camera, cam1: Camera, n_cams: u32, path: Target, s: Surface, t: f32,
+                 offset: vec4<f32>) -> TargetImages {
     var out: TargetImages;
     let r = reference(path, s, t);
     out.ok = r.ok;
     out.point = r.point;
-    out.pixels[0] = project(cam0, r.point).uv;
+    out.pixels[0] = project(cam0, r.point).uv + offset.xy;
     out.velocities[0] = pixel_velocity(cam0, r.point, r.velocity);
     if (n_cams > 1u) {
-        out.pixels[1] = project(cam1, r.point).uv;
+        out.pixels[1] = project(cam1, r.point).uv + offset.zw;
         out.velocities[1] = pixel_velocity(cam1, r.point, r.velocity);
     }
     return out;
@@ -110,7 +112,8 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
     let tracking = is_tracking(path);
 
     // A regulation target does not move: its images are computed once.
-    let fixed_target = target_images(cam0, cam1, n_cams, path, surface, 0.0);
+    let target_offset = trials[index].target_offset;
+    let fixed_target = target_images(cam0, cam1, n_cams, path, surface, 0.0, target_offset);
     var acc = metrics_new(dt, steps, tolerance_px, tracking, fixed_target.pixels[0]);
     // Measurements of the last latency + 1 steps, per camera.
     var history0: array<vec2<f32>, 33>;
@@ -164,7 +167,7 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
         }
         var goal = fixed_target;
         if (WITH_TRACKING && tracking) {
-            goal = target_images(cam0, cam1, n_cams, path, surface, t);
+            goal = target_images(cam0, cam1, n_cams, path, surface, t, target_offset);
             if (!goal.ok) {
                 failure = FAILURE_MISSED_SURFACE;
                 break;

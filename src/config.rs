@@ -409,6 +409,9 @@ pub struct TaskConfig {
     pub phase_deg: Option<Param>,
     /// Tracking along a line: its direction in R0, projected onto the tangent plane.
     pub direction: Option<[f64; 3]>,
+    /// Per camera, how far (px) camera i's given target lies from the image of the target
+    /// point, in a uniformly random image direction: incoherent targets (docs/model.md).
+    pub target_noise_px: Option<Param>,
 }
 
 /// A configuration error, located where the parser knows the place.

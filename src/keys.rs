@@ -297,6 +297,10 @@ keys! {
     TaskPhaseDeg = "task.phase_deg", "path phase", "deg", Setting,
         Domain::ANY, false,
         |c| c.task.phase_deg.as_ref().map(Real), "starting phase on a circular path";
+    TargetNoisePx = "task.target_noise_px", "camera target incoherence", "px", Error,
+        Domain::ANY, true,
+        |c| c.task.target_noise_px.as_ref().map(Real),
+        "offset of camera i's given target from the image of the target point, in a uniformly random image direction";
     MotionAmplitude = "surface.motion.amplitude", "surface motion amplitude", "mm", Error,
         Domain::ANY, false,
         |c| c.surface.motion.as_ref().map(|m| Real(&m.amplitude)),

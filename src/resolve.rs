@@ -20,7 +20,7 @@ use crate::scenario::{
     BeamProblem, MAX_CAMERAS, MAX_LATENCY_FRAMES, MirrorLimits, PathProblem, Rig, Scenario, Sensor,
     Sim,
 };
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 
 /// The pivot may not lie within this angle (rad) of the line through the two camera centres.
 pub const COLLINEAR_TOLERANCE_RAD: f64 = 1e-3;
@@ -290,10 +290,21 @@ impl<'a> Resolver<'a> {
             cameras: self.cameras,
             start: Vector3::z(),
             target: TargetPath::Fixed { beam: Vector3::z() },
+            target_offset_px: [Vector2::zeros(); MAX_CAMERAS],
             noise: sampler.noise,
             failed: None,
         };
         sc.start = self.start_beam(&sc, sampler)?;
+        // Incoherent targets: drawn before the target, whose admissibility checks the given
+        // targets too.
+        if let Some(p) = &c.task.target_noise_px {
+            for i in 0..sc.cameras.len() {
+                let s = sampler.per_camera(Key::TargetNoisePx, i, p);
+                let w = sampler.words(Aux::TargetNoiseDirection(i), 0);
+                let phi = std::f64::consts::TAU * unit_interval(w[0], w[1]);
+                sc.target_offset_px[i] = Vector2::new(phi.cos(), phi.sin()) * s;
+            }
+        }
         sc.target = self.target(&sc, sampler)?;
         let true_plane = sc
             .target_tangent_plane()

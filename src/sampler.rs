@@ -48,6 +48,8 @@ pub enum Aux {
     CenterDirection(usize),
     /// The image direction of camera `i`'s principal-point offset.
     PrincipalPointDirection(usize),
+    /// The image direction of camera `i`'s given-target offset (`task.target_noise_px`).
+    TargetNoiseDirection(usize),
     /// The axis about which the estimated plane's normal is tilted.
     NormalAxis,
     /// The start beam on its cone (one draw per attempt).
@@ -113,6 +115,7 @@ pub struct DrawPlan {
     rotation_axis: [u32; MAX_CAMERAS],
     center_direction: [u32; MAX_CAMERAS],
     principal_point_direction: [u32; MAX_CAMERAS],
+    target_noise_direction: [u32; MAX_CAMERAS],
     normal_axis: u32,
     /// The cones' streams and the column of each beam's x component (y, z follow).
     start: Slot,
@@ -182,6 +185,8 @@ impl DrawPlan {
             rotation_axis: per_camera(Key::CameraRotationDeg, "axis"),
             center_direction: per_camera(Key::CameraCenterMm, "direction"),
             principal_point_direction: per_camera(Key::PrincipalPointPx, "direction"),
+            // MODEL.md names it `task.target_noise_px[i].dir`.
+            target_noise_direction: per_camera(Key::TargetNoisePx, "dir"),
             normal_axis: key_stream("perturb.normal_deg.axis"),
             start: slot("task.start"),
             anchor: slot("task.target"),
@@ -383,6 +388,9 @@ impl<'a> Sampler<'a> {
                 p.principal_point_direction[i],
                 key(Key::PrincipalPointPx, i),
             ),
+            Aux::TargetNoiseDirection(i) => {
+                (p.target_noise_direction[i], key(Key::TargetNoisePx, i))
+            }
             Aux::NormalAxis => (p.normal_axis, key(Key::NormalDeg, 0)),
             Aux::Start => (p.start.stream, p.start.input),
             Aux::Anchor => (p.anchor.stream, p.anchor.input),

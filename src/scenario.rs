@@ -7,7 +7,7 @@ use crate::cpu::mirror::within_range;
 use crate::cpu::rng::NoiseKey;
 use crate::cpu::surface::{Plane, Surface};
 use crate::cpu::target::TargetPath;
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 
 /// Frames of latency the backends can hold (the ring buffer of delayed measurements).
 pub const MAX_LATENCY_FRAMES: u32 = 32;
@@ -111,6 +111,9 @@ pub struct Scenario {
     /// Unit beam direction at k = 0.
     pub start: Vector3<f64>,
     pub target: TargetPath,
+    /// Per camera, the given target's offset (px) from the image of the target point
+    /// (`task.target_noise_px`): camera i is given `project_i(P*) + offset[i]`.
+    pub target_offset_px: [Vector2<f64>; MAX_CAMERAS],
     pub noise: NoiseKey,
     /// A failure decided before the first step (`calibration_failed`): the trial does not run.
     pub failed: Option<crate::model::Failure>,
@@ -125,6 +128,11 @@ pub enum BeamProblem {
     NotVisible {
         index: usize,
     },
+    /// Camera `index`'s given target (the target's image moved by `task.target_noise_px`)
+    /// lies outside its image.
+    GivenTargetOutside {
+        index: usize,
+    },
 }
 
 impl std::fmt::Display for BeamProblem {
@@ -135,6 +143,10 @@ impl std::fmt::Display for BeamProblem {
             BeamProblem::NotVisible { index } => {
                 write!(f, "the spot is not visible in camera {index}")
             }
+            BeamProblem::GivenTargetOutside { index } => write!(
+                f,
+                "camera {index}'s given target (moved by task.target_noise_px) is outside its image"
+            ),
         }
     }
 }
@@ -217,8 +229,27 @@ impl Scenario {
             if let Err(p) = self.visible_everywhere(&r.point) {
                 return Some(problem(PathFault::NotAdmissible(p)));
             }
+            if let Err(p) = self.given_targets_in_image(&r.point) {
+                return Some(problem(PathFault::NotAdmissible(p)));
+            }
         }
         None
+    }
+
+    /// Whether every camera's given target for the target point `p` (its image plus the
+    /// camera's `target_offset_px`) lies in its image.
+    fn given_targets_in_image(&self, p: &Vector3<f64>) -> Result<(), BeamProblem> {
+        for (index, cam) in self.cameras.iter().enumerate() {
+            let offset = self.target_offset_px[index];
+            if offset == Vector2::zeros() {
+                continue;
+            }
+            let given = cam.project(p).map(|px| px + offset.push(0.0));
+            if !given.is_some_and(|g| cam.in_image(&g)) {
+                return Err(BeamProblem::GivenTargetOutside { index });
+            }
+        }
+        Ok(())
     }
 
     /// Whether every camera sees the surface point `p`.

@@ -93,6 +93,41 @@ fn backends_agree_trial_by_trial() {
     );
 }
 
+/// Incoherent targets (`task.target_noise_px` up to 8 px per camera) on configs/check.toml: the
+/// GPU gives each camera the same moved target as the CPU reference, trial by trial.
+fn incoherent_targets_agree_between_backends() {
+    let engine = gpu();
+    let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/check.toml"));
+    let source = std::fs::read_to_string(path).unwrap();
+    assert!(source.contains("[task]\n"));
+    let source = source.replacen(
+        "[task]\n",
+        "[task]\ntarget_noise_px = { uniform = [0.0, 8.0] }\n",
+        1,
+    );
+    let cfg = LoadedConfig::parse(&source).unwrap();
+    let over = Overrides {
+        trials: Some(1000),
+        ..Overrides::default()
+    };
+    let plan = campaign::plan::plan(&cfg, path, &over).unwrap();
+    let c = compare_backends(&cfg, &plan, &engine, 1.0, &|_| {}).unwrap();
+    let report = c.result.report(c.tolerance_px);
+    eprintln!("{report}");
+    assert_eq!(c.result.pairs, 6000);
+    assert!(c.result.passes(), "{report}");
+    // The trifocal law cannot reach both given targets: fewer trials converge than without.
+    let plain_cfg = LoadedConfig::read(path).unwrap();
+    let plain_plan = campaign::plan::plan(&plain_cfg, path, &over).unwrap();
+    let plain = compare_backends(&plain_cfg, &plain_plan, &engine, 1.0, &|_| {}).unwrap();
+    assert!(
+        c.result.both_converged + 300 < plain.result.both_converged,
+        "{} converged with incoherent targets, {} without",
+        c.result.both_converged,
+        plain.result.both_converged
+    );
+}
+
 /// A shader variant with λ scaled by 1.05 must fail the comparison: a check that cannot fail
 /// is worse than none.
 fn a_wrong_gain_on_the_gpu_is_caught() {
@@ -403,6 +438,7 @@ fn main() -> std::process::ExitCode {
         crate::tests![
             reference_table_on_the_gpu,
             backends_agree_trial_by_trial,
+            incoherent_targets_agree_between_backends,
             a_wrong_gain_on_the_gpu_is_caught,
             campaign_statistics_agree_between_backends,
             specialised_and_general_programs_agree,

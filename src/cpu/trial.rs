@@ -66,7 +66,11 @@ fn target_images(sc: &Scenario, t: f64) -> Option<TargetImages> {
         velocities: [Vector3::zeros(); MAX_CAMERAS],
     };
     for (i, cam) in sc.cameras.iter().enumerate() {
-        images.pixels[i] = cam.project(&reference.point).unwrap_or(images.pixels[i]);
+        // Camera i's given target: the point's image, moved by `task.target_noise_px`.
+        let offset = sc.target_offset_px[i].push(0.0);
+        images.pixels[i] = cam
+            .project(&reference.point)
+            .map_or(images.pixels[i], |p| p + offset);
         images.velocities[i] = cam.pixel_velocity(&reference.point, &reference.velocity);
     }
     Some(images)

@@ -82,6 +82,8 @@ pub struct Trial {
     pub sensor: Vec4,
     pub ints: [u32; 4],
     pub key: [u32; 4],
+    /// The given targets' offsets from the target's images (u0, v0, u1, v1).
+    pub target_offset: Vec4,
 }
 
 #[repr(C)]
@@ -324,6 +326,10 @@ impl Trial {
                 sc.noise.trial,
                 0,
             ],
+            target_offset: {
+                let o = &sc.target_offset_px;
+                [o[0].x, o[0].y, o[1].x, o[1].y].map(|x| x as f32)
+            },
             ..Trial::default()
         };
         for (i, cam) in sc.cameras.iter().enumerate() {
@@ -413,7 +419,8 @@ mod tests {
                 sim,
                 sensor,
                 ints,
-                key
+                key,
+                target_offset
             ]
         );
         same_layout!(
