@@ -68,6 +68,10 @@ fn the_monocular_laws_reach_camera_0s_given_target() {
             (last.p_true[0].unwrap() - given).norm() < 0.5,
             "{law:?}: not at the given target"
         );
+        // So the spot is not at the target point: final_error_mm (MODEL.md's
+        // intended_error_mm) is 5 px at about 32 mm and f = 800 px, some 0.2 mm.
+        let mm = m.final_error_mm.unwrap();
+        assert!(mm > 0.1 && mm < 0.5, "{law:?}: {mm} mm");
     }
 }
 
