@@ -524,7 +524,15 @@ fn the_paper_report_plots_its_data() {
     let meta = plot_metadata(&svg("p0_error_vs_time.svg"));
     let panel = &meta["panels"][0];
     assert_eq!(panel["log_y"], true);
-    assert_eq!(panel["series"].as_array().unwrap().len(), 6);
+    // One path per law, alternate's drawn once with standard's (identical on the trial).
+    let series = panel["series"].as_array().unwrap();
+    assert_eq!(series.len(), 5);
+    assert!(
+        !series
+            .iter()
+            .any(|s| s["name"].as_str().unwrap().starts_with("alternate"))
+    );
+    assert!(svg("p0_error_vs_time.svg").contains("\nstandard ≡ alternate\n</text>"));
     for rec in &recorded.recordings {
         for s in &rec.steps {
             assert!(contains(&panel["x_range"], s.t), "t = {}", s.t);

@@ -632,6 +632,34 @@ fn laws_have_markers_and_identical_ones_are_drawn_once() {
         assert_eq!(series.len(), CONTROLLERS.len() - 1, "{kind}");
         assert_eq!(series[0]["name"], format!("{a} ≡ {b}"), "{kind}");
     }
+    // The error plots draw the later law's paths with the earlier one's, under one entry.
+    for plot in render(&data).unwrap() {
+        let parsed = parse(&plot);
+        if parsed.meta["kind"] != "error_vs_time" {
+            continue;
+        }
+        let names: Vec<&str> = parsed.meta["panels"][0]["series"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["name"].as_str().unwrap())
+            .collect();
+        assert!(
+            !names.iter().any(|n| n.starts_with(b)),
+            "{}: {names:?}",
+            plot.file
+        );
+        assert!(
+            parsed.texts.contains(&format!("{a} ≡ {b}")),
+            "{}",
+            plot.file
+        );
+        assert!(
+            !parsed.texts.iter().any(|t| t.starts_with(b)),
+            "{}",
+            plot.file
+        );
+    }
 }
 
 #[test]

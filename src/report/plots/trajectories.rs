@@ -291,7 +291,9 @@ pub(super) fn error_vs_time(
     for (i, r) in recs.iter().enumerate() {
         let c = index_of(&controllers, &r.controller)?;
         let first = r.reasons.iter().any(|x| x == "first");
-        if r.is_worst() || (first && shown[c] < SAMPLE_PATHS) {
+        // A law identical to an earlier one on every trial here has the same paths: drawn once.
+        let repeated = data.identical_to(Some(p), &r.controller).is_some();
+        if !repeated && (r.is_worst() || (first && shown[c] < SAMPLE_PATHS)) {
             shown[c] += usize::from(first);
             drawn.push(i);
         }
@@ -346,13 +348,17 @@ pub(super) fn error_vs_time(
         ));
     }
     for (c, name) in controllers.iter().enumerate() {
+        // One entry for laws drawn once: `standard ≡ alternate`.
+        let Some(label) = data.drawn_once_name(Some(p), name) else {
+            continue;
+        };
         if recs.iter().any(|r| &r.controller == name) {
             let key = if bands.iter().any(|(b, _)| *b == c) {
                 Key::Law(c)
             } else {
                 Key::Line(colour(c))
             };
-            legend.push(Entry::new(data.legend_name(Some(p), name), key));
+            legend.push(Entry::new(label, key));
         }
     }
     let stops = every
