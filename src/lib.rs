@@ -10,6 +10,7 @@
 pub mod calibration;
 pub mod campaign;
 pub mod check;
+pub mod claims;
 pub mod config;
 pub mod cpu;
 pub mod engine;

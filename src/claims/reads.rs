@@ -1,0 +1,154 @@
+//! Which beliefs each law reads, measured rather than read off its code (the paper's claims 2, 3
+//! and 5: "without any matrix inversion nor estimation of the 3D scene", "relieving us from
+//! estimating the normal to the surface", "does not need any proprioceptive sensing").
+//!
+//! For each probe (one perturbation key at a fixed non-zero value, every other belief exact and
+//! no measurement noise) every law runs the same trials as in the nominal run (common random
+//! numbers: the same start, target and random directions), on the f64 CPU reference, and its
+//! trajectory is compared with the nominal one step by step, bitwise: the beam at every step and
+//! the rate sent. A law whose trajectories are all identical does not read that belief.
+
+use crate::config::LoadedConfig;
+use crate::cpu::trial::{StepRecord, run_trial};
+use crate::model::Law;
+use crate::param::Param;
+use crate::resolve::{Calibration, single};
+
+/// A belief perturbed on its own: the key, and the value it is given.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Probe {
+    pub key: &'static str,
+    pub value: f64,
+}
+
+/// One probe per calibration belief and the encoder: the camera's pose (rotation, centre), its
+/// intrinsics (focal length, principal point), the plane (normal, distance) and the mirror's
+/// encoder.
+pub const PROBES: [Probe; 7] = [
+    Probe {
+        key: "perturb.camera_rotation_deg",
+        value: 1.0,
+    },
+    Probe {
+        key: "perturb.camera_center_mm",
+        value: 1.0,
+    },
+    Probe {
+        key: "perturb.focal_scale",
+        value: 0.02,
+    },
+    Probe {
+        key: "perturb.principal_point_px",
+        value: 3.0,
+    },
+    Probe {
+        key: "perturb.normal_deg",
+        value: 3.0,
+    },
+    Probe {
+        key: "perturb.distance_scale",
+        value: 0.05,
+    },
+    Probe {
+        key: "sensor.encoder_noise_rad",
+        value: 1e-3,
+    },
+];
+
+/// What was measured: `changed[l][p]` trials of `trials` in which law `laws[l]`'s trajectory
+/// differs from its nominal one under probe `probes[p]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reads {
+    pub probes: Vec<Probe>,
+    pub laws: Vec<Law>,
+    pub trials: u32,
+    pub changed: Vec<Vec<u32>>,
+}
+
+impl Reads {
+    /// Whether law `law` reads the belief of probe `key`: its trajectory changed in some trial.
+    pub fn reads(&self, law: Law, key: &str) -> Option<bool> {
+        let l = self.laws.iter().position(|x| *x == law)?;
+        let p = self.probes.iter().position(|x| x.key == key)?;
+        Some(self.changed[l][p] > 0)
+    }
+}
+
+/// `cfg` with every belief exact and no measurement noise, then `probe`'s key set.
+fn probed(cfg: &LoadedConfig, probe: Option<Probe>) -> Result<LoadedConfig, String> {
+    let mut c = cfg.clone();
+    let zero = Param::Fixed(0.0);
+    let p = &mut c.config.perturb;
+    for param in [
+        &mut p.camera_rotation_deg,
+        &mut p.camera_center_mm,
+        &mut p.focal_scale,
+        &mut p.principal_point_px,
+        &mut p.normal_deg,
+        &mut p.distance_scale,
+    ] {
+        *param = zero.clone();
+    }
+    c.config.sensor.pixel_noise_px = zero.clone();
+    c.config.sensor.encoder_noise_rad = zero;
+    if let Some(probe) = probe {
+        let v = Param::Fixed(probe.value);
+        let p = &mut c.config.perturb;
+        let slot = match probe.key {
+            "perturb.camera_rotation_deg" => &mut p.camera_rotation_deg,
+            "perturb.camera_center_mm" => &mut p.camera_center_mm,
+            "perturb.focal_scale" => &mut p.focal_scale,
+            "perturb.principal_point_px" => &mut p.principal_point_px,
+            "perturb.normal_deg" => &mut p.normal_deg,
+            "perturb.distance_scale" => &mut p.distance_scale,
+            "sensor.encoder_noise_rad" => &mut c.config.sensor.encoder_noise_rad,
+            other => return Err(format!("no probe for `{other}`")),
+        };
+        *slot = v;
+    }
+    Ok(c)
+}
+
+/// Two trajectories are the same when every step's beam and rate are bitwise equal.
+pub fn same_trajectory(a: &[StepRecord], b: &[StepRecord]) -> bool {
+    let bits = |v: &nalgebra::Vector3<f64>| v.map(f64::to_bits);
+    a.len() == b.len()
+        && a.iter().zip(b).all(|(x, y)| {
+            bits(&x.z) == bits(&y.z) && x.omega.map(|o| bits(&o)) == y.omega.map(|o| bits(&o))
+        })
+}
+
+fn trajectory(cfg: &LoadedConfig, seed: u64, law: Law) -> Result<Vec<StepRecord>, String> {
+    let sc = single(cfg, seed, Calibration::Perturbed).map_err(|e| e.to_string())?;
+    let mut steps = Vec::new();
+    run_trial(&sc, law, &mut steps);
+    Ok(steps)
+}
+
+/// Measures every law of `cfg` under every probe of `probes` on `trials` trials (seeds 0 …
+/// trials − 1; give `cfg` start and target cones so that they differ).
+pub fn measure(cfg: &LoadedConfig, probes: &[Probe], trials: u32) -> Result<Reads, String> {
+    let laws: Vec<Law> = cfg.config.controllers.clone();
+    let nominal = probed(cfg, None)?;
+    let variants = probes
+        .iter()
+        .map(|p| probed(cfg, Some(*p)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut changed = vec![vec![0u32; probes.len()]; laws.len()];
+    for seed in 0..u64::from(trials) {
+        for (l, &law) in laws.iter().enumerate() {
+            let base = trajectory(&nominal, seed, law)?;
+            for (p, v) in variants.iter().enumerate() {
+                if !same_trajectory(&base, &trajectory(v, seed, law)?) {
+                    changed[l][p] += 1;
+                }
+            }
+        }
+    }
+    Ok(Reads {
+        probes: probes.to_vec(),
+        laws,
+        trials,
+        changed,
+    })
+}
