@@ -50,10 +50,23 @@ enum Command {
     /// Run the same trials on the CPU reference and the GPU and compare them trial by trial;
     /// exits non-zero when agreement falls below the bounds.
     Check(CheckArgs),
+    /// Measure which beliefs each law reads: perturb one at a time (every other belief exact,
+    /// no noise) and count the trials whose trajectory changes, bitwise, on the CPU reference.
+    Reads(ReadsArgs),
     /// List the GPU adapters wgpu can see.
     Devices,
     /// Run the configured scenario once per controller, without perturbation, and print the metrics.
     Simulate(SimulateArgs),
+}
+
+// Arguments of `reads`.
+#[derive(clap::Args)]
+struct ReadsArgs {
+    /// The config (TOML) of the rig; give it start and target cones so that trials differ.
+    config: PathBuf,
+    /// Trials per law and probe (seeds 0 … N − 1).
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u32).range(1..))]
+    trials: u32,
 }
 
 // Arguments of `run`.
@@ -269,6 +282,7 @@ fn main() -> std::process::ExitCode {
         Command::Status(args) => status(args),
         Command::Replay(args) => replay(args),
         Command::Check(args) => check(args),
+        Command::Reads(args) => reads(args),
         Command::Devices => devices(),
         Command::Simulate(args) => simulate(args),
     };
@@ -470,6 +484,14 @@ fn status(args: StatusArgs) -> anyhow::Result<()> {
     if st.shards.iter().any(|s| s.needs_submission()) {
         println!("submit the missing ones with `laservs slurm CONFIG ... --resubmit`");
     }
+    Ok(())
+}
+
+fn reads(args: ReadsArgs) -> anyhow::Result<()> {
+    let cfg = LoadedConfig::read(&args.config)?;
+    let r = laservs::claims::reads::measure(&cfg, &laservs::claims::reads::PROBES, args.trials)
+        .map_err(anyhow::Error::msg)?;
+    print!("{}", r.table());
     Ok(())
 }
 

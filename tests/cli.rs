@@ -283,3 +283,33 @@ fn every_flag_is_described_in_help() {
         }
     }
 }
+
+/// `reads` prints which beliefs each law reads: the trifocal law never the encoder, the
+/// standard law everything (`tests/claims_reads.rs` checks the whole table).
+#[test]
+fn reads_prints_the_measured_table() {
+    let out = laservs()
+        .args(["reads", "configs/paper.toml", "--trials", "2"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let table = common::stdout_of_success(&out);
+    let header = table.lines().next().unwrap();
+    let laws: Vec<&str> = header.split_whitespace().skip(3).collect();
+    assert_eq!(laws.len(), 6, "{table}");
+    let row = |key: &str| -> Vec<String> {
+        let line = table
+            .lines()
+            .find(|l| l.starts_with(key))
+            .unwrap_or_else(|| panic!("no {key} row:\n{table}"));
+        line.split_whitespace()
+            .skip(1)
+            .map(str::to_string)
+            .collect()
+    };
+    let encoder = row("sensor.encoder_noise_rad");
+    let at = |law: &str| laws.iter().position(|l| *l == law).unwrap();
+    assert_eq!(encoder[at("trifocal")], "0/2", "{table}");
+    assert_eq!(encoder[at("standard")], "2/2", "{table}");
+    assert_eq!(row("perturb.normal_deg")[at("epipolar")], "0/2", "{table}");
+}

@@ -66,6 +66,24 @@ pub struct Reads {
 }
 
 impl Reads {
+    /// The table as text: a row per law, a column per probe, `changed/trials` in each cell.
+    pub fn table(&self) -> String {
+        let width = self.probes.iter().map(|p| p.key.len()).max().unwrap_or(0);
+        let mut out = format!("{:<width$}", "belief perturbed alone");
+        for law in &self.laws {
+            out += &format!("  {:>16}", law.name());
+        }
+        out.push('\n');
+        for (p, probe) in self.probes.iter().enumerate() {
+            out += &format!("{:<width$}", probe.key);
+            for row in &self.changed {
+                out += &format!("  {:>16}", format!("{}/{}", row[p], self.trials));
+            }
+            out.push('\n');
+        }
+        out
+    }
+
     /// Whether law `law` reads the belief of probe `key`: its trajectory changed in some trial.
     pub fn reads(&self, law: Law, key: &str) -> Option<bool> {
         let l = self.laws.iter().position(|x| *x == law)?;
