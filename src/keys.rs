@@ -404,18 +404,12 @@ pub fn value_label(key: &str, value: f64) -> String {
     let unit = Key::from_name(key).map_or("", Key::unit);
     let label = column_label(key);
     let label = label.strip_suffix(&format!(" ({unit})")).unwrap_or(&label);
-    let value = shortest(value);
+    // f64's Display is the shortest decimal that reads back (`20`, not `20.0`).
     if unit.is_empty() {
         format!("{label} = {value}")
     } else {
         format!("{label} = {value} {unit}")
     }
-}
-
-/// The shortest decimal that reads back as `v` (`20`, not `20.0`).
-fn shortest(v: f64) -> String {
-    let s = format!("{v}");
-    s.strip_suffix(".0").map_or(s.clone(), str::to_string)
 }
 
 #[cfg(test)]

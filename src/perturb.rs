@@ -10,7 +10,7 @@ use crate::cpu::surface::Plane;
 use crate::keys::Key;
 use crate::param::unit_interval;
 use crate::sampler::{Aux, Sampler};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Vector2, Vector3};
 use std::f64::consts::TAU;
 
 /// A direction uniform on the unit sphere.
@@ -43,13 +43,12 @@ pub fn camera(
     let c = cam.c + sphere_direction(s.words(Aux::CenterDirection(i), 0)) * shift;
     let scale = 1.0 + s.per_camera(Key::FocalScale, i, &p.focal_scale);
     let offset = s.per_camera(Key::PrincipalPointPx, i, &p.principal_point_px);
-    let w = s.words(Aux::PrincipalPointDirection(i), 0);
-    let phi = TAU * unit_interval(w[0], w[1]);
+    let u = image_direction(s.words(Aux::PrincipalPointDirection(i), 0));
     let mut k = cam.k;
     k[(0, 0)] *= scale;
     k[(1, 1)] *= scale;
-    k[(0, 2)] += offset * phi.cos();
-    k[(1, 2)] += offset * phi.sin();
+    k[(0, 2)] += offset * u.x;
+    k[(1, 2)] += offset * u.y;
     if !(k[(0, 0)] > 0.0 && k[(1, 1)] > 0.0) {
         return Err(crate::sampler::per_camera_name(Key::FocalScale, i));
     }
@@ -63,6 +62,13 @@ pub fn camera(
         e,
         f: e * k_inv,
     })
+}
+
+/// A uniformly random unit image direction (cos φ, sin φ), φ = 2π U from words 0 and 1: the
+/// direction of a principal-point offset and of a given-target offset.
+pub fn image_direction(w: [u32; 4]) -> Vector2<f64> {
+    let phi = TAU * unit_interval(w[0], w[1]);
+    Vector2::new(phi.cos(), phi.sin())
 }
 
 /// The law's plane: the true one with its normal tilted by `normal_deg` about a random axis

@@ -300,9 +300,8 @@ impl<'a> Resolver<'a> {
         if let Some(p) = &c.task.target_noise_px {
             for i in 0..sc.cameras.len() {
                 let s = sampler.per_camera(Key::TargetNoisePx, i, p);
-                let w = sampler.words(Aux::TargetNoiseDirection(i), 0);
-                let phi = std::f64::consts::TAU * unit_interval(w[0], w[1]);
-                sc.target_offset_px[i] = Vector2::new(phi.cos(), phi.sin()) * s;
+                let u = perturb::image_direction(sampler.words(Aux::TargetNoiseDirection(i), 0));
+                sc.target_offset_px[i] = u * s;
             }
         }
         sc.target = self.target(&sc, sampler)?;

@@ -47,21 +47,25 @@ fn each_law_reads_exactly_the_beliefs_its_equations_name() {
     for (l, law) in reads.laws.iter().enumerate() {
         for (p, probe) in reads.probes.iter().enumerate() {
             let n = reads.changed[l][p];
-            table += &format!("{:<18} {:<30} {n:>3}/{TRIALS}\n", law.name(), probe.key);
+            table += &format!(
+                "{:<18} {:<30} {n:>3}/{TRIALS}\n",
+                law.name(),
+                probe.key.name()
+            );
         }
     }
     eprintln!("{table}");
     for (l, &law) in reads.laws.iter().enumerate() {
         for (p, probe) in reads.probes.iter().enumerate() {
             let n = reads.changed[l][p];
-            if paper_says(law, probe.key) {
+            if paper_says(law, probe.key.name()) {
                 // A belief a law reads changes every trial (a converging law's whole path).
                 assert_eq!(
                     n,
                     TRIALS,
                     "{} should read {}\n{table}",
                     law.name(),
-                    probe.key
+                    probe.key.name()
                 );
             } else {
                 assert_eq!(
@@ -69,7 +73,7 @@ fn each_law_reads_exactly_the_beliefs_its_equations_name() {
                     0,
                     "{} should not read {}\n{table}",
                     law.name(),
-                    probe.key
+                    probe.key.name()
                 );
             }
         }

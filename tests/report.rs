@@ -633,19 +633,12 @@ fn the_committed_rotation_sweep_report_is_current() {
     let source = std::fs::read_to_string(root.join("configs/rotation_sweep.toml")).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let over = campaign::plan::Overrides {
-        out: Some(dir.path().to_path_buf()),
-        backend: Some(laservs::config::Backend::Cpu),
         trials: Some(ROTATION_SWEEP_TRIALS),
         record: Some(ROTATION_SWEEP_RECORD),
         ..Default::default()
     };
-    let report = campaign::run(
-        &common::load(&source),
-        Path::new("configs/rotation_sweep.toml"),
-        &over,
-        true,
-    )
-    .unwrap();
+    let report =
+        common::run_campaign_with(&source, "configs/rotation_sweep.toml", dir.path(), over);
     let names = |d: &Path| -> BTreeSet<String> {
         std::fs::read_dir(d)
             .unwrap()

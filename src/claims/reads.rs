@@ -10,6 +10,7 @@
 
 use crate::config::LoadedConfig;
 use crate::cpu::trial::{StepRecord, run_trial};
+use crate::keys::Key;
 use crate::model::Law;
 use crate::param::Param;
 use crate::resolve::{Calibration, single};
@@ -17,7 +18,7 @@ use crate::resolve::{Calibration, single};
 /// A belief perturbed on its own: the key, and the value it is given.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Probe {
-    pub key: &'static str,
+    pub key: Key,
     pub value: f64,
 }
 
@@ -26,31 +27,31 @@ pub struct Probe {
 /// encoder.
 pub const PROBES: [Probe; 7] = [
     Probe {
-        key: "perturb.camera_rotation_deg",
+        key: Key::CameraRotationDeg,
         value: 1.0,
     },
     Probe {
-        key: "perturb.camera_center_mm",
+        key: Key::CameraCenterMm,
         value: 1.0,
     },
     Probe {
-        key: "perturb.focal_scale",
+        key: Key::FocalScale,
         value: 0.02,
     },
     Probe {
-        key: "perturb.principal_point_px",
+        key: Key::PrincipalPointPx,
         value: 3.0,
     },
     Probe {
-        key: "perturb.normal_deg",
+        key: Key::NormalDeg,
         value: 3.0,
     },
     Probe {
-        key: "perturb.distance_scale",
+        key: Key::DistanceScale,
         value: 0.05,
     },
     Probe {
-        key: "sensor.encoder_noise_rad",
+        key: Key::SensorEncoderNoiseRad,
         value: 1e-3,
     },
 ];
@@ -68,14 +69,19 @@ pub struct Reads {
 impl Reads {
     /// The table as text: a row per law, a column per probe, `changed/trials` in each cell.
     pub fn table(&self) -> String {
-        let width = self.probes.iter().map(|p| p.key.len()).max().unwrap_or(0);
+        let width = self
+            .probes
+            .iter()
+            .map(|p| p.key.name().len())
+            .max()
+            .unwrap_or(0);
         let mut out = format!("{:<width$}", "belief perturbed alone");
         for law in &self.laws {
             out += &format!("  {:>16}", law.name());
         }
         out.push('\n');
         for (p, probe) in self.probes.iter().enumerate() {
-            out += &format!("{:<width$}", probe.key);
+            out += &format!("{:<width$}", probe.key.name());
             for row in &self.changed {
                 out += &format!("  {:>16}", format!("{}/{}", row[p], self.trials));
             }
@@ -87,14 +93,18 @@ impl Reads {
     /// Whether law `law` reads the belief of probe `key`: its trajectory changed in some trial.
     pub fn reads(&self, law: Law, key: &str) -> Option<bool> {
         let l = self.laws.iter().position(|x| *x == law)?;
-        let p = self.probes.iter().position(|x| x.key == key)?;
+        let p = self.probes.iter().position(|x| x.key.name() == key)?;
         Some(self.changed[l][p] > 0)
     }
 }
 
-/// `cfg` with every belief exact and no measurement noise, then `probe`'s key set.
+/// `cfg` with every belief exact and no measurement noise, then `probe`'s key set. The probes
+/// are `[perturb]` beliefs: a config with calibration by procedure is measured with
+/// `method = "perturb"` (the procedure would replace what the probe perturbs, and every law
+/// would look blind to it).
 fn probed(cfg: &LoadedConfig, probe: Option<Probe>) -> Result<LoadedConfig, String> {
     let mut c = cfg.clone();
+    c.config.calibration.method = crate::config::CalibrationMethod::Perturb;
     let zero = Param::Fixed(0.0);
     let p = &mut c.config.perturb;
     for param in [
@@ -113,14 +123,14 @@ fn probed(cfg: &LoadedConfig, probe: Option<Probe>) -> Result<LoadedConfig, Stri
         let v = Param::Fixed(probe.value);
         let p = &mut c.config.perturb;
         let slot = match probe.key {
-            "perturb.camera_rotation_deg" => &mut p.camera_rotation_deg,
-            "perturb.camera_center_mm" => &mut p.camera_center_mm,
-            "perturb.focal_scale" => &mut p.focal_scale,
-            "perturb.principal_point_px" => &mut p.principal_point_px,
-            "perturb.normal_deg" => &mut p.normal_deg,
-            "perturb.distance_scale" => &mut p.distance_scale,
-            "sensor.encoder_noise_rad" => &mut c.config.sensor.encoder_noise_rad,
-            other => return Err(format!("no probe for `{other}`")),
+            Key::CameraRotationDeg => &mut p.camera_rotation_deg,
+            Key::CameraCenterMm => &mut p.camera_center_mm,
+            Key::FocalScale => &mut p.focal_scale,
+            Key::PrincipalPointPx => &mut p.principal_point_px,
+            Key::NormalDeg => &mut p.normal_deg,
+            Key::DistanceScale => &mut p.distance_scale,
+            Key::SensorEncoderNoiseRad => &mut c.config.sensor.encoder_noise_rad,
+            other => return Err(format!("no probe for `{}`", other.name())),
         };
         *slot = v;
     }

@@ -116,10 +116,25 @@ pub fn scenario(source: &str) -> Scenario {
 /// The campaign of `source` (read as if from `config_file`) on the CPU reference, its report
 /// written to `dir`.
 pub fn run_campaign(source: &str, config_file: &str, dir: &std::path::Path) -> campaign::Report {
+    run_campaign_with(
+        source,
+        config_file,
+        dir,
+        campaign::plan::Overrides::default(),
+    )
+}
+
+/// [`run_campaign`] with further command-line overrides (`out` and `backend` are set here).
+pub fn run_campaign_with(
+    source: &str,
+    config_file: &str,
+    dir: &std::path::Path,
+    over: campaign::plan::Overrides,
+) -> campaign::Report {
     let over = campaign::plan::Overrides {
         out: Some(dir.to_path_buf()),
         backend: Some(Backend::Cpu),
-        ..Default::default()
+        ..over
     };
     campaign::run(
         &load(source),

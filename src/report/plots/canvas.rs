@@ -3,8 +3,7 @@
 //! and labels.
 
 use super::Plot;
-pub(super) use super::font::FONT;
-use super::font::{self, TEXT_PX, TICK_PX, WIDTH};
+use super::font::{self, FONT, TEXT_PX, TICK_PX, WIDTH};
 use crate::report::data::ReportData;
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
@@ -282,7 +281,7 @@ pub(super) fn text_style(px: f64) -> TextStyle<'static> {
 }
 
 /// The laid-out width of `text` at `px`, with the shipped font's metrics.
-fn text_width(text: &str, px: f64) -> Result<i32, String> {
+pub(super) fn text_width(text: &str, px: f64) -> Result<i32, String> {
     font::register();
     let (w, _) = text_style(px).font.box_size(text).map_err(drawing)?;
     Ok(w as i32)
@@ -404,13 +403,12 @@ pub(super) fn plot(
         root.present().map_err(drawing)?;
         panels
     };
-    let svg = with_dashes(svg, &panels);
+    let mut svg = with_dashes(svg, &panels);
     let json = serde_json::to_string(&Meta { kind, panels }).map_err(drawing)?;
     let json = json
         .replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;");
-    let mut svg = svg;
     // Attribute values are escaped, so the first `>` closes the `<svg ...>` tag.
     let end = svg.find('>').ok_or("plotters wrote no <svg> tag")? + 1;
     svg.insert_str(
@@ -446,14 +444,16 @@ fn draw_key(area: &Area, key: Key, (x, y): (i32, i32)) -> Result<(), String> {
     match key {
         Key::Law(c) => {
             let col = colour(c);
-            let pattern: Vec<i32> = dash(c).split(' ').filter_map(|d| d.parse().ok()).collect();
-            let mut at = x;
-            let mut on = true;
-            for len in pattern
-                .iter()
-                .cycle()
-                .take(if pattern.is_empty() { 0 } else { 64 })
-            {
+            // Solid is one dash as long as the key. (Every dash length is positive.)
+            let pattern: Vec<i32> = match dash(c) {
+                "" => vec![KEY_WIDTH],
+                d => d
+                    .split(' ')
+                    .map(|n| n.parse().expect("a dash length"))
+                    .collect(),
+            };
+            let (mut at, mut on) = (x, true);
+            for len in pattern.iter().cycle() {
                 if at >= x + KEY_WIDTH {
                     break;
                 }
@@ -462,12 +462,6 @@ fn draw_key(area: &Area, key: Key, (x, y): (i32, i32)) -> Result<(), String> {
                     draw(Rectangle::new([(at, y - 1), (end, y + 1)], col.filled()))?;
                 }
                 (at, on) = (end, !on);
-            }
-            if pattern.is_empty() {
-                draw(Rectangle::new(
-                    [(x, y - 1), (x + KEY_WIDTH, y + 1)],
-                    col.filled(),
-                ))?;
             }
             draw_marker(area, Marker::of(c), middle, col)
         }

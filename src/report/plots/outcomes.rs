@@ -209,31 +209,26 @@ pub(super) fn success_vs_key(
 ) -> Result<Plot, String> {
     let controllers = data.controllers();
     let xs_k = distinct(values.iter().map(|v| v[k]));
-    let mut series = Vec::new();
-    // `bars[c]`: (value, low, high) of each drawn point of controller c.
+    // `bars[c]`: (value, low, high) of each drawn point of controller c. `shown`: the line of
+    // each law in `drawn`, laws identical on every trial at every point drawn once, named for
+    // all of them (the line joins the values that have trials).
     let mut bars: Vec<Vec<(f64, f64, f64)>> = Vec::new();
-    for name in &controllers {
-        let (mut pts, mut b) = (Vec::new(), Vec::new());
+    let (mut shown, mut drawn) = (Vec::new(), Vec::new());
+    for (c, name) in controllers.iter().enumerate() {
+        let (mut b, mut pts) = (Vec::new(), Vec::new());
         for &v in &xs_k {
             let t = pooled(data, values, name, &[(k, v)])?;
-            if t.n == 0 {
-                pts.push(None);
-                continue;
+            if t.n > 0 {
+                let (lo, hi) = wilson_interval(t.converged, t.n, Z95);
+                b.push((v, lo, hi));
+                pts.push(Some((v, t.rate())));
             }
-            let (lo, hi) = wilson_interval(t.converged, t.n, Z95);
-            pts.push(Some((v, t.rate())));
-            b.push((v, lo, hi));
         }
-        series.push(Series::new(data.legend_name(None, name), pts));
-        bars.push(b);
-    }
-    // Laws identical on every trial at every point: one line, named for all of them.
-    let mut drawn = Vec::new();
-    for (c, name) in controllers.iter().enumerate() {
         if let Some(label) = data.drawn_once_name(None, name) {
-            series[c].name = label;
+            shown.push(Series::new(label, pts).marked(c));
             drawn.push(c);
         }
+        bars.push(b);
     }
     let key = &keys[k];
     // Figures name a key by its label and unit; the file keeps the config's name.
@@ -247,13 +242,6 @@ pub(super) fn success_vs_key(
         .unwrap_or(Span::new(0.0, 1.0))
         .padded();
     let y = Span::new(0.0, 1.0).padded();
-    let shown: Vec<Series> = drawn
-        .iter()
-        .map(|&c| {
-            let s = &series[c];
-            Series::new(s.name.clone(), s.points().map(Some)).marked(c)
-        })
-        .collect();
     plot(
         format!("success_vs_{}.svg", file_part(key)),
         format!("Success rate vs {label}{pooled_note}, 95 % Wilson intervals and band"),

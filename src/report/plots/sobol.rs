@@ -7,7 +7,7 @@
 use super::Plot;
 use super::canvas::{
     Area, Entry, FIRST_COLOUR, GRID_BOLD, GRID_LIGHT, Key, Panel, Span, WORST_COLOUR, drawing,
-    file_part, frame, plain_tick, plot, point_label, text_style,
+    file_part, frame, plain_tick, plot, point_label, text_style, text_width,
 };
 use super::font::{TEXT_PX, TICK_PX};
 use crate::report::data::ReportData;
@@ -124,14 +124,14 @@ fn bar_panel(
     // The inputs' names (tick labels) fit beside the bars, up to 62 % of the width.
     let mut widest = 0;
     for l in labels {
-        widest = widest.max(text_style(TICK_PX).font.box_size(l).map_err(drawing)?.0);
+        widest = widest.max(text_width(l, TICK_PX)?);
     }
     let mut chart = ChartBuilder::on(area)
         .caption(&caption, text_style(TEXT_PX))
         .margin(8)
         .margin_right(16)
         .x_label_area_size(54)
-        .y_label_area_size((widest + 16).min(area.dim_in_pixel().0 * 62 / 100))
+        .y_label_area_size((widest as u32 + 16).min(area.dim_in_pixel().0 * 62 / 100))
         .build_cartesian_2d(x.range(), y.range())
         .map_err(drawing)?;
     // Input i is the row d − 1 − i: the first input at the top.
