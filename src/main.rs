@@ -53,6 +53,10 @@ enum Command {
     /// Measure which beliefs each law reads: perturb one at a time (every other belief exact,
     /// no noise) and count the trials whose trajectory changes, bitwise, on the CPU reference.
     Reads(ReadsArgs),
+    /// Test the paper's claims: run every campaign they read, decide each claim's tests
+    /// (stated in advance) and write DIR/claims.json and DIR/index.html beside the campaigns'
+    /// reports.
+    Claims(ClaimsArgs),
     /// List the GPU adapters wgpu can see.
     Devices,
     /// Run the configured scenario once per controller, without perturbation, and print the metrics.
@@ -67,6 +71,22 @@ struct ReadsArgs {
     /// Trials per law and probe (seeds 0 … N − 1).
     #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u32).range(1..))]
     trials: u32,
+}
+
+// Arguments of `claims`.
+#[derive(clap::Args)]
+struct ClaimsArgs {
+    /// Trials per point of every campaign (default: each campaign's own).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    trials: Option<u32>,
+    /// Output directory.
+    #[arg(long, default_value = "reports/claims")]
+    out: PathBuf,
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
+    backend: BackendArg,
+    /// No progress bars.
+    #[arg(long)]
+    quiet: bool,
 }
 
 // Arguments of `run`.
@@ -283,6 +303,7 @@ fn main() -> std::process::ExitCode {
         Command::Replay(args) => replay(args),
         Command::Check(args) => check(args),
         Command::Reads(args) => reads(args),
+        Command::Claims(args) => claims(args),
         Command::Devices => devices(),
         Command::Simulate(args) => simulate(args),
     };
@@ -492,6 +513,26 @@ fn reads(args: ReadsArgs) -> anyhow::Result<()> {
     let r = laservs::claims::reads::measure(&cfg, &laservs::claims::reads::PROBES, args.trials)
         .map_err(anyhow::Error::msg)?;
     print!("{}", r.table());
+    Ok(())
+}
+
+fn claims(args: ClaimsArgs) -> anyhow::Result<()> {
+    use laservs::claims::run;
+    let report = run::run(&run::Options {
+        out: args.out.clone(),
+        trials: args.trials,
+        backend: args.backend.into(),
+        quiet: args.quiet,
+    })?;
+    print!("{}", run::markdown(&report));
+    println!(
+        "wrote {} and {} ({} campaigns on {}, {:.1} s)",
+        args.out.join(run::FILE).display(),
+        args.out.join("index.html").display(),
+        report.campaigns.len(),
+        report.backend,
+        report.elapsed_s
+    );
     Ok(())
 }
 

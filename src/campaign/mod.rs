@@ -249,6 +249,7 @@ fn run_table(
     config_path: &Path,
     over: &Overrides,
     quiet: bool,
+    engine_for: EngineFor,
 ) -> anyhow::Result<Ran> {
     let started = Instant::now();
     let located = |e: ConfigError| anyhow::anyhow!("{}: {e}", config_path.display());
@@ -261,7 +262,7 @@ fn run_table(
         "from campaign.name; --out sets another"
     };
     crate::output::check_directory(dir, flag)?;
-    let engine = Engine::select(plan.backend).map_err(anyhow::Error::msg)?;
+    let engine = engine_for(plan.backend).map_err(anyhow::Error::msg)?;
     let table_path = dir.join(plan.table.file());
     let progress = resume::progress_of(cfg, &plan, over, &engine);
     let start = if over.resume {
@@ -393,11 +394,26 @@ pub fn run(
     over: &Overrides,
     quiet: bool,
 ) -> anyhow::Result<Report> {
+    run_on(cfg, config_path, over, quiet, &Engine::select)
+}
+
+/// How a run gets its engine from the plan's backend: [`Engine::select`], or (for a program
+/// other than the shipped one, e.g. a test's variant of a shader) any function like it.
+pub type EngineFor<'a> = &'a dyn Fn(crate::config::Backend) -> Result<Engine, String>;
+
+/// [`run`] on the engine that `engine_for` gives for the plan's backend.
+pub fn run_on(
+    cfg: &LoadedConfig,
+    config_path: &Path,
+    over: &Overrides,
+    quiet: bool,
+    engine_for: EngineFor,
+) -> anyhow::Result<Report> {
     anyhow::ensure!(
         over.shard.is_none(),
         "a shard is run by campaign::shard::run"
     );
-    let ran = run_table(cfg, config_path, over, quiet)?;
+    let ran = run_table(cfg, config_path, over, quiet, engine_for)?;
     let engine = &ran.engine;
     let on = RanOn {
         backend: engine.name().into(),

@@ -201,7 +201,13 @@ pub fn run(
     let shard = over
         .shard
         .ok_or_else(|| anyhow!("shard::run needs --shard"))?;
-    let ran = run_table(cfg, config_path, over, quiet)?;
+    let ran = run_table(
+        cfg,
+        config_path,
+        over,
+        quiet,
+        &crate::engine::Engine::select,
+    )?;
     let plan = &ran.plan;
     let dir = &plan.out_dir;
     let selected = candidates(dir, plan)?;

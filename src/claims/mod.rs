@@ -1,4 +1,12 @@
-//! The paper's claims, measured. For now: which beliefs each law reads ([`reads`]), the
-//! deterministic evidence of claims 2, 3 and 5 (issue 17 builds the claims report on it).
+//! The paper's claims, tested. Each claim ([`catalogue`]) is quoted verbatim and decided by
+//! tests stated before any run, in a closed vocabulary ([`criterion`]); `laservs claims`
+//! ([`run`]) runs the campaigns they read, measures each test ([`evidence`]) and writes
+//! `claims.json` and its page ([`page`]). [`reads`] measures which beliefs each law reads, for
+//! any rig.
 
+pub mod catalogue;
+pub mod criterion;
+pub mod evidence;
+pub mod page;
 pub mod reads;
+pub mod run;
