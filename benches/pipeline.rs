@@ -183,6 +183,7 @@ fn calibration(root: &Path, n: u32) {
                     encoder_noise_rad: 5e-4,
                     baseline_scale: 0.0,
                     plane_points: Some(12),
+                    pair: false,
                 };
                 let words = |d: Draw, j| key_words_in(sc.noise, key_stream(d.name()), j);
                 let out = calibrate(

@@ -71,6 +71,13 @@ struct Trial {
     key: vec4<u32>,
     // The given targets' offsets from the target's images (task.target_noise_px): u0, v0, u1, v1.
     target_offset: vec4<f32>,
+    // sensor.stereo_correction: F₀₁ and its epipoles (xyz) in normalised coordinates
+    // n = (m - o_i) / s; stereo_e0.w = s, 0 when the pair is not corrected; stereo_origin =
+    // (o_0, o_1).
+    stereo_f: mat3x3<f32>,
+    stereo_e0: vec4<f32>,
+    stereo_e1: vec4<f32>,
+    stereo_origin: vec4<f32>,
 }
 
 // One (trial, law): failure code (crate::model::Failure), converged (0/1), bit i of present set
@@ -81,7 +88,7 @@ struct TrialResult {
     converged: u32,
     present: u32,
     recorded: u32,
-    metrics: array<f32, 9>,
+    metrics: array<f32, 10>,
 }
 
 // One recorded step (cpu::trial::StepRecord). flags: bit 0 omega is present; bit 1 + i camera i

@@ -11,6 +11,7 @@ const METRIC_RATE: u32 = 5u;
 const METRIC_TRACKING_RMS_PX: u32 = 6u;
 const METRIC_TRACKING_MAX_PX: u32 = 7u;
 const METRIC_TAIL_RATE_PER_S: u32 = 8u;
+const METRIC_STEREO_DEGENERATE_STEPS: u32 = 9u;
 // Below this error (px) ln e is taken at the floor (cpu::metrics::TAIL_ERROR_FLOOR_PX).
 const TAIL_ERROR_FLOOR_PX: f32 = 1e-30;
 
@@ -53,6 +54,9 @@ struct MetricsAccumulator {
     tail_skk: f32,
     tail_sy: f32,
     tail_sky: f32,
+    // The stereo correction applies (cpu::metrics' stereo_degenerate is Some), and its count.
+    stereo: bool,
+    stereo_degenerate: u32,
 }
 
 // ceil(0.8 steps), as cpu::metrics::tail_from.
@@ -63,7 +67,7 @@ fn tail_from(steps: u32) -> u32 {
 fn metrics_new(dt: f32, steps: u32, tolerance_px: f32, tracking: bool, target_px: vec2<f32>) -> MetricsAccumulator {
     let first = tail_from(steps);
     let centre = 0.5 * (f32(first) + f32(steps));
-    return MetricsAccumulator(dt, tolerance_px, tracking, target_px, target_px, 0.0, 0.0, 0.0, NO_STEP, NO_STEP, 0.0, false, 0.0, 0u, 0.0, first, centre, 0u, 0.0, 0.0, 0.0, 0.0);
+    return MetricsAccumulator(dt, tolerance_px, tracking, target_px, target_px, 0.0, 0.0, 0.0, NO_STEP, NO_STEP, 0.0, false, 0.0, 0u, 0.0, first, centre, 0u, 0.0, 0.0, 0.0, 0.0, false, 0u);
 }
 
 fn distance_to_segment(p: vec2<f32>, a: vec2<f32>, b: vec2<f32>) -> f32 {
@@ -126,6 +130,10 @@ fn metrics_finish(acc: MetricsAccumulator, failure: u32) -> TrialResult {
             r.metrics[METRIC_RATE] = LN_10 / t90;
             r.present = r.present | (1u << METRIC_RATE);
         }
+    }
+    if (acc.stereo) {
+        r.metrics[METRIC_STEREO_DEGENERATE_STEPS] = f32(acc.stereo_degenerate);
+        r.present = r.present | (1u << METRIC_STEREO_DEGENERATE_STEPS);
     }
     if (failure != FAILURE_NONE) {
         return r;

@@ -9,6 +9,8 @@ override WITH_RECORDING: bool = false;
 override WITH_PIXEL_NOISE: bool = true;
 override WITH_ENCODER_NOISE: bool = true;
 override WITH_LATENCY: bool = true;
+// Set false for batches in which no trial corrects its measured pairs.
+override WITH_STEREO: bool = true;
 // The law every invocation runs, or ANY_LAW: each reads its own from params. lavapipe runs
 // every branch masked on both sides, uniform condition or not, so a law switch costs all six
 // laws; a specialised pipeline runs one.
@@ -115,6 +117,10 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
     let target_offset = trials[index].target_offset;
     let fixed_target = target_images(cam0, cam1, n_cams, path, surface, 0.0, target_offset);
     var acc = metrics_new(dt, steps, tolerance_px, tracking, fixed_target.pixels[0]);
+    let stereo_scale = trials[index].stereo_e0.w;
+    let stereo_origin = trials[index].stereo_origin;
+    let stereo = StereoPair(trials[index].stereo_f, trials[index].stereo_e0.xyz, trials[index].stereo_e1.xyz);
+    acc.stereo = WITH_STEREO && stereo_scale > 0.0 && used > 1u;
     // Measurements of the last latency + 1 steps, per camera.
     var history0: array<vec2<f32>, 33>;
     var history1: array<vec2<f32>, 33>;
@@ -200,6 +206,16 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
             // A camera the law does not read is measured only for the record.
             if (used > 1u || (WITH_RECORDING && n_cams > 1u)) {
                 meas1 = meas1 + pixel_n.zw;
+            }
+        }
+        // The optimal stereo correction of the pair the law reads (both cameras see the spot).
+        if (WITH_STEREO && acc.stereo) {
+            let c = correct(stereo, (meas0 - stereo_origin.xy) / stereo_scale, (meas1 - stereo_origin.zw) / stereo_scale);
+            if (c.ok) {
+                meas0 = c.m0 * stereo_scale + stereo_origin.xy;
+                meas1 = c.m1 * stereo_scale + stereo_origin.zw;
+            } else {
+                acc.stereo_degenerate = acc.stereo_degenerate + 1u;
             }
         }
         if (WITH_RECORDING && k == steps) {

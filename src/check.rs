@@ -4,7 +4,10 @@
 //! (trial, law) pairs; the final error agrees within 1e-3 px + 1e-3 relative for >= 99.9 % of
 //! the pairs both backends converged; the settle time within one step for >= 99 %; the tail rate
 //! (`tail_rate_per_s`) within 1e-2 /s + 1e-2 relative for >= 99 % of the pairs both backends ran
-//! to the horizon unconverged (issue "statistics a reviewer asks for").
+//! to the horizon unconverged (issue "statistics a reviewer asks for"); with the stereo
+//! correction, the count of uncorrected (degenerate) steps equal for >= 99.9 % of the pairs
+//! that correct (the corrected pair itself agrees within f32 rounding, about 1e-4 px on the
+//! paper rig: tests/stereo.rs; through it, the final-error bound above holds).
 
 use crate::campaign::plan::Plan;
 use crate::campaign::run::Preparer;
@@ -23,6 +26,7 @@ pub const FINAL_ERROR_REL: f64 = 1e-3;
 pub const TAIL_RATE_BOUND: f64 = 0.99;
 pub const TAIL_RATE_ABS: f64 = 1e-2;
 pub const TAIL_RATE_REL: f64 = 1e-2;
+pub const STEREO_BOUND: f64 = 0.999;
 
 /// One (trial, law) whose outcome differs between the backends.
 #[derive(Clone, Debug)]
@@ -78,6 +82,10 @@ pub struct Comparison {
     pub tail_total: u64,
     pub tail_agree: u64,
     pub max_tail_diff: f64,
+    /// Pairs that correct their measured pairs on both backends, and those whose counts of
+    /// uncorrected steps are equal.
+    pub stereo_total: u64,
+    pub stereo_agree: u64,
     pub disagreements: Vec<Disagreement>,
 }
 
@@ -112,6 +120,12 @@ impl Comparison {
             self.max_tail_diff = self.max_tail_diff.max((a - b).abs());
             if (a - b).abs() <= TAIL_RATE_ABS + TAIL_RATE_REL * a.abs() {
                 self.tail_agree += 1;
+            }
+        }
+        if let (Some(a), Some(b)) = (cpu.stereo_degenerate_steps, gpu.stereo_degenerate_steps) {
+            self.stereo_total += 1;
+            if a == b {
+                self.stereo_agree += 1;
             }
         }
         if cpu.converged && gpu.converged {
@@ -149,12 +163,17 @@ impl Comparison {
         ratio(self.tail_agree, self.tail_total)
     }
 
+    pub fn stereo_rate(&self) -> f64 {
+        ratio(self.stereo_agree, self.stereo_total)
+    }
+
     pub fn passes(&self) -> bool {
         self.pairs > 0
             && self.outcome_rate() >= OUTCOME_BOUND
             && self.final_rate() >= FINAL_ERROR_BOUND
             && self.settle_rate() >= SETTLE_BOUND
             && self.tail_rate() >= TAIL_RATE_BOUND
+            && self.stereo_rate() >= STEREO_BOUND
     }
 
     pub fn report(&self, tolerance_px: f64) -> String {
@@ -200,6 +219,16 @@ impl Comparison {
             TAIL_RATE_BOUND,
             format!(" (largest difference {:.3e} /s)", self.max_tail_diff),
         );
+        if self.stereo_total > 0 {
+            line(
+                &mut s,
+                "uncorrected stereo steps equal",
+                self.stereo_agree,
+                self.stereo_total,
+                STEREO_BOUND,
+                String::new(),
+            );
+        }
         let _ = writeln!(
             s,
             "{:<34} {}/{} (no bound; largest difference {:.3e} px)",
@@ -328,6 +357,7 @@ mod tests {
             tracking_rms_px: None,
             tracking_max_px: None,
             tail_rate_per_s: (failure == Failure::NotConverged).then_some(-1.0),
+            stereo_degenerate_steps: None,
         }
     }
 

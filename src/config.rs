@@ -298,6 +298,8 @@ pub struct SensorConfig {
     pub pixel_noise_px: Param,
     pub latency_frames: IntParam,
     pub encoder_noise_rad: Param,
+    /// The optimal stereo correction of the measured pair, for the laws that use both cameras.
+    pub stereo_correction: StereoCorrection,
 }
 
 impl Default for SensorConfig {
@@ -306,8 +308,21 @@ impl Default for SensorConfig {
             pixel_noise_px: Param::Fixed(0.0),
             latency_frames: IntParam::Fixed(0),
             encoder_noise_rad: Param::Fixed(0.0),
+            stereo_correction: StereoCorrection::None,
         }
     }
+}
+
+/// `sensor.stereo_correction` (docs/model.md, "Stereo spot correction").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StereoCorrection {
+    /// The law reads the measured pair as it is.
+    #[default]
+    None,
+    /// The pair is replaced by the nearest pair that satisfies the believed epipolar
+    /// constraint between the cameras (Hartley-Sturm).
+    Optimal,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]

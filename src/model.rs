@@ -142,7 +142,7 @@ impl fmt::Display for Failure {
 /// GPU result layout and the WGSL constants (`METRIC_*`, checked by the shared-constants test)
 /// all derive from this one list.
 macro_rules! metrics {
-    ($( $variant:ident = $code:literal, $field:ident, $unit:literal, $tracking:literal, $meaning:literal; )*) => {
+    ($( $variant:ident = $code:literal, $field:ident, $unit:literal, $tracking:literal, $stereo:literal, $meaning:literal; )*) => {
         /// A per-trial metric (docs/model.md, "Metrics"); its code indexes `TrialResult::metrics`.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
         #[serde(rename_all = "snake_case")]
@@ -172,6 +172,11 @@ macro_rules! metrics {
             pub fn tracking_only(self) -> bool {
                 match self { $(Metric::$variant => $tracking,)* }
             }
+
+            /// Defined with `sensor.stereo_correction = "optimal"` only (and then a column).
+            pub fn stereo_only(self) -> bool {
+                match self { $(Metric::$variant => $stereo,)* }
+            }
         }
 
         /// The outcome of one trial, in camera 0: `None` where a metric does not apply.
@@ -200,24 +205,26 @@ macro_rules! metrics {
 }
 
 metrics! {
-    SettleTimeS = 0, settle_time_s, "s", false,
+    SettleTimeS = 0, settle_time_s, "s", false, false,
         "time of the first step from which the image error stays within tolerance (converged trials only)";
-    FinalErrorPx = 1, final_error_px, "px", false,
+    FinalErrorPx = 1, final_error_px, "px", false, false,
         "image error in camera 0 at the last step";
-    FinalErrorMm = 2, final_error_mm, "mm", false,
+    FinalErrorMm = 2, final_error_mm, "mm", false, false,
         "distance of the spot from its target on the surface at the last step";
-    StraightnessPx = 3, straightness_px, "px", false,
+    StraightnessPx = 3, straightness_px, "px", false, false,
         "largest distance of the image path from the straight segment start-target (regulation)";
-    T90S = 4, t90_s, "s", false,
+    T90S = 4, t90_s, "s", false, false,
         "first time the image error is at most 10 % of the initial error";
-    Rate = 5, rate, "1/s", false,
+    Rate = 5, rate, "1/s", false, false,
         "ln 10 / t90_s, the equivalent exponential rate (ideal: about the gain)";
-    TrackingRmsPx = 6, tracking_rms_px, "px", true,
+    TrackingRmsPx = 6, tracking_rms_px, "px", true, false,
         "tracking only: RMS image error from the first settle on";
-    TrackingMaxPx = 7, tracking_max_px, "px", true,
+    TrackingMaxPx = 7, tracking_max_px, "px", true, false,
         "tracking only: largest image error from the first settle on";
-    TailRatePerS = 8, tail_rate_per_s, "1/s", false,
+    TailRatePerS = 8, tail_rate_per_s, "1/s", false, false,
         "-d ln e/dt, least squares over the steps k >= 0.8 N; trials that reach the horizon unconverged only";
+    StereoDegenerateSteps = 9, stereo_degenerate_steps, "steps", false, true,
+        "stereo correction only: steps whose measured pair was left uncorrected, a spot at its image's epipole (laws that use both cameras)";
 }
 
 impl Metric {
@@ -230,11 +237,12 @@ impl Metric {
         out
     }
 
-    /// The metrics of a task, in column order: tracking metrics only for tracking tasks.
-    pub fn of_task(tracking: bool) -> impl Iterator<Item = Metric> {
+    /// The metrics of a campaign, in column order: tracking metrics only for tracking tasks,
+    /// the stereo correction's only with it.
+    pub fn of_task(tracking: bool, stereo: bool) -> impl Iterator<Item = Metric> {
         Metric::ALL
             .into_iter()
-            .filter(move |m| tracking || !m.tracking_only())
+            .filter(move |m| (tracking || !m.tracking_only()) && (stereo || !m.stereo_only()))
     }
 }
 

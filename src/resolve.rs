@@ -5,10 +5,11 @@
 use crate::calibration;
 use crate::config::{
     CalibrationScene, CameraConfig, ConfigError, LoadedConfig, PathKind, PlaneBelief,
-    SurfaceConfig, SurfaceKind, TaskConfig, TaskKind,
+    StereoCorrection, SurfaceConfig, SurfaceKind, TaskConfig, TaskKind,
 };
 use crate::cpu::camera::{Camera, CameraError, intrinsics, look_at_rotation};
 use crate::cpu::laws::{Estimate, LawCamera};
+use crate::cpu::stereo::StereoPair;
 use crate::cpu::surface::{Motion, Plane, Shape, Surface, SurfaceError};
 use crate::cpu::target::TargetPath;
 use crate::keys::Key;
@@ -213,6 +214,15 @@ impl<'a> Resolver<'a> {
             ),
         )?;
         let procedure = calibration_checked(cfg)?;
+        if c.sensor.stereo_correction == StereoCorrection::Optimal && cameras.len() != 2 {
+            return Err(cfg.error(
+                "sensor.stereo_correction",
+                format!(
+                    "\"optimal\" corrects the pair of measured spots of two cameras; this rig has {}",
+                    cameras.len()
+                ),
+            ));
+        }
         Ok(Resolver {
             procedure,
             cfg,
@@ -293,6 +303,7 @@ impl<'a> Resolver<'a> {
             target_offset_px: [Vector2::zeros(); MAX_CAMERAS],
             noise: sampler.noise,
             failed: None,
+            stereo: None,
         };
         sc.start = self.start_beam(&sc, sampler)?;
         // Incoherent targets: drawn before the target, whose admissibility checks the given
@@ -328,12 +339,36 @@ impl<'a> Resolver<'a> {
                         if let Some(plane) = b.plane {
                             sc.estimate.plane = plane;
                         }
+                        // The pair's F̂₀₁ from the same poses' pixels.
+                        sc.stereo = b.f01.and_then(StereoPair::of);
+                        if self.stereo() && sc.stereo.is_none() {
+                            sc.failed = Some(crate::model::Failure::CalibrationFailed);
+                        }
                     }
                     Err(_) => sc.failed = Some(crate::model::Failure::CalibrationFailed),
                 }
+                return Ok(sc);
+            }
+        }
+        if self.stereo() {
+            let [a, b] = [0, 1].map(|i| sc.estimate.cameras[i]);
+            sc.stereo = StereoPair::of_cameras(&a.k, &a.r, &a.c, &b.k, &b.r, &b.c);
+            if sc.stereo.is_none() {
+                return Err(cfg.error(
+                    "sensor.stereo_correction",
+                    format!(
+                        "the believed cameras share a centre in trial {}: no epipolar geometry between them",
+                        sampler.trial
+                    ),
+                ));
             }
         }
         Ok(sc)
+    }
+
+    /// Whether measured pairs are corrected (validation guarantees two cameras then).
+    fn stereo(&self) -> bool {
+        self.cfg.config.sensor.stereo_correction == StereoCorrection::Optimal
     }
 
     /// The trial's calibration by procedure, from the scenario whose beliefs hold the
@@ -410,6 +445,7 @@ impl<'a> Resolver<'a> {
             )?,
             plane_points: (k.plane == PlaneBelief::Fit)
                 .then(|| sampler.int(Key::CalibrationPlanePoints, &k.plane_points) as usize),
+            pair: self.stereo(),
         };
         let words = |d, j| sampler.words(Aux::Calibration(d), j);
         Ok(calibration::calibrate(

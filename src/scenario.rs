@@ -117,6 +117,9 @@ pub struct Scenario {
     pub noise: NoiseKey,
     /// A failure decided before the first step (`calibration_failed`): the trial does not run.
     pub failed: Option<crate::model::Failure>,
+    /// `sensor.stereo_correction = "optimal"`: the believed F₀₁ and its epipoles, with which
+    /// the laws that use both cameras correct each measured pair.
+    pub stereo: Option<crate::cpu::stereo::StereoPair>,
 }
 
 /// Why a beam direction is not admissible as a start or target.

@@ -149,6 +149,8 @@ pub struct Settings<'a> {
     pub baseline_scale: f64,
     /// Spots of the plane fit, or `None` with `plane = "perturb"`.
     pub plane_points: Option<usize>,
+    /// Estimate `F̂₀₁` between the two cameras too (`sensor.stereo_correction`).
+    pub pair: bool,
 }
 
 /// A pose the rig saw: the encoder's reading and the detected pixel in each camera.
@@ -280,6 +282,10 @@ impl std::fmt::Display for Failed {
 pub struct Beliefs {
     pub cameras: Rig<LawCamera>,
     pub plane: Option<Plane>,
+    /// `F̂₀₁` between the two cameras (`m̃1ᵀ F̂₀₁ m̃0 = 0`) from the 8-point algorithm on the
+    /// poses' pixel pairs, when [`Settings::pair`] asks for it; `None` where it does not
+    /// exist (the pairs collapse).
+    pub f01: Option<Matrix3<f64>>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -399,7 +405,15 @@ fn beliefs(
                 .ok_or(Failed::TooFewPlaneSpots)?,
         ),
     };
-    Ok(Beliefs { cameras, plane })
+    let f01 = (s.pair && truth.len() == 2)
+        .then(|| eight_point::estimate(n, |j| seen[j].pixels[1], |j| seen[j].pixels[0]))
+        .flatten()
+        .map(|e| e.f);
+    Ok(Beliefs {
+        cameras,
+        plane,
+        f01,
+    })
 }
 
 /// The distance along `z` to the calibration scene for pose `j`, if the beam meets it in
@@ -541,6 +555,7 @@ mod tests {
             encoder_noise_rad: 0.0,
             baseline_scale: 0.0,
             plane_points: Some(12),
+            pair: true,
         }
     }
 
@@ -572,7 +587,20 @@ mod tests {
             let plane = b.plane.unwrap();
             assert!((plane.normal - tilted().normal).norm() < 1e-9);
             assert!((plane.distance - tilted().distance).abs() < 1e-9);
+            // F̂₀₁ from the pairs is the true F₀₁ (docs/model.md's formula).
+            let t = rig();
+            let truth = crate::cpu::stereo::StereoPair::of_cameras(
+                &t[0].k, &t[0].r, &t[0].c, &t[1].k, &t[1].r, &t[1].c,
+            )
+            .unwrap();
+            assert!(eight_point::angle_deg(&b.f01.unwrap(), &truth.f) < 1e-6);
         }
+        // Only when asked for.
+        let s = Settings {
+            pair: false,
+            ..settings(&depths)
+        };
+        assert_eq!(run(&s, 0).beliefs.unwrap().f01, None);
     }
 
     /// The F error is the same for mirror-image cameras given mirror-image errors: camera 1 is

@@ -275,6 +275,8 @@ pub fn scenario_json(sc: &Scenario) -> Value {
         "target": target_beam.as_ref().map_or(Value::Null, vec3),
         "tracking": path,
         "noise": {"seed": sc.noise.seed, "trial": sc.noise.trial},
+        // sensor.stereo_correction: the believed F₀₁ (m̃1ᵀ F m̃0 = 0, unit norm) and its epipoles.
+        "stereo": sc.stereo.map(|p| json!({"F": mat3(&p.f), "e0": vec3(&p.e0), "e1": vec3(&p.e1)})),
     })
 }
 

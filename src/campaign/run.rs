@@ -27,6 +27,7 @@ pub fn schema(cfg: &LoadedConfig, plan: &Plan) -> Schema {
         draws: draw_columns(cfg),
         controllers: plan.controllers.clone(),
         tracking: cfg.config.task.kind == TaskKind::Tracking,
+        stereo: cfg.config.sensor.stereo_correction == crate::config::StereoCorrection::Optimal,
     }
 }
 

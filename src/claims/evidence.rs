@@ -6,11 +6,11 @@ use super::criterion::{
     At, GPU_IDENTICAL_RELATIVE, Measured, PairedOn, Statistic, identical_within,
 };
 use crate::campaign::summary::{PointSummary, Summary};
+use crate::cpu::metrics::distance_to_segment;
 use crate::cpu::trial::StepRecord;
 use crate::model::Law;
 use crate::table::{Outcomes, Want};
 use anyhow::{anyhow, bail};
-use nalgebra::Vector2;
 use std::path::Path;
 
 /// The index of the one point of `summary` whose sweep values include every `(key, value)` of
@@ -222,19 +222,8 @@ pub fn straightness(steps: &[StepRecord], camera: usize, failed: bool) -> Option
     let (a, b) = (first.p_true[camera]?, first.p_target[camera]?);
     steps.iter().try_fold(0.0_f64, |worst, s| {
         let p = s.p_true[camera]?;
-        Some(worst.max(segment_distance(p, a, b)))
+        Some(worst.max(distance_to_segment(p, a, b)))
     })
-}
-
-fn segment_distance(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> f64 {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    let s = if len2 > 0.0 {
-        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p - (a + ab * s)).norm()
 }
 
 /// A statistic of the nominal run of one law.
@@ -261,7 +250,7 @@ pub fn nominal(
 mod tests {
     use super::*;
     use crate::model::Failure;
-    use nalgebra::Vector3;
+    use nalgebra::{Vector2, Vector3};
 
     fn step(k: u32, t: f64, e: f64, p0: [f64; 2], target: [f64; 2]) -> StepRecord {
         StepRecord {

@@ -26,6 +26,9 @@ pub struct MetricsAccumulator {
     tracking_count: u32,
     tracking_max: f64,
     tail: TailFit,
+    /// Steps whose measured pair the stereo correction left as it was; `None` where the trial
+    /// corrects no pair (no correction, or a law that uses one camera).
+    pub stereo_degenerate: Option<u32>,
 }
 
 /// The least-squares slope of ln e against the step over the tail window k >= ceil(0.8 N), the
@@ -111,6 +114,7 @@ impl MetricsAccumulator {
             tracking_count: 0,
             tracking_max: 0.0,
             tail: TailFit::new(steps),
+            stereo_degenerate: None,
         }
     }
 
@@ -162,6 +166,7 @@ impl MetricsAccumulator {
                 tracking_rms_px: None,
                 tracking_max_px: None,
                 tail_rate_per_s: None,
+                stereo_degenerate_steps: self.stereo_degenerate.map(f64::from),
             };
         }
         let converged = self.last_error_px <= self.tolerance_px;
@@ -188,6 +193,7 @@ impl MetricsAccumulator {
             } else {
                 self.tail.rate(self.dt)
             },
+            stereo_degenerate_steps: self.stereo_degenerate.map(f64::from),
         }
     }
 }

@@ -6,6 +6,7 @@ pub mod laws;
 pub mod metrics;
 pub mod mirror;
 pub mod rng;
+pub mod stereo;
 pub mod surface;
 pub mod target;
 pub mod trial;

@@ -4,6 +4,7 @@ use super::laws::{self, LawInput};
 use super::metrics::{Metrics, MetricsAccumulator};
 use super::mirror::{advance, encoder_reading, saturate, within_range};
 use super::rng::{Stream, draw, normal_pair};
+use super::stereo;
 use crate::model::{Failure, Law};
 use crate::scenario::{MAX_CAMERAS, MAX_LATENCY_FRAMES, Scenario};
 use nalgebra::{Vector2, Vector3};
@@ -116,6 +117,9 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
     let target_px0 =
         target_images(sc, 0.0).map_or(Vector2::repeat(f64::NAN), |r| pixel(&r.pixels[0]));
     let mut acc = MetricsAccumulator::new(dt, steps, sc.sim.tolerance_px, tracking, target_px0);
+    if sc.stereo.is_some() && used > 1 {
+        acc.stereo_degenerate = Some(0);
+    }
     let mut history = [[nan; MAX_CAMERAS]; MAX_LATENCY_FRAMES as usize + 1];
     let mut diverge_above = f64::INFINITY;
     let mut z = sc.start;
@@ -170,6 +174,17 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
         for i in 0..measured_cams {
             if let Some(p) = p_true[i] {
                 measured[i] = noise.map_or(p, |n| p + n[i]);
+            }
+        }
+        // The optimal stereo correction of the pair the law reads (both cameras see the spot:
+        // a law that uses them both has passed the field-of-view check).
+        if let (Some(pair), Some(degenerate)) = (&sc.stereo, acc.stereo_degenerate.as_mut()) {
+            match stereo::correct(pair, pixel(&measured[0]), pixel(&measured[1])) {
+                Some((m0, m1)) => {
+                    measured[0] = m0.push(1.0);
+                    measured[1] = m1.push(1.0);
+                }
+                None => *degenerate += 1,
             }
         }
         history[k as usize % (latency + 1)] = measured;

@@ -84,6 +84,11 @@ pub struct Trial {
     pub key: [u32; 4],
     /// The given targets' offsets from the target's images (u0, v0, u1, v1).
     pub target_offset: Vec4,
+    /// The stereo correction's pair in normalised coordinates ([`stereo_pair`]).
+    pub stereo_f: Mat3,
+    pub stereo_e0: Vec4,
+    pub stereo_e1: Vec4,
+    pub stereo_origin: Vec4,
 }
 
 #[repr(C)]
@@ -338,8 +343,37 @@ impl Trial {
         for (i, cam) in sc.estimate.cameras.iter().enumerate() {
             t.law_cameras[i] = law_camera(cam);
         }
+        if let Some(pair) = &sc.stereo {
+            stereo_pair(&mut t, pair, sc);
+        }
         t
     }
+}
+
+/// The stereo pair in normalised image coordinates `n = (m − o_i) / s`: `o_i` the principal
+/// point of camera i, `s` camera 0's focal length, one scale for both images (a common scale
+/// and a translation per image leave the optimal pair the same). In pixels F₀₁'s entries span
+/// six decades, and the epipolar residual that decides the correction (about 1e-4 of terms of
+/// size 1 for 0.3 px of noise) would lose 1e-4 of itself to f32 rounding; normalised, the
+/// entries are of one size and the rounding stays at the pixels' own.
+fn stereo_pair(t: &mut Trial, pair: &crate::cpu::stereo::StereoPair, sc: &Scenario) {
+    let k = |i: usize| sc.cameras[i].k;
+    let s = k(0)[(0, 0)];
+    let o = |i: usize| Vector2::new(k(i)[(0, 2)], k(i)[(1, 2)]);
+    // N maps pixels to normalised coordinates; F_n = N1⁻ᵀ F N0⁻¹, e_n = N e.
+    let n_inv = |i: usize| Matrix3::new(s, 0.0, o(i).x, 0.0, s, o(i).y, 0.0, 0.0, 1.0);
+    let n = |i: usize| n_inv(i).try_inverse().expect("s > 0");
+    let f = n_inv(1).transpose() * pair.f * n_inv(0);
+    let f = f / f.norm();
+    let e = |i: usize, e: &Vector3<f64>| {
+        let v = n(i) * e;
+        v / v.norm()
+    };
+    t.stereo_f = m3(&f);
+    t.stereo_e0 = v4(&e(0, &pair.e0));
+    t.stereo_e0[3] = s as f32;
+    t.stereo_e1 = v4(&e(1, &pair.e1));
+    t.stereo_origin = [o(0).x, o(0).y, o(1).x, o(1).y].map(|x| x as f32);
 }
 
 impl TrialResult {
@@ -420,7 +454,11 @@ mod tests {
                 sensor,
                 ints,
                 key,
-                target_offset
+                target_offset,
+                stereo_f,
+                stereo_e0,
+                stereo_e1,
+                stereo_origin
             ]
         );
         same_layout!(
@@ -447,7 +485,7 @@ mod tests {
             converged: 0,
             present: 0b10_0010,
             recorded: 0,
-            metrics: [0.0, 1.5, 0.0, 0.0, 0.0, 7.0, 0.0, 0.0, 0.0],
+            metrics: [0.0, 1.5, 0.0, 0.0, 0.0, 7.0, 0.0, 0.0, 0.0, 0.0],
         };
         let m = r.metrics();
         assert_eq!(m.failure, Failure::LeftFov);

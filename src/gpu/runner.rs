@@ -51,6 +51,7 @@ struct Needs {
     pixel_noise: bool,
     encoder_noise: bool,
     latency: bool,
+    stereo: bool,
 }
 
 impl Needs {
@@ -63,6 +64,7 @@ impl Needs {
         pixel_noise: true,
         encoder_noise: true,
         latency: true,
+        stereo: true,
     };
 
     fn of(trials: &[Trial]) -> Needs {
@@ -77,6 +79,7 @@ impl Needs {
             pixel_noise: trials.iter().any(|t| t.sensor[0] > 0.0),
             encoder_noise: trials.iter().any(|t| t.sensor[1] > 0.0),
             latency: trials.iter().any(|t| t.ints[1] > 0),
+            stereo: trials.iter().any(|t| t.stereo_e0[3] > 0.0),
         }
     }
 }
@@ -105,6 +108,7 @@ impl Variant {
             ("WITH_PIXEL_NOISE", f64::from(needs.pixel_noise)),
             ("WITH_ENCODER_NOISE", f64::from(needs.encoder_noise)),
             ("WITH_LATENCY", f64::from(needs.latency)),
+            ("WITH_STEREO", f64::from(needs.stereo)),
             ("WITH_RECORDING", f64::from(recording)),
         ];
         if let Variant::Specialised(law, _) = self {

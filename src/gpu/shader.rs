@@ -7,7 +7,7 @@ use crate::model::Law;
 use std::sync::LazyLock;
 
 /// The files shared by every variant, in the order they are joined.
-pub const FILES: [(&str, &str); 9] = [
+pub const FILES: [(&str, &str); 10] = [
     ("layout.wgsl", include_str!("../../shaders/layout.wgsl")),
     ("rng.wgsl", include_str!("../../shaders/rng.wgsl")),
     ("camera.wgsl", include_str!("../../shaders/camera.wgsl")),
@@ -15,6 +15,7 @@ pub const FILES: [(&str, &str); 9] = [
     ("mirror.wgsl", include_str!("../../shaders/mirror.wgsl")),
     ("laws.wgsl", include_str!("../../shaders/laws.wgsl")),
     ("target.wgsl", include_str!("../../shaders/target.wgsl")),
+    ("stereo.wgsl", include_str!("../../shaders/stereo.wgsl")),
     ("metrics.wgsl", include_str!("../../shaders/metrics.wgsl")),
     ("trial.wgsl", include_str!("../../shaders/trial.wgsl")),
 ];

@@ -240,10 +240,12 @@ fn schema_of_header(header: &[String]) -> anyhow::Result<Schema> {
         })
         .collect();
     let tracking = header.iter().any(|h| h == "tracking_rms_px");
+    let stereo = header.iter().any(|h| h == "stereo_degenerate_steps");
     Ok(Schema {
         draws,
         controllers: Vec::new(),
         tracking,
+        stereo,
     })
 }
 

@@ -93,6 +93,9 @@ pub struct Schema {
     pub draws: Vec<DrawColumn>,
     pub controllers: Vec<Law>,
     pub tracking: bool,
+    /// `sensor.stereo_correction = "optimal"` (absent from tables written before it existed).
+    #[serde(default)]
+    pub stereo: bool,
 }
 
 /// The leading columns, before the draws.
@@ -103,7 +106,7 @@ pub const OUTCOME_COLUMNS: [&str; 2] = ["converged", "failure"];
 impl Schema {
     /// The metric columns, in order.
     pub fn metrics(&self) -> Vec<Metric> {
-        Metric::of_task(self.tracking).collect()
+        Metric::of_task(self.tracking, self.stereo).collect()
     }
 
     /// Every column name, in order.
