@@ -77,12 +77,15 @@ fn deterministic_verdicts(r: &ClaimsReport, trials: u64, bow_tolerance: f64) {
         assert_eq!(changed(r, 2, law, "perturb.distance_scale"), 0, "{law}");
     }
     assert_eq!(claim(r, 2).verdict, Verdict::Supported);
-    assert!(
-        claim(r, 2)
-            .tests
-            .iter()
-            .any(|t| t.outcome == Outcome::Pending)
-    );
+    // The arithmetic, counted in the program: fewer operations with more geometry.
+    let ratios: Vec<f64> = claim(r, 2)
+        .tests
+        .iter()
+        .filter(|t| t.backend.as_deref() == Some("program"))
+        .map(|t| t.measured.value.unwrap())
+        .collect();
+    assert_eq!(ratios.len(), 2);
+    assert!(ratios.iter().all(|&x| x > 0.2 && x < 1.0), "{ratios:?}");
     assert_eq!(changed(r, 3, Law::Epipolar, "perturb.normal_deg"), 0);
     assert!(changed(r, 3, Law::Standard, "perturb.normal_deg") > 0);
     // Encoder noise enters every step of a law that reads it: every trial changes.
@@ -116,7 +119,13 @@ fn deterministic_verdicts(r: &ClaimsReport, trials: u64, bow_tolerance: f64) {
     assert_eq!(alt.outcome, Outcome::Inconclusive);
     assert_eq!(claim(r, 10).verdict, Verdict::NotSupported);
 
-    assert_eq!(claim(r, 7).verdict, Verdict::Pending);
+    // Claim 7 is decided (no longer pending) now that the correction exists.
+    assert!(
+        claim(r, 7)
+            .tests
+            .iter()
+            .all(|t| t.outcome != Outcome::Pending)
+    );
 }
 
 fn small_cpu_run_keeps_the_deterministic_verdicts() {
@@ -127,7 +136,11 @@ fn small_cpu_run_keeps_the_deterministic_verdicts() {
     for c in &r.claims {
         for t in &c.tests {
             if t.outcome != Outcome::Pending {
-                assert_eq!(t.backend.as_deref(), Some("cpu"));
+                let expected = match &t.criterion {
+                    Criterion::Bound { campaign, .. } if campaign == "program" => "program",
+                    _ => "cpu",
+                };
+                assert_eq!(t.backend.as_deref(), Some(expected), "{}", t.says);
             }
         }
     }
@@ -216,7 +229,7 @@ const EXPECTED: [(u32, Verdict); 12] = [
     (4, Verdict::Supported),
     (5, Verdict::Supported),
     (6, Verdict::NotSupported),
-    (7, Verdict::Pending),
+    (7, Verdict::Supported),
     (8, Verdict::NotSupported),
     (9, Verdict::Mixed),
     (10, Verdict::NotSupported),

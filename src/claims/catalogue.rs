@@ -19,8 +19,10 @@ pub struct Campaign {
 }
 
 pub const NOMINAL: &str = "nominal";
+/// Not a campaign: the compiled program, whose law functions' arithmetic is counted.
+pub const PROGRAM: &str = "program";
 
-pub const CAMPAIGNS: [Campaign; 8] = [
+pub const CAMPAIGNS: [Campaign; 10] = [
     Campaign {
         name: NOMINAL,
         path: "configs/paper.toml",
@@ -49,6 +51,18 @@ pub const CAMPAIGNS: [Campaign; 8] = [
         name: "incoherent",
         path: "configs/claims/incoherent.toml",
         source: include_str!("../../configs/claims/incoherent.toml"),
+        trials: None,
+    },
+    Campaign {
+        name: "resolution",
+        path: "configs/claims/resolution.toml",
+        source: include_str!("../../configs/claims/resolution.toml"),
+        trials: None,
+    },
+    Campaign {
+        name: "resolution_optimal",
+        path: "configs/claims/resolution_optimal.toml",
+        source: include_str!("../../configs/claims/resolution_optimal.toml"),
         trials: None,
     },
     Campaign {
@@ -117,6 +131,7 @@ fn bound(
 fn paired(campaign: &str, point: At, better: Law, worse: Law, on: PairedOn) -> Criterion {
     Criterion::Paired {
         campaign: campaign.into(),
+        against: None,
         at: point,
         better,
         worse,
@@ -196,14 +211,21 @@ pub fn claims() -> Vec<Claim> {
                         probe(law, "perturb.distance_scale", 0.05, true),
                     ]
                 })
-                .chain([Test {
-                    says: "each law's arithmetic shrinks with the geometry it uses".into(),
-                    criterion: Criterion::Pending {
-                        until: "operation counts of each law's function are measured".into(),
+                .chain([(Law::Epipolar, Law::Standard), (Law::Trifocal, Law::Epipolar)].map(
+                    |(law, than)| Test {
+                        says: format!("{law}'s law function does less arithmetic than {than}'s"),
+                        criterion: bound(
+                            PROGRAM,
+                            vec![],
+                            law,
+                            Statistic::OperationRatio { than },
+                            Side::Below,
+                            1.0,
+                        ),
                     },
-                }])
+                ))
                 .collect(),
-            note: "The 3D scene a law could estimate is the plane (normal and distance): a law that never reads it gives bitwise the same trials when it is wrong. Timings are reported by the benchmarks, never asserted.",
+            note: "The 3D scene a law could estimate is the plane (normal and distance): a law that never reads it gives bitwise the same trials when it is wrong. The arithmetic is counted in the compiled WGSL (naga): each law function's operators and built-in math calls, its callees' included (src/claims/operations.rs). Timings are reported by the benchmarks, never asserted.",
         },
         Claim {
             id: 3,
@@ -284,13 +306,37 @@ pub fn claims() -> Vec<Claim> {
             title: "A pair of images increases resolution",
             quote: "The use of a pair of images should also increase the resolution of the spot positioning, namely by using the optimal stereoscopic point detection proposed by Hartley and Zissermann [Hartley and Zisserman, 2000].",
             section: "5 Discussion",
-            tests: vec![Test {
-                says: "with stereo correction, the final and intended errors under pixel noise are smaller".into(),
-                criterion: Criterion::Pending {
-                    until: "sensor.stereo_correction (Hartley-Sturm) is built".into(),
-                },
-            }],
-            note: "Needs the optimal stereo correction of the measured pair, which laservs does not have yet.",
+            tests: [0.3, 1.0]
+                .iter()
+                .map(|&sigma| Test {
+                    says: format!("with {sigma} px of pixel noise, trifocal with the optimal correction ends nearer the intended point than without it"),
+                    criterion: Criterion::Paired {
+                        campaign: "resolution_optimal".into(),
+                        against: Some("resolution".into()),
+                        at: at(&[("sensor.pixel_noise_px", sigma)]),
+                        better: Law::Trifocal,
+                        worse: Law::Trifocal,
+                        on: PairedOn::Metric {
+                            metric: Metric::FinalErrorMm,
+                            lower_is_better: true,
+                        },
+                    },
+                })
+                .chain([1.0].iter().map(|&sigma| Test {
+                    says: format!("with {sigma} px of pixel noise, trifocal with the optimal correction ends nearer the intended point than standard with one image"),
+                    criterion: paired(
+                        "resolution_optimal",
+                        at(&[("sensor.pixel_noise_px", sigma)]),
+                        Law::Trifocal,
+                        Law::Standard,
+                        PairedOn::Metric {
+                            metric: Metric::FinalErrorMm,
+                            lower_is_better: true,
+                        },
+                    ),
+                }))
+                .collect(),
+            note: "configs/claims/resolution.toml and resolution_optimal.toml: the same trials (same seed) without and with the optimal stereo correction of each measured pair (Hartley-Sturm, `sensor.stereo_correction = \"optimal\"`), every belief exact, pixel noise 0.3 and 1 px. The distance on the surface from the final spot to the intended point (final_error_mm) over the trials both end without failure.",
         },
         Claim {
             id: 8,
@@ -384,6 +430,17 @@ pub fn campaign(name: &str) -> Option<&'static Campaign> {
     CAMPAIGNS.iter().find(|c| c.name == name)
 }
 
+/// The campaigns a criterion reads: its own, and the one it compares against.
+pub fn campaigns_of(c: &Criterion) -> Vec<&str> {
+    let against = match c {
+        Criterion::Paired {
+            against: Some(a), ..
+        } => Some(a.as_str()),
+        _ => None,
+    };
+    campaign_of(c).into_iter().chain(against).collect()
+}
+
 /// The campaign a criterion reads, if any.
 pub fn campaign_of(c: &Criterion) -> Option<&str> {
     match c {
@@ -403,10 +460,10 @@ mod tests {
         let claims = claims();
         let read: Vec<&str> = claims
             .iter()
-            .flat_map(|c| c.tests.iter().filter_map(|t| campaign_of(&t.criterion)))
+            .flat_map(|c| c.tests.iter().flat_map(|t| campaigns_of(&t.criterion)))
             .collect();
         for name in &read {
-            assert!(campaign(name).is_some(), "{name}");
+            assert!(campaign(name).is_some() || *name == PROGRAM, "{name}");
         }
         for c in CAMPAIGNS {
             assert!(

@@ -66,6 +66,9 @@ pub enum Statistic {
     /// The largest distance of camera `camera`'s true spot from the segment joining its first
     /// pixel to its given target (px; nominal run).
     StraightnessPx { camera: usize },
+    /// The law function's arithmetic operations over those of `than`'s, in the compiled
+    /// program ([`super::operations`]; campaign `program`).
+    OperationRatio { than: Law },
 }
 
 impl Statistic {
@@ -75,6 +78,7 @@ impl Statistic {
             Statistic::DecayRatePerS => "decay rate of ln e (1/s)".into(),
             Statistic::DecayR2 => "R² of ln e against t".into(),
             Statistic::StraightnessPx { camera } => format!("camera {camera}'s path bow (px)"),
+            Statistic::OperationRatio { than } => format!("operations over {than}'s"),
         }
     }
 }
@@ -92,9 +96,12 @@ pub enum Criterion {
         to: At,
         identical: bool,
     },
-    /// `better` beats `worse` at `at` in `campaign`.
+    /// `better` beats `worse` at `at` in `campaign`; with `against`, `worse` is the law in that
+    /// other campaign (same seed, trials and sweep: the same trials, common random numbers).
     Paired {
         campaign: String,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        against: Option<String>,
         at: At,
         better: Law,
         worse: Law,
@@ -141,6 +148,9 @@ pub struct Measured {
     /// Paired: the two laws gave the same outcome on every trial.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub identical: Option<bool>,
+    /// Operation ratio: the two counts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub operations: Option<[u64; 2]>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -271,6 +281,7 @@ mod tests {
     fn paired() -> Criterion {
         Criterion::Paired {
             campaign: "c".into(),
+            against: None,
             at: vec![],
             better: Law::Trifocal,
             worse: Law::Standard,

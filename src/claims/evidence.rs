@@ -96,23 +96,33 @@ pub fn identical(
     })
 }
 
+/// A campaign's report as the tests read it: its directory (the table) and its summary.
+#[derive(Clone, Copy)]
+pub struct Ran<'a> {
+    pub dir: &'a Path,
+    pub summary: &'a Summary,
+}
+
+/// `better` (in `a`) against `worse` (in `b`, the same campaign or one with the same trials) at
+/// the point `at` of each.
 pub fn paired(
-    dir: &Path,
-    summary: &Summary,
+    a: Ran,
+    b: Ran,
     at: &At,
     better: Law,
     worse: Law,
     on: PairedOn,
 ) -> anyhow::Result<Measured> {
-    let p = point_index(summary, at)?;
+    let (pa, pb) = (point_index(a.summary, at)?, point_index(b.summary, at)?);
+    let same = std::ptr::eq(a.summary, b.summary);
     match on {
-        PairedOn::Success => {
-            let point = &summary.points[p];
+        PairedOn::Success if same => {
+            let point = &a.summary.points[pa];
             let pair = point
                 .paired
                 .iter()
                 .find(|q| (q.a, q.b) == (better, worse) || (q.a, q.b) == (worse, better))
-                .ok_or_else(|| anyhow!("{}: no pair {better}, {worse}", summary.name))?;
+                .ok_or_else(|| anyhow!("{}: no pair {better}, {worse}", a.summary.name))?;
             // The pair stores a − b.
             let flip = pair.a != better;
             let n = pair.both + pair.only_a + pair.only_b + pair.neither;
@@ -133,17 +143,39 @@ pub fn paired(
                 ..Default::default()
             })
         }
+        PairedOn::Success => {
+            // Across campaigns: the discordant trials from the two tables.
+            let x = outcomes(a.dir, pa, better)?.converged;
+            let y = outcomes(b.dir, pb, worse)?.converged;
+            anyhow::ensure!(
+                x.len() == y.len(),
+                "the two campaigns have different trial counts"
+            );
+            let only_a = x.iter().zip(&y).filter(|(u, v)| **u && !**v).count() as u64;
+            let only_b = x.iter().zip(&y).filter(|(u, v)| !**u && **v).count() as u64;
+            let n = x.len() as u64;
+            Ok(Measured {
+                trials: Some(n),
+                value: Some((only_a as f64 - only_b as f64) / n as f64),
+                ci95: crate::stats::tango_interval(only_a, only_b, n, crate::stats::Z95),
+                p: Some(crate::stats::mcnemar_exact(only_a, only_b)),
+                identical: Some(x == y),
+                ..Default::default()
+            })
+        }
         PairedOn::Metric {
             metric,
             lower_is_better,
         } => {
-            let a = outcomes(dir, p, better)?;
-            let b = outcomes(dir, p, worse)?;
-            let schema_metric = |o: &Outcomes| -> anyhow::Result<Vec<f64>> {
-                let schema = crate::table::open(dir)?.schema().clone();
-                Ok(o.metric(&schema, metric).to_vec())
+            let column = |r: Ran, p: usize, law: Law| -> anyhow::Result<Vec<f64>> {
+                let schema = crate::table::open(r.dir)?.schema().clone();
+                Ok(outcomes(r.dir, p, law)?.metric(&schema, metric).to_vec())
             };
-            let (x, y) = (schema_metric(&a)?, schema_metric(&b)?);
+            let (x, y) = (column(a, pa, better)?, column(b, pb, worse)?);
+            anyhow::ensure!(
+                x.len() == y.len(),
+                "the two campaigns have different trial counts"
+            );
             let diffs: Vec<f64> = x
                 .iter()
                 .zip(&y)
@@ -160,6 +192,20 @@ pub fn paired(
             })
         }
     }
+}
+
+/// `law`'s operations over `than`'s ([`super::operations`]).
+pub fn operation_ratio(
+    counts: &std::collections::HashMap<Law, u64>,
+    law: Law,
+    than: Law,
+) -> anyhow::Result<Measured> {
+    let (a, b) = (counts[&law], counts[&than]);
+    Ok(Measured {
+        value: Some(a as f64 / b as f64),
+        operations: Some([a, b]),
+        ..Default::default()
+    })
 }
 
 pub fn success_rate(summary: &Summary, at: &At, law: Law) -> anyhow::Result<Measured> {
@@ -237,7 +283,9 @@ pub fn nominal(
         Statistic::DecayRatePerS => decay_fit(steps, tolerance_px).map(|f| f.0),
         Statistic::DecayR2 => decay_fit(steps, tolerance_px).map(|f| f.1),
         Statistic::StraightnessPx { camera } => straightness(steps, camera, failed),
-        Statistic::SuccessRate => bail!("the nominal run has no success rate; use a campaign"),
+        Statistic::SuccessRate | Statistic::OperationRatio { .. } => {
+            bail!("the nominal run has no {statistic:?}")
+        }
     };
     Ok(Measured {
         trials: Some(1),

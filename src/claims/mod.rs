@@ -7,6 +7,7 @@
 pub mod catalogue;
 pub mod criterion;
 pub mod evidence;
+pub mod operations;
 pub mod page;
 pub mod reads;
 pub mod run;

@@ -132,14 +132,20 @@ pub fn html(r: &ClaimsReport) -> String {
         );
         h += "<table><tr><th>test</th><th>criterion</th><th>campaign</th><th>numbers</th><th>outcome</th><th>backend</th></tr>";
         for t in &c.tests {
-            let campaign = super::catalogue::campaign_of(&t.criterion).unwrap_or("");
-            let link = r
-                .campaigns
+            let link = super::catalogue::campaigns_of(&t.criterion)
                 .iter()
-                .find(|x| x.name == campaign)
-                .and_then(|x| x.report.as_ref())
-                .map(|href| format!("<a href=\"{}\">{}</a>", escape(href), escape(campaign)))
-                .unwrap_or_else(|| escape(campaign));
+                .map(|campaign| {
+                    r.campaigns
+                        .iter()
+                        .find(|x| x.name == *campaign)
+                        .and_then(|x| x.report.as_ref())
+                        .map(|href| {
+                            format!("<a href=\"{}\">{}</a>", escape(href), escape(campaign))
+                        })
+                        .unwrap_or_else(|| escape(campaign))
+                })
+                .collect::<Vec<_>>()
+                .join(" against ");
             let _ = write!(
                 h,
                 "<tr><td>{}</td><td>{}</td><td>{link}</td><td>{}</td><td><b>{}</b></td><td>{}</td></tr>",

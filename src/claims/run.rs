@@ -2,7 +2,7 @@
 //! `claims.json` (typed: [`ClaimsReport`]) and `index.html` beside the campaigns' own reports.
 
 use super::catalogue::{self, CAMPAIGNS, Campaign, NOMINAL};
-use super::criterion::{self, ALPHA, Criterion, Measured, Outcome, Verdict};
+use super::criterion::{self, ALPHA, Criterion, Measured, Outcome, Statistic, Verdict};
 use super::evidence;
 use crate::campaign::plan::Overrides;
 use crate::campaign::summary::{Adapter, Summary};
@@ -92,6 +92,10 @@ enum Ran {
         dir: PathBuf,
         summary: Box<Summary>,
     },
+    /// The compiled program: each law function's arithmetic ([`super::operations`]).
+    Program {
+        counts: std::collections::HashMap<Law, u64>,
+    },
 }
 
 impl Ran {
@@ -99,6 +103,8 @@ impl Ran {
         match self {
             Ran::Nominal { backend, .. } => backend,
             Ran::Campaign { summary, .. } => &summary.backend,
+            // Counted in the WGSL, which both backends mirror.
+            Ran::Program { .. } => "program",
         }
     }
 }
@@ -172,7 +178,17 @@ fn run_campaign(
     ))
 }
 
-fn measure(criterion: &Criterion, ran: &Ran) -> anyhow::Result<Measured> {
+fn measure(
+    criterion: &Criterion,
+    ran: &Ran,
+    all: &BTreeMap<&str, Ran>,
+) -> anyhow::Result<Measured> {
+    fn arm<'a>(r: &'a Ran, criterion: &Criterion) -> anyhow::Result<evidence::Ran<'a>> {
+        match r {
+            Ran::Campaign { dir, summary } => Ok(evidence::Ran { dir, summary }),
+            _ => Err(anyhow!("{criterion:?} needs a campaign")),
+        }
+    }
     match (criterion, ran) {
         (Criterion::Pending { .. }, _) => Ok(Measured::default()),
         (
@@ -189,20 +205,47 @@ fn measure(criterion: &Criterion, ran: &Ran) -> anyhow::Result<Measured> {
         (Criterion::Bound { at, law, .. }, Ran::Campaign { summary, .. }) => {
             evidence::success_rate(summary, at, *law)
         }
-        (Criterion::Identical { law, from, to, .. }, Ran::Campaign { dir, summary }) => {
-            evidence::identical(dir, summary, *law, from, to)
+        (
+            Criterion::Bound {
+                law,
+                statistic: Statistic::OperationRatio { than },
+                ..
+            },
+            Ran::Program { counts },
+        ) => evidence::operation_ratio(counts, *law, *than),
+        (Criterion::Bound { .. }, Ran::Program { .. }) => {
+            Err(anyhow!("the program gives operation ratios only"))
+        }
+        (Criterion::Identical { law, from, to, .. }, _) => {
+            let a = arm(ran, criterion)?;
+            evidence::identical(a.dir, a.summary, *law, from, to)
         }
         (
             Criterion::Paired {
+                against,
                 at,
                 better,
                 worse,
                 on,
                 ..
             },
-            Ran::Campaign { dir, summary },
-        ) => evidence::paired(dir, summary, at, *better, *worse, *on),
-        (c, Ran::Nominal { .. }) => Err(anyhow!("{c:?} needs a campaign, not the nominal run")),
+            _,
+        ) => {
+            let other = match against {
+                Some(name) => all
+                    .get(name.as_str())
+                    .ok_or_else(|| anyhow!("campaign `{name}` did not run"))?,
+                None => ran,
+            };
+            evidence::paired(
+                arm(ran, criterion)?,
+                arm(other, criterion)?,
+                at,
+                *better,
+                *worse,
+                *on,
+            )
+        }
     }
 }
 
@@ -220,7 +263,7 @@ fn decide(ran: &BTreeMap<&str, Ran>) -> anyhow::Result<Vec<ClaimResult>> {
                 })
                 .transpose()?;
             let measured = match source {
-                Some(r) => measure(&t.criterion, r)
+                Some(r) => measure(&t.criterion, r, ran)
                     .with_context(|| format!("claim {}: {}", claim.id, t.says))?,
                 None => Measured::default(),
             };
@@ -297,6 +340,12 @@ pub fn run_on(
         ran.insert(c.name, r);
         infos.push(info);
     }
+    ran.insert(
+        catalogue::PROGRAM,
+        Ran::Program {
+            counts: super::operations::of_laws(),
+        },
+    );
     let claims = decide(&ran)?;
     let report = ClaimsReport {
         version: env!("CARGO_PKG_VERSION").into(),

@@ -101,6 +101,12 @@ pub fn sextic(a: f64, b: f64, c: f64, d: f64, f0: f64, f1: f64) -> [f64; 7] {
     ]
 }
 
+/// The simultaneous iteration stops when no root moves by more than this, relatively, or after
+/// so many rounds: a double root converges only linearly, and the candidate that wins is
+/// polished by Newton's method afterwards ([`polish`]), so the others need not be exact.
+const ROOT_TOLERANCE: f64 = 1e-10;
+const ROOT_ITERATIONS: usize = 100;
+
 /// The roots of `c[0] + … + c[n] tⁿ`, as (re, im), by Durand and Kerner's simultaneous
 /// iteration:
 /// - leading coefficients below `1e-12` of the largest are dropped (their roots lie beyond any
@@ -130,7 +136,7 @@ pub fn roots(c: &[f64]) -> Vec<(f64, f64)> {
     let monic: Vec<f64> = c.iter().map(|x| x / c[n]).collect();
     let mut z = newton_polygon_start(&monic);
     let mul = |a: (f64, f64), b: (f64, f64)| (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0);
-    for _ in 0..500 {
+    for _ in 0..ROOT_ITERATIONS {
         let mut moved = 0.0_f64;
         for i in 0..n {
             // Horner's p(z_i), then the product of (z_i - z_j).
@@ -156,7 +162,7 @@ pub fn roots(c: &[f64]) -> Vec<(f64, f64)> {
             z[i] = (z[i].0 - step.0, z[i].1 - step.1);
             moved = moved.max(step.0.hypot(step.1) / z[i].0.hypot(z[i].1));
         }
-        if !(moved > 1e-15) {
+        if !(moved > ROOT_TOLERANCE) {
             break;
         }
     }
@@ -207,6 +213,31 @@ pub fn nearest_root(g: &[f64; 7]) -> f64 {
         if dp != 0.0 {
             t -= p / dp;
         }
+    }
+    t
+}
+
+/// Up to four Newton steps on `g` from `t`, each kept only while it shrinks `|g|`: the winning
+/// candidate to full precision.
+pub fn polish(g: &[f64; 7], mut t: f64) -> f64 {
+    let eval = |t: f64| {
+        let (mut p, mut dp) = (g[6], 0.0);
+        for k in (0..6).rev() {
+            dp = dp * t + p;
+            p = p * t + g[k];
+        }
+        (p, dp)
+    };
+    for _ in 0..4 {
+        let (p, dp) = eval(t);
+        if dp == 0.0 || p == 0.0 {
+            break;
+        }
+        let next = t - p / dp;
+        if !(eval(next).0.abs() < p.abs()) {
+            break;
+        }
+        t = next;
     }
     t
 }
@@ -304,6 +335,10 @@ fn correct_by(
             best = Some((t, s));
         }
     }
+    let best = best.map(|(t, s)| {
+        let t = polish(&g, t);
+        (t, cost(t).min(s))
+    });
     let (l0, l1) = match best {
         Some((t, s)) if !(at_infinity < s) => (
             Vector3::new(t * f0, 1.0, -t),

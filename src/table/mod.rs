@@ -93,8 +93,9 @@ pub struct Schema {
     pub draws: Vec<DrawColumn>,
     pub controllers: Vec<Law>,
     pub tracking: bool,
-    /// `sensor.stereo_correction = "optimal"` (absent from tables written before it existed).
-    #[serde(default)]
+    /// `sensor.stereo_correction = "optimal"`. Absent when false, so that the metadata of a
+    /// table without the correction is what it was before the key existed.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub stereo: bool,
 }
 
