@@ -78,6 +78,9 @@ struct Trial {
     stereo_e0: vec4<f32>,
     stereo_e1: vec4<f32>,
     stereo_origin: vec4<f32>,
+    // Incoherent targets: camera 0's image of the trifocal fixed point in xy, z = 1 when there
+    // is one; w = 1 when the metrics of incoherent targets apply (task.target_noise_px).
+    fixed_point: vec4<f32>,
 }
 
 // One (trial, law): failure code (crate::model::Failure), converged (0/1), bit i of present set
@@ -88,7 +91,7 @@ struct TrialResult {
     converged: u32,
     present: u32,
     recorded: u32,
-    metrics: array<f32, 10>,
+    metrics: array<f32, 13>,
 }
 
 // One recorded step (cpu::trial::StepRecord). flags: bit 0 omega is present; bit 1 + i camera i

@@ -12,6 +12,9 @@ const METRIC_TRACKING_RMS_PX: u32 = 6u;
 const METRIC_TRACKING_MAX_PX: u32 = 7u;
 const METRIC_TAIL_RATE_PER_S: u32 = 8u;
 const METRIC_STEREO_DEGENERATE_STEPS: u32 = 9u;
+const METRIC_FINAL_ERROR_ACROSS_PX: u32 = 10u;
+const METRIC_FINAL_ERROR_ALONG_PX: u32 = 11u;
+const METRIC_FIXED_POINT_ERROR_PX: u32 = 12u;
 // Below this error (px) ln e is taken at the floor (cpu::metrics::TAIL_ERROR_FLOOR_PX).
 const TAIL_ERROR_FLOOR_PX: f32 = 1e-30;
 

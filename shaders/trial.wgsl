@@ -129,6 +129,9 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
     // One exit, after the loop: a `return` inside it costs more than a `break` on lavapipe.
     var failure = FAILURE_NONE;
     var recorded = 0u;
+    // The last step's spot image and given target in camera 0 (incoherent targets' metrics).
+    var last_p0 = vec2<f32>(0.0);
+    var last_goal0 = vec2<f32>(0.0);
     let pixel_noise = WITH_PIXEL_NOISE && sigma_px > 0.0;
     let encoder_noise = WITH_ENCODER_NOISE && sigma_enc > 0.0;
     // Step k's generator words are drawn at the end of step k - 1, after the mirror moves, and
@@ -192,6 +195,8 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
             break;
         }
         metrics_update(&acc, k, error_px, error_mm, p0.uv);
+        last_p0 = p0.uv;
+        last_goal0 = goal.pixels[0];
         // The recorder also records the measurements of the last step.
         if (!WITH_RECORDING && k == steps) {
             break;
@@ -277,7 +282,28 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
     }
     var out = metrics_finish(acc, failure);
     out.recorded = recorded;
+    let fixed = trials[index].fixed_point;
+    if (failure == FAILURE_NONE && fixed.w > 0.0) {
+        incoherent_metrics(&out, cam0, last_p0, last_goal0, fixed);
+    }
     return out;
+}
+
+// The metrics of incoherent targets at the last step (cpu::trial::incoherent_metrics).
+fn incoherent_metrics(out: ptr<function, TrialResult>, cam: Camera, p: vec2<f32>, given: vec2<f32>, fixed: vec4<f32>) {
+    // The mirror's centre in camera 0, homogeneous: K Rᵀ (0 - C).
+    let cp = transpose(cam.r) * (-cam.c.xyz);
+    let centre = vec3<f32>(cam.k.x * cp.x + cam.k.z * cp.z, cam.k.y * cp.y + cam.k.w * cp.z, cp.z);
+    let line = cross(centre, vec3<f32>(p, 1.0));
+    let e = p - given;
+    let across = abs(dot(line, vec3<f32>(given, 1.0))) / length(line.xy);
+    (*out).metrics[METRIC_FINAL_ERROR_ACROSS_PX] = across;
+    (*out).metrics[METRIC_FINAL_ERROR_ALONG_PX] = sqrt(max(dot(e, e) - across * across, 0.0));
+    (*out).present = (*out).present | (1u << METRIC_FINAL_ERROR_ACROSS_PX) | (1u << METRIC_FINAL_ERROR_ALONG_PX);
+    if (fixed.z > 0.0) {
+        (*out).metrics[METRIC_FIXED_POINT_ERROR_PX] = length(p - fixed.xy);
+        (*out).present = (*out).present | (1u << METRIC_FIXED_POINT_ERROR_PX);
+    }
 }
 
 @compute @workgroup_size(64)

@@ -7,7 +7,9 @@
 //! to the horizon unconverged (issue "statistics a reviewer asks for"); with the stereo
 //! correction, the count of uncorrected (degenerate) steps equal for >= 99.9 % of the pairs
 //! that correct (the corrected pair itself agrees within f32 rounding, about 1e-4 px on the
-//! paper rig: tests/stereo.rs; through it, the final-error bound above holds).
+//! paper rig: tests/stereo.rs; through it, the final-error bound above holds); with incoherent
+//! targets, their three metrics within the final error's bound for >= 99.9 % of the pairs that
+//! have them.
 
 use crate::campaign::plan::Plan;
 use crate::campaign::run::Preparer;
@@ -86,6 +88,11 @@ pub struct Comparison {
     /// uncorrected steps are equal.
     pub stereo_total: u64,
     pub stereo_agree: u64,
+    /// Pairs with the metrics of incoherent targets on both backends, those whose three agree
+    /// within the final error's bound, and the largest difference.
+    pub incoherent_total: u64,
+    pub incoherent_agree: u64,
+    pub max_incoherent_diff_px: f64,
     pub disagreements: Vec<Disagreement>,
 }
 
@@ -120,6 +127,29 @@ impl Comparison {
             self.max_tail_diff = self.max_tail_diff.max((a - b).abs());
             if (a - b).abs() <= TAIL_RATE_ABS + TAIL_RATE_REL * a.abs() {
                 self.tail_agree += 1;
+            }
+        }
+        let incoherent = [
+            (cpu.final_error_across_px, gpu.final_error_across_px),
+            (cpu.final_error_along_px, gpu.final_error_along_px),
+            (cpu.fixed_point_error_px, gpu.fixed_point_error_px),
+        ];
+        if incoherent[0].0.is_some() && incoherent[0].1.is_some() {
+            self.incoherent_total += 1;
+            let mut agree = true;
+            for (a, b) in incoherent {
+                match (a, b) {
+                    (Some(a), Some(b)) => {
+                        let d = (a - b).abs();
+                        self.max_incoherent_diff_px = self.max_incoherent_diff_px.max(d);
+                        agree &= d <= FINAL_ERROR_ABS_PX + FINAL_ERROR_REL * a.abs();
+                    }
+                    (None, None) => {}
+                    _ => agree = false,
+                }
+            }
+            if agree {
+                self.incoherent_agree += 1;
             }
         }
         if let (Some(a), Some(b)) = (cpu.stereo_degenerate_steps, gpu.stereo_degenerate_steps) {
@@ -167,6 +197,10 @@ impl Comparison {
         ratio(self.stereo_agree, self.stereo_total)
     }
 
+    pub fn incoherent_rate(&self) -> f64 {
+        ratio(self.incoherent_agree, self.incoherent_total)
+    }
+
     pub fn passes(&self) -> bool {
         self.pairs > 0
             && self.outcome_rate() >= OUTCOME_BOUND
@@ -174,6 +208,7 @@ impl Comparison {
             && self.settle_rate() >= SETTLE_BOUND
             && self.tail_rate() >= TAIL_RATE_BOUND
             && self.stereo_rate() >= STEREO_BOUND
+            && self.incoherent_rate() >= FINAL_ERROR_BOUND
     }
 
     pub fn report(&self, tolerance_px: f64) -> String {
@@ -219,6 +254,19 @@ impl Comparison {
             TAIL_RATE_BOUND,
             format!(" (largest difference {:.3e} /s)", self.max_tail_diff),
         );
+        if self.incoherent_total > 0 {
+            line(
+                &mut s,
+                "incoherent-target metrics agree",
+                self.incoherent_agree,
+                self.incoherent_total,
+                FINAL_ERROR_BOUND,
+                format!(
+                    " (largest difference {:.3e} px)",
+                    self.max_incoherent_diff_px
+                ),
+            );
+        }
         if self.stereo_total > 0 {
             line(
                 &mut s,
@@ -358,6 +406,9 @@ mod tests {
             tracking_max_px: None,
             tail_rate_per_s: (failure == Failure::NotConverged).then_some(-1.0),
             stereo_degenerate_steps: None,
+            final_error_across_px: None,
+            final_error_along_px: None,
+            fixed_point_error_px: None,
         }
     }
 

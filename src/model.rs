@@ -142,7 +142,7 @@ impl fmt::Display for Failure {
 /// GPU result layout and the WGSL constants (`METRIC_*`, checked by the shared-constants test)
 /// all derive from this one list.
 macro_rules! metrics {
-    ($( $variant:ident = $code:literal, $field:ident, $unit:literal, $tracking:literal, $stereo:literal, $meaning:literal; )*) => {
+    ($( $variant:ident = $code:literal, $field:ident, $unit:literal, $tracking:literal, $stereo:literal, $incoherent:literal, $meaning:literal; )*) => {
         /// A per-trial metric (docs/model.md, "Metrics"); its code indexes `TrialResult::metrics`.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
         #[serde(rename_all = "snake_case")]
@@ -177,6 +177,11 @@ macro_rules! metrics {
             pub fn stereo_only(self) -> bool {
                 match self { $(Metric::$variant => $stereo,)* }
             }
+
+            /// Defined with `task.target_noise_px` only (incoherent targets; then a column).
+            pub fn incoherent_only(self) -> bool {
+                match self { $(Metric::$variant => $incoherent,)* }
+            }
         }
 
         /// The outcome of one trial, in camera 0: `None` where a metric does not apply.
@@ -205,26 +210,32 @@ macro_rules! metrics {
 }
 
 metrics! {
-    SettleTimeS = 0, settle_time_s, "s", false, false,
+    SettleTimeS = 0, settle_time_s, "s", false, false, false,
         "time of the first step from which the image error stays within tolerance (converged trials only)";
-    FinalErrorPx = 1, final_error_px, "px", false, false,
+    FinalErrorPx = 1, final_error_px, "px", false, false, false,
         "image error in camera 0 at the last step";
-    FinalErrorMm = 2, final_error_mm, "mm", false, false,
+    FinalErrorMm = 2, final_error_mm, "mm", false, false, false,
         "distance of the spot from its target on the surface at the last step";
-    StraightnessPx = 3, straightness_px, "px", false, false,
+    StraightnessPx = 3, straightness_px, "px", false, false, false,
         "largest distance of the image path from the straight segment start-target (regulation)";
-    T90S = 4, t90_s, "s", false, false,
+    T90S = 4, t90_s, "s", false, false, false,
         "first time the image error is at most 10 % of the initial error";
-    Rate = 5, rate, "1/s", false, false,
+    Rate = 5, rate, "1/s", false, false, false,
         "ln 10 / t90_s, the equivalent exponential rate (ideal: about the gain)";
-    TrackingRmsPx = 6, tracking_rms_px, "px", true, false,
+    TrackingRmsPx = 6, tracking_rms_px, "px", true, false, false,
         "tracking only: RMS image error from the first settle on";
-    TrackingMaxPx = 7, tracking_max_px, "px", true, false,
+    TrackingMaxPx = 7, tracking_max_px, "px", true, false, false,
         "tracking only: largest image error from the first settle on";
-    TailRatePerS = 8, tail_rate_per_s, "1/s", false, false,
+    TailRatePerS = 8, tail_rate_per_s, "1/s", false, false, false,
         "-d ln e/dt, least squares over the steps k >= 0.8 N; trials that reach the horizon unconverged only";
-    StereoDegenerateSteps = 9, stereo_degenerate_steps, "steps", false, true,
+    StereoDegenerateSteps = 9, stereo_degenerate_steps, "steps", false, true, false,
         "stereo correction only: steps whose measured pair was left uncorrected, a spot at its image's epipole (laws that use both cameras)";
+    FinalErrorAcrossPx = 10, final_error_across_px, "px", false, false, true,
+        "incoherent targets only: distance of camera 0's given target from the final beam's epipolar line in camera 0, at the last step";
+    FinalErrorAlongPx = 11, final_error_along_px, "px", false, false, true,
+        "incoherent targets only: the rest of final_error_px, along that line (final_error_px² = across² + along²)";
+    FixedPointErrorPx = 12, fixed_point_error_px, "px", false, false, true,
+        "incoherent targets only: distance in camera 0 of the final spot from the image of the trifocal law's fixed point (regulation, two cameras)";
 }
 
 impl Metric {
@@ -238,11 +249,13 @@ impl Metric {
     }
 
     /// The metrics of a campaign, in column order: tracking metrics only for tracking tasks,
-    /// the stereo correction's only with it.
-    pub fn of_task(tracking: bool, stereo: bool) -> impl Iterator<Item = Metric> {
-        Metric::ALL
-            .into_iter()
-            .filter(move |m| (tracking || !m.tracking_only()) && (stereo || !m.stereo_only()))
+    /// the stereo correction's only with it, incoherent targets' only with them.
+    pub fn of_task(tracking: bool, stereo: bool, incoherent: bool) -> impl Iterator<Item = Metric> {
+        Metric::ALL.into_iter().filter(move |m| {
+            (tracking || !m.tracking_only())
+                && (stereo || !m.stereo_only())
+                && (incoherent || !m.incoherent_only())
+        })
     }
 }
 

@@ -304,6 +304,8 @@ impl<'a> Resolver<'a> {
             noise: sampler.noise,
             failed: None,
             stereo: None,
+            incoherent: c.task.target_noise_px.is_some(),
+            fixed_point_px: None,
         };
         sc.start = self.start_beam(&sc, sampler)?;
         // Incoherent targets: drawn before the target, whose admissibility checks the given
@@ -347,6 +349,7 @@ impl<'a> Resolver<'a> {
                     }
                     Err(_) => sc.failed = Some(crate::model::Failure::CalibrationFailed),
                 }
+                sc.fixed_point_px = sc.incoherent.then(|| sc.trifocal_fixed_point()).flatten();
                 return Ok(sc);
             }
         }
@@ -363,6 +366,7 @@ impl<'a> Resolver<'a> {
                 ));
             }
         }
+        sc.fixed_point_px = sc.incoherent.then(|| sc.trifocal_fixed_point()).flatten();
         Ok(sc)
     }
 

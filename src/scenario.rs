@@ -120,6 +120,11 @@ pub struct Scenario {
     /// `sensor.stereo_correction = "optimal"`: the believed F₀₁ and its epipoles, with which
     /// the laws that use both cameras correct each measured pair.
     pub stereo: Option<crate::cpu::stereo::StereoPair>,
+    /// Incoherent targets (`task.target_noise_px`): whether the metrics of incoherent targets
+    /// apply, and camera 0's image of the trifocal law's fixed point (regulation, two cameras;
+    /// `None` otherwise or where its beam misses the surface or camera 0).
+    pub incoherent: bool,
+    pub fixed_point_px: Option<Vector2<f64>>,
 }
 
 /// Why a beam direction is not admissible as a start or target.
@@ -193,6 +198,27 @@ impl Scenario {
             .intersect(z, t)
             .ok_or(BeamProblem::MissesSurface)?;
         self.visible_everywhere(&(z * d)).map(|()| z * d)
+    }
+
+    /// Camera 0's image of the trifocal law's fixed point under incoherent targets (docs/model.md,
+    /// "Incoherent targets"): the beam `unit(F̂₀ p̃*₀ × F̂₁ p̃*₁)`, on both given targets'
+    /// epipolar lines, signed toward `z_nom`, where it meets the surface at rest. `None` for a
+    /// tracking task, one camera, or a beam that misses the surface or camera 0.
+    pub fn trifocal_fixed_point(&self) -> Option<Vector2<f64>> {
+        if self.target.is_tracking() || self.cameras.len() < 2 {
+            return None;
+        }
+        let point = self.target.reference(&self.surface, 0.0)?.point;
+        let given =
+            |i: usize| Some(self.cameras[i].project(&point)? + self.target_offset_px[i].push(0.0));
+        let (g0, g1) = (given(0)?, given(1)?);
+        let mut z = (self.estimate.cameras[0].f * g0).cross(&(self.estimate.cameras[1].f * g1));
+        if z.z < 0.0 {
+            z = -z;
+        }
+        let z = z.try_normalize(0.0)?;
+        let d = self.surface.intersect(&z, 0.0)?;
+        self.cameras[0].project(&(z * d)).map(|p| p.xy())
     }
 
     /// The plane a law believes in when it is told the truth: the tangent plane at the target's

@@ -116,6 +116,8 @@ fn incoherent_targets_agree_between_backends() {
     eprintln!("{report}");
     assert_eq!(c.result.pairs, 6000);
     assert!(c.result.passes(), "{report}");
+    // The metrics of incoherent targets were compared (every trial that ended without failure).
+    assert!(c.result.incoherent_total >= 4000, "{report}");
     // The trifocal law cannot reach both given targets: fewer trials converge than without.
     let plain_cfg = LoadedConfig::read(path).unwrap();
     let plain_plan = campaign::plan::plan(&plain_cfg, path, &over).unwrap();

@@ -103,6 +103,56 @@ fn the_trifocal_law_settles_on_its_fixed_point() {
     assert!(m.converged && m.final_error_px.unwrap() < 1e-9);
 }
 
+/// The metrics of incoherent targets. The trifocal law settles on its fixed point: its spot is
+/// the fixed point's image (to 1e-6 px after 3 s), and camera 0's given target lies on the
+/// fixed beam's epipolar line in camera 0 (the fixed beam satisfies x̃ᵀ F̂₀ p̃*₀ = 0, and the
+/// beliefs are exact), so its whole error is along the line. The standard law reaches camera
+/// 0's given target: no error either way, and its distance from the fixed point's image is the
+/// trifocal law's final error, measured on the other law.
+#[test]
+fn the_metrics_of_incoherent_targets() {
+    let sc = with_noise_long("5.0");
+    let (tri, _) = last_step(&sc, Law::Trifocal);
+    let (std_, _) = last_step(&sc, Law::Standard);
+    let e = tri.final_error_px.unwrap();
+    assert!(tri.fixed_point_error_px.unwrap() < 1e-6, "{tri:?}");
+    assert!(tri.final_error_across_px.unwrap() < 1e-6, "{tri:?}");
+    assert!(
+        (tri.final_error_along_px.unwrap() - e).abs() < 1e-6,
+        "{tri:?}"
+    );
+    assert!(std_.final_error_px.unwrap() < 1e-6);
+    assert!(
+        std_.final_error_across_px.unwrap() < 1e-6 && std_.final_error_along_px.unwrap() < 1e-6
+    );
+    assert!(
+        (std_.fixed_point_error_px.unwrap() - e).abs() < 1e-6,
+        "{std_:?} {e}"
+    );
+    // Midway, the split is a split: across² + along² = e².
+    let short = with_noise("5.0");
+    let mut sc_mid = short.clone();
+    sc_mid.sim.steps = 150;
+    let (m, _) = last_step(&sc_mid, Law::Epipolar);
+    let (a, b, e) = (
+        m.final_error_across_px.unwrap(),
+        m.final_error_along_px.unwrap(),
+        m.final_error_px.unwrap(),
+    );
+    assert!(a > 1.0 && b > 1.0, "{m:?}");
+    assert!((a * a + b * b - e * e).abs() < 1e-9 * e * e, "{m:?}");
+    // Without the key the metrics do not exist.
+    let (plain, _) = last_step(&common::scenario(&common::paper_with(&[])), Law::Trifocal);
+    assert_eq!(
+        (
+            plain.final_error_across_px,
+            plain.final_error_along_px,
+            plain.fixed_point_error_px
+        ),
+        (None, None, None)
+    );
+}
+
 #[test]
 fn a_given_target_outside_the_image_is_refused() {
     let source = common::paper_with(&[(

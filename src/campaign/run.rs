@@ -28,6 +28,7 @@ pub fn schema(cfg: &LoadedConfig, plan: &Plan) -> Schema {
         controllers: plan.controllers.clone(),
         tracking: cfg.config.task.kind == TaskKind::Tracking,
         stereo: cfg.config.sensor.stereo_correction == crate::config::StereoCorrection::Optimal,
+        incoherent: cfg.config.task.target_noise_px.is_some(),
     }
 }
 

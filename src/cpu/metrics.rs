@@ -167,6 +167,9 @@ impl MetricsAccumulator {
                 tracking_max_px: None,
                 tail_rate_per_s: None,
                 stereo_degenerate_steps: self.stereo_degenerate.map(f64::from),
+                final_error_across_px: None,
+                final_error_along_px: None,
+                fixed_point_error_px: None,
             };
         }
         let converged = self.last_error_px <= self.tolerance_px;
@@ -194,6 +197,10 @@ impl MetricsAccumulator {
                 self.tail.rate(self.dt)
             },
             stereo_degenerate_steps: self.stereo_degenerate.map(f64::from),
+            // Set by the trial, which has the cameras (incoherent targets).
+            final_error_across_px: None,
+            final_error_along_px: None,
+            fixed_point_error_px: None,
         }
     }
 }

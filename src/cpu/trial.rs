@@ -123,6 +123,8 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
     let mut history = [[nan; MAX_CAMERAS]; MAX_LATENCY_FRAMES as usize + 1];
     let mut diverge_above = f64::INFINITY;
     let mut z = sc.start;
+    // The last step's spot image and given target in camera 0 (incoherent targets' metrics).
+    let mut last = (nan, nan);
 
     for k in 0..=steps {
         let t = f64::from(k) * dt;
@@ -163,6 +165,7 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
             return acc.finish(Some(Failure::Diverged));
         }
         acc.update(k, error_px, error_mm, pixel(&p0));
+        last = (p0, p_star[0]);
 
         // 2. Measurements, latency, encoder.
         let mut measured = [nan; MAX_CAMERAS];
@@ -254,5 +257,25 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
         // 4. The mirror moves.
         z = advance(&z, &rate, dt);
     }
-    acc.finish(None)
+    let mut metrics = acc.finish(None);
+    if sc.incoherent {
+        incoherent_metrics(sc, last.0, last.1, &mut metrics);
+    }
+    metrics
+}
+
+/// The metrics of incoherent targets at the last step (docs/model.md, "Incoherent targets"):
+/// the final error split across and along the final beam's epipolar line in camera 0 (the line
+/// through camera 0's images of the mirror's centre and of the spot `p`), and the distance of
+/// `p` from camera 0's image of the trifocal fixed point.
+pub fn incoherent_metrics(sc: &Scenario, p: Vector3<f64>, target: Vector3<f64>, m: &mut Metrics) {
+    let cam = &sc.cameras[0];
+    // The mirror's centre, homogeneous (it may lie behind the camera: the line is still its).
+    let centre = cam.k * cam.to_camera(&Vector3::zeros());
+    let line = centre.cross(&p);
+    let e = pixel(&p) - pixel(&target);
+    let across = (line.dot(&target) / line.xy().norm()).abs();
+    m.final_error_across_px = Some(across);
+    m.final_error_along_px = Some((e.norm_squared() - across * across).max(0.0).sqrt());
+    m.fixed_point_error_px = sc.fixed_point_px.map(|f| (pixel(&p) - f).norm());
 }

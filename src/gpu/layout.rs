@@ -89,6 +89,9 @@ pub struct Trial {
     pub stereo_e0: Vec4,
     pub stereo_e1: Vec4,
     pub stereo_origin: Vec4,
+    /// Camera 0's image of the trifocal fixed point (xy; z = 1 when there is one), w = 1 when
+    /// the metrics of incoherent targets apply.
+    pub fixed_point: Vec4,
 }
 
 #[repr(C)]
@@ -346,6 +349,12 @@ impl Trial {
         if let Some(pair) = &sc.stereo {
             stereo_pair(&mut t, pair, sc);
         }
+        if sc.incoherent {
+            t.fixed_point = match sc.fixed_point_px {
+                Some(f) => [f.x as f32, f.y as f32, 1.0, 1.0],
+                None => [0.0, 0.0, 0.0, 1.0],
+            };
+        }
         t
     }
 }
@@ -458,7 +467,8 @@ mod tests {
                 stereo_f,
                 stereo_e0,
                 stereo_e1,
-                stereo_origin
+                stereo_origin,
+                fixed_point
             ]
         );
         same_layout!(
@@ -485,7 +495,9 @@ mod tests {
             converged: 0,
             present: 0b10_0010,
             recorded: 0,
-            metrics: [0.0, 1.5, 0.0, 0.0, 0.0, 7.0, 0.0, 0.0, 0.0, 0.0],
+            metrics: [
+                0.0, 1.5, 0.0, 0.0, 0.0, 7.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+            ],
         };
         let m = r.metrics();
         assert_eq!(m.failure, Failure::LeftFov);

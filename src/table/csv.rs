@@ -241,11 +241,13 @@ fn schema_of_header(header: &[String]) -> anyhow::Result<Schema> {
         .collect();
     let tracking = header.iter().any(|h| h == "tracking_rms_px");
     let stereo = header.iter().any(|h| h == "stereo_degenerate_steps");
+    let incoherent = header.iter().any(|h| h == "fixed_point_error_px");
     Ok(Schema {
         draws,
         controllers: Vec::new(),
         tracking,
         stereo,
+        incoherent,
     })
 }
 

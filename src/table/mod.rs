@@ -97,6 +97,9 @@ pub struct Schema {
     /// table without the correction is what it was before the key existed.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub stereo: bool,
+    /// `task.target_noise_px` is given (incoherent targets); absent when false, as `stereo`.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub incoherent: bool,
 }
 
 /// The leading columns, before the draws.
@@ -107,7 +110,7 @@ pub const OUTCOME_COLUMNS: [&str; 2] = ["converged", "failure"];
 impl Schema {
     /// The metric columns, in order.
     pub fn metrics(&self) -> Vec<Metric> {
-        Metric::of_task(self.tracking, self.stereo).collect()
+        Metric::of_task(self.tracking, self.stereo, self.incoherent).collect()
     }
 
     /// Every column name, in order.
