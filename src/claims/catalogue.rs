@@ -22,7 +22,7 @@ pub const NOMINAL: &str = "nominal";
 /// Not a campaign: the compiled program, whose law functions' arithmetic is counted.
 pub const PROGRAM: &str = "program";
 
-pub const CAMPAIGNS: [Campaign; 10] = [
+pub const CAMPAIGNS: [Campaign; 11] = [
     Campaign {
         name: NOMINAL,
         path: "configs/paper.toml",
@@ -45,6 +45,12 @@ pub const CAMPAIGNS: [Campaign; 10] = [
         name: "calibration",
         path: "configs/claims/calibration.toml",
         source: include_str!("../../configs/claims/calibration.toml"),
+        trials: None,
+    },
+    Campaign {
+        name: "calibration_optimal",
+        path: "configs/claims/calibration_optimal.toml",
+        source: include_str!("../../configs/claims/calibration_optimal.toml"),
         trials: None,
     },
     Campaign {
@@ -349,8 +355,18 @@ pub fn claims() -> Vec<Claim> {
                     says: format!("under every class of error, {law} succeeds more often than standard"),
                     criterion: paired("robustness", vec![], law, Law::Standard, PairedOn::Success),
                 })
+                .chain([0.3, 1.0].iter().map(|&noise| Test {
+                    says: format!("calibrated by procedure from 8 poses ({noise} px detection noise), with the stereo correction, trifocal succeeds more often than standard"),
+                    criterion: paired(
+                        "calibration_optimal",
+                        at(&[("calibration.points", 8.0), ("calibration.pixel_noise_px", noise)]),
+                        Law::Trifocal,
+                        Law::Standard,
+                        PairedOn::Success,
+                    ),
+                }))
                 .collect(),
-            note: "configs/robustness.toml: rotation errors lognormal with median 7.4°, centre, focal, principal point, normal and distance errors, pixel noise, encoder noise, latency, plane and sphere. Perturbed beliefs, not calibration by procedure (claim 4 is that).",
+            note: "configs/robustness.toml: rotation errors lognormal with median 7.4°, centre, focal, principal point, normal and distance errors, pixel noise, encoder noise, latency, plane and sphere (perturbed beliefs); and calibration by procedure from the minimum of 8 poses with the optimal stereo correction on (configs/claims/calibration_optimal.toml), as the paper's discussion expects the two together to bring.",
         },
         Claim {
             id: 9,
