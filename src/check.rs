@@ -8,8 +8,8 @@
 //! correction, the count of uncorrected (degenerate) steps equal for >= 99.9 % of the pairs
 //! that correct (the corrected pair itself agrees within f32 rounding, about 1e-4 px on the
 //! paper rig: tests/stereo.rs; through it, the final-error bound above holds); with incoherent
-//! targets, their three metrics within the final error's bound for >= 99.9 % of the pairs that
-//! have them.
+//! targets, their three metrics within the final error's bound (the along part within
+//! [`ALONG_ABS_PX`]) for >= 99.9 % of the pairs that have them.
 
 use crate::campaign::plan::Plan;
 use crate::campaign::run::Preparer;
@@ -29,6 +29,12 @@ pub const TAIL_RATE_BOUND: f64 = 0.99;
 pub const TAIL_RATE_ABS: f64 = 1e-2;
 pub const TAIL_RATE_REL: f64 = 1e-2;
 pub const STEREO_BOUND: f64 = 0.999;
+/// `final_error_along_px` is sqrt(e² − across²): where the error is nearly all across, the f32
+/// rounding of e and of across (from different formulas) reaches it as the square root of their
+/// difference (measured up to 1.6e-3 px on the incoherent-target campaigns, against 1e-3 px +
+/// 1e-3 relative for the others; this allows for larger errors). Across and the fixed-point
+/// error keep the final error's bound.
+pub const ALONG_ABS_PX: f64 = 2e-2;
 
 /// One (trial, law) whose outcome differs between the backends.
 #[derive(Clone, Debug)]
@@ -130,19 +136,31 @@ impl Comparison {
             }
         }
         let incoherent = [
-            (cpu.final_error_across_px, gpu.final_error_across_px),
-            (cpu.final_error_along_px, gpu.final_error_along_px),
-            (cpu.fixed_point_error_px, gpu.fixed_point_error_px),
+            (
+                cpu.final_error_across_px,
+                gpu.final_error_across_px,
+                FINAL_ERROR_ABS_PX,
+            ),
+            (
+                cpu.final_error_along_px,
+                gpu.final_error_along_px,
+                ALONG_ABS_PX,
+            ),
+            (
+                cpu.fixed_point_error_px,
+                gpu.fixed_point_error_px,
+                FINAL_ERROR_ABS_PX,
+            ),
         ];
         if incoherent[0].0.is_some() && incoherent[0].1.is_some() {
             self.incoherent_total += 1;
             let mut agree = true;
-            for (a, b) in incoherent {
+            for (a, b, abs) in incoherent {
                 match (a, b) {
                     (Some(a), Some(b)) => {
                         let d = (a - b).abs();
                         self.max_incoherent_diff_px = self.max_incoherent_diff_px.max(d);
-                        agree &= d <= FINAL_ERROR_ABS_PX + FINAL_ERROR_REL * a.abs();
+                        agree &= d <= abs + FINAL_ERROR_REL * a.abs();
                     }
                     (None, None) => {}
                     _ => agree = false,

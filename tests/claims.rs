@@ -128,6 +128,20 @@ fn deterministic_verdicts(r: &ClaimsReport, trials: u64, bow_tolerance: f64) {
     );
 }
 
+/// The text of campaign `c`'s config in the repository, which its hash must be the hash of (a
+/// committed report was run from the configs as they are).
+fn config_in_repository(c: &run::CampaignRun) -> String {
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(&c.config)).unwrap();
+    assert_eq!(
+        c.config_hash,
+        laservs::campaign::config_hash(&text),
+        "{}: the config changed since the run",
+        c.name
+    );
+    text
+}
+
 fn small_cpu_run_keeps_the_deterministic_verdicts() {
     let (dir, r) = small(Backend::Cpu, 40);
     deterministic_verdicts(&r, 40, 1e-3);
@@ -146,14 +160,7 @@ fn small_cpu_run_keeps_the_deterministic_verdicts() {
     }
     let out = dir.path().join("claims");
     for c in &r.campaigns {
-        let text =
-            std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(&c.config)).unwrap();
-        assert_eq!(
-            c.config_hash,
-            laservs::campaign::config_hash(&text),
-            "{}",
-            c.name
-        );
+        let text = config_in_repository(c);
         let copy =
             std::fs::read_to_string(out.join("configs").join(format!("{}.toml", c.name))).unwrap();
         assert_eq!(copy, text);
@@ -253,14 +260,7 @@ fn the_committed_claims_report_says_what_was_written_by_hand() {
     deterministic_verdicts(&r, 100, 1e-3);
     // It was run from the configs in the repository.
     for c in &r.campaigns {
-        let text =
-            std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(&c.config)).unwrap();
-        assert_eq!(
-            c.config_hash,
-            laservs::campaign::config_hash(&text),
-            "{} changed since the committed run",
-            c.name
-        );
+        config_in_repository(c);
     }
     // The catalogue has not changed since: the same tests, in the same words.
     let now: Vec<Vec<String>> = laservs::claims::catalogue::claims()

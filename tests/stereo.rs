@@ -179,16 +179,20 @@ fn stage_agrees(sc: &Scenario) {
 
 const MODULES: &str = "cv2, numpy";
 
+/// The pairs the OpenCV comparison and the root test try: (trial, perturbed beliefs, how far
+/// off consistency in px).
+const CASES: [(u64, bool, f64); 4] = [
+    (1, false, 0.5),
+    (2, true, 2.0),
+    (3, true, 20.0),
+    (4, false, 60.0),
+];
+
 /// The measured and corrected pairs of `cases` (scenario, spread) as stereo_opencv.py reads
 /// them; `tamper` moves one corrected coordinate by 1e-5 px.
 fn opencv_cases(tamper: bool) -> serde_json::Value {
     let mut cases = Vec::new();
-    for (trial, perturbed, spread) in [
-        (1, false, 0.5),
-        (2, true, 2.0),
-        (3, true, 20.0),
-        (4, false, 60.0),
-    ] {
+    for (trial, perturbed, spread) in CASES {
         let sc = scenario(trial, perturbed);
         let pair: StereoPair = sc.stereo.unwrap();
         let measured = pairs(&sc, 200, spread, trial);
@@ -330,12 +334,7 @@ fn the_noise_removed_is_the_first_order_prediction() {
 /// What the GPU does instead of every root (`nearest_root`) picks the full search's root on
 /// every pair of the OpenCV cases, up to 60 px off consistency.
 fn the_root_nearest_the_first_order_one_is_the_minimum() {
-    for (trial, perturbed, spread) in [
-        (1, false, 0.5),
-        (2, true, 2.0),
-        (3, true, 20.0),
-        (4, false, 60.0),
-    ] {
+    for (trial, perturbed, spread) in CASES {
         let sc = scenario(trial, perturbed);
         let pair = sc.stereo.unwrap();
         for (m0, m1) in pairs(&sc, 200, spread, trial) {
