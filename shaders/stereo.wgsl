@@ -55,17 +55,23 @@ fn nearest_root(g: array<f32, 7>) -> f32 {
         t = -g[0] / g[1];
     }
     for (var i = 0u; i < STEREO_NEWTON_STEPS; i = i + 1u) {
-        var p = g[6];
-        var dp = 0.0;
-        for (var k = 0u; k < 6u; k = k + 1u) {
-            dp = dp * t + p;
-            p = p * t + g[5u - k];
-        }
-        if (dp != 0.0) {
-            t = t - p / dp;
+        let v = sextic_value(g, t);
+        if (v.y != 0.0) {
+            t = t - v.x / v.y;
         }
     }
     return t;
+}
+
+// (g(t), g'(t)) by Horner's rule (cpu::stereo::sextic_value).
+fn sextic_value(g: array<f32, 7>, t: f32) -> vec2<f32> {
+    var p = g[6];
+    var dp = 0.0;
+    for (var k = 0u; k < 6u; k = k + 1u) {
+        dp = dp * t + p;
+        p = p * t + g[5u - k];
+    }
+    return vec2<f32>(p, dp);
 }
 
 // The foot of the origin on the line (l.x, l.y, l.z).

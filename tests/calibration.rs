@@ -104,14 +104,7 @@ fn opencv_cases() -> serde_json::Value {
 }
 
 fn opencv(cases: &serde_json::Value) -> std::process::Output {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("cases.json");
-    std::fs::write(&path, serde_json::to_vec(cases).unwrap()).unwrap();
-    std::process::Command::new(common::python_with(MODULES))
-        .arg(root().join("tests/calibration_opencv.py"))
-        .arg(&path)
-        .output()
-        .unwrap()
+    common::python_on_json(MODULES, "calibration_opencv.py", cases)
 }
 
 /// Every camera of 36 calibrated trials: F̂ equals OpenCV's FM_8POINT on the same

@@ -63,42 +63,10 @@ fn run_trials(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     results[i * params.n_laws + j] = r;
 }
 
-@group(0) @binding(3) var<storage, read> rng_in: array<vec4<u32>>;
-@group(0) @binding(4) var<storage, read_write> rng_out: array<vec4<u32>>;
-
-@compute @workgroup_size(64)
-fn rng_test(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if (i >= arrayLength(&rng_out)) {
-        return;
-    }
-    rng_out[i] = philox4x32_10(rng_in[2u * i], rng_in[2u * i + 1u].xy);
-}
 "#;
 
-/// The override constants the runner specialises `run_trials` on, as the real program
-/// declares them: the stand-in must accept every one the runner passes.
-fn real_overrides() -> String {
-    let overrides: Vec<&str> = laservs::gpu::shader::FILES
-        .iter()
-        .flat_map(|(_, text)| text.lines())
-        .filter(|line| line.starts_with("override "))
-        .collect();
-    assert!(overrides.len() >= 8, "{overrides:?}");
-    overrides.join("\n")
-}
-
 fn test_wgsl() -> String {
-    [
-        include_str!("../shaders/layout.wgsl"),
-        include_str!("../shaders/rng.wgsl"),
-        include_str!("../shaders/rng_int32.wgsl"),
-        // sin_cos, for the generator's normal_pair.
-        include_str!("../shaders/mirror.wgsl"),
-        &real_overrides(),
-        TEST_ENTRIES,
-    ]
-    .join("\n")
+    common::stand_in_program(&[], TEST_ENTRIES)
 }
 
 fn test_runner() -> Runner {

@@ -99,35 +99,10 @@ fn run_trials(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     results[i] = r;
 }
 
-@group(0) @binding(3) var<storage, read> rng_in: array<vec4<u32>>;
-@group(0) @binding(4) var<storage, read_write> rng_out: array<vec4<u32>>;
-
-@compute @workgroup_size(64)
-fn rng_test(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if (i >= arrayLength(&rng_out)) {
-        return;
-    }
-    rng_out[i] = philox4x32_10(rng_in[2u * i], rng_in[2u * i + 1u].xy);
-}
 "#;
 
 fn stage_program() -> String {
-    let overrides: Vec<&str> = laservs::gpu::shader::FILES
-        .iter()
-        .flat_map(|(_, text)| text.lines())
-        .filter(|line| line.starts_with("override "))
-        .collect();
-    [
-        include_str!("../shaders/layout.wgsl"),
-        include_str!("../shaders/rng.wgsl"),
-        include_str!("../shaders/rng_int32.wgsl"),
-        include_str!("../shaders/mirror.wgsl"),
-        include_str!("../shaders/stereo.wgsl"),
-        &overrides.join("\n"),
-        STAGE_ENTRIES,
-    ]
-    .join("\n")
+    common::stand_in_program(&[include_str!("../shaders/stereo.wgsl")], STAGE_ENTRIES)
 }
 
 /// shaders/stereo.wgsl's `correct` against cpu::stereo's, on pairs up to 2 px off, in f32:
@@ -217,17 +192,7 @@ fn opencv_cases(tamper: bool) -> serde_json::Value {
 }
 
 fn opencv(cases: &serde_json::Value) -> std::process::Output {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("cases.json");
-    std::fs::write(&path, serde_json::to_vec(cases).unwrap()).unwrap();
-    std::process::Command::new(common::python_with(MODULES))
-        .arg(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/stereo_opencv.py"
-        ))
-        .arg(&path)
-        .output()
-        .unwrap()
+    common::python_on_json(MODULES, "stereo_opencv.py", cases)
 }
 
 /// 800 pairs, from half a pixel to 60 px off consistency, exact and perturbed beliefs: laservs's

@@ -98,7 +98,7 @@ pub fn identical(
 
 /// A campaign's report as the tests read it: its directory (the table) and its summary.
 #[derive(Clone, Copy)]
-pub struct Ran<'a> {
+pub struct Results<'a> {
     pub dir: &'a Path,
     pub summary: &'a Summary,
 }
@@ -106,8 +106,8 @@ pub struct Ran<'a> {
 /// `better` (in `a`) against `worse` (in `b`, the same campaign or one with the same trials) at
 /// the point `at` of each.
 pub fn paired(
-    a: Ran,
-    b: Ran,
+    a: Results,
+    b: Results,
     at: &At,
     better: Law,
     worse: Law,
@@ -167,7 +167,7 @@ pub fn paired(
             metric,
             lower_is_better,
         } => {
-            let column = |r: Ran, p: usize, law: Law| -> anyhow::Result<Vec<f64>> {
+            let column = |r: Results, p: usize, law: Law| -> anyhow::Result<Vec<f64>> {
                 let schema = crate::table::open(r.dir)?.schema().clone();
                 Ok(outcomes(r.dir, p, law)?.metric(&schema, metric).to_vec())
             };

@@ -183,9 +183,9 @@ fn measure(
     ran: &Ran,
     all: &BTreeMap<&str, Ran>,
 ) -> anyhow::Result<Measured> {
-    fn arm<'a>(r: &'a Ran, criterion: &Criterion) -> anyhow::Result<evidence::Ran<'a>> {
+    fn arm<'a>(r: &'a Ran, criterion: &Criterion) -> anyhow::Result<evidence::Results<'a>> {
         match r {
-            Ran::Campaign { dir, summary } => Ok(evidence::Ran { dir, summary }),
+            Ran::Campaign { dir, summary } => Ok(evidence::Results { dir, summary }),
             _ => Err(anyhow!("{criterion:?} needs a campaign")),
         }
     }

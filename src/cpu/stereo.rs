@@ -200,16 +200,26 @@ pub fn newton_polygon_start(c: &[f64]) -> Vec<(f64, f64)> {
     z
 }
 
-/// The root of `g` nearest the first-order one, `−g[0] / g[1]`, by eight Newton steps: what
-/// shaders/stereo.wgsl uses instead of every root (see there why). [`correct`] takes every root.
+/// Newton steps of [`nearest_root`] (`STEREO_NEWTON_STEPS` in shaders/stereo.wgsl).
+pub const STEREO_NEWTON_STEPS: usize = 8;
+
+/// `g(t)` and `g'(t)` by Horner's rule.
+pub fn sextic_value(g: &[f64; 7], t: f64) -> (f64, f64) {
+    let (mut p, mut dp) = (g[6], 0.0);
+    for k in (0..6).rev() {
+        dp = dp * t + p;
+        p = p * t + g[k];
+    }
+    (p, dp)
+}
+
+/// The root of `g` nearest the first-order one, `−g[0] / g[1]`, by [`STEREO_NEWTON_STEPS`]
+/// Newton steps: what shaders/stereo.wgsl uses instead of every root (see there why).
+/// [`correct`] takes every root.
 pub fn nearest_root(g: &[f64; 7]) -> f64 {
     let mut t = if g[1] != 0.0 { -g[0] / g[1] } else { 0.0 };
-    for _ in 0..8 {
-        let (mut p, mut dp) = (g[6], 0.0);
-        for k in (0..6).rev() {
-            dp = dp * t + p;
-            p = p * t + g[k];
-        }
+    for _ in 0..STEREO_NEWTON_STEPS {
+        let (p, dp) = sextic_value(g, t);
         if dp != 0.0 {
             t -= p / dp;
         }
@@ -220,14 +230,7 @@ pub fn nearest_root(g: &[f64; 7]) -> f64 {
 /// Up to four Newton steps on `g` from `t`, each kept only while it shrinks `|g|`: the winning
 /// candidate to full precision.
 pub fn polish(g: &[f64; 7], mut t: f64) -> f64 {
-    let eval = |t: f64| {
-        let (mut p, mut dp) = (g[6], 0.0);
-        for k in (0..6).rev() {
-            dp = dp * t + p;
-            p = p * t + g[k];
-        }
-        (p, dp)
-    };
+    let eval = |t: f64| sextic_value(g, t);
     for _ in 0..4 {
         let (p, dp) = eval(t);
         if dp == 0.0 || p == 0.0 {
@@ -250,6 +253,17 @@ fn foot(l: Vector3<f64>) -> Vector3<f64> {
 /// The rotation taking a unit `(ex, ey)` to `(1, 0)`.
 fn rotation(e: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(e.x, e.y, 0.0, -e.y, e.x, 0.0, 0.0, 0.0, 1.0)
+}
+
+/// The translation taking the origin to `m` (the inverse of the one taking `m` to the origin).
+fn translation_inverse(m: Vector2<f64>) -> Matrix3<f64> {
+    Matrix3::new(1.0, 0.0, m.x, 0.0, 1.0, m.y, 0.0, 0.0, 1.0)
+}
+
+/// The cost `s(t)` of step 4.
+fn stereo_cost(t: f64, a: f64, b: f64, c: f64, d: f64, f0: f64, f1: f64) -> f64 {
+    let (u, v) = (a * t + b, c * t + d);
+    t * t / (1.0 + f0 * f0 * t * t) + v * v / (u * u + f1 * f1 * v * v)
 }
 
 /// The corrected pair, or `None` when a measured point lies at its image's epipole.
@@ -285,8 +299,7 @@ fn correct_by(
     search: Search,
 ) -> Option<(Vector2<f64>, Vector2<f64>)> {
     // 1. Translations to the measured points (T⁻¹ moves the origin back).
-    let t_inv = |m: Vector2<f64>| Matrix3::new(1.0, 0.0, m.x, 0.0, 1.0, m.y, 0.0, 0.0, 1.0);
-    let (t0_inv, t1_inv) = (t_inv(m0), t_inv(m1));
+    let (t0_inv, t1_inv) = (translation_inverse(m0), translation_inverse(m1));
     let f = t1_inv.transpose() * pair.f * t0_inv;
     // Epipoles in the translated images: T e = (ex − m ez, ey − m ez, ez).
     let moved =
@@ -318,10 +331,7 @@ fn correct_by(
     );
     let (f0, f1) = (e0.z / k, e1.z / k);
     // 4-5. The candidates and their costs.
-    let cost = |t: f64| {
-        let (u, v) = (a * t + b, c * t + d);
-        t * t / (1.0 + f0 * f0 * t * t) + v * v / (u * u + f1 * f1 * v * v)
-    };
+    let cost = |t: f64| stereo_cost(t, a, b, c, d, f0, f1);
     let at_infinity = 1.0 / (f0 * f0) + c * c / (a * a + f1 * f1 * c * c);
     let g = sextic(a, b, c, d, f0, f1);
     let candidates = match search {

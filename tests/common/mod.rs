@@ -187,3 +187,62 @@ pub fn gpu_need() -> harness::Need {
         Err(e) => harness::missing("adapter selection failed", e),
     }
 }
+
+/// A stand-in for the real program, for the runner: the real layout and generator (with
+/// `mirror.wgsl`'s sin_cos for the generator's normal_pair), `stages` (more shader files), the
+/// override constants as the real program declares them (the stand-in must accept every one
+/// the runner passes), `entries` (its `run_trials`), and the real `rng_test` entry.
+pub fn stand_in_program(stages: &[&str], entries: &str) -> String {
+    let overrides: Vec<&str> = laservs::gpu::shader::FILES
+        .iter()
+        .flat_map(|(_, text)| text.lines())
+        .filter(|line| line.starts_with("override "))
+        .collect();
+    assert!(overrides.len() >= 8, "{overrides:?}");
+    let mut parts = vec![
+        include_str!("../../shaders/layout.wgsl"),
+        include_str!("../../shaders/rng.wgsl"),
+        include_str!("../../shaders/rng_int32.wgsl"),
+        include_str!("../../shaders/mirror.wgsl"),
+    ];
+    parts.extend(stages);
+    let overrides = overrides.join("\n");
+    parts.extend([overrides.as_str(), entries, RNG_TEST_ENTRY]);
+    parts.join("\n")
+}
+
+/// The real program's generator check entry (shaders/trial.wgsl's `rng_test`).
+const RNG_TEST_ENTRY: &str = r#"
+@group(0) @binding(3) var<storage, read> rng_in: array<vec4<u32>>;
+@group(0) @binding(4) var<storage, read_write> rng_out: array<vec4<u32>>;
+
+@compute @workgroup_size(64)
+fn rng_test(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= arrayLength(&rng_out)) {
+        return;
+    }
+    rng_out[i] = philox4x32_10(rng_in[2u * i], rng_in[2u * i + 1u].xy);
+}
+"#;
+
+/// Runs `script` (under tests/) with the Python that has `modules`, on `cases` written to a
+/// temporary JSON file: the independent peers' calling convention.
+pub fn python_on_json(
+    modules: &str,
+    script: &str,
+    cases: &serde_json::Value,
+) -> std::process::Output {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cases.json");
+    std::fs::write(&path, serde_json::to_vec(cases).unwrap()).unwrap();
+    std::process::Command::new(python_with(modules))
+        .arg(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("tests")
+                .join(script),
+        )
+        .arg(&path)
+        .output()
+        .unwrap()
+}
