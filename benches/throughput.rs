@@ -21,7 +21,7 @@ use laservs::config::{Backend, LoadedConfig};
 use laservs::cpu::trial::run_trial;
 use laservs::engine::Engine;
 use laservs::gpu::layout::Trial;
-use laservs::gpu::runner::Runner;
+use laservs::gpu::runner::{Needs, Runner};
 use laservs::model::Law;
 use laservs::resolve::Calibration;
 use laservs::scenario::Scenario;
@@ -154,7 +154,11 @@ fn end_to_end(runner: &Runner, n: u32) {
                 n,
                 &laws,
                 batch,
-                |r| Ok(packed[r.start as usize..r.end as usize].to_vec()),
+                |r, mut into| {
+                    let from = &packed[r.start as usize..r.end as usize];
+                    into.copy_from(from);
+                    Ok(Needs::of(from))
+                },
                 |_, _| Ok(()),
             )
             .unwrap();
@@ -205,15 +209,17 @@ fn gpu_run(runner: &Runner, base: &Scenario, law: Law, n: u32) -> (f64, u32) {
             n,
             &[law],
             batch,
-            |range| {
-                Ok(range
+            |range, mut into| {
+                let trials: Vec<Trial> = range
                     .into_par_iter()
                     .map(|trial| {
                         let mut t = Trial::pack(base);
                         t.key[2] = trial;
                         t
                     })
-                    .collect())
+                    .collect();
+                into.copy_from(&trials);
+                Ok(Needs::of(&trials))
             },
             |_, results| {
                 converged += results.iter().map(|r| r.converged).sum::<u32>();

@@ -6,7 +6,7 @@ use crate::cpu::metrics::Metrics;
 use crate::cpu::trial::{StepRecord, run_trial};
 use crate::gpu::device::{self, Choice};
 use crate::gpu::layout::Trial;
-use crate::gpu::runner::Runner;
+use crate::gpu::runner::{Needs, Records, Runner};
 use crate::gpu::shader;
 use crate::model::Law;
 use crate::scenario::Scenario;
@@ -77,6 +77,12 @@ impl Prepared {
             .collect()
     }
 
+    /// The GPU's trial records written into `into` (one per scenario), in parallel, and what
+    /// they need of the program.
+    pub fn pack_into(&self, into: Records) -> Needs {
+        pack_into(into, |i| self.get(i))
+    }
+
     /// The GPU's trial records, packed in parallel straight into their places.
     pub fn pack(&self) -> Vec<Trial> {
         let mut out = Vec::new();
@@ -92,6 +98,58 @@ impl From<Vec<Scenario>> for Prepared {
     fn from(scenarios: Vec<Scenario>) -> Self {
         Prepared::new(vec![scenarios])
     }
+}
+
+/// A run's trials, block by block, in the form each backend reads them.
+pub trait Blocks: Sync {
+    /// What the caller keeps of a block until its metrics come back (its draws, say).
+    type Kept: Send;
+
+    /// The scenarios of trials `range`, for the CPU reference.
+    fn scenarios(&self, range: Range<u32>) -> Result<(Prepared, Self::Kept), String>;
+
+    /// The GPU records of trials `range` written into `into` (one per trial), and what they
+    /// need of the program. By default packed from [`Blocks::scenarios`]; a campaign packs
+    /// each trial as it is prepared and keeps no scenario.
+    fn packed(&self, range: Range<u32>, into: Records) -> Result<(Needs, Self::Kept), String> {
+        let (scenarios, kept) = self.scenarios(range)?;
+        Ok((scenarios.pack_into(into), kept))
+    }
+}
+
+/// Scenarios already in memory, as [`Blocks`].
+struct InMemory<'a>(&'a [Scenario]);
+
+impl Blocks for InMemory<'_> {
+    type Kept = ();
+
+    fn scenarios(&self, r: Range<u32>) -> Result<(Prepared, ()), String> {
+        Ok((self.0[r.start as usize..r.end as usize].to_vec().into(), ()))
+    }
+
+    fn packed(&self, r: Range<u32>, into: Records) -> Result<(Needs, ()), String> {
+        let scenarios = &self.0[r.start as usize..r.end as usize];
+        Ok((pack_into(into, |i| &scenarios[i]), ()))
+    }
+}
+
+/// Scenario `i` packed into record `i` of `into`, for every record, in parallel pieces; and
+/// what they need of the program.
+fn pack_into<'s>(into: Records, scenario: impl Fn(usize) -> &'s Scenario + Sync) -> Needs {
+    const PIECE: usize = 256;
+    into.chunks(PIECE)
+        .into_par_iter()
+        .enumerate()
+        .map(|(c, mut piece)| {
+            let mut needs = Needs::default();
+            for j in 0..piece.len() {
+                let t = Trial::pack(scenario(c * PIECE + j));
+                needs = needs.union(Needs::of_trial(&t));
+                piece.write(j, &t);
+            }
+            needs
+        })
+        .reduce(Needs::default, Needs::union)
 }
 
 pub enum Engine {
@@ -158,20 +216,19 @@ impl Engine {
     }
 
     /// The production path, used by `run`, `check` and the benchmarks: trials `0..n_trials`
-    /// with every law, in consecutive blocks of `block` trials. `prepare(range)` gives a
-    /// block's scenarios and whatever the caller keeps with them (`P`: the block's draws, say);
-    /// `consume(range, kept, metrics)` gets them back with the metrics (`range.len() *
-    /// laws.len()`, trial-major, law-minor), block by block, in order.
+    /// with every law, in consecutive blocks of `block` trials, taken from `blocks`;
+    /// `consume(range, kept, metrics)` gets what the caller kept of each block back with its
+    /// metrics (`range.len() * laws.len()`, trial-major, law-minor), block by block, in order.
     ///
-    /// On the GPU the next blocks are prepared while the device runs the current one (see
-    /// `Runner::run_streamed`); on the CPU each block's trials run in parallel.
-    pub fn run_stream<P: Send>(
+    /// On the GPU the next blocks are packed, in place, while the device runs the current one
+    /// (see `Runner::run_streamed`); on the CPU each block's trials run in parallel.
+    pub fn run_stream<B: Blocks>(
         &self,
         n_trials: u32,
         laws: &[Law],
         block: u32,
-        prepare: impl Fn(Range<u32>) -> Result<(Prepared, P), String> + Sync,
-        mut consume: impl FnMut(Range<u32>, P, Vec<Metrics>) -> Result<(), String>,
+        blocks: &B,
+        mut consume: impl FnMut(Range<u32>, B::Kept, Vec<Metrics>) -> Result<(), String>,
     ) -> Result<(), String> {
         if block == 0 {
             return Err("a block of 0 trials".into());
@@ -181,7 +238,7 @@ impl Engine {
                 let mut first = 0;
                 while first < n_trials {
                     let last = first.saturating_add(block).min(n_trials);
-                    let (scenarios, kept) = prepare(first..last)?;
+                    let (scenarios, kept) = blocks.scenarios(first..last)?;
                     let metrics = scenarios.run_cpu(laws);
                     consume(first..last, kept, metrics)?;
                     first = last;
@@ -189,21 +246,20 @@ impl Engine {
                 Ok(())
             }
             Engine::Gpu(runner) => {
-                // `prepare` runs a block or two ahead of `consume`: what it keeps waits in a
-                // queue for its results.
+                // Blocks are packed a block or two ahead of `consume`: what is kept of them
+                // waits in a queue for their results.
                 let queue = Mutex::new(VecDeque::new());
                 runner.run_streamed(
                     n_trials,
                     laws,
                     block,
-                    |range| {
-                        let (scenarios, kept) = prepare(range)?;
-                        let trials = scenarios.pack();
+                    |range, into| {
+                        let (needs, kept) = blocks.packed(range, into)?;
                         queue
                             .lock()
                             .unwrap_or_else(|e| e.into_inner())
                             .push_back(kept);
-                        Ok(trials)
+                        Ok(needs)
                     },
                     |range, results| {
                         let kept = queue
@@ -227,12 +283,7 @@ impl Engine {
             n,
             laws,
             self.block_size(laws.len()),
-            |r| {
-                Ok((
-                    scenarios[r.start as usize..r.end as usize].to_vec().into(),
-                    (),
-                ))
-            },
+            &InMemory(scenarios),
             |_, (), metrics| {
                 out.extend(metrics.chunks(laws.len()).map(<[Metrics]>::to_vec));
                 Ok(())

@@ -10,7 +10,7 @@ mod common;
 use laservs::cpu::rng::philox4x32_10;
 use laservs::gpu::device::{self, Choice, Gpu};
 use laservs::gpu::layout::{Trial, TrialResult};
-use laservs::gpu::runner::Runner;
+use laservs::gpu::runner::{Needs, Records, Runner};
 use laservs::model::Law;
 use std::sync::Mutex;
 
@@ -298,6 +298,13 @@ enum Event {
 }
 
 /// `prepare` of batch k+1 happens before batch k is consumed; every range comes once, in order.
+/// Writes the test trials of `r` into `into`.
+fn write(r: std::ops::Range<u32>, into: &mut Records) -> Result<Needs, String> {
+    let trials: Vec<Trial> = r.map(trial).collect();
+    into.copy_from(&trials);
+    Ok(Needs::of(&trials))
+}
+
 fn streaming_overlaps_and_keeps_order() {
     let runner = test_runner();
     let n = 103;
@@ -308,9 +315,10 @@ fn streaming_overlaps_and_keeps_order() {
             n,
             &LAWS,
             10,
-            |r| {
+            |r, mut into| {
                 events.lock().unwrap().push(Event::Prepare(r.clone()));
-                Ok(r.map(trial).collect())
+                assert_eq!(into.len(), r.len(), "one record per trial of {r:?}");
+                write(r, &mut into)
             },
             |r, results| {
                 assert_eq!(results.len(), r.len() * LAWS.len());
@@ -356,16 +364,16 @@ fn streaming_overlaps_and_keeps_order() {
 
 fn closure_and_argument_errors_are_err() {
     let runner = test_runner();
-    let ok = |r: std::ops::Range<u32>| Ok(r.map(trial).collect());
+    let ok = |r: std::ops::Range<u32>, mut into: Records| write(r, &mut into);
     let e = runner.run_streamed(
         50,
         &LAWS,
         10,
-        |r| {
+        |r, into| {
             if r.start == 20 {
                 Err("boom".into())
             } else {
-                ok(r)
+                ok(r, into)
             }
         },
         |_, _| Ok(()),
@@ -379,14 +387,6 @@ fn closure_and_argument_errors_are_err() {
         }
     });
     assert_eq!(e, Err("full".to_string()));
-    let e = runner.run_streamed(
-        50,
-        &LAWS,
-        10,
-        |r| Ok(vec![trial(0); r.len() - 1]),
-        |_, _| Ok(()),
-    );
-    assert!(e.unwrap_err().contains("gave 9 trials"));
     assert!(
         runner
             .run_streamed(50, &LAWS, 0, ok, |_, _| Ok(()))

@@ -6,7 +6,9 @@ use super::plan::Plan;
 use crate::config::{ConfigError, LoadedConfig, TaskKind};
 use crate::cpu::metrics::Metrics;
 use crate::cpu::rng::NoiseKey;
-use crate::engine::{Engine, Prepared};
+use crate::engine::{Blocks, Engine, Prepared};
+use crate::gpu::layout::Trial;
+use crate::gpu::runner::{Needs, Records};
 use crate::resolve::{Calibration, Resolver};
 use crate::sampler::{DrawPlan, Drawn, Mix, Sampler};
 use crate::scenario::Scenario;
@@ -139,14 +141,13 @@ impl<'a> Preparer<'a> {
         p: usize,
         range: Range<u32>,
     ) -> Result<(Prepared, Block), ConfigError> {
-        let chunks: Vec<Range<u32>> = range
-            .clone()
-            .step_by(CHUNK as usize)
-            .map(|s| s..(s + CHUNK).min(range.end))
-            .collect();
-        let parts = chunks
+        let parts = chunks(range.clone())
             .into_par_iter()
-            .map(|r| self.chunk(schema, p, r))
+            .map(|r| {
+                let mut scenarios = Vec::with_capacity(r.len());
+                let block = self.chunk(schema, p, r, |_, sc| scenarios.push(sc))?;
+                Ok((scenarios, block))
+            })
             .collect::<Result<Vec<_>, ConfigError>>()?;
         let mut scenarios = Vec::with_capacity(parts.len());
         let mut block = schema.block(p as u32, range.start, range.len());
@@ -157,24 +158,59 @@ impl<'a> Preparer<'a> {
         Ok((Prepared::new(scenarios), block))
     }
 
-    /// Trials `range` of point `p`, one after the other.
+    /// [`Preparer::block`] for the GPU: each trial packed into its record in `into` as soon
+    /// as it is prepared, so that no scenario is kept (a scenario is twice a record's size);
+    /// and what the trials need of the program.
+    pub fn packed_block(
+        &self,
+        schema: &Schema,
+        p: usize,
+        range: Range<u32>,
+        into: Records,
+    ) -> Result<(Needs, Block), ConfigError> {
+        let parts = chunks(range.clone())
+            .into_iter()
+            .zip(into.chunks(CHUNK as usize))
+            .collect::<Vec<_>>()
+            .into_par_iter()
+            .map(|(r, mut records)| {
+                let mut needs = Needs::default();
+                let block = self.chunk(schema, p, r, |j, sc| {
+                    let t = Trial::pack(&sc);
+                    needs = needs.union(Needs::of_trial(&t));
+                    records.write(j, &t);
+                })?;
+                Ok((needs, block))
+            })
+            .collect::<Result<Vec<_>, ConfigError>>()?;
+        let mut needs = Needs::default();
+        let mut block = schema.block(p as u32, range.start, range.len());
+        for (n, part) in parts {
+            needs = needs.union(n);
+            block.append(part);
+        }
+        Ok((needs, block))
+    }
+
+    /// Trials `range` of point `p`, one after the other, each handed to `keep` with its
+    /// index in the range; their draws in a block.
     fn chunk(
         &self,
         schema: &Schema,
         p: usize,
         range: Range<u32>,
-    ) -> Result<(Vec<Scenario>, Block), ConfigError> {
+        mut keep: impl FnMut(usize, Scenario),
+    ) -> Result<Block, ConfigError> {
         // Only the draws: the outcomes are filled in once the block has run.
         let draws = Want {
             draws: (0..schema.draws.len()).collect(),
             ..Want::default()
         };
         let mut block = Block::empty(schema, p as u32, range.start, range.len(), &draws);
-        let mut scenarios = Vec::with_capacity(range.len());
         let mut row = self.points[p].row();
-        for trial in range {
+        for (j, trial) in range.enumerate() {
             row.fill(None);
-            scenarios.push(self.trial(p, trial, &mut row)?);
+            keep(j, self.trial(p, trial, &mut row)?);
             for (column, cell) in block.draws.iter_mut().zip(&row) {
                 match (column, cell) {
                     (DrawValues::Number(col), Some(Drawn::Number(x))) => col.push(*x),
@@ -187,8 +223,17 @@ impl<'a> Preparer<'a> {
             }
             block.len += 1;
         }
-        Ok((scenarios, block))
+        Ok(block)
     }
+}
+
+/// `range` in chunks of [`CHUNK`] trials, one task each.
+fn chunks(range: Range<u32>) -> Vec<Range<u32>> {
+    range
+        .clone()
+        .step_by(CHUNK as usize)
+        .map(|s| s..(s + CHUNK).min(range.end))
+        .collect()
 }
 
 /// Trial `trial` of sweep point `p`: its scenario (as the controllers see it) and draws. For
@@ -239,21 +284,18 @@ pub fn run_points(
         let start = if p == from.0 { from.1 } else { trials.start };
         let shift = |r: Range<u32>| r.start + start..r.end + start;
         let mut failure: Option<anyhow::Error> = None;
+        let blocks = PointBlocks {
+            preparer,
+            schema,
+            p,
+            start,
+            first: (p == from.0).then_some(&first),
+        };
         let result = engine.run_stream(
             trials.end - start,
             laws,
             block,
-            |range| {
-                let range = shift(range);
-                if p == from.0
-                    && range.start == from.1
-                    && let Some(ready) = first.lock().unwrap_or_else(|e| e.into_inner()).take()
-                    && ready.0.len() == range.len()
-                {
-                    return Ok(ready);
-                }
-                preparer.block(schema, p, range).map_err(|e| e.to_string())
-            },
+            &blocks,
             |range, mut b, metrics| {
                 let range = shift(range);
                 fill_outcomes(schema, &mut b, &metrics);
@@ -271,6 +313,52 @@ pub fn run_points(
         result.map_err(anyhow::Error::msg)?;
     }
     Ok(())
+}
+
+/// The blocks of one sweep point, from trial `start` on (the engine counts from 0); `first`
+/// holds the first block where it was prepared before any file was touched.
+struct PointBlocks<'a> {
+    preparer: &'a Preparer<'a>,
+    schema: &'a Schema,
+    p: usize,
+    start: u32,
+    first: Option<&'a std::sync::Mutex<Option<(Prepared, Block)>>>,
+}
+
+impl PointBlocks<'_> {
+    /// The trials of the engine's `range`, and the first block if it is that one.
+    fn ready(&self, range: Range<u32>) -> (Range<u32>, Option<(Prepared, Block)>) {
+        let range = range.start + self.start..range.end + self.start;
+        let ready = self
+            .first
+            .and_then(|f| f.lock().unwrap_or_else(|e| e.into_inner()).take())
+            .filter(|(scs, b)| b.first == range.start && scs.len() == range.len());
+        (range, ready)
+    }
+}
+
+impl Blocks for PointBlocks<'_> {
+    type Kept = Block;
+
+    fn scenarios(&self, range: Range<u32>) -> Result<(Prepared, Block), String> {
+        match self.ready(range) {
+            (_, Some(ready)) => Ok(ready),
+            (range, None) => self
+                .preparer
+                .block(self.schema, self.p, range)
+                .map_err(|e| e.to_string()),
+        }
+    }
+
+    fn packed(&self, range: Range<u32>, into: Records) -> Result<(Needs, Block), String> {
+        match self.ready(range) {
+            (_, Some((scenarios, block))) => Ok((scenarios.pack_into(into), block)),
+            (range, None) => self
+                .preparer
+                .packed_block(self.schema, self.p, range, into)
+                .map_err(|e| e.to_string()),
+        }
+    }
 }
 
 /// Streams blocks to `sink` on a thread of its own: `send` hands it a block (waiting while two
@@ -317,5 +405,53 @@ impl Writer {
 
     pub fn finish(mut self) -> anyhow::Result<()> {
         self.join()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::campaign::plan::Overrides;
+    use crate::config::TEST_RIG;
+    use bytemuck::Zeroable;
+
+    /// Packing each trial as it is prepared gives the records, needs and draws that preparing
+    /// the scenarios and packing them gives, over uneven chunks of a range that does not start
+    /// at 0.
+    #[test]
+    fn packed_blocks_equal_packed_scenarios() {
+        let source = format!(
+            "{TEST_RIG}[sensor]\npixel_noise_px = 0.5\n[perturb]\ncamera_rotation_deg = {{ uniform = [0.5, 1.5] }}\n"
+        );
+        let cfg = LoadedConfig::parse(&source).unwrap();
+        let over = Overrides {
+            trials: Some(700),
+            ..Default::default()
+        };
+        let (plan, schema) =
+            crate::campaign::prepare(&cfg, std::path::Path::new("t.toml"), &over).unwrap();
+        let preparer = Preparer::new(&cfg, &plan).unwrap();
+        // 600 trials: chunks of 256, 256 and 88.
+        let range = 3..603;
+        let (scenarios, block) = preparer.block(&schema, 0, range.clone()).unwrap();
+        let expected = scenarios.pack();
+        assert_ne!(
+            expected[0], expected[1],
+            "the trials differ, so order counts"
+        );
+        let mut records = vec![Trial::zeroed(); range.len()];
+        let (needs, packed) = preparer
+            .packed_block(&schema, 0, range.clone(), Records::of_mut(&mut records))
+            .unwrap();
+        assert!(records == expected, "records packed as prepared differ");
+        assert_eq!(needs, Needs::of(&expected));
+        assert_ne!(needs, Needs::default(), "pixel noise is needed");
+        assert_eq!(packed, block);
+        let mut again = vec![Trial::zeroed(); range.len()];
+        assert_eq!(scenarios.pack_into(Records::of_mut(&mut again)), needs);
+        assert!(
+            again == expected,
+            "records packed from the scenarios differ"
+        );
     }
 }

@@ -41,8 +41,8 @@ fn record(errors: &Errors, message: String) {
 /// sides, whether its condition is uniform or not, so what a batch does not need is compiled
 /// out: bumps surfaces and tracking (2-3x each), sphere and cylinder intersections, surface
 /// motion, the noise draws and the latency ring.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-struct Needs {
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Needs {
     bumps: bool,
     sphere: bool,
     cylinder: bool,
@@ -67,20 +67,42 @@ impl Needs {
         stereo: true,
     };
 
-    fn of(trials: &[Trial]) -> Needs {
+    /// What one trial needs.
+    pub fn of_trial(t: &Trial) -> Needs {
         use crate::gpu::layout::{SURFACE_BUMPS, SURFACE_CYLINDER, SURFACE_SPHERE, TARGET_FIXED};
-        let surface = |kind: u32| trials.iter().any(|t| t.surface.kind == kind);
         Needs {
-            bumps: surface(SURFACE_BUMPS),
-            sphere: surface(SURFACE_SPHERE),
-            cylinder: surface(SURFACE_CYLINDER),
-            motion: trials.iter().any(|t| t.surface.motion[0] != 0.0),
-            tracking: trials.iter().any(|t| t.target_path.kind != TARGET_FIXED),
-            pixel_noise: trials.iter().any(|t| t.sensor[0] > 0.0),
-            encoder_noise: trials.iter().any(|t| t.sensor[1] > 0.0),
-            latency: trials.iter().any(|t| t.ints[1] > 0),
-            stereo: trials.iter().any(|t| t.stereo_e0[3] > 0.0),
+            bumps: t.surface.kind == SURFACE_BUMPS,
+            sphere: t.surface.kind == SURFACE_SPHERE,
+            cylinder: t.surface.kind == SURFACE_CYLINDER,
+            motion: t.surface.motion[0] != 0.0,
+            tracking: t.target_path.kind != TARGET_FIXED,
+            pixel_noise: t.sensor[0] > 0.0,
+            encoder_noise: t.sensor[1] > 0.0,
+            latency: t.ints[1] > 0,
+            stereo: t.stereo_e0[3] > 0.0,
         }
+    }
+
+    /// What either needs.
+    pub fn union(self, o: Needs) -> Needs {
+        Needs {
+            bumps: self.bumps || o.bumps,
+            sphere: self.sphere || o.sphere,
+            cylinder: self.cylinder || o.cylinder,
+            motion: self.motion || o.motion,
+            tracking: self.tracking || o.tracking,
+            pixel_noise: self.pixel_noise || o.pixel_noise,
+            encoder_noise: self.encoder_noise || o.encoder_noise,
+            latency: self.latency || o.latency,
+            stereo: self.stereo || o.stereo,
+        }
+    }
+
+    /// What a batch of trials needs.
+    pub fn of(trials: &[Trial]) -> Needs {
+        trials
+            .iter()
+            .fold(Needs::default(), |n, t| n.union(Needs::of_trial(t)))
     }
 }
 
@@ -144,6 +166,76 @@ struct Slot {
     /// Records per (trial, law), 0 when not recording.
     record_stride: u32,
     bind: wgpu::BindGroup,
+}
+
+/// Where a batch's trial records are written: a mapped upload buffer, in place, or host
+/// memory. Write-only: mapped memory may be write-combining, where reads crawl.
+pub struct Records<'a>(wgpu::WriteOnly<'a, [u8]>);
+
+const TRIAL_BYTES: usize = size_of::<Trial>();
+
+// SAFETY: `WriteOnly<[u8]>` is an exclusive pointer to bytes, as `&mut [u8]` is, which is
+// Send; wgpu's own `Send` for `WriteOnly<T: Send>` leaves out unsized `T` only because its
+// bound is implicitly `Sized`.
+unsafe impl Send for Records<'_> {}
+
+impl<'a> Records<'a> {
+    /// Records written into host memory.
+    pub fn of_mut(trials: &'a mut [Trial]) -> Self {
+        Records(wgpu::WriteOnly::from_mut(bytemuck::cast_slice_mut(trials)))
+    }
+
+    pub fn len(&self) -> usize {
+        self.0.len() / TRIAL_BYTES
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The first `n` records and the rest.
+    pub fn split_at(self, n: usize) -> (Records<'a>, Records<'a>) {
+        let (a, b) = self.0.split_at(n * TRIAL_BYTES);
+        (Records(a), Records(b))
+    }
+
+    /// Pieces of `n` records in order, the last possibly shorter.
+    pub fn chunks(self, n: usize) -> Vec<Records<'a>> {
+        let mut rest = self;
+        let mut out = Vec::with_capacity(rest.len().div_ceil(n.max(1)));
+        while !rest.is_empty() {
+            let take = n.max(1).min(rest.len());
+            let (a, b) = rest.split_at(take);
+            out.push(a);
+            rest = b;
+        }
+        out
+    }
+
+    /// Writes record `i`.
+    pub fn write(&mut self, i: usize, t: &Trial) {
+        self.0
+            .slice(i * TRIAL_BYTES..(i + 1) * TRIAL_BYTES)
+            .copy_from_slice(bytemuck::bytes_of(t));
+    }
+
+    /// Writes every record (`trials` has [`Records::len`] of them).
+    pub fn copy_from(&mut self, trials: &[Trial]) {
+        self.0.copy_from_slice(bytemuck::cast_slice(trials));
+    }
+}
+
+/// Where a batch's trial records come from.
+#[derive(Clone, Copy)]
+enum Source<'a> {
+    /// Host memory, written through the queue (recording: a few trials).
+    Host(&'a [Trial]),
+    /// An upload buffer the host wrote in place: `count` records, which need `needs`.
+    Upload {
+        buffer: &'a wgpu::Buffer,
+        count: u32,
+        needs: Needs,
+    },
 }
 
 /// A submitted batch: where its results are and how many.
@@ -373,15 +465,17 @@ impl Runner {
 
     /// Uploads one batch into `slot` and submits its dispatch and the copy of its results to
     /// the slot's readback buffer.
-    fn submit(&self, slot: &Slot, trials: &[Trial], laws: &[Law]) -> InFlight {
-        let count = trials.len() as u32;
+    fn submit(&self, slot: &Slot, source: Source, laws: &[Law]) -> InFlight {
+        let (count, needs) = match source {
+            Source::Host(trials) => (trials.len() as u32, Needs::of(trials)),
+            Source::Upload { count, needs, .. } => (count, needs),
+        };
         let queue = &self.gpu.queue;
         let params = Params {
             record_stride: slot.record_stride,
             ..Params::new(count, laws)
         };
         queue.write_buffer(&slot.params, 0, bytemuck::bytes_of(&params));
-        queue.write_buffer(&slot.trials, 0, bytemuck::cast_slice(trials));
         let items = u64::from(count) * laws.len() as u64;
         let mut encoder = self
             .gpu
@@ -389,6 +483,15 @@ impl Runner {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("run_trials"),
             });
+        match source {
+            Source::Host(trials) => {
+                queue.write_buffer(&slot.trials, 0, bytemuck::cast_slice(trials));
+            }
+            Source::Upload { buffer, .. } => {
+                let bytes = u64::from(count) * TRIAL_SIZE;
+                encoder.copy_buffer_to_buffer(buffer, 0, &slot.trials, 0, bytes);
+            }
+        }
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("run_trials"),
@@ -402,7 +505,6 @@ impl Runner {
             } else {
                 // One dispatch per law, each on its own specialised program.
                 let (x, y) = self.grid(u64::from(count));
-                let needs = Needs::of(trials);
                 for law in laws {
                     pass.set_pipeline(&self.trials_pipeline(Variant::Specialised(*law, needs)));
                     pass.dispatch_workgroups(x, y, 1);
@@ -485,7 +587,11 @@ impl Runner {
             n,
             laws,
             batch,
-            |r| Ok(trials[r.start as usize..r.end as usize].to_vec()),
+            |r, mut into| {
+                let from = &trials[r.start as usize..r.end as usize];
+                into.copy_from(from);
+                Ok(Needs::of(from))
+            },
             |_, results| {
                 out.extend(results);
                 Ok(())
@@ -494,22 +600,66 @@ impl Runner {
         Ok(out)
     }
 
+    /// A buffer the host writes a batch's trial records into, mapped.
+    fn upload(&self, batch: u32) -> wgpu::Buffer {
+        use wgpu::BufferUsages as U;
+        self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("trials upload"),
+            size: u64::from(batch) * TRIAL_SIZE,
+            usage: U::MAP_WRITE | U::COPY_SRC,
+            mapped_at_creation: true,
+        })
+    }
+
+    /// Maps `upload` for writing again once submission `after` (its last user) is done.
+    fn remap(&self, upload: &wgpu::Buffer, after: wgpu::SubmissionIndex) -> Result<(), String> {
+        let (tx, rx) = mpsc::channel();
+        upload.map_async(wgpu::MapMode::Write, .., move |r| {
+            let _ = tx.send(r);
+        });
+        let poll_error =
+            |e: wgpu::PollError| format!("waiting for {}: {e}", describe(&self.gpu.info));
+        self.gpu
+            .device
+            .poll(wgpu::PollType::Wait {
+                submission_index: Some(after),
+                timeout: None,
+            })
+            .map_err(poll_error)?;
+        let mapped = match rx.try_recv() {
+            Ok(r) => r,
+            Err(_) => {
+                self.gpu
+                    .device
+                    .poll(wgpu::PollType::wait_indefinitely())
+                    .map_err(poll_error)?;
+                rx.try_recv()
+                    .map_err(|_| "the upload buffer was never mapped".to_string())?
+            }
+        };
+        self.check()?;
+        mapped.map_err(|e| format!("mapping the upload buffer: {e}"))
+    }
+
     /// The production path: trials `0..n_trials` in consecutive batches of `batch` (at most
-    /// [`Self::batch_capacity`]), `prepare(range)` giving the trials of a batch and
+    /// [`Self::batch_capacity`]), `prepare(range, into)` writing the trials of a batch into
+    /// `into` (one record per trial of `range`) and saying what they need of the program, and
     /// `consume(range, results)` receiving its results (`range.len() * laws.len()` of them,
     /// trial-major, law-minor), in order.
     ///
-    /// Two sets of buffers alternate so that the GPU always has the next batch queued: while
-    /// the GPU runs batch k, batch k+1 is already uploaded and submitted, and `prepare` for
-    /// batch k+2 runs on a second thread while this one waits for k, reads it back and calls
-    /// `consume`. `prepare` is called once per batch, in order; an error of either closure, or
-    /// of wgpu, stops the run.
+    /// Two sets of device buffers alternate so that the GPU always has the next batch queued:
+    /// while the GPU runs batch k, batch k+1 is already uploaded and submitted, and `prepare`
+    /// for batch k+2 runs on a second thread while this one waits for k, reads it back and
+    /// calls `consume`. `prepare` writes straight into a mapped upload buffer, one of three in
+    /// turn (the one for batch k+2 was last read by batch k-1, which is done): no batch is
+    /// copied on the host, and no staging memory is allocated per batch. `prepare` is called
+    /// once per batch, in order; an error of either closure, or of wgpu, stops the run.
     pub fn run_streamed(
         &self,
         n_trials: u32,
         laws: &[Law],
         batch: u32,
-        prepare: impl Fn(Range<u32>) -> Result<Vec<Trial>, String> + Sync,
+        prepare: impl Fn(Range<u32>, Records) -> Result<Needs, String> + Sync,
         mut consume: impl FnMut(Range<u32>, Vec<TrialResult>) -> Result<(), String>,
     ) -> Result<(), String> {
         check_laws(laws)?;
@@ -527,30 +677,44 @@ impl Runner {
         let n_batches = n_trials.div_ceil(batch);
         // k * batch < n_trials for every batch k, so only the end can overflow.
         let range = |k: u32| k * batch..(k * batch).saturating_add(batch).min(n_trials);
-        let fetch = |k: u32| -> Result<Vec<Trial>, String> {
-            let r = range(k);
-            let trials = prepare(r.clone())?;
-            if trials.len() != r.len() {
-                return Err(format!("prepare({r:?}) gave {} trials", trials.len()));
-            }
-            Ok(trials)
+        let uploads: Vec<wgpu::Buffer> =
+            (0..n_batches.min(3)).map(|_| self.upload(batch)).collect();
+        let upload = |k: u32| &uploads[(k % 3) as usize];
+        // The mapped view of batch k's upload buffer, and its records.
+        let view = |k: u32| -> Result<wgpu::BufferViewMut, String> {
+            upload(k)
+                .get_mapped_range_mut(..range(k).len() as u64 * TRIAL_SIZE)
+                .map_err(|e| format!("writing the upload buffer: {e}"))
+        };
+        let fill = |k: u32, records: Records| prepare(range(k), records);
+        // Batch k's upload buffer, written and unmapped, as the source of its submission.
+        let source = |k: u32, needs: Needs| Source::Upload {
+            buffer: upload(k),
+            count: range(k).len() as u32,
+            needs,
         };
 
         let slots: Vec<Slot> = (0..n_batches.min(2))
             .map(|_| self.slot(batch, n_laws, 0))
             .collect();
         let mut in_flight: Vec<InFlight> = Vec::with_capacity(2);
-        for (k, slot) in slots.iter().enumerate() {
-            let trials = fetch(k as u32)?;
-            in_flight.push(self.submit(slot, &trials, laws));
+        for (k, slot) in (0..).zip(&slots) {
+            let needs = fill(k, Records(view(k)?.slice(..)))?;
+            upload(k).unmap();
+            in_flight.push(self.submit(slot, source(k, needs), laws));
         }
         self.check()?;
         for k in 0..n_batches {
             let i = (k % 2) as usize;
             let slot = &slots[i];
             let InFlight { index, items } = &in_flight[i];
+            let ahead = k + 2 < n_batches;
+            let mut next_view = ahead.then(|| view(k + 2)).transpose()?;
             let (next, done) = std::thread::scope(|s| {
-                let next = (k + 2 < n_batches).then(|| s.spawn(|| fetch(k + 2)));
+                let next = next_view
+                    .as_mut()
+                    .map(|v| Records(v.slice(..)))
+                    .map(|records| s.spawn(move || fill(k + 2, records)));
                 let done = self
                     .read_back::<TrialResult>(&slot.readback, index.clone(), items * RESULT_SIZE)
                     .and_then(|results| consume(range(k), results));
@@ -558,8 +722,16 @@ impl Runner {
                 (next, done)
             });
             done?;
-            if let Some(trials) = next {
-                in_flight[i] = self.submit(slot, &trials?, laws);
+            let done_with = index.clone();
+            if let Some(needs) = next {
+                let needs = needs?;
+                drop(next_view);
+                upload(k + 2).unmap();
+                in_flight[i] = self.submit(slot, source(k + 2, needs), laws);
+            }
+            // Batch k is done with its upload buffer: batch k+3 writes into it.
+            if k + 3 < n_batches {
+                self.remap(upload(k), done_with)?;
             }
         }
         self.check()
@@ -590,7 +762,7 @@ impl Runner {
         let mut out = Vec::with_capacity(trials.len() * laws.len());
         for chunk in trials.chunks(batch) {
             let slot = self.slot(chunk.len() as u32, n_laws, stride);
-            let InFlight { index, items } = self.submit(&slot, chunk, laws);
+            let InFlight { index, items } = self.submit(&slot, Source::Host(chunk), laws);
             let results: Vec<TrialResult> =
                 self.read_back(&slot.readback, index.clone(), items * RESULT_SIZE)?;
             let records: Vec<StepRecordGpu> = self.read_back(
