@@ -25,7 +25,7 @@
 use super::plan::Plan;
 use super::run::{Preparer, run_points};
 use crate::config::LoadedConfig;
-use crate::engine::{Engine, Prepared};
+use crate::engine::Engine;
 use crate::model::Failure;
 use crate::stats::{Z95, wilson_interval};
 use crate::table::{Block, Schema};
@@ -187,7 +187,7 @@ impl Outputs {
 }
 
 /// Runs `plan`'s rounds (its `trials` is `max_trials`) until the rule holds, each block to
-/// `sink`; `first` is the first round's first block, prepared before any file was touched.
+/// `sink`.
 /// Returns the plan of the trials that ran, with what happened in `stopped`.
 #[allow(clippy::too_many_arguments)]
 pub fn run(
@@ -196,7 +196,6 @@ pub fn run(
     until: Until,
     engine: &Engine,
     schema: &Schema,
-    mut first: Option<(Prepared, Block)>,
     sink: &mut dyn FnMut(Block) -> anyhow::Result<()>,
     progress: &(dyn Fn(u64) + Sync),
 ) -> anyhow::Result<Plan> {
@@ -234,7 +233,6 @@ pub fn run(
             engine,
             schema,
             (0, n * step),
-            first.take(),
             &mut |b| {
                 counts.add(&b);
                 if sobol_rule.is_some() {

@@ -276,21 +276,16 @@ fn run_table(
         Start::Parts(s) => s.parts,
         Start::Table(_) => cells.len(),
     };
-    // The first block to run is prepared before any file is touched: a config whose draws are
+    // The first trials to run are prepared before any file is touched (and again when their
+    // block runs: a chunk's worth, against a block's), so that a config whose draws are
     // inadmissible from the first trial on fails before any work. A later inadmissible trial
     // stops the run at its block, with the key and the trial named.
     let preparer = run::Preparer::new(cfg, &plan).map_err(located)?;
     let from = cells.get(done).map(|(p, r)| (*p as usize, r.start));
-    let trials = plan.trial_range();
-    let first = match from {
-        Some((p, t)) => {
-            let n = engine
-                .block_size(plan.controllers.len())
-                .min(trials.end - t);
-            Some(preparer.block(&schema, p, t..t + n).map_err(located)?)
-        }
-        None => None,
-    };
+    if let Some((p, t)) = from {
+        let n = run::CHUNK.min(plan.trial_range().end - t);
+        preparer.block(&schema, p, t..t + n).map_err(located)?;
+    }
     let setup_s = started.elapsed().as_secs_f64();
     if !quiet {
         eprintln!("backend: {}", engine.describe());
@@ -336,7 +331,6 @@ fn run_table(
                 until,
                 &engine,
                 &schema,
-                first,
                 &mut |b| writer.send(b),
                 &|n| bar.inc(n),
             )
@@ -346,7 +340,6 @@ fn run_table(
                 &engine,
                 &schema,
                 from,
-                first,
                 &mut |b| writer.send(b),
                 &|n| bar.inc(n),
             )

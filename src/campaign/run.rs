@@ -36,7 +36,7 @@ pub fn schema(cfg: &LoadedConfig, plan: &Plan) -> Schema {
 
 /// Trials of one block are prepared in chunks of this many, one chunk per task on the
 /// thread pool: enough to make a task's overhead negligible, few enough to balance cores.
-const CHUNK: u32 = 256;
+pub const CHUNK: u32 = 256;
 
 /// A campaign's trials, ready to be prepared: the config's checks made once (the resolver),
 /// and each sweep point's draws (streams, columns, overrides) worked out once.
@@ -263,21 +263,18 @@ pub fn fill_outcomes(schema: &Schema, block: &mut Block, metrics: &[Metrics]) {
 
 /// Runs the campaign's trials on `engine` into `sink`, from trial `from.1` of point `from.0`
 /// on (the start of its trial range, or where a resumed run stopped), calling `progress` with
-/// the number of trials done. `first` is the first block, prepared before any file was touched
-/// (so that an inadmissible draw there is an error before any work).
+/// the number of trials done.
 pub fn run_points(
     preparer: &Preparer,
     engine: &Engine,
     schema: &Schema,
     from: (usize, u32),
-    first: Option<(Prepared, Block)>,
     sink: &mut dyn FnMut(Block) -> anyhow::Result<()>,
     progress: &(dyn Fn(u64) + Sync),
 ) -> anyhow::Result<()> {
     let plan = preparer.plan;
     let laws = &plan.controllers;
     let block = engine.block_size(laws.len());
-    let first = std::sync::Mutex::new(first);
     let trials = plan.trial_range();
     for p in from.0..plan.points.len() {
         // The engine counts from 0; a shard's trials, or a resumed run's, start further on.
@@ -289,7 +286,6 @@ pub fn run_points(
             schema,
             p,
             start,
-            first: (p == from.0).then_some(&first),
         };
         let result = engine.run_stream(
             trials.end - start,
@@ -315,25 +311,17 @@ pub fn run_points(
     Ok(())
 }
 
-/// The blocks of one sweep point, from trial `start` on (the engine counts from 0); `first`
-/// holds the first block where it was prepared before any file was touched.
+/// The blocks of one sweep point, from trial `start` on (the engine counts from 0).
 struct PointBlocks<'a> {
     preparer: &'a Preparer<'a>,
     schema: &'a Schema,
     p: usize,
     start: u32,
-    first: Option<&'a std::sync::Mutex<Option<(Prepared, Block)>>>,
 }
 
 impl PointBlocks<'_> {
-    /// The trials of the engine's `range`, and the first block if it is that one.
-    fn ready(&self, range: Range<u32>) -> (Range<u32>, Option<(Prepared, Block)>) {
-        let range = range.start + self.start..range.end + self.start;
-        let ready = self
-            .first
-            .and_then(|f| f.lock().unwrap_or_else(|e| e.into_inner()).take())
-            .filter(|(scs, b)| b.first == range.start && scs.len() == range.len());
-        (range, ready)
+    fn shifted(&self, range: Range<u32>) -> Range<u32> {
+        range.start + self.start..range.end + self.start
     }
 }
 
@@ -341,23 +329,15 @@ impl Blocks for PointBlocks<'_> {
     type Kept = Block;
 
     fn scenarios(&self, range: Range<u32>) -> Result<(Prepared, Block), String> {
-        match self.ready(range) {
-            (_, Some(ready)) => Ok(ready),
-            (range, None) => self
-                .preparer
-                .block(self.schema, self.p, range)
-                .map_err(|e| e.to_string()),
-        }
+        self.preparer
+            .block(self.schema, self.p, self.shifted(range))
+            .map_err(|e| e.to_string())
     }
 
     fn packed(&self, range: Range<u32>, into: Records) -> Result<(Needs, Block), String> {
-        match self.ready(range) {
-            (_, Some((scenarios, block))) => Ok((scenarios.pack_into(into), block)),
-            (range, None) => self
-                .preparer
-                .packed_block(self.schema, self.p, range, into)
-                .map_err(|e| e.to_string()),
-        }
+        self.preparer
+            .packed_block(self.schema, self.p, self.shifted(range), into)
+            .map_err(|e| e.to_string())
     }
 }
 

@@ -66,7 +66,7 @@ pub struct RunInfo {
 /// Wall seconds of a run's stages, up to the summary.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stages {
-    /// Opening the backend and preparing the first block (before any file is written).
+    /// Opening the backend and checking the first trials (before any file is written).
     pub setup_s: f64,
     /// Running every trial and writing the table.
     pub trials_s: f64,
