@@ -5,8 +5,11 @@
 //!   cargo bench --bench pipeline                 # 200 000 trials
 //!   BENCH_TRIALS=1000000 cargo bench --bench pipeline
 //!
-//! Stages: prepare (draws, perturbations, admissibility, the block's draw columns), pack (the
-//! GPU's trial records), loop (the CPU reference's 10 steps, for scale), table (Parquet, and
+//! Stages: prepare (draws, perturbations, admissibility, the block's draw columns: the CPU
+//! path's scenarios), pack (the GPU's trial records from those scenarios, for scale), prepare
+//! and pack (the GPU path: each trial packed into its record as it is prepared, into a buffer
+//! reused from block to block as the upload buffers are), loop (the CPU reference's 10 steps,
+//! for scale), table (Parquet, and
 //! the CSV sink for comparison), statistics (summary.json's numbers, read back from the
 //! Parquet file), calibration (`[calibration] method = "estimate"`'s procedure per trial: 24
 //! poses on three depth planes seen by two cameras, and a 12-spot plane fit; in µs per trial,
@@ -19,6 +22,8 @@ use common::cpu_seconds;
 use laservs::campaign::summary::Precision;
 use laservs::campaign::{self, plan::Overrides, run};
 use laservs::config::{Backend, LoadedConfig};
+use laservs::gpu::layout::Trial;
+use laservs::gpu::runner::Records;
 use laservs::table::Format;
 use std::path::Path;
 use std::time::Instant;
@@ -86,15 +91,26 @@ fn main() {
         rayon::current_num_threads()
     );
 
-    // Block by block, as a campaign runs: prepare, pack (what the GPU path adds), the CPU
-    // loop; only the finished blocks are kept, for the table and statistics stages.
-    let (mut prepare, mut pack, mut run_loop) =
-        (Stage::default(), Stage::default(), Stage::default());
+    // Block by block, as a campaign runs: prepare, pack, the GPU path's packed preparation
+    // (in GPU-sized blocks), the CPU loop; only the finished blocks are kept, for the table
+    // and statistics stages.
+    let (mut prepare, mut pack, mut packed, mut run_loop) = (
+        Stage::default(),
+        Stage::default(),
+        Stage::default(),
+        Stage::default(),
+    );
+    let gpu_block = laservs::engine::GPU_BATCH;
+    let mut records = vec![<Trial as bytemuck::Zeroable>::zeroed(); gpu_block as usize];
+    for k in 0..trials.div_ceil(gpu_block) {
+        let r = k * gpu_block..((k + 1) * gpu_block).min(trials);
+        let into = Records::of_mut(&mut records[..r.len()]);
+        packed.time(|| preparer.packed_block(&schema, 0, r, into).unwrap());
+    }
     let mut blocks = Vec::with_capacity(ranges.len());
     for r in &ranges {
         let (scs, mut b) = prepare.time(|| preparer.block(&schema, 0, r.clone()).unwrap());
-        let packed = pack.time(|| scs.pack());
-        drop(packed);
+        drop(pack.time(|| scs.pack()));
         let metrics = run_loop.time(|| scs.run_cpu(&plan.controllers));
         run::fill_outcomes(&schema, &mut b, &metrics);
         blocks.push(b);
@@ -125,22 +141,25 @@ fn main() {
     drop(blocks);
 
     let us = |s: f64| s / rows * 1e6;
-    println!("{:<28} {:>12} {:>10}", "stage", "cpu_us/row", "wall_s");
+    println!("{:<32} {:>12} {:>10}", "stage", "cpu_us/row", "wall_s");
     let line = |name: &str, cpu: f64, wall: f64| {
-        println!("{name:<28} {:>12.3} {wall:>10.2}", us(cpu));
+        println!("{name:<32} {:>12.3} {wall:>10.2}", us(cpu));
     };
     line("prepare", prepare.cpu_s, prepare.wall_s);
     line("pack (GPU records)", pack.cpu_s, pack.wall_s);
+    line("prepare and pack (GPU path)", packed.cpu_s, packed.wall_s);
     line("loop (CPU, 10 steps)", run_loop.cpu_s, run_loop.wall_s);
     for (format, cpu, wall, _, _) in &tables {
         line(&format!("table ({})", format.name()), *cpu, *wall);
     }
     line("statistics (from parquet)", stats.cpu_s, stats.wall_s);
-    let host = prepare.cpu_s + pack.cpu_s + tables[0].1 + stats.cpu_s;
-    line("host total (parquet)", host, f64::NAN);
+    let host = prepare.cpu_s + tables[0].1 + stats.cpu_s;
+    line("host total (parquet), CPU path", host, f64::NAN);
+    let host = packed.cpu_s + tables[0].1 + stats.cpu_s;
+    line("host total (parquet), GPU path", host, f64::NAN);
     for (format, _, _, bytes, _) in &tables {
         println!(
-            "{:<28} {:>12.1} B/row",
+            "{:<32} {:>12.1} B/row",
             format!("size ({})", format.name()),
             *bytes as f64 / rows
         );
@@ -200,7 +219,7 @@ fn calibration(root: &Path, n: u32) {
     });
     assert!(t.value > u64::from(n) / 2, "most calibrations succeed");
     println!(
-        "{:<28} {:>12.3} {:>10.2}   ({n} trials, {} cameras)",
+        "{:<32} {:>12.3} {:>10.2}   ({n} trials, {} cameras)",
         "calibration, us/trial",
         t.cpu_s / f64::from(n) * 1e6,
         t.wall_s,

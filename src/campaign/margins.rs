@@ -294,10 +294,11 @@ pub(crate) fn key_of_column(column: &str) -> Option<Key> {
 pub fn drawn(
     settings: &Settings,
     column: &str,
-    values: &[f64],
+    values: &stats::Ordered,
     laws: &[Law],
     success: &[Vec<bool>],
 ) -> Option<KeyMargins> {
+    let (by_value, values) = (values.order(), values.values());
     let key = key_of_column(column)?;
     let direction = key.direction();
     let x: Vec<f64> = values
@@ -317,9 +318,8 @@ pub fn drawn(
             .filter(|(_, p)| !p.is_nan())
             .map(|(v, _)| *v),
     );
-    // The column sorted once for every law.
-    let mut order: Vec<usize> = (0..x.len()).filter(|i| !x[*i].is_nan()).collect();
-    order.par_sort_unstable_by(|a, b| x[*a].total_cmp(&x[*b]));
+    // The column in predictor order once for every law, from its value order.
+    let order = predictor_order(direction, &x, values, by_value);
     let sorted: Vec<f64> = order.iter().map(|i| x[*i]).collect();
     let fitted = per_distinct(success, |s| {
         let data = Grouped::of_sorted(&sorted, order.iter().map(|i| s[*i]));
@@ -343,6 +343,42 @@ pub fn drawn(
         fit_test: FitTest::HosmerLemeshow,
         laws,
     })
+}
+
+/// The items whose predictor `x` is defined, in ascending order of it, from `by_value` (the
+/// items in [`f64::total_cmp`] order of their values): the predictor increases with the value,
+/// or for an error's magnitude decreases below 0 and increases above, so a merge of the two
+/// runs replaces a sort (the order within ties, which the grouping merges, aside).
+fn predictor_order(
+    direction: Direction,
+    x: &[f64],
+    values: &[f64],
+    by_value: &[u32],
+) -> Vec<usize> {
+    let defined = by_value
+        .iter()
+        .map(|&i| i as usize)
+        .filter(|&i| !x[i].is_nan());
+    if direction != Direction::Error {
+        return defined.collect();
+    }
+    let (mut below, above): (Vec<usize>, Vec<usize>) =
+        defined.partition(|&i| values[i].is_sign_negative());
+    below.reverse();
+    let mut out: Vec<usize> = Vec::with_capacity(below.len() + above.len());
+    let (mut a, mut b) = (below.iter().peekable(), above.iter().peekable());
+    loop {
+        let next = match (a.peek(), b.peek()) {
+            (Some(&&i), Some(&&j)) if x[i].total_cmp(&x[j]).is_le() => a.next(),
+            (Some(_), Some(_)) => b.next(),
+            (Some(_), None) => a.next(),
+            (None, Some(_)) => b.next(),
+            (None, None) => break,
+        };
+        out.extend(next.copied());
+    }
+    debug_assert!(out.windows(2).all(|w| x[w[0]].total_cmp(&x[w[1]]).is_le()));
+    out
 }
 
 /// `fit` of each law's successes, in parallel, computed once per distinct success vector: a
@@ -506,10 +542,35 @@ mod tests {
     fn a_setting_is_fitted_without_a_margin() {
         let x: Vec<f64> = (0..200).map(|i| f64::from(i % 10)).collect();
         let s: Vec<bool> = (0..200).map(|i| (i * 7919) % 10 > i % 10 / 3).collect();
+        let x = stats::Ordered::new(&x);
         let m = drawn(&Settings::default(), "sim.gain", &x, &[Law::Standard], &[s]).expect("a key");
         let law = &m.laws[&Law::Standard];
         assert!(law.logit.is_some() && law.probit.is_some());
         assert_eq!(law.undefined, Some(Undefined::NoDirection));
         assert_eq!(law.margin, None);
+    }
+
+    /// The predictor order taken from the values' order is the order a sort of the predictors
+    /// gives, for magnitudes (negative values, both zeros) and for values, on both scales.
+    #[test]
+    fn predictor_order_is_the_predictors_sort() {
+        let values = [0.3, -0.5, f64::NAN, -0.0, 0.0, 0.5, -0.3, 1.2, -2.0, 0.3];
+        let ordered = stats::Ordered::new(&values);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for direction in [Direction::Error, Direction::Resource] {
+            for scale in [Scale::Linear, Scale::Log] {
+                let x: Vec<f64> = values
+                    .iter()
+                    .map(|v| predictor(direction, scale, *v).unwrap_or(f64::NAN))
+                    .collect();
+                let got: Vec<f64> = predictor_order(direction, &x, &values, ordered.order())
+                    .iter()
+                    .map(|i| x[*i])
+                    .collect();
+                let mut want: Vec<f64> = x.iter().copied().filter(|v| !v.is_nan()).collect();
+                want.sort_by(f64::total_cmp);
+                assert_eq!(bits(&got), bits(&want), "{direction:?} {scale:?}");
+            }
+        }
     }
 }

@@ -738,7 +738,7 @@ pub fn point_summary(
             margins.extend(super::margins::drawn(
                 analysis,
                 &schema.draws[i].name,
-                &values,
+                &x,
                 &laws,
                 &converged,
             ));

@@ -34,6 +34,7 @@ pub enum Link {
 pub type Mat2 = [[f64; 2]; 2];
 
 /// What the link gives at one linear predictor η.
+#[derive(Clone, Copy)]
 struct AtEta {
     /// μ = F(η) and 1 − μ, each computed directly (never as 1 − the other).
     mu: f64,
@@ -315,20 +316,6 @@ fn xlogy_ratio(k: f64, e: f64) -> f64 {
     if k == 0.0 { 0.0 } else { k * (k / e).ln() }
 }
 
-/// −2 ln L of the 0/1 outcomes.
-fn deviance(data: &Grouped, at: &[AtEta]) -> f64 {
-    let mut d = 0.0;
-    for ((m, k), a) in data.m.iter().zip(&data.k).zip(at) {
-        if *k > 0.0 {
-            d -= 2.0 * k * a.mu.ln();
-        }
-        if *k < *m {
-            d -= 2.0 * (m - k) * a.one_minus_mu.ln();
-        }
-    }
-    d
-}
-
 /// The deviance of the grouped data against its saturated model.
 fn grouped_deviance(data: &Grouped, at: &[AtEta]) -> f64 {
     let mut d = 0.0;
@@ -346,30 +333,17 @@ pub fn fit(link: Link, data: &Grouped) -> Option<Fit> {
     let rate = (data.successes() + 0.5) / (data.trials() + 1.0);
     let n = data.x.len();
     let mut beta = [link.of(rate), 0.0];
-    let mut eta: Vec<f64> = vec![beta[0]; n];
-    // The link at the current η: computed once per iteration, it gives the deviance of this
+    // The link at the current η: computed once per iterate, it gives the deviance of this
     // iterate and the weights of the next.
-    let mut at: Vec<AtEta> = eta.iter().map(|e| link.at(*e)).collect();
-    let mut previous = deviance(data, &at);
+    let mut at: Vec<AtEta> = vec![link.at(beta[0]); n];
+    let mut here = pass(link, data, beta, &mut at);
+    let mut previous = here.deviance;
     for iteration in 1..=MAX_ITERATIONS {
         // Weighted least squares of the working response z on [1, x].
-        let (mut xtwx, mut xtwz) = ([[0.0; 2]; 2], [0.0; 2]);
-        for j in 0..n {
-            let a = &at[j];
-            let (m, k, x) = (data.m[j], data.k[j], data.x[j]);
-            // w = m f c and w z = w η + (k − mμ) c: finite where f underflows (w = 0).
-            let w = m * a.f * a.c;
-            let wz = w * eta[j] + (k - m * a.mu) * a.c;
-            if !w.is_finite() || !wz.is_finite() {
-                return None;
-            }
-            xtwx[0][0] += w;
-            xtwx[0][1] += w * x;
-            xtwx[1][1] += w * x * x;
-            xtwz[0] += wz;
-            xtwz[1] += wz * x;
+        if !here.finite {
+            return None;
         }
-        xtwx[1][0] = xtwx[0][1];
+        let (xtwx, xtwz) = (here.xtwx, here.xtwz);
         let inv = inverse(xtwx)?;
         let mut next = [
             inv[0][0] * xtwz[0] + inv[0][1] * xtwz[1],
@@ -378,15 +352,10 @@ pub fn fit(link: Link, data: &Grouped) -> Option<Fit> {
         // Step halving (as R's glm.fit): a step that raises the deviance, or leaves the range
         // where it is finite, is halved until it does not; from a far start a full Fisher step
         // on a long-tailed predictor can overshoot.
-        let mut current;
         let mut halvings = 0;
         loop {
-            for j in 0..n {
-                eta[j] = next[0] + next[1] * data.x[j];
-                at[j] = link.at(eta[j]);
-            }
-            current = deviance(data, &at);
-            if current.is_finite() && current <= previous * (1.0 + 1e-12) {
+            here = pass(link, data, next, &mut at);
+            if here.deviance.is_finite() && here.deviance <= previous * (1.0 + 1e-12) {
                 break;
             }
             halvings += 1;
@@ -395,6 +364,7 @@ pub fn fit(link: Link, data: &Grouped) -> Option<Fit> {
             }
             next = [(next[0] + beta[0]) / 2.0, (next[1] + beta[1]) / 2.0];
         }
+        let current = here.deviance;
         // The step's size in the information metric, ΔβᵀXᵀWXΔβ (the deviance change a Newton
         // step predicts): unlike the deviance's own change it stays resolvable near the
         // optimum, where Fisher scoring for the probit converges only linearly.
@@ -408,7 +378,8 @@ pub fn fit(link: Link, data: &Grouped) -> Option<Fit> {
             return Some(Fit {
                 link,
                 beta,
-                covariance: expected_covariance(link, data, beta)?,
+                // XᵀWX at β is the pass's own: the inverse expected information.
+                covariance: inverse(here.xtwx)?,
                 deviance: current,
                 grouped_deviance: grouped_deviance(data, &at),
                 iterations: iteration,
@@ -420,19 +391,49 @@ pub fn fit(link: Link, data: &Grouped) -> Option<Fit> {
     None
 }
 
-/// (XᵀWX)⁻¹ at `beta`, the inverse expected information.
-fn expected_covariance(link: Link, data: &Grouped, beta: [f64; 2]) -> Option<Mat2> {
-    let mut info = [[0.0; 2]; 2];
-    for j in 0..data.x.len() {
-        let x = data.x[j];
-        let a = link.at(beta[0] + beta[1] * x);
-        let w = data.m[j] * a.f * a.c;
-        info[0][0] += w;
-        info[0][1] += w * x;
-        info[1][1] += w * x * x;
+/// What one pass over the observations at β gives: the deviance, and the weighted least
+/// squares sums of the Fisher step from β (`finite` false where a weight is not finite, and
+/// no step can be taken).
+struct Pass {
+    deviance: f64,
+    xtwx: Mat2,
+    xtwz: [f64; 2],
+    finite: bool,
+}
+
+/// The link at every η = β₀ + β₁x (into `at`), the deviance there and the sums of the next
+/// step, in one pass (each summed in observation order).
+fn pass(link: Link, data: &Grouped, beta: [f64; 2], at: &mut [AtEta]) -> Pass {
+    let (mut d, mut xtwx, mut xtwz, mut finite) = (0.0, [[0.0; 2]; 2], [0.0; 2], true);
+    for (j, out) in at.iter_mut().enumerate() {
+        let (m, k, x) = (data.m[j], data.k[j], data.x[j]);
+        let eta = beta[0] + beta[1] * x;
+        let a = link.at(eta);
+        *out = a;
+        // −2 ln L of the 0/1 outcomes.
+        if k > 0.0 {
+            d -= 2.0 * k * a.mu.ln();
+        }
+        if k < m {
+            d -= 2.0 * (m - k) * a.one_minus_mu.ln();
+        }
+        // w = m f c and w z = w η + (k − mμ) c: finite where f underflows (w = 0).
+        let w = m * a.f * a.c;
+        let wz = w * eta + (k - m * a.mu) * a.c;
+        finite &= w.is_finite() && wz.is_finite();
+        xtwx[0][0] += w;
+        xtwx[0][1] += w * x;
+        xtwx[1][1] += w * x * x;
+        xtwz[0] += wz;
+        xtwz[1] += wz * x;
     }
-    info[1][0] = info[0][1];
-    inverse(info)
+    xtwx[1][0] = xtwx[0][1];
+    Pass {
+        deviance: d,
+        xtwx,
+        xtwz,
+        finite,
+    }
 }
 
 impl Fit {
@@ -506,8 +507,21 @@ impl Fit {
     /// over bins and both outcomes of (O − E)²/E, χ² with bins − 2 degrees of freedom. `None`
     /// with fewer than three bins (a key with two values).
     pub fn hosmer_lemeshow(&self, data: &Grouped, bins: usize) -> Option<GoodnessOfFit> {
-        let mut order: Vec<usize> = (0..data.x.len()).collect();
-        order.sort_by(|a, b| self.mu[*a].total_cmp(&self.mu[*b]));
+        // The fitted probability is monotone in x, which the groups are sorted by: its order
+        // is theirs or its reverse (ties aside, whose values are equal), and a sort is only
+        // needed if rounding broke the monotony.
+        let n = data.x.len();
+        let rising = self.mu.windows(2).all(|w| w[0].total_cmp(&w[1]).is_le());
+        let falling = !rising && self.mu.windows(2).all(|w| w[0].total_cmp(&w[1]).is_ge());
+        let order: Vec<usize> = if rising {
+            (0..n).collect()
+        } else if falling {
+            (0..n).rev().collect()
+        } else {
+            let mut order: Vec<usize> = (0..n).collect();
+            order.sort_by(|a, b| self.mu[*a].total_cmp(&self.mu[*b]));
+            order
+        };
         let total = data.trials();
         // The value of the trial at sorted position `r` (0-based), groups expanded.
         let value_at = |r: f64| {

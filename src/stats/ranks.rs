@@ -52,6 +52,15 @@ impl<'a> Ordered<'a> {
         }
     }
 
+    /// The indices of the values in [`f64::total_cmp`] order.
+    pub fn order(&self) -> &[u32] {
+        &self.order
+    }
+
+    pub fn values(&self) -> &'a [f64] {
+        self.values
+    }
+
     /// The values of the items in `keep`, in [`f64::total_cmp`] order.
     pub fn sorted_within(&self, keep: &[bool]) -> Vec<f64> {
         self.order
