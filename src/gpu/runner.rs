@@ -530,8 +530,35 @@ impl Runner {
         index: wgpu::SubmissionIndex,
         bytes: u64,
     ) -> Result<Vec<T>, String> {
+        self.map(
+            readback,
+            wgpu::MapMode::Read,
+            bytes,
+            index,
+            "results buffer",
+        )?;
+        let out = {
+            let view = readback
+                .get_mapped_range(..bytes)
+                .map_err(|e| format!("reading the results buffer: {e}"))?;
+            bytemuck::pod_collect_to_vec(&view)
+        };
+        readback.unmap();
+        Ok(out)
+    }
+
+    /// Maps the first `bytes` of `buffer` (the `what` of errors) for `mode`, waiting for
+    /// submission `after`, its last user.
+    fn map(
+        &self,
+        buffer: &wgpu::Buffer,
+        mode: wgpu::MapMode,
+        bytes: u64,
+        after: wgpu::SubmissionIndex,
+        what: &str,
+    ) -> Result<(), String> {
         let (tx, rx) = mpsc::channel();
-        readback.map_async(wgpu::MapMode::Read, ..bytes, move |r| {
+        buffer.map_async(mode, ..bytes, move |r| {
             let _ = tx.send(r);
         });
         let device = &self.gpu.device;
@@ -539,7 +566,7 @@ impl Runner {
             |e: wgpu::PollError| format!("waiting for {}: {e}", describe(&self.gpu.info));
         device
             .poll(wgpu::PollType::Wait {
-                submission_index: Some(index),
+                submission_index: Some(after),
                 timeout: None,
             })
             .map_err(poll_error)?;
@@ -552,19 +579,11 @@ impl Runner {
                     .poll(wgpu::PollType::wait_indefinitely())
                     .map_err(poll_error)?;
                 rx.try_recv()
-                    .map_err(|_| "the results buffer was never mapped".to_string())?
+                    .map_err(|_| format!("the {what} was never mapped"))?
             }
         };
         self.check()?;
-        mapped.map_err(|e| format!("mapping the results buffer: {e}"))?;
-        let out = {
-            let view = readback
-                .get_mapped_range(..bytes)
-                .map_err(|e| format!("reading the results buffer: {e}"))?;
-            bytemuck::pod_collect_to_vec(&view)
-        };
-        readback.unmap();
-        Ok(out)
+        mapped.map_err(|e| format!("mapping the {what}: {e}"))
     }
 
     /// Runs every trial with every law, in batches of [`Self::batch_capacity`]; the result of
@@ -609,36 +628,6 @@ impl Runner {
             usage: U::MAP_WRITE | U::COPY_SRC,
             mapped_at_creation: true,
         })
-    }
-
-    /// Maps `upload` for writing again once submission `after` (its last user) is done.
-    fn remap(&self, upload: &wgpu::Buffer, after: wgpu::SubmissionIndex) -> Result<(), String> {
-        let (tx, rx) = mpsc::channel();
-        upload.map_async(wgpu::MapMode::Write, .., move |r| {
-            let _ = tx.send(r);
-        });
-        let poll_error =
-            |e: wgpu::PollError| format!("waiting for {}: {e}", describe(&self.gpu.info));
-        self.gpu
-            .device
-            .poll(wgpu::PollType::Wait {
-                submission_index: Some(after),
-                timeout: None,
-            })
-            .map_err(poll_error)?;
-        let mapped = match rx.try_recv() {
-            Ok(r) => r,
-            Err(_) => {
-                self.gpu
-                    .device
-                    .poll(wgpu::PollType::wait_indefinitely())
-                    .map_err(poll_error)?;
-                rx.try_recv()
-                    .map_err(|_| "the upload buffer was never mapped".to_string())?
-            }
-        };
-        self.check()?;
-        mapped.map_err(|e| format!("mapping the upload buffer: {e}"))
     }
 
     /// The production path: trials `0..n_trials` in consecutive batches of `batch` (at most
@@ -731,7 +720,14 @@ impl Runner {
             }
             // Batch k is done with its upload buffer: batch k+3 writes into it.
             if k + 3 < n_batches {
-                self.remap(upload(k), done_with)?;
+                let bytes = u64::from(batch) * TRIAL_SIZE;
+                self.map(
+                    upload(k),
+                    wgpu::MapMode::Write,
+                    bytes,
+                    done_with,
+                    "upload buffer",
+                )?;
             }
         }
         self.check()
