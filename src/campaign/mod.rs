@@ -139,15 +139,23 @@ fn remove_if_present(path: &Path) -> std::io::Result<()> {
     }
 }
 
-/// A campaign's table, written and renamed into place: what the rest of its report (or a
-/// shard's manifest) is computed from.
+/// A campaign's table, written: what the rest of its report (or a shard's manifest) is
+/// computed from. Renamed into place, or `pending`: written in full, to be made durable.
 struct Ran {
     _lock: crate::output::DirectoryLock,
     plan: Plan,
     engine: Engine,
     identity: Identity,
     table_path: PathBuf,
+    pending: Option<resume::Pending>,
     timing: Timing,
+}
+
+/// Makes a pending table durable and puts it in place; the table is then complete.
+fn table_done(pending: resume::Pending) -> anyhow::Result<()> {
+    pending.complete()?;
+    crate::output::fault("table");
+    Ok(())
 }
 
 /// When a run started, and how long its setup and its trials took.
@@ -356,11 +364,16 @@ fn run_table(
             adapted = Some(ran);
         }
     }
-    if !matches!(start, Start::Table(_)) {
-        let ran = adapted.as_ref().unwrap_or(&plan);
-        resume::assemble(dir, ran, &schema, &identity, &table_path)?;
+    let pending = match start {
+        Start::Table(_) => None,
+        _ => {
+            let ran = adapted.as_ref().unwrap_or(&plan);
+            resume::assemble(dir, ran, &schema, &identity, &table_path)?
+        }
+    };
+    if pending.is_none() {
+        crate::output::fault("table");
     }
-    crate::output::fault("table");
     let trials_s = started.elapsed().as_secs_f64() - setup_s;
     Ok(Ran {
         _lock: lock,
@@ -368,6 +381,7 @@ fn run_table(
         engine,
         identity,
         table_path,
+        pending,
         timing: Timing {
             started,
             setup_s,
@@ -406,7 +420,8 @@ pub fn run_on(
         over.shard.is_none(),
         "a shard is run by campaign::shard::run"
     );
-    let ran = run_table(cfg, config_path, over, quiet, engine_for)?;
+    let mut ran = run_table(cfg, config_path, over, quiet, engine_for)?;
+    let pending = ran.pending.take();
     let engine = &ran.engine;
     let on = RanOn {
         backend: engine.name().into(),
@@ -418,7 +433,7 @@ pub fn run_on(
         &ran.identity,
         on,
         ran.timing,
-        ran.table_path.clone(),
+        (ran.table_path.clone(), pending),
         |selected, mcap| record::record(cfg, &ran.plan, engine, selected, mcap),
     )
 }
@@ -429,7 +444,8 @@ struct RanOn {
     adapter: Option<summary::Adapter>,
 }
 
-/// The report of a campaign whose table is in place: `summary.json` computed from the table,
+/// The report of a campaign whose table is in place (or pending: then made durable while the
+/// statistics read it): `summary.json` computed from the table,
 /// `trajectories.mcap` (its trials recorded by `record`), `plots/`, `index.html`, and
 /// `summary.json` last. `run` and `merge` share it, so a merged report is computed as a run's.
 fn write_report(
@@ -438,7 +454,7 @@ fn write_report(
     identity: &Identity,
     on: RanOn,
     timing: Timing,
-    table_path: PathBuf,
+    (table_path, pending): (PathBuf, Option<resume::Pending>),
     record: impl FnOnce(
         &[record::Selected],
         &mut crate::report::recording::McapWriter,
@@ -451,8 +467,24 @@ fn write_report(
     } = timing;
     let dir = &plan.out_dir;
     let summary_json = dir.join(crate::report::SUMMARY);
-    let (points, selected, margins) =
-        summarize_table(dir, plan, summary::Precision::of_backend(&on.backend))?;
+    let precision = summary::Precision::of_backend(&on.backend);
+    let (points, selected, margins) = match pending {
+        None => summarize_table(dir, plan, precision)?,
+        // The table is read at its temporary path (opened before it is renamed) while it is
+        // synced and renamed into place: the sync waits on the disk, the statistics on the
+        // cores.
+        Some(pending) => {
+            let source = table::parquet::ParquetSource::open(pending.path())?;
+            std::thread::scope(|s| {
+                let durable = s.spawn(|| table_done(pending));
+                let stats = summarize_source(Box::new(source), dir, plan, precision);
+                let durable = durable
+                    .join()
+                    .unwrap_or_else(|p| std::panic::resume_unwind(p));
+                durable.and(stats)
+            })?
+        }
+    };
     crate::output::fault("statistics");
     let statistics_s = started.elapsed().as_secs_f64() - setup_s - trials_s;
     let tables = points.iter().map(summary::point_table).collect();
@@ -530,7 +562,20 @@ pub fn summarize_table(
     Vec<record::Selected>,
     Option<margins::Margins>,
 )> {
-    let mut source = table::open(dir)?;
+    summarize_source(table::open(dir)?, dir, plan, precision)
+}
+
+/// [`summarize_table`] of the table `source` of the campaign in `dir`.
+fn summarize_source(
+    mut source: Box<dyn table::Source>,
+    dir: &Path,
+    plan: &Plan,
+    precision: summary::Precision,
+) -> anyhow::Result<(
+    Vec<PointSummary>,
+    Vec<record::Selected>,
+    Option<margins::Margins>,
+)> {
     if source.points() as usize != plan.points.len() {
         return Err(anyhow::anyhow!(
             "{}: the table has {} points, the campaign {}",

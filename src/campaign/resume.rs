@@ -24,6 +24,7 @@ use crate::table::parquet::{ParquetSink, ParquetSource};
 use crate::table::{self, Block, Format, Grid, Identity, Schema, Sink};
 use anyhow::{Context, anyhow, bail};
 use serde::{Deserialize, Serialize};
+use std::fs::File;
 use std::io::Write;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -335,22 +336,24 @@ impl Sink for PartsSink {
     }
 }
 
-/// The table, assembled from every part into `table_path` (through a temporary name), its
-/// checksum logged, and the parts removed.
+/// Joins the parts into the table at `table_path`. A Parquet table comes back written but not
+/// yet durable, at a temporary path ([`Pending`]): the statistics read it while
+/// [`Pending::complete`] syncs it, renames it into place, logs it and removes the parts. A CSV
+/// table is complete on return.
 pub fn assemble(
     dir: &Path,
     plan: &Plan,
     schema: &Schema,
     identity: &Identity,
     table_path: &Path,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<Option<Pending>> {
     let progress = progress_dir(dir);
     let tmp = temp_path(table_path, "tmp")?;
     let parts: Vec<PathBuf> = cells(plan)
         .iter()
         .map(|(p, r)| progress.join(part_name(*p, r.start)))
         .collect();
-    let written = (|| -> anyhow::Result<()> {
+    let written = (|| -> anyhow::Result<Option<File>> {
         let file = std::fs::File::create(&tmp).map_err(|e| at_path("write", table_path, e))?;
         match plan.table {
             // Each part is one row group of the table: copied, encoded bytes and all.
@@ -360,7 +363,7 @@ pub fn assemble(
                 for part in &parts {
                     sink.copy_group(&ParquetSource::open(part)?, 0)?;
                 }
-                Box::new(sink).finish()?;
+                Ok(Some(sink.close()?))
             }
             Format::Csv => {
                 let mut sink = super::sink(plan, file, schema, identity)?;
@@ -370,26 +373,84 @@ pub fn assemble(
                     sink.write(&source.read_group(0, &want)?)?;
                 }
                 sink.finish()?;
+                Ok(None)
             }
         }
-        std::fs::rename(&tmp, table_path).map_err(|e| at_path("write", table_path, e))?;
-        Ok(())
     })();
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(anyhow!("cannot write {}: {e:#}", table_path.display()));
+    let place = Placement {
+        dir: dir.to_path_buf(),
+        format: plan.table,
+        tmp,
+        table_path: table_path.to_path_buf(),
+        parts,
+    };
+    match written {
+        Err(e) => {
+            let _ = std::fs::remove_file(&place.tmp);
+            Err(anyhow!("cannot write {}: {e:#}", table_path.display()))
+        }
+        Ok(Some(file)) => Ok(Some(Pending { place, file })),
+        Ok(None) => {
+            place.finish(None)?;
+            Ok(None)
+        }
     }
-    append(
-        dir,
-        &Entry::Table {
-            file: plan.table.file().into(),
-            sha256: sha256_of(table_path)?,
-        },
-    )?;
-    for part in &parts {
-        std::fs::remove_file(part).map_err(|e| at_path("remove", part, e))?;
+}
+
+/// A table written in full at a temporary path, not yet synced nor in place.
+pub struct Pending {
+    place: Placement,
+    file: File,
+}
+
+/// Where an assembled table goes, and what is left behind once it is there.
+struct Placement {
+    dir: PathBuf,
+    format: Format,
+    tmp: PathBuf,
+    table_path: PathBuf,
+    parts: Vec<PathBuf>,
+}
+
+impl Placement {
+    /// Syncs `file` (where given), renames the table into place, logs it with its checksum
+    /// and removes the parts.
+    fn finish(self, file: Option<File>) -> anyhow::Result<()> {
+        let table_path = &self.table_path;
+        let placed = (|| -> std::io::Result<()> {
+            if let Some(f) = file {
+                f.sync_all()?;
+            }
+            std::fs::rename(&self.tmp, table_path)
+        })();
+        if let Err(e) = placed {
+            let _ = std::fs::remove_file(&self.tmp);
+            return Err(anyhow!("cannot write {}: {e}", table_path.display()));
+        }
+        append(
+            &self.dir,
+            &Entry::Table {
+                file: self.format.file().into(),
+                sha256: sha256_of(table_path)?,
+            },
+        )?;
+        for part in &self.parts {
+            std::fs::remove_file(part).map_err(|e| at_path("remove", part, e))?;
+        }
+        Ok(())
     }
-    Ok(())
+}
+
+impl Pending {
+    /// Where the table can be read while it is made durable.
+    pub fn path(&self) -> &Path {
+        &self.place.tmp
+    }
+
+    /// The table synced, in place and logged, its parts removed.
+    pub fn complete(self) -> anyhow::Result<()> {
+        self.place.finish(Some(self.file))
+    }
 }
 
 /// The progress a run of `plan` on `engine` writes.

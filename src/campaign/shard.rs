@@ -201,13 +201,16 @@ pub fn run(
     let shard = over
         .shard
         .ok_or_else(|| anyhow!("shard::run needs --shard"))?;
-    let ran = run_table(
+    let mut ran = run_table(
         cfg,
         config_path,
         over,
         quiet,
         &crate::engine::Engine::select,
     )?;
+    if let Some(pending) = ran.pending.take() {
+        super::table_done(pending)?;
+    }
     let plan = &ran.plan;
     let dir = &plan.out_dir;
     let selected = candidates(dir, plan)?;
@@ -424,7 +427,7 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> anyhow::Result<Report> {
         &identity,
         on,
         timing,
-        table_path,
+        (table_path, None),
         |selected, mcap| copy_recordings(&shards, selected, mcap),
     )
 }

@@ -686,11 +686,27 @@ impl Runner {
         let slots: Vec<Slot> = (0..n_batches.min(2))
             .map(|_| self.slot(batch, n_laws, 0))
             .collect();
+        // Batch 0, then batch 1 packed while batch 0's program is compiled (on first use of
+        // its variant: a core's work, with the other one idle otherwise) and submitted.
+        let needs = fill(0, Records(view(0)?.slice(..)))?;
+        upload(0).unmap();
         let mut in_flight: Vec<InFlight> = Vec::with_capacity(2);
-        for (k, slot) in (0..).zip(&slots) {
-            let needs = fill(k, Records(view(k)?.slice(..)))?;
-            upload(k).unmap();
-            in_flight.push(self.submit(slot, source(k, needs), laws));
+        if let [first, second] = &slots[..] {
+            let mut next_view = view(1)?;
+            let records = Records(next_view.slice(..));
+            let (submitted, next) = std::thread::scope(|s| {
+                let next = s.spawn(move || fill(1, records));
+                let submitted = self.submit(first, source(0, needs), laws);
+                let next = next.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
+                (submitted, next)
+            });
+            in_flight.push(submitted);
+            let needs = next?;
+            drop(next_view);
+            upload(1).unmap();
+            in_flight.push(self.submit(second, source(1, needs), laws));
+        } else {
+            in_flight.push(self.submit(&slots[0], source(0, needs), laws));
         }
         self.check()?;
         for k in 0..n_batches {

@@ -300,7 +300,16 @@ impl Sink for ParquetSink {
         written
     }
 
-    fn finish(mut self: Box<Self>) -> anyhow::Result<()> {
+    fn finish(self: Box<Self>) -> anyhow::Result<()> {
+        self.close()?.sync_all()?;
+        Ok(())
+    }
+}
+
+impl ParquetSink {
+    /// Writes the rows pending and the footer, and gives the file back flushed but not synced
+    /// ([`Sink::finish`] syncs it).
+    pub fn close(mut self) -> anyhow::Result<File> {
         if let Some(p) = self.grid.take() {
             self.flush_group(&p)?;
         }
@@ -309,12 +318,9 @@ impl Sink for ParquetSink {
             .append_key_value_metadata(KeyValue::new(ROW_GROUPS.into(), groups));
         let mut file = self.writer.into_inner()?;
         file.flush()?;
-        file.sync_all()?;
-        Ok(())
+        Ok(file)
     }
-}
 
-impl ParquetSink {
     /// Trials per row group.
     pub fn group_trials(&self) -> usize {
         self.grid.trials()
