@@ -21,7 +21,7 @@ use laservs::config::{Backend, LoadedConfig};
 use laservs::cpu::trial::run_trial;
 use laservs::engine::Engine;
 use laservs::gpu::layout::Trial;
-use laservs::gpu::runner::{Needs, Runner};
+use laservs::gpu::runner::Runner;
 use laservs::model::Law;
 use laservs::resolve::Calibration;
 use laservs::scenario::Scenario;
@@ -154,11 +154,7 @@ fn end_to_end(runner: &Runner, n: u32) {
                 n,
                 &laws,
                 batch,
-                |r, mut into| {
-                    let from = &packed[r.start as usize..r.end as usize];
-                    into.copy_from(from);
-                    Ok(Needs::of(from))
-                },
+                |r, mut into| Ok(into.fill(&packed[r.start as usize..r.end as usize])),
                 |_, _| Ok(()),
             )
             .unwrap();
@@ -218,8 +214,7 @@ fn gpu_run(runner: &Runner, base: &Scenario, law: Law, n: u32) -> (f64, u32) {
                         t
                     })
                     .collect();
-                into.copy_from(&trials);
-                Ok(Needs::of(&trials))
+                Ok(into.fill(&trials))
             },
             |_, results| {
                 converged += results.iter().map(|r| r.converged).sum::<u32>();

@@ -141,13 +141,9 @@ fn pack_into<'s>(into: Records, scenario: impl Fn(usize) -> &'s Scenario + Sync)
         .into_par_iter()
         .enumerate()
         .map(|(c, mut piece)| {
-            let mut needs = Needs::default();
-            for j in 0..piece.len() {
-                let t = Trial::pack(scenario(c * PIECE + j));
-                needs = needs.union(Needs::of_trial(&t));
-                piece.write(j, &t);
-            }
-            needs
+            (0..piece.len()).fold(Needs::default(), |needs, j| {
+                needs.union(piece.pack(j, scenario(c * PIECE + j)))
+            })
         })
         .reduce(Needs::default, Needs::union)
 }

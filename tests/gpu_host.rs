@@ -301,8 +301,7 @@ enum Event {
 /// Writes the test trials of `r` into `into`.
 fn write(r: std::ops::Range<u32>, into: &mut Records) -> Result<Needs, String> {
     let trials: Vec<Trial> = r.map(trial).collect();
-    into.copy_from(&trials);
-    Ok(Needs::of(&trials))
+    Ok(into.fill(&trials))
 }
 
 fn streaming_overlaps_and_keeps_order() {

@@ -552,16 +552,19 @@ pub fn camera_infos(cfg: &LoadedConfig) -> Vec<crate::report::foxglove::CameraIn
         .collect()
 }
 
+/// Every point's statistics, the trials to record, and the swept keys' margins.
+pub type Statistics = (
+    Vec<PointSummary>,
+    Vec<record::Selected>,
+    Option<margins::Margins>,
+);
+
 /// Every point's statistics from the table in `dir`, and the trials to record.
 pub fn summarize_table(
     dir: &Path,
     plan: &Plan,
     precision: summary::Precision,
-) -> anyhow::Result<(
-    Vec<PointSummary>,
-    Vec<record::Selected>,
-    Option<margins::Margins>,
-)> {
+) -> anyhow::Result<Statistics> {
     summarize_source(table::open(dir)?, dir, plan, precision)
 }
 
@@ -571,11 +574,7 @@ fn summarize_source(
     dir: &Path,
     plan: &Plan,
     precision: summary::Precision,
-) -> anyhow::Result<(
-    Vec<PointSummary>,
-    Vec<record::Selected>,
-    Option<margins::Margins>,
-)> {
+) -> anyhow::Result<Statistics> {
     if source.points() as usize != plan.points.len() {
         return Err(anyhow::anyhow!(
             "{}: the table has {} points, the campaign {}",

@@ -7,7 +7,6 @@ use crate::config::{ConfigError, LoadedConfig, TaskKind};
 use crate::cpu::metrics::Metrics;
 use crate::cpu::rng::NoiseKey;
 use crate::engine::{Blocks, Engine, Prepared};
-use crate::gpu::layout::Trial;
 use crate::gpu::runner::{Needs, Records};
 use crate::resolve::{Calibration, Resolver};
 use crate::sampler::{DrawPlan, Drawn, Mix, Sampler};
@@ -141,20 +140,12 @@ impl<'a> Preparer<'a> {
         p: usize,
         range: Range<u32>,
     ) -> Result<(Prepared, Block), ConfigError> {
-        let parts = chunks(range.clone())
-            .into_par_iter()
-            .map(|r| {
+        let (scenarios, block) =
+            self.in_chunks(schema, p, range, std::iter::repeat(()), |r, ()| {
                 let mut scenarios = Vec::with_capacity(r.len());
                 let block = self.chunk(schema, p, r, |_, sc| scenarios.push(sc))?;
                 Ok((scenarios, block))
-            })
-            .collect::<Result<Vec<_>, ConfigError>>()?;
-        let mut scenarios = Vec::with_capacity(parts.len());
-        let mut block = schema.block(p as u32, range.start, range.len());
-        for (scs, part) in parts {
-            scenarios.push(scs);
-            block.append(part);
-        }
+            })?;
         Ok((Prepared::new(scenarios), block))
     }
 
@@ -168,28 +159,44 @@ impl<'a> Preparer<'a> {
         range: Range<u32>,
         into: Records,
     ) -> Result<(Needs, Block), ConfigError> {
+        let pieces = into.chunks(CHUNK as usize);
+        let (needs, block) = self.in_chunks(schema, p, range, pieces, |r, mut records| {
+            let mut needs = Needs::default();
+            let block = self.chunk(schema, p, r, |j, sc| {
+                needs = needs.union(records.pack(j, &sc));
+            })?;
+            Ok((needs, block))
+        })?;
+        Ok((
+            needs.into_iter().fold(Needs::default(), Needs::union),
+            block,
+        ))
+    }
+
+    /// `work` on each chunk of `range` (with the chunk's item of `inputs`), in parallel: what
+    /// each gave, in order, and the chunks' draws joined into one block.
+    fn in_chunks<I: Send, T: Send>(
+        &self,
+        schema: &Schema,
+        p: usize,
+        range: Range<u32>,
+        inputs: impl IntoIterator<Item = I>,
+        work: impl Fn(Range<u32>, I) -> Result<(T, Block), ConfigError> + Sync,
+    ) -> Result<(Vec<T>, Block), ConfigError> {
         let parts = chunks(range.clone())
             .into_iter()
-            .zip(into.chunks(CHUNK as usize))
+            .zip(inputs)
             .collect::<Vec<_>>()
             .into_par_iter()
-            .map(|(r, mut records)| {
-                let mut needs = Needs::default();
-                let block = self.chunk(schema, p, r, |j, sc| {
-                    let t = Trial::pack(&sc);
-                    needs = needs.union(Needs::of_trial(&t));
-                    records.write(j, &t);
-                })?;
-                Ok((needs, block))
-            })
+            .map(|(r, input)| work(r, input))
             .collect::<Result<Vec<_>, ConfigError>>()?;
-        let mut needs = Needs::default();
+        let mut out = Vec::with_capacity(parts.len());
         let mut block = schema.block(p as u32, range.start, range.len());
-        for (n, part) in parts {
-            needs = needs.union(n);
+        for (t, part) in parts {
+            out.push(t);
             block.append(part);
         }
-        Ok((needs, block))
+        Ok((out, block))
     }
 
     /// Trials `range` of point `p`, one after the other, each handed to `keep` with its
@@ -279,7 +286,6 @@ pub fn run_points(
     for p in from.0..plan.points.len() {
         // The engine counts from 0; a shard's trials, or a resumed run's, start further on.
         let start = if p == from.0 { from.1 } else { trials.start };
-        let shift = |r: Range<u32>| r.start + start..r.end + start;
         let mut failure: Option<anyhow::Error> = None;
         let blocks = PointBlocks {
             preparer,
@@ -293,7 +299,7 @@ pub fn run_points(
             block,
             &blocks,
             |range, mut b, metrics| {
-                let range = shift(range);
+                let range = blocks.shifted(range);
                 fill_outcomes(schema, &mut b, &metrics);
                 progress(range.len() as u64);
                 sink(b).map_err(|e| {
@@ -393,6 +399,7 @@ mod tests {
     use super::*;
     use crate::campaign::plan::Overrides;
     use crate::config::TEST_RIG;
+    use crate::gpu::layout::Trial;
     use bytemuck::Zeroable;
 
     /// Packing each trial as it is prepared gives the records, needs and draws that preparing

@@ -134,6 +134,12 @@ fn bound(
     }
 }
 
+/// Nearer the intended point: the final spot's distance from it on the surface.
+const NEARER_INTENDED: PairedOn = PairedOn::Metric {
+    metric: Metric::FinalErrorMm,
+    lower_is_better: true,
+};
+
 fn paired(campaign: &str, point: At, better: Law, worse: Law, on: PairedOn) -> Criterion {
     Criterion::Paired {
         campaign: campaign.into(),
@@ -298,10 +304,7 @@ pub fn claims() -> Vec<Claim> {
                         at(&[("task.target_noise_px", s)]),
                         Law::Trifocal,
                         Law::Standard,
-                        PairedOn::Metric {
-                            metric: Metric::FinalErrorMm,
-                            lower_is_better: true,
-                        },
+                        NEARER_INTENDED,
                     ),
                 })
                 .collect(),
@@ -322,10 +325,7 @@ pub fn claims() -> Vec<Claim> {
                         at: at(&[("sensor.pixel_noise_px", sigma)]),
                         better: Law::Trifocal,
                         worse: Law::Trifocal,
-                        on: PairedOn::Metric {
-                            metric: Metric::FinalErrorMm,
-                            lower_is_better: true,
-                        },
+                        on: NEARER_INTENDED,
                     },
                 })
                 .chain([1.0].iter().map(|&sigma| Test {
@@ -335,10 +335,7 @@ pub fn claims() -> Vec<Claim> {
                         at(&[("sensor.pixel_noise_px", sigma)]),
                         Law::Trifocal,
                         Law::Standard,
-                        PairedOn::Metric {
-                            metric: Metric::FinalErrorMm,
-                            lower_is_better: true,
-                        },
+                        NEARER_INTENDED,
                     ),
                 }))
                 .collect(),

@@ -219,9 +219,17 @@ impl<'a> Records<'a> {
             .copy_from_slice(bytemuck::bytes_of(t));
     }
 
-    /// Writes every record (`trials` has [`Records::len`] of them).
-    pub fn copy_from(&mut self, trials: &[Trial]) {
+    /// Scenario `sc` packed into record `i`; what it needs of the program.
+    pub fn pack(&mut self, i: usize, sc: &crate::scenario::Scenario) -> Needs {
+        let t = Trial::pack(sc);
+        self.write(i, &t);
+        Needs::of_trial(&t)
+    }
+
+    /// Writes every record (`trials` has [`Records::len`] of them); what they need.
+    pub fn fill(&mut self, trials: &[Trial]) -> Needs {
         self.0.copy_from_slice(bytemuck::cast_slice(trials));
+        Needs::of(trials)
     }
 }
 
@@ -606,11 +614,7 @@ impl Runner {
             n,
             laws,
             batch,
-            |r, mut into| {
-                let from = &trials[r.start as usize..r.end as usize];
-                into.copy_from(from);
-                Ok(Needs::of(from))
-            },
+            |r, mut into| Ok(into.fill(&trials[r.start as usize..r.end as usize])),
             |_, results| {
                 out.extend(results);
                 Ok(())

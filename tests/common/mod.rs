@@ -207,24 +207,19 @@ pub fn stand_in_program(stages: &[&str], entries: &str) -> String {
     ];
     parts.extend(stages);
     let overrides = overrides.join("\n");
-    parts.extend([overrides.as_str(), entries, RNG_TEST_ENTRY]);
+    parts.extend([overrides.as_str(), entries, rng_test_entry()]);
     parts.join("\n")
 }
 
-/// The real program's generator check entry (shaders/trial.wgsl's `rng_test`).
-const RNG_TEST_ENTRY: &str = r#"
-@group(0) @binding(3) var<storage, read> rng_in: array<vec4<u32>>;
-@group(0) @binding(4) var<storage, read_write> rng_out: array<vec4<u32>>;
-
-@compute @workgroup_size(64)
-fn rng_test(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if (i >= arrayLength(&rng_out)) {
-        return;
-    }
-    rng_out[i] = philox4x32_10(rng_in[2u * i], rng_in[2u * i + 1u].xy);
+/// The real program's generator check entry: the end of shaders/trial.wgsl, from the comment
+/// that opens `rng_test`.
+fn rng_test_entry() -> &'static str {
+    const TRIAL: &str = include_str!("../../shaders/trial.wgsl");
+    let at = TRIAL
+        .find("// Generator check:")
+        .expect("shaders/trial.wgsl ends with rng_test");
+    &TRIAL[at..]
 }
-"#;
 
 /// Runs `script` (under tests/) with the Python that has `modules`, on `cases` written to a
 /// temporary JSON file: the independent peers' calling convention.
