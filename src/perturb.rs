@@ -5,7 +5,7 @@
 use crate::config::PerturbConfig;
 use crate::cpu::camera::{Camera, intrinsics_inverse};
 use crate::cpu::laws::LawCamera;
-use crate::cpu::mirror::{perpendicular_basis, rotate};
+use crate::cpu::mirror::{Rotation, perpendicular_basis, rotate};
 use crate::cpu::surface::Plane;
 use crate::keys::Key;
 use crate::param::unit_interval;
@@ -32,23 +32,35 @@ pub fn camera(
     let angle = s
         .per_camera(Key::CameraRotationDeg, i, &p.camera_rotation_deg)
         .to_radians();
-    let axis = sphere_direction(s.words(Aux::RotationAxis(i), 0));
-    let rot = axis * angle;
+    // A zero angle is the identity whatever the (unit) axis: the axis is not drawn.
+    let rot = if angle == 0.0 {
+        Rotation::of(&Vector3::zeros())
+    } else {
+        Rotation::of(&(sphere_direction(s.words(Aux::RotationAxis(i), 0)) * angle))
+    };
     let r = Matrix3::from_columns(&[
-        rotate(&cam.r.column(0).into(), &rot),
-        rotate(&cam.r.column(1).into(), &rot),
-        rotate(&cam.r.column(2).into(), &rot),
+        rot.apply(&cam.r.column(0).into()),
+        rot.apply(&cam.r.column(1).into()),
+        rot.apply(&cam.r.column(2).into()),
     ]);
     let shift = s.per_camera(Key::CameraCenterMm, i, &p.camera_center_mm);
-    let c = cam.c + sphere_direction(s.words(Aux::CenterDirection(i), 0)) * shift;
+    // A zero shift or offset moves nothing, and its direction (sines, cosines, a square root)
+    // is not drawn: x + 0·d is x unless x is −0.0, whose result takes the sign of d.
+    let c = if shift == 0.0 && !has_negative_zero(cam.c.iter()) {
+        cam.c
+    } else {
+        cam.c + sphere_direction(s.words(Aux::CenterDirection(i), 0)) * shift
+    };
     let scale = 1.0 + s.per_camera(Key::FocalScale, i, &p.focal_scale);
     let offset = s.per_camera(Key::PrincipalPointPx, i, &p.principal_point_px);
-    let u = image_direction(s.words(Aux::PrincipalPointDirection(i), 0));
     let mut k = cam.k;
     k[(0, 0)] *= scale;
     k[(1, 1)] *= scale;
-    k[(0, 2)] += offset * u.x;
-    k[(1, 2)] += offset * u.y;
+    if offset != 0.0 || has_negative_zero([k[(0, 2)], k[(1, 2)]].iter()) {
+        let u = image_direction(s.words(Aux::PrincipalPointDirection(i), 0));
+        k[(0, 2)] += offset * u.x;
+        k[(1, 2)] += offset * u.y;
+    }
     if !(k[(0, 0)] > 0.0 && k[(1, 1)] > 0.0) {
         return Err(crate::sampler::per_camera_name(Key::FocalScale, i));
     }
@@ -64,6 +76,11 @@ pub fn camera(
     })
 }
 
+/// Whether any of `xs` is −0.0.
+fn has_negative_zero<'a>(mut xs: impl Iterator<Item = &'a f64>) -> bool {
+    xs.any(|x| *x == 0.0 && x.is_sign_negative())
+}
+
 /// A uniformly random unit image direction (cos φ, sin φ), φ = 2π U from words 0 and 1: the
 /// direction of a principal-point offset and of a given-target offset.
 pub fn image_direction(w: [u32; 4]) -> Vector2<f64> {
@@ -75,12 +92,19 @@ pub fn image_direction(w: [u32; 4]) -> Vector2<f64> {
 /// perpendicular to it, and its distance scaled by `1 + distance_scale`.
 pub fn plane(truth: &Plane, p: &PerturbConfig, s: &mut Sampler) -> Plane {
     let tilt = s.value(Key::NormalDeg, &p.normal_deg).to_radians();
-    let w = s.words(Aux::NormalAxis, 0);
-    let phi = TAU * unit_interval(w[0], w[1]);
-    let (a, b) = perpendicular_basis(&truth.normal);
-    let axis = a * phi.cos() + b * phi.sin();
+    // No tilt rotates by the zero vector whatever the axis (a unit vector, finite): the
+    // axis is not drawn.
+    let rotated = if tilt == 0.0 {
+        truth.normal
+    } else {
+        let w = s.words(Aux::NormalAxis, 0);
+        let phi = TAU * unit_interval(w[0], w[1]);
+        let (a, b) = perpendicular_basis(&truth.normal);
+        let axis = a * phi.cos() + b * phi.sin();
+        rotate(&truth.normal, &(axis * tilt))
+    };
     Plane {
-        normal: rotate(&truth.normal, &(axis * tilt)).normalize(),
+        normal: rotated.normalize(),
         distance: truth.distance * (1.0 + s.value(Key::DistanceScale, &p.distance_scale)),
     }
 }
@@ -132,6 +156,100 @@ mod tests {
             let pp = nalgebra::Vector2::new(law.k[(0, 2)] - 320.0, law.k[(1, 2)] - 240.0);
             assert!((pp.norm() - 3.0).abs() < 1e-9);
             assert!((law.e - law.c.cross_matrix() * law.r).norm() < 1e-12);
+        }
+    }
+
+    /// The perturbation as written before zero sizes skipped their directions: every
+    /// direction drawn, every axis rotated on its own. `guard = false` is the shortcut without
+    /// its −0.0 guard, which the test shows would differ.
+    fn camera_in_full(cam: &Camera, p: &PerturbConfig, s: &mut Sampler, guard: bool) -> LawCamera {
+        let angle = s
+            .per_camera(Key::CameraRotationDeg, 0, &p.camera_rotation_deg)
+            .to_radians();
+        let rot = sphere_direction(s.words(Aux::RotationAxis(0), 0)) * angle;
+        let r = Matrix3::from_columns(&[0, 1, 2].map(|j| rotate(&cam.r.column(j).into(), &rot)));
+        let shift = s.per_camera(Key::CameraCenterMm, 0, &p.camera_center_mm);
+        let c = if !guard && shift == 0.0 {
+            cam.c
+        } else {
+            cam.c + sphere_direction(s.words(Aux::CenterDirection(0), 0)) * shift
+        };
+        let scale = 1.0 + s.per_camera(Key::FocalScale, 0, &p.focal_scale);
+        let offset = s.per_camera(Key::PrincipalPointPx, 0, &p.principal_point_px);
+        let u = image_direction(s.words(Aux::PrincipalPointDirection(0), 0));
+        let mut k = cam.k;
+        k[(0, 0)] *= scale;
+        k[(1, 1)] *= scale;
+        k[(0, 2)] += offset * u.x;
+        k[(1, 2)] += offset * u.y;
+        let e = c.cross_matrix() * r;
+        let k_inv = intrinsics_inverse(&k);
+        LawCamera {
+            k,
+            k_inv,
+            r,
+            c,
+            e,
+            f: e * k_inv,
+        }
+    }
+
+    fn bits(l: &LawCamera) -> Vec<u64> {
+        [l.k, l.k_inv, l.r, l.e, l.f]
+            .iter()
+            .flat_map(|m| m.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+            .chain(l.c.iter().map(|x| x.to_bits()))
+            .collect()
+    }
+
+    #[test]
+    fn skipped_directions_leave_every_bit_as_drawn_in_full() {
+        // A centre with −0.0 components: x + 0·d takes d's sign there.
+        let truth = {
+            let c = Vector3::new(-0.0, -5.0, -0.0);
+            let r = look_at_rotation(c, Vector3::new(0.0, 0.0, 30.0), Vector3::y()).unwrap();
+            Camera::new(intrinsics(800.0, 800.0, 320.0, 240.0), r, c, 640.0, 480.0).unwrap()
+        };
+        let configs = [
+            config(1.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+            config(0.0, 0.5, 0.01, 2.0, 0.0, 0.0),
+            config(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+            config(2.0, 0.3, 0.0, 0.0, 0.0, 0.0),
+        ];
+        let mut unguarded_differs = false;
+        for (n, p) in configs.iter().enumerate() {
+            for trial in 0..64 {
+                let plan = DrawPlan::unrecorded();
+                let key = NoiseKey { seed: 3, trial };
+                let got = camera(&truth, 0, p, &mut Sampler::new(key, &plan, &mut [])).unwrap();
+                let full = camera_in_full(&truth, p, &mut Sampler::new(key, &plan, &mut []), true);
+                assert_eq!(bits(&got), bits(&full), "config {n}, trial {trial}");
+                let unguarded =
+                    camera_in_full(&truth, p, &mut Sampler::new(key, &plan, &mut []), false);
+                unguarded_differs |= bits(&unguarded) != bits(&full);
+            }
+        }
+        assert!(unguarded_differs, "the −0.0 guard is needed for some trial");
+    }
+
+    #[test]
+    fn an_untilted_plane_is_the_truth_renormalised() {
+        let truth = Plane {
+            normal: Vector3::new(0.1, 0.2, 1.0).normalize(),
+            distance: 30.0,
+        };
+        for trial in 0..16 {
+            let plan = DrawPlan::unrecorded();
+            let mut s = Sampler::new(NoiseKey { seed: 4, trial }, &plan, &mut []);
+            let est = plane(&truth, &config(0.0, 0.0, 0.0, 0.0, 0.0, 0.0), &mut s);
+            // In full: the axis drawn and the normal rotated by the zero vector.
+            let w = s.words(Aux::NormalAxis, 0);
+            let phi = TAU * unit_interval(w[0], w[1]);
+            let (a, b) = perpendicular_basis(&truth.normal);
+            let axis = a * phi.cos() + b * phi.sin();
+            let full = rotate(&truth.normal, &(axis * 0.0)).normalize();
+            assert_eq!(est.normal.map(f64::to_bits), full.map(f64::to_bits));
+            assert_eq!(est.distance.to_bits(), truth.distance.to_bits());
         }
     }
 

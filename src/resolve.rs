@@ -255,10 +255,10 @@ impl<'a> Resolver<'a> {
             return Err(cfg.error("sim.steps", "must be at least 1"));
         }
         let range_deg = drawn(cfg, sampler, Key::MirrorRangeDeg, &c.mirror.range_deg)?;
-        let mirror = MirrorLimits {
-            max_rate: drawn(cfg, sampler, Key::MirrorMaxRate, &c.mirror.max_rate)?,
-            range_rad: range_deg.to_radians(),
-        };
+        let mirror = MirrorLimits::new(
+            drawn(cfg, sampler, Key::MirrorMaxRate, &c.mirror.max_rate)?,
+            range_deg.to_radians(),
+        );
         let sensor = Sensor {
             pixel_noise_px: drawn(
                 cfg,
@@ -386,7 +386,7 @@ impl<'a> Resolver<'a> {
     ) -> Result<calibration::Outcome> {
         let cfg = self.cfg;
         let k = &cfg.config.calibration;
-        let range_deg = sc.mirror.range_rad.to_degrees();
+        let range_deg = sc.mirror.range_rad().to_degrees();
         let cone_deg = match &k.cone_deg {
             Some(p) => drawn(cfg, sampler, Key::CalibrationConeDeg, p)?,
             None => range_deg / 2.0,

@@ -30,7 +30,29 @@ pub struct MirrorLimits {
     /// |ω| limit, rad/s.
     pub max_rate: f64,
     /// Half-angle of the reachable cone around z_nom, rad.
-    pub range_rad: f64,
+    range_rad: f64,
+    /// cos of it, which every admissibility check of a trial's preparation compares with
+    /// (kept with the angle so that the two cannot disagree).
+    cos_range: f64,
+}
+
+impl MirrorLimits {
+    pub fn new(max_rate: f64, range_rad: f64) -> Self {
+        MirrorLimits {
+            max_rate,
+            range_rad,
+            cos_range: range_rad.cos(),
+        }
+    }
+
+    pub fn range_rad(&self) -> f64 {
+        self.range_rad
+    }
+
+    /// `range_rad.cos()`.
+    pub fn cos_range(&self) -> f64 {
+        self.cos_range
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -190,7 +212,7 @@ impl Scenario {
     /// Where the unit beam `z` meets the surface at time `t`, if that spot is admissible: inside
     /// the mirror range and visible in every camera of the rig.
     pub fn admissible_spot(&self, z: &Vector3<f64>, t: f64) -> Result<Vector3<f64>, BeamProblem> {
-        if !within_range(z, self.mirror.range_rad.cos()) {
+        if !within_range(z, self.mirror.cos_range()) {
             return Err(BeamProblem::OutsideMirrorRange);
         }
         let d = self
@@ -242,7 +264,7 @@ impl Scenario {
         } else {
             0
         };
-        let cos_range = self.mirror.range_rad.cos();
+        let cos_range = self.mirror.cos_range();
         for k in 0..=steps {
             let t = f64::from(k) * self.sim.dt;
             let problem = |what| PathProblem {

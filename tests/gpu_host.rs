@@ -419,6 +419,18 @@ fn shader_errors_are_err_not_panics() {
         .err()
         .expect("a missing entry point must be an Err");
     eprintln!("{e}");
+
+    // run_trials' general variant is compiled on a thread of its own: its rejection is an
+    // Err of the first run (before any result), or of `new`, never a panic or a result.
+    let gpu = open_gpu();
+    let no_trials = test_wgsl().replace("fn run_trials(", "fn run_other(");
+    assert_ne!(no_trials, test_wgsl());
+    let e = Runner::new(gpu, &no_trials)
+        .and_then(|r| r.run(&trials(3), &[Law::Standard]))
+        .err()
+        .expect("a missing run_trials must be an Err");
+    eprintln!("{e}");
+    assert!(e.contains("run_trials") || e.contains("rejected"), "{e}");
 }
 
 fn main() -> std::process::ExitCode {

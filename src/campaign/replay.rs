@@ -259,7 +259,7 @@ pub fn scenario_json(sc: &Scenario) -> Value {
     };
     json!({
         "sim": {"dt": sc.sim.dt, "steps": sc.sim.steps, "gain": sc.sim.gain, "tolerance_px": sc.sim.tolerance_px},
-        "mirror": {"max_rate": sc.mirror.max_rate, "range_deg": sc.mirror.range_rad.to_degrees()},
+        "mirror": {"max_rate": sc.mirror.max_rate, "range_deg": sc.mirror.range_rad().to_degrees()},
         "sensor": {
             "pixel_noise_px": sc.sensor.pixel_noise_px,
             "latency_frames": sc.sensor.latency_frames,

@@ -44,18 +44,45 @@ pub fn saturate(omega: Vector3<f64>, max_rate: f64) -> Rate {
 /// Rodrigues: `v` rotated by `angle` about the unit axis `k`.
 #[inline]
 pub fn rotate_about(v: &Vector3<f64>, k: &Vector3<f64>, angle: f64) -> Vector3<f64> {
-    let (s, c) = angle.sin_cos();
+    rodrigues(v, k, angle.sin_cos())
+}
+
+/// Rodrigues with the angle's (sine, cosine) given.
+#[inline]
+fn rodrigues(v: &Vector3<f64>, k: &Vector3<f64>, (s, c): (f64, f64)) -> Vector3<f64> {
     v * c + k.cross(v) * s + k * (k.dot(v) * (1.0 - c))
 }
 
 /// `v` rotated by the rotation vector `rot` (axis `unit(rot)`, angle `|rot|`).
 #[inline]
 pub fn rotate(v: &Vector3<f64>, rot: &Vector3<f64>) -> Vector3<f64> {
-    let angle = rot.norm();
-    if angle == 0.0 {
-        return *v;
+    Rotation::of(rot).apply(v)
+}
+
+/// A rotation vector's axis and the sine and cosine of its angle, computed once for rotating
+/// several vectors (a camera's three axes): [`Rotation::apply`] is [`rotate`] bit for bit.
+#[derive(Clone, Copy, Debug)]
+pub struct Rotation {
+    /// `None` for the zero rotation.
+    axis_sin_cos: Option<(Vector3<f64>, (f64, f64))>,
+}
+
+impl Rotation {
+    #[inline]
+    pub fn of(rot: &Vector3<f64>) -> Self {
+        let angle = rot.norm();
+        Rotation {
+            axis_sin_cos: (angle != 0.0).then(|| (rot / angle, angle.sin_cos())),
+        }
     }
-    rotate_about(v, &(rot / angle), angle)
+
+    #[inline]
+    pub fn apply(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        match &self.axis_sin_cos {
+            None => *v,
+            Some((k, sc)) => rodrigues(v, k, *sc),
+        }
+    }
 }
 
 /// One step of the beam: `z_{k+1} = Rot(2 ω dt) z_k`, renormalised.

@@ -102,7 +102,7 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
     let cams = &sc.cameras;
     let n_cams = cams.len();
     let used = law.cameras_used();
-    let cos_range = sc.mirror.range_rad.cos();
+    let cos_range = sc.mirror.cos_range();
     let latency = sc.sensor.latency_frames.min(MAX_LATENCY_FRAMES) as usize;
     let (dt, steps) = (sc.sim.dt, sc.sim.steps);
     let tracking = sc.target.is_tracking();

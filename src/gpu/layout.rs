@@ -318,7 +318,7 @@ impl Trial {
             sensor: [
                 sc.sensor.pixel_noise_px,
                 sc.sensor.encoder_noise_rad,
-                sc.mirror.range_rad.cos(),
+                sc.mirror.cos_range(),
                 0.0,
             ]
             .map(|x| x as f32),

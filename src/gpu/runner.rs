@@ -146,12 +146,22 @@ pub struct Runner {
     /// `run_trials` per [`Variant`], each compiled on first use: a campaign needs a few of the
     /// hundreds possible.
     trials_pipelines: Mutex<HashMap<Variant, wgpu::ComputePipeline>>,
+    /// The most general variant (the recorder's), compiled on a thread of its own from
+    /// [`Runner::new`] on; joined before the first dispatch.
+    general: Mutex<General>,
     trials_layout: wgpu::BindGroupLayout,
     module: wgpu::ShaderModule,
     pipeline_layout: wgpu::PipelineLayout,
     rng_pipeline: wgpu::ComputePipeline,
     rng_layout: wgpu::BindGroupLayout,
     errors: Errors,
+}
+
+/// The most general variant's compilation.
+enum General {
+    Compiling(std::thread::JoinHandle<Result<wgpu::ComputePipeline, String>>),
+    Ready,
+    Failed(String),
 }
 
 /// The buffers of one batch in flight; [`Runner::run_streamed`] alternates between two.
@@ -302,26 +312,41 @@ impl Runner {
             bind_group_layouts: &[Some(&trials_layout)],
             immediate_size: 0,
         });
-        // The most general variant now, inside the error scope, so that a program the device
-        // rejects is an error here and not at the first dispatch.
-        let general = pipeline(
-            device,
-            &module,
-            "run_trials",
-            Some(&layout),
-            &Variant::Recording.constants(),
-        );
+        let described = describe(&gpu.info);
+        let rejected =
+            move |e: wgpu::Error| format!("the WGSL program is rejected by {described}: {e}");
+        // The most general variant on a thread of its own, in its own error scope (scopes are
+        // per thread): on a CPU device (lavapipe) its compilation takes a core for a few
+        // tenths of a second, while the first batches are prepared on the others. A program
+        // the device rejects is still an error before any trial runs (`ready`), and the WGSL
+        // itself is validated here, with the module.
+        let general = {
+            let (device, module, layout) = (device.clone(), module.clone(), layout.clone());
+            let rejected = rejected.clone();
+            std::thread::spawn(move || {
+                let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+                let general = pipeline(
+                    &device,
+                    &module,
+                    "run_trials",
+                    Some(&layout),
+                    &Variant::Recording.constants(),
+                );
+                match pollster::block_on(scope.pop()) {
+                    Some(e) => Err(rejected(e)),
+                    None => Ok(general),
+                }
+            })
+        };
         let rng_pipeline = pipeline(device, &module, "rng_test", None, &[]);
         let rng_layout = rng_pipeline.get_bind_group_layout(0);
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(format!(
-                "the WGSL program is rejected by {}: {e}",
-                describe(&gpu.info)
-            ));
+            return Err(rejected(e));
         }
         let runner = Self {
             gpu,
-            trials_pipelines: Mutex::new(HashMap::from([(Variant::Recording, general)])),
+            trials_pipelines: Mutex::new(HashMap::new()),
+            general: Mutex::new(General::Compiling(general)),
             trials_layout,
             module,
             pipeline_layout: layout,
@@ -331,6 +356,32 @@ impl Runner {
         };
         runner.check()?;
         Ok(runner)
+    }
+
+    /// Waits for the most general variant's compilation; its error, if the device rejected it.
+    fn ready(&self) -> Result<(), String> {
+        let mut general = self.general.lock().unwrap_or_else(|e| e.into_inner());
+        if let General::Compiling(_) = &*general {
+            let General::Compiling(handle) = std::mem::replace(&mut *general, General::Ready)
+            else {
+                unreachable!("matched above")
+            };
+            *general = match handle.join() {
+                Ok(Ok(p)) => {
+                    self.trials_pipelines
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .insert(Variant::Recording, p);
+                    General::Ready
+                }
+                Ok(Err(e)) => General::Failed(e),
+                Err(_) => General::Failed("the compilation of the WGSL program panicked".into()),
+            };
+        }
+        match &*general {
+            General::Failed(e) => Err(e.clone()),
+            _ => Ok(()),
+        }
     }
 
     pub fn gpu(&self) -> &Gpu {
@@ -712,6 +763,9 @@ impl Runner {
         } else {
             in_flight.push(self.submit(&slots[0], source(0, needs), laws));
         }
+        // The general variant compiled meanwhile: a program the device rejects stops the run
+        // before any result is read.
+        self.ready()?;
         self.check()?;
         for k in 0..n_batches {
             let i = (k % 2) as usize;
@@ -761,6 +815,7 @@ impl Runner {
         trials: &[Trial],
         laws: &[Law],
     ) -> Result<Vec<(TrialResult, Vec<StepRecordGpu>)>, String> {
+        self.ready()?;
         check_laws(laws)?;
         let n_laws = laws.len() as u32;
         let Some(stride) = trials.iter().map(|t| t.ints[0].saturating_add(1)).max() else {
