@@ -427,8 +427,7 @@ fn shader_errors_are_err_not_panics() {
     assert_ne!(no_trials, test_wgsl());
     let e = Runner::new(gpu, &no_trials)
         .and_then(|r| r.run(&trials(3), &[Law::Standard]))
-        .err()
-        .expect("a missing run_trials must be an Err");
+        .expect_err("a missing run_trials must be an Err");
     eprintln!("{e}");
     assert!(e.contains("run_trials") || e.contains("rejected"), "{e}");
 }

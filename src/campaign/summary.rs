@@ -472,6 +472,13 @@ fn overlapped<T: Send>(
     Ok(())
 }
 
+/// A metric column's sort, done where it is read: its order (the columns the sensitivities
+/// rank), or the summary of its converged values.
+enum Sorted {
+    Order(stats::Order),
+    Summary(Option<stats::Summary>),
+}
+
 /// What [`point_summary`] gives: the point's statistics, the trials it records (the first
 /// `record` and each controller's worst, in trial then controller order), and each
 /// controller's successes (for the swept keys' margins, which pool the points).
@@ -541,9 +548,13 @@ pub fn point_summary(
         })
         .collect();
     let metric_list = schema.metrics();
+    // The columns the sensitivities rank are sorted once, for both.
+    let ranked = |m: Metric| matches!(m, Metric::FinalErrorPx | Metric::SettleTimeS);
     overlapped(
         source,
         metric_list.len(),
+        // Each column is sorted where it is read, alongside the work on the one before: a
+        // ranked column's order, another's converged values summarised.
         |source, k| {
             let block = source.read(
                 p,
@@ -555,17 +566,31 @@ pub fn point_summary(
             Ok(block
                 .outcomes
                 .into_iter()
-                .map(|o| o.metrics.into_iter().nth(k).expect("requested"))
-                .collect::<Vec<Vec<f64>>>())
+                .zip(&converged)
+                .map(|(o, converged)| {
+                    let column = o.metrics.into_iter().nth(k).expect("requested");
+                    let sorted = if ranked(metric_list[k]) {
+                        Sorted::Order(stats::Order::of(&column))
+                    } else {
+                        let mut values: Vec<f64> = column
+                            .iter()
+                            .zip(converged)
+                            .filter(|(v, ok)| **ok && !v.is_nan())
+                            .map(|(v, _)| *v)
+                            .collect();
+                        Sorted::Summary(summarize(&mut values))
+                    };
+                    (column, sorted)
+                })
+                .collect::<Vec<(Vec<f64>, Sorted)>>())
         },
-        |k, columns| {
+        |k, read| {
             let m = metric_list[k];
-            // The columns the sensitivities rank are sorted once, for both.
-            let ranked = matches!(m, Metric::FinalErrorPx | Metric::SettleTimeS);
-            for (c, column) in columns.iter().enumerate() {
+            let (columns, sorted): (Vec<Vec<f64>>, Vec<Sorted>) = read.into_iter().unzip();
+            for ((c, column), sorted) in columns.iter().enumerate().zip(sorted) {
                 let converged = &converged[c];
-                if ranked {
-                    let ordered = stats::Ordered::new(column);
+                if let Sorted::Order(order) = sorted {
+                    let ordered = stats::Ordered::with_order(column, order);
                     let keep: Vec<bool> = column
                         .iter()
                         .zip(converged)
@@ -578,14 +603,8 @@ pub fn point_summary(
                     metrics[c].insert(m, stats::summarize_sorted(&sorted));
                     ranks[c][usize::from(m == Metric::SettleTimeS)] =
                         Some(stats::DefinedRanks::of(&ordered));
-                } else {
-                    let mut values: Vec<f64> = column
-                        .iter()
-                        .zip(converged)
-                        .filter(|(v, ok)| **ok && !v.is_nan())
-                        .map(|(v, _)| *v)
-                        .collect();
-                    metrics[c].insert(m, summarize(&mut values));
+                } else if let Sorted::Summary(summary) = sorted {
+                    metrics[c].insert(m, summary);
                 }
             }
             for a in 0..laws.len() {
@@ -697,12 +716,20 @@ pub fn point_summary(
         .into_iter()
         .map(|[f, s]| [f.expect("final error ranked"), s.expect("settle ranked")])
         .collect();
+    // A draw column an input of the fits is sorted where it is read (alongside the work on
+    // the one before).
+    let input = |i: usize| schema.draws[i].kind != crate::table::DrawKind::Output;
     overlapped(
         source,
         schema.draws.len(),
-        |source, i| draw_column(source, p, i),
-        |i, values| {
-            if schema.draws[i].kind == crate::table::DrawKind::Output {
+        |source, i| {
+            let values = draw_column(source, p, i)?;
+            let order =
+                (input(i) && !values.iter().all(|v| v.is_nan())).then(|| stats::Order::of(&values));
+            Ok((values, order))
+        },
+        |i, (values, order)| {
+            if !input(i) {
                 // An output of the trial's preparation, never an input of a fit.
                 let mut defined: Vec<f64> = values.into_iter().filter(|v| !v.is_nan()).collect();
                 if let Some(q) = stats::summarize(&mut defined) {
@@ -710,10 +737,11 @@ pub fn point_summary(
                 }
                 return;
             }
-            if values.iter().all(|v| v.is_nan()) {
+            let Some(order) = order else {
+                // Not defined in any trial.
                 return;
-            }
-            let x = stats::Ordered::new(&values);
+            };
+            let x = stats::Ordered::with_order(&values, order);
             let mut x_ranks = stats::RankCache::new(&x);
             for (c, law) in laws.iter().enumerate() {
                 let mut rho = |m: usize| {

@@ -27,7 +27,9 @@ pub use intervals::{Z95, wilson_interval};
 pub use logistic::{LogisticFit, logistic};
 pub use paired::{WilcoxonResult, holm, holm_defined, mcnemar_exact, wilcoxon_signed_rank};
 pub use quantiles::{Summary, quantile_sorted, summarize, summarize_sorted};
-pub use ranks::{DefinedRanks, Ordered, RankCache, average_ranks, spearman, spearman_of_ranks};
+pub use ranks::{
+    DefinedRanks, Order, Ordered, RankCache, average_ranks, spearman, spearman_of_ranks,
+};
 pub use sobol::{SobolIndex, SobolUndefined, sobol_indices, sobol_point_estimates};
 pub use special::{chi2_sf, erfc, gamma_q, ln_gamma, normal_cdf, normal_pdf, normal_quantile};
 pub use tango::{tango_interval, tango_z};
