@@ -34,7 +34,7 @@ pub fn camera(
         .to_radians();
     // A zero angle is the identity whatever the (unit) axis: the axis is not drawn.
     let rot = if angle == 0.0 {
-        Rotation::of(&Vector3::zeros())
+        Rotation::IDENTITY
     } else {
         Rotation::of(&(sphere_direction(s.words(Aux::RotationAxis(i), 0)) * angle))
     };

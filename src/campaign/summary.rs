@@ -589,22 +589,25 @@ pub fn point_summary(
             let (columns, sorted): (Vec<Vec<f64>>, Vec<Sorted>) = read.into_iter().unzip();
             for ((c, column), sorted) in columns.iter().enumerate().zip(sorted) {
                 let converged = &converged[c];
-                if let Sorted::Order(order) = sorted {
-                    let ordered = stats::Ordered::with_order(column, order);
-                    let keep: Vec<bool> = column
-                        .iter()
-                        .zip(converged)
-                        .map(|(v, ok)| *ok && !v.is_nan())
-                        .collect();
-                    let sorted = ordered.sorted_within(&keep);
-                    if m == Metric::SettleTimeS {
-                        settle_all[c] = Some(SettleAllTrials::of(&sorted, column.len()));
+                match sorted {
+                    Sorted::Order(order) => {
+                        let ordered = stats::Ordered::with_order(column, order);
+                        let keep: Vec<bool> = column
+                            .iter()
+                            .zip(converged)
+                            .map(|(v, ok)| *ok && !v.is_nan())
+                            .collect();
+                        let sorted = ordered.sorted_within(&keep);
+                        if m == Metric::SettleTimeS {
+                            settle_all[c] = Some(SettleAllTrials::of(&sorted, column.len()));
+                        }
+                        metrics[c].insert(m, stats::summarize_sorted(&sorted));
+                        ranks[c][usize::from(m == Metric::SettleTimeS)] =
+                            Some(stats::DefinedRanks::of(&ordered));
                     }
-                    metrics[c].insert(m, stats::summarize_sorted(&sorted));
-                    ranks[c][usize::from(m == Metric::SettleTimeS)] =
-                        Some(stats::DefinedRanks::of(&ordered));
-                } else if let Sorted::Summary(summary) = sorted {
-                    metrics[c].insert(m, summary);
+                    Sorted::Summary(summary) => {
+                        metrics[c].insert(m, summary);
+                    }
                 }
             }
             for a in 0..laws.len() {

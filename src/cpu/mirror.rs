@@ -68,6 +68,8 @@ pub struct Rotation {
 }
 
 impl Rotation {
+    pub const IDENTITY: Rotation = Rotation { axis_sin_cos: None };
+
     #[inline]
     pub fn of(rot: &Vector3<f64>) -> Self {
         let angle = rot.norm();

@@ -147,7 +147,7 @@ pub struct Runner {
     /// hundreds possible.
     trials_pipelines: Mutex<HashMap<Variant, wgpu::ComputePipeline>>,
     /// The most general variant (the recorder's), compiled on a thread of its own from
-    /// [`Runner::new`] on; joined before the first dispatch.
+    /// [`Runner::new`] on; joined ([`Runner::ready`]) before a run reads its first result.
     general: Mutex<General>,
     trials_layout: wgpu::BindGroupLayout,
     module: wgpu::ShaderModule,
@@ -264,8 +264,9 @@ struct InFlight {
 
 impl Runner {
     /// Compiles `wgsl` (the whole program, normally [`crate::gpu::shader::source`]) and builds
-    /// the `run_trials` and `rng_test` pipelines. A WGSL or pipeline error is an `Err` with
-    /// wgpu's message, never a panic.
+    /// the `rng_test` pipeline, and the general `run_trials` one on a thread of its own. A WGSL
+    /// or pipeline error is an `Err` with wgpu's message, never a panic: of `new`, or (for
+    /// `run_trials`) of the first run.
     pub fn new(gpu: Gpu, wgsl: &str) -> Result<Self, String> {
         let errors: Errors = Arc::default();
         {
@@ -361,12 +362,8 @@ impl Runner {
     /// Waits for the most general variant's compilation; its error, if the device rejected it.
     fn ready(&self) -> Result<(), String> {
         let mut general = self.general.lock().unwrap_or_else(|e| e.into_inner());
-        if let General::Compiling(_) = &*general {
-            let General::Compiling(handle) = std::mem::replace(&mut *general, General::Ready)
-            else {
-                unreachable!("matched above")
-            };
-            *general = match handle.join() {
+        *general = match std::mem::replace(&mut *general, General::Ready) {
+            General::Compiling(handle) => match handle.join() {
                 Ok(Ok(p)) => {
                     self.trials_pipelines
                         .lock()
@@ -376,8 +373,9 @@ impl Runner {
                 }
                 Ok(Err(e)) => General::Failed(e),
                 Err(_) => General::Failed("the compilation of the WGSL program panicked".into()),
-            };
-        }
+            },
+            done => done,
+        };
         match &*general {
             General::Failed(e) => Err(e.clone()),
             _ => Ok(()),
