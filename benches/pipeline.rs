@@ -11,7 +11,8 @@
 //! reused from block to block as the upload buffers are), loop (the CPU reference's 10 steps,
 //! for scale), table (Parquet, and
 //! the CSV sink for comparison), statistics (summary.json's numbers, read back from the
-//! Parquet file), calibration (`[calibration] method = "estimate"`'s procedure per trial: 24
+//! Parquet file; then again without the drawn keys' fits, `analysis.drawn_fits = false`,
+//! which at `steps = 10` run on every drawn key since nearly every trial fails), calibration (`[calibration] method = "estimate"`'s procedure per trial: 24
 //! poses on three depth planes seen by two cameras, and a 12-spot plane fit; in µs per trial,
 //! on every core). Then `campaign::run` end to end on the CPU backend, which is all of them on
 //! every core. CPU time is the process's user + system time (all threads), from
@@ -138,6 +139,18 @@ fn main() {
     }
     let stats = timed(|| campaign::summarize_table(&tables[0].4, &plan, Precision::F64).unwrap());
     drop(stats.value);
+    // The same statistics without the drawn keys' fits (`analysis.drawn_fits = false`): at
+    // `steps = 10` nearly every trial fails, so the fits run on every drawn key.
+    let unfitted = campaign::plan::Plan {
+        analysis: campaign::margins::Settings {
+            drawn_fits: false,
+            ..plan.analysis
+        },
+        ..plan.clone()
+    };
+    let stats_unfitted =
+        timed(|| campaign::summarize_table(&tables[0].4, &unfitted, Precision::F64).unwrap());
+    drop(stats_unfitted.value);
     drop(blocks);
 
     let us = |s: f64| s / rows * 1e6;
@@ -153,10 +166,17 @@ fn main() {
         line(&format!("table ({})", format.name()), *cpu, *wall);
     }
     line("statistics (from parquet)", stats.cpu_s, stats.wall_s);
+    line(
+        "statistics, no drawn-key fits",
+        stats_unfitted.cpu_s,
+        stats_unfitted.wall_s,
+    );
     let host = prepare.cpu_s + tables[0].1 + stats.cpu_s;
     line("host total (parquet), CPU path", host, f64::NAN);
     let host = packed.cpu_s + tables[0].1 + stats.cpu_s;
     line("host total (parquet), GPU path", host, f64::NAN);
+    let host = packed.cpu_s + tables[0].1 + stats_unfitted.cpu_s;
+    line("host total, GPU path, no fits", host, f64::NAN);
     for (format, _, _, bytes, _) in &tables {
         println!(
             "{:<32} {:>12.1} B/row",

@@ -192,6 +192,16 @@ fn end_to_end(runner: &Runner, n: u32) {
         e.1
     );
     println!("end to end / kernel: {:.1} %", 100.0 * k.0 / e.0);
+    // On a software device (lavapipe) the kernel and the host share the cores: however well
+    // the host's work were overlapped with the kernel's, the run takes at least its CPU
+    // seconds spread over every core, which bounds the ratio.
+    if runner.gpu().info.device_type == wgpu::DeviceType::Cpu {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
+        println!(
+            "at most {:.1} % with these CPU seconds on {cores} cores (a software device)",
+            100.0 * k.0 / (e.1 / cores)
+        );
+    }
 }
 
 /// One streamed run of `n` trials of `law` on the GPU, trials packed on the CPU batch by batch

@@ -391,6 +391,14 @@ pub fn fit(link: Link, data: &Grouped) -> Option<Fit> {
     None
 }
 
+/// The link at the last η of a [`pass`], and its logarithms once one was needed.
+struct Memo {
+    eta_bits: u64,
+    at: AtEta,
+    ln_mu: Option<f64>,
+    ln_one_minus_mu: Option<f64>,
+}
+
 /// What one pass over the observations at β gives: the deviance, and the weighted least
 /// squares sums of the Fisher step from β (`finite` false where a weight is not finite, and
 /// no step can be taken).
@@ -405,17 +413,34 @@ struct Pass {
 /// step, in one pass (each summed in observation order).
 fn pass(link: Link, data: &Grouped, beta: [f64; 2], at: &mut [AtEta]) -> Pass {
     let (mut d, mut xtwx, mut xtwz, mut finite) = (0.0, [[0.0; 2]; 2], [0.0; 2], true);
+    // An observation whose η is bitwise the one before's takes its link and logarithms
+    // instead of computing them again: the same numbers. At the start (β₁ = 0) every η is
+    // β₀, so that pass costs one link, not one per observation.
+    let mut memo: Option<Memo> = None;
     for (j, out) in at.iter_mut().enumerate() {
         let (m, k, x) = (data.m[j], data.k[j], data.x[j]);
         let eta = beta[0] + beta[1] * x;
-        let a = link.at(eta);
+        let here = match &mut memo {
+            Some(h) if h.eta_bits == eta.to_bits() => h,
+            _ => memo.insert(Memo {
+                eta_bits: eta.to_bits(),
+                at: link.at(eta),
+                ln_mu: None,
+                ln_one_minus_mu: None,
+            }),
+        };
+        let a = here.at;
         *out = a;
         // −2 ln L of the 0/1 outcomes.
         if k > 0.0 {
-            d -= 2.0 * k * a.mu.ln();
+            d -= 2.0 * k * *here.ln_mu.get_or_insert_with(|| a.mu.ln());
         }
         if k < m {
-            d -= 2.0 * (m - k) * a.one_minus_mu.ln();
+            d -= 2.0
+                * (m - k)
+                * *here
+                    .ln_one_minus_mu
+                    .get_or_insert_with(|| a.one_minus_mu.ln());
         }
         // w = m f c and w z = w η + (k − mμ) c: finite where f underflows (w = 0).
         let w = m * a.f * a.c;
@@ -939,5 +964,75 @@ mod tests {
         for (i, j) in [(0, 0), (1, 1), (0, 1)] {
             assert_rel(robust[i][j], f.covariance[i][j], 0.15);
         }
+    }
+
+    /// The pass as it was before it kept the last link: every observation's link and
+    /// logarithms computed afresh.
+    fn pass_afresh(link: Link, data: &Grouped, beta: [f64; 2]) -> (f64, Mat2, [f64; 2], bool) {
+        let (mut d, mut xtwx, mut xtwz, mut finite) = (0.0, [[0.0; 2]; 2], [0.0; 2], true);
+        for j in 0..data.x.len() {
+            let (m, k, x) = (data.m[j], data.k[j], data.x[j]);
+            let eta = beta[0] + beta[1] * x;
+            let a = link.at(eta);
+            if k > 0.0 {
+                d -= 2.0 * k * a.mu.ln();
+            }
+            if k < m {
+                d -= 2.0 * (m - k) * a.one_minus_mu.ln();
+            }
+            let w = m * a.f * a.c;
+            let wz = w * eta + (k - m * a.mu) * a.c;
+            finite &= w.is_finite() && wz.is_finite();
+            xtwx[0][0] += w;
+            xtwx[0][1] += w * x;
+            xtwx[1][1] += w * x * x;
+            xtwz[0] += wz;
+            xtwz[1] += wz * x;
+        }
+        xtwx[1][0] = xtwx[0][1];
+        (d, xtwx, xtwz, finite)
+    }
+
+    #[test]
+    fn a_pass_that_reuses_the_last_link_gives_every_bit_of_one_that_does_not() {
+        // Groups of one to three trials, some all failed (only ln(1 − μ) is needed), some all
+        // succeeded (only ln μ), some mixed: a reused link must bring the right logarithm.
+        let data = Grouped {
+            x: (0..60).map(|i| -3.0 + 0.1 * f64::from(i)).collect(),
+            m: (0..60).map(|i| f64::from(1 + i % 3)).collect(),
+            k: (0..60)
+                .map(|i| f64::from((i * 7 % 5).min(1 + i % 3)))
+                .collect(),
+        };
+        // The start (every η is β₀: one link for all), a slope too small to move η off β₀
+        // (the same), and an ordinary iterate (a link per observation).
+        for beta in [[-1.3, 0.0], [0.7, 1e-300], [0.4, -0.9]] {
+            for link in Link::ALL {
+                let mut at = vec![link.at(0.0); data.x.len()];
+                let p = pass(link, &data, beta, &mut at);
+                let (d, xtwx, xtwz, finite) = pass_afresh(link, &data, beta);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(p.deviance.to_bits(), d.to_bits(), "{link:?} at {beta:?}");
+                assert_eq!(bits(&p.xtwx.concat()), bits(&xtwx.concat()));
+                assert_eq!(bits(&p.xtwz), bits(&xtwz));
+                assert_eq!(p.finite, finite);
+                for (j, a) in at.iter().enumerate() {
+                    let b = link.at(beta[0] + beta[1] * data.x[j]);
+                    assert_eq!(
+                        bits(&[a.mu, a.one_minus_mu, a.f, a.c, a.g_slope]),
+                        bits(&[b.mu, b.one_minus_mu, b.f, b.c, b.g_slope])
+                    );
+                }
+            }
+        }
+        // The data are not degenerate: the deviance takes both logarithms.
+        assert!(
+            data.k
+                .iter()
+                .zip(&data.m)
+                .any(|(k, m)| *k == 0.0 && *m > 1.0)
+        );
+        assert!(data.k.iter().zip(&data.m).any(|(k, m)| k == m));
+        assert!(data.k.iter().zip(&data.m).any(|(k, m)| *k > 0.0 && k < m));
     }
 }

@@ -34,10 +34,30 @@ fn softplus(x: f64) -> f64 {
 /// −2 ln L at linear predictors `eta`: Σ 2 ln(1 + e^(−η)) for successes, 2 ln(1 + e^η) for
 /// failures.
 fn deviance(eta: &[f64], y: &[bool]) -> f64 {
+    // A term whose argument is bitwise that of the last term of its outcome is taken from it
+    // (every term at the intercept-only start, where all η are β₀): the same numbers.
+    // (One kept term per outcome, so that successes among failures do not break the runs.)
+    let mut last: [Option<(u64, f64)>; 2] = [None, None];
     eta.iter()
         .zip(y)
-        .map(|(e, s)| 2.0 * softplus(if *s { -e } else { *e }))
+        .map(|(e, s)| {
+            let z = if *s { -e } else { *e };
+            once_per_run(&mut last[usize::from(*s)], z, |z| 2.0 * softplus(z))
+        })
         .sum()
+}
+
+/// `f(z)`, or the value kept in `last` when `z` is bitwise the argument it was computed at.
+#[inline]
+fn once_per_run(last: &mut Option<(u64, f64)>, z: f64, f: impl FnOnce(f64) -> f64) -> f64 {
+    match *last {
+        Some((bits, v)) if bits == z.to_bits() => v,
+        _ => {
+            let v = f(z);
+            *last = Some((z.to_bits(), v));
+            v
+        }
+    }
 }
 
 /// Fits the regression of `y` on the columns `x` (each one value per trial); `None` when it
@@ -59,25 +79,23 @@ pub fn logistic(x: &[Vec<f64>], y: &[bool]) -> Option<LogisticFit> {
     let mut eta = predict(&beta);
     let mut previous = deviance(&eta, y);
     for iteration in 1..=MAX_ITERATIONS {
-        let mut info = DMatrix::<f64>::zeros(p, p);
-        let mut score = DVector::<f64>::zeros(p);
+        // Summed in flat arrays (each cell over the trials in order, as into the matrices).
+        let (mut upper, mut sums) = (vec![0.0; p * p], vec![0.0; p]);
+        let mut last = None;
         for i in 0..n {
-            let mu = 1.0 / (1.0 + (-eta[i]).exp());
+            let mu = once_per_run(&mut last, eta[i], |e| 1.0 / (1.0 + (-e).exp()));
             let w = mu * (1.0 - mu);
             let r = f64::from(u8::from(y[i])) - mu;
             for a in 0..p {
                 let xa = row(i, a);
-                score[a] += r * xa;
+                sums[a] += r * xa;
                 for b in a..p {
-                    info[(a, b)] += w * xa * row(i, b);
+                    upper[a * p + b] += w * xa * row(i, b);
                 }
             }
         }
-        for a in 0..p {
-            for b in 0..a {
-                info[(a, b)] = info[(b, a)];
-            }
-        }
+        let info = DMatrix::<f64>::from_fn(p, p, |a, b| upper[a.min(b) * p + a.max(b)]);
+        let score = DVector::<f64>::from_vec(sums);
         let chol = info.clone().cholesky()?;
         let mut step = chol.solve(&score);
         let decrement = step.dot(&(&info * &step));
@@ -147,6 +165,26 @@ mod tests {
             }
         }
         assert_rel(multi.deviance, one.deviance, 1e-12);
+    }
+
+    #[test]
+    fn a_deviance_that_reuses_the_last_term_gives_every_bit_of_one_that_does_not() {
+        let y: Vec<bool> = (0..50u32).map(|i| i % 3 == 0).collect();
+        // Every η equal (the start), runs of equal η, and every η different.
+        for eta in [
+            vec![-2.7; 50],
+            (0..50)
+                .map(|i| f64::from(i / 4) * 0.3 - 1.0)
+                .collect::<Vec<_>>(),
+            (0..50).map(|i| f64::from(i) * 0.11 - 2.0).collect(),
+        ] {
+            let afresh: f64 = eta
+                .iter()
+                .zip(&y)
+                .map(|(e, s)| 2.0 * softplus(if *s { -e } else { *e }))
+                .sum();
+            assert_eq!(deviance(&eta, &y).to_bits(), afresh.to_bits());
+        }
     }
 
     #[test]
