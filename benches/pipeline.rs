@@ -12,9 +12,9 @@
 //! for scale), table (Parquet, and
 //! the CSV sink for comparison), statistics (summary.json's numbers, read back from the
 //! Parquet file; then again without the drawn keys' fits, `analysis.drawn_fits = false`,
-//! which at `steps = 10` run on every drawn key since nearly every trial fails), calibration (`[calibration] method = "estimate"`'s procedure per trial: 24
-//! poses on three depth planes seen by two cameras, and a 12-spot plane fit; in µs per trial,
-//! on every core). Then `campaign::run` end to end on the CPU backend, which is all of them on
+//! which at `steps = 10` run on every drawn key since nearly every trial fails), calibration
+//! (`[calibration] method = "estimate"`'s procedure per trial: 24 poses on three depth planes
+//! seen by two cameras, and a 12-spot plane fit; in µs per trial, on every core). Then `campaign::run` end to end on the CPU backend, which is all of them on
 //! every core. CPU time is the process's user + system time (all threads), from
 //! clock_gettime(CLOCK_PROCESS_CPUTIME_ID); stages are timed block by block.
 
