@@ -35,8 +35,8 @@ fn softplus(x: f64) -> f64 {
 /// failures.
 fn deviance(eta: &[f64], y: &[bool]) -> f64 {
     // A term whose argument is bitwise that of the last term of its outcome is taken from it
-    // (every term at the intercept-only start, where all η are β₀): the same numbers.
-    // (One kept term per outcome, so that successes among failures do not break the runs.)
+    // (every term at the intercept-only start, where all η are β₀): the same numbers. One term
+    // is kept per outcome, so that successes among failures do not break the runs.
     let mut last: [Option<(u64, f64)>; 2] = [None, None];
     eta.iter()
         .zip(y)
@@ -58,6 +58,11 @@ fn once_per_run(last: &mut Option<(u64, f64)>, z: f64, f: impl FnOnce(f64) -> f6
             v
         }
     }
+}
+
+/// μ = 1/(1 + e^(−η)), the success probability at linear predictor η.
+fn mean(eta: f64) -> f64 {
+    1.0 / (1.0 + (-eta).exp())
 }
 
 /// Fits the regression of `y` on the columns `x` (each one value per trial); `None` when it
@@ -83,7 +88,7 @@ pub fn logistic(x: &[Vec<f64>], y: &[bool]) -> Option<LogisticFit> {
         let (mut upper, mut sums) = (vec![0.0; p * p], vec![0.0; p]);
         let mut last = None;
         for i in 0..n {
-            let mu = once_per_run(&mut last, eta[i], |e| 1.0 / (1.0 + (-e).exp()));
+            let mu = once_per_run(&mut last, eta[i], mean);
             let w = mu * (1.0 - mu);
             let r = f64::from(u8::from(y[i])) - mu;
             for a in 0..p {
@@ -119,7 +124,7 @@ pub fn logistic(x: &[Vec<f64>], y: &[bool]) -> Option<LogisticFit> {
             // The information at the estimate.
             let mut info = DMatrix::<f64>::zeros(p, p);
             for (i, e) in eta.iter().enumerate() {
-                let mu = 1.0 / (1.0 + (-e).exp());
+                let mu = mean(*e);
                 let w = mu * (1.0 - mu);
                 for a in 0..p {
                     for b in 0..p {
