@@ -186,12 +186,12 @@ impl Engine {
     }
 
     /// The adapter, for `summary.json` (`None` on the CPU).
-    pub fn adapter(&self) -> Option<crate::campaign::summary::Adapter> {
+    pub fn adapter(&self) -> Option<crate::schema::summary::Adapter> {
         match self {
             Engine::Cpu => None,
             Engine::Gpu(r) => {
                 let info = &r.gpu().info;
-                Some(crate::campaign::summary::Adapter {
+                Some(crate::schema::summary::Adapter {
                     name: info.name.clone(),
                     driver: info.driver.clone(),
                     driver_info: info.driver_info.clone(),

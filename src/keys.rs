@@ -252,7 +252,7 @@ keys! {
         Domain::ABOVE_MINUS_ONE, false,
         |c| Some(Real(&c.perturb.distance_scale)), "s in δ̂ = δ (1 + s)";
     CalibrationPoints = "calibration.points", "calibration poses", "", Resource,
-        Domain::integers(crate::calibration::MIN_POSES as f64, crate::calibration::MAX_POSES as f64), false,
+        Domain::integers(crate::config::settings::MIN_POSES as f64, crate::config::settings::MAX_POSES as f64), false,
         |c| c.calibration.estimates().then_some(Int(&c.calibration.points)),
         "beam poses of the calibration (method = \"estimate\")";
     CalibrationConeDeg = "calibration.cone_deg", "calibration cone", "deg", Resource,
@@ -272,7 +272,7 @@ keys! {
         |c| c.calibration.estimates().then_some(Real(&c.calibration.baseline_scale)),
         "s in |Ĉ| = |C| (1 + s), the measured metric scale of each camera";
     CalibrationPlanePoints = "calibration.plane_points", "plane-fit spots", "", Resource,
-        Domain::integers(crate::calibration::MIN_PLANE_SPOTS as f64, crate::calibration::MAX_POSES as f64), false,
+        Domain::integers(crate::config::settings::MIN_PLANE_SPOTS as f64, crate::config::settings::MAX_POSES as f64), false,
         |c| (c.calibration.estimates() && c.calibration.plane == crate::config::PlaneBelief::Fit)
             .then_some(Int(&c.calibration.plane_points)),
         "spots on the tissue triangulated for the plane fit (plane = \"fit\")";

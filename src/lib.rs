@@ -24,6 +24,7 @@ pub mod report;
 pub mod resolve;
 pub mod sampler;
 pub mod scenario;
+pub mod schema;
 pub mod simulate;
 pub mod slurm;
 pub mod stats;

@@ -11,7 +11,7 @@ use crate::cpu::rng::NoiseKey;
 use crate::keys::Key;
 use crate::param::{Choice, IntParam, Param, key_stream, key_words_in};
 use crate::scenario::MAX_CAMERAS;
-use crate::table::{DrawColumn, DrawKind};
+use crate::schema::columns::{DrawColumn, DrawKind};
 
 /// A value a trial drew (or had set by a sweep), under its config key.
 #[derive(Clone, Copy, Debug, PartialEq)]

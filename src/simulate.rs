@@ -4,8 +4,8 @@ use crate::config::{ConfigError, LoadedConfig};
 use crate::cpu::metrics::Metrics;
 use crate::cpu::trial::StepRecord;
 use crate::engine::Engine;
-use crate::model::{Failure, Law};
-use crate::report::step::StepMessage;
+use crate::model::Law;
+pub use crate::report::step::trajectory_json;
 use crate::resolve::{self, Calibration};
 use crate::scenario::Scenario;
 use serde_json::{Value, json};
@@ -61,15 +61,6 @@ pub fn run(sc: &Scenario, laws: &[Law], engine: &Engine, record: bool) -> Result
 pub fn simulate(cfg: &LoadedConfig, seed: u64, record: bool) -> Result<Vec<Run>, ConfigError> {
     let (sc, laws) = prepare(cfg, seed)?;
     Ok(run(&sc, &laws, &Engine::Cpu, record).expect("the CPU reference does not fail"))
-}
-
-/// A trial's trajectory as JSON: one [`StepMessage`] per step, the form `trajectories.mcap`
-/// stores (the last step's `state` says how the trial ended).
-pub fn trajectory_json(steps: &[StepRecord], n_cams: usize, failure: Failure) -> Vec<Value> {
-    StepMessage::of_trial(steps, n_cams, failure)
-        .iter()
-        .map(|m| serde_json::to_value(m).expect("a step serialises"))
-        .collect()
 }
 
 /// `{"backend": ..., "controllers": {"<law>": {"metrics": {...}, "trajectory": [...]}}}`.

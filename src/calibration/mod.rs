@@ -10,6 +10,7 @@
 pub mod eight_point;
 pub mod essential;
 
+pub use crate::config::settings::{MAX_POSES, MIN_PLANE_SPOTS, MIN_POSES};
 use crate::cpu::camera::Camera;
 use crate::cpu::laws::LawCamera;
 use crate::cpu::mirror::encoder_reading;
@@ -17,80 +18,9 @@ use crate::cpu::rng::normal_pair;
 use crate::cpu::surface::{Plane, Surface};
 use crate::resolve::cap_direction;
 use crate::scenario::{MAX_CAMERAS, Rig};
+pub use crate::schema::columns::{DIAGNOSTICS, DiagnosticColumn, diagnostic, diagnostic_columns};
 use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::Serialize;
-
-/// The most calibration poses (and plane-fit spots) a trial may take.
-pub const MAX_POSES: usize = 512;
-/// Poses the 8-point algorithm needs.
-pub const MIN_POSES: usize = 8;
-/// Spots the plane fit needs.
-pub const MIN_PLANE_SPOTS: usize = 3;
-
-/// A diagnostic column of the table: `calibration.<name>` (per camera: `…[i]`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct DiagnosticColumn {
-    pub name: &'static str,
-    pub unit: &'static str,
-    pub per_camera: bool,
-    pub meaning: &'static str,
-}
-
-/// The calibration's diagnostics, defined once: the table's columns, their metadata, the
-/// summary's quantiles and the README's list derive from it.
-pub const DIAGNOSTICS: [DiagnosticColumn; 4] = [
-    DiagnosticColumn {
-        name: "poses_used",
-        unit: "",
-        per_camera: false,
-        meaning: "calibration poses seen by every camera of the rig (the 8-point algorithm's input)",
-    },
-    DiagnosticColumn {
-        name: "residual_px",
-        unit: "px",
-        per_camera: true,
-        meaning: "RMS distance of camera i's detected calibration spots from their epipolar lines F̂ᵀ x̃",
-    },
-    DiagnosticColumn {
-        name: "f_error_deg",
-        unit: "deg",
-        per_camera: true,
-        meaning: "angle between camera i's estimated and true F in normalised image coordinates (F̂K and E = FK as unit 9-vectors, sign aligned)",
-    },
-    DiagnosticColumn {
-        name: "inv_condition",
-        unit: "",
-        per_camera: true,
-        meaning: "σ8/σ1 of camera i's normalised 8-point design matrix (near 0: F is ill-determined)",
-    },
-];
-
-/// The diagnostic columns of a rig of `cameras`, in table order: the pose count, then each
-/// camera's residual, F error and inverse condition number.
-pub fn diagnostic_columns(cameras: usize) -> Vec<String> {
-    let mut names = vec![format!("calibration.{}", DIAGNOSTICS[0].name)];
-    for i in 0..cameras {
-        for d in &DIAGNOSTICS[1..] {
-            names.push(format!("calibration.{}[{i}]", d.name));
-        }
-    }
-    names
-}
-
-/// The diagnostic a table column holds, if it is one.
-pub fn diagnostic(column: &str) -> Option<&'static DiagnosticColumn> {
-    let rest = column.strip_prefix("calibration.")?;
-    let (base, camera) = match rest.strip_suffix(']').and_then(|r| r.split_once('[')) {
-        Some((base, i)) => (
-            base,
-            Some(i.parse::<usize>().ok().filter(|i| *i < MAX_CAMERAS)?),
-        ),
-        None => (rest, None),
-    };
-    DIAGNOSTICS
-        .iter()
-        .find(|d| d.name == base && d.per_camera == camera.is_some())
-}
 
 /// The random draws of the procedure, each a keyed stream indexed by the pose.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -25,59 +25,12 @@
 use super::plan::Plan;
 use super::run::{Preparer, run_points};
 use crate::config::LoadedConfig;
+pub use crate::config::settings::Until;
 use crate::engine::Engine;
 use crate::model::Failure;
+pub use crate::schema::summary::stopping::{Reason, Stopped, Widest};
 use crate::stats::{Z95, wilson_interval};
 use crate::table::{Block, Schema};
-use serde::{Deserialize, Serialize};
-
-/// The stopping rule, as the config gives it.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Until {
-    /// The largest Wilson 95 % half-width accepted, for every law at every point.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub success_ci_halfwidth: Option<f64>,
-    /// A Saltelli design: the widest 95 % interval of a Sobol' index accepted.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sobol_ci_width: Option<f64>,
-    /// Trials (a Saltelli design: base samples) per point at most.
-    pub max_trials: u32,
-    /// Trials (base samples) added per round, at every point.
-    pub block: u32,
-}
-
-/// Why the campaign stopped.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Reason {
-    /// Every half-width met the target.
-    TargetMet,
-    /// `max_trials` ran first.
-    MaxTrials,
-}
-
-/// The widest interval when the campaign stopped: a success rate's half-width, or a Sobol'
-/// index's interval width (`index` names it: `S` or `T`, the output and the input).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Widest {
-    pub point: usize,
-    pub controller: crate::model::Law,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub index: Option<String>,
-    pub value: f64,
-}
-
-/// What an adaptive campaign did, for the summary.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Stopped {
-    pub rule: Until,
-    /// Trials per point it ran (the summary's `trials`).
-    pub trials: u32,
-    pub rounds: u32,
-    pub reason: Reason,
-    pub widest: Widest,
-}
 
 /// Successes and trials per point and law, counted as blocks go by.
 struct Counts {
@@ -136,7 +89,7 @@ struct Outputs {
 impl Outputs {
     fn add(&mut self, plan: &Plan, schema: &Schema, b: &Block) {
         let p = b.point as usize;
-        let h = super::summary::TrialHorizons::of_block(schema, b, &plan.horizons[p]);
+        let h = super::horizon::TrialHorizons::of_block(schema, b, &plan.horizons[p]);
         let horizon = |i: usize| h.of(i).1;
         for (c, o) in b.outcomes.iter().enumerate() {
             let [success, settle] =

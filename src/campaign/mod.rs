@@ -2,6 +2,8 @@
 //! summarised with statistics. Results depend only on the config and the seed.
 
 pub mod adaptive;
+pub mod horizon;
+pub mod identity;
 pub mod margins;
 pub mod odds;
 pub mod plan;

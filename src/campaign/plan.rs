@@ -36,53 +36,7 @@ pub fn numeric_keys(c: &Config) -> Vec<NumericKey> {
         .collect()
 }
 
-/// One point of the sweep grid: the value of each swept key.
-pub type Point = Vec<(String, f64)>;
-
-/// Where a per-trial setting that the statistics need comes from at one point: one value for
-/// every trial (fixed or swept), or the trial's own draw, in the table's column of that name.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Setting {
-    Fixed(f64),
-    Drawn(String),
-}
-
-/// What the split of `not_converged` into slow and stalled needs at a point: the tolerance and
-/// the horizon `steps · dt`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Horizon {
-    pub dt: Setting,
-    pub steps: Setting,
-    pub tolerance_px: Setting,
-}
-
-impl Horizon {
-    fn at(cfg: &LoadedConfig, point: &Point) -> Horizon {
-        let sim = &cfg.config.sim;
-        let setting = |key: Key, fixed: Option<f64>| {
-            let name = key.name();
-            match point.iter().find(|(k, _)| k == name) {
-                Some((_, v)) => Setting::Fixed(*v),
-                None => fixed.map_or_else(|| Setting::Drawn(name.to_string()), Setting::Fixed),
-            }
-        };
-        let fixed = |p: &crate::param::Param| match p {
-            crate::param::Param::Fixed(v) => Some(*v),
-            _ => None,
-        };
-        Horizon {
-            dt: setting(Key::SimDt, fixed(&sim.dt)),
-            steps: setting(
-                Key::SimSteps,
-                match sim.steps {
-                    crate::param::IntParam::Fixed(n) => Some(f64::from(n)),
-                    _ => None,
-                },
-            ),
-            tolerance_px: setting(Key::SimTolerancePx, fixed(&sim.tolerance_px)),
-        }
-    }
-}
+pub use super::horizon::{Horizon, Point, Setting};
 
 /// A campaign ready to run.
 #[derive(Clone, Debug)]
@@ -103,7 +57,7 @@ pub struct Plan {
     /// Trials per row group of the Parquet table.
     pub row_group_trials: usize,
     /// How the margins are computed (`[analysis]`).
-    pub analysis: super::margins::Settings,
+    pub analysis: crate::config::settings::Settings,
     /// Per point, the tolerance and horizon (the slow/stalled split of `not_converged`).
     pub horizons: Vec<Horizon>,
     /// A Saltelli design (`[campaign] design = "saltelli"`): then `trials` is its runs per
@@ -111,8 +65,8 @@ pub struct Plan {
     pub design: Option<super::sobol::Design>,
     /// An adaptive campaign's rule (`[campaign] until`): then `trials` is `max_trials` until
     /// the campaign has run, and the final plan's `stopped` says what it did.
-    pub until: Option<super::adaptive::Until>,
-    pub stopped: Option<super::adaptive::Stopped>,
+    pub until: Option<crate::config::settings::Until>,
+    pub stopped: Option<crate::schema::summary::stopping::Stopped>,
     /// The trials a round of an adaptive campaign runs at every point (internal).
     pub window: Option<std::ops::Range<u32>>,
 }
@@ -282,7 +236,7 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
             format!("must be in (0.5, 1), got {}", a.margin_confidence),
         ));
     }
-    let analysis = super::margins::Settings {
+    let analysis = crate::config::settings::Settings {
         level: a.margin_level,
         confidence: a.margin_confidence,
         scale: a.margin_scale,

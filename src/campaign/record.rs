@@ -4,7 +4,6 @@
 
 use super::plan::Plan;
 use super::run::Preparer;
-use super::summary::RecordedTrial;
 use crate::config::LoadedConfig;
 use crate::cpu::trial::StepRecord;
 use crate::engine::Engine;
@@ -13,6 +12,7 @@ use crate::report::data::{Recording, topic};
 use crate::report::recording::McapWriter;
 use crate::report::step::StepMessage;
 use crate::scenario::Scenario;
+use crate::schema::summary::RecordedTrial;
 use rayon::prelude::*;
 
 /// A trial to record, with its controller.

@@ -12,9 +12,9 @@ use crate::cpu::target::TargetPath;
 use crate::cpu::trial::StepRecord;
 use crate::engine::Engine;
 use crate::model::Law;
+use crate::report::step::trajectory_json;
 use crate::sampler::Drawn;
 use crate::scenario::Scenario;
-use crate::simulate::trajectory_json;
 use nalgebra::{Matrix3, Vector3};
 use serde_json::{Map, Value, json};
 

@@ -15,8 +15,8 @@
 //! into place, and a torn last line (a kill mid-append) is ignored, so that part is written
 //! again.
 
+use super::identity::{Campaign, sha256_of};
 use super::plan::{Overrides, Plan, Shard};
-use super::shard::{Campaign, sha256_of};
 use crate::config::LoadedConfig;
 use crate::engine::Engine;
 use crate::output::{at_path, temp_path};

@@ -11,76 +11,22 @@
 //! and its own worst trial per point and controller (the worst overall is the worst of the
 //! shard that holds it, with the same tie rule: the earliest trial).
 
+pub use super::identity::{Campaign, ShardOverrides, sha256_of};
 use super::plan::{Overrides, Plan, Shard};
 use super::record::{Selected, worst_trial};
-use super::summary::Adapter;
 use super::{RanOn, Report, Timing, config_hash, run_table, write_report};
-use crate::config::{Backend, LoadedConfig};
-use crate::engine::Engine;
+use crate::config::LoadedConfig;
 use crate::model::Metric;
 use crate::report::recording::{self, McapWriter};
 use crate::table::{self, Format, Want};
 use anyhow::{Context, anyhow, bail};
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// A shard directory's manifest, written last: a shard without it is not complete.
 pub const MANIFEST: &str = "shard.json";
-
-/// What a run of a campaign is: every field that two shards of one campaign, or a run and its
-/// resumption, must share. One definition, so that `merge` and `--resume` check the same
-/// fields and name the same ones when they differ.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Campaign {
-    pub version: String,
-    pub config_hash: String,
-    pub seed: u64,
-    /// The command-line values it ran with.
-    pub overrides: ShardOverrides,
-    /// Trials per sweep point of the whole campaign.
-    pub trials: u32,
-    pub points: u32,
-    /// `cpu` or `gpu`: f64 and f32 metrics differ, so rows of both cannot be joined.
-    pub backend: String,
-    pub adapter: Option<Adapter>,
-    pub table: Format,
-}
-
-impl Campaign {
-    /// The campaign `plan` runs on `engine`.
-    pub fn of(cfg: &LoadedConfig, plan: &Plan, over: &Overrides, engine: &Engine) -> Campaign {
-        Campaign {
-            version: env!("CARGO_PKG_VERSION").into(),
-            config_hash: config_hash(&cfg.source),
-            seed: plan.seed,
-            overrides: ShardOverrides::of(over),
-            trials: plan.trials,
-            points: plan.points.len() as u32,
-            backend: engine.name().into(),
-            adapter: engine.adapter(),
-            table: plan.table,
-        }
-    }
-
-    /// The names of the fields in which `other` differs from this one.
-    pub fn differences(&self, other: &Campaign) -> Vec<&'static str> {
-        let fields = [
-            ("version", self.version != other.version),
-            ("config", self.config_hash != other.config_hash),
-            ("seed", self.seed != other.seed),
-            ("command-line overrides", self.overrides != other.overrides),
-            ("trials per point", self.trials != other.trials),
-            ("sweep points", self.points != other.points),
-            ("backend", self.backend != other.backend),
-            ("adapter", self.adapter != other.adapter),
-            ("table format", self.table != other.table),
-        ];
-        fields.iter().filter(|f| f.1).map(|f| f.0).collect()
-    }
-}
 
 /// What a shard is and holds; every field but its own (index, range, rows, checksum) must
 /// agree across the shards of one campaign.
@@ -101,47 +47,6 @@ pub struct Manifest {
     pub rows: u64,
     /// SHA-256 of the table file, hex.
     pub table_sha256: String,
-}
-
-/// The overrides of the command line a run used (those that change its results).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct ShardOverrides {
-    pub trials: Option<u32>,
-    /// `--record` (absent from shards written before it existed).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub record: Option<u32>,
-    pub seed: Option<u64>,
-    pub backend: Option<Backend>,
-    pub table: Option<Format>,
-}
-
-impl ShardOverrides {
-    fn of(over: &Overrides) -> Self {
-        ShardOverrides {
-            trials: over.trials,
-            record: over.record,
-            seed: over.seed,
-            backend: over.backend,
-            table: over.table,
-        }
-    }
-}
-
-/// SHA-256 of the file at `path`, hex.
-pub fn sha256_of(path: &Path) -> anyhow::Result<String> {
-    let mut file =
-        std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut hasher = Sha256::new();
-    let mut buffer = vec![0u8; 1 << 20];
-    loop {
-        let n = std::io::Read::read(&mut file, &mut buffer)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        if n == 0 {
-            break;
-        }
-        hasher.update(&buffer[..n]);
-    }
-    Ok(super::hex(&hasher.finalize()))
 }
 
 /// What `run --shard` wrote.

@@ -23,21 +23,22 @@
 //! the runs are paired across laws, for the difference of two laws' outcomes: which input
 //! drives the gap between them.
 
-use super::plan::Horizon;
-use super::summary::TrialHorizons;
+use super::horizon::{Horizon, TrialHorizons};
+pub use crate::config::settings::DEFAULT_RESAMPLES;
 use crate::config::{ConfigError, LoadedConfig};
 use crate::cpu::rng::NoiseKey;
 use crate::keys::Key;
-use crate::model::{Failure, Law, Metric};
+use crate::model::{Failure, Metric};
 use crate::param::{Choice, Param};
 use crate::sampler::{InputMap, Mix, anchor_key, per_camera_name};
-use crate::stats::{SobolIndex, SobolUndefined, sobol_indices};
-use crate::table::{Block, Schema, Source, Want};
+pub use crate::schema::summary::sobol::{
+    Entry, Input, Output, Outputs, PairOutputs, PointSobol, SobolDesign,
+};
+use crate::stats::sobol_indices;
+pub use crate::table::ARuns;
+use crate::table::{Source, Want};
 use indexmap::IndexMap;
-use serde::{Deserialize, Serialize};
 
-/// Bootstrap resamples behind each interval unless `[analysis] sobol_resamples` says otherwise.
-pub const DEFAULT_RESAMPLES: u32 = 200;
 /// The fewest resamples accepted: a 95 % percentile interval from fewer rests on a handful of
 /// resamples in each tail.
 pub const MIN_RESAMPLES: u32 = 200;
@@ -45,15 +46,6 @@ pub const MIN_RESAMPLES: u32 = 200;
 pub const MAX_INPUTS: usize = 64;
 /// The name of the per-step noise as an input.
 pub const NOISE: &str = "noise";
-
-/// One input of the design: its name (a source's, or a group's) and the random sources in it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Input {
-    pub name: String,
-    /// In words, with its unit (the page and the plots use it).
-    pub label: String,
-    pub members: Vec<String>,
-}
 
 /// An input's name in words: a key's label (`camera 0 rotation error (deg)`), a beam's, the
 /// noise's, or a group's own name.
@@ -365,95 +357,6 @@ impl Design {
                 self.inputs[(m - 1) as usize].name
             ),
         }
-    }
-}
-
-/// The table's A runs only, as a table of their own (trial j of it is run j (d + 2)): what the
-/// usual statistics are computed from.
-pub struct ARuns<'a> {
-    pub inner: &'a mut dyn Source,
-    pub step: usize,
-}
-
-impl Source for ARuns<'_> {
-    fn schema(&self) -> &Schema {
-        self.inner.schema()
-    }
-    fn points(&self) -> u32 {
-        self.inner.points()
-    }
-    fn read(&mut self, point: u32, want: &Want) -> anyhow::Result<Block> {
-        Ok(self.inner.read(point, want)?.every(self.step))
-    }
-    fn for_each_block(
-        &mut self,
-        _point: u32,
-        _f: &mut dyn FnMut(&Block) -> anyhow::Result<()>,
-    ) -> anyhow::Result<()> {
-        anyhow::bail!("the A runs of a Saltelli design are read whole")
-    }
-}
-
-/// The indices of one output, or why they are not defined.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Output {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub undefined: Option<SobolUndefined>,
-    /// The base samples whose d + 2 runs do not all give the same output: all the information
-    /// the indices rest on (with rare failures, few, and the success indices are noisy).
-    pub varied: u64,
-    /// Per input, in the design's order.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub indices: Vec<Entry>,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Entry {
-    pub input: String,
-    #[serde(flatten)]
-    pub index: SobolIndex,
-}
-
-/// A law's indices, or a pair's (of the difference a − b).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Outputs {
-    /// Success, 0 or 1.
-    pub success: Output,
-    /// The settle time, a trial that did not settle counting as the horizon.
-    pub settle_time_s: Output,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PairOutputs {
-    pub a: Law,
-    pub b: Law,
-    #[serde(flatten)]
-    pub outputs: Outputs,
-}
-
-/// A point's Sobol' indices.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PointSobol {
-    pub controllers: IndexMap<Law, Outputs>,
-    /// The difference of each pair's outcomes, a before b in controller order.
-    pub differences: Vec<PairOutputs>,
-}
-
-/// The design as the summary states it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SobolDesign {
-    pub base_samples: u32,
-    pub runs_per_point: u32,
-    pub inputs: Vec<Input>,
-    pub resamples: u32,
-    /// The estimators, in words.
-    pub estimators: String,
-}
-
-impl SobolDesign {
-    /// Runs per base sample, d + 2 (as [`Design::step`]).
-    pub fn step(&self) -> usize {
-        self.inputs.len() + 2
     }
 }
 

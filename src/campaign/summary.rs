@@ -4,150 +4,16 @@
 //! controllers (McNemar on success, Wilcoxon on settle time), Spearman sensitivities to each
 //! drawn parameter, and the trials to record (each controller's worst).
 
-use super::plan::{Horizon, Setting};
+use super::horizon::{Horizon, TrialHorizons, draw_column};
 use super::record::{Selected, worst_trial};
 use crate::model::{Failure, Law, Metric};
+pub use crate::schema::summary::{
+    Adapter, Censored, ControllerSummary, NotConvergedSplit, Paired, PointSummary, RecordedTrial,
+    RunInfo, SLOW_WITHIN_HORIZONS, Sensitivity, SettleAllTrials, Stages, Summary,
+};
 use crate::stats::{self, Z95, mcnemar_exact, summarize, wilcoxon_signed_rank, wilson_interval};
 use crate::table::{Schema, Source, Want};
 use indexmap::IndexMap;
-use serde::{Deserialize, Serialize};
-
-/// The whole `summary.json`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Summary {
-    pub name: String,
-    pub version: String,
-    /// SHA-256 of the config text.
-    pub config_hash: String,
-    pub seed: u64,
-    /// Trials per controller and sweep point.
-    pub trials: u32,
-    /// `cpu` or `gpu`.
-    pub backend: String,
-    /// The GPU adapter; `null` on the CPU.
-    pub adapter: Option<Adapter>,
-    pub controllers: Vec<Law>,
-    /// What depends on the machine, not on the config and seed.
-    pub run: RunInfo,
-    pub record: u32,
-    pub recorded: Vec<RecordedTrial>,
-    pub trajectory_backend: String,
-    /// Robustness margins on each swept key, pooled over the points, and the settings of
-    /// every margin (the drawn keys' are in `points[].margins`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub margins: Option<super::margins::Margins>,
-    /// A Saltelli design's inputs and settings (its indices are in `points[].sobol`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sobol: Option<super::sobol::SobolDesign>,
-    /// An adaptive campaign's rule, the trials it ran and why it stopped.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub until: Option<super::adaptive::Stopped>,
-    pub points: Vec<PointSummary>,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Adapter {
-    pub name: String,
-    pub driver: String,
-    pub driver_info: String,
-    pub backend: String,
-    pub device_type: String,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RunInfo {
-    pub elapsed_s: f64,
-    pub threads: usize,
-    /// Where the time went (absent from summaries written before it was recorded).
-    #[serde(default)]
-    pub stages: Stages,
-}
-
-/// Wall seconds of a run's stages, up to the summary.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Stages {
-    /// Opening the backend and checking the first trials (before any file is written).
-    pub setup_s: f64,
-    /// Running every trial and writing the table.
-    pub trials_s: f64,
-    /// The statistics, read back from the table.
-    pub statistics_s: f64,
-}
-
-/// A trial recorded into `trajectories.mcap`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RecordedTrial {
-    pub point: usize,
-    pub trial: u32,
-    pub controller: Law,
-    /// `first`, `worst` or both.
-    pub reasons: Vec<String>,
-    pub topic: String,
-}
-
-/// One sweep point.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PointSummary {
-    /// The value of each swept key, in sweep order.
-    pub sweep: IndexMap<String, f64>,
-    pub controllers: IndexMap<Law, ControllerSummary>,
-    /// Every pair of controllers (a before b in controller order), on the same trials.
-    pub paired: Vec<Paired>,
-    /// Per controller, per draw column: Spearman's ρ with two metrics.
-    pub sensitivity: IndexMap<Law, IndexMap<String, Sensitivity>>,
-    /// The laws ranked and grouped by the paired tests ([`super::verdict`]).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub verdict: Option<super::verdict::Verdict>,
-    /// Robustness margins on each drawn numeric key, at this point ([`super::margins`]).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub margins: Vec<super::margins::KeyMargins>,
-    /// Per law, the logistic regression of success on every drawn numeric key, standardised:
-    /// odds ratios per standard deviation ([`super::odds`]).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub success_sensitivity: Option<super::odds::SuccessSensitivity>,
-    /// A Saltelli design's Sobol' indices at this point ([`super::sobol`]).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sobol: Option<super::sobol::PointSobol>,
-    /// Calibration by procedure: each diagnostic column's mean and quantiles over the trials
-    /// where it is defined (`crate::calibration::DIAGNOSTICS`).
-    #[serde(default, skip_serializing_if = "IndexMap::is_empty")]
-    pub calibration: IndexMap<String, stats::Summary>,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ControllerSummary {
-    pub n: u64,
-    pub converged: u64,
-    pub success_rate: f64,
-    /// Wilson score interval.
-    pub success_ci95: [f64; 2],
-    /// Count of each failure that occurred (not `none`).
-    pub failures: IndexMap<Failure, u64>,
-    /// Over converged trials; `null` when no converged trial has the metric.
-    pub metrics: IndexMap<Metric, Option<stats::Summary>>,
-    /// Settle-time quantiles over every trial, one that did not converge counting as "not
-    /// settled by the horizon": no survivorship bias (absent for tracking, which has no
-    /// settle time).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub settle_all_trials: Option<SettleAllTrials>,
-    /// The `not_converged` trials split by their tail ([`NotConvergedSplit`]).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub not_converged_split: Option<NotConvergedSplit>,
-}
-
-/// A slow trial would have settled within this many horizons at its tail rate.
-pub const SLOW_WITHIN_HORIZONS: f64 = 10.0;
-
-/// The trials that ran to the horizon without converging, told apart by `tail_rate_per_s`: a
-/// *slow* one still decays and, at that rate, would reach the tolerance within
-/// [`SLOW_WITHIN_HORIZONS`] horizons, ln(e_N / tol) / rate <= 10 N dt; every other one
-/// (growing, flat, too slow, or too short a tail to fit) is *stalled*. A longer horizon would
-/// rescue the slow ones, not the stalled.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct NotConvergedSplit {
-    pub slow: u64,
-    pub stalled: u64,
-}
 
 impl NotConvergedSplit {
     /// Whether a trial with final error `e_px` and tail rate `rate` (1/s) is slow, for
@@ -155,93 +21,6 @@ impl NotConvergedSplit {
     pub fn is_slow(e_px: f64, rate: f64, tol_px: f64, horizon_s: f64) -> bool {
         rate > 0.0 && (e_px / tol_px).ln() / rate <= SLOW_WITHIN_HORIZONS * horizon_s
     }
-}
-
-/// Draw column `i` of point `p`, as numbers (`NaN` where absent or a name).
-fn draw_column(source: &mut dyn Source, p: u32, i: usize) -> anyhow::Result<Vec<f64>> {
-    let block = source.read(
-        p,
-        &Want {
-            draws: vec![i],
-            ..Default::default()
-        },
-    )?;
-    Ok(block.draws[i].numbers())
-}
-
-/// The tolerance and horizon of each trial of a point, from the plan's [`Horizon`]: drawn
-/// settings are read from their columns.
-pub(crate) struct TrialHorizons {
-    dt: Vec<f64>,
-    steps: Vec<f64>,
-    tolerance_px: Vec<f64>,
-}
-
-impl TrialHorizons {
-    pub(crate) fn read(
-        source: &mut dyn Source,
-        p: u32,
-        h: &Horizon,
-    ) -> anyhow::Result<TrialHorizons> {
-        let schema = source.schema().clone();
-        let mut column = |s: &Setting| -> anyhow::Result<Vec<f64>> {
-            match s {
-                Setting::Fixed(v) => Ok(vec![*v]),
-                Setting::Drawn(name) => {
-                    let i = schema
-                        .draw_index(name)
-                        .ok_or_else(|| anyhow::anyhow!("the table has no column `{name}`"))?;
-                    draw_column(source, p, i)
-                }
-            }
-        };
-        Ok(TrialHorizons {
-            dt: column(&h.dt)?,
-            steps: column(&h.steps)?,
-            tolerance_px: column(&h.tolerance_px)?,
-        })
-    }
-
-    /// The same for the trials of `block` (which holds the drawn columns, as a run's blocks do;
-    /// a drawn setting whose column it lacks is `NaN`).
-    pub(crate) fn of_block(schema: &Schema, block: &crate::table::Block, h: &Horizon) -> Self {
-        let column = |s: &Setting| match s {
-            Setting::Fixed(v) => vec![*v],
-            Setting::Drawn(name) => schema
-                .draw_index(name)
-                .map_or_else(|| vec![f64::NAN; block.len], |i| block.draws[i].numbers()),
-        };
-        TrialHorizons {
-            dt: column(&h.dt),
-            steps: column(&h.steps),
-            tolerance_px: column(&h.tolerance_px),
-        }
-    }
-
-    /// Trial `i`'s (tolerance, horizon in s): a fixed setting is one value for all.
-    pub(crate) fn of(&self, i: usize) -> (f64, f64) {
-        let at = |v: &[f64]| if v.len() == 1 { v[0] } else { v[i] };
-        (at(&self.tolerance_px), at(&self.steps) * at(&self.dt))
-    }
-}
-
-/// Quantiles of the settle time over all `n` trials, of which `settled` converged.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SettleAllTrials {
-    pub n: u64,
-    pub settled: u64,
-    pub p50: Censored,
-    pub p90: Censored,
-    pub p99: Censored,
-}
-
-/// A quantile of a time censored at the horizon: `value` when it falls among the trials that
-/// settled, else `null` with `beyond_horizon` (the quantile is later than the horizon: more
-/// than that fraction of trials did not settle).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Censored {
-    pub value: Option<f64>,
-    pub beyond_horizon: bool,
 }
 
 impl SettleAllTrials {
@@ -272,53 +51,6 @@ impl SettleAllTrials {
             p99: q(0.99),
         }
     }
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Paired {
-    pub a: Law,
-    pub b: Law,
-    pub both: u64,
-    pub only_a: u64,
-    pub only_b: u64,
-    pub neither: u64,
-    /// Exact McNemar test on (only_a, only_b).
-    pub mcnemar_p: f64,
-    /// Wilcoxon signed-rank test on the settle times of trials both converged in.
-    pub wilcoxon_p: Option<f64>,
-    pub median_diff_settle_s: Option<f64>,
-    /// `mcnemar_p` adjusted by Holm's step-down method over the point's pairs.
-    #[serde(default)]
-    pub mcnemar_p_holm: f64,
-    /// The difference of the success rates, a − b = (only_a − only_b)/n.
-    #[serde(default)]
-    pub difference: f64,
-    /// Tango's 95 % score interval for it (paired proportions; [`crate::stats::tango_interval`]).
-    #[serde(default)]
-    pub difference_ci95: Option<[f64; 2]>,
-    /// `wilcoxon_p` adjusted by Holm's method over the point's pairs that have one.
-    #[serde(default)]
-    pub wilcoxon_p_holm: Option<f64>,
-    /// The Wilcoxon signed-rank test on the settle times of *every* trial: a trial that did not
-    /// settle counts as later than any that did, so a difference with one side unsettled is
-    /// ±∞ and all of them tie at the top rank; both unsettled is a zero difference (dropped).
-    /// No survivorship bias: a law that settles fast in the few trials it wins does not win.
-    #[serde(default)]
-    pub wilcoxon_all_p: Option<f64>,
-    /// `wilcoxon_all_p` adjusted by Holm's method over the point's pairs that have one.
-    #[serde(default)]
-    pub wilcoxon_all_p_holm: Option<f64>,
-    /// The two laws gave the same outcome on every trial and the same metrics within the
-    /// table's rounding ([`Precision::identical_tolerances`]): one law written two ways
-    /// (standard and alternate are, for every estimate: docs/model.md, "Corrections").
-    #[serde(default)]
-    pub identical: bool,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Sensitivity {
-    pub final_error_px: Option<f64>,
-    pub settle_time_s: Option<f64>,
 }
 
 impl Summary {

@@ -5,10 +5,10 @@
 use super::criterion::{
     At, GPU_IDENTICAL_RELATIVE, Measured, PairedOn, Statistic, identical_within,
 };
-use crate::campaign::summary::{PointSummary, Summary};
 use crate::cpu::metrics::distance_to_segment;
 use crate::cpu::trial::StepRecord;
 use crate::model::Law;
+use crate::schema::summary::{PointSummary, Summary};
 use crate::table::{Outcomes, Want};
 use anyhow::{anyhow, bail};
 use std::path::Path;

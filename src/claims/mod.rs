@@ -10,4 +10,5 @@ pub mod evidence;
 pub mod operations;
 pub mod page;
 pub mod reads;
+pub mod report;
 pub mod run;

@@ -3,7 +3,7 @@
 //! campaign's page.
 
 use super::criterion::{Criterion, Outcome, PairedOn};
-use super::run::{ClaimsReport, TestResult};
+use super::report::{ClaimsReport, TestResult};
 use crate::report::html::{STYLE, escape, significant};
 use std::fmt::Write;
 

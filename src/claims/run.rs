@@ -4,75 +4,17 @@
 use super::catalogue::{self, CAMPAIGNS, Campaign, NOMINAL};
 use super::criterion::{self, ALPHA, Criterion, Measured, Outcome, Statistic, Verdict};
 use super::evidence;
+pub use super::report::{CampaignRun, ClaimResult, ClaimsReport, FILE, TestResult};
 use crate::campaign::plan::Overrides;
-use crate::campaign::summary::{Adapter, Summary};
 use crate::config::{Backend, LoadedConfig};
 use crate::cpu::trial::StepRecord;
 use crate::engine::Engine;
 use crate::model::Law;
 use crate::output::write_atomic;
+use crate::schema::summary::Summary;
 use anyhow::{Context, anyhow};
-use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-pub const FILE: &str = "claims.json";
-
-/// The whole `claims.json`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ClaimsReport {
-    pub version: String,
-    /// `cpu` or `gpu`: every campaign ran on it.
-    pub backend: String,
-    pub adapter: Option<Adapter>,
-    /// `--trials`, when given (each campaign's own otherwise).
-    pub trials_override: Option<u32>,
-    /// The level of every paired test, after Holm's adjustment across all of them.
-    pub alpha: f64,
-    /// Wall seconds of the whole run.
-    pub elapsed_s: f64,
-    pub campaigns: Vec<CampaignRun>,
-    pub claims: Vec<ClaimResult>,
-}
-
-/// One campaign as it ran.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CampaignRun {
-    pub name: String,
-    /// The config's path in the repository; its text is `configs/<name>.toml` here.
-    pub config: String,
-    /// SHA-256 of the config text.
-    pub config_hash: String,
-    pub seed: u64,
-    /// Trials per point (1 for the nominal run).
-    pub trials: u32,
-    pub points: usize,
-    pub backend: String,
-    /// Its report's `index.html`, relative to `claims.json` (`null` for the nominal run).
-    pub report: Option<String>,
-    pub elapsed_s: f64,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ClaimResult {
-    pub id: u32,
-    pub title: String,
-    pub quote: String,
-    pub section: String,
-    pub note: String,
-    pub verdict: Verdict,
-    pub tests: Vec<TestResult>,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TestResult {
-    pub says: String,
-    pub criterion: Criterion,
-    pub measured: Measured,
-    pub outcome: Outcome,
-    /// The backend that decided it (`null` when pending).
-    pub backend: Option<String>,
-}
 
 pub struct Options {
     pub out: PathBuf,

@@ -6,9 +6,9 @@
 
 use super::camera::Camera;
 use super::mirror::omega_from_beam_velocity;
+use super::rig::Rig;
 use super::surface::Plane;
 use crate::model::Law;
-use crate::scenario::Rig;
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
 
 /// What a law believes about one camera, with the matrices it derives from it.

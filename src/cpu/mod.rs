@@ -5,6 +5,7 @@ pub mod camera;
 pub mod laws;
 pub mod metrics;
 pub mod mirror;
+pub mod rig;
 pub mod rng;
 pub mod stereo;
 pub mod surface;

@@ -245,14 +245,14 @@ fn point_table(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
          at its tail rate (<code>tail_rate_per_s</code>, over the last 20 % of the steps), would \
          reach the tolerance within {} horizons; otherwise <em>stalled</em>. A longer horizon \
          rescues the slow ones only.</p>",
-        crate::campaign::summary::SLOW_WITHIN_HORIZONS
+        crate::schema::summary::SLOW_WITHIN_HORIZONS
     );
 }
 
 /// The paired comparisons of a point as one table: for each pair, the trials both, only a,
 /// only b and neither converged, McNemar's p on success and Wilcoxon's on the settle times
 /// where both converged, each with its Holm adjustment. Identical pairs are said so instead of
-/// tested, and below [`MIN_TRIALS`](crate::campaign::verdict::MIN_TRIALS) trials no test is
+/// tested, and below [`MIN_TRIALS`](crate::schema::summary::verdict::MIN_TRIALS) trials no test is
 /// shown (the counts still are).
 fn paired(out: &mut String, s: &Value, p: usize) {
     let Some(pairs) = s
@@ -265,7 +265,7 @@ fn paired(out: &mut String, s: &Value, p: usize) {
         return;
     }
     let n = s["trials"].as_u64().unwrap_or(0);
-    let tested = n >= crate::campaign::verdict::MIN_TRIALS;
+    let tested = n >= crate::schema::summary::verdict::MIN_TRIALS;
     let _ = writeln!(
         out,
         "<p>Paired comparisons, on the same trials: where both laws, only a, only b or neither \
@@ -279,7 +279,7 @@ fn paired(out: &mut String, s: &Value, p: usize) {
             format!(
                 " With {n} trial{} there are too few for a test (at least {}).",
                 if n == 1 { "" } else { "s" },
-                crate::campaign::verdict::MIN_TRIALS
+                crate::schema::summary::verdict::MIN_TRIALS
             )
         }
     );
@@ -626,7 +626,7 @@ fn verdicts(out: &mut String, s: &Value) {
          group is that of the law leading it, tested against it; the difference is its success \
          rate minus that law's, on the same trials, with Tango's score interval for paired \
          proportions.</p>",
-        crate::campaign::verdict::ALPHA
+        crate::schema::summary::verdict::ALPHA
     );
     for (p, point) in points.iter().enumerate() {
         let v = &point["verdict"];

@@ -9,9 +9,9 @@ pub mod plots;
 pub mod recording;
 pub mod step;
 
-use crate::campaign::summary::Summary;
 use crate::model::Metric;
 use crate::output::write_atomic;
+use crate::schema::summary::Summary;
 use crate::table::Want;
 use anyhow::{Context, anyhow};
 use data::{ReportData, SettleTimes};
@@ -42,7 +42,7 @@ pub fn read_settle(dir: &Path, summary: &Summary) -> anyhow::Result<Vec<Vec<Sett
     let mut a_runs;
     let source: &mut dyn crate::table::Source = match &summary.sobol {
         Some(d) => {
-            a_runs = crate::campaign::sobol::ARuns {
+            a_runs = crate::table::ARuns {
                 inner: &mut *table,
                 step: d.step(),
             };

@@ -159,3 +159,12 @@ pub fn schema() -> Value {
         "additionalProperties": false,
     })
 }
+
+/// A trial's trajectory as JSON: one [`StepMessage`] per step, the form `trajectories.mcap`
+/// stores (the last step's `state` says how the trial ended).
+pub fn trajectory_json(steps: &[StepRecord], n_cams: usize, failure: Failure) -> Vec<Value> {
+    StepMessage::of_trial(steps, n_cams, failure)
+        .iter()
+        .map(|m| serde_json::to_value(m).expect("a step serialises"))
+        .collect()
+}

@@ -232,7 +232,7 @@ fn schema_of_header(header: &[String]) -> anyhow::Result<Schema> {
             name: name.clone(),
             kind: if name == "surface.kind" {
                 DrawKind::Name
-            } else if crate::calibration::diagnostic(name).is_some() {
+            } else if crate::schema::columns::diagnostic(name).is_some() {
                 DrawKind::Output
             } else {
                 DrawKind::Number

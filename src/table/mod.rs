@@ -9,39 +9,15 @@
 pub mod csv;
 pub mod parquet;
 
+mod a_runs;
+
+pub use crate::config::settings::Format;
 use crate::model::{Failure, Law, Metric};
+pub use crate::schema::columns::{DrawColumn, DrawKind};
+pub use a_runs::ARuns;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-
-/// The file formats of the table.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Format {
-    /// `trials.parquet`: typed columns, zstd; pandas, polars, pyarrow, DuckDB and MATLAB read it.
-    #[default]
-    Parquet,
-    /// `trials.csv`: text, one row per line.
-    Csv,
-}
-
-impl Format {
-    pub const ALL: [Format; 2] = [Format::Parquet, Format::Csv];
-
-    pub fn file(self) -> &'static str {
-        match self {
-            Format::Parquet => "trials.parquet",
-            Format::Csv => "trials.csv",
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Format::Parquet => "parquet",
-            Format::Csv => "csv",
-        }
-    }
-}
 
 /// The table of a campaign directory: `trials.parquet` if it is there (a `trials.csv` beside it
 /// is then an export of it), else `trials.csv`.
@@ -65,26 +41,6 @@ pub fn open(dir: &Path) -> anyhow::Result<Box<dyn Source>> {
         Format::Parquet => Box::new(parquet::ParquetSource::open(&path)?),
         Format::Csv => Box::new(csv::CsvSource::open(&path)?),
     })
-}
-
-/// What a draw column holds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum DrawKind {
-    /// A number (f64); absent where the trial did not draw the key.
-    Number,
-    /// A name, e.g. `surface.kind` when it is a choice.
-    Name,
-    /// A number computed while the trial was prepared, not drawn: the calibration's
-    /// diagnostics (`calibration.residual_px[i]`, ...). Stored like a number; an output, so
-    /// never an input of margins, sensitivities or Sobol' indices.
-    Output,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct DrawColumn {
-    pub name: String,
-    pub kind: DrawKind,
 }
 
 /// The columns of a campaign's table.
@@ -511,7 +467,7 @@ pub fn column_meanings(schema: &Schema) -> Vec<serde_json::Value> {
         serde_json::json!({"name": "controller", "meaning": "control law"}),
     ];
     for d in &schema.draws {
-        out.push(match crate::calibration::diagnostic(&d.name) {
+        out.push(match crate::schema::columns::diagnostic(&d.name) {
             Some(c) => serde_json::json!({"name": d.name, "unit": c.unit, "meaning": c.meaning}),
             None => serde_json::json!({"name": d.name, "meaning": "value drawn or swept for this trial (config key)"}),
         });

@@ -1,6 +1,8 @@
 //! The TOML configuration: its keys (unknown keys are rejected), and errors that name the key
 //! and its line.
 
+pub mod settings;
+
 use crate::model::Law;
 use crate::param::{Choice, IntParam, Param};
 use serde::Deserialize;
@@ -46,7 +48,7 @@ pub struct AnalysisConfig {
     /// The one-sided confidence of the margin's bound.
     pub margin_confidence: f64,
     /// `linear` or `log`: the margin's predictor is the key's value or its logarithm.
-    pub margin_scale: crate::campaign::margins::Scale,
+    pub margin_scale: settings::Scale,
     /// The fits on the drawn keys at each point (their margins and the regression of success).
     /// They cost about 3 µs per trial and controller; `false` skips them where host time
     /// matters more (the swept keys' margins are kept).
@@ -60,14 +62,14 @@ pub struct AnalysisConfig {
 
 impl Default for AnalysisConfig {
     fn default() -> AnalysisConfig {
-        let d = crate::campaign::margins::Settings::default();
+        let d = settings::Settings::default();
         AnalysisConfig {
             margin_level: d.level,
             margin_confidence: d.confidence,
             margin_scale: d.scale,
             drawn_fits: d.drawn_fits,
             sobol_groups: indexmap::IndexMap::new(),
-            sobol_resamples: crate::campaign::sobol::DEFAULT_RESAMPLES,
+            sobol_resamples: settings::DEFAULT_RESAMPLES,
         }
     }
 }
@@ -109,7 +111,7 @@ pub struct CampaignConfig {
     #[serde(default)]
     pub record: u32,
     /// `parquet` (default) or `csv`.
-    pub table: Option<crate::table::Format>,
+    pub table: Option<settings::Format>,
     /// Trials per row group of `trials.parquet` (default 65 536): a fixed number per campaign,
     /// so that the file's bytes depend only on the config and seed.
     pub row_group_trials: Option<u32>,
@@ -119,7 +121,7 @@ pub struct CampaignConfig {
     pub design: DesignKind,
     /// Adaptive sample size: trials added `block` at a time until every Wilson half-width is
     /// at most `success_ci_halfwidth`, or `max_trials` (`campaign::adaptive`).
-    pub until: Option<crate::campaign::adaptive::Until>,
+    pub until: Option<settings::Until>,
 }
 
 /// How a campaign's trials are drawn.

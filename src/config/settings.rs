@@ -1,0 +1,96 @@
+//! Settings that the configuration holds and the layers above read: plain data with their
+//! defaults, no computation.
+
+use serde::{Deserialize, Serialize};
+
+/// The predictor's scale.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scale {
+    #[default]
+    Linear,
+    Log,
+}
+
+/// How the margins are computed (`[analysis]`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    /// The success rate whose crossing is the margin.
+    pub level: f64,
+    /// The one-sided confidence of the bound.
+    pub confidence: f64,
+    pub scale: Scale,
+    /// Whether the drawn keys are fitted at each point (margins and the regression of success).
+    #[serde(default = "yes")]
+    pub drawn_fits: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl Default for Settings {
+    fn default() -> Settings {
+        Settings {
+            level: 0.95,
+            confidence: 0.95,
+            scale: Scale::Linear,
+            drawn_fits: true,
+        }
+    }
+}
+
+/// The stopping rule, as the config gives it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Until {
+    /// The largest Wilson 95 % half-width accepted, for every law at every point.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub success_ci_halfwidth: Option<f64>,
+    /// A Saltelli design: the widest 95 % interval of a Sobol' index accepted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sobol_ci_width: Option<f64>,
+    /// Trials (a Saltelli design: base samples) per point at most.
+    pub max_trials: u32,
+    /// Trials (base samples) added per round, at every point.
+    pub block: u32,
+}
+
+/// The file formats of the table.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Format {
+    /// `trials.parquet`: typed columns, zstd; pandas, polars, pyarrow, DuckDB and MATLAB read it.
+    #[default]
+    Parquet,
+    /// `trials.csv`: text, one row per line.
+    Csv,
+}
+
+impl Format {
+    pub const ALL: [Format; 2] = [Format::Parquet, Format::Csv];
+
+    pub fn file(self) -> &'static str {
+        match self {
+            Format::Parquet => "trials.parquet",
+            Format::Csv => "trials.csv",
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Parquet => "parquet",
+            Format::Csv => "csv",
+        }
+    }
+}
+
+/// Bootstrap resamples behind each interval unless `[analysis] sobol_resamples` says otherwise.
+pub const DEFAULT_RESAMPLES: u32 = 200;
+
+/// The most calibration poses (and plane-fit spots) a trial may take.
+pub const MAX_POSES: usize = 512;
+/// Poses the 8-point algorithm needs.
+pub const MIN_POSES: usize = 8;
+/// Spots the plane fit needs.
+pub const MIN_PLANE_SPOTS: usize = 3;
