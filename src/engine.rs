@@ -195,8 +195,8 @@ impl Engine {
                     name: info.name.clone(),
                     driver: info.driver.clone(),
                     driver_info: info.driver_info.clone(),
-                    backend: format!("{:?}", info.backend),
-                    device_type: format!("{:?}", info.device_type),
+                    backend: device::graphics_api(info.backend),
+                    device_type: device::device_type(info.device_type),
                 })
             }
         }

@@ -274,7 +274,7 @@ fn robustness_config_separates_the_laws() {
     }
     if let Some(a) = &report.summary.adapter {
         assert_eq!(
-            a.device_type == "Cpu",
+            a.device_type == laservs::schema::summary::DeviceType::Cpu,
             page.contains("a software renderer on the CPU"),
             "{a:?}"
         );

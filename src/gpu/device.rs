@@ -10,6 +10,7 @@
 //! a software adapter only when there is no hardware one.
 
 use std::fmt::Write as _;
+use crate::schema::summary::{DeviceType, GraphicsApi};
 
 /// An open device: everything the runner needs.
 pub struct Gpu {
@@ -175,9 +176,47 @@ pub unsafe fn private_runtime_dir() {
     }
 }
 
+/// The schema's name of a wgpu backend.
+pub fn graphics_api(backend: wgpu::Backend) -> GraphicsApi {
+    match backend {
+        wgpu::Backend::Noop => GraphicsApi::Noop,
+        wgpu::Backend::Vulkan => GraphicsApi::Vulkan,
+        wgpu::Backend::Metal => GraphicsApi::Metal,
+        wgpu::Backend::Dx12 => GraphicsApi::Dx12,
+        wgpu::Backend::Gl => GraphicsApi::Gl,
+        wgpu::Backend::BrowserWebGpu => GraphicsApi::BrowserWebGpu,
+    }
+}
+
+/// The schema's name of a wgpu device type.
+pub fn device_type(t: wgpu::DeviceType) -> DeviceType {
+    match t {
+        wgpu::DeviceType::Other => DeviceType::Other,
+        wgpu::DeviceType::IntegratedGpu => DeviceType::IntegratedGpu,
+        wgpu::DeviceType::DiscreteGpu => DeviceType::DiscreteGpu,
+        wgpu::DeviceType::VirtualGpu => DeviceType::VirtualGpu,
+        wgpu::DeviceType::Cpu => DeviceType::Cpu,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The summary names an adapter's backend and device type as wgpu's `Debug` does, the
+    /// names that summaries written before the names were typed hold.
+    #[test]
+    fn adapter_names_are_wgpu_names() {
+        use wgpu::{Backend as B, DeviceType as D};
+        for b in [B::Noop, B::Vulkan, B::Metal, B::Dx12, B::Gl, B::BrowserWebGpu] {
+            let name = serde_json::to_string(&graphics_api(b)).unwrap();
+            assert_eq!(name, format!("\"{b:?}\""));
+        }
+        for d in [D::Other, D::IntegratedGpu, D::DiscreteGpu, D::VirtualGpu, D::Cpu] {
+            let name = serde_json::to_string(&device_type(d)).unwrap();
+            assert_eq!(name, format!("\"{d:?}\""));
+        }
+    }
 
     fn info(ty: wgpu::DeviceType, driver: &str, driver_info: &str) -> wgpu::AdapterInfo {
         let mut info = wgpu::AdapterInfo::new(ty, wgpu::Backend::Vulkan);

@@ -45,13 +45,36 @@ pub struct Summary {
     pub points: Vec<PointSummary>,
 }
 
+/// The GPU adapter a campaign ran on, as wgpu reports it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Adapter {
     pub name: String,
     pub driver: String,
     pub driver_info: String,
-    pub backend: String,
-    pub device_type: String,
+    pub backend: GraphicsApi,
+    pub device_type: DeviceType,
+}
+
+/// The graphics API behind an adapter, named as wgpu names its backends.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum GraphicsApi {
+    Noop,
+    Vulkan,
+    Metal,
+    Dx12,
+    Gl,
+    BrowserWebGpu,
+}
+
+/// The kind of device behind an adapter, named as wgpu names them; `Cpu` is a software
+/// rasteriser such as lavapipe.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DeviceType {
+    Other,
+    IntegratedGpu,
+    DiscreteGpu,
+    VirtualGpu,
+    Cpu,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
