@@ -1,6 +1,6 @@
 //! `laservs check`: the same trials on both backends, compared trial by trial.
 //!
-//! Bounds (issue "GPU backend"): outcome (converged / failure reason) agrees for >= 99.9 % of
+//! Bounds: outcome (converged / failure reason) agrees for >= 99.9 % of
 //! (trial, law) pairs; the final error agrees within 1e-3 px + 1e-3 relative for >= 99.9 % of
 //! the pairs both backends converged; the settle time within one step for >= 99 %; the tail rate
 //! (`tail_rate_per_s`) within 1e-2 /s + 1e-2 relative for >= 99 % of the pairs both backends ran

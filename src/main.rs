@@ -23,8 +23,8 @@ struct Cli {
     command: Command,
 }
 
-// The doc comments on the variants are the subcommands' help, as before the split; the `Args`
-// structs have plain comments so that the help text has one source.
+// The doc comments on the variants are the subcommands' help; the `Args` structs have plain
+// comments so that the help text has one source.
 #[derive(Subcommand)]
 enum Command {
     /// Run a campaign: every trial of every sweep point for every controller; writes

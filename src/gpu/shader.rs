@@ -21,8 +21,8 @@ pub const FILES: [(&str, &str); 10] = [
 ];
 
 /// How the generator's `mulhilo` gets the high word of a 32 x 32-bit product. 64-bit
-/// integers (wgpu's `SHADER_INT64`) make the whole trial loop about 20 % faster on lavapipe;
-/// devices without them use 16-bit halves. Both give the same integers.
+/// integers (wgpu's `SHADER_INT64`) are faster where the device has them; devices without
+/// them use 16-bit halves. Both give the same integers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Integers {
     Int64,

@@ -145,7 +145,7 @@ pub fn load(dir: &Path, summary: &Summary) -> anyhow::Result<ReportData> {
 pub fn build(dir: &Path, summary: &Summary) -> anyhow::Result<Built> {
     let data = load(dir, summary)?;
     let plots = plots::render(&data).map_err(anyhow::Error::msg)?;
-    // Each figure also as PDF, converted in parallel (about 10 ms each).
+    // Each figure also as PDF, converted in parallel.
     let pdfs: Vec<Vec<u8>> = {
         use rayon::prelude::*;
         plots
