@@ -50,7 +50,7 @@ pub struct AnalysisConfig {
     /// `linear` or `log`: the margin's predictor is the key's value or its logarithm.
     pub margin_scale: settings::Scale,
     /// The fits on the drawn keys at each point (their margins and the regression of success).
-    /// They cost host time per trial and controller (docs/performance.md); `false` skips them
+    /// They cost host time per trial and controller; `false` skips them
     /// where host time matters more (the swept keys' margins are kept).
     pub drawn_fits: bool,
     /// Saltelli designs: inputs that count as one (group name → its members: a draw column,
