@@ -84,7 +84,7 @@ pub struct Trial {
     pub key: [u32; 4],
     /// The given targets' offsets from the target's images (u0, v0, u1, v1).
     pub target_offset: Vec4,
-    /// The stereo correction's pair in normalised coordinates ([`stereo_pair`]).
+    /// The stereo correction's pair in normalised coordinates (`stereo_pair`).
     pub stereo_f: Mat3,
     pub stereo_e0: Vec4,
     pub stereo_e1: Vec4,

@@ -226,7 +226,7 @@ pub struct Paired {
     #[serde(default)]
     pub wilcoxon_all_p_holm: Option<f64>,
     /// The two laws gave the same outcome on every trial and the same metrics within the
-    /// table's rounding ([`Precision::identical_tolerances`]): one law written two ways
+    /// table's rounding (`campaign::summary::Precision::identical_tolerances`): one law written two ways
     /// (standard and alternate are, for every estimate: docs/model.md, "Corrections").
     #[serde(default)]
     pub identical: bool,
