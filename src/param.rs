@@ -3,6 +3,7 @@
 //! `{ lognormal = { mu = m, sigma = s } }`, `{ choice = [v1, v2, ...] }`.
 
 use crate::cpu::rng::{NoiseKey, philox4x32_10};
+use nalgebra::Vector3;
 use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -102,6 +103,15 @@ impl Param {
 pub fn unit_interval(a: u32, b: u32) -> f64 {
     let bits = (u64::from(a >> 5) << 26) | u64::from(b >> 6);
     bits as f64 * (1.0 / 9_007_199_254_740_992.0)
+}
+
+/// A unit direction uniform on the spherical cap of half-angle `cone_deg` around z_nom.
+pub fn cap_direction(w: [u32; 4], cone_deg: f64) -> Vector3<f64> {
+    let cos_max = cone_deg.to_radians().cos();
+    let cos_t = 1.0 - unit_interval(w[0], w[1]) * (1.0 - cos_max);
+    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+    let phi = std::f64::consts::TAU * unit_interval(w[2], w[3]);
+    Vector3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t)
 }
 
 /// A uniform number in (0, 1) with 53 random bits.
@@ -603,5 +613,27 @@ mod tests {
         assert_eq!(unit_interval(0, 0), 0.0);
         assert!(unit_interval(u32::MAX, u32::MAX) < 1.0);
         assert!(open_unit_interval(0, 0) > 0.0);
+    }
+
+    #[test]
+    fn a_cap_direction_spans_the_axis_to_the_cone_edge() {
+        // u = 0 gives cos t = 1: the axis itself, whatever phi.
+        assert_eq!(cap_direction([0, 0, 7, 9], 10.0), Vector3::z());
+        // u = 1 - 2^-53 (the largest) gives cos t = cos 10 deg to 1e-17, at phi = 0 in the x-z
+        // plane: (sin 10 deg, 0, cos 10 deg) = (0.173648177666930, 0, 0.984807753012208).
+        let edge = cap_direction([u32::MAX, u32::MAX, 0, 0], 10.0);
+        let expected = Vector3::new(0.173_648_177_666_930, 0.0, 0.984_807_753_012_208);
+        assert!((edge - expected).norm() < 1e-9, "{edge}");
+        assert!((edge.angle(&Vector3::z()) - 10f64.to_radians()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_cap_direction_turns_about_the_axis_with_its_second_pair_of_words() {
+        // Words (2^31, 0) are the uniform 2^52 / 2^53 = 0.5: phi = pi, the edge at -x.
+        let w = [u32::MAX, u32::MAX, 1 << 31, 0];
+        let turned = cap_direction(w, 30.0);
+        let expected = Vector3::new(-0.5, 0.0, 0.75f64.sqrt());
+        assert!((turned - expected).norm() < 1e-9, "{turned}");
+        assert!((turned.norm() - 1.0).abs() < 1e-15);
     }
 }

@@ -15,7 +15,7 @@ use crate::cpu::laws::LawCamera;
 use crate::cpu::mirror::encoder_reading;
 use crate::cpu::rng::normal_pair;
 use crate::cpu::surface::{Plane, Surface};
-use crate::resolve::cap_direction;
+use crate::param::cap_direction;
 use crate::scenario::{MAX_CAMERAS, Rig};
 use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::Serialize;

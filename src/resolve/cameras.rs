@@ -1,0 +1,199 @@
+//! The rig's `[[camera]]` tables: each camera's intrinsics and look-at pose, and the layouts
+//! the configured laws cannot use.
+
+use crate::config::{CameraConfig, ConfigError, LoadedConfig};
+use crate::cpu::camera::{Camera, CameraError, intrinsics, look_at_rotation};
+use crate::model::Law;
+use crate::scenario::{MAX_CAMERAS, Rig};
+use nalgebra::Vector3;
+
+/// The pivot may not lie within this angle (rad) of the line through the two camera centres.
+pub const COLLINEAR_TOLERANCE_RAD: f64 = 1e-3;
+
+type Result<T> = std::result::Result<T, ConfigError>;
+
+/// The rig's cameras, refused where a configured law has no geometry to work with: a camera
+/// at the pivot for the epipolar laws, and for the two-camera laws a shared centre or a pivot
+/// on the baseline.
+pub(super) fn cameras(cfg: &LoadedConfig, laws: &[Law]) -> Result<Rig<Camera>> {
+    let list = &cfg.config.cameras;
+    if list.is_empty() || list.len() > MAX_CAMERAS {
+        return Err(cfg.error(
+            "camera",
+            format!(
+                "the rig needs 1 or {MAX_CAMERAS} [[camera]] tables, got {}",
+                list.len()
+            ),
+        ));
+    }
+    let cams = Rig::try_from_fn(list.len(), |i| camera(cfg, i, &list[i]))?;
+    if laws.iter().any(|l| l.uses_epipolar_geometry())
+        && let Some(i) = cams.iter().position(|c| c.c.norm() < 1e-9)
+    {
+        return Err(cfg.error(
+            &format!("camera[{i}].center"),
+            "a camera at the mirror pivot has no epipolar geometry with the laser",
+        ));
+    }
+    if cams.len() == 2 && laws.iter().any(|l| l.cameras_used() == 2) {
+        let (a, b) = (&cams[0].c, &cams[1].c);
+        if (a - b).norm() < 1e-9 {
+            return Err(cfg.error("camera[1].center", "both cameras have the same centre"));
+        }
+        let sin = a.normalize().cross(&b.normalize()).norm();
+        if sin < COLLINEAR_TOLERANCE_RAD.sin() {
+            return Err(cfg.error(
+                "camera[1].center",
+                format!(
+                    "the mirror pivot lies within {:.1e} rad of the line through the camera \
+                     centres: the trifocal law's epipolar planes coincide",
+                    sin.asin()
+                ),
+            ));
+        }
+    }
+    Ok(cams)
+}
+
+/// Camera `i` of the config: its focal length as `f` or `fx` and `fy`, its pose by look-at.
+fn camera(cfg: &LoadedConfig, i: usize, cc: &CameraConfig) -> Result<Camera> {
+    let key = |k: &str| format!("camera[{i}].{k}");
+    let (fx, fy) = match (cc.f, cc.fx, cc.fy) {
+        (Some(f), None, None) => (f, f),
+        (None, Some(fx), Some(fy)) => (fx, fy),
+        (Some(_), _, _) => {
+            return Err(cfg.error(&key("f"), "give either `f` or `fx` and `fy`, not both"));
+        }
+        _ => {
+            return Err(cfg.error(
+                &key("fx"),
+                "give the focal length as `f` or as `fx` and `fy`",
+            ));
+        }
+    };
+    let center = Vector3::from(cc.center);
+    let down = Vector3::from(cc.down.unwrap_or([0.0, 1.0, 0.0]));
+    let r = look_at_rotation(center, Vector3::from(cc.look_at), down).map_err(|e| match e {
+        CameraError::LookAtIsCenter => cfg.error(&key("look_at"), "equals the camera centre"),
+        _ => cfg.error(
+            &key("down"),
+            "is parallel to the viewing direction (or zero)",
+        ),
+    })?;
+    let [cx, cy] = cc.principal_point;
+    let [w, h] = cc.resolution;
+    Camera::new(
+        intrinsics(fx, fy, cx, cy),
+        r,
+        center,
+        f64::from(w),
+        f64::from(h),
+    )
+    .map_err(|e| match e {
+        CameraError::NonPositiveFocal => {
+            let k = if cc.f.is_some() { "f" } else { "fx" };
+            cfg.error(
+                &key(k),
+                format!("focal lengths must be positive, got ({fx}, {fy})"),
+            )
+        }
+        _ => cfg.error(
+            &key("resolution"),
+            format!("must be at least 1 x 1, got {w} x {h}"),
+        ),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::TEST_RIG;
+
+    fn rig() -> LoadedConfig {
+        LoadedConfig::parse(TEST_RIG).unwrap()
+    }
+
+    /// TEST_RIG's camera 0, as its table gives it.
+    fn camera_0() -> CameraConfig {
+        CameraConfig {
+            center: [8.0, -5.0, 0.0],
+            look_at: [0.0, 0.0, 30.0],
+            down: None,
+            f: Some(800.0),
+            fx: None,
+            fy: None,
+            principal_point: [320.0, 240.0],
+            resolution: [640, 480],
+        }
+    }
+
+    fn close(a: Vector3<f64>, b: Vector3<f64>) -> bool {
+        (a - b).norm() < 1e-12
+    }
+
+    #[test]
+    fn a_look_at_camera_points_its_axis_at_its_target() {
+        let cam = camera(&rig(), 0, &camera_0()).unwrap();
+        // z_c = unit((0, 0, 30) - (8, -5, 0)) = (-8, 5, 30) / sqrt(989); with down = (0, 1, 0),
+        // x_c = unit(down x z_c) = unit((30, 0, 8)) = (30, 0, 8) / sqrt(964).
+        let z = Vector3::new(-8.0, 5.0, 30.0) / 989f64.sqrt();
+        let x = Vector3::new(30.0, 0.0, 8.0) / 964f64.sqrt();
+        assert!(close(cam.r.column(2).into_owned(), z), "{}", cam.r);
+        assert!(close(cam.r.column(0).into_owned(), x), "{}", cam.r);
+        assert_eq!(cam.c, Vector3::new(8.0, -5.0, 0.0));
+        // K = [[f, 0, cx], [0, f, cy], [0, 0, 1]].
+        assert_eq!(cam.k[(0, 0)], 800.0);
+        assert_eq!(cam.k[(1, 1)], 800.0);
+        assert_eq!((cam.k[(0, 2)], cam.k[(1, 2)]), (320.0, 240.0));
+        assert_eq!((cam.width, cam.height), (640.0, 480.0));
+    }
+
+    #[test]
+    fn bad_camera_values_name_their_key() {
+        let cfg = rig();
+        let both = CameraConfig {
+            fx: Some(800.0),
+            fy: Some(800.0),
+            ..camera_0()
+        };
+        assert_eq!(camera(&cfg, 1, &both).unwrap_err().key, "camera[1].f");
+        let at_center = CameraConfig {
+            look_at: [8.0, -5.0, 0.0],
+            ..camera_0()
+        };
+        assert_eq!(
+            camera(&cfg, 0, &at_center).unwrap_err().key,
+            "camera[0].look_at"
+        );
+        let negative = CameraConfig {
+            f: Some(-1.0),
+            ..camera_0()
+        };
+        let e = camera(&cfg, 0, &negative).unwrap_err();
+        assert_eq!(e.key, "camera[0].f");
+        assert_eq!(e.message, "focal lengths must be positive, got (-1, -1)");
+    }
+
+    #[test]
+    fn two_camera_laws_refuse_a_pivot_on_the_baseline() {
+        // Centres (8, 0, 0) and (-8, 0, 0): the pivot (origin) lies on their line, sin = 0.
+        let source = TEST_RIG
+            .replace("center = [8.0, -5.0, 0.0]", "center = [8.0, 0.0, 0.0]")
+            .replace("center = [-8.0, -5.0, 0.0]", "center = [-8.0, 0.0, 0.0]");
+        let cfg = LoadedConfig::parse(&source).unwrap();
+        let e = cameras(&cfg, &[Law::Trifocal]).unwrap_err();
+        assert_eq!(e.key, "camera[1].center");
+        assert!(e.message.contains("line through the camera centres"), "{e}");
+        // A one-camera law has no baseline to mind.
+        assert_eq!(cameras(&cfg, &[Law::Epipolar]).unwrap().len(), 2);
+    }
+
+    #[test]
+    fn epipolar_laws_refuse_a_camera_at_the_pivot() {
+        let source = TEST_RIG.replace("center = [-8.0, -5.0, 0.0]", "center = [0.0, 0.0, 0.0]");
+        let cfg = LoadedConfig::parse(&source).unwrap();
+        let e = cameras(&cfg, &[Law::Epipolar]).unwrap_err();
+        assert_eq!(e.key, "camera[1].center");
+        assert!(cameras(&cfg, &[Law::Standard]).is_ok());
+    }
+}
