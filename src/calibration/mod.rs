@@ -16,7 +16,7 @@ use crate::cpu::laws::LawCamera;
 use crate::cpu::mirror::encoder_reading;
 use crate::cpu::rng::normal_pair;
 use crate::cpu::surface::{Plane, Surface};
-use crate::resolve::cap_direction;
+use crate::param::cap_direction;
 use crate::scenario::{MAX_CAMERAS, Rig};
 pub use crate::schema::columns::{DIAGNOSTICS, DiagnosticColumn, diagnostic, diagnostic_columns};
 use nalgebra::{Matrix3, Vector2, Vector3};
