@@ -500,6 +500,64 @@ pub fn point_summary(
 ) -> anyhow::Result<PointResult> {
     let schema: Schema = source.schema().clone();
     let laws = schema.controllers.clone();
+    let outcomes = read_outcomes(source, p)?;
+    let converged: Vec<Vec<bool>> = outcomes
+        .outcomes
+        .iter()
+        .map(|o| o.failure.iter().map(|f| *f == Failure::None).collect())
+        .collect();
+    let failures: Vec<&[Failure]> = outcomes.outcomes.iter().map(|o| &o.failure[..]).collect();
+    let point = Point {
+        p,
+        laws: &laws,
+        converged: &converged,
+        failures: &failures,
+    };
+    let horizons = TrialHorizons::read(source, p, horizon)?;
+    let same = same_outcomes(&point, &outcomes, precision);
+    let mut by_metric = metric_columns(source, &point, &schema, &horizons, precision, same)?;
+    let paired = paired_and_identity(
+        std::mem::take(&mut by_metric.paired),
+        &laws,
+        &by_metric.same,
+    );
+    let controllers = controllers(&point, &mut by_metric);
+    let selected = recorded(&point, record, &by_metric.worst);
+    let drawn = drawn_columns(source, &point, &schema, analysis, by_metric.ranks)?;
+    let success_sensitivity = success_odds(&schema, drawn.key_columns, &laws, &converged);
+
+    Ok(PointResult {
+        summary: PointSummary {
+            sweep: sweep.iter().cloned().collect(),
+            verdict: Some(super::verdict::verdict(&controllers, &paired)),
+            controllers,
+            paired,
+            sensitivity: drawn.sensitivity,
+            margins: drawn.margins,
+            success_sensitivity,
+            sobol: None,
+            calibration: drawn.calibration,
+        },
+        selected,
+        successes: converged
+            .iter()
+            .map(|c| super::margins::Bits::of(c))
+            .collect(),
+    })
+}
+
+/// What every pass over a point's columns reads: the point, its controllers, and which of
+/// each controller's trials converged and how each failed.
+struct Point<'a> {
+    p: u32,
+    laws: &'a [Law],
+    converged: &'a [Vec<bool>],
+    failures: &'a [&'a [Failure]],
+}
+
+/// The outcomes of point `p`, every trial of it: a shard's table, which starts past trial 0,
+/// is refused.
+fn read_outcomes(source: &mut dyn Source, p: u32) -> anyhow::Result<crate::table::Block> {
     let outcomes = source.read(
         p,
         &Want {
@@ -512,33 +570,21 @@ pub fn point_summary(
         "point {p} of the table starts at trial {}: a shard's table (`laservs merge` joins the shards)",
         outcomes.first
     );
-    let converged: Vec<Vec<bool>> = outcomes
-        .outcomes
-        .iter()
-        .map(|o| o.failure.iter().map(|f| *f == Failure::None).collect())
-        .collect();
-    let failures: Vec<&[Failure]> = outcomes.outcomes.iter().map(|o| &o.failure[..]).collect();
+    Ok(outcomes)
+}
 
-    let mut metrics: Vec<IndexMap<Metric, Option<stats::Summary>>> =
-        vec![IndexMap::new(); laws.len()];
-    // What the paired tests, the worst trials and the sensitivities need of the metrics, taken
-    // as each column goes by: no metric column is kept.
-    let mut ranks: Vec<[Option<stats::DefinedRanks>; 2]> =
-        (0..laws.len()).map(|_| [None, None]).collect();
-    let mut paired = Vec::new();
-    let mut worst: Vec<Option<usize>> = vec![None; laws.len()];
-    let mut settle_all: Vec<Option<SettleAllTrials>> = vec![None; laws.len()];
-    // The slow/stalled split: the final error of each `not_converged` trial (taken with the
-    // final-error column), classified when the tail-rate column goes by.
-    let horizons = TrialHorizons::read(source, p, horizon)?;
-    let mut unconverged: Vec<Vec<(usize, f64)>> = vec![Vec::new(); laws.len()];
-    let mut split: Vec<Option<NotConvergedSplit>> = vec![None; laws.len()];
-    // `same[a][b]`: controllers a and b agree on every trial so far (outcomes, then each metric
-    // column as it goes by). On f32 tables how a failed trial failed is not compared, for the
-    // reason its metrics are not ([`same_column`]).
-    let mut same: Vec<Vec<bool>> = (0..laws.len())
+/// `same[a][b]`: controllers a and b agree on every trial's outcome, the start of the
+/// comparison each metric column then continues. On f32 tables how a failed trial failed is
+/// not compared, for the reason its metrics are not ([`same_column`]).
+fn same_outcomes(
+    point: &Point,
+    outcomes: &crate::table::Block,
+    precision: Precision,
+) -> Vec<Vec<bool>> {
+    let (converged, failures) = (point.converged, point.failures);
+    (0..point.laws.len())
         .map(|a| {
-            (0..laws.len())
+            (0..point.laws.len())
                 .map(|b| {
                     converged[a] == converged[b]
                         && outcomes.outcomes[a].converged == outcomes.outcomes[b].converged
@@ -546,110 +592,193 @@ pub fn point_summary(
                 })
                 .collect()
         })
-        .collect();
+        .collect()
+}
+
+/// The columns the sensitivities rank, sorted once for both.
+fn ranked(m: Metric) -> bool {
+    matches!(m, Metric::FinalErrorPx | Metric::SettleTimeS)
+}
+
+/// What the paired tests, the worst trials and the sensitivities need of the metrics, taken
+/// as each column goes by: no metric column is kept.
+struct ByMetric {
+    metrics: Vec<IndexMap<Metric, Option<stats::Summary>>>,
+    /// Per controller, the ranks of its final error and of its settle time.
+    ranks: Vec<[Option<stats::DefinedRanks>; 2]>,
+    paired: Vec<Paired>,
+    worst: Vec<Option<usize>>,
+    settle_all: Vec<Option<SettleAllTrials>>,
+    /// The slow/stalled split: the final error of each `not_converged` trial (taken with the
+    /// final-error column), classified when the tail-rate column goes by.
+    unconverged: Vec<Vec<(usize, f64)>>,
+    split: Vec<Option<NotConvergedSplit>>,
+    /// `same[a][b]`: controllers a and b agree on every trial so far ([`same_outcomes`]).
+    same: Vec<Vec<bool>>,
+}
+
+/// Reads the point's metric columns one after the other, each column's work overlapping the
+/// next one's reading.
+fn metric_columns(
+    source: &mut dyn Source,
+    point: &Point,
+    schema: &Schema,
+    horizons: &TrialHorizons,
+    precision: Precision,
+    same: Vec<Vec<bool>>,
+) -> anyhow::Result<ByMetric> {
+    let n = point.laws.len();
+    let mut by_metric = ByMetric {
+        metrics: vec![IndexMap::new(); n],
+        ranks: (0..n).map(|_| [None, None]).collect(),
+        paired: Vec::new(),
+        worst: vec![None; n],
+        settle_all: vec![None; n],
+        unconverged: vec![Vec::new(); n],
+        split: vec![None; n],
+        same,
+    };
     let metric_list = schema.metrics();
-    // The columns the sensitivities rank are sorted once, for both.
-    let ranked = |m: Metric| matches!(m, Metric::FinalErrorPx | Metric::SettleTimeS);
     overlapped(
         source,
         metric_list.len(),
-        // Each column is sorted where it is read, alongside the work on the one before: a
-        // ranked column's order, another's converged values summarised.
-        |source, k| {
-            let block = source.read(
-                p,
-                &Want {
-                    metrics: vec![metric_list[k]],
-                    ..Default::default()
-                },
-            )?;
-            Ok(block
-                .outcomes
-                .into_iter()
-                .zip(&converged)
-                .map(|(o, converged)| {
-                    let column = o.metrics.into_iter().nth(k).expect("requested");
-                    let sorted = if ranked(metric_list[k]) {
-                        Sorted::Order(stats::Order::of(&column))
-                    } else {
-                        let mut values: Vec<f64> = column
-                            .iter()
-                            .zip(converged)
-                            .filter(|(v, ok)| **ok && !v.is_nan())
-                            .map(|(v, _)| *v)
-                            .collect();
-                        Sorted::Summary(summarize(&mut values))
-                    };
-                    (column, sorted)
-                })
-                .collect::<Vec<(Vec<f64>, Sorted)>>())
-        },
-        |k, read| {
-            let m = metric_list[k];
-            let (columns, sorted): (Vec<Vec<f64>>, Vec<Sorted>) = read.into_iter().unzip();
-            for ((c, column), sorted) in columns.iter().enumerate().zip(sorted) {
-                let converged = &converged[c];
-                match sorted {
-                    Sorted::Order(order) => {
-                        let ordered = stats::Ordered::with_order(column, order);
-                        let keep: Vec<bool> = column
-                            .iter()
-                            .zip(converged)
-                            .map(|(v, ok)| *ok && !v.is_nan())
-                            .collect();
-                        let sorted = ordered.sorted_within(&keep);
-                        if m == Metric::SettleTimeS {
-                            settle_all[c] = Some(SettleAllTrials::of(&sorted, column.len()));
-                        }
-                        metrics[c].insert(m, stats::summarize_sorted(&sorted));
-                        ranks[c][usize::from(m == Metric::SettleTimeS)] =
-                            Some(stats::DefinedRanks::of(&ordered));
-                    }
-                    Sorted::Summary(summary) => {
-                        metrics[c].insert(m, summary);
-                    }
-                }
-            }
-            for a in 0..laws.len() {
-                for b in a + 1..laws.len() {
-                    same[a][b] = same[a][b]
-                        && same_column(&columns[a], &columns[b], precision, &converged[a]);
-                }
-            }
-            match m {
-                Metric::SettleTimeS => paired = paired_tests(&laws, &converged, &columns),
-                Metric::FinalErrorPx => {
-                    worst = (0..laws.len())
-                        .map(|c| worst_trial(failures[c], &columns[c]))
-                        .collect();
-                    for (c, column) in columns.iter().enumerate() {
-                        unconverged[c] = failures[c]
-                            .iter()
-                            .enumerate()
-                            .filter(|(_, f)| **f == Failure::NotConverged)
-                            .map(|(i, _)| (i, column[i]))
-                            .collect();
-                    }
-                }
-                Metric::TailRatePerS => {
-                    for (c, column) in columns.iter().enumerate() {
-                        let mut s = NotConvergedSplit::default();
-                        for &(i, e) in &unconverged[c] {
-                            let (tol, horizon_s) = horizons.of(i);
-                            if NotConvergedSplit::is_slow(e, column[i], tol, horizon_s) {
-                                s.slow += 1;
-                            } else {
-                                s.stalled += 1;
-                            }
-                        }
-                        split[c] = Some(s);
-                    }
-                }
-                _ => {}
-            }
+        |source, k| sorted_metric(source, point.p, &metric_list, k, point.converged),
+        |k, read| by_metric.take(metric_list[k], read, point, horizons, precision),
+    )?;
+    Ok(by_metric)
+}
+
+/// Metric column `k` of every controller, sorted where it is read (alongside the work on the
+/// one before): a ranked column's order, another's converged values summarised.
+fn sorted_metric(
+    source: &mut dyn Source,
+    p: u32,
+    metric_list: &[Metric],
+    k: usize,
+    converged: &[Vec<bool>],
+) -> anyhow::Result<Vec<(Vec<f64>, Sorted)>> {
+    let block = source.read(
+        p,
+        &Want {
+            metrics: vec![metric_list[k]],
+            ..Default::default()
         },
     )?;
+    Ok(block
+        .outcomes
+        .into_iter()
+        .zip(converged)
+        .map(|(o, converged)| {
+            let column = o.metrics.into_iter().nth(k).expect("requested");
+            let sorted = if ranked(metric_list[k]) {
+                Sorted::Order(stats::Order::of(&column))
+            } else {
+                let mut values: Vec<f64> = column
+                    .iter()
+                    .zip(converged)
+                    .filter(|(v, ok)| **ok && !v.is_nan())
+                    .map(|(v, _)| *v)
+                    .collect();
+                Sorted::Summary(summarize(&mut values))
+            };
+            (column, sorted)
+        })
+        .collect())
+}
 
+impl ByMetric {
+    /// Takes what is needed of metric `m`'s columns, one per controller.
+    fn take(
+        &mut self,
+        m: Metric,
+        read: Vec<(Vec<f64>, Sorted)>,
+        point: &Point,
+        horizons: &TrialHorizons,
+        precision: Precision,
+    ) {
+        let (columns, sorted): (Vec<Vec<f64>>, Vec<Sorted>) = read.into_iter().unzip();
+        for ((c, column), sorted) in columns.iter().enumerate().zip(sorted) {
+            self.summarise(c, m, column, sorted, &point.converged[c]);
+        }
+        let n = point.laws.len();
+        for a in 0..n {
+            for b in a + 1..n {
+                self.same[a][b] = self.same[a][b]
+                    && same_column(&columns[a], &columns[b], precision, &point.converged[a]);
+            }
+        }
+        match m {
+            Metric::SettleTimeS => {
+                self.paired = paired_tests(point.laws, point.converged, &columns);
+            }
+            Metric::FinalErrorPx => self.final_errors(&columns, point),
+            Metric::TailRatePerS => self.not_converged_split(&columns, horizons),
+            _ => {}
+        }
+    }
+
+    /// Controller `c`'s quantiles of metric `m` over its converged trials; of a ranked
+    /// column, its ranks too (and of the settle time, its quantiles over all trials).
+    fn summarise(&mut self, c: usize, m: Metric, column: &[f64], sorted: Sorted, ok: &[bool]) {
+        match sorted {
+            Sorted::Order(order) => {
+                let ordered = stats::Ordered::with_order(column, order);
+                let keep: Vec<bool> = column
+                    .iter()
+                    .zip(ok)
+                    .map(|(v, ok)| *ok && !v.is_nan())
+                    .collect();
+                let sorted = ordered.sorted_within(&keep);
+                if m == Metric::SettleTimeS {
+                    self.settle_all[c] = Some(SettleAllTrials::of(&sorted, column.len()));
+                }
+                self.metrics[c].insert(m, stats::summarize_sorted(&sorted));
+                self.ranks[c][usize::from(m == Metric::SettleTimeS)] =
+                    Some(stats::DefinedRanks::of(&ordered));
+            }
+            Sorted::Summary(summary) => {
+                self.metrics[c].insert(m, summary);
+            }
+        }
+    }
+
+    /// Each controller's worst trial, and the final error of each of its `not_converged`
+    /// trials (for the split the tail rate decides).
+    fn final_errors(&mut self, columns: &[Vec<f64>], point: &Point) {
+        let failures = point.failures;
+        self.worst = (0..point.laws.len())
+            .map(|c| worst_trial(failures[c], &columns[c]))
+            .collect();
+        for (c, column) in columns.iter().enumerate() {
+            self.unconverged[c] = failures[c]
+                .iter()
+                .enumerate()
+                .filter(|(_, f)| **f == Failure::NotConverged)
+                .map(|(i, _)| (i, column[i]))
+                .collect();
+        }
+    }
+
+    /// Each controller's `not_converged` trials split into slow and stalled by their tail
+    /// rates (`columns`).
+    fn not_converged_split(&mut self, columns: &[Vec<f64>], horizons: &TrialHorizons) {
+        for (c, column) in columns.iter().enumerate() {
+            let mut s = NotConvergedSplit::default();
+            for &(i, e) in &self.unconverged[c] {
+                let (tol, horizon_s) = horizons.of(i);
+                if NotConvergedSplit::is_slow(e, column[i], tol, horizon_s) {
+                    s.slow += 1;
+                } else {
+                    s.stalled += 1;
+                }
+            }
+            self.split[c] = Some(s);
+        }
+    }
+}
+
+/// The paired tests, each marked with whether its two controllers agree on every trial.
+fn paired_and_identity(mut paired: Vec<Paired>, laws: &[Law], same: &[Vec<bool>]) -> Vec<Paired> {
     for q in paired.iter_mut() {
         let index = |l: Law| {
             laws.iter()
@@ -658,15 +787,21 @@ pub fn point_summary(
         };
         q.identical = same[index(q.a)][index(q.b)];
     }
+    paired
+}
 
+/// Each controller's summary: its success rate and failures, with what the metric columns
+/// gave of it (taken out of `by_metric`).
+fn controllers(point: &Point, by_metric: &mut ByMetric) -> IndexMap<Law, ControllerSummary> {
     let mut controllers = IndexMap::new();
-    for (c, law) in laws.iter().enumerate() {
-        let n = failures[c].len() as u64;
-        let ok = converged[c].iter().filter(|x| **x).count() as u64;
+    for (c, law) in point.laws.iter().enumerate() {
+        let failures = point.failures[c];
+        let n = failures.len() as u64;
+        let ok = point.converged[c].iter().filter(|x| **x).count() as u64;
         let (lo, hi) = wilson_interval(ok, n, Z95);
         let mut counts = IndexMap::new();
         for f in Failure::ALL.iter().filter(|f| **f != Failure::None) {
-            let count = failures[c].iter().filter(|x| *x == f).count() as u64;
+            let count = failures.iter().filter(|x| *x == f).count() as u64;
             if count > 0 {
                 counts.insert(*f, count);
             }
@@ -679,39 +814,70 @@ pub fn point_summary(
                 success_rate: if n > 0 { ok as f64 / n as f64 } else { 0.0 },
                 success_ci95: [lo, hi],
                 failures: counts,
-                metrics: std::mem::take(&mut metrics[c]),
-                settle_all_trials: settle_all[c].take(),
-                not_converged_split: split[c].take(),
+                metrics: std::mem::take(&mut by_metric.metrics[c]),
+                settle_all_trials: by_metric.settle_all[c].take(),
+                not_converged_split: by_metric.split[c].take(),
             },
         );
     }
+    controllers
+}
 
+/// The trials to record: each controller's first `record` and its worst, in trial then
+/// controller order, each with the reasons it was chosen.
+/// `worst` holds one entry per controller.
+fn recorded(point: &Point, record: u32, worst: &[Option<usize>]) -> Vec<Selected> {
     let mut chosen: std::collections::BTreeMap<(u32, usize), Vec<&'static str>> =
         Default::default();
-    for c in 0..laws.len() {
-        for trial in 0..record.min(failures[c].len() as u32) {
+    for (c, worst) in worst.iter().enumerate() {
+        for trial in 0..record.min(point.failures[c].len() as u32) {
             chosen.entry((trial, c)).or_default().push("first");
         }
-        if let Some(w) = worst[c] {
+        if let Some(w) = *worst {
             chosen.entry((w as u32, c)).or_default().push("worst");
         }
     }
-    let selected = chosen
+    chosen
         .into_iter()
         .map(|((trial, c), reasons)| Selected {
-            point: p as usize,
+            point: point.p as usize,
             trial,
-            law: laws[c],
+            law: point.laws[c],
             reasons,
         })
-        .collect();
+        .collect()
+}
 
-    let mut sensitivity: IndexMap<Law, IndexMap<String, Sensitivity>> =
-        laws.iter().map(|l| (*l, IndexMap::new())).collect();
-    let mut margins = Vec::new();
-    // The key columns, kept for the multivariable regression of success.
-    let mut key_columns: Vec<(usize, Vec<f64>)> = Vec::new();
-    let mut calibration = IndexMap::new();
+/// What the draw columns give: the sensitivities, the drawn keys' margins, the key columns
+/// (kept for the multivariable regression of success) and the calibration diagnostics.
+struct Drawn {
+    sensitivity: IndexMap<Law, IndexMap<String, Sensitivity>>,
+    margins: Vec<super::margins::KeyMargins>,
+    key_columns: Vec<(usize, Vec<f64>)>,
+    calibration: IndexMap<String, stats::Summary>,
+}
+
+impl Drawn {
+    fn new(laws: &[Law]) -> Self {
+        Drawn {
+            sensitivity: laws.iter().map(|l| (*l, IndexMap::new())).collect(),
+            margins: Vec::new(),
+            key_columns: Vec::new(),
+            calibration: IndexMap::new(),
+        }
+    }
+}
+
+/// Reads the point's draw columns one after the other, each column's work overlapping the
+/// next one's reading; `ranks` are the metric ranks of [`ByMetric`].
+fn drawn_columns(
+    source: &mut dyn Source,
+    point: &Point,
+    schema: &Schema,
+    analysis: &super::margins::Settings,
+    ranks: Vec<[Option<stats::DefinedRanks>; 2]>,
+) -> anyhow::Result<Drawn> {
+    let mut drawn = Drawn::new(point.laws);
     // Every column is sorted once; each correlation then ranks its pairs in one pass, and a
     // ranking within the same pairs is reused (a metric's is the same for every draw column
     // that is defined in every trial).
@@ -726,18 +892,16 @@ pub fn point_summary(
         source,
         schema.draws.len(),
         |source, i| {
-            let values = draw_column(source, p, i)?;
+            let values = draw_column(source, point.p, i)?;
             let order =
                 (input(i) && !values.iter().all(|v| v.is_nan())).then(|| stats::Order::of(&values));
             Ok((values, order))
         },
         |i, (values, order)| {
+            let name = &schema.draws[i].name;
             if !input(i) {
                 // An output of the trial's preparation, never an input of a fit.
-                let mut defined: Vec<f64> = values.into_iter().filter(|v| !v.is_nan()).collect();
-                if let Some(q) = stats::summarize(&mut defined) {
-                    calibration.insert(schema.draws[i].name.clone(), q);
-                }
+                calibration_diagnostics(&mut drawn.calibration, name, values);
                 return;
             }
             let Some(order) = order else {
@@ -745,39 +909,79 @@ pub fn point_summary(
                 return;
             };
             let x = stats::Ordered::with_order(&values, order);
-            let mut x_ranks = stats::RankCache::new(&x);
-            for (c, law) in laws.iter().enumerate() {
-                let mut rho = |m: usize| {
-                    let y = &mut metric_ranks[c][m];
-                    let keep = y.defined_with(&values);
-                    let rx = x_ranks.within(&keep);
-                    finite(stats::spearman_of_ranks(rx, y.within(&keep), &keep))
-                };
-                let final_error_px = rho(0);
-                let settle_time_s = rho(1);
-                sensitivity[law].insert(
-                    schema.draws[i].name.clone(),
-                    Sensitivity {
-                        final_error_px,
-                        settle_time_s,
-                    },
-                );
-            }
+            sensitivities(
+                &mut drawn.sensitivity,
+                name,
+                &x,
+                &mut metric_ranks,
+                point.laws,
+            );
             if !analysis.drawn_fits {
                 return;
             }
-            margins.extend(super::margins::drawn(
+            drawn.margins.extend(super::margins::drawn(
                 analysis,
-                &schema.draws[i].name,
+                name,
                 &x,
-                &laws,
-                &converged,
+                point.laws,
+                point.converged,
             ));
-            if super::margins::key_of_column(&schema.draws[i].name).is_some() {
-                key_columns.push((i, values));
+            if super::margins::key_of_column(name).is_some() {
+                drawn.key_columns.push((i, values));
             }
         },
     )?;
+    Ok(drawn)
+}
+
+/// A diagnostic column's mean and quantiles over the trials where it is defined.
+fn calibration_diagnostics(
+    calibration: &mut IndexMap<String, stats::Summary>,
+    name: &str,
+    values: Vec<f64>,
+) {
+    let mut defined: Vec<f64> = values.into_iter().filter(|v| !v.is_nan()).collect();
+    if let Some(q) = stats::summarize(&mut defined) {
+        calibration.insert(name.to_owned(), q);
+    }
+}
+
+/// Each controller's Spearman's ρ of its final error and settle time with draw column `x`.
+fn sensitivities(
+    sensitivity: &mut IndexMap<Law, IndexMap<String, Sensitivity>>,
+    name: &str,
+    x: &stats::Ordered,
+    metric_ranks: &mut [[stats::DefinedRanks; 2]],
+    laws: &[Law],
+) {
+    let values = x.values();
+    let mut x_ranks = stats::RankCache::new(x);
+    for (c, law) in laws.iter().enumerate() {
+        let mut rho = |m: usize| {
+            let y = &mut metric_ranks[c][m];
+            let keep = y.defined_with(values);
+            let rx = x_ranks.within(&keep);
+            finite(stats::spearman_of_ranks(rx, y.within(&keep), &keep))
+        };
+        let final_error_px = rho(0);
+        let settle_time_s = rho(1);
+        sensitivity[law].insert(
+            name.to_owned(),
+            Sensitivity {
+                final_error_px,
+                settle_time_s,
+            },
+        );
+    }
+}
+
+/// Each law's logistic regression of success on the key columns.
+fn success_odds(
+    schema: &Schema,
+    key_columns: Vec<(usize, Vec<f64>)>,
+    laws: &[Law],
+    converged: &[Vec<bool>],
+) -> Option<super::odds::SuccessSensitivity> {
     let columns: Vec<super::odds::Column<'_>> = key_columns
         .into_iter()
         .map(|(i, values)| super::odds::Column {
@@ -785,26 +989,7 @@ pub fn point_summary(
             values,
         })
         .collect();
-    let success_sensitivity = super::odds::success_sensitivity(&columns, &laws, &converged);
-
-    Ok(PointResult {
-        summary: PointSummary {
-            sweep: sweep.iter().cloned().collect(),
-            verdict: Some(super::verdict::verdict(&controllers, &paired)),
-            controllers,
-            paired,
-            sensitivity,
-            margins,
-            success_sensitivity,
-            sobol: None,
-            calibration,
-        },
-        selected,
-        successes: converged
-            .iter()
-            .map(|c| super::margins::Bits::of(c))
-            .collect(),
-    })
+    super::odds::success_sensitivity(&columns, laws, converged)
 }
 
 fn cell(v: Option<f64>, digits: usize) -> String {
