@@ -248,46 +248,11 @@ pub fn validate(cfg: &LoadedConfig) -> Result<(Vec<Law>, Vec<Point>), ConfigErro
 
 /// Builds the plan: [`validate`], then the campaign's identity, sample size and outputs.
 pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<Plan, ConfigError> {
-    let c = &cfg.config;
     let (controllers, points) = validate(cfg)?;
-    let campaign = c.campaign.as_ref();
-    let name = campaign.and_then(|c| c.name.clone()).unwrap_or_else(|| {
-        config_path
-            .file_stem()
-            .map_or("campaign".into(), |s| s.to_string_lossy().into_owned())
-    });
-    if name.is_empty() || name.contains(['/', '\\']) || name == "." || name == ".." {
-        return Err(cfg.error("campaign.name", format!("`{name}` is not a directory name")));
-    }
-    let trials = over.trials.or(campaign.map(|c| c.trials)).unwrap_or(1);
-    if trials == 0 {
-        return Err(cfg.error("campaign.trials", "must be at least 1"));
-    }
-    let row_group_trials = campaign
-        .and_then(|c| c.row_group_trials)
-        .map_or(crate::table::parquet::ROW_GROUP_TRIALS, |n| n as usize);
-    if row_group_trials == 0 {
-        return Err(cfg.error("campaign.row_group_trials", "must be at least 1"));
-    }
-    let a = &c.analysis;
-    if !(a.margin_level > 0.0 && a.margin_level < 1.0) {
-        return Err(cfg.error(
-            "analysis.margin_level",
-            format!("must be in (0, 1), got {}", a.margin_level),
-        ));
-    }
-    if !(a.margin_confidence > 0.5 && a.margin_confidence < 1.0) {
-        return Err(cfg.error(
-            "analysis.margin_confidence",
-            format!("must be in (0.5, 1), got {}", a.margin_confidence),
-        ));
-    }
-    let analysis = super::margins::Settings {
-        level: a.margin_level,
-        confidence: a.margin_confidence,
-        scale: a.margin_scale,
-        drawn_fits: a.drawn_fits,
-    };
+    let campaign = cfg.config.campaign.as_ref();
+    let name = name_of(cfg, config_path)?;
+    let (trials, row_group_trials) = sample_size(cfg, over)?;
+    let analysis = analysis_of(cfg)?;
     // A Saltelli design runs N (d + 2) trials per point for its N base samples.
     let design = match campaign.map(|c| c.design).unwrap_or_default() {
         crate::config::DesignKind::Fixed => None,
@@ -295,61 +260,7 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
     };
     let until = campaign.and_then(|c| c.until);
     if let Some(u) = until {
-        let key = "campaign.until";
-        let refuse = |why: String| Err(cfg.error(key, why));
-        match (u.success_ci_halfwidth, u.sobol_ci_width) {
-            (Some(h), None) if !(h > 0.0 && h < 0.5) => {
-                return refuse(format!("success_ci_halfwidth must be in (0, 0.5), got {h}"));
-            }
-            (None, Some(w)) if !(w > 0.0) => {
-                return refuse(format!("sobol_ci_width must be positive, got {w}"));
-            }
-            (None, Some(_)) if design.is_none() => {
-                return refuse(
-                    "sobol_ci_width needs a Saltelli design (campaign.design = \"saltelli\")"
-                        .into(),
-                );
-            }
-            (Some(_), None) | (None, Some(_)) => {}
-            _ => return refuse("needs one rule: success_ci_halfwidth or sobol_ci_width".into()),
-        }
-        if u.block == 0 || u.max_trials < u.block {
-            return refuse(format!(
-                "needs 1 <= block <= max_trials, got block = {} and max_trials = {}",
-                u.block, u.max_trials
-            ));
-        }
-        if over.trials.is_some() {
-            return refuse("sets the number of trials; --trials would contradict it".into());
-        }
-        if over.shard.is_some() {
-            return refuse(
-                "stops on every point's counts, which no shard has: run it whole".into(),
-            );
-        }
-        if over.resume {
-            return refuse("cannot be resumed yet: run it again".into());
-        }
-        let step = design.as_ref().map_or(1, |d| d.step());
-        let rows = u
-            .block
-            .checked_mul(step)
-            .filter(|_| u.max_trials.checked_mul(step).is_some());
-        let Some(rows) = rows else {
-            return refuse(format!(
-                "{} base samples of {step} runs are more than a table holds",
-                u.max_trials
-            ));
-        };
-        if campaign
-            .and_then(|c| c.row_group_trials)
-            .is_some_and(|r| r != rows)
-        {
-            return Err(cfg.error(
-                "campaign.row_group_trials",
-                format!("an adaptive campaign's row groups are its blocks ({rows} trials)"),
-            ));
-        }
+        check_until(cfg, over, u, design.as_ref())?;
     }
     // An adaptive campaign is planned at its largest; its blocks are the row groups.
     let design = match (design, until) {
@@ -359,22 +270,8 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
     let trials = until.map_or(trials, |u| u.max_trials);
     let step = design.as_ref().map_or(1, |d| d.step());
     let row_group_trials = until.map_or(row_group_trials, |u| (u.block * step) as usize);
-    let record = over
-        .record
-        .or(campaign.map(|c| c.record))
-        .unwrap_or(0)
-        .min(trials);
+    let record = record_of(cfg, over, trials, controllers.len(), points.len())?;
     let trials = design.as_ref().map_or(trials, |d| d.runs());
-    // The first `record` trials and the worst trial, per point and controller.
-    let recorded = (u64::from(record) + 1) * controllers.len() as u64 * points.len() as u64;
-    if recorded > MAX_RECORDED {
-        return Err(cfg.error(
-            "campaign.record",
-            format!(
-                "{recorded} recorded trials (with the worst of each controller and point) exceed the {MAX_RECORDED} topics of one MCAP file"
-            ),
-        ));
-    }
     let horizons = points.iter().map(|p| Horizon::at(cfg, p)).collect();
     Ok(Plan {
         out_dir: over
@@ -404,6 +301,168 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
         stopped: None,
         window: None,
     })
+}
+
+/// The campaign's name (`campaign.name`, or the config file's stem), which names its
+/// directory under `reports/`.
+fn name_of(cfg: &LoadedConfig, config_path: &Path) -> Result<String, ConfigError> {
+    let campaign = cfg.config.campaign.as_ref();
+    let name = campaign.and_then(|c| c.name.clone()).unwrap_or_else(|| {
+        config_path
+            .file_stem()
+            .map_or("campaign".into(), |s| s.to_string_lossy().into_owned())
+    });
+    if name.is_empty() || name.contains(['/', '\\']) || name == "." || name == ".." {
+        return Err(cfg.error("campaign.name", format!("`{name}` is not a directory name")));
+    }
+    Ok(name)
+}
+
+/// The trials per point (`--trials` or `campaign.trials`) and per row group of the Parquet
+/// table, as the config gives them.
+fn sample_size(cfg: &LoadedConfig, over: &Overrides) -> Result<(u32, usize), ConfigError> {
+    let campaign = cfg.config.campaign.as_ref();
+    let trials = over.trials.or(campaign.map(|c| c.trials)).unwrap_or(1);
+    if trials == 0 {
+        return Err(cfg.error("campaign.trials", "must be at least 1"));
+    }
+    let row_group_trials = campaign
+        .and_then(|c| c.row_group_trials)
+        .map_or(crate::table::parquet::ROW_GROUP_TRIALS, |n| n as usize);
+    if row_group_trials == 0 {
+        return Err(cfg.error("campaign.row_group_trials", "must be at least 1"));
+    }
+    Ok((trials, row_group_trials))
+}
+
+/// How the margins are computed, from `[analysis]`.
+fn analysis_of(cfg: &LoadedConfig) -> Result<super::margins::Settings, ConfigError> {
+    let a = &cfg.config.analysis;
+    if !(a.margin_level > 0.0 && a.margin_level < 1.0) {
+        return Err(cfg.error(
+            "analysis.margin_level",
+            format!("must be in (0, 1), got {}", a.margin_level),
+        ));
+    }
+    if !(a.margin_confidence > 0.5 && a.margin_confidence < 1.0) {
+        return Err(cfg.error(
+            "analysis.margin_confidence",
+            format!("must be in (0.5, 1), got {}", a.margin_confidence),
+        ));
+    }
+    Ok(super::margins::Settings {
+        level: a.margin_level,
+        confidence: a.margin_confidence,
+        scale: a.margin_scale,
+        drawn_fits: a.drawn_fits,
+    })
+}
+
+/// Checks an adaptive campaign's rule `u` (with the Saltelli `design` it stops on, if any):
+/// the rule itself, the overrides it cannot take, and its blocks as the table's row groups.
+fn check_until(
+    cfg: &LoadedConfig,
+    over: &Overrides,
+    u: super::adaptive::Until,
+    design: Option<&super::sobol::Design>,
+) -> Result<(), ConfigError> {
+    let refuse = |why: String| cfg.error("campaign.until", why);
+    until_rule(u, design.is_some()).map_err(refuse)?;
+    until_overrides(over).map_err(refuse)?;
+    let step = design.map_or(1, |d| d.step());
+    let rows = u
+        .block
+        .checked_mul(step)
+        .filter(|_| u.max_trials.checked_mul(step).is_some());
+    let Some(rows) = rows else {
+        return Err(refuse(format!(
+            "{} base samples of {step} runs are more than a table holds",
+            u.max_trials
+        )));
+    };
+    if cfg
+        .config
+        .campaign
+        .as_ref()
+        .and_then(|c| c.row_group_trials)
+        .is_some_and(|r| r != rows)
+    {
+        return Err(cfg.error(
+            "campaign.row_group_trials",
+            format!("an adaptive campaign's row groups are its blocks ({rows} trials)"),
+        ));
+    }
+    Ok(())
+}
+
+/// Why the rule `u` is not one (`saltelli`: the campaign has a Saltelli design): one rule, in
+/// its range, and `1 <= block <= max_trials`.
+fn until_rule(u: super::adaptive::Until, saltelli: bool) -> Result<(), String> {
+    match (u.success_ci_halfwidth, u.sobol_ci_width) {
+        (Some(h), None) if !(h > 0.0 && h < 0.5) => {
+            return Err(format!("success_ci_halfwidth must be in (0, 0.5), got {h}"));
+        }
+        (None, Some(w)) if !(w > 0.0) => {
+            return Err(format!("sobol_ci_width must be positive, got {w}"));
+        }
+        (None, Some(_)) if !saltelli => {
+            return Err(
+                "sobol_ci_width needs a Saltelli design (campaign.design = \"saltelli\")".into(),
+            );
+        }
+        (Some(_), None) | (None, Some(_)) => {}
+        _ => return Err("needs one rule: success_ci_halfwidth or sobol_ci_width".into()),
+    }
+    if u.block == 0 || u.max_trials < u.block {
+        return Err(format!(
+            "needs 1 <= block <= max_trials, got block = {} and max_trials = {}",
+            u.block, u.max_trials
+        ));
+    }
+    Ok(())
+}
+
+/// Why an adaptive campaign cannot be run with `over`: it sets its own trials, and stops on
+/// every point's counts.
+fn until_overrides(over: &Overrides) -> Result<(), String> {
+    if over.trials.is_some() {
+        return Err("sets the number of trials; --trials would contradict it".into());
+    }
+    if over.shard.is_some() {
+        return Err("stops on every point's counts, which no shard has: run it whole".into());
+    }
+    if over.resume {
+        return Err("cannot be resumed yet: run it again".into());
+    }
+    Ok(())
+}
+
+/// The trials recorded at each point (`--record` or `campaign.record`, at most `trials`),
+/// checked against the topics of one MCAP file.
+fn record_of(
+    cfg: &LoadedConfig,
+    over: &Overrides,
+    trials: u32,
+    controllers: usize,
+    points: usize,
+) -> Result<u32, ConfigError> {
+    let campaign = cfg.config.campaign.as_ref();
+    let record = over
+        .record
+        .or(campaign.map(|c| c.record))
+        .unwrap_or(0)
+        .min(trials);
+    // The first `record` trials and the worst trial, per point and controller.
+    let recorded = (u64::from(record) + 1) * controllers as u64 * points as u64;
+    if recorded > MAX_RECORDED {
+        return Err(cfg.error(
+            "campaign.record",
+            format!(
+                "{recorded} recorded trials (with the worst of each controller and point) exceed the {MAX_RECORDED} topics of one MCAP file"
+            ),
+        ));
+    }
+    Ok(record)
 }
 
 #[cfg(test)]

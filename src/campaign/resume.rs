@@ -15,8 +15,9 @@
 //! into place, and a torn last line (a kill mid-append) is ignored, so that part is written
 //! again.
 
+use super::hash::sha256_of;
 use super::plan::{Overrides, Plan, Shard};
-use super::shard::{Campaign, sha256_of};
+use super::shard::Campaign;
 use crate::config::LoadedConfig;
 use crate::engine::Engine;
 use crate::output::{at_path, temp_path};
@@ -366,7 +367,7 @@ pub fn assemble(
                 Ok(Some(sink.close()?))
             }
             Format::Csv => {
-                let mut sink = super::sink(plan, file, schema, identity)?;
+                let mut sink = super::sink::sink(plan, file, schema, identity)?;
                 for part in &parts {
                     let mut source = ParquetSource::open(part)?;
                     let want = table::Want::all(schema);

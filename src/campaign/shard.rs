@@ -11,10 +11,14 @@
 //! and its own worst trial per point and controller (the worst overall is the worst of the
 //! shard that holds it, with the same tie rule: the earliest trial).
 
+use super::files::remove_earlier_report;
+use super::hash::{config_hash, sha256_of};
 use super::plan::{Overrides, Plan, Shard};
 use super::record::{Selected, worst_trial};
+use super::sink::{identity_of, sink};
 use super::summary::Adapter;
-use super::{RanOn, Report, Timing, config_hash, run_table, write_report};
+use super::table_run::{prepare, run_table};
+use super::write::{RanOn, Report, Timing, camera_infos, table_done, write_report};
 use crate::config::{Backend, LoadedConfig};
 use crate::engine::Engine;
 use crate::model::Metric;
@@ -22,13 +26,12 @@ use crate::report::recording::{self, McapWriter};
 use crate::table::{self, Format, Want};
 use anyhow::{Context, anyhow, bail};
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// A shard directory's manifest, written last: a shard without it is not complete.
-pub const MANIFEST: &str = "shard.json";
+// A shard directory's manifest, named with the report's other files (whose removal needs it).
+pub use super::files::MANIFEST;
 
 /// What a run of a campaign is: every field that two shards of one campaign, or a run and its
 /// resumption, must share. One definition, so that `merge` and `--resume` check the same
@@ -127,23 +130,6 @@ impl ShardOverrides {
     }
 }
 
-/// SHA-256 of the file at `path`, hex.
-pub fn sha256_of(path: &Path) -> anyhow::Result<String> {
-    let mut file =
-        std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut hasher = Sha256::new();
-    let mut buffer = vec![0u8; 1 << 20];
-    loop {
-        let n = std::io::Read::read(&mut file, &mut buffer)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        if n == 0 {
-            break;
-        }
-        hasher.update(&buffer[..n]);
-    }
-    Ok(super::hex(&hasher.finalize()))
-}
-
 /// What `run --shard` wrote.
 pub struct ShardReport {
     pub dir: PathBuf,
@@ -209,7 +195,7 @@ pub fn run(
         &crate::engine::Engine::select,
     )?;
     if let Some(pending) = ran.pending.take() {
-        super::table_done(pending)?;
+        table_done(pending)?;
     }
     let plan = &ran.plan;
     let dir = &plan.out_dir;
@@ -217,7 +203,7 @@ pub fn run(
     let mut mcap = McapWriter::create(
         &dir.join(recording::FILE),
         &BTreeMap::new(),
-        &super::camera_infos(cfg),
+        &camera_infos(cfg),
     )
     .map_err(anyhow::Error::msg)?;
     super::record::record(cfg, plan, &ran.engine, &selected, &mut mcap)?;
@@ -378,8 +364,8 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> anyhow::Result<Report> {
         ..Overrides::default()
     };
     let config_path = Path::new(&m.config_file);
-    let (plan, schema) = super::prepare(&cfg, config_path, &over)
-        .map_err(|e| anyhow!("{}: {e}", config_path.display()))?;
+    let (plan, schema) =
+        prepare(&cfg, config_path, &over).map_err(|e| anyhow!("{}: {e}", config_path.display()))?;
     anyhow::ensure!(
         plan.trials == c.trials && plan.points.len() as u32 == c.points,
         "the shards' campaign has {} trials x {} points, its config {} x {}",
@@ -390,10 +376,10 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> anyhow::Result<Report> {
     );
     let _lock = crate::output::lock_directory(out, "merge OUT")?;
     crate::output::remove_temporaries(out, "merge OUT")?;
-    super::remove_earlier_report(out, plan.table)?;
+    remove_earlier_report(out, plan.table)?;
     // The table: every shard's rows, point by point, in trial order, in the row groups of the
     // sink a run uses (they follow the trial index, so the bytes are the unsharded run's).
-    let identity = super::identity_of(&cfg, &plan);
+    let identity = identity_of(&cfg, &plan);
     let table_path = out.join(plan.table.file());
     let tmp = crate::output::temp_path(&table_path, "tmp")?;
     let written = (|| -> anyhow::Result<()> {
@@ -442,7 +428,7 @@ fn merge_streamed(
     file: std::fs::File,
     table_path: &Path,
 ) -> anyhow::Result<()> {
-    let mut writer = super::run::Writer::spawn(super::sink(plan, file, schema, identity)?);
+    let mut writer = super::run::Writer::spawn(sink(plan, file, schema, identity)?);
     let mut sources = shards
         .iter()
         .map(|(dir, _)| table::open(dir))

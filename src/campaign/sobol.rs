@@ -25,7 +25,7 @@
 
 use super::plan::Horizon;
 use super::summary::TrialHorizons;
-use crate::config::{ConfigError, LoadedConfig};
+use crate::config::{Config, ConfigError, LoadedConfig};
 use crate::cpu::rng::NoiseKey;
 use crate::keys::Key;
 use crate::model::{Failure, Law, Metric};
@@ -114,202 +114,262 @@ fn has_direction(key: Key) -> bool {
     )
 }
 
-impl Design {
-    /// The design of `cfg` with `base` base samples, or why it cannot be one.
-    pub fn new(cfg: &LoadedConfig, base: u32) -> Result<Design, ConfigError> {
-        const KEY: &str = "campaign.design";
-        let c = &cfg.config;
-        let swept = |key: Key| c.sweeps.iter().any(|s| s.key == key.name());
-        let mut sources: Vec<(String, Origin)> = Vec::new();
-        let kind_drawn = matches!(c.surface.kind, Choice::Choice(_));
-        if kind_drawn {
-            sources.push(("surface.kind".into(), Origin::SurfaceKind));
-        }
-        let cameras = c.cameras.len().min(crate::scenario::MAX_CAMERAS);
-        let mut drawn_keys = Vec::new();
-        for key in Key::ALL {
-            let Some(p) = key.param(c) else { continue };
-            let drawn = !p.is_fixed() && !swept(key);
-            let zero = matches!(p, crate::keys::ParamRef::Real(Param::Fixed(v)) if *v == 0.0);
-            let direction = has_direction(key) && (drawn || swept(key) || !zero);
-            if drawn {
-                drawn_keys.push(key);
-            }
-            if !(drawn || direction) {
-                continue;
-            }
-            if key.per_camera() {
-                for i in 0..cameras {
-                    sources.push((per_camera_name(key, i), Origin::Key(key, i)));
-                }
-            } else {
-                sources.push((key.name().into(), Origin::Key(key, 0)));
-            }
-        }
-        let cones = [
-            (
-                c.scenario.start_cone_deg.is_some(),
-                "task.start",
-                Origin::Start,
-                "start",
-            ),
-            (
-                c.scenario.target_cone_deg.is_some(),
-                anchor_key(c),
-                Origin::Anchor,
-                "target",
-            ),
-        ];
-        for (drawn, name, source, _) in cones {
-            if drawn {
-                sources.push((name.into(), source));
-            }
-        }
-        let quiet = |p: &Param, key: Key| matches!(p, Param::Fixed(v) if *v == 0.0) && !swept(key);
-        if !(quiet(&c.sensor.pixel_noise_px, Key::SensorPixelNoisePx)
-            && quiet(&c.sensor.encoder_noise_rad, Key::SensorEncoderNoiseRad))
-        {
-            sources.push((NOISE.into(), Origin::Noise));
-        }
+/// Where the design's errors point in the config.
+const DESIGN_KEY: &str = "campaign.design";
 
-        // Independent inputs only.
-        let surface_keys = [
-            Key::SurfaceDistance,
-            Key::SurfaceRadius,
-            Key::SurfaceAmplitude,
-            Key::SurfaceWavelength,
-        ];
-        if kind_drawn && let Some(k) = drawn_keys.iter().find(|k| surface_keys.contains(k)) {
+/// Whether `surface.kind` is drawn (a choice).
+fn kind_drawn(c: &Config) -> bool {
+    matches!(c.surface.kind, Choice::Choice(_))
+}
+
+/// The beams drawn on a cone: (drawn, source name, origin, which beam in words).
+fn cones(c: &Config) -> [(bool, &'static str, Origin, &'static str); 2] {
+    [
+        (
+            c.scenario.start_cone_deg.is_some(),
+            "task.start",
+            Origin::Start,
+            "start",
+        ),
+        (
+            c.scenario.target_cone_deg.is_some(),
+            anchor_key(c),
+            Origin::Anchor,
+            "target",
+        ),
+    ]
+}
+
+/// The config's random sources, in the design's order: the surface kind where it is drawn,
+/// each drawn key and random direction ([`key_sources`]), each beam drawn on a cone, and the
+/// per-step noise unless it is zero. Also the drawn keys.
+fn sources(c: &Config) -> (Vec<(String, Origin)>, Vec<Key>) {
+    let mut sources: Vec<(String, Origin)> = Vec::new();
+    if kind_drawn(c) {
+        sources.push(("surface.kind".into(), Origin::SurfaceKind));
+    }
+    let drawn_keys = key_sources(c, &mut sources);
+    for (drawn, name, source, _) in cones(c) {
+        if drawn {
+            sources.push((name.into(), source));
+        }
+    }
+    let swept = |key: Key| c.sweeps.iter().any(|s| s.key == key.name());
+    let quiet = |p: &Param, key: Key| matches!(p, Param::Fixed(v) if *v == 0.0) && !swept(key);
+    if !(quiet(&c.sensor.pixel_noise_px, Key::SensorPixelNoisePx)
+        && quiet(&c.sensor.encoder_noise_rad, Key::SensorEncoderNoiseRad))
+    {
+        sources.push((NOISE.into(), Origin::Noise));
+    }
+    (sources, drawn_keys)
+}
+
+/// Pushes onto `sources` each key that is drawn (neither fixed nor swept), and each random
+/// direction of a magnitude that is drawn, swept or not zero; per camera for the camera keys.
+/// Returns the drawn keys.
+fn key_sources(c: &Config, sources: &mut Vec<(String, Origin)>) -> Vec<Key> {
+    let swept = |key: Key| c.sweeps.iter().any(|s| s.key == key.name());
+    let cameras = c.cameras.len().min(crate::scenario::MAX_CAMERAS);
+    let mut drawn_keys = Vec::new();
+    for key in Key::ALL {
+        let Some(p) = key.param(c) else { continue };
+        let drawn = !p.is_fixed() && !swept(key);
+        let zero = matches!(p, crate::keys::ParamRef::Real(Param::Fixed(v)) if *v == 0.0);
+        let direction = has_direction(key) && (drawn || swept(key) || !zero);
+        if drawn {
+            drawn_keys.push(key);
+        }
+        if !(drawn || direction) {
+            continue;
+        }
+        if key.per_camera() {
+            for i in 0..cameras {
+                sources.push((per_camera_name(key, i), Origin::Key(key, i)));
+            }
+        } else {
+            sources.push((key.name().into(), Origin::Key(key, 0)));
+        }
+    }
+    drawn_keys
+}
+
+/// Refuses inputs that are not independent: a drawn surface key that only some of the drawn
+/// surface kinds have, and a cone while anything deciding its admissible beams is drawn.
+fn check_independent(cfg: &LoadedConfig, drawn_keys: &[Key]) -> Result<(), ConfigError> {
+    let c = &cfg.config;
+    let kind_drawn = kind_drawn(c);
+    let surface_keys = [
+        Key::SurfaceDistance,
+        Key::SurfaceRadius,
+        Key::SurfaceAmplitude,
+        Key::SurfaceWavelength,
+    ];
+    if kind_drawn && let Some(k) = drawn_keys.iter().find(|k| surface_keys.contains(k)) {
+        return Err(cfg.error(
+            DESIGN_KEY,
+            format!(
+                "a Saltelli design needs independent inputs, but `{}` applies only to some of the drawn `surface.kind`s; fix `surface.kind` or `{}`",
+                k.name(),
+                k.name()
+            ),
+        ));
+    }
+    for (drawn, _, _, which) in cones(c) {
+        if !drawn {
+            continue;
+        }
+        let on = drawn_keys
+            .iter()
+            .find(|k| cone_depends_on(**k))
+            .map(|k| k.name())
+            .or(kind_drawn.then_some("surface.kind"));
+        if let Some(k) = on {
             return Err(cfg.error(
-                KEY,
+                DESIGN_KEY,
                 format!(
-                    "a Saltelli design needs independent inputs, but `{}` applies only to some of the drawn `surface.kind`s; fix `surface.kind` or `{}`",
-                    k.name(),
-                    k.name()
+                    "a Saltelli design needs independent inputs, but which {which} beams the cone admits depends on `{k}`, which is drawn too; fix `{k}` or give the {which} beam"
                 ),
             ));
         }
-        for (drawn, _, _, which) in cones {
-            if !drawn {
-                continue;
-            }
-            let on = drawn_keys
-                .iter()
-                .find(|k| cone_depends_on(**k))
-                .map(|k| k.name())
-                .or(kind_drawn.then_some("surface.kind"));
-            if let Some(k) = on {
+    }
+    Ok(())
+}
+
+/// The group (`[analysis] sobol_groups`) of each source, if it is in one. A member names a
+/// source, or a per-camera key's sources all together; a source is in one group at most.
+fn groups_of(
+    cfg: &LoadedConfig,
+    sources: &[(String, Origin)],
+) -> Result<Vec<Option<usize>>, ConfigError> {
+    let groups = &cfg.config.analysis.sobol_groups;
+    let mut group_of: Vec<Option<usize>> = vec![None; sources.len()];
+    for (g, (name, members)) in groups.iter().enumerate() {
+        let at = format!("analysis.sobol_groups.{name}");
+        if members.is_empty() {
+            return Err(cfg.error(&at, "an empty group"));
+        }
+        for m in members {
+            let matched = members_named(sources, m);
+            if matched.is_empty() {
+                let names: Vec<&str> = sources.iter().map(|(s, _)| s.as_str()).collect();
                 return Err(cfg.error(
-                    KEY,
+                    &at,
                     format!(
-                        "a Saltelli design needs independent inputs, but which {which} beams the cone admits depends on `{k}`, which is drawn too; fix `{k}` or give the {which} beam"
+                        "`{m}` is no input of this design (its inputs: {})",
+                        names.join(", ")
                     ),
                 ));
             }
-        }
-
-        // Groups.
-        let groups = &c.analysis.sobol_groups;
-        let mut group_of: Vec<Option<usize>> = vec![None; sources.len()];
-        for (g, (name, members)) in groups.iter().enumerate() {
-            let at = format!("analysis.sobol_groups.{name}");
-            if members.is_empty() {
-                return Err(cfg.error(&at, "an empty group"));
-            }
-            for m in members {
-                let matched: Vec<usize> = sources
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, (s, _))| {
-                        s == m
-                            || s.strip_prefix(m.as_str())
-                                .is_some_and(|r| r.starts_with('['))
-                    })
-                    .map(|(i, _)| i)
-                    .collect();
-                if matched.is_empty() {
-                    let names: Vec<&str> = sources.iter().map(|(s, _)| s.as_str()).collect();
+            for i in matched {
+                if let Some(other) = group_of[i].filter(|o| *o != g) {
                     return Err(cfg.error(
                         &at,
                         format!(
-                            "`{m}` is no input of this design (its inputs: {})",
-                            names.join(", ")
+                            "`{}` is in group `{}` already",
+                            sources[i].0,
+                            groups.get_index(other).expect("a group").0
                         ),
                     ));
                 }
-                for i in matched {
-                    if let Some(other) = group_of[i].filter(|o| *o != g) {
-                        return Err(cfg.error(
-                            &at,
-                            format!(
-                                "`{}` is in group `{}` already",
-                                sources[i].0,
-                                groups.get_index(other).expect("a group").0
-                            ),
-                        ));
-                    }
-                    group_of[i] = Some(g);
-                }
+                group_of[i] = Some(g);
             }
         }
-        let mut inputs: Vec<Input> = Vec::new();
-        let mut input_of_group: Vec<Option<usize>> = vec![None; groups.len()];
-        let mut map = InputMap::default();
-        for (i, (name, source)) in sources.iter().enumerate() {
-            let k = match group_of[i] {
-                Some(g) => *input_of_group[g].get_or_insert_with(|| {
-                    let name = groups.get_index(g).expect("a group").0.clone();
-                    inputs.push(Input {
-                        label: name.clone(),
-                        name,
-                        members: Vec::new(),
-                    });
-                    inputs.len() - 1
-                }),
-                None => {
-                    inputs.push(Input {
-                        name: name.clone(),
-                        label: input_label(name),
-                        members: Vec::new(),
-                    });
-                    inputs.len() - 1
-                }
-            };
-            inputs[k].members.push(name.clone());
-            let id = u8::try_from(k).ok();
-            match source {
-                Origin::Key(key, cam) => map.keys[*key as usize][*cam] = id,
-                Origin::SurfaceKind => map.surface_kind = id,
-                Origin::Start => map.start = id,
-                Origin::Anchor => map.anchor = id,
-                Origin::Noise => map.noise = id,
+    }
+    Ok(group_of)
+}
+
+/// The sources that the group member `m` names: the source `m`, or those of the per-camera
+/// key `m` (`m[0]`, `m[1]`, …).
+fn members_named(sources: &[(String, Origin)], m: &str) -> Vec<usize> {
+    sources
+        .iter()
+        .enumerate()
+        .filter(|(_, (s, _))| s == m || s.strip_prefix(m).is_some_and(|r| r.starts_with('[')))
+        .map(|(i, _)| i)
+        .collect()
+}
+
+/// The design's inputs, in the order of their first source (a group's name for a group, the
+/// source's own otherwise), and the sampler's map from each source to its input.
+fn inputs_of(
+    groups: &IndexMap<String, Vec<String>>,
+    sources: &[(String, Origin)],
+    group_of: &[Option<usize>],
+) -> (Vec<Input>, InputMap) {
+    let mut inputs: Vec<Input> = Vec::new();
+    let mut input_of_group: Vec<Option<usize>> = vec![None; groups.len()];
+    let mut map = InputMap::default();
+    for (i, (name, source)) in sources.iter().enumerate() {
+        let k = match group_of[i] {
+            Some(g) => *input_of_group[g].get_or_insert_with(|| {
+                let name = groups.get_index(g).expect("a group").0.clone();
+                inputs.push(Input {
+                    label: name.clone(),
+                    name,
+                    members: Vec::new(),
+                });
+                inputs.len() - 1
+            }),
+            None => {
+                inputs.push(Input {
+                    name: name.clone(),
+                    label: input_label(name),
+                    members: Vec::new(),
+                });
+                inputs.len() - 1
             }
+        };
+        inputs[k].members.push(name.clone());
+        let id = u8::try_from(k).ok();
+        match source {
+            Origin::Key(key, cam) => map.keys[*key as usize][*cam] = id,
+            Origin::SurfaceKind => map.surface_kind = id,
+            Origin::Start => map.start = id,
+            Origin::Anchor => map.anchor = id,
+            Origin::Noise => map.noise = id,
         }
-        if inputs.is_empty() {
-            return Err(cfg.error(
-                KEY,
-                "a Saltelli design needs at least one drawn input; this config draws nothing",
-            ));
-        }
-        if inputs.len() > MAX_INPUTS {
-            return Err(cfg.error(
-                KEY,
-                format!(
-                    "{} inputs; a Saltelli design takes at most {MAX_INPUTS} (join some with `[analysis] sobol_groups`)",
-                    inputs.len()
-                ),
-            ));
-        }
-        let runs = u64::from(base) * (inputs.len() as u64 + 2);
-        if runs > u64::from(u32::MAX) || 2 * u64::from(base) > u64::from(u32::MAX) {
-            return Err(cfg.error(
-                "campaign.trials",
-                format!(
-                    "{base} base samples make {runs} runs per point with {} inputs, more than a table holds",
-                    inputs.len()
-                ),
-            ));
-        }
+    }
+    (inputs, map)
+}
+
+/// Refuses a design of no input, of more inputs than a run's bits, or of more runs per point
+/// (`base` base samples of `inputs` + 2 runs) than a table holds.
+fn check_inputs(cfg: &LoadedConfig, base: u32, inputs: usize) -> Result<(), ConfigError> {
+    if inputs == 0 {
+        return Err(cfg.error(
+            DESIGN_KEY,
+            "a Saltelli design needs at least one drawn input; this config draws nothing",
+        ));
+    }
+    if inputs > MAX_INPUTS {
+        return Err(cfg.error(
+            DESIGN_KEY,
+            format!(
+                "{inputs} inputs; a Saltelli design takes at most {MAX_INPUTS} (join some with `[analysis] sobol_groups`)"
+            ),
+        ));
+    }
+    let runs = u64::from(base) * (inputs as u64 + 2);
+    if runs > u64::from(u32::MAX) || 2 * u64::from(base) > u64::from(u32::MAX) {
+        return Err(cfg.error(
+            "campaign.trials",
+            format!(
+                "{base} base samples make {runs} runs per point with {inputs} inputs, more than a table holds"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+impl Design {
+    /// The design of `cfg` with `base` base samples, or why it cannot be one.
+    pub fn new(cfg: &LoadedConfig, base: u32) -> Result<Design, ConfigError> {
+        let c = &cfg.config;
+        let (sources, drawn_keys) = sources(c);
+        check_independent(cfg, &drawn_keys)?;
+        let group_of = groups_of(cfg, &sources)?;
+        let (inputs, map) = inputs_of(&c.analysis.sobol_groups, &sources, &group_of);
+        check_inputs(cfg, base, inputs.len())?;
         let resamples = c.analysis.sobol_resamples;
         if resamples < MIN_RESAMPLES {
             return Err(cfg.error(
