@@ -1,16 +1,12 @@
-//! What a run of a campaign is, the fields that its shards and its resumption must share,
-//! and the checksums that tie a directory's files to it.
+//! What a run of a campaign is: the fields that its shards and its resumption must share.
 
-use super::config_hash;
+use super::hash::config_hash;
 use super::plan::{Overrides, Plan};
 use crate::config::{Backend, LoadedConfig};
 use crate::engine::Engine;
 use crate::schema::summary::Adapter;
 use crate::table::Format;
-use anyhow::Context;
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
-use std::path::Path;
 
 /// What a run of a campaign is: every field that two shards of one campaign, or a run and its
 /// resumption, must share. One definition, so that `merge` and `--resume` check the same
@@ -86,21 +82,4 @@ impl ShardOverrides {
             table: over.table,
         }
     }
-}
-
-/// SHA-256 of the file at `path`, hex.
-pub fn sha256_of(path: &Path) -> anyhow::Result<String> {
-    let mut file =
-        std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut hasher = Sha256::new();
-    let mut buffer = vec![0u8; 1 << 20];
-    loop {
-        let n = std::io::Read::read(&mut file, &mut buffer)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        if n == 0 {
-            break;
-        }
-        hasher.update(&buffer[..n]);
-    }
-    Ok(super::hex(&hasher.finalize()))
 }

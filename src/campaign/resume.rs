@@ -15,7 +15,8 @@
 //! into place, and a torn last line (a kill mid-append) is ignored, so that part is written
 //! again.
 
-use super::identity::{Campaign, sha256_of};
+use super::hash::sha256_of;
+use super::identity::Campaign;
 use super::plan::{Overrides, Plan, Shard};
 use crate::config::LoadedConfig;
 use crate::engine::Engine;
@@ -366,7 +367,7 @@ pub fn assemble(
                 Ok(Some(sink.close()?))
             }
             Format::Csv => {
-                let mut sink = super::sink(plan, file, schema, identity)?;
+                let mut sink = super::sink::sink(plan, file, schema, identity)?;
                 for part in &parts {
                     let mut source = ParquetSource::open(part)?;
                     let want = table::Want::all(schema);

@@ -227,7 +227,7 @@ pub fn point_summary(
     sweep: &[(String, f64)],
     record: u32,
     precision: Precision,
-    analysis: &super::margins::Settings,
+    analysis: &crate::config::settings::Settings,
     horizon: &Horizon,
 ) -> anyhow::Result<PointResult> {
     let schema: Schema = source.schema().clone();
@@ -606,7 +606,7 @@ fn drawn_columns(
     source: &mut dyn Source,
     point: &Point,
     schema: &Schema,
-    analysis: &super::margins::Settings,
+    analysis: &crate::config::settings::Settings,
     ranks: Vec<[Option<stats::DefinedRanks>; 2]>,
 ) -> anyhow::Result<Drawn> {
     let mut drawn = Drawn::new(point.laws);

@@ -9,8 +9,8 @@
 //! and machines without a GPU use to run the WGSL backend. [`select`] prefers hardware and takes
 //! a software adapter only when there is no hardware one.
 
-use std::fmt::Write as _;
 use crate::schema::summary::{DeviceType, GraphicsApi};
+use std::fmt::Write as _;
 
 /// An open device: everything the runner needs.
 pub struct Gpu {
@@ -208,11 +208,24 @@ mod tests {
     #[test]
     fn adapter_names_are_wgpu_names() {
         use wgpu::{Backend as B, DeviceType as D};
-        for b in [B::Noop, B::Vulkan, B::Metal, B::Dx12, B::Gl, B::BrowserWebGpu] {
+        for b in [
+            B::Noop,
+            B::Vulkan,
+            B::Metal,
+            B::Dx12,
+            B::Gl,
+            B::BrowserWebGpu,
+        ] {
             let name = serde_json::to_string(&graphics_api(b)).unwrap();
             assert_eq!(name, format!("\"{b:?}\""));
         }
-        for d in [D::Other, D::IntegratedGpu, D::DiscreteGpu, D::VirtualGpu, D::Cpu] {
+        for d in [
+            D::Other,
+            D::IntegratedGpu,
+            D::DiscreteGpu,
+            D::VirtualGpu,
+            D::Cpu,
+        ] {
             let name = serde_json::to_string(&device_type(d)).unwrap();
             assert_eq!(name, format!("\"{d:?}\""));
         }
