@@ -6,6 +6,7 @@ mod files;
 mod hash;
 pub mod horizon;
 pub mod identity;
+mod manifest;
 pub mod margins;
 pub mod odds;
 pub mod plan;

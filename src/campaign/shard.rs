@@ -14,7 +14,8 @@
 use super::files::remove_earlier_report;
 use super::hash::{config_hash, sha256_of};
 pub use super::identity::{Campaign, ShardOverrides};
-use super::plan::{Overrides, Plan, Shard};
+pub use super::manifest::{Manifest, manifest};
+use super::plan::{Overrides, Plan};
 use super::record::{Selected, worst_trial};
 use super::sink::{identity_of, sink};
 use super::table_run::{prepare, run_table};
@@ -23,35 +24,13 @@ use crate::config::LoadedConfig;
 use crate::model::Metric;
 use crate::report::recording::{self, McapWriter};
 use crate::table::{self, Format, Want};
-use anyhow::{Context, anyhow, bail};
-use serde::{Deserialize, Serialize};
+use anyhow::{anyhow, bail};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 // A shard directory's manifest, named with the report's other files (whose removal needs it).
 pub use super::files::MANIFEST;
-
-/// What a shard is and holds; every field but its own (index, range, rows, checksum) must
-/// agree across the shards of one campaign.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Manifest {
-    #[serde(flatten)]
-    pub campaign: Campaign,
-    /// The config's text, so that `merge` needs nothing but the shard directories.
-    pub config: String,
-    /// The file the config was read from (its stem names the campaign when `campaign.name` is
-    /// absent).
-    pub config_file: String,
-    pub shard: Shard,
-    /// This shard's trials at every point: `first..end`.
-    pub first: u32,
-    pub end: u32,
-    /// Rows of its table: trials × points × controllers.
-    pub rows: u64,
-    /// SHA-256 of the table file, hex.
-    pub table_sha256: String,
-}
 
 /// What `run --shard` wrote.
 pub struct ShardReport {
@@ -155,26 +134,6 @@ pub fn run(
     })
 }
 
-/// The manifest of the shard in `dir`.
-pub fn manifest(dir: &Path) -> anyhow::Result<Manifest> {
-    let path = dir.join(MANIFEST);
-    let text = std::fs::read_to_string(&path).with_context(|| {
-        format!(
-            "{}: no {MANIFEST}: not a shard directory, or its shard did not finish",
-            dir.display()
-        )
-    })?;
-    let m: Manifest = serde_json::from_str(&text)
-        .with_context(|| format!("{} is not a shard manifest", path.display()))?;
-    // As `--shard I/N` parses it: an edited manifest must not divide by zero later on.
-    let (index, count) = (m.shard.index, m.shard.count);
-    anyhow::ensure!(
-        count >= 1 && index < count,
-        "{}: shard {index}/{count} is not a shard (0 <= I < N)",
-        path.display()
-    );
-    Ok(m)
-}
 
 /// The shards of one campaign, in index order, each checked: the same campaign (every manifest
 /// field but the shard's own), each index once, none missing, ranges as the index says, and

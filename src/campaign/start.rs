@@ -4,7 +4,8 @@
 use super::files::MANIFEST;
 use super::plan::{Plan, Shard};
 use super::resume;
-use super::shard::{self, Campaign};
+use super::identity::Campaign;
+use super::manifest;
 use super::summary::Summary;
 use std::path::Path;
 
@@ -68,7 +69,7 @@ fn another_campaign(dir: &Path, differ: &[&str]) -> anyhow::Error {
 /// A complete shard in `dir`: its table is reused if the manifest is of this campaign and
 /// shard, and the table the one it records.
 fn shard_table(dir: &Path, c: &Campaign, shard: Shard, table_path: &Path) -> anyhow::Result<Start> {
-    let m = shard::manifest(dir)?;
+    let m = manifest::manifest(dir)?;
     let mut differ = c.differences(&m.campaign);
     if m.shard != shard {
         differ.push("shard");
