@@ -437,7 +437,7 @@ fn draw_legend(strip: &Area, entries: &[Entry], layout: &LegendLayout) -> Result
 }
 
 /// A legend key with its left end at `(x, y)`. Lines are thin rectangles (see "Polylines" in
-/// the `plots` module documentation), a law's in its dash.
+/// `docs/figures.md`), a law's in its dash.
 fn draw_key(area: &Area, key: Key, (x, y): (i32, i32)) -> Result<(), String> {
     let draw = |e: Rectangle<(i32, i32)>| area.draw(&e).map_err(drawing);
     let middle = (x + KEY_WIDTH / 2, y);
@@ -539,8 +539,8 @@ where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
-    // Axis lines and tick marks would be `<polyline>`s, which are kept for data (see "Polylines" in
-    // the `plots` module documentation): transparent, the SVG backend skips them; a rectangle frames the plot.
+    // Axis lines and tick marks would be `<polyline>`s, which are kept for data (see "Polylines"
+    // in `docs/figures.md`): transparent, the SVG backend skips them; a rectangle frames the plot.
     let mut mesh = chart.configure_mesh();
     mesh.axis_style(TRANSPARENT)
         .bold_line_style(GRID_BOLD)
@@ -701,8 +701,8 @@ fn with_dashes(svg: String, panels: &[Panel]) -> String {
 
 // ---- markers: a law's shape, so that its lines read in greyscale too ----
 
-/// A marker shape. None is a `<polyline>` or a `<polygon>` (see "Polylines" in the `plots`
-/// module documentation): circles, rectangles and crossed lines.
+/// A marker shape. None is a `<polyline>` or a `<polygon>` (see "Polylines" in
+/// `docs/figures.md`): circles, rectangles and crossed lines.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum Marker {
     Disc,

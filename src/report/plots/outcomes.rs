@@ -302,6 +302,47 @@ impl Fitted {
             bound: margin["bound"].as_f64(),
         })
     }
+
+    /// The fitted success rate at each value of `grid`, broken where it has no predictor.
+    fn curve(&self, name: String, grid: &[f64], predictor: Predictor) -> Series {
+        let rate = |x: f64| {
+            predictor
+                .of(x)
+                .map(|z| (x, self.link.mean(self.beta[0] + self.beta[1] * z)))
+        };
+        Series::new(name, grid.iter().map(|x| rate(*x)))
+    }
+
+    /// The pointwise 95 % band, (x, low, high), at each value of `grid` that has a predictor.
+    fn band(&self, grid: &[f64], predictor: Predictor) -> Vec<(f64, f64, f64)> {
+        grid.iter()
+            .filter_map(|x| predictor.of(*x).map(|z| (z, *x)))
+            .map(|(z, x)| {
+                let (lo, hi) = crate::stats::band(self.link, self.beta, self.cov, z, 0.95);
+                (x, lo, hi)
+            })
+            .collect()
+    }
+}
+
+/// How a swept key's value becomes the fits' predictor (the summary's `margins` settings).
+#[derive(Clone, Copy)]
+struct Predictor {
+    /// The fits read the logarithm of the value (none for values at or below zero).
+    log: bool,
+    /// The key is an error whose sign does not matter: the fits read its magnitude.
+    magnitude: bool,
+}
+
+impl Predictor {
+    fn of(self, x: f64) -> Option<f64> {
+        let x = if self.magnitude { x.abs() } else { x };
+        if self.log {
+            (x > 0.0).then(|| x.ln())
+        } else {
+            Some(x)
+        }
+    }
 }
 
 /// `margin_{key}.svg` for swept key `k`, when the summary has fitted margins on it: per law the
@@ -315,11 +356,7 @@ pub(super) fn margin_fit(
     k: usize,
 ) -> Result<Option<Plot>, String> {
     let key = &keys[k];
-    let s = &data.summary;
-    let Some(entry) = s["margins"]["swept"]
-        .as_array()
-        .and_then(|a| a.iter().find(|m| m["key"].as_str() == Some(key)))
-    else {
+    let Some(entry) = swept_margins(&data.summary, key) else {
         return Ok(None);
     };
     let controllers = data.controllers();
@@ -330,73 +367,22 @@ pub(super) fn margin_fit(
     if fitted.iter().all(Option::is_none) {
         return Ok(None);
     }
-    let settings = &s["margins"]["settings"];
+    let settings = &data.summary["margins"]["settings"];
     let level = settings["level"].as_f64().unwrap_or(0.95);
-    let log = settings["scale"].as_str() == Some("log");
-    let magnitude = entry["direction"].as_str() == Some("error");
-    let predictor = |x: f64| {
-        let x = if magnitude { x.abs() } else { x };
-        if log {
-            (x > 0.0).then(|| x.ln())
-        } else {
-            Some(x)
-        }
+    let predictor = Predictor {
+        log: settings["scale"].as_str() == Some("log"),
+        magnitude: entry["direction"].as_str() == Some("error"),
     };
     let xs_k = distinct(values.iter().map(|v| v[k]));
-    let marks = fitted
-        .iter()
-        .flatten()
-        .flat_map(|f| [f.margin, f.bound])
-        .flatten();
-    let x = Span::of(xs_k.iter().copied().chain(marks))
-        .unwrap_or(Span::new(0.0, 1.0))
-        .padded();
+    let x = margin_span(&xs_k, &fitted);
     let y = Span::new(0.0, 1.0).padded();
-    let grid: Vec<f64> = (0..CURVE_POINTS)
-        .map(|i| x.lo + (x.hi - x.lo) * i as f64 / (CURVE_POINTS - 1) as f64)
-        .collect();
-    let mut series = Vec::new();
-    let mut bands = Vec::new();
-    let mut drawn = Vec::new();
-    for (c, f) in fitted.iter().enumerate() {
-        let Some(f) = f else { continue };
-        let at = |x: f64| predictor(x).map(|z| (z, x));
-        series.push(
-            Series::new(
-                format!(
-                    "{} ({})",
-                    data.legend_name(None, &controllers[c]),
-                    f.link.name()
-                ),
-                grid.iter()
-                    .map(|x| at(*x).map(|(z, x)| (x, f.link.mean(f.beta[0] + f.beta[1] * z)))),
-            )
-            .marked(c),
-        );
-        let band: Vec<(f64, f64, f64)> = grid
-            .iter()
-            .filter_map(|x| at(*x))
-            .map(|(z, x)| {
-                let (lo, hi) = crate::stats::band(f.link, f.beta, f.cov, z, 0.95);
-                (x, lo, hi)
-            })
-            .collect();
-        bands.push(band);
-        drawn.push(c);
-    }
+    let curves = Curves::of(data, &controllers, &fitted, predictor, x);
     // Empirical rates, pooled over the other keys.
-    let mut rates: Vec<Vec<(f64, f64, f64, f64)>> = Vec::new();
-    for &c in &drawn {
-        let mut r = Vec::new();
-        for &v in &xs_k {
-            let t = pooled(data, values, &controllers[c], &[(k, v)])?;
-            if t.n > 0 {
-                let (lo, hi) = wilson_interval(t.converged, t.n, Z95);
-                r.push((v, t.rate(), lo, hi));
-            }
-        }
-        rates.push(r);
-    }
+    let rates = curves
+        .drawn
+        .iter()
+        .map(|&c| pooled_rates(data, values, &controllers[c], k, &xs_k))
+        .collect::<Result<Vec<_>, _>>()?;
     let label = crate::keys::column_label(key);
     plot(
         format!("margin_{}.svg", file_part(key)),
@@ -407,57 +393,182 @@ pub(super) fn margin_fit(
         None,
         "margin_fit",
         CHART_HEIGHT,
-        &law_entries(&series, &drawn),
+        &law_entries(&curves.series, &curves.drawn),
         |area| {
             let mut chart = chart(area, None, x.range(), y.range())?;
             axes(&mut chart, &label, "success rate", [None, None])?;
-            let mut guides = 1;
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    vec![(x.lo, level), (x.hi, level)],
-                    BLACK.mix(0.4).stroke_width(1),
-                )))
-                .map_err(drawing)?;
-            for (i, &c) in drawn.iter().enumerate() {
-                let col = colour(c);
-                let mut outline: Vec<(f64, f64)> =
-                    bands[i].iter().map(|(x, _, hi)| (*x, *hi)).collect();
-                outline.extend(bands[i].iter().rev().map(|(x, lo, _)| (*x, *lo)));
-                draw_area(&mut chart, &outline, col.mix(0.15).filled())?;
-                draw_law(&mut chart, &series[i], 4)?;
-                chart
-                    .draw_series(rates[i].iter().map(|&(v, _, lo, hi)| {
-                        PathElement::new(vec![(v, lo), (v, hi)], col.stroke_width(1))
-                    }))
-                    .map_err(drawing)?;
-                guides += rates[i].len();
-                chart
-                    .draw_series(
-                        rates[i]
-                            .iter()
-                            .map(|&(v, r, _, _)| Circle::new((v, r), 3, col.filled())),
-                    )
-                    .map_err(drawing)?;
+            let mut guides = draw_level(&mut chart, x, level)?;
+            for (i, &c) in curves.drawn.iter().enumerate() {
+                draw_fit(&mut chart, c, &curves.bands[i], &curves.series[i])?;
+                guides += draw_rates(&mut chart, c, &rates[i])?;
                 let f = fitted[c].as_ref().expect("drawn");
-                if let Some(m) = f.margin {
-                    let mut marks = vec![vec![(m, y.lo), (m, level)]];
-                    if let Some(b) = f.bound {
-                        marks.push(vec![(b, level), (m, level)]);
-                    }
-                    guides += marks.len();
-                    chart
-                        .draw_series(
-                            marks
-                                .into_iter()
-                                .map(|m| PathElement::new(m, col.stroke_width(3))),
-                        )
-                        .map_err(drawing)?;
-                }
+                guides += draw_margin(&mut chart, c, f, level, y.lo)?;
             }
-            Ok(vec![Panel::new(x, y, &series, guides)])
+            Ok(vec![Panel::new(x, y, &curves.series, guides)])
         },
     )
     .map(Some)
+}
+
+/// The summary's margins fitted on `key`, if any.
+fn swept_margins<'s>(summary: &'s Value, key: &str) -> Option<&'s Value> {
+    summary["margins"]["swept"]
+        .as_array()
+        .and_then(|a| a.iter().find(|m| m["key"].as_str() == Some(key)))
+}
+
+/// The margin plot's x axis: the key's values `xs_k`, and every law's margin and bound.
+fn margin_span(xs_k: &[f64], fitted: &[Option<Fitted>]) -> Span {
+    let marks = fitted
+        .iter()
+        .flatten()
+        .flat_map(|f| [f.margin, f.bound])
+        .flatten();
+    Span::of(xs_k.iter().copied().chain(marks))
+        .unwrap_or(Span::new(0.0, 1.0))
+        .padded()
+}
+
+/// The fitted curves and bands of the laws with a fit, over the x axis.
+struct Curves {
+    /// Per drawn law its curve, named for the law and its link.
+    series: Vec<Series>,
+    /// Per drawn law its band, (x, low, high).
+    bands: Vec<Vec<(f64, f64, f64)>>,
+    /// The drawn laws' indices.
+    drawn: Vec<usize>,
+}
+
+impl Curves {
+    fn of(
+        data: &ReportData,
+        controllers: &[String],
+        fitted: &[Option<Fitted>],
+        predictor: Predictor,
+        x: Span,
+    ) -> Curves {
+        let grid: Vec<f64> = (0..CURVE_POINTS)
+            .map(|i| x.lo + (x.hi - x.lo) * i as f64 / (CURVE_POINTS - 1) as f64)
+            .collect();
+        let mut curves = Curves {
+            series: Vec::new(),
+            bands: Vec::new(),
+            drawn: Vec::new(),
+        };
+        for (c, f) in fitted.iter().enumerate() {
+            let Some(f) = f else { continue };
+            let name = format!(
+                "{} ({})",
+                data.legend_name(None, &controllers[c]),
+                f.link.name()
+            );
+            curves
+                .series
+                .push(f.curve(name, &grid, predictor).marked(c));
+            curves.bands.push(f.band(&grid, predictor));
+            curves.drawn.push(c);
+        }
+        curves
+    }
+}
+
+/// `controller`'s success rate at each value of key `k` with trials, pooled over the other
+/// keys: (value, rate, 95 % Wilson low, high).
+fn pooled_rates(
+    data: &ReportData,
+    values: &[Vec<f64>],
+    controller: &str,
+    k: usize,
+    xs_k: &[f64],
+) -> Result<Vec<(f64, f64, f64, f64)>, String> {
+    let mut r = Vec::new();
+    for &v in xs_k {
+        let t = pooled(data, values, controller, &[(k, v)])?;
+        if t.n > 0 {
+            let (lo, hi) = wilson_interval(t.converged, t.n, Z95);
+            r.push((v, t.rate(), lo, hi));
+        }
+    }
+    Ok(r)
+}
+
+/// The level across the whole x axis; the guides drawn.
+fn draw_level<CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
+    x: Span,
+    level: f64,
+) -> Result<usize, String> {
+    chart
+        .draw_series(std::iter::once(PathElement::new(
+            vec![(x.lo, level), (x.hi, level)],
+            BLACK.mix(0.4).stroke_width(1),
+        )))
+        .map_err(drawing)?;
+    Ok(1)
+}
+
+/// Law `c`'s band, shaded, and its fitted curve over it.
+fn draw_fit<CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
+    c: usize,
+    band: &[(f64, f64, f64)],
+    curve: &Series,
+) -> Result<(), String> {
+    let mut outline: Vec<(f64, f64)> = band.iter().map(|(x, _, hi)| (*x, *hi)).collect();
+    outline.extend(band.iter().rev().map(|(x, lo, _)| (*x, *lo)));
+    draw_area(chart, &outline, colour(c).mix(0.15).filled())?;
+    draw_law(chart, curve, 4)
+}
+
+/// Law `c`'s pooled rates: a Wilson bar (a guide) and a dot each; the guides drawn.
+fn draw_rates<CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
+    c: usize,
+    rates: &[(f64, f64, f64, f64)],
+) -> Result<usize, String> {
+    let col = colour(c);
+    chart
+        .draw_series(
+            rates.iter().map(|&(v, _, lo, hi)| {
+                PathElement::new(vec![(v, lo), (v, hi)], col.stroke_width(1))
+            }),
+        )
+        .map_err(drawing)?;
+    chart
+        .draw_series(
+            rates
+                .iter()
+                .map(|&(v, r, _, _)| Circle::new((v, r), 3, col.filled())),
+        )
+        .map_err(drawing)?;
+    Ok(rates.len())
+}
+
+/// Law `c`'s margin, a guide from the axis's foot `bottom` up to the level, and its bound, a
+/// guide at the level from the bound to the margin; the guides drawn.
+fn draw_margin<CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
+    c: usize,
+    f: &Fitted,
+    level: f64,
+    bottom: f64,
+) -> Result<usize, String> {
+    let Some(m) = f.margin else {
+        return Ok(0);
+    };
+    let mut marks = vec![vec![(m, bottom), (m, level)]];
+    if let Some(b) = f.bound {
+        marks.push(vec![(b, level), (m, level)]);
+    }
+    let guides = marks.len();
+    chart
+        .draw_series(
+            marks
+                .into_iter()
+                .map(|m| PathElement::new(m, colour(c).stroke_width(3))),
+        )
+        .map_err(drawing)?;
+    Ok(guides)
 }
 
 /// `success_heatmap_{controller}.svg`: over the first two sweep keys, pooled over the others.
@@ -471,25 +582,7 @@ pub(super) fn success_heatmap(
         distinct(values.iter().map(|v| v[0])),
         distinct(values.iter().map(|v| v[1])),
     );
-    // Each cell's metadata and its success rate, which colours it and is printed in it.
-    let mut cells = Vec::new();
-    let mut rates = Vec::new();
-    for (i, &x) in xv.iter().enumerate() {
-        for (j, &y) in yv.iter().enumerate() {
-            let t = pooled(data, values, controller, &[(0, x), (1, y)])?;
-            if t.n > 0 {
-                cells.push(CellMeta {
-                    i,
-                    j,
-                    x,
-                    y,
-                    converged: t.converged,
-                    n: t.n,
-                });
-                rates.push(t.rate());
-            }
-        }
-    }
+    let (cells, rates) = heat_cells(data, values, controller, &xv, &yv)?;
     // Cell i spans i ± 0.5 whatever the spacing of the values (sweeps are often uneven).
     let cell_span = |n: usize| Span::new(-0.5, n as f64 - 0.5);
     let (x, y) = (cell_span(xv.len()), cell_span(yv.len()));
@@ -520,28 +613,68 @@ pub(super) fn success_heatmap(
                 [Some(&x_ticks), Some(&y_ticks)],
                 [xv.len(), yv.len()],
             )?;
-            chart
-                .draw_series(cells.iter().zip(&rates).map(|(c, &rate)| {
-                    let (x, y) = (c.i as f64, c.j as f64);
-                    Rectangle::new(
-                        [(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)],
-                        rate_colour(rate).filled(),
-                    )
-                }))
-                .map_err(drawing)?;
-            let text = text_style(TICK_PX).pos(Pos::new(HPos::Center, VPos::Center));
-            chart
-                .draw_series(cells.iter().zip(&rates).map(|(c, rate)| {
-                    let at = (c.i as f64, c.j as f64);
-                    Text::new(format!("{rate:.3}"), at, text.clone())
-                }))
-                .map_err(drawing)?;
+            draw_cells(&mut chart, &cells, &rates)?;
             Ok(vec![Panel {
                 cells,
                 ..Panel::new(x, y, &[], 0)
             }])
         },
     )
+}
+
+/// Each cell with trials over the values `xv` of the first key and `yv` of the second: its
+/// metadata and its success rate, which colours it and is printed in it.
+fn heat_cells(
+    data: &ReportData,
+    values: &[Vec<f64>],
+    controller: &str,
+    xv: &[f64],
+    yv: &[f64],
+) -> Result<(Vec<CellMeta>, Vec<f64>), String> {
+    let mut cells = Vec::new();
+    let mut rates = Vec::new();
+    for (i, &x) in xv.iter().enumerate() {
+        for (j, &y) in yv.iter().enumerate() {
+            let t = pooled(data, values, controller, &[(0, x), (1, y)])?;
+            if t.n > 0 {
+                cells.push(CellMeta {
+                    i,
+                    j,
+                    x,
+                    y,
+                    converged: t.converged,
+                    n: t.n,
+                });
+                rates.push(t.rate());
+            }
+        }
+    }
+    Ok((cells, rates))
+}
+
+/// The cells coloured by their rates, then each rate printed in its cell.
+fn draw_cells<CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
+    cells: &[CellMeta],
+    rates: &[f64],
+) -> Result<(), String> {
+    chart
+        .draw_series(cells.iter().zip(rates).map(|(c, &rate)| {
+            let (x, y) = (c.i as f64, c.j as f64);
+            Rectangle::new(
+                [(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)],
+                rate_colour(rate).filled(),
+            )
+        }))
+        .map_err(drawing)?;
+    let text = text_style(TICK_PX).pos(Pos::new(HPos::Center, VPos::Center));
+    chart
+        .draw_series(cells.iter().zip(rates).map(|(c, rate)| {
+            let at = (c.i as f64, c.j as f64);
+            Text::new(format!("{rate:.3}"), at, text.clone())
+        }))
+        .map_err(drawing)?;
+    Ok(())
 }
 
 #[cfg(test)]

@@ -98,6 +98,8 @@ pub(super) fn sobol_bars(data: &ReportData, p: usize) -> Result<Vec<Plot>, Strin
     Ok(plots)
 }
 
+/// One output's panel: per input its two bars and their whiskers, or the caption saying why
+/// the output's indices are undefined.
 fn bar_panel(
     area: &Area,
     output: &str,
@@ -106,17 +108,7 @@ fn bar_panel(
 ) -> Result<Panel, String> {
     let d = labels.len();
     let y = Span::new(-0.5, d as f64 - 0.5);
-    let values = match bars {
-        Ok(b) => b
-            .iter()
-            .flat_map(|(f, fi, t, ti)| [*f, fi[0], fi[1], *t, ti[0], ti[1]])
-            .filter(|v| v.is_finite())
-            .collect::<Vec<_>>(),
-        Err(_) => Vec::new(),
-    };
-    let x = Span::of(values.iter().copied().chain([0.0, 1.0]))
-        .unwrap_or(Span::new(0.0, 1.0))
-        .padded();
+    let x = bar_span(bars);
     let caption = match bars {
         Ok(_) => output.to_string(),
         Err(why) => format!("{output}: undefined ({why})"),
@@ -135,7 +127,6 @@ fn bar_panel(
         .build_cartesian_2d(x.range(), y.range())
         .map_err(drawing)?;
     // Input i is the row d − 1 − i: the first input at the top.
-    let row = |i: usize| (d - 1 - i) as f64;
     let tick = |v: &f64| {
         let r = v.round();
         if (v - r).abs() > 1e-9 || r < 0.0 || r as usize >= d {
@@ -161,33 +152,61 @@ fn bar_panel(
         .draw()
         .map_err(drawing)?;
     frame(&chart)?;
+    let guides = match bars {
+        Ok(b) => draw_bars(&mut chart, b, d)?,
+        Err(_) => 0,
+    };
+    Ok(Panel::new(x, y, &[], guides))
+}
+
+/// The index axis: every finite index and interval end, and 0 to 1.
+fn bar_span(bars: &Result<Bars, String>) -> Span {
+    let values = match bars {
+        Ok(b) => b
+            .iter()
+            .flat_map(|(f, fi, t, ti)| [*f, fi[0], fi[1], *t, ti[0], ti[1]])
+            .filter(|v| v.is_finite())
+            .collect::<Vec<_>>(),
+        Err(_) => Vec::new(),
+    };
+    Span::of(values.iter().copied().chain([0.0, 1.0]))
+        .unwrap_or(Span::new(0.0, 1.0))
+        .padded()
+}
+
+/// Per input (input i of `d` on row d − 1 − i, the first at the top) its first-order bar
+/// above its total one, each where finite, with its interval as a whisker where both ends are;
+/// the whiskers (guides) drawn.
+fn draw_bars<CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
+    bars: &Bars,
+    d: usize,
+) -> Result<usize, String> {
     let mut guides = 0;
-    if let Ok(b) = bars {
-        for (i, (first, fi, total, ti)) in b.iter().enumerate() {
-            for (offset, v, ci, c) in [
-                (0.17, *first, *fi, FIRST_COLOUR),
-                (-0.17, *total, *ti, WORST_COLOUR),
-            ] {
-                let at = row(i) + offset;
-                if v.is_finite() {
-                    chart
-                        .draw_series(std::iter::once(Rectangle::new(
-                            [(0.0, at - 0.14), (v, at + 0.14)],
-                            c.mix(0.8).filled(),
-                        )))
-                        .map_err(drawing)?;
-                }
-                if ci.iter().all(|v| v.is_finite()) {
-                    chart
-                        .draw_series(std::iter::once(PathElement::new(
-                            vec![(ci[0], at), (ci[1], at)],
-                            BLACK.stroke_width(2),
-                        )))
-                        .map_err(drawing)?;
-                    guides += 1;
-                }
+    for (i, (first, fi, total, ti)) in bars.iter().enumerate() {
+        for (offset, v, ci, c) in [
+            (0.17, *first, *fi, FIRST_COLOUR),
+            (-0.17, *total, *ti, WORST_COLOUR),
+        ] {
+            let at = (d - 1 - i) as f64 + offset;
+            if v.is_finite() {
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(0.0, at - 0.14), (v, at + 0.14)],
+                        c.mix(0.8).filled(),
+                    )))
+                    .map_err(drawing)?;
+            }
+            if ci.iter().all(|v| v.is_finite()) {
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![(ci[0], at), (ci[1], at)],
+                        BLACK.stroke_width(2),
+                    )))
+                    .map_err(drawing)?;
+                guides += 1;
             }
         }
     }
-    Ok(Panel::new(x, y, &[], guides))
+    Ok(guides)
 }

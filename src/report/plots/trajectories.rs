@@ -81,57 +81,23 @@ fn choose_paths<'r>(recs: &[&'r Recording]) -> Vec<&'r Recording> {
     chosen
 }
 
+/// Camera `cam`'s panel of an image of `width` × `height` px: the image's border, the trials'
+/// paths, their start-to-target segments, starts and targets.
 fn image_panel(
     area: &Area,
     cam: usize,
     [width, height]: [f64; 2],
     recs: &[&Recording],
 ) -> Result<Panel, String> {
-    let seen = |s: &StepMessage, which: fn(&CameraStep) -> Option<Pixel>| {
-        s.cameras
-            .get(cam)
-            .and_then(which)
-            .map(|p| (p.u, p.v))
-            .filter(finite)
-    };
-    let paths: Vec<Series> = recs
-        .iter()
-        .map(|r| {
-            let name = format!("trial {} ({})", r.trial, r.reasons.join("+"));
-            Series::new(name, r.steps.iter().map(|s| seen(s, |c| c.truth)))
-        })
-        .collect();
-    let first = |r: &Recording, which: fn(&CameraStep) -> Option<Pixel>| {
-        r.steps.first().and_then(|s| seen(s, which))
-    };
-    let starts: Vec<_> = recs.iter().filter_map(|r| first(r, |c| c.truth)).collect();
-    let targets: Vec<_> = recs.iter().filter_map(|r| first(r, |c| c.target)).collect();
-    // Start-to-target segments, where both ends are seen.
-    let guides: Vec<_> = recs
-        .iter()
-        .filter_map(|r| Some((first(r, |c| c.truth)?, first(r, |c| c.target)?)))
-        .collect();
-
-    let marks = starts.iter().chain(&targets);
-    let x = Span::new(0.0, width).cover(Span::of(xs(&paths).chain(marks.clone().map(|p| p.0))));
-    let y = Span::new(0.0, height).cover(Span::of(ys(&paths).chain(marks.map(|p| p.1))));
-    // The image at its true proportions: measure the plotting area a chart of the whole
-    // panel would get (building a chart draws nothing without a caption), then narrow the
-    // panel by margins until its aspect is the data's.
+    let marks = ImageMarks::of(cam, recs);
+    let ends = marks.starts.iter().chain(&marks.targets);
+    let x =
+        Span::new(0.0, width).cover(Span::of(xs(&marks.paths).chain(ends.clone().map(|p| p.0))));
+    let y = Span::new(0.0, height).cover(Span::of(ys(&marks.paths).chain(ends.map(|p| p.1))));
     let titled = area
         .titled(&format!("camera {cam}"), text_style(TEXT_PX))
         .map_err(drawing)?;
-    let (pw, ph) = chart(&titled, None, x.range(), y.hi..y.lo)?
-        .plotting_area()
-        .dim_in_pixel();
-    let aspect = (x.hi - x.lo) / (y.hi - y.lo);
-    let (pw, ph) = (f64::from(pw), f64::from(ph));
-    let (mx, my) = if pw / ph > aspect {
-        (((pw - ph * aspect) / 2.0).round() as u32, 0)
-    } else {
-        (0, ((ph - pw / aspect) / 2.0).round() as u32)
-    };
-    let inner = titled.margin(my, my, mx, mx);
+    let inner = at_data_aspect(&titled, x, y)?;
     let mut chart = chart(&inner, None, x.range(), y.hi..y.lo)?;
     axes(&mut chart, "u (px)", "v (px)", [None, None])?;
     // The image's border.
@@ -142,39 +108,112 @@ fn image_panel(
         )))
         .map_err(drawing)?;
     let plot_px = chart.plotting_area().dim_in_pixel();
-
-    let guide_style = GUIDE_COLOUR.mix(0.8).stroke_width(1);
-    chart
-        .draw_series(
-            guides
-                .iter()
-                .map(|&(a, b)| PathElement::new(vec![a, b], guide_style)),
-        )
-        .map_err(drawing)?;
-    for (path, r) in paths.iter().zip(recs) {
-        let style = if r.is_worst() {
-            WORST_COLOUR.stroke_width(2)
-        } else {
-            FIRST_COLOUR.mix(0.8).stroke_width(1)
-        };
-        draw_lines(&mut chart, path, style)?;
-    }
-    chart
-        .draw_series(starts.iter().map(|&p| Circle::new(p, 3, BLACK.filled())))
-        .map_err(drawing)?;
-    chart
-        .draw_series(
-            targets
-                .iter()
-                .map(|&p| Cross::new(p, 5, BLACK.stroke_width(2))),
-        )
-        .map_err(drawing)?;
-
+    marks.draw(&mut chart, recs)?;
     Ok(Panel {
         y_down: true,
         plot_px: Some([plot_px.0, plot_px.1]),
-        ..Panel::new(x, y, &paths, guides.len())
+        ..Panel::new(x, y, &marks.paths, marks.guides.len())
     })
+}
+
+/// `titled` narrowed by margins until its plotting area has the aspect of the data `x` × `y`,
+/// so that the image is drawn at its true proportions: it measures the plotting area a chart
+/// of the whole panel would get (building a chart draws nothing without a caption).
+fn at_data_aspect<'b>(titled: &Area<'b>, x: Span, y: Span) -> Result<Area<'b>, String> {
+    let (pw, ph) = chart(titled, None, x.range(), y.hi..y.lo)?
+        .plotting_area()
+        .dim_in_pixel();
+    let aspect = (x.hi - x.lo) / (y.hi - y.lo);
+    let (pw, ph) = (f64::from(pw), f64::from(ph));
+    let (mx, my) = if pw / ph > aspect {
+        (((pw - ph * aspect) / 2.0).round() as u32, 0)
+    } else {
+        (0, ((ph - pw / aspect) / 2.0).round() as u32)
+    };
+    Ok(titled.margin(my, my, mx, mx))
+}
+
+/// What one camera's panel draws of the recorded trials.
+struct ImageMarks {
+    /// The true spot's path of each trial, in the order of the recordings.
+    paths: Vec<Series>,
+    /// The true spot at the first step, where it is seen.
+    starts: Vec<(f64, f64)>,
+    /// The target at the first step, where it is seen.
+    targets: Vec<(f64, f64)>,
+    /// Start-to-target segments, where both ends are seen.
+    guides: Vec<((f64, f64), (f64, f64))>,
+}
+
+impl ImageMarks {
+    fn of(cam: usize, recs: &[&Recording]) -> ImageMarks {
+        let seen = |s: &StepMessage, which: fn(&CameraStep) -> Option<Pixel>| {
+            s.cameras
+                .get(cam)
+                .and_then(which)
+                .map(|p| (p.u, p.v))
+                .filter(finite)
+        };
+        let paths = recs
+            .iter()
+            .map(|r| {
+                let name = format!("trial {} ({})", r.trial, r.reasons.join("+"));
+                Series::new(name, r.steps.iter().map(|s| seen(s, |c| c.truth)))
+            })
+            .collect();
+        let first = |r: &Recording, which: fn(&CameraStep) -> Option<Pixel>| {
+            r.steps.first().and_then(|s| seen(s, which))
+        };
+        ImageMarks {
+            paths,
+            starts: recs.iter().filter_map(|r| first(r, |c| c.truth)).collect(),
+            targets: recs.iter().filter_map(|r| first(r, |c| c.target)).collect(),
+            guides: recs
+                .iter()
+                .filter_map(|r| Some((first(r, |c| c.truth)?, first(r, |c| c.target)?)))
+                .collect(),
+        }
+    }
+
+    /// The segments under the paths (the worst trials' bold), then the start dots and target
+    /// crosses on top.
+    fn draw<CT: CoordTranslate<From = (f64, f64)>>(
+        &self,
+        chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
+        recs: &[&Recording],
+    ) -> Result<(), String> {
+        let guide_style = GUIDE_COLOUR.mix(0.8).stroke_width(1);
+        chart
+            .draw_series(
+                self.guides
+                    .iter()
+                    .map(|&(a, b)| PathElement::new(vec![a, b], guide_style)),
+            )
+            .map_err(drawing)?;
+        for (path, r) in self.paths.iter().zip(recs) {
+            let style = if r.is_worst() {
+                WORST_COLOUR.stroke_width(2)
+            } else {
+                FIRST_COLOUR.mix(0.8).stroke_width(1)
+            };
+            draw_lines(chart, path, style)?;
+        }
+        chart
+            .draw_series(
+                self.starts
+                    .iter()
+                    .map(|&p| Circle::new(p, 3, BLACK.filled())),
+            )
+            .map_err(drawing)?;
+        chart
+            .draw_series(
+                self.targets
+                    .iter()
+                    .map(|&p| Cross::new(p, 5, BLACK.stroke_width(2))),
+            )
+            .map_err(drawing)?;
+        Ok(())
+    }
 }
 
 /// Which recorded trials a plot covers, for its title: "trials 0-9 and each law's worst".
@@ -263,114 +302,19 @@ pub(super) fn error_vs_time(
     recs: &[&Recording],
 ) -> Result<Plot, String> {
     let controllers = data.controllers();
-    // A log axis has no place for errors at or below zero: they sit on the floor, at the bottom.
-    let smallest = recs
-        .iter()
-        .flat_map(|r| &r.steps)
-        .map(|s| s.error_px)
-        .filter(|e| e.is_finite() && *e > 0.0)
-        .fold(f64::INFINITY, f64::min);
-    let floor = if smallest.is_finite() {
-        (smallest / 10.0).max(ERROR_FLOOR_PX)
-    } else {
-        ERROR_FLOOR_PX
-    };
-    let line = |r: &Recording| {
-        let pts = r.steps.iter().map(|s| {
-            // A non-finite error breaks the line.
-            s.error_px
-                .is_finite()
-                .then_some((s.t, s.error_px.max(floor)))
-        });
-        Series::new(format!("{} trial {}", r.controller, r.trial), pts)
-    };
-    let every: Vec<Series> = recs.iter().map(|r| line(r)).collect();
-    // Drawn as paths: each law's worst trial and its first few, not every recorded trial.
-    let mut shown = vec![0usize; controllers.len()];
-    let mut drawn = Vec::new();
-    for (i, r) in recs.iter().enumerate() {
-        let c = index_of(&controllers, &r.controller)?;
-        let first = r.reasons.iter().any(|x| x == "first");
-        // A law identical to an earlier one on every trial here has the same paths: drawn once.
-        let repeated = data.identical_to(Some(p), &r.controller).is_some();
-        if !repeated && (r.is_worst() || (first && shown[c] < SAMPLE_PATHS)) {
-            shown[c] += usize::from(first);
-            drawn.push(i);
-        }
-    }
-    let mut series: Vec<Series> = drawn.iter().map(|i| line(recs[*i])).collect();
-    let paths = series.len();
-    // Per law with two first trials or more: its band, and its median as a series; a law
-    // identical to an earlier one on every trial is drawn once, under the earlier one's name.
-    let mut bands = Vec::new();
-    for (c, name) in controllers.iter().enumerate() {
-        if data.identical_to(Some(p), name).is_some() {
-            continue;
-        }
-        let firsts: Vec<&Recording> = recs
-            .iter()
-            .copied()
-            .filter(|r| &r.controller == name && r.reasons.iter().any(|x| x == "first"))
-            .collect();
-        if let Some(b) = band(&firsts) {
-            let median = b.rows.iter().map(|r| Some((r[0], r[2].max(floor))));
-            series.push(Series::new(format!("{name} median"), median).marked(c));
-            bands.push((c, b));
-        }
-    }
+    let layers = ErrorLayers::gather(data, p, &controllers, recs)?;
     // The axes hold every recorded trial, drawn or not (its failure is marked).
-    let x = Span::of(xs(&series).chain(xs(&every)))
+    let x = Span::of(xs(&layers.series).chain(xs(&layers.every)))
         .unwrap_or(Span::new(0.0, 1.0))
         .padded();
     let tolerance = data.tolerance_px.get(p).copied().flatten();
-    let y = Span::of(ys(&series).chain(ys(&every)).chain(tolerance))
-        .unwrap_or(Span::new(floor, 1.0))
+    let y = Span::of(ys(&layers.series).chain(ys(&layers.every)).chain(tolerance))
+        .unwrap_or(Span::new(layers.floor, 1.0))
         .padded_log();
-    let banded = bands.first().map(|(_, b)| b.trials);
-    let title = match banded {
-        Some(n) => format!(
-            "{}: image error, median and 5-95 % of the first {n} trials per law, sample paths",
-            point_label(data, p)
-        ),
-        None => format!(
-            "{}: image error vs time, {}",
-            point_label(data, p),
-            which_trials(recs)
-        ),
-    };
-    // The legend: the tolerance, each recorded law (its line where its median is drawn, its
-    // colour where only its paths are), the crosses.
-    let mut legend = Vec::new();
-    if let Some(tol) = tolerance {
-        legend.push(Entry::new(
-            format!("tolerance {tol} px"),
-            Key::Line(GUIDE_COLOUR),
-        ));
-    }
-    for (c, name) in controllers.iter().enumerate() {
-        // One entry for laws drawn once: `standard ≡ alternate`.
-        let Some(label) = data.drawn_once_name(Some(p), name) else {
-            continue;
-        };
-        if recs.iter().any(|r| &r.controller == name) {
-            let key = if bands.iter().any(|(b, _)| *b == c) {
-                Key::Law(c)
-            } else {
-                Key::Line(colour(c))
-            };
-            legend.push(Entry::new(label, key));
-        }
-    }
-    let stops = every
-        .iter()
-        .zip(recs)
-        .any(|(s, r)| stopped_early(r) && s.points().last().is_some());
-    if stops {
-        legend.push(Entry::new("a failure stopped the trial", Key::Cross(BLACK)));
-    }
+    let legend = error_legend(data, p, &controllers, recs, &layers, tolerance);
     plot(
         format!("p{p}_error_vs_time.svg"),
-        title,
+        error_title(data, p, recs, &layers.bands),
         Some(p),
         "error_vs_time",
         CHART_HEIGHT,
@@ -384,49 +328,269 @@ pub(super) fn error_vs_time(
                 [None, Some(&log_tick)],
                 [5, decades(y)],
             )?;
-            for (c, b) in &bands {
-                // Infinite quantiles (lost trials) are clipped to the top of the axis.
-                let clip = |v: f64| v.clamp(y.lo, y.hi);
-                let mut outline: Vec<(f64, f64)> =
-                    b.rows.iter().map(|r| (r[0], clip(r[3]))).collect();
-                outline.extend(b.rows.iter().rev().map(|r| (r[0], clip(r[1].max(floor)))));
-                draw_area(&mut chart, &outline, colour(*c).mix(0.18).filled())?;
-            }
-            for (s, i) in series.iter().zip(&drawn) {
-                let c = index_of(&controllers, &recs[*i].controller)?;
-                draw_lines(&mut chart, s, colour(c).mix(0.45).stroke_width(1))?;
-            }
-            for s in &series[paths..] {
-                draw_law(&mut chart, s, 8)?;
-            }
-            for (s, r) in every.iter().zip(recs) {
-                if let (true, Some(end)) = (stopped_early(r), s.points().last()) {
-                    let c = index_of(&controllers, &r.controller)?;
-                    chart
-                        .draw_series(std::iter::once(Cross::new(
-                            end,
-                            5,
-                            colour(c).stroke_width(2),
-                        )))
-                        .map_err(drawing)?;
-                }
-            }
-            let mut guides = 0;
-            if let Some(tol) = tolerance {
-                chart
-                    .draw_series(std::iter::once(PathElement::new(
-                        vec![(x.lo, tol), (x.hi, tol)],
-                        GUIDE_COLOUR.stroke_width(1),
-                    )))
-                    .map_err(drawing)?;
-                guides += 1;
-            }
+            draw_bands(&mut chart, &layers.bands, y, layers.floor)?;
+            draw_error_lines(&mut chart, &controllers, recs, &layers)?;
+            draw_stops(&mut chart, &controllers, recs, &layers.every)?;
+            let guides = draw_tolerance(&mut chart, x, tolerance)?;
             Ok(vec![Panel {
                 log_y: true,
-                ..Panel::new(x, y, &series, guides)
+                ..Panel::new(x, y, &layers.series, guides)
             }])
         },
     )
+}
+
+/// What the error plot of one point draws, gathered before any of it is.
+struct ErrorLayers {
+    /// Where errors at or below zero are drawn.
+    floor: f64,
+    /// Every recorded trial's line, in the order of the recordings: the axes hold them all, and
+    /// the crosses sit at their ends.
+    every: Vec<Series>,
+    /// The recordings (indices) drawn as paths; `series` starts with their lines.
+    drawn: Vec<usize>,
+    /// The paths drawn, then each banded law's median.
+    series: Vec<Series>,
+    /// Per banded law, its index in the controllers and its band.
+    bands: Vec<(usize, Band)>,
+}
+
+impl ErrorLayers {
+    fn gather(
+        data: &ReportData,
+        p: usize,
+        controllers: &[String],
+        recs: &[&Recording],
+    ) -> Result<ErrorLayers, String> {
+        let floor = error_floor(recs);
+        let every = recs.iter().map(|r| error_line(r, floor)).collect();
+        let drawn = sample_paths(data, p, controllers, recs)?;
+        let mut series: Vec<Series> = drawn.iter().map(|i| error_line(recs[*i], floor)).collect();
+        let (medians, bands) = median_bands(data, p, controllers, recs, floor);
+        series.extend(medians);
+        Ok(ErrorLayers {
+            floor,
+            every,
+            drawn,
+            series,
+            bands,
+        })
+    }
+}
+
+/// Where errors at or below zero are drawn: a log axis has no place for them, so they sit on
+/// the floor, at the bottom.
+fn error_floor(recs: &[&Recording]) -> f64 {
+    let smallest = recs
+        .iter()
+        .flat_map(|r| &r.steps)
+        .map(|s| s.error_px)
+        .filter(|e| e.is_finite() && *e > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    if smallest.is_finite() {
+        (smallest / 10.0).max(ERROR_FLOOR_PX)
+    } else {
+        ERROR_FLOOR_PX
+    }
+}
+
+/// The image error of one trial against time, at least `floor`.
+fn error_line(r: &Recording, floor: f64) -> Series {
+    let pts = r.steps.iter().map(|s| {
+        // A non-finite error breaks the line.
+        s.error_px
+            .is_finite()
+            .then_some((s.t, s.error_px.max(floor)))
+    });
+    Series::new(format!("{} trial {}", r.controller, r.trial), pts)
+}
+
+/// The recordings drawn as paths (their indices): each law's worst trial and its first
+/// [`SAMPLE_PATHS`], not every recorded trial.
+fn sample_paths(
+    data: &ReportData,
+    p: usize,
+    controllers: &[String],
+    recs: &[&Recording],
+) -> Result<Vec<usize>, String> {
+    let mut shown = vec![0usize; controllers.len()];
+    let mut drawn = Vec::new();
+    for (i, r) in recs.iter().enumerate() {
+        let c = index_of(controllers, &r.controller)?;
+        let first = r.reasons.iter().any(|x| x == "first");
+        // A law identical to an earlier one on every trial here has the same paths: drawn once.
+        let repeated = data.identical_to(Some(p), &r.controller).is_some();
+        if !repeated && (r.is_worst() || (first && shown[c] < SAMPLE_PATHS)) {
+            shown[c] += usize::from(first);
+            drawn.push(i);
+        }
+    }
+    Ok(drawn)
+}
+
+/// Per law with two first trials or more: its median as a series, and its band (with the
+/// law's index). A law identical to an earlier one on every trial is drawn once, under the
+/// earlier one's name.
+fn median_bands(
+    data: &ReportData,
+    p: usize,
+    controllers: &[String],
+    recs: &[&Recording],
+    floor: f64,
+) -> (Vec<Series>, Vec<(usize, Band)>) {
+    let mut medians = Vec::new();
+    let mut bands = Vec::new();
+    for (c, name) in controllers.iter().enumerate() {
+        if data.identical_to(Some(p), name).is_some() {
+            continue;
+        }
+        let firsts: Vec<&Recording> = recs
+            .iter()
+            .copied()
+            .filter(|r| &r.controller == name && r.reasons.iter().any(|x| x == "first"))
+            .collect();
+        if let Some(b) = band(&firsts) {
+            let median = b.rows.iter().map(|r| Some((r[0], r[2].max(floor))));
+            medians.push(Series::new(format!("{name} median"), median).marked(c));
+            bands.push((c, b));
+        }
+    }
+    (medians, bands)
+}
+
+/// The error plot's title: what its bands cover, or which trials it shows without bands.
+fn error_title(
+    data: &ReportData,
+    p: usize,
+    recs: &[&Recording],
+    bands: &[(usize, Band)],
+) -> String {
+    match bands.first().map(|(_, b)| b.trials) {
+        Some(n) => format!(
+            "{}: image error, median and 5-95 % of the first {n} trials per law, sample paths",
+            point_label(data, p)
+        ),
+        None => format!(
+            "{}: image error vs time, {}",
+            point_label(data, p),
+            which_trials(recs)
+        ),
+    }
+}
+
+/// The error plot's legend: the tolerance, each recorded law (its line where its median is
+/// drawn, its colour where only its paths are), the crosses.
+fn error_legend(
+    data: &ReportData,
+    p: usize,
+    controllers: &[String],
+    recs: &[&Recording],
+    layers: &ErrorLayers,
+    tolerance: Option<f64>,
+) -> Vec<Entry> {
+    let mut legend = Vec::new();
+    if let Some(tol) = tolerance {
+        legend.push(Entry::new(
+            format!("tolerance {tol} px"),
+            Key::Line(GUIDE_COLOUR),
+        ));
+    }
+    for (c, name) in controllers.iter().enumerate() {
+        // One entry for laws drawn once: `standard ≡ alternate`.
+        let Some(label) = data.drawn_once_name(Some(p), name) else {
+            continue;
+        };
+        if recs.iter().any(|r| &r.controller == name) {
+            let key = if layers.bands.iter().any(|(b, _)| *b == c) {
+                Key::Law(c)
+            } else {
+                Key::Line(colour(c))
+            };
+            legend.push(Entry::new(label, key));
+        }
+    }
+    let stops = layers
+        .every
+        .iter()
+        .zip(recs)
+        .any(|(s, r)| stopped_early(r) && s.points().last().is_some());
+    if stops {
+        legend.push(Entry::new("a failure stopped the trial", Key::Cross(BLACK)));
+    }
+    legend
+}
+
+/// Each law's band, shaded; infinite quantiles (lost trials) are clipped to the top of `y`.
+fn draw_bands<CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
+    bands: &[(usize, Band)],
+    y: Span,
+    floor: f64,
+) -> Result<(), String> {
+    for (c, b) in bands {
+        let clip = |v: f64| v.clamp(y.lo, y.hi);
+        let mut outline: Vec<(f64, f64)> = b.rows.iter().map(|r| (r[0], clip(r[3]))).collect();
+        outline.extend(b.rows.iter().rev().map(|r| (r[0], clip(r[1].max(floor)))));
+        draw_area(chart, &outline, colour(*c).mix(0.18).filled())?;
+    }
+    Ok(())
+}
+
+/// The sample paths, thin and pale, then each banded law's median on top of them.
+fn draw_error_lines<CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
+    controllers: &[String],
+    recs: &[&Recording],
+    layers: &ErrorLayers,
+) -> Result<(), String> {
+    for (s, i) in layers.series.iter().zip(&layers.drawn) {
+        let c = index_of(controllers, &recs[*i].controller)?;
+        draw_lines(chart, s, colour(c).mix(0.45).stroke_width(1))?;
+    }
+    for s in &layers.series[layers.drawn.len()..] {
+        draw_law(chart, s, 8)?;
+    }
+    Ok(())
+}
+
+/// A cross in the law's colour at the end of every recorded trial a failure stopped.
+fn draw_stops<CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
+    controllers: &[String],
+    recs: &[&Recording],
+    every: &[Series],
+) -> Result<(), String> {
+    for (s, r) in every.iter().zip(recs) {
+        if let (true, Some(end)) = (stopped_early(r), s.points().last()) {
+            let c = index_of(controllers, &r.controller)?;
+            chart
+                .draw_series(std::iter::once(Cross::new(
+                    end,
+                    5,
+                    colour(c).stroke_width(2),
+                )))
+                .map_err(drawing)?;
+        }
+    }
+    Ok(())
+}
+
+/// The tolerance across the whole time axis, where the point has one; the guides drawn.
+fn draw_tolerance<CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
+    x: Span,
+    tolerance: Option<f64>,
+) -> Result<usize, String> {
+    let Some(tol) = tolerance else {
+        return Ok(0);
+    };
+    chart
+        .draw_series(std::iter::once(PathElement::new(
+            vec![(x.lo, tol), (x.hi, tol)],
+            GUIDE_COLOUR.stroke_width(1),
+        )))
+        .map_err(drawing)?;
+    Ok(1)
 }
 
 fn index_of(controllers: &[String], name: &str) -> Result<usize, String> {
