@@ -134,7 +134,6 @@ pub fn run(
     })
 }
 
-
 /// The shards of one campaign, in index order, each checked: the same campaign (every manifest
 /// field but the shard's own), each index once, none missing, ranges as the index says, and
 /// each table as its manifest's checksum.

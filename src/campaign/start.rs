@@ -2,10 +2,10 @@
 //! table complete) at the report's stages.
 
 use super::files::MANIFEST;
-use super::plan::{Plan, Shard};
-use super::resume;
 use super::identity::Campaign;
 use super::manifest;
+use super::plan::{Plan, Shard};
+use super::resume;
 use super::summary::Summary;
 use std::path::Path;
 

@@ -2,7 +2,7 @@
 //! legend, axis ranges ([`Span`]), data lines ([`Series`]), axes, markers and dashes, colours
 //! and labels.
 
-use super::Plot;
+use super::figure::Plot;
 use super::font::{self, FONT, TEXT_PX, TICK_PX, WIDTH};
 use crate::report::data::ReportData;
 use plotters::coord::Shift;

@@ -5,6 +5,7 @@
 //! the rules its `<polyline>`s follow are specified in `docs/figures.md`.
 
 mod canvas;
+mod figure;
 pub mod font;
 mod outcomes;
 mod sobol;
@@ -13,41 +14,9 @@ mod tests;
 mod trajectories;
 
 use super::data::{Recording, ReportData};
+pub use figure::{CDF_MAX_POINTS, ERROR_FLOOR_PX, MAX_PATHS, Plot};
 use outcomes::{margin_fit, settle_cdf, success_heatmap, success_vs_key, sweep_values};
 use trajectories::{error_vs_time, image_paths};
-
-/// One rendered plot.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Plot {
-    /// File name, e.g. `p0_error_vs_time.svg`.
-    pub file: String,
-    pub title: String,
-    /// The sweep point it shows; `None` for plots over the whole sweep.
-    pub point: Option<usize>,
-    /// The SVG document, metadata included.
-    pub svg: String,
-}
-
-impl Plot {
-    /// The PDF's file name: `file` with `.pdf` for `.svg`.
-    pub fn pdf_file(&self) -> String {
-        let stem = self.file.strip_suffix(".svg").unwrap_or(&self.file);
-        format!("{stem}.pdf")
-    }
-
-    /// The figure as PDF (see [`font::pdf`]).
-    pub fn pdf(&self) -> Result<Vec<u8>, String> {
-        font::pdf(&self.svg).map_err(|e| format!("{}: {e}", self.file))
-    }
-}
-
-/// Most trials drawn in one image-path panel; more would hide each other.
-pub const MAX_PATHS: usize = 12;
-/// Most vertices of one settle-time CDF line, whatever the number of trials.
-pub const CDF_MAX_POINTS: usize = 1000;
-/// The lowest error drawn on the log axis of the error plots: below it (zero included) errors are
-/// drawn at a floor a decade below the smallest positive error, but never lower than this.
-pub const ERROR_FLOOR_PX: f64 = 1e-6;
 
 /// Renders every plot of the report (see `docs/figures.md` for the list and order).
 pub fn render(data: &ReportData) -> Result<Vec<Plot>, String> {

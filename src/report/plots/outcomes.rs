@@ -6,8 +6,8 @@ use super::canvas::{
     colour, draw_area, draw_law, drawing, file_part, plain_tick, plot, point_label, rate_colour,
     text_style, xs,
 };
+use super::figure::{CDF_MAX_POINTS, Plot};
 use super::font::TICK_PX;
-use super::{CDF_MAX_POINTS, Plot};
 use crate::report::data::{Recording, ReportData};
 use crate::stats::{Z95, wilson_interval};
 use plotters::prelude::*;

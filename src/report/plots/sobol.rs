@@ -4,11 +4,11 @@
 //! first-order index and one for the total, each with its 95 % bootstrap interval as a whisker
 //! (a guide). An output whose indices are undefined is a panel saying why.
 
-use super::Plot;
 use super::canvas::{
     Area, Entry, FIRST_COLOUR, GRID_BOLD, GRID_LIGHT, Key, Panel, Span, WORST_COLOUR, drawing,
     file_part, frame, plain_tick, plot, point_label, text_style, text_width,
 };
+use super::figure::Plot;
 use super::font::{TEXT_PX, TICK_PX};
 use crate::report::data::ReportData;
 use plotters::prelude::*;

@@ -6,8 +6,8 @@ use super::canvas::{
     axes, axes_with, chart, colour, decades, draw_area, draw_law, draw_lines, drawing, file_part,
     finite, log_tick, plot, point_label, text_style, xs, ys,
 };
+use super::figure::{ERROR_FLOOR_PX, MAX_PATHS, Plot};
 use super::font::TEXT_PX;
-use super::{ERROR_FLOOR_PX, MAX_PATHS, Plot};
 use crate::model::Law;
 use crate::report::data::{Recording, ReportData};
 use crate::report::step::{CameraStep, Pixel, StepMessage};
