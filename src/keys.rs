@@ -3,7 +3,6 @@
 //! value sits in the config. Validation (`campaign::plan`), sampling (`sampler`), the table's
 //! draw columns and the README's key list all read it.
 
-use crate::config::Config;
 use crate::param::{IntParam, Param};
 use crate::scenario::MAX_LATENCY_FRAMES;
 
@@ -147,7 +146,7 @@ impl ParamRef<'_> {
 
 macro_rules! keys {
     ($( $variant:ident = $name:literal, $label:literal, $unit:literal, $direction:ident,
-        $domain:expr, $per_camera:literal, |$c:ident| $param:expr, $meaning:literal; )*) => {
+        $domain:expr, $per_camera:literal, $meaning:literal; )*) => {
         /// A numeric config key, in the order of the table's draw columns.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
         #[repr(u8)]
@@ -189,129 +188,107 @@ macro_rules! keys {
             pub fn meaning(self) -> &'static str {
                 match self { $(Key::$variant => $meaning,)* }
             }
-
-            /// The key's parameter in `c`, or `None` where the config does not give it (an
-            /// optional key: a surface or task key of another kind, no surface motion).
-            pub fn param(self, c: &Config) -> Option<ParamRef<'_>> {
-                match self { $(Key::$variant => { let $c = c; $param })* }
-            }
         }
     };
 }
 
-use ParamRef::{Int, Real};
-
 keys! {
     SimDt = "sim.dt", "step length", "s", Setting,
         Domain::POSITIVE, false,
-        |c| Some(Real(&c.sim.dt)), "step length";
+        "step length";
     SimSteps = "sim.steps", "steps", "", Resource,
         Domain::integers(1.0, u32::MAX as f64), false,
-        |c| Some(Int(&c.sim.steps)), "number of steps N (metrics use k = 0 … N)";
+        "number of steps N (metrics use k = 0 … N)";
     SimGain = "sim.gain", "gain λ", "1/s", Setting,
         Domain::POSITIVE, false,
-        |c| Some(Real(&c.sim.gain)), "the gain λ of every law";
+        "the gain λ of every law";
     SimTolerancePx = "sim.tolerance_px", "settling tolerance", "px", Resource,
         Domain::POSITIVE, false,
-        |c| Some(Real(&c.sim.tolerance_px)), "image error below which a trial has settled";
+        "image error below which a trial has settled";
     MirrorMaxRate = "mirror.max_rate", "mirror rate limit", "rad/s", Resource,
         Domain::POSITIVE, false,
-        |c| Some(Real(&c.mirror.max_rate)), "largest mirror rate |ω|";
+        "largest mirror rate |ω|";
     MirrorRangeDeg = "mirror.range_deg", "mirror range", "deg", Resource,
         Domain::ANGLE_BELOW_90, false,
-        |c| Some(Real(&c.mirror.range_deg)), "half-angle of the reachable cone around z_nom";
+        "half-angle of the reachable cone around z_nom";
     SensorPixelNoisePx = "sensor.pixel_noise_px", "pixel noise", "px", Error,
         Domain::NON_NEGATIVE, false,
-        |c| Some(Real(&c.sensor.pixel_noise_px)), "standard deviation of the pixel noise, per axis";
+        "standard deviation of the pixel noise, per axis";
     SensorLatencyFrames = "sensor.latency_frames", "measurement latency", "frames", Error,
         Domain::integers(0.0, MAX_LATENCY_FRAMES as f64), false,
-        |c| Some(Int(&c.sensor.latency_frames)), "delay of the camera measurements";
+        "delay of the camera measurements";
     SensorEncoderNoiseRad = "sensor.encoder_noise_rad", "encoder noise", "rad", Error,
         Domain::NON_NEGATIVE, false,
-        |c| Some(Real(&c.sensor.encoder_noise_rad)), "standard deviation of the encoder noise";
+        "standard deviation of the encoder noise";
     CameraRotationDeg = "perturb.camera_rotation_deg", "camera rotation error", "deg", Error,
         Domain::ANY, true,
-        |c| Some(Real(&c.perturb.camera_rotation_deg)),
         "rotation error of a camera about a uniformly random axis";
     CameraCenterMm = "perturb.camera_center_mm", "camera centre error", "mm", Error,
         Domain::ANY, true,
-        |c| Some(Real(&c.perturb.camera_center_mm)),
         "centre error of a camera in a uniformly random direction";
     FocalScale = "perturb.focal_scale", "camera focal length error", "", Error,
         Domain::ABOVE_MINUS_ONE, true,
-        |c| Some(Real(&c.perturb.focal_scale)), "s in f̂ = f (1 + s)";
+        "s in f̂ = f (1 + s)";
     PrincipalPointPx = "perturb.principal_point_px", "camera principal point error", "px", Error,
         Domain::ANY, true,
-        |c| Some(Real(&c.perturb.principal_point_px)),
         "principal point offset in a uniformly random image direction";
     NormalDeg = "perturb.normal_deg", "plane normal error", "deg", Error,
         Domain::ANY, false,
-        |c| Some(Real(&c.perturb.normal_deg)),
         "tilt of the estimated plane's normal about a random axis";
     DistanceScale = "perturb.distance_scale", "plane distance error", "", Error,
         Domain::ABOVE_MINUS_ONE, false,
-        |c| Some(Real(&c.perturb.distance_scale)), "s in δ̂ = δ (1 + s)";
+        "s in δ̂ = δ (1 + s)";
     CalibrationPoints = "calibration.points", "calibration poses", "", Resource,
-        Domain::integers(crate::config::settings::MIN_POSES as f64, crate::config::settings::MAX_POSES as f64), false,
-        |c| c.calibration.estimates().then_some(Int(&c.calibration.points)),
+        Domain::integers(crate::scenario::MIN_POSES as f64, crate::scenario::MAX_POSES as f64), false,
         "beam poses of the calibration (method = \"estimate\")";
     CalibrationConeDeg = "calibration.cone_deg", "calibration cone", "deg", Resource,
         Domain::ANGLE_BELOW_90, false,
-        |c| c.calibration.cone_deg.as_ref().filter(|_| c.calibration.estimates()).map(Real),
         "half-angle of the cap of calibration poses (default: half the mirror range)";
     CalibrationPixelNoisePx = "calibration.pixel_noise_px", "calibration spot noise", "px", Error,
         Domain::NON_NEGATIVE, false,
-        |c| c.calibration.estimates().then_some(Real(&c.calibration.pixel_noise_px)),
         "standard deviation of the spot detection during calibration, per axis";
     CalibrationEncoderNoiseRad = "calibration.encoder_noise_rad", "calibration encoder noise", "rad", Error,
         Domain::NON_NEGATIVE, false,
-        |c| c.calibration.estimates().then_some(Real(&c.calibration.encoder_noise_rad)),
         "standard deviation of the encoder during calibration";
     CalibrationBaselineScale = "calibration.baseline_scale", "baseline length error", "", Error,
         Domain::ABOVE_MINUS_ONE, false,
-        |c| c.calibration.estimates().then_some(Real(&c.calibration.baseline_scale)),
         "s in |Ĉ| = |C| (1 + s), the measured metric scale of each camera";
     CalibrationPlanePoints = "calibration.plane_points", "plane-fit spots", "", Resource,
-        Domain::integers(crate::config::settings::MIN_PLANE_SPOTS as f64, crate::config::settings::MAX_POSES as f64), false,
-        |c| (c.calibration.estimates() && c.calibration.plane == crate::config::PlaneBelief::Fit)
-            .then_some(Int(&c.calibration.plane_points)),
+        Domain::integers(crate::scenario::MIN_PLANE_SPOTS as f64, crate::scenario::MAX_POSES as f64), false,
         "spots on the tissue triangulated for the plane fit (plane = \"fit\")";
     SurfaceDistance = "surface.distance", "surface distance", "mm", Setting,
         Domain::ANY, false,
-        |c| c.surface.distance.as_ref().map(Real), "distance of a plane (or bumps) from the pivot";
+        "distance of a plane (or bumps) from the pivot";
     SurfaceRadius = "surface.radius", "surface radius", "mm", Setting,
         Domain::POSITIVE, false,
-        |c| c.surface.radius.as_ref().map(Real), "radius of a sphere or cylinder";
+        "radius of a sphere or cylinder";
     SurfaceAmplitude = "surface.amplitude", "bump height", "mm", Setting,
         Domain::ANY, false,
-        |c| c.surface.amplitude.as_ref().map(Real), "height of the bumps";
+        "height of the bumps";
     SurfaceWavelength = "surface.wavelength", "bump wavelength", "mm", Setting,
         Domain::POSITIVE, false,
-        |c| c.surface.wavelength.as_ref().map(Real), "wavelength of the bumps";
+        "wavelength of the bumps";
     TaskRadiusMm = "task.radius_mm", "path radius", "mm", Setting,
         Domain::POSITIVE, false,
-        |c| c.task.radius_mm.as_ref().map(Real), "radius of a circular tracking path";
+        "radius of a circular tracking path";
     TaskSpeedMmS = "task.speed_mm_s", "path speed", "mm/s", Error,
         Domain::NON_NEGATIVE, false,
-        |c| c.task.speed_mm_s.as_ref().map(Real), "speed along a tracking path";
+        "speed along a tracking path";
     TaskPhaseDeg = "task.phase_deg", "path phase", "deg", Setting,
         Domain::ANY, false,
-        |c| c.task.phase_deg.as_ref().map(Real), "starting phase on a circular path";
+        "starting phase on a circular path";
     TargetNoisePx = "task.target_noise_px", "camera target incoherence", "px", Error,
         Domain::ANY, true,
-        |c| c.task.target_noise_px.as_ref().map(Real),
         "offset of camera i's given target from the image of the target point, in a uniformly random image direction";
     MotionAmplitude = "surface.motion.amplitude", "surface motion amplitude", "mm", Error,
         Domain::ANY, false,
-        |c| c.surface.motion.as_ref().map(|m| Real(&m.amplitude)),
         "amplitude of the surface's sinusoidal motion";
     MotionFrequency = "surface.motion.frequency", "surface motion frequency", "Hz", Error,
         Domain::ANY, false,
-        |c| c.surface.motion.as_ref().map(|m| Real(&m.frequency)),
         "frequency of the surface's motion";
     MotionPhase = "surface.motion.phase", "surface motion phase", "rad", Setting,
         Domain::ANY, false,
-        |c| c.surface.motion.as_ref().map(|m| Real(&m.phase)), "phase of the surface's motion";
+        "phase of the surface's motion";
 }
 
 /// Which way success goes as a key grows.
@@ -412,9 +389,80 @@ pub fn value_label(key: &str, value: f64) -> String {
     }
 }
 
+/// A swept key: a registry [`Key`] and, for a per-camera key, the camera it is swept for
+/// (written `perturb.camera_rotation_deg[0]`). The config, the plan and the summary's sweep
+/// columns name it by its [`Display`](std::fmt::Display) text.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct SweepKey {
+    pub key: Key,
+    pub camera: Option<usize>,
+}
+
+impl SweepKey {
+    /// The whole key (every camera's value, for a per-camera key).
+    pub fn whole(key: Key) -> SweepKey {
+        SweepKey { key, camera: None }
+    }
+}
+
+impl std::fmt::Display for SweepKey {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.camera {
+            None => f.write_str(self.key.name()),
+            Some(i) => write!(f, "{}[{i}]", self.key.name()),
+        }
+    }
+}
+
+impl std::str::FromStr for SweepKey {
+    type Err = String;
+
+    /// `name` or `name[i]`; the message of an `Err` names the text.
+    fn from_str(text: &str) -> Result<SweepKey, String> {
+        let (name, camera) = match text.strip_suffix(']').and_then(|t| t.split_once('[')) {
+            Some((name, i)) => (name, i.parse::<usize>().ok()),
+            None => (text, None),
+        };
+        let indexed = name.len() != text.len();
+        match Key::from_name(name) {
+            Some(key) if !indexed || camera.is_some() => Ok(SweepKey { key, camera }),
+            _ => Err(format!("`{text}` is not a numeric key")),
+        }
+    }
+}
+
+impl serde::Serialize for SweepKey {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for SweepKey {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<SweepKey, D::Error> {
+        let text = String::deserialize(d)?;
+        text.parse().map_err(serde::de::Error::custom)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_sweep_key_reads_as_it_is_written() {
+        for key in Key::ALL {
+            let k: SweepKey = key.name().parse().unwrap();
+            assert_eq!(k, SweepKey::whole(key));
+            assert_eq!(k.to_string(), key.name());
+        }
+        let k: SweepKey = "perturb.camera_rotation_deg[1]".parse().unwrap();
+        assert_eq!((k.key, k.camera), (Key::CameraRotationDeg, Some(1)));
+        assert_eq!(k.to_string(), "perturb.camera_rotation_deg[1]");
+        for bad in ["perturb.camera_rotation", "sim.dt[", "sim.dt[x]", "", "[0]"] {
+            let e = bad.parse::<SweepKey>().unwrap_err();
+            assert_eq!(e, format!("`{bad}` is not a numeric key"));
+        }
+    }
 
     #[test]
     fn a_value_reads_with_its_label_and_unit() {

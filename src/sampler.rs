@@ -8,7 +8,7 @@
 
 use crate::config::{Config, LoadedConfig, PathKind, SurfaceKind, TaskKind};
 use crate::cpu::rng::NoiseKey;
-use crate::keys::Key;
+use crate::keys::{Key, SweepKey};
 use crate::param::{Choice, IntParam, Param, key_stream, key_words_in};
 use crate::scenario::MAX_CAMERAS;
 use crate::schema::columns::{DrawColumn, DrawKind};
@@ -212,7 +212,7 @@ impl DrawPlan {
         if let Choice::Choice(_) = c.surface.kind {
             plan.surface_kind.column = column("surface.kind".into(), DrawKind::Name);
         }
-        let swept = |key: Key| c.sweeps.iter().any(|s| s.key == key.name());
+        let swept = |key: Key| c.sweeps.iter().any(|s| s.key.key == key);
         let cameras = c.cameras.len().min(MAX_CAMERAS);
         for key in Key::ALL {
             if !key.param(c).is_some_and(|p| !p.is_fixed() || swept(key)) {
@@ -251,12 +251,10 @@ impl DrawPlan {
 
     /// This plan at a sweep point: `point`'s values replace the config's for their keys.
     /// The keys were checked against the registry when the plan was made.
-    pub fn at(&self, point: &[(String, f64)]) -> DrawPlan {
+    pub fn at(&self, point: &[(SweepKey, f64)]) -> DrawPlan {
         let mut plan = self.clone();
-        for (name, v) in point {
-            if let Some(key) = Key::from_name(name) {
-                plan.overrides[key as usize] = Some(*v);
-            }
+        for (swept, v) in point {
+            plan.overrides[swept.key as usize] = Some(*v);
         }
         plan
     }
@@ -463,7 +461,7 @@ mod tests {
         );
         let names: Vec<_> = plan.columns().iter().map(|c| c.name.as_str()).collect();
         assert_eq!(names, ["perturb.focal_scale[0]", "perturb.focal_scale[1]"]);
-        let at = plan.at(&[("perturb.focal_scale".into(), 0.05)]);
+        let at = plan.at(&[(SweepKey::whole(Key::FocalScale), 0.05)]);
         let mut row = at.row();
         let mut s = Sampler::new(NoiseKey { seed: 1, trial: 0 }, &at, &mut row);
         let p = Param::Normal {

@@ -10,6 +10,12 @@ use crate::cpu::surface::{Plane, Surface};
 use crate::cpu::target::TargetPath;
 use nalgebra::{Vector2, Vector3};
 
+/// The most calibration poses (and plane-fit spots) a trial may take.
+pub const MAX_POSES: usize = 512;
+/// Poses the 8-point algorithm needs.
+pub const MIN_POSES: usize = 8;
+/// Spots the plane fit needs.
+pub const MIN_PLANE_SPOTS: usize = 3;
 /// Frames of latency the backends can hold (the ring buffer of delayed measurements).
 pub const MAX_LATENCY_FRAMES: u32 = 32;
 

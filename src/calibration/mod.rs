@@ -10,7 +10,6 @@
 pub mod eight_point;
 pub mod essential;
 
-pub use crate::config::settings::{MAX_POSES, MIN_PLANE_SPOTS, MIN_POSES};
 use crate::cpu::camera::Camera;
 use crate::cpu::laws::LawCamera;
 use crate::cpu::mirror::encoder_reading;
@@ -18,6 +17,7 @@ use crate::cpu::rng::normal_pair;
 use crate::cpu::surface::{Plane, Surface};
 use crate::param::cap_direction;
 use crate::scenario::{MAX_CAMERAS, Rig};
+pub use crate::scenario::{MAX_POSES, MIN_PLANE_SPOTS, MIN_POSES};
 pub use crate::schema::columns::{DIAGNOSTICS, DiagnosticColumn, diagnostic, diagnostic_columns};
 use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::Serialize;

@@ -2,11 +2,11 @@
 //! tolerance) come from at each point: fixed, swept, or each trial's own draw.
 
 use crate::config::LoadedConfig;
-use crate::keys::Key;
+use crate::keys::{Key, SweepKey};
 use crate::table::{Block, Schema, Source, Want};
 
 /// One point of the sweep grid: the value of each swept key.
-pub type Point = Vec<(String, f64)>;
+pub type Point = Vec<(SweepKey, f64)>;
 
 /// Where a per-trial setting that the statistics need comes from at one point: one value for
 /// every trial (fixed or swept), or the trial's own draw, in the table's column of that name.
@@ -30,7 +30,7 @@ impl Horizon {
         let sim = &cfg.config.sim;
         let setting = |key: Key, fixed: Option<f64>| {
             let name = key.name();
-            match point.iter().find(|(k, _)| k == name) {
+            match point.iter().find(|(k, _)| *k == SweepKey::whole(key)) {
                 Some((_, v)) => Setting::Fixed(*v),
                 None => fixed.map_or_else(|| Setting::Drawn(name.to_string()), Setting::Fixed),
             }

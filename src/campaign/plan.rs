@@ -164,7 +164,10 @@ pub fn validate(cfg: &LoadedConfig) -> Result<(Vec<Law>, Vec<Point>), ConfigErro
     let mut points: Vec<Point> = vec![Vec::new()];
     for (i, sweep) in c.sweeps.iter().enumerate() {
         let at = format!("sweep[{i}].key");
-        let Some(k) = keys.iter().find(|k| k.key == sweep.key) else {
+        let Some(k) = keys
+            .iter()
+            .find(|k| sweep.key.camera.is_none() && k.id == sweep.key.key)
+        else {
             return Err(cfg.error(
                 &at,
                 format!("`{}` is not a numeric key of this config", sweep.key),
@@ -191,7 +194,7 @@ pub fn validate(cfg: &LoadedConfig) -> Result<(Vec<Law>, Vec<Point>), ConfigErro
             .flat_map(|p| {
                 sweep.values.iter().map(move |v| {
                     let mut q = p.clone();
-                    q.push((sweep.key.clone(), *v));
+                    q.push((sweep.key, *v));
                     q
                 })
             })

@@ -146,7 +146,7 @@ fn sources(c: &Config) -> (Vec<(String, Origin)>, Vec<Key>) {
             sources.push((name.into(), source));
         }
     }
-    let swept = |key: Key| c.sweeps.iter().any(|s| s.key == key.name());
+    let swept = |key: Key| c.sweeps.iter().any(|s| s.key.key == key);
     let quiet = |p: &Param, key: Key| matches!(p, Param::Fixed(v) if *v == 0.0) && !swept(key);
     if !(quiet(&c.sensor.pixel_noise_px, Key::SensorPixelNoisePx)
         && quiet(&c.sensor.encoder_noise_rad, Key::SensorEncoderNoiseRad))
@@ -160,7 +160,7 @@ fn sources(c: &Config) -> (Vec<(String, Origin)>, Vec<Key>) {
 /// direction of a magnitude that is drawn, swept or not zero; per camera for the camera keys.
 /// Returns the drawn keys.
 fn key_sources(c: &Config, sources: &mut Vec<(String, Origin)>) -> Vec<Key> {
-    let swept = |key: Key| c.sweeps.iter().any(|s| s.key == key.name());
+    let swept = |key: Key| c.sweeps.iter().any(|s| s.key.key == key);
     let cameras = c.cameras.len().min(crate::scenario::MAX_CAMERAS);
     let mut drawn_keys = Vec::new();
     for key in Key::ALL {

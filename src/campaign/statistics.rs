@@ -124,7 +124,7 @@ fn swept_margins(
     let keys: Vec<String> = plan
         .points
         .first()
-        .map(|p| p.iter().map(|(k, _)| k.clone()).collect())
+        .map(|p| p.iter().map(|(k, _)| k.to_string()).collect())
         .unwrap_or_default();
     let values: Vec<Vec<f64>> = plan
         .points

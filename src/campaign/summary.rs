@@ -224,7 +224,7 @@ pub struct PointResult {
 pub fn point_summary(
     source: &mut dyn Source,
     p: u32,
-    sweep: &[(String, f64)],
+    sweep: &[(crate::keys::SweepKey, f64)],
     record: u32,
     precision: Precision,
     analysis: &crate::config::settings::Settings,
@@ -260,7 +260,7 @@ pub fn point_summary(
 
     Ok(PointResult {
         summary: PointSummary {
-            sweep: sweep.iter().cloned().collect(),
+            sweep: sweep.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
             verdict: Some(super::verdict::verdict(&controllers, &paired)),
             controllers,
             paired,

@@ -1,6 +1,7 @@
 //! The TOML configuration: its keys (unknown keys are rejected), and errors that name the key
 //! and its line.
 
+mod params;
 pub mod settings;
 
 use crate::model::Law;
@@ -254,7 +255,7 @@ pub enum PlaneBelief {
 #[serde(deny_unknown_fields)]
 pub struct SweepConfig {
     /// A numeric key, e.g. `perturb.camera_rotation_deg`.
-    pub key: String,
+    pub key: crate::keys::SweepKey,
     pub values: Vec<f64>,
 }
 

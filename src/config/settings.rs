@@ -87,10 +87,3 @@ impl Format {
 
 /// Bootstrap resamples behind each interval unless `[analysis] sobol_resamples` says otherwise.
 pub const DEFAULT_RESAMPLES: u32 = 200;
-
-/// The most calibration poses (and plane-fit spots) a trial may take.
-pub const MAX_POSES: usize = 512;
-/// Poses the 8-point algorithm needs.
-pub const MIN_POSES: usize = 8;
-/// Spots the plane fit needs.
-pub const MIN_PLANE_SPOTS: usize = 3;

@@ -25,7 +25,8 @@ pub(super) fn checked(cfg: &LoadedConfig) -> Result<bool> {
         return Ok(false);
     }
     let given = |key: &str| {
-        crate::config::locate_exact(&cfg.source, key) || c.sweeps.iter().any(|s| s.key == key)
+        crate::config::locate_exact(&cfg.source, key)
+            || c.sweeps.iter().any(|s| s.key.to_string() == key)
     };
     let mut replaced = vec!["perturb.camera_rotation_deg", "perturb.camera_center_mm"];
     if k.plane == PlaneBelief::Fit {
@@ -71,7 +72,7 @@ fn scene_checked(cfg: &LoadedConfig) -> Result<()> {
                 a.support() == (0.0, 0.0)
                     || c.sweeps
                         .iter()
-                        .any(|s| s.key == "surface.amplitude" && s.values.contains(&0.0))
+                        .any(|s| s.key.key == Key::SurfaceAmplitude && s.values.contains(&0.0))
             });
             if kinds.contains(&SurfaceKind::Bumps) && zero_amplitude {
                 return Err(cfg.error(

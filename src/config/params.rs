@@ -1,0 +1,66 @@
+//! Where each registry key's value is in a parsed config: the other half of the key table of
+//! `keys.rs`, which names and describes the keys without reading a config.
+
+use super::{Config, PlaneBelief};
+use crate::keys::Key;
+use crate::keys::ParamRef::{self, Int, Real};
+
+impl Key {
+    /// The key's parameter in `c`, or `None` where the config does not give it (an optional
+    /// key: a surface or task key of another kind, no surface motion).
+    pub fn param(self, c: &Config) -> Option<ParamRef<'_>> {
+        match self {
+            Key::SimDt => Some(Real(&c.sim.dt)),
+            Key::SimSteps => Some(Int(&c.sim.steps)),
+            Key::SimGain => Some(Real(&c.sim.gain)),
+            Key::SimTolerancePx => Some(Real(&c.sim.tolerance_px)),
+            Key::MirrorMaxRate => Some(Real(&c.mirror.max_rate)),
+            Key::MirrorRangeDeg => Some(Real(&c.mirror.range_deg)),
+            Key::SensorPixelNoisePx => Some(Real(&c.sensor.pixel_noise_px)),
+            Key::SensorLatencyFrames => Some(Int(&c.sensor.latency_frames)),
+            Key::SensorEncoderNoiseRad => Some(Real(&c.sensor.encoder_noise_rad)),
+            Key::CameraRotationDeg => Some(Real(&c.perturb.camera_rotation_deg)),
+            Key::CameraCenterMm => Some(Real(&c.perturb.camera_center_mm)),
+            Key::FocalScale => Some(Real(&c.perturb.focal_scale)),
+            Key::PrincipalPointPx => Some(Real(&c.perturb.principal_point_px)),
+            Key::NormalDeg => Some(Real(&c.perturb.normal_deg)),
+            Key::DistanceScale => Some(Real(&c.perturb.distance_scale)),
+            Key::CalibrationPoints => c
+                .calibration
+                .estimates()
+                .then_some(Int(&c.calibration.points)),
+            Key::CalibrationConeDeg => c
+                .calibration
+                .cone_deg
+                .as_ref()
+                .filter(|_| c.calibration.estimates())
+                .map(Real),
+            Key::CalibrationPixelNoisePx => c
+                .calibration
+                .estimates()
+                .then_some(Real(&c.calibration.pixel_noise_px)),
+            Key::CalibrationEncoderNoiseRad => c
+                .calibration
+                .estimates()
+                .then_some(Real(&c.calibration.encoder_noise_rad)),
+            Key::CalibrationBaselineScale => c
+                .calibration
+                .estimates()
+                .then_some(Real(&c.calibration.baseline_scale)),
+            Key::CalibrationPlanePoints => (c.calibration.estimates()
+                && c.calibration.plane == PlaneBelief::Fit)
+                .then_some(Int(&c.calibration.plane_points)),
+            Key::SurfaceDistance => c.surface.distance.as_ref().map(Real),
+            Key::SurfaceRadius => c.surface.radius.as_ref().map(Real),
+            Key::SurfaceAmplitude => c.surface.amplitude.as_ref().map(Real),
+            Key::SurfaceWavelength => c.surface.wavelength.as_ref().map(Real),
+            Key::TaskRadiusMm => c.task.radius_mm.as_ref().map(Real),
+            Key::TaskSpeedMmS => c.task.speed_mm_s.as_ref().map(Real),
+            Key::TaskPhaseDeg => c.task.phase_deg.as_ref().map(Real),
+            Key::TargetNoisePx => c.task.target_noise_px.as_ref().map(Real),
+            Key::MotionAmplitude => c.surface.motion.as_ref().map(|m| Real(&m.amplitude)),
+            Key::MotionFrequency => c.surface.motion.as_ref().map(|m| Real(&m.frequency)),
+            Key::MotionPhase => c.surface.motion.as_ref().map(|m| Real(&m.phase)),
+        }
+    }
+}
