@@ -40,11 +40,11 @@ pub struct SettleTimes {
     pub times: Vec<f64>,
 }
 
-/// Everything the plots and the page are drawn from.
+/// Everything the plots are drawn from, and what the page takes besides the typed summary.
 #[derive(Clone, Debug)]
 pub struct ReportData {
-    /// `summary.json` as written by the campaign, as JSON: the page shows each number with its
-    /// JSON pointer (`data-path`), so that a test can check it against the file.
+    /// `summary.json` as written by the campaign, as JSON, for the plots (the page reads the
+    /// typed summary).
     pub summary: Value,
     /// In the order they are stored: point, then trial, then controller.
     pub recordings: Vec<Recording>,

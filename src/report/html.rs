@@ -5,7 +5,19 @@
 
 use super::data::ReportData;
 use super::plots::Plot;
-use serde_json::Value;
+use crate::config::settings::Scale;
+use crate::model::{Law, Metric};
+use crate::schema::summary::margins::{LinkFit, Margin};
+use crate::schema::summary::odds::{Standardised, SuccessModel};
+use crate::schema::summary::sobol::{Entry, Output, Outputs, PointSobol, SobolDesign};
+use crate::schema::summary::stopping::Reason;
+use crate::schema::summary::verdict::{ALPHA, MIN_TRIALS, Ranked};
+use crate::schema::summary::{
+    Censored, ControllerSummary, DeviceType, Paired, PointSummary, SLOW_WITHIN_HORIZONS,
+    SettleAllTrials, Summary,
+};
+use crate::stats::{self, Link, Undefined};
+use serde_json::Number;
 use std::fmt::Write;
 
 pub(crate) const STYLE: &str = "body{font-family:sans-serif;max-width:80em;margin:2em auto;padding:0 1em;color:#222}\
@@ -43,6 +55,9 @@ pub(crate) fn significant(v: f64) -> String {
 /// Below this a p-value is shown as "< 1e-10".
 const P_FLOOR: f64 = 1e-10;
 
+/// The keys shown per controller in the sensitivity tables.
+const SHOWN: usize = 5;
+
 /// Whether the summary's value at `path` is a p-value (`mcnemar_p`, `wilcoxon_p_holm`, a
 /// goodness of fit's or an odds ratio's `p`, ...).
 fn is_p_value(path: &str) -> bool {
@@ -50,49 +65,115 @@ fn is_p_value(path: &str) -> bool {
     last == "p" || last.ends_with("_p") || last.ends_with("_p_holm") || last == "p_holm"
 }
 
-/// A number of the summary at `path` in a `tag` element, or a dash where it is absent.
-fn number(summary: &Value, path: &str, tag: &str) -> String {
-    match summary.pointer(path) {
-        Some(Value::Number(n)) => {
-            let v = n.as_f64().unwrap_or(f64::NAN);
-            let text = match n.as_u64() {
-                Some(i) => i.to_string(),
-                // A p-value this small says only that it is small.
-                None if is_p_value(path) && v < P_FLOOR => format!("&lt; {P_FLOOR:e}"),
-                None => significant(v),
-            };
-            // The exact value beside the rounded one: a reader (or a test) gets every digit.
-            format!(
-                "<{tag} data-path=\"{}\" data-value=\"{n}\">{text}</{tag}>",
-                escape(path)
-            )
-        }
-        _ => format!("<{tag} class=\"muted\">–</{tag}>"),
+/// A field of the summary as `summary.json` holds it: the number serde_json writes for it, so
+/// that `data-value` is the file's text (an integer without a decimal point, a float in its
+/// shortest round-trip form), or `None` where the file has `null` (a non-finite float, an
+/// absent value).
+trait JsonNumber: Copy {
+    fn to_number(self) -> Option<Number>;
+}
+
+impl JsonNumber for f64 {
+    fn to_number(self) -> Option<Number> {
+        Number::from_f64(self)
     }
 }
 
-fn td(summary: &Value, path: &str) -> String {
-    number(summary, path, "td")
+impl JsonNumber for u64 {
+    fn to_number(self) -> Option<Number> {
+        Some(self.into())
+    }
 }
 
-fn span(summary: &Value, path: &str) -> String {
-    number(summary, path, "span")
+impl JsonNumber for u32 {
+    fn to_number(self) -> Option<Number> {
+        Some(self.into())
+    }
 }
 
-/// "key{separator}value, ..." over the keys of the object at `pointer`, each value a span of
-/// its own pointer; `None` when there is no such object or it is empty.
-fn keyed_spans(summary: &Value, pointer: &str, separator: &str) -> Option<String> {
-    let list = summary
-        .pointer(pointer)?
-        .as_object()?
-        .keys()
-        .map(|k| {
-            let value = span(summary, &format!("{pointer}/{}", segment(k)));
+impl JsonNumber for usize {
+    fn to_number(self) -> Option<Number> {
+        Some(self.into())
+    }
+}
+
+impl<T: JsonNumber> JsonNumber for Option<T> {
+    fn to_number(self) -> Option<Number> {
+        self.and_then(JsonNumber::to_number)
+    }
+}
+
+/// `v` where it is a number in `summary.json` (a non-finite float is `null` there).
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+/// The name serde gives `value` in `summary.json` (an enum's variant, as the file spells it).
+fn json_name<T: serde::Serialize>(value: &T) -> String {
+    serde_json::to_value(value)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
+}
+
+fn dash(tag: &str) -> String {
+    format!("<{tag} class=\"muted\">–</{tag}>")
+}
+
+/// The summary's number `value`, at `path` in it, in a `tag` element, or a dash where it has
+/// none.
+fn number(path: &str, value: impl JsonNumber, tag: &str) -> String {
+    let Some(n) = value.to_number() else {
+        return dash(tag);
+    };
+    let v = n.as_f64().unwrap_or(f64::NAN);
+    let text = match n.as_u64() {
+        Some(i) => i.to_string(),
+        // A p-value this small says only that it is small.
+        None if is_p_value(path) && v < P_FLOOR => format!("&lt; {P_FLOOR:e}"),
+        None => significant(v),
+    };
+    // The exact value beside the rounded one: a reader (or a test) gets every digit.
+    format!(
+        "<{tag} data-path=\"{}\" data-value=\"{n}\">{text}</{tag}>",
+        escape(path)
+    )
+}
+
+fn td(path: &str, value: impl JsonNumber) -> String {
+    number(path, value, "td")
+}
+
+fn span(path: &str, value: impl JsonNumber) -> String {
+    number(path, value, "span")
+}
+
+/// "key{separator}value, ..." over `entries`, each value a span at `{pointer}/{key}`; `None`
+/// when there are none.
+fn keyed_spans<K: AsRef<str>, V: JsonNumber>(
+    pointer: &str,
+    entries: impl IntoIterator<Item = (K, V)>,
+    separator: &str,
+) -> Option<String> {
+    let list = entries
+        .into_iter()
+        .map(|(k, v)| {
+            let k = k.as_ref();
+            let value = span(&format!("{pointer}/{}", segment(k)), v);
             format!("{}{separator}{value}", escape(k))
         })
         .collect::<Vec<_>>()
         .join(", ");
     (!list.is_empty()).then_some(list)
+}
+
+/// Point `p`'s swept values, "key = value, ..."; `None` without a sweep.
+fn sweep_spans(point: &PointSummary, p: usize) -> Option<String> {
+    keyed_spans(
+        &format!("/points/{p}/sweep"),
+        point.sweep.iter().map(|(k, v)| (k, *v)),
+        " = ",
+    )
 }
 
 /// The SVG as an element of the page: the XML declaration and namespace declarations dropped
@@ -117,73 +198,74 @@ fn figures(out: &mut String, plots: &[&Plot]) {
     }
 }
 
-fn identity(out: &mut String, s: &Value, recordings: usize) {
-    let text = |v: &Value| v.as_str().map_or_else(|| v.to_string(), str::to_string);
-    let adapter = match &s["adapter"] {
-        Value::Null => "none (CPU reference)".to_string(),
-        a => {
-            // A software renderer (lavapipe's llvmpipe) runs the same WGSL on the CPU, so its
-            // results stand for a hardware GPU's; the reader should not think otherwise.
-            let software = if a["device_type"].as_str() == Some("Cpu") {
-                "; a software renderer on the CPU: the WGSL program a hardware GPU runs, in f32, results equal up to rounding; only the speed differs"
-            } else {
-                ""
-            };
-            format!(
-                "{} ({}, {}{software})",
-                text(&a["name"]),
-                text(&a["backend"]),
-                text(&a["driver"])
-            )
-        }
+/// The adapter the campaign ran on, in words.
+fn adapter_words(s: &Summary) -> String {
+    let Some(a) = &s.adapter else {
+        return "none (CPU reference)".to_string();
     };
+    // A software renderer (lavapipe's llvmpipe) runs the same WGSL on the CPU, so its results
+    // stand for a hardware GPU's; the reader should not think otherwise.
+    let software = if a.device_type == DeviceType::Cpu {
+        "; a software renderer on the CPU: the WGSL program a hardware GPU runs, in f32, results equal up to rounding; only the speed differs"
+    } else {
+        ""
+    };
+    format!(
+        "{} ({}, {}{software})",
+        a.name,
+        json_name(&a.backend),
+        a.driver
+    )
+}
+
+/// The trials per controller and point, and for an adaptive campaign how it came to them.
+fn trials_words(s: &Summary) -> String {
+    let trials = span("/trials", s.trials);
+    let Some(u) = &s.until else {
+        return trials;
+    };
+    let target = span(
+        "/until/rule/success_ci_halfwidth",
+        u.rule.success_ci_halfwidth,
+    );
+    let stop = match u.reason {
+        Reason::TargetMet => format!("stopped when every half-width was at most {target}"),
+        Reason::MaxTrials => format!(
+            "stopped at max_trials = {}, the target {target} not met",
+            span("/until/rule/max_trials", u.rule.max_trials)
+        ),
+    };
+    // The summary has no `/until/widest/halfwidth` (the width is `widest.value`), so this is
+    // a dash; showing `value` would change the page.
+    let widest = span("/until/widest/halfwidth", None::<f64>);
+    format!(
+        "{trials} (adaptive: {} rounds of {}, {stop}; the widest Wilson half-width {widest} for {} at point {}; intervals after a data-dependent stop are approximate)",
+        span("/until/rounds", u.rounds),
+        span("/until/rule/block", u.rule.block),
+        escape(u.widest.controller.name()),
+        span("/until/widest/point", u.widest.point),
+    )
+}
+
+fn identity(out: &mut String, s: &Summary, recordings: usize) {
     let rows = [
-        ("campaign", escape(&text(&s["name"]))),
+        ("campaign", escape(&s.name)),
         (
             "config SHA-256",
-            format!("<code>{}</code>", escape(&text(&s["config_hash"]))),
+            format!("<code>{}</code>", escape(&s.config_hash)),
         ),
-        ("seed", span(s, "/seed")),
-        (
-            "trials per controller and point",
-            match s.get("until") {
-                Some(u) => format!(
-                    "{} (adaptive: {} rounds of {}, {}; the widest Wilson half-width {} for {} at point {}; intervals after a data-dependent stop are approximate)",
-                    span(s, "/trials"),
-                    span(s, "/until/rounds"),
-                    span(s, "/until/rule/block"),
-                    if u["reason"] == "target_met" {
-                        format!(
-                            "stopped when every half-width was at most {}",
-                            span(s, "/until/rule/success_ci_halfwidth")
-                        )
-                    } else {
-                        format!(
-                            "stopped at max_trials = {}, the target {} not met",
-                            span(s, "/until/rule/max_trials"),
-                            span(s, "/until/rule/success_ci_halfwidth")
-                        )
-                    },
-                    span(s, "/until/widest/halfwidth"),
-                    escape(&text(&u["widest"]["controller"])),
-                    span(s, "/until/widest/point"),
-                ),
-                None => span(s, "/trials"),
-            },
-        ),
-        (
-            "sweep points",
-            s["points"].as_array().map_or(0, Vec::len).to_string(),
-        ),
-        ("laservs version", escape(&text(&s["version"]))),
-        ("backend", escape(&text(&s["backend"]))),
-        ("adapter", escape(&adapter)),
-        ("run time, s", span(s, "/run/elapsed_s")),
+        ("seed", span("/seed", s.seed)),
+        ("trials per controller and point", trials_words(s)),
+        ("sweep points", s.points.len().to_string()),
+        ("laservs version", escape(&s.version)),
+        ("backend", escape(&s.backend)),
+        ("adapter", escape(&adapter_words(s))),
+        ("run time, s", span("/run/elapsed_s", s.run.elapsed_s)),
         (
             "recorded trials",
             format!(
                 "{recordings} in <code>trajectories.mcap</code> (open it in Foxglove), recorded on the {} backend",
-                escape(&text(&s["trajectory_backend"]))
+                escape(&s.trajectory_backend)
             ),
         ),
     ];
@@ -194,48 +276,19 @@ fn identity(out: &mut String, s: &Value, recordings: usize) {
     out.push_str("</table>\n");
 }
 
-fn point_table(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
+fn point_table(out: &mut String, point: &PointSummary, p: usize, controllers: &[Law]) {
     out.push_str(
         "<table>\n<tr><th>controller</th><th>trials</th><th>converged</th><th>success rate</th>\
          <th>95 % interval</th><th>settle p50, s, all trials</th><th>settle p90, s, all trials</th>\
          <th>settle p50, s, converged only</th><th>settle p90, s, converged only</th>\
          <th>final error p50, px</th><th>final error p99, px</th><th>failures</th></tr>\n",
     );
-    for c in controllers {
-        let base = format!("/points/{p}/controllers/{}", segment(c));
-        let metric = |m: &str, q: &str| td(s, &format!("{base}/metrics/{m}/{q}"));
-        // Over every trial, a trial that did not settle counting as later than the horizon.
-        let all = |q: &str| {
-            let at = format!("{base}/settle_all_trials/{q}");
-            match s.pointer(&format!("{at}/beyond_horizon")) {
-                Some(Value::Bool(true)) => "<td>&gt; horizon</td>".to_string(),
-                Some(_) => td(s, &format!("{at}/value")),
-                None => "<td>–</td>".to_string(),
-            }
-        };
-        let mut failures =
-            keyed_spans(s, &format!("{base}/failures"), " ").unwrap_or_else(|| "–".into());
-        let split = |k: &str| s.pointer(&format!("{base}/not_converged_split/{k}"));
-        if let (Some(slow), Some(stalled)) = (split("slow"), split("stalled"))
-            && slow.as_u64().unwrap_or(0) + stalled.as_u64().unwrap_or(0) > 0
-        {
-            let _ = write!(failures, " (slow {slow}, stalled {stalled})");
-        }
+    for &c in controllers {
+        let base = format!("/points/{p}/controllers/{}", segment(c.name()));
         let _ = writeln!(
             out,
-            "<tr><td>{}</td>{}{}{}<td>[{}, {}]</td>{}{}{}{}{}{}<td>{failures}</td></tr>",
-            escape(c),
-            td(s, &format!("{base}/n")),
-            td(s, &format!("{base}/converged")),
-            td(s, &format!("{base}/success_rate")),
-            span(s, &format!("{base}/success_ci95/0")),
-            span(s, &format!("{base}/success_ci95/1")),
-            all("p50"),
-            all("p90"),
-            metric("settle_time_s", "p50"),
-            metric("settle_time_s", "p90"),
-            metric("final_error_px", "p50"),
-            metric("final_error_px", "p99"),
+            "{}",
+            controller_row(&base, c, point.controllers.get(&c))
         );
     }
     out.push_str("</table>\n");
@@ -245,27 +298,91 @@ fn point_table(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
          at its tail rate (<code>tail_rate_per_s</code>, over the last 20 % of the steps), would \
          reach the tolerance within {} horizons; otherwise <em>stalled</em>. A longer horizon \
          rescues the slow ones only.</p>",
-        crate::schema::summary::SLOW_WITHIN_HORIZONS
+        SLOW_WITHIN_HORIZONS
     );
+}
+
+/// Law `c`'s row of a point's table, its numbers at `base` (dashes where the point has no such
+/// law).
+fn controller_row(base: &str, c: Law, cs: Option<&ControllerSummary>) -> String {
+    let metric = |m: Metric, q: &str, quantile: fn(&stats::Summary) -> f64| {
+        let summary = cs.and_then(|c| c.metrics.get(&m)).and_then(Option::as_ref);
+        td(
+            &format!("{base}/metrics/{}/{q}", m.name()),
+            summary.map(quantile),
+        )
+    };
+    let all = |q: &str, quantile: fn(&SettleAllTrials) -> Censored| {
+        let settle = cs.and_then(|c| c.settle_all_trials.as_ref());
+        settle_all_cell(
+            &format!("{base}/settle_all_trials/{q}"),
+            settle.map(quantile),
+        )
+    };
+    format!(
+        "<tr><td>{}</td>{}{}{}<td>[{}, {}]</td>{}{}{}{}{}{}<td>{}</td></tr>",
+        escape(c.name()),
+        td(&format!("{base}/n"), cs.map(|c| c.n)),
+        td(&format!("{base}/converged"), cs.map(|c| c.converged)),
+        td(&format!("{base}/success_rate"), cs.map(|c| c.success_rate)),
+        span(
+            &format!("{base}/success_ci95/0"),
+            cs.map(|c| c.success_ci95[0])
+        ),
+        span(
+            &format!("{base}/success_ci95/1"),
+            cs.map(|c| c.success_ci95[1])
+        ),
+        all("p50", |a| a.p50),
+        all("p90", |a| a.p90),
+        metric(Metric::SettleTimeS, "p50", |q| q.p50),
+        metric(Metric::SettleTimeS, "p90", |q| q.p90),
+        metric(Metric::FinalErrorPx, "p50", |q| q.p50),
+        metric(Metric::FinalErrorPx, "p99", |q| q.p99),
+        failures_words(base, cs),
+    )
+}
+
+/// A settle-time quantile over every trial (at `at`), a trial that did not settle counting as
+/// later than the horizon.
+fn settle_all_cell(at: &str, quantile: Option<Censored>) -> String {
+    match quantile {
+        Some(q) if q.beyond_horizon => "<td>&gt; horizon</td>".to_string(),
+        Some(q) => td(&format!("{at}/value"), q.value),
+        None => "<td>–</td>".to_string(),
+    }
+}
+
+/// The count of each failure, and how the `not_converged` ones split.
+fn failures_words(base: &str, cs: Option<&ControllerSummary>) -> String {
+    let Some(cs) = cs else {
+        return "–".into();
+    };
+    let counts = cs.failures.iter().map(|(f, n)| (f.name(), *n));
+    let mut failures =
+        keyed_spans(&format!("{base}/failures"), counts, " ").unwrap_or_else(|| "–".into());
+    if let Some(split) = cs.not_converged_split
+        && split.slow + split.stalled > 0
+    {
+        let _ = write!(
+            failures,
+            " (slow {}, stalled {})",
+            split.slow, split.stalled
+        );
+    }
+    failures
 }
 
 /// The paired comparisons of a point as one table: for each pair, the trials both, only a,
 /// only b and neither converged, McNemar's p on success and Wilcoxon's on the settle times
 /// where both converged, each with its Holm adjustment. Identical pairs are said so instead of
-/// tested, and below [`MIN_TRIALS`](crate::schema::summary::verdict::MIN_TRIALS) trials no test is
-/// shown (the counts still are).
-fn paired(out: &mut String, s: &Value, p: usize) {
-    let Some(pairs) = s
-        .pointer(&format!("/points/{p}/paired"))
-        .and_then(Value::as_array)
-    else {
-        return;
-    };
-    if pairs.is_empty() {
+/// tested, and below [`MIN_TRIALS`] trials no test is shown (the counts still are).
+fn paired(out: &mut String, s: &Summary, point: &PointSummary, p: usize) {
+    if point.paired.is_empty() {
         return;
     }
-    let n = s["trials"].as_u64().unwrap_or(0);
-    let tested = n >= crate::schema::summary::verdict::MIN_TRIALS;
+    let n = u64::from(s.trials);
+    let tested = n >= MIN_TRIALS;
     let _ = writeln!(
         out,
         "<p>Paired comparisons, on the same trials: where both laws, only a, only b or neither \
@@ -279,7 +396,7 @@ fn paired(out: &mut String, s: &Value, p: usize) {
             format!(
                 " With {n} trial{} there are too few for a test (at least {}).",
                 if n == 1 { "" } else { "s" },
-                crate::schema::summary::verdict::MIN_TRIALS
+                MIN_TRIALS
             )
         }
     );
@@ -289,60 +406,63 @@ fn paired(out: &mut String, s: &Value, p: usize) {
          <th>median a − b, s</th><th>Wilcoxon p</th><th>Holm</th>\
          <th>Wilcoxon p, all trials</th><th>Holm</th></tr>\n",
     );
-    for (i, pair) in pairs.iter().enumerate() {
-        let base = format!("/points/{p}/paired/{i}");
-        let name = |k: &str| escape(pair[k].as_str().unwrap_or("?"));
-        let cell = |k: &str| td(s, &format!("{base}/{k}"));
-        let counts = format!(
-            "{}{}{}{}",
-            cell("both"),
-            cell("only_a"),
-            cell("only_b"),
-            cell("neither")
-        );
-        let tests = if pair["identical"] == Value::Bool(true) {
-            "<td colspan=\"7\">identical on every trial: no test</td>".to_string()
-        } else if !tested {
-            "<td colspan=\"7\" class=\"muted\">too few trials for a test</td>".to_string()
-        } else {
-            format!(
-                "{}{}{}{}{}{}{}",
-                cell("mcnemar_p"),
-                cell("mcnemar_p_holm"),
-                cell("median_diff_settle_s"),
-                cell("wilcoxon_p"),
-                cell("wilcoxon_p_holm"),
-                cell("wilcoxon_all_p"),
-                cell("wilcoxon_all_p_holm")
-            )
-        };
-        let sign = if pair["identical"] == Value::Bool(true) {
-            " ≡"
-        } else {
-            ""
-        };
-        let _ = writeln!(
-            out,
-            "<tr><td><b>{}</b>{sign}</td><td><b>{}</b></td>{counts}{tests}</tr>",
-            name("a"),
-            name("b")
-        );
+    for (i, pair) in point.paired.iter().enumerate() {
+        let row = paired_row(&format!("/points/{p}/paired/{i}"), pair, tested);
+        let _ = writeln!(out, "{row}");
     }
     out.push_str("</table>\n");
 }
 
+/// One pair's row, its numbers at `base`.
+fn paired_row(base: &str, pair: &Paired, tested: bool) -> String {
+    let at = |k: &str| format!("{base}/{k}");
+    let counts = format!(
+        "{}{}{}{}",
+        td(&at("both"), pair.both),
+        td(&at("only_a"), pair.only_a),
+        td(&at("only_b"), pair.only_b),
+        td(&at("neither"), pair.neither)
+    );
+    let tests = if pair.identical {
+        "<td colspan=\"7\">identical on every trial: no test</td>".to_string()
+    } else if !tested {
+        "<td colspan=\"7\" class=\"muted\">too few trials for a test</td>".to_string()
+    } else {
+        format!(
+            "{}{}{}{}{}{}{}",
+            td(&at("mcnemar_p"), pair.mcnemar_p),
+            td(&at("mcnemar_p_holm"), pair.mcnemar_p_holm),
+            td(&at("median_diff_settle_s"), pair.median_diff_settle_s),
+            td(&at("wilcoxon_p"), pair.wilcoxon_p),
+            td(&at("wilcoxon_p_holm"), pair.wilcoxon_p_holm),
+            td(&at("wilcoxon_all_p"), pair.wilcoxon_all_p),
+            td(&at("wilcoxon_all_p_holm"), pair.wilcoxon_all_p_holm)
+        )
+    };
+    let sign = if pair.identical { " ≡" } else { "" };
+    format!(
+        "<tr><td><b>{}</b>{sign}</td><td><b>{}</b></td>{counts}{tests}</tr>",
+        escape(pair.a.name()),
+        escape(pair.b.name())
+    )
+}
+
+/// A Saltelli design's outputs: the key in the summary, the words on the page, the field.
+type SobolOutput = (&'static str, &'static str, fn(&Outputs) -> &Output);
+
+const SOBOL_OUTPUTS: [SobolOutput; 2] = [
+    ("success", "success", |o| &o.success),
+    ("settle_time_s", "settle time", |o| &o.settle_time_s),
+];
+
 /// A Saltelli design's Sobol' indices at point `p`: per output a table of every input's
 /// first-order and total index per controller (each with its 95 % bootstrap interval), then
 /// the inputs that drive each pair's difference most.
-fn sobol(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
-    let Some(inputs) = s["sobol"]["inputs"].as_array() else {
+fn sobol(out: &mut String, s: &Summary, point: &PointSummary, p: usize, controllers: &[Law]) {
+    let (Some(design), Some(indices)) = (&s.sobol, &point.sobol) else {
         return;
     };
     let base = format!("/points/{p}/sobol");
-    if s.pointer(&base).is_none() {
-        return;
-    }
-    let design = &s["sobol"];
     let _ = writeln!(
         out,
         "<h3>Which input matters: Sobol' indices</h3>\n<p>A Saltelli design of {} base samples \
@@ -351,123 +471,127 @@ fn sobol(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
          all its interactions (T − S is what it does only together with others). {} bootstrap \
          resamples give each 95 % interval. The settle time counts a trial that did not settle \
          as the horizon.</p>",
-        design["base_samples"],
-        design["runs_per_point"],
-        inputs.len(),
-        design["resamples"],
+        design.base_samples,
+        design.runs_per_point,
+        design.inputs.len(),
+        design.resamples,
     );
-    let cell = |at: &str, which: &str| {
-        format!(
-            "{} [{}, {}]",
-            span(s, &format!("{at}/{which}")),
-            span(s, &format!("{at}/{which}_ci95/0")),
-            span(s, &format!("{at}/{which}_ci95/1"))
-        )
-    };
-    for (output, words) in [("success", "success"), ("settle_time_s", "settle time")] {
-        let mut head = String::from("<tr><th>input</th>");
-        let mut undefined = Vec::new();
-        let mut shown = Vec::new();
-        for c in controllers {
-            let at = format!("{base}/controllers/{}/{output}", segment(c));
-            match s
-                .pointer(&format!("{at}/undefined"))
-                .and_then(Value::as_str)
-            {
-                Some(why) => undefined.push(format!("{} ({})", escape(c), escape(why))),
-                None if s.pointer(&at).is_some() => {
-                    let _ = write!(head, "<th>{} S</th><th>{} T</th>", escape(c), escape(c));
-                    shown.push(at);
-                }
-                None => {}
-            }
-        }
-        let _ = write!(out, "<p>Sobol' indices of {words}.");
-        if !undefined.is_empty() {
-            let _ = write!(
-                out,
-                " Undefined for {} (A and B runs all alike: nothing to apportion).",
-                undefined.join(", ")
-            );
-        }
-        out.push_str("</p>\n");
-        if shown.is_empty() {
-            continue;
-        }
-        let _ = writeln!(out, "<table>\n{head}</tr>");
-        for (i, input) in inputs.iter().enumerate() {
-            let _ = write!(
-                out,
-                "<tr><td>{} <code>{}</code></td>",
-                escape(input["label"].as_str().unwrap_or("")),
-                escape(input["name"].as_str().unwrap_or(""))
-            );
-            for at in &shown {
-                let e = format!("{at}/indices/{i}");
-                let _ = write!(
-                    out,
-                    "<td>{}</td><td>{}</td>",
-                    cell(&e, "first"),
-                    cell(&e, "total")
-                );
-            }
-            out.push_str("</tr>\n");
-        }
-        out.push_str("<tr><td>base samples whose runs differ (what the indices rest on)</td>");
-        for at in &shown {
-            let _ = write!(
-                out,
-                "<td colspan=\"2\">{}</td>",
-                span(s, &format!("{at}/varied"))
-            );
-        }
-        out.push_str("</tr>\n</table>\n");
+    for output in SOBOL_OUTPUTS {
+        sobol_table(out, design, indices, &base, output, controllers);
     }
-    // The difference of two laws: the inputs with the largest total index of it.
-    let Some(pairs) = s
-        .pointer(&format!("{base}/differences"))
-        .and_then(Value::as_array)
-    else {
+    sobol_differences(out, indices, &base);
+}
+
+/// The indices of one output: the laws for which they are undefined named, the others a pair
+/// of columns each.
+fn sobol_table(
+    out: &mut String,
+    design: &SobolDesign,
+    indices: &PointSobol,
+    base: &str,
+    (key, words, pick): SobolOutput,
+    controllers: &[Law],
+) {
+    let mut head = String::from("<tr><th>input</th>");
+    let mut undefined = Vec::new();
+    let mut shown = Vec::new();
+    for c in controllers {
+        let Some(output) = indices.controllers.get(c).map(pick) else {
+            continue;
+        };
+        let name = escape(c.name());
+        match output.undefined {
+            Some(why) => undefined.push(format!("{name} ({})", escape(&json_name(&why)))),
+            None => {
+                let _ = write!(head, "<th>{name} S</th><th>{name} T</th>");
+                let at = format!("{base}/controllers/{}/{key}", segment(c.name()));
+                shown.push((at, output));
+            }
+        }
+    }
+    let _ = write!(out, "<p>Sobol' indices of {words}.");
+    if !undefined.is_empty() {
+        let _ = write!(
+            out,
+            " Undefined for {} (A and B runs all alike: nothing to apportion).",
+            undefined.join(", ")
+        );
+    }
+    out.push_str("</p>\n");
+    if shown.is_empty() {
         return;
-    };
-    let mut rows = String::new();
-    for (k, pair) in pairs.iter().enumerate() {
-        for (output, words) in [("success", "success"), ("settle_time_s", "settle time")] {
-            let at = format!("{base}/differences/{k}/{output}");
-            let name = format!(
-                "{} − {}",
-                escape(pair["a"].as_str().unwrap_or("")),
-                escape(pair["b"].as_str().unwrap_or(""))
+    }
+    let _ = writeln!(out, "<table>\n{head}</tr>");
+    sobol_rows(out, design, &shown);
+}
+
+/// A row per input of the design with each shown output's (at its pointer) first-order and
+/// total index, then a row of the base samples they rest on.
+fn sobol_rows(out: &mut String, design: &SobolDesign, shown: &[(String, &Output)]) {
+    for (i, input) in design.inputs.iter().enumerate() {
+        let _ = write!(
+            out,
+            "<tr><td>{} <code>{}</code></td>",
+            escape(&input.label),
+            escape(&input.name)
+        );
+        for (at, output) in shown {
+            let e = format!("{at}/indices/{i}");
+            let index = output.indices.get(i).map(|e| &e.index);
+            let _ = write!(
+                out,
+                "<td>{}</td><td>{}</td>",
+                with_interval(&e, "first", index.map(|x| (x.first, x.first_ci95))),
+                with_interval(&e, "total", index.map(|x| (x.total, x.total_ci95)))
             );
-            if let Some(why) = pair[output]["undefined"].as_str() {
+        }
+        out.push_str("</tr>\n");
+    }
+    out.push_str("<tr><td>base samples whose runs differ (what the indices rest on)</td>");
+    for (at, output) in shown {
+        let _ = write!(
+            out,
+            "<td colspan=\"2\">{}</td>",
+            span(&format!("{at}/varied"), output.varied)
+        );
+    }
+    out.push_str("</tr>\n</table>\n");
+}
+
+/// An index (`which`: `first` or `total`, of the entry at `at`) and its 95 % interval.
+fn with_interval(at: &str, which: &str, index: Option<(f64, [f64; 2])>) -> String {
+    format!(
+        "{} [{}, {}]",
+        span(&format!("{at}/{which}"), index.map(|i| i.0)),
+        span(&format!("{at}/{which}_ci95/0"), index.map(|i| i.1[0])),
+        span(&format!("{at}/{which}_ci95/1"), index.map(|i| i.1[1]))
+    )
+}
+
+/// The difference of two laws: the inputs with the largest total index of it.
+fn sobol_differences(out: &mut String, indices: &PointSobol, base: &str) {
+    let mut rows = String::new();
+    for (k, pair) in indices.differences.iter().enumerate() {
+        let name = format!("{} − {}", escape(pair.a.name()), escape(pair.b.name()));
+        for (key, words, pick) in SOBOL_OUTPUTS {
+            let output = pick(&pair.outputs);
+            if let Some(why) = output.undefined {
                 let _ = writeln!(
                     rows,
                     "<tr><td>{name}</td><td>{words}</td><td class=\"muted\">undefined ({})</td></tr>",
-                    escape(why)
+                    escape(&json_name(&why))
                 );
                 continue;
             }
-            let Some(indices) = pair[output]["indices"].as_array() else {
+            // The summary writes no `indices` then: no row.
+            if output.indices.is_empty() {
                 continue;
-            };
-            let mut order: Vec<usize> = (0..indices.len()).collect();
-            let total = |i: usize| indices[i]["total"].as_f64().unwrap_or(f64::NEG_INFINITY);
-            order.sort_by(|a, b| total(*b).total_cmp(&total(*a)));
-            let top: Vec<String> = order
-                .iter()
-                .take(3)
-                .map(|&i| {
-                    format!(
-                        "{}: T {}",
-                        escape(indices[i]["input"].as_str().unwrap_or("")),
-                        cell(&format!("{at}/indices/{i}"), "total")
-                    )
-                })
-                .collect();
+            }
+            let at = format!("{base}/differences/{k}/{key}");
             let _ = writeln!(
                 rows,
                 "<tr><td>{name}</td><td>{words}</td><td>{}</td></tr>",
-                top.join("; ")
+                largest_totals(&at, &output.indices)
             );
         }
     }
@@ -481,83 +605,63 @@ fn sobol(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
     }
 }
 
+/// The three inputs with the largest total index among `indices` (at `at`), each with its
+/// interval.
+fn largest_totals(at: &str, indices: &[Entry]) -> String {
+    let total = |i: usize| finite(indices[i].index.total).unwrap_or(f64::NEG_INFINITY);
+    let mut order: Vec<usize> = (0..indices.len()).collect();
+    order.sort_by(|a, b| total(*b).total_cmp(&total(*a)));
+    order
+        .iter()
+        .take(3)
+        .map(|&i| {
+            let e = &indices[i];
+            format!(
+                "{}: T {}",
+                escape(&e.input),
+                with_interval(
+                    &format!("{at}/indices/{i}"),
+                    "total",
+                    Some((e.index.total, e.index.total_ci95))
+                )
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
 /// The sensitivity of success (the multivariable logistic regression, `success_sensitivity`):
 /// per controller the keys with the smallest p, their odds ratio per standard deviation and its
 /// interval. It leads the sensitivity section: it sees the failures, which ρ with the final
 /// error of the trials that did not fail cannot.
-fn success_sensitivity(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
-    const SHOWN: usize = 5;
-    let base = format!("/points/{p}/success_sensitivity");
-    let Some(ss) = s.pointer(&base) else {
+fn success_sensitivity(out: &mut String, point: &PointSummary, p: usize, controllers: &[Law]) {
+    let Some(ss) = &point.success_sensitivity else {
         return;
     };
-    let labels: Vec<(String, String)> = ss["keys"]
-        .as_array()
-        .map(|keys| {
-            keys.iter()
-                .map(|k| {
-                    (
-                        k["key"].as_str().unwrap_or("").to_string(),
-                        k["label"].as_str().unwrap_or("").to_string(),
-                    )
-                })
-                .collect()
+    let base = format!("/points/{p}/success_sensitivity");
+    let rows: String = controllers
+        .iter()
+        .filter_map(|c| {
+            let law = format!("{base}/laws/{}", segment(c.name()));
+            ss.laws.get(c).map(|m| odds_rows(&law, *c, m, &ss.keys))
         })
-        .unwrap_or_default();
-    let mut rows = String::new();
-    for c in controllers {
-        let law = format!("{base}/laws/{}", segment(c));
-        let Some(m) = s.pointer(&law) else {
-            continue;
-        };
-        let Some(ratios) = m["odds_ratios"].as_array().filter(|r| !r.is_empty()) else {
-            let _ = writeln!(
-                rows,
-                "<tr><td>{}</td><td class=\"muted\" colspan=\"4\">{}</td></tr>",
-                escape(c),
-                escape(&undefined_words(&m["undefined"]))
-            );
-            continue;
-        };
-        let mut order: Vec<usize> = (0..ratios.len()).collect();
-        order.sort_by(|a, b| {
-            let p = |i: usize| ratios[i]["p"].as_f64().unwrap_or(1.0);
-            p(*a).total_cmp(&p(*b))
-        });
-        for i in order.into_iter().take(SHOWN) {
-            let at = format!("{law}/odds_ratios/{i}");
-            let (key, label) = labels.get(i).cloned().unwrap_or_default();
-            let _ = writeln!(
-                rows,
-                "<tr><td>{}</td><td>{} <code>{}</code></td>{}<td>[{}, {}]</td>{}</tr>",
-                escape(c),
-                escape(&label),
-                escape(&key),
-                td(s, &format!("{at}/ratio")),
-                span(s, &format!("{at}/ci95/0")),
-                span(s, &format!("{at}/ci95/1")),
-                td(s, &format!("{at}/p")),
-            );
-        }
-    }
+        .collect();
     if rows.is_empty() {
         return;
     }
-    let left_out = ss["left_out"]
-        .as_array()
-        .filter(|l| !l.is_empty())
-        .map(|l| {
-            let names: Vec<String> = l
-                .iter()
-                .filter_map(Value::as_str)
-                .map(|k| escape(&crate::keys::column_label(k)))
-                .collect();
-            format!(
-                " Left out (not defined in every trial, or constant): {}.",
-                names.join(", ")
-            )
-        })
-        .unwrap_or_default();
+    let left_out = if ss.left_out.is_empty() {
+        String::new()
+    } else {
+        let names: Vec<String> = ss
+            .left_out
+            .iter()
+            .map(|k| escape(&crate::keys::column_label(k)))
+            .collect();
+        format!(
+            " Left out (not defined in every trial, or constant): {}.",
+            names.join(", ")
+        )
+    };
     let _ = write!(
         out,
         "<p>Sensitivity of success: a logistic regression of success on every drawn key at \
@@ -570,31 +674,67 @@ fn success_sensitivity(out: &mut String, s: &Value, p: usize, controllers: &[Str
     );
 }
 
+/// Law `c`'s rows of the regression of success (at `law`): its [`SHOWN`] keys with the
+/// smallest p, or why there is no fit.
+fn odds_rows(law: &str, c: Law, m: &SuccessModel, keys: &[Standardised]) -> String {
+    let ratios = &m.odds_ratios;
+    if ratios.is_empty() {
+        return format!(
+            "<tr><td>{}</td><td class=\"muted\" colspan=\"4\">{}</td></tr>\n",
+            escape(c.name()),
+            escape(undefined_words(m.undefined))
+        );
+    }
+    let p = |i: usize| finite(ratios[i].p).unwrap_or(1.0);
+    let mut order: Vec<usize> = (0..ratios.len()).collect();
+    order.sort_by(|a, b| p(*a).total_cmp(&p(*b)));
+    let mut rows = String::new();
+    for i in order.into_iter().take(SHOWN) {
+        let at = format!("{law}/odds_ratios/{i}");
+        let r = &ratios[i];
+        let (key, label) = keys
+            .get(i)
+            .map_or(("", ""), |k| (k.key.as_str(), k.label.as_str()));
+        let _ = writeln!(
+            rows,
+            "<tr><td>{}</td><td>{} <code>{}</code></td>{}<td>[{}, {}]</td>{}</tr>",
+            escape(c.name()),
+            escape(label),
+            escape(key),
+            td(&format!("{at}/ratio"), r.ratio),
+            span(&format!("{at}/ci95/0"), r.ci95[0]),
+            span(&format!("{at}/ci95/1"), r.ci95[1]),
+            td(&format!("{at}/p"), r.p),
+        );
+    }
+    rows
+}
+
 /// The drawn parameters whose Spearman correlation with the final error is largest, per
 /// controller.
-fn sensitivity(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
-    const SHOWN: usize = 5;
+fn sensitivity(out: &mut String, point: &PointSummary, p: usize, controllers: &[Law]) {
     let mut rows = String::new();
     for c in controllers {
-        let base = format!("/points/{p}/sensitivity/{}", segment(c));
-        let Some(params) = s.pointer(&base).and_then(Value::as_object) else {
+        let Some(params) = point.sensitivity.get(c) else {
             continue;
         };
+        let base = format!("/points/{p}/sensitivity/{}", segment(c.name()));
         let mut ranked: Vec<(&String, f64)> = params
             .iter()
-            .filter_map(|(k, v)| v["final_error_px"].as_f64().map(|r| (k, r)))
+            .filter_map(|(k, v)| v.final_error_px.and_then(finite).map(|r| (k, r)))
             .collect();
         ranked.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()).then(x.0.cmp(y.0)));
         for (k, _) in ranked.into_iter().take(SHOWN) {
             let at = format!("{base}/{}", segment(k));
+            let rho = &params[k];
             let _ = writeln!(
                 rows,
                 "<tr><td>{}</td><td>{} <code>{}</code></td>{}{}</tr>",
-                escape(c),
+                escape(c.name()),
                 escape(&crate::keys::column_label(k)),
                 escape(k),
-                td(s, &format!("{at}/final_error_px")),
-                td(s, &format!("{at}/settle_time_s")),
+                td(&format!("{at}/final_error_px"), rho.final_error_px),
+                td(&format!("{at}/settle_time_s"), rho.settle_time_s),
             );
         }
     }
@@ -611,11 +751,8 @@ fn sensitivity(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
 
 /// The verdict of every point, first on the page: the one-line ranking and a table of the
 /// groups (summaries written before the verdict have none, and show none).
-fn verdicts(out: &mut String, s: &Value) {
-    let Some(points) = s["points"].as_array() else {
-        return;
-    };
-    if points.iter().all(|p| p["verdict"].is_null()) {
+fn verdicts(out: &mut String, s: &Summary) {
+    if s.points.iter().all(|p| p.verdict.is_none()) {
         return;
     }
     let _ = writeln!(
@@ -626,99 +763,115 @@ fn verdicts(out: &mut String, s: &Value) {
          group is that of the law leading it, tested against it; the difference is its success \
          rate minus that law's, on the same trials, with Tango's score interval for paired \
          proportions.</p>",
-        crate::schema::summary::verdict::ALPHA
+        ALPHA
     );
-    for (p, point) in points.iter().enumerate() {
-        let v = &point["verdict"];
-        let Some(ranking) = v["ranking"].as_array() else {
+    for (p, point) in s.points.iter().enumerate() {
+        let Some(v) = &point.verdict else {
             continue;
         };
-        let sweep = keyed_spans(s, &format!("/points/{p}/sweep"), " = ");
         let _ = writeln!(
             out,
             "<p class=\"verdict\"><b>Point {p}{}</b>: {}</p>",
-            sweep.map_or(String::new(), |t| format!(" ({t})")),
-            escape(v["statement"].as_str().unwrap_or(""))
+            sweep_spans(point, p).map_or(String::new(), |t| format!(" ({t})")),
+            escape(&v.statement)
         );
         out.push_str(
             "<table>\n<tr><th>group</th><th>controller</th><th>success rate</th>\
              <th>95 % interval</th><th>against</th><th>difference</th>\
              <th>95 % interval (Tango)</th><th>Holm-adjusted McNemar p</th></tr>\n",
         );
-        for (i, r) in ranking.iter().enumerate() {
-            let law = r["law"].as_str().unwrap_or("?");
-            let base = format!("/points/{p}/controllers/{}", segment(law));
-            let leader = r["leader"].as_str().unwrap_or("?");
-            let against = if leader != law {
-                escape(leader)
-            } else if i > 0 {
-                escape(ranking[i - 1]["leader"].as_str().unwrap_or("?"))
-            } else {
-                "–".into()
-            };
-            let p_cell = if r["identical_to_leader"] == Value::Bool(true) {
-                "<td>identical</td>".to_string()
-            } else if r["p_holm"].is_number() {
-                td(s, &format!("/points/{p}/verdict/ranking/{i}/p_holm"))
-            } else {
-                "<td>–</td>".to_string()
-            };
-            let at = format!("/points/{p}/verdict/ranking/{i}");
-            let gap = if r["difference_ci95"].is_array() {
-                format!(
-                    "{}<td>[{}, {}]</td>",
-                    td(s, &format!("{at}/difference")),
-                    span(s, &format!("{at}/difference_ci95/0")),
-                    span(s, &format!("{at}/difference_ci95/1")),
-                )
-            } else {
-                "<td>–</td><td>–</td>".to_string()
-            };
-            let _ = writeln!(
-                out,
-                "<tr><td>{}</td><td>{}</td>{}<td>[{}, {}]</td><td>{against}</td>{gap}{p_cell}</tr>",
-                r["group"],
-                escape(law),
-                td(s, &format!("{base}/success_rate")),
-                span(s, &format!("{base}/success_ci95/0")),
-                span(s, &format!("{base}/success_ci95/1")),
-            );
+        for i in 0..v.ranking.len() {
+            let _ = writeln!(out, "{}", ranked_row(point, p, &v.ranking, i));
         }
         out.push_str("</table>\n");
     }
 }
 
-/// The words for a margin's `undefined` reason in the summary.
-fn undefined_words(v: &Value) -> String {
-    serde_json::from_value::<crate::stats::Undefined>(v.clone())
-        .map_or_else(|_| "–".to_string(), |u| u.describe().to_string())
+/// The row of the `i`th law of point `p`'s ranking: its success rate, the law it is tested
+/// against, the difference and the p.
+fn ranked_row(point: &PointSummary, p: usize, ranking: &[Ranked], i: usize) -> String {
+    let r = &ranking[i];
+    let law = r.law.name();
+    let base = format!("/points/{p}/controllers/{}", segment(law));
+    let at = format!("/points/{p}/verdict/ranking/{i}");
+    let against = if r.leader != r.law {
+        escape(r.leader.name())
+    } else if i > 0 {
+        escape(ranking[i - 1].leader.name())
+    } else {
+        "–".into()
+    };
+    let p_cell = if r.identical_to_leader {
+        "<td>identical</td>".to_string()
+    } else if r.p_holm.and_then(finite).is_some() {
+        td(&format!("{at}/p_holm"), r.p_holm)
+    } else {
+        "<td>–</td>".to_string()
+    };
+    let gap = match r.difference_ci95 {
+        Some(ci) => format!(
+            "{}<td>[{}, {}]</td>",
+            td(&format!("{at}/difference"), r.difference),
+            span(&format!("{at}/difference_ci95/0"), ci[0]),
+            span(&format!("{at}/difference_ci95/1"), ci[1]),
+        ),
+        None => "<td>–</td><td>–</td>".to_string(),
+    };
+    let cs = point.controllers.get(&r.law);
+    format!(
+        "<tr><td>{}</td><td>{}</td>{}<td>[{}, {}]</td><td>{against}</td>{gap}{p_cell}</tr>",
+        r.group,
+        escape(law),
+        td(&format!("{base}/success_rate"), cs.map(|c| c.success_rate)),
+        span(
+            &format!("{base}/success_ci95/0"),
+            cs.map(|c| c.success_ci95[0])
+        ),
+        span(
+            &format!("{base}/success_ci95/1"),
+            cs.map(|c| c.success_ci95[1])
+        ),
+    )
 }
 
-/// One law's margin: the margin and its bound with the link that gave them, or why there is
-/// none.
-fn margin_cell(s: &Value, base: &str) -> String {
-    let m = s.pointer(base).unwrap_or(&Value::Null);
-    if m["margin"].is_number() {
-        format!(
+/// The words for why a margin (or a regression) is undefined.
+fn undefined_words(why: Option<Undefined>) -> &'static str {
+    why.map_or("–", Undefined::describe)
+}
+
+/// One law's margin (at `base`): the margin and its bound with the link that gave them, or why
+/// there is none.
+fn margin_cell(base: &str, m: Option<&Margin>) -> String {
+    match m.filter(|m| m.margin.and_then(finite).is_some()) {
+        Some(m) => format!(
             "<td>{} (bound {}) <span class=\"muted\">{}</span></td>",
-            span(s, &format!("{base}/margin")),
-            span(s, &format!("{base}/bound")),
-            escape(m["better"].as_str().unwrap_or(""))
-        )
-    } else {
-        format!(
+            span(&format!("{base}/margin"), m.margin),
+            span(&format!("{base}/bound"), m.bound),
+            escape(m.better.map_or("", Link::name))
+        ),
+        None => format!(
             "<td class=\"muted\">{}</td>",
-            escape(&undefined_words(&m["undefined"]))
-        )
+            escape(undefined_words(m.and_then(|m| m.undefined)))
+        ),
+    }
+}
+
+/// The fit of `m` by `link`.
+fn link_fit(m: &Margin, link: Link) -> Option<&LinkFit> {
+    match link {
+        Link::Logit => m.logit.as_ref(),
+        Link::Probit => m.probit.as_ref(),
     }
 }
 
 /// The sentence that says what a margin is, under the campaign's settings.
-fn margin_explanation(s: &Value) -> String {
-    let settings = &s["margins"]["settings"];
-    let level = settings["level"].as_f64().unwrap_or(0.95);
-    let confidence = settings["confidence"].as_f64().unwrap_or(0.95);
-    let log = settings["scale"].as_str() == Some("log");
+fn margin_explanation(s: &Summary) -> String {
+    let settings = s.margins.as_ref().map(|m| m.settings);
+    let level = settings.and_then(|st| finite(st.level)).unwrap_or(0.95);
+    let confidence = settings
+        .and_then(|st| finite(st.confidence))
+        .unwrap_or(0.95);
+    let log = settings.is_some_and(|st| st.scale == Scale::Log);
     format!(
         "<p>Robustness margins: the value of a key at which the fitted success rate crosses \
          {} (an error: the largest tolerable; a resource: the smallest sufficient), from a \
@@ -735,8 +888,8 @@ fn margin_explanation(s: &Value) -> String {
 }
 
 /// The margins of the swept keys, pooled over the sweep's points (cluster-robust by trial).
-fn swept_margins(out: &mut String, s: &Value, controllers: &[String]) {
-    let Some(keys) = s.pointer("/margins/swept").and_then(Value::as_array) else {
+fn swept_margins(out: &mut String, s: &Summary, controllers: &[Law]) {
+    let Some(keys) = s.margins.as_ref().map(|m| &m.swept) else {
         return;
     };
     if keys.is_empty() {
@@ -754,60 +907,63 @@ fn swept_margins(out: &mut String, s: &Value, controllers: &[String]) {
             out,
             "<p><b>{}</b> <code>{}</code></p>\n<table>\n<tr><th>controller</th>\
              <th>margin (bound)</th><th>grouped deviance p</th><th>successes</th></tr>",
-            escape(key["label"].as_str().unwrap_or("")),
-            escape(key["key"].as_str().unwrap_or(""))
+            escape(&key.label),
+            escape(&key.key)
         );
         for c in controllers {
-            let base = format!("/margins/swept/{k}/laws/{}", segment(c));
-            let Some(m) = s.pointer(&base) else {
+            let Some(m) = key.laws.get(c) else {
                 continue;
             };
-            let gof = m["better"]
-                .as_str()
-                .map(|link| td(s, &format!("{base}/{link}/goodness_of_fit/p")))
-                .unwrap_or_else(|| "<td class=\"muted\">–</td>".into());
-            let _ = writeln!(
-                out,
-                "<tr><td>{}</td>{}{gof}<td>{} / {}</td></tr>",
-                escape(c),
-                margin_cell(s, &base),
-                span(s, &format!("{base}/successes")),
-                span(s, &format!("{base}/n")),
-            );
+            let base = format!("/margins/swept/{k}/laws/{}", segment(c.name()));
+            let _ = writeln!(out, "{}", swept_margin_row(&base, *c, m));
         }
         out.push_str("</table>\n");
     }
 }
 
+/// Law `c`'s row of a swept key's margins (at `base`): the margin, the better link's goodness
+/// of fit and the successes.
+fn swept_margin_row(base: &str, c: Law, m: &Margin) -> String {
+    let gof = match m.better {
+        Some(link) => td(
+            &format!("{base}/{}/goodness_of_fit/p", link.name()),
+            link_fit(m, link)
+                .and_then(|f| f.goodness_of_fit.as_ref())
+                .map(|g| g.p),
+        ),
+        None => "<td class=\"muted\">–</td>".to_string(),
+    };
+    format!(
+        "<tr><td>{}</td>{}{gof}<td>{} / {}</td></tr>",
+        escape(c.name()),
+        margin_cell(base, Some(m)),
+        span(&format!("{base}/successes"), m.successes),
+        span(&format!("{base}/n"), m.n),
+    )
+}
+
 /// The margins of the drawn keys at point `p`: a row per key that some law could be fitted
 /// on, the others named in one line.
-fn point_margins(out: &mut String, s: &Value, p: usize, controllers: &[String]) {
-    let Some(keys) = s
-        .pointer(&format!("/points/{p}/margins"))
-        .and_then(Value::as_array)
-    else {
-        return;
-    };
+fn point_margins(out: &mut String, point: &PointSummary, p: usize, controllers: &[Law]) {
     let mut rows = String::new();
     let mut unfitted = Vec::new();
-    for (k, key) in keys.iter().enumerate() {
-        let label = key["label"].as_str().unwrap_or("");
-        let fitted = key["laws"]
-            .as_object()
-            .is_some_and(|laws| laws.values().any(|m| !m["logit"].is_null()));
-        if !fitted {
-            unfitted.push(escape(label));
+    for (k, key) in point.margins.iter().enumerate() {
+        if !key.laws.values().any(|m| m.logit.is_some()) {
+            unfitted.push(escape(&key.label));
             continue;
         }
         let cells: String = controllers
             .iter()
-            .map(|c| margin_cell(s, &format!("/points/{p}/margins/{k}/laws/{}", segment(c))))
+            .map(|c| {
+                let base = format!("/points/{p}/margins/{k}/laws/{}", segment(c.name()));
+                margin_cell(&base, key.laws.get(c))
+            })
             .collect();
         let _ = writeln!(
             rows,
             "<tr><td>{} <code>{}</code></td>{cells}</tr>",
-            escape(label),
-            escape(key["key"].as_str().unwrap_or(""))
+            escape(&key.label),
+            escape(&key.key)
         );
     }
     if rows.is_empty() && unfitted.is_empty() {
@@ -821,7 +977,7 @@ fn point_margins(out: &mut String, s: &Value, p: usize, controllers: &[String]) 
     if !rows.is_empty() {
         let header: String = controllers
             .iter()
-            .map(|c| format!("<th>{}</th>", escape(c)))
+            .map(|c| format!("<th>{}</th>", escape(c.name())))
             .collect();
         let _ = writeln!(
             out,
@@ -839,35 +995,60 @@ fn point_margins(out: &mut String, s: &Value, p: usize, controllers: &[String]) 
 }
 
 /// What each law of the campaign is (what `-printed` means).
-fn legend(out: &mut String, controllers: &[String]) {
+fn legend(out: &mut String, controllers: &[Law]) {
     out.push_str("<p>The laws:</p>\n<ul class=\"laws\">\n");
     for c in controllers {
-        let law: Option<crate::model::Law> = serde_json::from_value(Value::String(c.clone())).ok();
         let _ = writeln!(
             out,
             "<li><b>{}</b>: {}</li>",
-            escape(c),
-            escape(law.map_or("", |l| l.description()))
+            escape(c.name()),
+            escape(c.description())
         );
     }
     out.push_str("</ul>\n");
 }
 
-/// The whole page.
-pub fn page(data: &ReportData, plots: &[Plot]) -> String {
-    let s = &data.summary;
-    let controllers = data.controllers();
-    let name = s["name"].as_str().unwrap_or("campaign");
+/// Point `p`'s section: its table, paired comparisons, margins, indices, sensitivities and
+/// plots. `explained` says whether what a margin is has been said yet.
+fn point_section(
+    out: &mut String,
+    s: &Summary,
+    (p, point): (usize, &PointSummary),
+    plots: &[Plot],
+    explained: &mut bool,
+) {
+    let _ = writeln!(
+        out,
+        "<h2>Point {p}{}</h2>",
+        sweep_spans(point, p).map_or(String::new(), |t| format!(": {t}"))
+    );
+    point_table(out, point, p, &s.controllers);
+    paired(out, s, point, p);
+    // Without swept margins, what a margin is is said before the first drawn ones.
+    let no_swept = s.margins.as_ref().is_some_and(|m| m.swept.is_empty());
+    if !point.margins.is_empty() && !*explained && no_swept {
+        out.push_str(&margin_explanation(s));
+        *explained = true;
+    }
+    point_margins(out, point, p, &s.controllers);
+    sobol(out, s, point, p, &s.controllers);
+    success_sensitivity(out, point, p, &s.controllers);
+    sensitivity(out, point, p, &s.controllers);
+    let here: Vec<&Plot> = plots.iter().filter(|pl| pl.point == Some(p)).collect();
+    figures(out, &here);
+}
+
+/// The whole page, from the summary `s` and the rest of `data`.
+pub fn page(s: &Summary, data: &ReportData, plots: &[Plot]) -> String {
+    let name = escape(&s.name);
     let mut out = String::new();
     let _ = write!(
         out,
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
-         <title>laservs: {}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>laservs report: {}</h1>\n",
-        escape(name),
-        escape(name)
+         <title>laservs: {name}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>laservs report: {name}</h1>\n",
     );
     verdicts(&mut out, s);
-    legend(&mut out, &controllers);
+    legend(&mut out, &s.controllers);
     identity(&mut out, s, data.recordings.len());
     let _ = writeln!(
         out,
@@ -877,36 +1058,15 @@ pub fn page(data: &ReportData, plots: &[Plot]) -> String {
          <a href=\"trajectories.mcap\">trajectories.mcap</a>.</p>",
         table = escape(&data.table)
     );
-    swept_margins(&mut out, s, &controllers);
+    swept_margins(&mut out, s, &s.controllers);
     let sweep_plots: Vec<&Plot> = plots.iter().filter(|p| p.point.is_none()).collect();
     if !sweep_plots.is_empty() {
         out.push_str("<h2>Across the sweep</h2>\n");
         figures(&mut out, &sweep_plots);
     }
     let mut explained = false;
-    for p in 0..data.points().len() {
-        let sweep = keyed_spans(s, &format!("/points/{p}/sweep"), " = ");
-        let _ = writeln!(
-            out,
-            "<h2>Point {p}{}</h2>",
-            sweep.map_or(String::new(), |t| format!(": {t}"))
-        );
-        point_table(&mut out, s, p, &controllers);
-        paired(&mut out, s, p);
-        // Without swept margins, what a margin is is said before the first drawn ones.
-        let has_drawn = s["points"][p]["margins"]
-            .as_array()
-            .is_some_and(|m| !m.is_empty());
-        if has_drawn && !explained && s["margins"]["swept"].as_array().is_some_and(Vec::is_empty) {
-            out.push_str(&margin_explanation(s));
-            explained = true;
-        }
-        point_margins(&mut out, s, p, &controllers);
-        sobol(&mut out, s, p, &controllers);
-        success_sensitivity(&mut out, s, p, &controllers);
-        sensitivity(&mut out, s, p, &controllers);
-        let here: Vec<&Plot> = plots.iter().filter(|pl| pl.point == Some(p)).collect();
-        figures(&mut out, &here);
+    for point in s.points.iter().enumerate() {
+        point_section(&mut out, s, point, plots, &mut explained);
     }
     out.push_str("</body>\n</html>\n");
     out
@@ -918,25 +1078,50 @@ mod tests {
 
     #[test]
     fn tiny_p_values_are_shown_as_below_the_floor() {
-        let summary = serde_json::json!({"a": {"mcnemar_p": 3e-12, "wilcoxon_p_holm": 0.02, "n": 3e-12, "p": 0.0}});
         assert_eq!(
-            number(&summary, "/a/mcnemar_p", "td"),
+            number("/a/mcnemar_p", 3e-12, "td"),
             "<td data-path=\"/a/mcnemar_p\" data-value=\"3e-12\">&lt; 1e-10</td>"
         );
         assert_eq!(
-            number(&summary, "/a/wilcoxon_p_holm", "td"),
+            number("/a/wilcoxon_p_holm", 0.02, "td"),
             "<td data-path=\"/a/wilcoxon_p_holm\" data-value=\"0.02\">0.02000</td>"
         );
         // An odds ratio's or a goodness of fit's `p`, underflowed to 0.
         assert_eq!(
-            number(&summary, "/a/p", "td"),
+            number("/a/p", 0.0, "td"),
             "<td data-path=\"/a/p\" data-value=\"0.0\">&lt; 1e-10</td>"
         );
         // Not a p-value: shown as it is.
         assert_eq!(
-            number(&summary, "/a/n", "td"),
+            number("/a/n", 3e-12, "td"),
             "<td data-path=\"/a/n\" data-value=\"3e-12\">3.000e-12</td>"
         );
+    }
+
+    #[test]
+    fn numbers_are_written_as_summary_json_writes_them() {
+        // An integer field without a decimal point, a float in serde_json's shortest form
+        // (also when it is a whole number), a non-finite float (`null` in the file) a dash.
+        assert_eq!(
+            span("/a/n", 30u64),
+            "<span data-path=\"/a/n\" data-value=\"30\">30</span>"
+        );
+        assert_eq!(
+            span("/a/x", 30.0),
+            "<span data-path=\"/a/x\" data-value=\"30.0\">30.00</span>"
+        );
+        assert_eq!(
+            span("/a/x", 1e21),
+            format!(
+                "<span data-path=\"/a/x\" data-value=\"{}\">1.000e21</span>",
+                serde_json::to_string(&1e21).unwrap()
+            )
+        );
+        assert_eq!(
+            span("/a/x", f64::INFINITY),
+            "<span class=\"muted\">–</span>"
+        );
+        assert_eq!(td("/a/x", None::<f64>), "<td class=\"muted\">–</td>");
     }
 
     #[test]

@@ -185,7 +185,7 @@ pub fn build(dir: &Path, summary: &Summary) -> anyhow::Result<Built> {
     let layout = serde_json::to_string_pretty(&foxglove::layout(&trials))?;
     write_atomic(&dir.join(foxglove::LAYOUT_FILE), layout.as_bytes())?;
     let page = dir.join(PAGE);
-    write_atomic(&page, html::page(&data, &plots).as_bytes())?;
+    write_atomic(&page, html::page(summary, &data, &plots).as_bytes())?;
     Ok(Built {
         page,
         pdfs: plots.iter().map(|p| final_dir.join(p.pdf_file())).collect(),
