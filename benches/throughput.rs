@@ -150,7 +150,7 @@ fn end_to_end(runner: &Runner, n: u32) {
     for _ in 0..repeat {
         let (c0, w0) = (cpu_seconds(), Instant::now());
         runner
-            .run_streamed(
+            .run_streamed::<laservs::gpu::GpuError>(
                 n,
                 &laws,
                 batch,
@@ -211,7 +211,7 @@ fn gpu_run(runner: &Runner, base: &Scenario, law: Law, n: u32) -> (f64, u32) {
     let mut converged = 0u32;
     let start = Instant::now();
     runner
-        .run_streamed(
+        .run_streamed::<laservs::gpu::GpuError>(
             n,
             &[law],
             batch,

@@ -376,9 +376,7 @@ pub fn compare_backends(
                 .map(|trial| preparer.scenario(p, trial))
                 .collect::<Result<Vec<_>, _>>()
                 .map_err(|e| anyhow::anyhow!("{e}"))?;
-            let cpu = Engine::Cpu
-                .run(&scenarios, laws)
-                .map_err(anyhow::Error::msg)?;
+            let cpu = Engine::Cpu.run(&scenarios, laws)?;
             let scaled: Vec<_> = scenarios
                 .iter()
                 .map(|sc| {
@@ -387,7 +385,7 @@ pub fn compare_backends(
                     sc
                 })
                 .collect();
-            let on_gpu = gpu.run(&scaled, laws).map_err(anyhow::Error::msg)?;
+            let on_gpu = gpu.run(&scaled, laws)?;
             for (i, sc) in scenarios.iter().enumerate() {
                 tolerance_px = sc.sim.tolerance_px;
                 for (j, law) in laws.iter().enumerate() {

@@ -4,6 +4,7 @@
 use crate::config::Backend;
 use crate::cpu::metrics::Metrics;
 use crate::cpu::trial::{StepRecord, run_trial};
+use crate::gpu::GpuError;
 use crate::gpu::device::{self, Choice};
 use crate::gpu::layout::Trial;
 use crate::gpu::runner::{Needs, Records, Runner};
@@ -14,6 +15,26 @@ use rayon::prelude::*;
 use std::collections::VecDeque;
 use std::ops::Range;
 use std::sync::Mutex;
+
+/// An error of a run on either backend.
+#[derive(Debug, thiserror::Error)]
+pub enum EngineError {
+    /// The WGSL backend failed.
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    /// More scenarios than a run counts (a u32).
+    #[error("{trials} trials: at most u32::MAX per run")]
+    TooManyTrials { trials: usize },
+    /// [`Engine::run_stream`] was asked for blocks of no trial.
+    #[error("a block of 0 trials")]
+    EmptyBlock,
+    /// The GPU returned results for more blocks than were packed (a bug, not an input error).
+    #[error("results without their block")]
+    LostBlock,
+    /// A recording of one scenario came back empty.
+    #[error("the engine recorded nothing")]
+    NothingRecorded,
+}
 
 /// Trials run together on the CPU: bounds memory and keeps every core busy.
 pub const CPU_BLOCK: u32 = 4096;
@@ -104,14 +125,17 @@ impl From<Vec<Scenario>> for Prepared {
 pub trait Blocks: Sync {
     /// What the caller keeps of a block until its metrics come back (its draws, say).
     type Kept: Send;
+    /// What preparing a block, or consuming its metrics, fails with: the error of the whole
+    /// run, which the engine's own errors convert into.
+    type Error: From<EngineError> + From<GpuError> + Send;
 
     /// The scenarios of trials `range`, for the CPU reference.
-    fn scenarios(&self, range: Range<u32>) -> Result<(Prepared, Self::Kept), String>;
+    fn scenarios(&self, range: Range<u32>) -> Result<(Prepared, Self::Kept), Self::Error>;
 
     /// The GPU records of trials `range` written into `into` (one per trial), and what they
     /// need of the program. By default packed from [`Blocks::scenarios`]; a campaign packs
     /// each trial as it is prepared and keeps no scenario.
-    fn packed(&self, range: Range<u32>, into: Records) -> Result<(Needs, Self::Kept), String> {
+    fn packed(&self, range: Range<u32>, into: Records) -> Result<(Needs, Self::Kept), Self::Error> {
         let (scenarios, kept) = self.scenarios(range)?;
         Ok((scenarios.pack_into(into), kept))
     }
@@ -122,12 +146,13 @@ struct InMemory<'a>(&'a [Scenario]);
 
 impl Blocks for InMemory<'_> {
     type Kept = ();
+    type Error = EngineError;
 
-    fn scenarios(&self, r: Range<u32>) -> Result<(Prepared, ()), String> {
+    fn scenarios(&self, r: Range<u32>) -> Result<(Prepared, ()), EngineError> {
         Ok((self.0[r.start as usize..r.end as usize].to_vec().into(), ()))
     }
 
-    fn packed(&self, r: Range<u32>, into: Records) -> Result<(Needs, ()), String> {
+    fn packed(&self, r: Range<u32>, into: Records) -> Result<(Needs, ()), EngineError> {
         let scenarios = &self.0[r.start as usize..r.end as usize];
         Ok((pack_into(into, |i| &scenarios[i]), ()))
     }
@@ -155,7 +180,7 @@ pub enum Engine {
 
 impl Engine {
     /// The engine for `backend`; `Backend::Gpu` without an adapter is an error.
-    pub fn select(backend: Backend) -> Result<Engine, String> {
+    pub fn select(backend: Backend) -> Result<Engine, GpuError> {
         let choice = match backend {
             Backend::Cpu => return Ok(Engine::Cpu),
             Backend::Auto => Choice::Auto,
@@ -224,10 +249,10 @@ impl Engine {
         laws: &[Law],
         block: u32,
         blocks: &B,
-        mut consume: impl FnMut(Range<u32>, B::Kept, Vec<Metrics>) -> Result<(), String>,
-    ) -> Result<(), String> {
+        mut consume: impl FnMut(Range<u32>, B::Kept, Vec<Metrics>) -> Result<(), B::Error>,
+    ) -> Result<(), B::Error> {
         if block == 0 {
-            return Err("a block of 0 trials".into());
+            return Err(EngineError::EmptyBlock.into());
         }
         match self {
             Engine::Cpu => {
@@ -262,7 +287,7 @@ impl Engine {
                             .lock()
                             .unwrap_or_else(|e| e.into_inner())
                             .pop_front()
-                            .ok_or("results without their block")?;
+                            .ok_or(EngineError::LostBlock)?;
                         consume(range, kept, results.iter().map(|r| r.metrics()).collect())
                     },
                 )
@@ -271,9 +296,14 @@ impl Engine {
     }
 
     /// The metrics of every scenario with every law: `out[i][j]` is scenario i with law j.
-    pub fn run(&self, scenarios: &[Scenario], laws: &[Law]) -> Result<Vec<Vec<Metrics>>, String> {
-        let n = u32::try_from(scenarios.len())
-            .map_err(|_| format!("{} trials: at most u32::MAX per run", scenarios.len()))?;
+    pub fn run(
+        &self,
+        scenarios: &[Scenario],
+        laws: &[Law],
+    ) -> Result<Vec<Vec<Metrics>>, EngineError> {
+        let n = u32::try_from(scenarios.len()).map_err(|_| EngineError::TooManyTrials {
+            trials: scenarios.len(),
+        })?;
         let mut out = Vec::with_capacity(scenarios.len());
         self.run_stream(
             n,
@@ -294,7 +324,7 @@ impl Engine {
         &self,
         scenarios: &[Scenario],
         law: Law,
-    ) -> Result<Vec<(Metrics, Vec<StepRecord>)>, String> {
+    ) -> Result<Vec<(Metrics, Vec<StepRecord>)>, EngineError> {
         match self {
             Engine::Cpu => Ok(scenarios
                 .par_iter()

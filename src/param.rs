@@ -412,10 +412,13 @@ mod tests {
         x: Param,
     }
 
-    fn parse(s: &str) -> Result<Param, String> {
-        toml::from_str::<Doc>(&format!("x = {s}"))
-            .map(|d| d.x)
-            .map_err(|e| e.to_string())
+    fn parse(s: &str) -> Result<Param, toml::de::Error> {
+        toml::from_str::<Doc>(&format!("x = {s}")).map(|d| d.x)
+    }
+
+    /// The message of `s`'s parse error.
+    fn parse_error(s: &str) -> String {
+        parse(s).expect_err(s).to_string()
     }
 
     #[test]
@@ -457,37 +460,13 @@ mod tests {
 
     #[test]
     fn bad_forms_say_what_is_wrong() {
-        assert!(
-            parse("{ gaussian = 1 }")
-                .unwrap_err()
-                .contains("unknown distribution `gaussian`")
-        );
-        assert!(
-            parse("{ uniform = [2, 1] }")
-                .unwrap_err()
-                .contains("a <= b")
-        );
-        assert!(
-            parse("{ normal = { std = -1 } }")
-                .unwrap_err()
-                .contains("std must be >= 0")
-        );
-        assert!(
-            parse("{ normal = { sd = 1 } }")
-                .unwrap_err()
-                .contains("unknown field `sd`")
-        );
-        assert!(
-            parse("{ choice = [] }")
-                .unwrap_err()
-                .contains("at least one")
-        );
-        assert!(
-            parse("{ uniform = [0, 1], choice = [1] }")
-                .unwrap_err()
-                .contains("exactly one kind")
-        );
-        assert!(parse("\"three\"").unwrap_err().contains("a number"));
+        assert!(parse_error("{ gaussian = 1 }").contains("unknown distribution `gaussian`"));
+        assert!(parse_error("{ uniform = [2, 1] }").contains("a <= b"));
+        assert!(parse_error("{ normal = { std = -1 } }").contains("std must be >= 0"));
+        assert!(parse_error("{ normal = { sd = 1 } }").contains("unknown field `sd`"));
+        assert!(parse_error("{ choice = [] }").contains("at least one"));
+        assert!(parse_error("{ uniform = [0, 1], choice = [1] }").contains("exactly one kind"));
+        assert!(parse_error("\"three\"").contains("a number"));
     }
 
     #[test]
@@ -528,7 +507,7 @@ mod tests {
             ("{ lognormal = { mu = 705, sigma = 1 } }", "overflows"),
             ("{ normal = { mean = 1e308, std = 1e308 } }", "overflows"),
         ] {
-            let e = parse(text).unwrap_err();
+            let e = parse_error(text);
             assert!(e.contains(why), "{text}: {e}");
         }
         // Near the edge but finite, or bounded by a clamp: accepted.

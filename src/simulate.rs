@@ -3,7 +3,7 @@
 use crate::config::{ConfigError, LoadedConfig};
 use crate::cpu::metrics::Metrics;
 use crate::cpu::trial::StepRecord;
-use crate::engine::Engine;
+use crate::engine::{Engine, EngineError};
 use crate::model::Law;
 pub use crate::report::step::trajectory_json;
 use crate::resolve::{self, Calibration};
@@ -28,14 +28,19 @@ pub fn prepare(cfg: &LoadedConfig, seed: u64) -> Result<(Scenario, Vec<Law>), Co
 
 /// Runs every law on `sc` on `engine`; trajectories (from the same engine) are kept when
 /// `record` is set.
-pub fn run(sc: &Scenario, laws: &[Law], engine: &Engine, record: bool) -> Result<Vec<Run>, String> {
+pub fn run(
+    sc: &Scenario,
+    laws: &[Law],
+    engine: &Engine,
+    record: bool,
+) -> Result<Vec<Run>, EngineError> {
     if record {
         laws.iter()
             .map(|&law| {
                 let (metrics, trajectory) = engine
                     .record(std::slice::from_ref(sc), law)?
                     .pop()
-                    .ok_or("the engine recorded nothing")?;
+                    .ok_or(EngineError::NothingRecorded)?;
                 Ok(Run {
                     law,
                     metrics,

@@ -193,10 +193,10 @@ fn small_gpu_run_keeps_the_deterministic_verdicts() {
 
 /// The shipped program with the trifocal law's rate scaled by the encoder's reading: a law
 /// that reads the encoder. Test-only; nothing in the production path knows of it.
-fn encoder_reaching_trifocal(backend: Backend) -> Result<Engine, String> {
+fn encoder_reaching_trifocal(backend: Backend) -> Result<Engine, laservs::gpu::GpuError> {
     assert_eq!(backend, Backend::Gpu);
-    let gpu =
-        laservs::gpu::device::select(laservs::gpu::device::Choice::Gpu)?.ok_or("no adapter")?;
+    let gpu = laservs::gpu::device::select(laservs::gpu::device::Choice::Gpu)?
+        .expect("a required GPU is an adapter or an error");
     let shipped = laservs::gpu::shader::source(laservs::gpu::shader::Integers::of(&gpu.device));
     let call = "return trifocal(cam0.f, cam1.f, m0, m1, pd0, pd1, false);";
     assert_eq!(shipped.matches(call).count(), 1, "the trifocal case moved");

@@ -150,7 +150,8 @@ fn select_finds_an_adapter_here() {
         // Without an adapter, a required GPU is an error that says what to install.
         let e = device::select(Choice::Gpu)
             .err()
-            .expect("Choice::Gpu without an adapter");
+            .expect("Choice::Gpu without an adapter")
+            .to_string();
         assert!(e.contains("mesa-vulkan-drivers"), "{e}");
         return;
     };
@@ -236,7 +237,8 @@ fn batching_keeps_every_item_in_order() {
     );
     let twice = runner
         .run(&input[..10], &[Law::Epipolar, Law::Epipolar])
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
     assert!(twice.contains("twice"), "{twice}");
     assert_eq!(runner.run(&[], &LAWS).unwrap(), vec![]);
 }
@@ -299,7 +301,7 @@ enum Event {
 
 /// `prepare` of batch k+1 happens before batch k is consumed; every range comes once, in order.
 /// Writes the test trials of `r` into `into`.
-fn write(r: std::ops::Range<u32>, into: &mut Records) -> Result<Needs, String> {
+fn write(r: std::ops::Range<u32>, into: &mut Records) -> anyhow::Result<Needs> {
     let trials: Vec<Trial> = r.map(trial).collect();
     Ok(into.fill(&trials))
 }
@@ -370,22 +372,22 @@ fn closure_and_argument_errors_are_err() {
         10,
         |r, into| {
             if r.start == 20 {
-                Err("boom".into())
+                Err(anyhow::anyhow!("boom"))
             } else {
                 ok(r, into)
             }
         },
         |_, _| Ok(()),
     );
-    assert_eq!(e, Err("boom".to_string()));
+    assert_eq!(e.map_err(|e| e.to_string()), Err("boom".to_string()));
     let e = runner.run_streamed(50, &LAWS, 10, ok, |r, _| {
         if r.start == 30 {
-            Err("full".into())
+            Err(anyhow::anyhow!("full"))
         } else {
             Ok(())
         }
     });
-    assert_eq!(e, Err("full".to_string()));
+    assert_eq!(e.map_err(|e| e.to_string()), Err("full".to_string()));
     assert!(
         runner
             .run_streamed(50, &LAWS, 0, ok, |_, _| Ok(()))
@@ -406,7 +408,8 @@ fn shader_errors_are_err_not_panics() {
     let broken = test_wgsl().replace("let i = gid.x;", "let i = gid.x");
     let e = Runner::new(gpu, &broken)
         .err()
-        .expect("a syntax error must be an Err");
+        .expect("a syntax error must be an Err")
+        .to_string();
     eprintln!("{e}");
     assert!(
         e.contains("rng_test") || e.to_lowercase().contains("expected"),
@@ -427,7 +430,8 @@ fn shader_errors_are_err_not_panics() {
     assert_ne!(no_trials, test_wgsl());
     let e = Runner::new(gpu, &no_trials)
         .and_then(|r| r.run(&trials(3), &[Law::Standard]))
-        .expect_err("a missing run_trials must be an Err");
+        .expect_err("a missing run_trials must be an Err")
+        .to_string();
     eprintln!("{e}");
     assert!(e.contains("run_trials") || e.contains("rejected"), "{e}");
 }

@@ -408,7 +408,7 @@ pub fn run(
 
 /// How a run gets its engine from the plan's backend: [`Engine::select`], or (for a program
 /// other than the shipped one, e.g. a test's variant of a shader) any function like it.
-pub type EngineFor<'a> = &'a dyn Fn(crate::config::Backend) -> Result<Engine, String>;
+pub type EngineFor<'a> = &'a dyn Fn(crate::config::Backend) -> Result<Engine, crate::gpu::GpuError>;
 
 /// [`run`] on the engine that `engine_for` gives for the plan's backend.
 pub fn run_on(

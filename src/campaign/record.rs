@@ -109,7 +109,7 @@ pub fn record(
             if of_law.is_empty() {
                 continue;
             }
-            let runs = engine.record(&of_law, *law).map_err(anyhow::Error::msg)?;
+            let runs = engine.record(&of_law, *law)?;
             for (i, run) in which.into_iter().zip(runs) {
                 recorded[i] = Some(run);
             }
@@ -117,7 +117,7 @@ pub fn record(
         for ((s, sc), run) in batch.iter().zip(&scenarios).zip(recorded) {
             let (metrics, trajectory) = run.expect("every selected law is a controller");
             let r = recording(s, &trajectory, sc.cameras.len(), metrics.failure);
-            writer.write(&r).map_err(anyhow::Error::msg)?;
+            writer.write(&r)?;
         }
     }
     Ok(())

@@ -144,7 +144,7 @@ pub fn replay(
     };
     let (metrics, trajectory) = engine
         .record(std::slice::from_ref(&scenario), law)
-        .map_err(engine_error)?
+        .map_err(|e| engine_error(e.to_string()))?
         .pop()
         .ok_or_else(|| engine_error("the engine recorded nothing".into()))?;
     let backend = engine.name();

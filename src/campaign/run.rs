@@ -286,14 +286,13 @@ pub fn run_points(
     for p in from.0..plan.points.len() {
         // The engine counts from 0; a shard's trials, or a resumed run's, start further on.
         let start = if p == from.0 { from.1 } else { trials.start };
-        let mut failure: Option<anyhow::Error> = None;
         let blocks = PointBlocks {
             preparer,
             schema,
             p,
             start,
         };
-        let result = engine.run_stream(
+        engine.run_stream(
             trials.end - start,
             laws,
             block,
@@ -302,17 +301,9 @@ pub fn run_points(
                 let range = blocks.shifted(range);
                 fill_outcomes(schema, &mut b, &metrics);
                 progress(range.len() as u64);
-                sink(b).map_err(|e| {
-                    let message = e.to_string();
-                    failure = Some(e);
-                    message
-                })
+                sink(b)
             },
-        );
-        if let Some(e) = failure {
-            return Err(e);
-        }
-        result.map_err(anyhow::Error::msg)?;
+        )?;
     }
     Ok(())
 }
@@ -333,17 +324,18 @@ impl PointBlocks<'_> {
 
 impl Blocks for PointBlocks<'_> {
     type Kept = Block;
+    type Error = anyhow::Error;
 
-    fn scenarios(&self, range: Range<u32>) -> Result<(Prepared, Block), String> {
-        self.preparer
-            .block(self.schema, self.p, self.shifted(range))
-            .map_err(|e| e.to_string())
+    fn scenarios(&self, range: Range<u32>) -> anyhow::Result<(Prepared, Block)> {
+        Ok(self
+            .preparer
+            .block(self.schema, self.p, self.shifted(range))?)
     }
 
-    fn packed(&self, range: Range<u32>, into: Records) -> Result<(Needs, Block), String> {
-        self.preparer
-            .packed_block(self.schema, self.p, self.shifted(range), into)
-            .map_err(|e| e.to_string())
+    fn packed(&self, range: Range<u32>, into: Records) -> anyhow::Result<(Needs, Block)> {
+        Ok(self
+            .preparer
+            .packed_block(self.schema, self.p, self.shifted(range), into)?)
     }
 }
 

@@ -8,12 +8,23 @@
 //! trajectory is compared with the nominal one step by step, bitwise: the beam at every step and
 //! the rate sent. A law whose trajectories are all identical does not read that belief.
 
-use crate::config::LoadedConfig;
+use crate::config::{ConfigError, LoadedConfig};
 use crate::cpu::trial::{StepRecord, run_trial};
 use crate::keys::Key;
 use crate::model::Law;
 use crate::param::Param;
 use crate::resolve::{Calibration, single};
+
+/// Why a measurement could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadsError {
+    /// A probe of a key that is not a belief nor the encoder's noise.
+    #[error("no probe for `{key}`")]
+    NoProbe { key: &'static str },
+    /// A probed config does not resolve into a scenario.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+}
 
 /// A belief perturbed on its own: the key, and the value it is given.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -102,7 +113,7 @@ impl Reads {
 /// are `[perturb]` beliefs: a config with calibration by procedure is measured with
 /// `method = "perturb"` (the procedure would replace what the probe perturbs, and every law
 /// would look blind to it).
-fn probed(cfg: &LoadedConfig, probe: Option<Probe>) -> Result<LoadedConfig, String> {
+fn probed(cfg: &LoadedConfig, probe: Option<Probe>) -> Result<LoadedConfig, ReadsError> {
     let mut c = cfg.clone();
     c.config.calibration.method = crate::config::CalibrationMethod::Perturb;
     let zero = Param::Fixed(0.0);
@@ -130,7 +141,7 @@ fn probed(cfg: &LoadedConfig, probe: Option<Probe>) -> Result<LoadedConfig, Stri
             Key::NormalDeg => &mut p.normal_deg,
             Key::DistanceScale => &mut p.distance_scale,
             Key::SensorEncoderNoiseRad => &mut c.config.sensor.encoder_noise_rad,
-            other => return Err(format!("no probe for `{}`", other.name())),
+            other => return Err(ReadsError::NoProbe { key: other.name() }),
         };
         *slot = v;
     }
@@ -146,8 +157,8 @@ pub fn same_trajectory(a: &[StepRecord], b: &[StepRecord]) -> bool {
         })
 }
 
-fn trajectory(cfg: &LoadedConfig, seed: u64, law: Law) -> Result<Vec<StepRecord>, String> {
-    let sc = single(cfg, seed, Calibration::Perturbed).map_err(|e| e.to_string())?;
+fn trajectory(cfg: &LoadedConfig, seed: u64, law: Law) -> Result<Vec<StepRecord>, ReadsError> {
+    let sc = single(cfg, seed, Calibration::Perturbed)?;
     let mut steps = Vec::new();
     run_trial(&sc, law, &mut steps);
     Ok(steps)
@@ -155,7 +166,7 @@ fn trajectory(cfg: &LoadedConfig, seed: u64, law: Law) -> Result<Vec<StepRecord>
 
 /// Measures every law of `cfg` under every probe of `probes` on `trials` trials (seeds 0 …
 /// trials − 1; give `cfg` start and target cones so that they differ).
-pub fn measure(cfg: &LoadedConfig, probes: &[Probe], trials: u32) -> Result<Reads, String> {
+pub fn measure(cfg: &LoadedConfig, probes: &[Probe], trials: u32) -> Result<Reads, ReadsError> {
     let laws: Vec<Law> = cfg.config.controllers.clone();
     let nominal = probed(cfg, None)?;
     let variants = probes

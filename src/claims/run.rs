@@ -58,7 +58,7 @@ fn run_nominal(
 ) -> anyhow::Result<(Ran, CampaignRun)> {
     let started = std::time::Instant::now();
     let (sc, laws) = crate::simulate::prepare(cfg, 0).map_err(|e| anyhow!("{}: {e}", c.path))?;
-    let runs = crate::simulate::run(&sc, &laws, engine, true).map_err(anyhow::Error::msg)?;
+    let runs = crate::simulate::run(&sc, &laws, engine, true)?;
     let ran = Ran::Nominal {
         runs: runs
             .into_iter()
@@ -261,7 +261,7 @@ pub fn run_on(
     engine_for: crate::campaign::EngineFor,
 ) -> anyhow::Result<ClaimsReport> {
     let started = std::time::Instant::now();
-    let engine = engine_for(opts.backend).map_err(anyhow::Error::msg)?;
+    let engine = engine_for(opts.backend)?;
     let configs = opts.out.join("configs");
     std::fs::create_dir_all(&configs)
         .with_context(|| format!("cannot create {}", configs.display()))?;

@@ -9,7 +9,7 @@
 //! and machines without a GPU use to run the WGSL backend. [`select`] prefers hardware and takes
 //! a software adapter only when there is no hardware one.
 
-use std::fmt::Write as _;
+use super::error::{GpuError, OpenError};
 use crate::schema::summary::{DeviceType, GraphicsApi};
 
 /// An open device: everything the runner needs.
@@ -92,7 +92,7 @@ pub fn describe(info: &wgpu::AdapterInfo) -> String {
     )
 }
 
-fn open(adapter: &wgpu::Adapter) -> Result<Gpu, String> {
+fn open(adapter: &wgpu::Adapter) -> Result<Gpu, OpenError> {
     let info = adapter.get_info();
     let limits = adapter.limits();
     let desc = wgpu::DeviceDescriptor {
@@ -102,8 +102,11 @@ fn open(adapter: &wgpu::Adapter) -> Result<Gpu, String> {
         required_limits: limits.clone(),
         ..Default::default()
     };
-    let (device, queue) = pollster::block_on(adapter.request_device(&desc))
-        .map_err(|e| format!("{}: {e}", describe(&info)))?;
+    let (device, queue) =
+        pollster::block_on(adapter.request_device(&desc)).map_err(|cause| OpenError {
+            device: describe(&info),
+            cause,
+        })?;
     let limits = device.limits();
     Ok(Gpu {
         device,
@@ -120,30 +123,26 @@ fn open(adapter: &wgpu::Adapter) -> Result<Gpu, String> {
 /// `Ok(None)` only with [`Choice::Auto`] when there is no adapter at all (the caller falls back
 /// to the CPU). An error when `Choice::Gpu` finds no adapter, or when adapters exist but none
 /// could open a device (a broken driver should not be silently replaced by the CPU).
-pub fn select(choice: Choice) -> Result<Option<Gpu>, String> {
+pub fn select(choice: Choice) -> Result<Option<Gpu>, GpuError> {
     let mut found = enumerate();
     if found.is_empty() {
         return match choice {
             Choice::Auto => Ok(None),
-            Choice::Gpu => Err(format!(
-                "no GPU adapter found (backends {:?}); for a software Vulkan driver install \
-                 mesa-vulkan-drivers (lavapipe), or check the GPU driver and VK_ICD_FILENAMES",
-                backends()
-            )),
+            Choice::Gpu => Err(GpuError::NoAdapter {
+                backends: backends(),
+            }),
         };
     }
     // Stable: among equals, the driver's order.
     found.sort_by_key(|a| rank(a.get_info().device_type));
-    let mut errors = String::new();
+    let mut failures = Vec::new();
     for adapter in &found {
         match open(adapter) {
             Ok(gpu) => return Ok(Some(gpu)),
-            Err(e) => {
-                let _ = write!(errors, "\n  {e}");
-            }
+            Err(e) => failures.push(e),
         }
     }
-    Err(format!("no adapter could open a device:{errors}"))
+    Err(GpuError::NoDevice { failures })
 }
 
 /// Points `XDG_RUNTIME_DIR` at a private directory (per user, mode 0700) when it is unset or
@@ -208,11 +207,24 @@ mod tests {
     #[test]
     fn adapter_names_are_wgpu_names() {
         use wgpu::{Backend as B, DeviceType as D};
-        for b in [B::Noop, B::Vulkan, B::Metal, B::Dx12, B::Gl, B::BrowserWebGpu] {
+        for b in [
+            B::Noop,
+            B::Vulkan,
+            B::Metal,
+            B::Dx12,
+            B::Gl,
+            B::BrowserWebGpu,
+        ] {
             let name = serde_json::to_string(&graphics_api(b)).unwrap();
             assert_eq!(name, format!("\"{b:?}\""));
         }
-        for d in [D::Other, D::IntegratedGpu, D::DiscreteGpu, D::VirtualGpu, D::Cpu] {
+        for d in [
+            D::Other,
+            D::IntegratedGpu,
+            D::DiscreteGpu,
+            D::VirtualGpu,
+            D::Cpu,
+        ] {
             let name = serde_json::to_string(&device_type(d)).unwrap();
             assert_eq!(name, format!("\"{d:?}\""));
         }

@@ -1,11 +1,12 @@
 //! Running the WGSL program: trials in batches, with the upload and preparation of the next
 //! batch overlapping the GPU's work on the current one, and the `rng_test` entry point.
 //!
-//! Errors of wgpu (validation, out of memory, a lost device) become `Err(String)`: the device's
-//! uncaptured-error handler records them instead of panicking, and the runner checks the record
-//! after every wait.
+//! Errors of wgpu (validation, out of memory, a lost device) become [`GpuError::Reported`]: the
+//! device's uncaptured-error handler records them instead of panicking, and the runner checks
+//! the record after every wait.
 
 use super::device::{Gpu, describe};
+use super::error::{GpuError, ProgramError, Report};
 use super::layout::{MAX_LAWS, Params, StepRecordGpu, Trial, TrialResult};
 use crate::model::Law;
 use bytemuck::Pod;
@@ -28,13 +29,13 @@ const RECORD_SIZE: u64 = size_of::<StepRecordGpu>() as u64;
 const RNG_IN_SIZE: u64 = 32;
 const RNG_OUT_SIZE: u64 = 16;
 
-type Errors = Arc<Mutex<Vec<String>>>;
+type Errors = Arc<Mutex<Vec<Report>>>;
 
-fn record(errors: &Errors, message: String) {
+fn record(errors: &Errors, report: Report) {
     errors
         .lock()
         .unwrap_or_else(|e| e.into_inner())
-        .push(message);
+        .push(report);
 }
 
 /// What the trials of a batch need compiled in. On lavapipe every branch runs masked on both
@@ -159,9 +160,9 @@ pub struct Runner {
 
 /// The most general variant's compilation.
 enum General {
-    Compiling(std::thread::JoinHandle<Result<wgpu::ComputePipeline, String>>),
+    Compiling(std::thread::JoinHandle<Result<wgpu::ComputePipeline, ProgramError>>),
     Ready,
-    Failed(String),
+    Failed(ProgramError),
 }
 
 /// The buffers of one batch in flight; [`Runner::run_streamed`] alternates between two.
@@ -267,19 +268,17 @@ impl Runner {
     /// the `rng_test` pipeline, and the general `run_trials` one on a thread of its own. A WGSL
     /// or pipeline error is an `Err` with wgpu's message, never a panic: of `new`, or (for
     /// `run_trials`) of the first run.
-    pub fn new(gpu: Gpu, wgsl: &str) -> Result<Self, String> {
+    pub fn new(gpu: Gpu, wgsl: &str) -> Result<Self, GpuError> {
         let errors: Errors = Arc::default();
         {
             let errors = errors.clone();
             gpu.device
-                .on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
-                    record(&errors, e.to_string())
-                }));
+                .on_uncaptured_error(Arc::new(move |e: wgpu::Error| record(&errors, e.into())));
         }
         {
             let errors = errors.clone();
             gpu.device.set_device_lost_callback(move |reason, message| {
-                record(&errors, format!("device lost ({reason:?}): {message}"));
+                record(&errors, Report::Lost { reason, message });
             });
         }
         let device = &gpu.device;
@@ -314,8 +313,10 @@ impl Runner {
             immediate_size: 0,
         });
         let described = describe(&gpu.info);
-        let rejected =
-            move |e: wgpu::Error| format!("the WGSL program is rejected by {described}: {e}");
+        let rejected = move |e: wgpu::Error| ProgramError::Rejected {
+            device: described.clone(),
+            message: e.to_string(),
+        };
         // The most general variant on a thread of its own, in its own error scope (scopes are
         // per thread): on a CPU device (lavapipe) its compilation takes a core for a few
         // tenths of a second, while the first batches are prepared on the others. A program
@@ -342,7 +343,7 @@ impl Runner {
         let rng_pipeline = pipeline(device, &module, "rng_test", None, &[]);
         let rng_layout = rng_pipeline.get_bind_group_layout(0);
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(rejected(e));
+            return Err(rejected(e).into());
         }
         let runner = Self {
             gpu,
@@ -360,7 +361,7 @@ impl Runner {
     }
 
     /// Waits for the most general variant's compilation; its error, if the device rejected it.
-    fn ready(&self) -> Result<(), String> {
+    fn ready(&self) -> Result<(), GpuError> {
         let mut general = self.general.lock().unwrap_or_else(|e| e.into_inner());
         *general = match std::mem::replace(&mut *general, General::Ready) {
             General::Compiling(handle) => match handle.join() {
@@ -372,12 +373,12 @@ impl Runner {
                     General::Ready
                 }
                 Ok(Err(e)) => General::Failed(e),
-                Err(_) => General::Failed("the compilation of the WGSL program panicked".into()),
+                Err(_) => General::Failed(ProgramError::Panicked),
             },
             done => done,
         };
         match &*general {
-            General::Failed(e) => Err(e.clone()),
+            General::Failed(e) => Err(e.clone().into()),
             _ => Ok(()),
         }
     }
@@ -404,18 +405,15 @@ impl Runner {
     }
 
     /// The errors wgpu reported since the last check, as one `Err`.
-    fn check(&self) -> Result<(), String> {
+    fn check(&self) -> Result<(), GpuError> {
         let mut errors = self.errors.lock().unwrap_or_else(|e| e.into_inner());
         if errors.is_empty() {
             Ok(())
         } else {
-            let message = format!(
-                "wgpu on {}: {}",
-                describe(&self.gpu.info),
-                errors.join("; ")
-            );
-            errors.clear();
-            Err(message)
+            Err(GpuError::Reported {
+                device: describe(&self.gpu.info),
+                reports: std::mem::take(&mut *errors),
+            })
         }
     }
 
@@ -586,7 +584,7 @@ impl Runner {
         readback: &wgpu::Buffer,
         index: wgpu::SubmissionIndex,
         bytes: u64,
-    ) -> Result<Vec<T>, String> {
+    ) -> Result<Vec<T>, GpuError> {
         self.map(
             readback,
             wgpu::MapMode::Read,
@@ -597,7 +595,11 @@ impl Runner {
         let out = {
             let view = readback
                 .get_mapped_range(..bytes)
-                .map_err(|e| format!("reading the results buffer: {e}"))?;
+                .map_err(|cause| GpuError::View {
+                    access: "reading",
+                    what: "results buffer",
+                    cause,
+                })?;
             bytemuck::pod_collect_to_vec(&view)
         };
         readback.unmap();
@@ -612,15 +614,17 @@ impl Runner {
         mode: wgpu::MapMode,
         bytes: u64,
         after: wgpu::SubmissionIndex,
-        what: &str,
-    ) -> Result<(), String> {
+        what: &'static str,
+    ) -> Result<(), GpuError> {
         let (tx, rx) = mpsc::channel();
         buffer.map_async(mode, ..bytes, move |r| {
             let _ = tx.send(r);
         });
         let device = &self.gpu.device;
-        let poll_error =
-            |e: wgpu::PollError| format!("waiting for {}: {e}", describe(&self.gpu.info));
+        let poll_error = |cause| GpuError::Wait {
+            device: describe(&self.gpu.info),
+            cause,
+        };
         device
             .poll(wgpu::PollType::Wait {
                 submission_index: Some(after),
@@ -635,17 +639,16 @@ impl Runner {
                 device
                     .poll(wgpu::PollType::wait_indefinitely())
                     .map_err(poll_error)?;
-                rx.try_recv()
-                    .map_err(|_| format!("the {what} was never mapped"))?
+                rx.try_recv().map_err(|_| GpuError::NeverMapped { what })?
             }
         };
         self.check()?;
-        mapped.map_err(|e| format!("mapping the {what}: {e}"))
+        mapped.map_err(|cause| GpuError::Map { what, cause })
     }
 
     /// Runs every trial with every law, in batches of [`Self::batch_capacity`]; the result of
     /// (trial i, law j) is at `i * laws.len() + j`.
-    pub fn run(&self, trials: &[Trial], laws: &[Law]) -> Result<Vec<TrialResult>, String> {
+    pub fn run(&self, trials: &[Trial], laws: &[Law]) -> Result<Vec<TrialResult>, GpuError> {
         self.run_batched(trials, laws, self.batch_capacity(laws.len() as u32))
     }
 
@@ -655,11 +658,12 @@ impl Runner {
         trials: &[Trial],
         laws: &[Law],
         batch: u32,
-    ) -> Result<Vec<TrialResult>, String> {
-        let n = u32::try_from(trials.len())
-            .map_err(|_| format!("{} trials: at most u32::MAX per run", trials.len()))?;
+    ) -> Result<Vec<TrialResult>, GpuError> {
+        let n = u32::try_from(trials.len()).map_err(|_| GpuError::TooManyTrials {
+            trials: trials.len(),
+        })?;
         let mut out = Vec::with_capacity(trials.len() * laws.len());
-        self.run_streamed(
+        self.run_streamed::<GpuError>(
             n,
             laws,
             batch,
@@ -695,22 +699,27 @@ impl Runner {
     /// calls `consume`. `prepare` writes straight into a mapped upload buffer, one of three in
     /// turn (the one for batch k+2 was last read by batch k-1, which is done): no batch is
     /// copied on the host, and no staging memory is allocated per batch. `prepare` is called
-    /// once per batch, in order; an error of either closure, or of wgpu, stops the run.
-    pub fn run_streamed(
+    /// once per batch, in order; an error of either closure, or of wgpu, stops the run. The
+    /// closures fail with the caller's error type `E`, which the runner's own errors convert
+    /// into.
+    pub fn run_streamed<E: From<GpuError> + Send>(
         &self,
         n_trials: u32,
         laws: &[Law],
         batch: u32,
-        prepare: impl Fn(Range<u32>, Records) -> Result<Needs, String> + Sync,
-        mut consume: impl FnMut(Range<u32>, Vec<TrialResult>) -> Result<(), String>,
-    ) -> Result<(), String> {
+        prepare: impl Fn(Range<u32>, Records) -> Result<Needs, E> + Sync,
+        mut consume: impl FnMut(Range<u32>, Vec<TrialResult>) -> Result<(), E>,
+    ) -> Result<(), E> {
         check_laws(laws)?;
         let n_laws = laws.len() as u32;
         let capacity = self.batch_capacity(n_laws);
         if batch == 0 || batch > capacity {
-            return Err(format!(
-                "batch of {batch} trials: this device takes 1 to {capacity} with {n_laws} laws"
-            ));
+            return Err(GpuError::BatchSize {
+                batch,
+                capacity,
+                laws: n_laws,
+            }
+            .into());
         }
         if n_trials == 0 {
             return Ok(());
@@ -723,10 +732,14 @@ impl Runner {
             (0..n_batches.min(3)).map(|_| self.upload(batch)).collect();
         let upload = |k: u32| &uploads[(k % 3) as usize];
         // The mapped view of batch k's upload buffer, and its records.
-        let view = |k: u32| -> Result<wgpu::BufferViewMut, String> {
+        let view = |k: u32| -> Result<wgpu::BufferViewMut, GpuError> {
             upload(k)
                 .get_mapped_range_mut(..range(k).len() as u64 * TRIAL_SIZE)
-                .map_err(|e| format!("writing the upload buffer: {e}"))
+                .map_err(|cause| GpuError::View {
+                    access: "writing",
+                    what: "upload buffer",
+                    cause,
+                })
         };
         let fill = |k: u32, records: Records| prepare(range(k), records);
         // Batch k's upload buffer, written and unmapped, as the source of its submission.
@@ -778,6 +791,7 @@ impl Runner {
                     .map(|records| s.spawn(move || fill(k + 2, records)));
                 let done = self
                     .read_back::<TrialResult>(&slot.readback, index.clone(), items * RESULT_SIZE)
+                    .map_err(E::from)
                     .and_then(|results| consume(range(k), results));
                 let next = next.map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
                 (next, done)
@@ -802,7 +816,7 @@ impl Runner {
                 )?;
             }
         }
-        self.check()
+        Ok(self.check()?)
     }
 
     /// Runs every trial with every law on the recording variant of `run_trials`: per (trial,
@@ -812,7 +826,7 @@ impl Runner {
         &self,
         trials: &[Trial],
         laws: &[Law],
-    ) -> Result<Vec<(TrialResult, Vec<StepRecordGpu>)>, String> {
+    ) -> Result<Vec<(TrialResult, Vec<StepRecordGpu>)>, GpuError> {
         self.ready()?;
         check_laws(laws)?;
         let n_laws = laws.len() as u32;
@@ -822,10 +836,12 @@ impl Runner {
         let per_trial = u64::from(n_laws) * u64::from(stride) * RECORD_SIZE;
         let by_records = self.buffer_limit() / per_trial;
         if by_records == 0 {
-            return Err(format!(
-                "a trial of {stride} steps with {n_laws} laws needs {per_trial} bytes of records, more than {} can hold in one buffer",
-                describe(&self.gpu.info)
-            ));
+            return Err(GpuError::RecordsTooLarge {
+                steps: stride,
+                laws: n_laws,
+                bytes: per_trial,
+                device: describe(&self.gpu.info),
+            });
         }
         let batch = by_records.min(u64::from(self.batch_capacity(n_laws))) as usize;
         let mut out = Vec::with_capacity(trials.len() * laws.len());
@@ -849,7 +865,7 @@ impl Runner {
     }
 
     /// Philox4x32-10 of each (counter, key) on the GPU, through the `rng_test` entry point.
-    pub fn philox(&self, cases: &[([u32; 4], [u32; 2])]) -> Result<Vec<[u32; 4]>, String> {
+    pub fn philox(&self, cases: &[([u32; 4], [u32; 2])]) -> Result<Vec<[u32; 4]>, GpuError> {
         use wgpu::BufferUsages as U;
         let dim = u64::from(self.gpu.limits.max_compute_workgroups_per_dimension);
         let chunk = (self.buffer_limit() / RNG_IN_SIZE)
@@ -910,21 +926,16 @@ impl Runner {
 
 /// A dispatch runs 1 to [`MAX_LAWS`] laws, each once: each law's specialised program writes
 /// the result slot of its law.
-fn check_laws(laws: &[Law]) -> Result<(), String> {
+fn check_laws(laws: &[Law]) -> Result<(), GpuError> {
     if laws.is_empty() || laws.len() > MAX_LAWS {
-        return Err(format!(
-            "{} laws: a dispatch runs 1 to {MAX_LAWS}",
-            laws.len()
-        ));
+        return Err(GpuError::LawCount { laws: laws.len() });
     }
     match laws
         .iter()
         .enumerate()
         .find(|(i, l)| laws[..*i].contains(l))
     {
-        Some((_, law)) => Err(format!(
-            "`{law}` is listed twice: a dispatch runs each law once"
-        )),
+        Some((_, law)) => Err(GpuError::LawTwice { law: *law }),
         None => Ok(()),
     }
 }

@@ -16,8 +16,61 @@ pub const FILE: &str = "trajectories.mcap";
 pub const METADATA: &str = "laservs";
 const SCHEMA_NAME: &str = "laservs.Step";
 
-fn mcap_error(path: &Path, e: impl std::fmt::Display) -> String {
-    format!("{}: {e}", path.display())
+/// Why `trajectories.mcap` could not be written or read. Each message starts with the file's
+/// path, or the channel's topic. The underlying error is quoted in the message, so it is a
+/// field and not a `#[source]`: a report that walks the chain would repeat it.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    /// Creating, syncing, renaming or reading the file.
+    #[error("{path}: {cause}")]
+    Io {
+        path: PathBuf,
+        cause: std::io::Error,
+    },
+    /// The MCAP library refused a record, or could not parse the file.
+    #[error("{path}: {cause}")]
+    Mcap {
+        path: PathBuf,
+        cause: mcap::McapError,
+    },
+    /// A trial's channel lacks one of its metadata keys.
+    #[error("channel {topic} has no `{key}` metadata")]
+    MissingMetadata { topic: String, key: String },
+    /// A trial's channel has a metadata value that is not a number.
+    #[error("channel {topic}: `{key}`: {cause}")]
+    BadMetadata {
+        topic: String,
+        key: String,
+        cause: std::num::ParseIntError,
+    },
+    /// A channel's topic is not the one its metadata name (`expected`).
+    #[error("{path}: channel {topic} has the metadata of {expected}")]
+    TopicMismatch {
+        path: PathBuf,
+        topic: String,
+        expected: String,
+    },
+    /// A message that does not decode as a step.
+    #[error("{path}: {topic}: {cause}")]
+    BadStep {
+        path: PathBuf,
+        topic: String,
+        cause: serde_json::Error,
+    },
+}
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> RecordingError + '_ {
+    move |cause| RecordingError::Io {
+        path: path.to_path_buf(),
+        cause,
+    }
+}
+
+fn mcap_error(path: &Path) -> impl FnOnce(mcap::McapError) -> RecordingError + '_ {
+    move |cause| RecordingError::Mcap {
+        path: path.to_path_buf(),
+        cause,
+    }
 }
 
 /// Writes the recordings one by one to a temporary file that becomes `path` on `finish`; a
@@ -39,9 +92,9 @@ impl McapWriter {
         path: &Path,
         identity: &BTreeMap<String, String>,
         cameras: &[CameraInfo],
-    ) -> Result<Self, String> {
-        let tmp = crate::output::temp_path(path, "tmp").map_err(|e| mcap_error(path, e))?;
-        let file = File::create(&tmp).map_err(|e| mcap_error(&tmp, e))?;
+    ) -> Result<Self, RecordingError> {
+        let tmp = crate::output::temp_path(path, "tmp").map_err(io_error(path))?;
+        let file = File::create(&tmp).map_err(io_error(&tmp))?;
         let mut this = Self {
             writer: None,
             schema_id: 0,
@@ -58,7 +111,7 @@ impl McapWriter {
             .chunk_size(Some(4 << 20))
             .profile("")
             .create(BufWriter::new(file))
-            .map_err(|e| mcap_error(path, e))?;
+            .map_err(mcap_error(path))?;
         this.schema_id = writer
             .add_schema(
                 SCHEMA_NAME,
@@ -67,19 +120,19 @@ impl McapWriter {
                     .expect("the schema serialises")
                     .as_bytes(),
             )
-            .map_err(|e| mcap_error(path, e))?;
+            .map_err(mcap_error(path))?;
         for (id, (name, _, text)) in this.foxglove_ids.iter_mut().zip(foxglove::SCHEMAS) {
             // Byte for byte the vendored file.
             *id = writer
                 .add_schema(name, "jsonschema", text.as_bytes())
-                .map_err(|e| mcap_error(path, e))?;
+                .map_err(mcap_error(path))?;
         }
         writer
             .write_metadata(&mcap::records::Metadata {
                 name: METADATA.into(),
                 metadata: identity.clone(),
             })
-            .map_err(|e| mcap_error(path, e))?;
+            .map_err(mcap_error(path))?;
         this.writer = Some(writer);
         Ok(this)
     }
@@ -89,7 +142,7 @@ impl McapWriter {
     }
 
     /// One topic with one message per step; `log_time` is the simulated time in ns.
-    pub fn write(&mut self, rec: &Recording) -> Result<(), String> {
+    pub fn write(&mut self, rec: &Recording) -> Result<(), RecordingError> {
         let metadata = BTreeMap::from([
             ("point".to_string(), rec.point.to_string()),
             ("trial".to_string(), rec.trial.to_string()),
@@ -101,7 +154,7 @@ impl McapWriter {
         let writer = self.writer();
         let channel = writer
             .add_channel(schema_id, &rec.topic(), "json", &metadata)
-            .map_err(|e| mcap_error(&path, e))?;
+            .map_err(mcap_error(&path))?;
         for step in &rec.steps {
             let time = (step.t * 1e9).round() as u64;
             let data = serde_json::to_vec(step).expect("a step serialises");
@@ -115,7 +168,7 @@ impl McapWriter {
                     },
                     &data,
                 )
-                .map_err(|e| mcap_error(&path, e))?;
+                .map_err(mcap_error(&path))?;
         }
         let ids = self.foxglove_ids;
         let messages = foxglove::messages(&rec.steps, &self.cameras);
@@ -139,7 +192,7 @@ impl McapWriter {
                             "json",
                             &meta,
                         )
-                        .map_err(|e| mcap_error(&path, e))?;
+                        .map_err(mcap_error(&path))?;
                     channels.insert(key, (c, 0u32));
                     (c, 0)
                 }
@@ -154,17 +207,17 @@ impl McapWriter {
                     },
                     &m.data,
                 )
-                .map_err(|e| mcap_error(&path, e))?;
+                .map_err(mcap_error(&path))?;
         }
         Ok(())
     }
 
     /// Adds the attachments (name, media type, bytes), writes the summary section and renames
     /// the file into place.
-    pub fn finish(mut self, attachments: &[(&str, &str, &[u8])]) -> Result<(), String> {
+    pub fn finish(mut self, attachments: &[(&str, &str, &[u8])]) -> Result<(), RecordingError> {
         let path = self.path.clone();
         let mut writer = self.writer.take().expect("present until finish");
-        let result = (|| -> Result<(), String> {
+        let result = (|| -> Result<(), RecordingError> {
             for (name, media_type, data) in attachments {
                 writer
                     .attach(&mcap::Attachment {
@@ -174,15 +227,15 @@ impl McapWriter {
                         media_type: (*media_type).into(),
                         data: std::borrow::Cow::Borrowed(data),
                     })
-                    .map_err(|e| mcap_error(&path, e))?;
+                    .map_err(mcap_error(&path))?;
             }
-            writer.finish().map_err(|e| mcap_error(&path, e))?;
+            writer.finish().map_err(mcap_error(&path))?;
             let file = writer
                 .into_inner()
                 .into_inner()
-                .map_err(|e| mcap_error(&path, e.into_error()))?;
-            file.sync_all().map_err(|e| mcap_error(&path, e))?;
-            std::fs::rename(&self.tmp, &path).map_err(|e| mcap_error(&path, e))
+                .map_err(|e| io_error(&path)(e.into_error()))?;
+            file.sync_all().map_err(io_error(&path))?;
+            std::fs::rename(&self.tmp, &path).map_err(io_error(&path))
         })();
         if result.is_err() {
             let _ = std::fs::remove_file(&self.tmp);
@@ -209,19 +262,22 @@ pub struct Recorded {
     pub attachments: Vec<(String, Vec<u8>)>,
 }
 
-fn channel_key<'a>(channel: &'a mcap::Channel, key: &str) -> Result<&'a str, String> {
+fn channel_key<'a>(channel: &'a mcap::Channel, key: &str) -> Result<&'a str, RecordingError> {
     channel
         .metadata
         .get(key)
         .map(String::as_str)
-        .ok_or_else(|| format!("channel {} has no `{key}` metadata", channel.topic))
+        .ok_or_else(|| RecordingError::MissingMetadata {
+            topic: channel.topic.clone(),
+            key: key.to_string(),
+        })
 }
 
 /// Reads every recording, the identity and the attachments. Each message must decode as a
 /// [`StepMessage`] and each channel's topic must match its metadata.
-pub fn read(path: &Path) -> Result<Recorded, String> {
-    let bytes = std::fs::read(path).map_err(|e| mcap_error(path, e))?;
-    let err = |e: mcap::McapError| mcap_error(path, e);
+pub fn read(path: &Path) -> Result<Recorded, RecordingError> {
+    let bytes = std::fs::read(path).map_err(io_error(path))?;
+    let err = |e| mcap_error(path)(e);
     let mut out = Recorded::default();
     let mut index: BTreeMap<u16, usize> = BTreeMap::new();
     for message in mcap::MessageStream::new(&bytes).map_err(err)? {
@@ -238,10 +294,14 @@ pub fn read(path: &Path) -> Result<Recorded, String> {
         let slot = match index.get(&channel.id) {
             Some(&i) => i,
             None => {
-                let parse = |key: &str| -> Result<u64, String> {
-                    channel_key(channel, key)?
-                        .parse()
-                        .map_err(|e| format!("channel {}: `{key}`: {e}", channel.topic))
+                let parse = |key: &str| -> Result<u64, RecordingError> {
+                    channel_key(channel, key)?.parse().map_err(|cause| {
+                        RecordingError::BadMetadata {
+                            topic: channel.topic.clone(),
+                            key: key.to_string(),
+                            cause,
+                        }
+                    })
                 };
                 let rec = Recording {
                     point: parse("point")? as usize,
@@ -254,20 +314,23 @@ pub fn read(path: &Path) -> Result<Recorded, String> {
                     steps: Vec::new(),
                 };
                 if rec.topic() != channel.topic {
-                    return Err(format!(
-                        "{}: channel {} has the metadata of {}",
-                        path.display(),
-                        channel.topic,
-                        topic(rec.point, rec.trial, &rec.controller)
-                    ));
+                    return Err(RecordingError::TopicMismatch {
+                        path: path.to_path_buf(),
+                        topic: channel.topic.clone(),
+                        expected: topic(rec.point, rec.trial, &rec.controller),
+                    });
                 }
                 out.recordings.push(rec);
                 index.insert(channel.id, out.recordings.len() - 1);
                 out.recordings.len() - 1
             }
         };
-        let step: StepMessage = serde_json::from_slice(&message.data)
-            .map_err(|e| format!("{}: {}: {e}", path.display(), channel.topic))?;
+        let step: StepMessage =
+            serde_json::from_slice(&message.data).map_err(|cause| RecordingError::BadStep {
+                path: path.to_path_buf(),
+                topic: channel.topic.clone(),
+                cause,
+            })?;
         out.recordings[slot].steps.push(step);
     }
     if let Some(summary) = mcap::Summary::read(&bytes).map_err(err)? {
