@@ -126,7 +126,8 @@ pub trait Blocks: Sync {
     /// What the caller keeps of a block until its metrics come back (its draws, say).
     type Kept: Send;
     /// What preparing a block, or consuming its metrics, fails with: the error of the whole
-    /// run, which the engine's own errors convert into.
+    /// run, which the engine's own errors convert into (the GPU runner's directly, hence
+    /// `From<GpuError>` beside `From<EngineError>`).
     type Error: From<EngineError> + From<GpuError> + Send;
 
     /// The scenarios of trials `range`, for the CPU reference.
@@ -242,7 +243,8 @@ impl Engine {
     /// metrics (`range.len() * laws.len()`, trial-major, law-minor), block by block, in order.
     ///
     /// On the GPU the next blocks are packed, in place, while the device runs the current one
-    /// (see `Runner::run_streamed`); on the CPU each block's trials run in parallel.
+    /// (see `Runner::run_streamed`); on the CPU each block's trials run in parallel. The first
+    /// error of `blocks`, of `consume` or of the engine stops the run and is its result.
     pub fn run_stream<B: Blocks>(
         &self,
         n_trials: u32,
