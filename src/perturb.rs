@@ -21,14 +21,32 @@ pub fn sphere_direction(w: [u32; 4]) -> Vector3<f64> {
     Vector3::new(r * phi.cos(), r * phi.sin(), z)
 }
 
-/// The law's view of camera `i`. Fails with the key whose draw made a focal length
-/// non-positive.
+/// A belief that no camera model can hold.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PerturbError {
+    /// The drawn focal scale of camera `camera` makes its focal length non-positive.
+    #[error("`{}` makes a focal length non-positive", crate::sampler::per_camera_name(Key::FocalScale, *camera))]
+    FocalLength { camera: usize },
+}
+
+impl PerturbError {
+    /// The key (table column) whose draw made the belief impossible.
+    pub fn key(&self) -> String {
+        match self {
+            PerturbError::FocalLength { camera } => {
+                crate::sampler::per_camera_name(Key::FocalScale, *camera)
+            }
+        }
+    }
+}
+
+/// The law's view of camera `i`. Fails where a draw made a focal length non-positive.
 pub fn camera(
     cam: &Camera,
     i: usize,
     p: &PerturbConfig,
     s: &mut Sampler,
-) -> Result<LawCamera, String> {
+) -> Result<LawCamera, PerturbError> {
     let angle = s
         .per_camera(Key::CameraRotationDeg, i, &p.camera_rotation_deg)
         .to_radians();
@@ -62,7 +80,7 @@ pub fn camera(
         k[(1, 2)] += offset * u.y;
     }
     if !(k[(0, 0)] > 0.0 && k[(1, 1)] > 0.0) {
-        return Err(crate::sampler::per_camera_name(Key::FocalScale, i));
+        return Err(PerturbError::FocalLength { camera: i });
     }
     let e = c.cross_matrix() * r;
     let k_inv = intrinsics_inverse(&k);
@@ -288,6 +306,7 @@ mod tests {
         let plan = DrawPlan::unrecorded();
         let mut s = Sampler::new(NoiseKey { seed: 1, trial: 0 }, &plan, &mut []);
         let err = camera(&cam(), 1, &config(0.0, 0.0, -1.5, 0.0, 0.0, 0.0), &mut s).unwrap_err();
-        assert_eq!(err, "perturb.focal_scale[1]");
+        assert_eq!(err, PerturbError::FocalLength { camera: 1 });
+        assert_eq!(err.key(), "perturb.focal_scale[1]");
     }
 }

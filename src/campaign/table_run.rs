@@ -18,7 +18,7 @@ use std::time::Instant;
 
 /// How a run gets its engine from the plan's backend: [`Engine::select`], or (for a program
 /// other than the shipped one, e.g. a test's variant of a shader) any function like it.
-pub type EngineFor<'a> = &'a dyn Fn(crate::config::Backend) -> Result<Engine, String>;
+pub type EngineFor<'a> = &'a dyn Fn(crate::config::Backend) -> Result<Engine, crate::gpu::GpuError>;
 
 /// Checks everything that can be checked before any trial runs (see [`plan::plan`]).
 pub fn prepare(

@@ -198,7 +198,10 @@ impl<'a> Resolver<'a> {
         let cameras = Rig::try_from_fn(sc.cameras.len(), |i| {
             perturb::camera(&sc.cameras[i], i, p, sampler)
         })
-        .map_err(|key| self.cfg.error(&key, "makes a focal length non-positive"))?;
+        .map_err(|e| {
+            self.cfg
+                .error(&e.key(), "makes a focal length non-positive")
+        })?;
         sc.estimate = Estimate {
             cameras,
             plane: perturb::plane(true_plane, p, sampler),
