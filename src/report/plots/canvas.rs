@@ -3,6 +3,7 @@
 //! and labels.
 
 use super::figure::Plot;
+use super::figure::PlotError;
 use super::font::{self, FONT, TEXT_PX, TICK_PX, WIDTH};
 use crate::report::data::ReportData;
 use plotters::coord::Shift;
@@ -234,8 +235,8 @@ pub(super) fn ys(series: &[Series]) -> impl Iterator<Item = f64> + '_ {
 
 // ---- the document: title, charts, legend ----
 
-pub(super) fn drawing(e: impl std::fmt::Display) -> String {
-    format!("drawing a plot: {e}")
+pub(super) fn drawing(e: impl std::fmt::Display) -> PlotError {
+    PlotError::Drawing(e.to_string())
 }
 
 /// What a legend entry shows beside its name.
@@ -281,7 +282,7 @@ pub(super) fn text_style(px: f64) -> TextStyle<'static> {
 }
 
 /// The laid-out width of `text` at `px`, with the shipped font's metrics.
-pub(super) fn text_width(text: &str, px: f64) -> Result<i32, String> {
+pub(super) fn text_width(text: &str, px: f64) -> Result<i32, PlotError> {
     font::register();
     let (w, _) = text_style(px).font.box_size(text).map_err(drawing)?;
     Ok(w as i32)
@@ -289,7 +290,7 @@ pub(super) fn text_width(text: &str, px: f64) -> Result<i32, String> {
 
 /// `text` broken at spaces into lines no wider than `width` (a word wider than that keeps a
 /// line of its own): a long title wraps instead of shrinking below the print size.
-fn wrap(text: &str, px: f64, width: i32) -> Result<Vec<String>, String> {
+fn wrap(text: &str, px: f64, width: i32) -> Result<Vec<String>, PlotError> {
     let mut lines = Vec::new();
     let mut line = String::new();
     // A lone `%` stays with its number ("95 %" never breaks).
@@ -329,12 +330,12 @@ struct LegendLayout {
 }
 
 impl LegendLayout {
-    fn of(entries: &[Entry]) -> Result<LegendLayout, String> {
+    fn of(entries: &[Entry]) -> Result<LegendLayout, PlotError> {
         let space = WIDTH as i32 - 2 * MARGIN;
         let widths = entries
             .iter()
             .map(|e| Ok(KEY_WIDTH + 8 + text_width(&e.name, TEXT_PX)? + 16))
-            .collect::<Result<Vec<i32>, String>>()?;
+            .collect::<Result<Vec<i32>, PlotError>>()?;
         let place = |columns: i32| {
             let column_width = space / columns;
             let (mut col, mut row) = (0, 0);
@@ -379,8 +380,8 @@ pub(super) fn plot(
     kind: &'static str,
     chart_height: u32,
     legend: &[Entry],
-    draw: impl FnOnce(&Area) -> Result<Vec<Panel>, String>,
-) -> Result<Plot, String> {
+    draw: impl FnOnce(&Area) -> Result<Vec<Panel>, PlotError>,
+) -> Result<Plot, PlotError> {
     font::register();
     let lines = wrap(&title, TEXT_PX, WIDTH as i32 - 2 * MARGIN)?;
     let title_height = (lines.len() as i32 * LINE_HEIGHT + MARGIN) as u32;
@@ -423,7 +424,7 @@ pub(super) fn plot(
     })
 }
 
-fn draw_legend(strip: &Area, entries: &[Entry], layout: &LegendLayout) -> Result<(), String> {
+fn draw_legend(strip: &Area, entries: &[Entry], layout: &LegendLayout) -> Result<(), PlotError> {
     let style = text_style(TEXT_PX).pos(Pos::new(HPos::Left, VPos::Center));
     for (e, &(col, row)) in entries.iter().zip(&layout.cells) {
         let x = MARGIN + col * layout.column_width;
@@ -438,7 +439,7 @@ fn draw_legend(strip: &Area, entries: &[Entry], layout: &LegendLayout) -> Result
 
 /// A legend key with its left end at `(x, y)`. Lines are thin rectangles (see "Polylines" in
 /// `docs/figures.md`), a law's in its dash.
-fn draw_key(area: &Area, key: Key, (x, y): (i32, i32)) -> Result<(), String> {
+fn draw_key(area: &Area, key: Key, (x, y): (i32, i32)) -> Result<(), PlotError> {
     let draw = |e: Rectangle<(i32, i32)>| area.draw(&e).map_err(drawing);
     let middle = (x + KEY_WIDTH / 2, y);
     match key {
@@ -490,7 +491,7 @@ pub(super) fn chart<'a, 'b, X: AsRangedCoord, Y: AsRangedCoord>(
     caption: Option<&str>,
     x: X,
     y: Y,
-) -> Result<Chart<'a, 'b, X::CoordDescType, Y::CoordDescType>, String> {
+) -> Result<Chart<'a, 'b, X::CoordDescType, Y::CoordDescType>, PlotError> {
     let mut builder = ChartBuilder::on(area);
     if let Some(c) = caption {
         builder.caption(c, text_style(TEXT_PX));
@@ -511,7 +512,7 @@ pub(super) fn axes<X, Y>(
     x_desc: &str,
     y_desc: &str,
     ticks: [TickLabels; 2],
-) -> Result<(), String>
+) -> Result<(), PlotError>
 where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
@@ -534,7 +535,7 @@ pub(super) fn axes_with<X, Y>(
     y_desc: &str,
     ticks: [TickLabels; 2],
     labels: [usize; 2],
-) -> Result<(), String>
+) -> Result<(), PlotError>
 where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
@@ -562,7 +563,7 @@ where
 }
 
 /// The plot's frame, a rectangle (axis lines would be `<polyline>`s).
-pub(super) fn frame<X: Ranged, Y: Ranged>(chart: &Chart<'_, '_, X, Y>) -> Result<(), String> {
+pub(super) fn frame<X: Ranged, Y: Ranged>(chart: &Chart<'_, '_, X, Y>) -> Result<(), PlotError> {
     let frame = chart.plotting_area().strip_coord_spec();
     let (w, h) = frame.dim_in_pixel();
     frame
@@ -578,7 +579,7 @@ pub(super) fn draw_lines<CT: CoordTranslate<From = (f64, f64)>>(
     chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
     series: &Series,
     style: ShapeStyle,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let pieces: Vec<Vec<(f64, f64)>> = series.pieces.iter().map(|p| simplified(chart, p)).collect();
     chart
         .draw_series(pieces.into_iter().map(|p| PathElement::new(p, style)))
@@ -591,7 +592,7 @@ pub(super) fn draw_area<CT: CoordTranslate<From = (f64, f64)>>(
     chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
     outline: &[(f64, f64)],
     style: ShapeStyle,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let outline = simplified(chart, outline);
     chart
         .draw_series(std::iter::once(Polygon::new(outline, style)))
@@ -660,7 +661,7 @@ pub(super) fn draw_law<CT: CoordTranslate<From = (f64, f64)>>(
     chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
     series: &Series,
     markers: usize,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let c = series.law.ok_or("a law's line without its law")?;
     draw_lines(chart, series, colour(c).stroke_width(LAW_LINE))?;
     draw_markers(chart, series, c, markers)
@@ -749,7 +750,7 @@ fn draw_marker<CT>(
     m: Marker,
     p: CT::From,
     col: RGBColor,
-) -> Result<(), String>
+) -> Result<(), PlotError>
 where
     CT: CoordTranslate,
     CT::From: Clone,
@@ -775,7 +776,7 @@ pub(super) fn draw_markers<CT: CoordTranslate<From = (f64, f64)>>(
     series: &Series,
     c: usize,
     count: usize,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let points: Vec<(f64, f64)> = series.points().collect();
     if points.is_empty() {
         return Ok(());

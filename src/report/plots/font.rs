@@ -5,6 +5,7 @@
 //! sans-serif"`) and the PDF embeds it, so the PDF shows exactly the laid-out text and an SVG
 //! viewer shows it wherever DejaVu Sans is installed (elsewhere a sans-serif of similar width).
 
+use super::figure::PlotError;
 use plotters::style::FontStyle;
 use std::sync::{Arc, Once, OnceLock};
 
@@ -57,20 +58,20 @@ fn fonts() -> Arc<usvg::fontdb::Database> {
 
 /// The PDF of an SVG figure: vector, one page of the figure's size (1 px = 1 pt), text as text
 /// in the embedded (subset) shipped font.
-pub fn pdf(svg: &str) -> Result<Vec<u8>, String> {
+pub fn pdf(svg: &str) -> Result<Vec<u8>, PlotError> {
     let options = usvg::Options {
         font_family: FAMILY.to_string(),
         fontdb: fonts(),
         ..usvg::Options::default()
     };
-    let tree = usvg::Tree::from_str(svg, &options).map_err(|e| format!("reading a plot: {e}"))?;
+    let tree = usvg::Tree::from_str(svg, &options).map_err(|e| PlotError::Svg(e.to_string()))?;
     svg2pdf::to_pdf(
         &tree,
         svg2pdf::ConversionOptions::default(),
         svg2pdf::PageOptions::default(),
     )
     .map(canonical)
-    .map_err(|e| format!("writing a plot's PDF: {e}"))
+    .map_err(|e| PlotError::Pdf(e.to_string()))
 }
 
 /// `pdf` with the entries of each resource dictionary sorted. svg2pdf writes them in hash

@@ -14,29 +14,29 @@ mod tests;
 mod trajectories;
 
 use super::data::{Recording, ReportData};
-pub use figure::{CDF_MAX_POINTS, ERROR_FLOOR_PX, MAX_PATHS, Plot};
+pub use figure::{CDF_MAX_POINTS, ERROR_FLOOR_PX, MAX_PATHS, Plot, PlotError};
 use outcomes::{margin_fit, settle_cdf, success_heatmap, success_vs_key, sweep_values};
 use trajectories::{error_vs_time, image_paths};
 
 /// Renders every plot of the report (see `docs/figures.md` for the list and order).
-pub fn render(data: &ReportData) -> Result<Vec<Plot>, String> {
+pub fn render(data: &ReportData) -> Result<Vec<Plot>, PlotError> {
     let controllers = data.controllers();
     let points = data.points();
     for r in &data.recordings {
         if r.point >= points.len() {
-            return Err(format!(
+            return Err(PlotError::Data(format!(
                 "recording {} is at point {}, but summary.json has {} points",
                 r.topic(),
                 r.point,
                 points.len()
-            ));
+            )));
         }
         if !controllers.contains(&r.controller) {
-            return Err(format!(
+            return Err(PlotError::Data(format!(
                 "recording {}: controller `{}` is not in summary.json",
                 r.topic(),
                 r.controller
-            ));
+            )));
         }
     }
     let at_point =

@@ -6,6 +6,7 @@ use super::canvas::{
     colour, draw_area, draw_law, drawing, file_part, plain_tick, plot, point_label, rate_colour,
     text_style, xs,
 };
+use super::figure::PlotError;
 use super::figure::{CDF_MAX_POINTS, Plot};
 use super::font::TICK_PX;
 use crate::report::data::{Recording, ReportData};
@@ -16,7 +17,11 @@ use serde_json::Value;
 
 /// `p{p}_settle_cdf.svg`: per controller, the fraction of its trials at point `p` settled by
 /// time t; `recs` (the recordings there) only extend the time axis.
-pub(super) fn settle_cdf(data: &ReportData, p: usize, recs: &[&Recording]) -> Result<Plot, String> {
+pub(super) fn settle_cdf(
+    data: &ReportData,
+    p: usize,
+    recs: &[&Recording],
+) -> Result<Plot, PlotError> {
     let controllers = data.controllers();
     let row = data
         .settle
@@ -43,11 +48,11 @@ pub(super) fn settle_cdf(data: &ReportData, p: usize, recs: &[&Recording]) -> Re
     for (c, name) in controllers.iter().enumerate() {
         let s = settle(c)?;
         if s.times.len() as u64 > s.trials {
-            return Err(format!(
+            return Err(PlotError::Data(format!(
                 "{name} at point {p}: {} settle times for {} trials",
                 s.times.len(),
                 s.trials
-            ));
+            )));
         }
         // A law identical to an earlier one on every trial is drawn once, with it.
         let Some(label) = data.drawn_once_name(Some(p), name) else {
@@ -127,7 +132,7 @@ struct Tally {
 }
 
 impl Tally {
-    fn of(data: &ReportData, p: usize, controller: &str) -> Result<Tally, String> {
+    fn of(data: &ReportData, p: usize, controller: &str) -> Result<Tally, PlotError> {
         let c = &data.points()[p]["controllers"][controller];
         let count = |field: &str| {
             c[field].as_u64().ok_or_else(|| {
@@ -139,10 +144,10 @@ impl Tally {
             n: count("n")?,
         };
         if t.converged > t.n {
-            return Err(format!(
+            return Err(PlotError::Data(format!(
                 "summary.json: {controller} at point {p} converged {} times in {} trials",
                 t.converged, t.n
-            ));
+            )));
         }
         Ok(t)
     }
@@ -160,7 +165,7 @@ impl Tally {
 }
 
 /// `values[p][k]`: the value of sweep key `k` at point `p`.
-pub(super) fn sweep_values(points: &[Value], keys: &[String]) -> Result<Vec<Vec<f64>>, String> {
+pub(super) fn sweep_values(points: &[Value], keys: &[String]) -> Result<Vec<Vec<f64>>, PlotError> {
     points
         .iter()
         .enumerate()
@@ -168,7 +173,9 @@ pub(super) fn sweep_values(points: &[Value], keys: &[String]) -> Result<Vec<Vec<
             keys.iter()
                 .map(|k| {
                     point["sweep"][k].as_f64().ok_or_else(|| {
-                        format!("summary.json: points[{p}].sweep has no number for `{k}`")
+                        PlotError::Data(format!(
+                            "summary.json: points[{p}].sweep has no number for `{k}`"
+                        ))
                     })
                 })
                 .collect()
@@ -190,7 +197,7 @@ fn pooled(
     values: &[Vec<f64>],
     controller: &str,
     at: &[(usize, f64)],
-) -> Result<Tally, String> {
+) -> Result<Tally, PlotError> {
     let mut sum = Tally::default();
     for (p, point) in values.iter().enumerate() {
         if at.iter().all(|&(k, v)| point[k] == v) {
@@ -206,7 +213,7 @@ pub(super) fn success_vs_key(
     keys: &[String],
     values: &[Vec<f64>],
     k: usize,
-) -> Result<Plot, String> {
+) -> Result<Plot, PlotError> {
     let controllers = data.controllers();
     let xs_k = distinct(values.iter().map(|v| v[k]));
     // `bars[c]`: (value, low, high) of each drawn point of controller c. `shown`: the line of
@@ -354,7 +361,7 @@ pub(super) fn margin_fit(
     keys: &[String],
     values: &[Vec<f64>],
     k: usize,
-) -> Result<Option<Plot>, String> {
+) -> Result<Option<Plot>, PlotError> {
     let key = &keys[k];
     let Some(entry) = swept_margins(&data.summary, key) else {
         return Ok(None);
@@ -480,7 +487,7 @@ fn pooled_rates(
     controller: &str,
     k: usize,
     xs_k: &[f64],
-) -> Result<Vec<(f64, f64, f64, f64)>, String> {
+) -> Result<Vec<(f64, f64, f64, f64)>, PlotError> {
     let mut r = Vec::new();
     for &v in xs_k {
         let t = pooled(data, values, controller, &[(k, v)])?;
@@ -497,7 +504,7 @@ fn draw_level<CT: CoordTranslate<From = (f64, f64)>>(
     chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
     x: Span,
     level: f64,
-) -> Result<usize, String> {
+) -> Result<usize, PlotError> {
     chart
         .draw_series(std::iter::once(PathElement::new(
             vec![(x.lo, level), (x.hi, level)],
@@ -513,7 +520,7 @@ fn draw_fit<CT: CoordTranslate<From = (f64, f64)>>(
     c: usize,
     band: &[(f64, f64, f64)],
     curve: &Series,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let mut outline: Vec<(f64, f64)> = band.iter().map(|(x, _, hi)| (*x, *hi)).collect();
     outline.extend(band.iter().rev().map(|(x, lo, _)| (*x, *lo)));
     draw_area(chart, &outline, colour(c).mix(0.15).filled())?;
@@ -525,7 +532,7 @@ fn draw_rates<CT: CoordTranslate<From = (f64, f64)>>(
     chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
     c: usize,
     rates: &[(f64, f64, f64, f64)],
-) -> Result<usize, String> {
+) -> Result<usize, PlotError> {
     let col = colour(c);
     chart
         .draw_series(
@@ -552,7 +559,7 @@ fn draw_margin<CT: CoordTranslate<From = (f64, f64)>>(
     f: &Fitted,
     level: f64,
     bottom: f64,
-) -> Result<usize, String> {
+) -> Result<usize, PlotError> {
     let Some(m) = f.margin else {
         return Ok(0);
     };
@@ -577,7 +584,7 @@ pub(super) fn success_heatmap(
     keys: &[String],
     values: &[Vec<f64>],
     controller: &str,
-) -> Result<Plot, String> {
+) -> Result<Plot, PlotError> {
     let (xv, yv) = (
         distinct(values.iter().map(|v| v[0])),
         distinct(values.iter().map(|v| v[1])),
@@ -630,7 +637,7 @@ fn heat_cells(
     controller: &str,
     xv: &[f64],
     yv: &[f64],
-) -> Result<(Vec<CellMeta>, Vec<f64>), String> {
+) -> Result<(Vec<CellMeta>, Vec<f64>), PlotError> {
     let mut cells = Vec::new();
     let mut rates = Vec::new();
     for (i, &x) in xv.iter().enumerate() {
@@ -657,7 +664,7 @@ fn draw_cells<CT: CoordTranslate<From = (f64, f64)>>(
     chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
     cells: &[CellMeta],
     rates: &[f64],
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     chart
         .draw_series(cells.iter().zip(rates).map(|(c, &rate)| {
             let (x, y) = (c.i as f64, c.j as f64);

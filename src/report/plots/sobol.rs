@@ -9,6 +9,7 @@ use super::canvas::{
     file_part, frame, plain_tick, plot, point_label, text_style, text_width,
 };
 use super::figure::Plot;
+use super::figure::PlotError;
 use super::font::{TEXT_PX, TICK_PX};
 use crate::report::data::ReportData;
 use plotters::prelude::*;
@@ -17,9 +18,9 @@ use serde_json::Value;
 /// One output's bars: (first, its interval, total, its interval) per input.
 type Bars = Vec<(f64, [f64; 2], f64, [f64; 2])>;
 
-fn bars(output: &Value) -> Result<Bars, String> {
+fn bars(output: &Value) -> Result<Bars, PlotError> {
     if let Some(why) = output["undefined"].as_str() {
-        return Err(why.to_string());
+        return Err(PlotError::Data(why.to_string()));
     }
     let number = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
     let pair = |v: &Value| [number(&v[0]), number(&v[1])];
@@ -41,7 +42,7 @@ fn bars(output: &Value) -> Result<Bars, String> {
 }
 
 /// The plots of point `p` (none without a Saltelli design).
-pub(super) fn sobol_bars(data: &ReportData, p: usize) -> Result<Vec<Plot>, String> {
+pub(super) fn sobol_bars(data: &ReportData, p: usize) -> Result<Vec<Plot>, PlotError> {
     let s = &data.summary;
     let Some(inputs) = s["sobol"]["inputs"].as_array() else {
         return Ok(Vec::new());
@@ -103,9 +104,9 @@ pub(super) fn sobol_bars(data: &ReportData, p: usize) -> Result<Vec<Plot>, Strin
 fn bar_panel(
     area: &Area,
     output: &str,
-    bars: &Result<Bars, String>,
+    bars: &Result<Bars, PlotError>,
     labels: &[String],
-) -> Result<Panel, String> {
+) -> Result<Panel, PlotError> {
     let d = labels.len();
     let y = Span::new(-0.5, d as f64 - 0.5);
     let x = bar_span(bars);
@@ -160,7 +161,7 @@ fn bar_panel(
 }
 
 /// The index axis: every finite index and interval end, and 0 to 1.
-fn bar_span(bars: &Result<Bars, String>) -> Span {
+fn bar_span(bars: &Result<Bars, PlotError>) -> Span {
     let values = match bars {
         Ok(b) => b
             .iter()
@@ -181,7 +182,7 @@ fn draw_bars<CT: CoordTranslate<From = (f64, f64)>>(
     chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
     bars: &Bars,
     d: usize,
-) -> Result<usize, String> {
+) -> Result<usize, PlotError> {
     let mut guides = 0;
     for (i, (first, fi, total, ti)) in bars.iter().enumerate() {
         for (offset, v, ci, c) in [

@@ -479,22 +479,29 @@ fn inconsistent_input_is_an_error() {
     assert!(
         render(&data)
             .unwrap_err()
+            .to_string()
             .contains("converged 1000 times in 22 trials")
     );
 
     let mut data = synthetic();
     data.recordings[0].controller = "nonesuch".into();
-    assert!(render(&data).unwrap_err().contains("nonesuch"));
+    assert!(render(&data).unwrap_err().to_string().contains("nonesuch"));
 
     let mut data = synthetic();
     data.settle[3][1].times.extend([1.0; 40]);
-    assert!(render(&data).unwrap_err().contains("settle times for"));
+    assert!(
+        render(&data)
+            .unwrap_err()
+            .to_string()
+            .contains("settle times for")
+    );
 
     let mut data = synthetic();
     data.image_sizes.pop();
     assert!(
         render(&data)
             .unwrap_err()
+            .to_string()
             .contains("trifocal reads 2 cameras")
     );
 }

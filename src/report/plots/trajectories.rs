@@ -6,6 +6,7 @@ use super::canvas::{
     axes, axes_with, chart, colour, decades, draw_area, draw_law, draw_lines, drawing, file_part,
     finite, log_tick, plot, point_label, text_style, xs, ys,
 };
+use super::figure::PlotError;
 use super::figure::{ERROR_FLOOR_PX, MAX_PATHS, Plot};
 use super::font::TEXT_PX;
 use crate::model::Law;
@@ -26,7 +27,7 @@ pub(super) fn image_paths(
     p: usize,
     controller: &str,
     recs: &[&Recording],
-) -> Result<Plot, String> {
+) -> Result<Plot, PlotError> {
     let law = Law::ALL
         .iter()
         .find(|l| l.name() == controller)
@@ -88,7 +89,7 @@ fn image_panel(
     cam: usize,
     [width, height]: [f64; 2],
     recs: &[&Recording],
-) -> Result<Panel, String> {
+) -> Result<Panel, PlotError> {
     let marks = ImageMarks::of(cam, recs);
     let ends = marks.starts.iter().chain(&marks.targets);
     let x =
@@ -119,7 +120,7 @@ fn image_panel(
 /// `titled` narrowed by margins until its plotting area has the aspect of the data `x` × `y`,
 /// so that the image is drawn at its true proportions: it measures the plotting area a chart
 /// of the whole panel would get (building a chart draws nothing without a caption).
-fn at_data_aspect<'b>(titled: &Area<'b>, x: Span, y: Span) -> Result<Area<'b>, String> {
+fn at_data_aspect<'b>(titled: &Area<'b>, x: Span, y: Span) -> Result<Area<'b>, PlotError> {
     let (pw, ph) = chart(titled, None, x.range(), y.hi..y.lo)?
         .plotting_area()
         .dim_in_pixel();
@@ -181,7 +182,7 @@ impl ImageMarks {
         &self,
         chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
         recs: &[&Recording],
-    ) -> Result<(), String> {
+    ) -> Result<(), PlotError> {
         let guide_style = GUIDE_COLOUR.mix(0.8).stroke_width(1);
         chart
             .draw_series(
@@ -300,7 +301,7 @@ pub(super) fn error_vs_time(
     data: &ReportData,
     p: usize,
     recs: &[&Recording],
-) -> Result<Plot, String> {
+) -> Result<Plot, PlotError> {
     let controllers = data.controllers();
     let layers = ErrorLayers::gather(data, p, &controllers, recs)?;
     // The axes hold every recorded trial, drawn or not (its failure is marked).
@@ -361,7 +362,7 @@ impl ErrorLayers {
         p: usize,
         controllers: &[String],
         recs: &[&Recording],
-    ) -> Result<ErrorLayers, String> {
+    ) -> Result<ErrorLayers, PlotError> {
         let floor = error_floor(recs);
         let every = recs.iter().map(|r| error_line(r, floor)).collect();
         let drawn = sample_paths(data, p, controllers, recs)?;
@@ -412,7 +413,7 @@ fn sample_paths(
     p: usize,
     controllers: &[String],
     recs: &[&Recording],
-) -> Result<Vec<usize>, String> {
+) -> Result<Vec<usize>, PlotError> {
     let mut shown = vec![0usize; controllers.len()];
     let mut drawn = Vec::new();
     for (i, r) in recs.iter().enumerate() {
@@ -526,7 +527,7 @@ fn draw_bands<CT: CoordTranslate<From = (f64, f64)>>(
     bands: &[(usize, Band)],
     y: Span,
     floor: f64,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     for (c, b) in bands {
         let clip = |v: f64| v.clamp(y.lo, y.hi);
         let mut outline: Vec<(f64, f64)> = b.rows.iter().map(|r| (r[0], clip(r[3]))).collect();
@@ -542,7 +543,7 @@ fn draw_error_lines<CT: CoordTranslate<From = (f64, f64)>>(
     controllers: &[String],
     recs: &[&Recording],
     layers: &ErrorLayers,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     for (s, i) in layers.series.iter().zip(&layers.drawn) {
         let c = index_of(controllers, &recs[*i].controller)?;
         draw_lines(chart, s, colour(c).mix(0.45).stroke_width(1))?;
@@ -559,7 +560,7 @@ fn draw_stops<CT: CoordTranslate<From = (f64, f64)>>(
     controllers: &[String],
     recs: &[&Recording],
     every: &[Series],
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     for (s, r) in every.iter().zip(recs) {
         if let (true, Some(end)) = (stopped_early(r), s.points().last()) {
             let c = index_of(controllers, &r.controller)?;
@@ -580,7 +581,7 @@ fn draw_tolerance<CT: CoordTranslate<From = (f64, f64)>>(
     chart: &mut ChartContext<'_, SVGBackend<'_>, CT>,
     x: Span,
     tolerance: Option<f64>,
-) -> Result<usize, String> {
+) -> Result<usize, PlotError> {
     let Some(tol) = tolerance else {
         return Ok(0);
     };
@@ -593,9 +594,9 @@ fn draw_tolerance<CT: CoordTranslate<From = (f64, f64)>>(
     Ok(1)
 }
 
-fn index_of(controllers: &[String], name: &str) -> Result<usize, String> {
+fn index_of(controllers: &[String], name: &str) -> Result<usize, PlotError> {
     controllers
         .iter()
         .position(|c| c == name)
-        .ok_or_else(|| format!("controller `{name}` is not in summary.json"))
+        .ok_or_else(|| format!("controller `{name}` is not in summary.json").into())
 }
