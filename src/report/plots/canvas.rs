@@ -2,8 +2,8 @@
 //! legend, axis ranges ([`Span`]), data lines ([`Series`]), axes, markers and dashes, colours
 //! and labels.
 
+use super::error::PlotError;
 use super::figure::Plot;
-use super::figure::PlotError;
 use super::font::{self, FONT, TEXT_PX, TICK_PX, WIDTH};
 use crate::report::data::ReportData;
 use plotters::coord::Shift;

@@ -5,7 +5,7 @@
 //! sans-serif"`) and the PDF embeds it, so the PDF shows exactly the laid-out text and an SVG
 //! viewer shows it wherever DejaVu Sans is installed (elsewhere a sans-serif of similar width).
 
-use super::figure::PlotError;
+use super::error::PlotError;
 use plotters::style::FontStyle;
 use std::sync::{Arc, Once, OnceLock};
 

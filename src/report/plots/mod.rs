@@ -5,6 +5,7 @@
 //! the rules its `<polyline>`s follow are specified in `docs/figures.md`.
 
 mod canvas;
+mod error;
 mod figure;
 pub mod font;
 mod outcomes;
@@ -14,7 +15,8 @@ mod tests;
 mod trajectories;
 
 use super::data::{Recording, ReportData};
-pub use figure::{CDF_MAX_POINTS, ERROR_FLOOR_PX, MAX_PATHS, Plot, PlotError};
+pub use error::PlotError;
+pub use figure::{CDF_MAX_POINTS, ERROR_FLOOR_PX, MAX_PATHS, Plot};
 use outcomes::{margin_fit, settle_cdf, success_heatmap, success_vs_key, sweep_values};
 use trajectories::{error_vs_time, image_paths};
 

@@ -6,7 +6,7 @@ use super::canvas::{
     colour, draw_area, draw_law, drawing, file_part, plain_tick, plot, point_label, rate_colour,
     text_style, xs,
 };
-use super::figure::PlotError;
+use super::error::PlotError;
 use super::figure::{CDF_MAX_POINTS, Plot};
 use super::font::TICK_PX;
 use crate::report::data::{Recording, ReportData};

@@ -8,8 +8,8 @@ use super::canvas::{
     Area, Entry, FIRST_COLOUR, GRID_BOLD, GRID_LIGHT, Key, Panel, Span, WORST_COLOUR, drawing,
     file_part, frame, plain_tick, plot, point_label, text_style, text_width,
 };
+use super::error::PlotError;
 use super::figure::Plot;
-use super::figure::PlotError;
 use super::font::{TEXT_PX, TICK_PX};
 use crate::report::data::ReportData;
 use plotters::prelude::*;

@@ -6,7 +6,7 @@ use super::canvas::{
     axes, axes_with, chart, colour, decades, draw_area, draw_law, draw_lines, drawing, file_part,
     finite, log_tick, plot, point_label, text_style, xs, ys,
 };
-use super::figure::PlotError;
+use super::error::PlotError;
 use super::figure::{ERROR_FLOOR_PX, MAX_PATHS, Plot};
 use super::font::TEXT_PX;
 use crate::model::Law;
