@@ -20,12 +20,12 @@
 
 mod common;
 use common::cpu_seconds;
-use laservs::campaign::summary::Precision;
-use laservs::campaign::{self, plan::Overrides, run};
-use laservs::config::{Backend, LoadedConfig};
-use laservs::gpu::layout::Trial;
-use laservs::gpu::runner::Records;
-use laservs::table::Format;
+use laservs::internal::campaign::summary::Precision;
+use laservs::internal::campaign::{self, plan::Overrides, run};
+use laservs::internal::config::{Backend, LoadedConfig};
+use laservs::internal::gpu::layout::Trial;
+use laservs::internal::gpu::runner::Records;
+use laservs::internal::table::Format;
 use std::path::Path;
 use std::time::Instant;
 
@@ -81,7 +81,7 @@ fn main() {
     let (plan, schema) = campaign::prepare(&cfg, Path::new("bench.toml"), &over).unwrap();
     let preparer = run::Preparer::new(&cfg, &plan).unwrap();
     let rows = f64::from(trials) * plan.controllers.len() as f64;
-    let block = laservs::engine::CPU_BLOCK;
+    let block = laservs::internal::engine::CPU_BLOCK;
     let ranges: Vec<std::ops::Range<u32>> = (0..trials.div_ceil(block))
         .map(|k| k * block..((k + 1) * block).min(trials))
         .collect();
@@ -101,7 +101,7 @@ fn main() {
         Stage::default(),
         Stage::default(),
     );
-    let gpu_block = laservs::engine::GPU_BATCH;
+    let gpu_block = laservs::internal::engine::GPU_BATCH;
     let mut records = vec![<Trial as bytemuck::Zeroable>::zeroed(); gpu_block as usize];
     for k in 0..trials.div_ceil(gpu_block) {
         let r = k * gpu_block..((k + 1) * gpu_block).min(trials);
@@ -194,8 +194,8 @@ fn main() {
 /// The calibration by procedure of `n` trials' rigs (`configs/calibration.toml`'s two
 /// cameras), in parallel as the preparation runs it.
 fn calibration(root: &Path, n: u32) {
-    use laservs::calibration::{Draw, Scene, Settings, calibrate};
-    use laservs::param::{key_stream, key_words_in};
+    use laservs::internal::calibration::{Draw, Scene, Settings, calibrate};
+    use laservs::internal::param::{key_stream, key_words_in};
     use rayon::prelude::*;
     let source = std::fs::read_to_string(root.join("configs/calibration.toml")).unwrap();
     let cfg = LoadedConfig::parse(&source).unwrap();

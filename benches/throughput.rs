@@ -16,15 +16,15 @@
 
 mod common;
 use common::cpu_seconds;
-use laservs::campaign::{self, plan::Overrides, run::Preparer};
-use laservs::config::{Backend, LoadedConfig};
-use laservs::cpu::trial::run_trial;
-use laservs::engine::Engine;
-use laservs::gpu::layout::Trial;
-use laservs::gpu::runner::Runner;
-use laservs::model::Law;
-use laservs::resolve::Calibration;
-use laservs::scenario::Scenario;
+use laservs::internal::campaign::{self, plan::Overrides, run::Preparer};
+use laservs::internal::config::{Backend, LoadedConfig};
+use laservs::internal::cpu::trial::run_trial;
+use laservs::internal::engine::Engine;
+use laservs::internal::gpu::layout::Trial;
+use laservs::internal::gpu::runner::Runner;
+use laservs::internal::model::Law;
+use laservs::internal::resolve::Calibration;
+use laservs::internal::scenario::Scenario;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -47,7 +47,7 @@ fn main() {
                 ),
             );
     let cfg = LoadedConfig::parse(&source).unwrap();
-    let base = laservs::resolve::single(&cfg, 1, Calibration::Exact).unwrap();
+    let base = laservs::internal::resolve::single(&cfg, 1, Calibration::Exact).unwrap();
     let steps = f64::from(base.sim.steps);
     let repeat: usize = std::env::var("BENCH_REPEAT")
         .map_or(3, |r| r.parse().expect("BENCH_REPEAT: a number of runs"))
@@ -150,7 +150,7 @@ fn end_to_end(runner: &Runner, n: u32) {
     for _ in 0..repeat {
         let (c0, w0) = (cpu_seconds(), Instant::now());
         runner
-            .run_streamed::<laservs::gpu::GpuError>(
+            .run_streamed::<laservs::internal::gpu::GpuError>(
                 n,
                 &laws,
                 batch,
@@ -211,7 +211,7 @@ fn gpu_run(runner: &Runner, base: &Scenario, law: Law, n: u32) -> (f64, u32) {
     let mut converged = 0u32;
     let start = Instant::now();
     runner
-        .run_streamed::<laservs::gpu::GpuError>(
+        .run_streamed::<laservs::internal::gpu::GpuError>(
             n,
             &[law],
             batch,

@@ -3,13 +3,13 @@
 //! and adding one touches the enum, its `Args` struct and one function, not a shared `match`.
 
 use clap::{Parser, Subcommand};
-use laservs::campaign::{self, plan::Overrides};
-use laservs::config::{Backend, LoadedConfig};
-use laservs::engine::Engine;
-use laservs::model::Law;
-use laservs::output::write_atomic;
-use laservs::simulate;
-use laservs::table::Format;
+use laservs::internal::campaign::{self, plan::Overrides};
+use laservs::internal::config::{Backend, LoadedConfig};
+use laservs::internal::engine::Engine;
+use laservs::internal::model::Law;
+use laservs::internal::output::write_atomic;
+use laservs::internal::simulate;
+use laservs::internal::table::Format;
 use std::path::{Path, PathBuf};
 
 #[derive(Parser)]
@@ -292,7 +292,7 @@ impl From<BackendArg> for Backend {
 /// Parses and dispatches; every error, whichever subcommand, is printed the same way here.
 fn main() -> std::process::ExitCode {
     // SAFETY: first thing in `main`, before any other thread exists.
-    unsafe { laservs::gpu::device::private_runtime_dir() };
+    unsafe { laservs::internal::gpu::device::private_runtime_dir() };
     let result = match Cli::parse().command {
         Command::Run(args) => run(args),
         Command::Report(args) => report(args),
@@ -316,7 +316,10 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-fn located<T>(path: &Path, r: Result<T, laservs::config::ConfigError>) -> anyhow::Result<T> {
+fn located<T>(
+    path: &Path,
+    r: Result<T, laservs::internal::config::ConfigError>,
+) -> anyhow::Result<T> {
     r.map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
 }
 
@@ -330,7 +333,7 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
     let out = args
         .out
         .unwrap_or_else(|| args.dir.join(Format::Csv.file()));
-    laservs::table::export_csv(&args.dir, &out)?;
+    laservs::internal::table::export_csv(&args.dir, &out)?;
     println!("wrote {}", out.display());
     Ok(())
 }
@@ -411,7 +414,7 @@ fn print_report(report: &campaign::Report) {
         report
             .plan
             .out_dir
-            .join(laservs::report::recording::FILE)
+            .join(laservs::internal::report::recording::FILE)
             .display(),
         report.report.plots.len(),
         report.report.page.display(),
@@ -437,7 +440,7 @@ fn slurm(args: SlurmArgs) -> anyhow::Result<()> {
         backend,
         table,
     } = args;
-    let opts = laservs::slurm::Options {
+    let opts = laservs::internal::slurm::Options {
         shards,
         out,
         partition,
@@ -451,8 +454,8 @@ fn slurm(args: SlurmArgs) -> anyhow::Result<()> {
         backend: backend.map(Backend::from),
         table,
     };
-    laservs::slurm::write(&config, &opts)?;
-    let sdir = laservs::slurm::slurm_dir(&opts.out);
+    laservs::internal::slurm::write(&config, &opts)?;
+    let sdir = laservs::internal::slurm::slurm_dir(&opts.out);
     println!(
         "wrote {} and {}",
         sdir.join("run.sbatch").display(),
@@ -466,7 +469,7 @@ fn slurm(args: SlurmArgs) -> anyhow::Result<()> {
         );
         return Ok(());
     }
-    let s = laservs::slurm::submit(&opts, resubmit)?;
+    let s = laservs::internal::slurm::submit(&opts, resubmit)?;
     match &s.array {
         Some(a) => println!("submitted shards {} as job array {a}", s.tasks),
         None => println!("no shard to submit"),
@@ -488,14 +491,14 @@ fn slurm(args: SlurmArgs) -> anyhow::Result<()> {
 
 fn status(args: StatusArgs) -> anyhow::Result<()> {
     let StatusArgs { dir } = args;
-    let st = laservs::slurm::status(&dir)?;
+    let st = laservs::internal::slurm::status(&dir)?;
     for (i, s) in st.shards.iter().enumerate() {
         println!("shard {i}: {}", s.describe());
     }
     let complete = st
         .shards
         .iter()
-        .filter(|s| **s == laservs::slurm::ShardState::Complete)
+        .filter(|s| **s == laservs::internal::slurm::ShardState::Complete)
         .count();
     println!(
         "{complete} of {} shards complete; merge: {}",
@@ -510,14 +513,18 @@ fn status(args: StatusArgs) -> anyhow::Result<()> {
 
 fn reads(args: ReadsArgs) -> anyhow::Result<()> {
     let cfg = LoadedConfig::read(&args.config)?;
-    let r = laservs::claims::reads::measure(&cfg, &laservs::claims::reads::PROBES, args.trials)
-        .map_err(anyhow::Error::msg)?;
+    let r = laservs::internal::claims::reads::measure(
+        &cfg,
+        &laservs::internal::claims::reads::PROBES,
+        args.trials,
+    )
+    .map_err(anyhow::Error::msg)?;
     print!("{}", r.table());
     Ok(())
 }
 
 fn claims(args: ClaimsArgs) -> anyhow::Result<()> {
-    use laservs::claims::run;
+    use laservs::internal::claims::run;
     let report = run::run(&run::Options {
         out: args.out.clone(),
         trials: args.trials,
@@ -538,11 +545,11 @@ fn claims(args: ClaimsArgs) -> anyhow::Result<()> {
 
 fn report(args: ReportArgs) -> anyhow::Result<()> {
     let ReportArgs { dir } = args;
-    let built = laservs::report::rebuild(&dir)?;
+    let built = laservs::internal::report::rebuild(&dir)?;
     println!(
         "wrote {} plots (SVG and PDF) in {} and {} from {} recorded trials",
         built.plots.len(),
-        dir.join(laservs::report::PLOTS).display(),
+        dir.join(laservs::internal::report::PLOTS).display(),
         built.page.display(),
         built.recordings
     );
@@ -634,7 +641,8 @@ fn check(args: CheckArgs) -> anyhow::Result<()> {
     let gpu = Engine::select(Backend::Gpu).map_err(anyhow::Error::msg)?;
     eprintln!("comparing cpu (f64 reference) with {}", gpu.describe());
     let bar = campaign::progress_bar(u64::from(plan.trials) * plan.points.len() as u64, false);
-    let comparison = laservs::check::compare_backends(&cfg, &plan, &gpu, 1.0, &|n| bar.inc(n))?;
+    let comparison =
+        laservs::internal::check::compare_backends(&cfg, &plan, &gpu, 1.0, &|n| bar.inc(n))?;
     bar.finish_and_clear();
     let tol = comparison.tolerance_px;
     print!("{}", comparison.result.report(tol));
@@ -646,17 +654,17 @@ fn check(args: CheckArgs) -> anyhow::Result<()> {
 
 // `devices` takes no arguments, so it has no `Args` struct.
 fn devices() -> anyhow::Result<()> {
-    let adapters = laservs::gpu::device::adapters();
+    let adapters = laservs::internal::gpu::device::adapters();
     if adapters.is_empty() {
         println!("no adapters (install mesa-vulkan-drivers for a software Vulkan device)");
     }
     for a in &adapters {
-        let kind = if laservs::gpu::device::is_hardware(a) {
+        let kind = if laservs::internal::gpu::device::is_hardware(a) {
             "hardware"
         } else {
             "software"
         };
-        println!("{kind}: {}", laservs::gpu::device::describe(a));
+        println!("{kind}: {}", laservs::internal::gpu::device::describe(a));
     }
     Ok(())
 }

@@ -5,8 +5,8 @@
 
 mod common;
 
-use laservs::campaign::{self, adaptive::Reason, plan::Overrides};
-use laservs::config::{Backend, LoadedConfig};
+use laservs::internal::campaign::{self, adaptive::Reason, plan::Overrides};
+use laservs::internal::config::{Backend, LoadedConfig};
 use serde_json::Value;
 use std::path::Path;
 
@@ -30,7 +30,7 @@ fn run(source: &str, out: &Path, trials: Option<u32>) -> anyhow::Result<campaign
         out: Some(out.to_path_buf()),
         trials,
         backend: Some(Backend::Cpu),
-        table: Some(laservs::table::Format::Csv),
+        table: Some(laservs::internal::table::Format::Csv),
         ..Default::default()
     };
     campaign::run(&cfg, Path::new("t.toml"), &over, true)
@@ -209,7 +209,7 @@ fn bad_rules_are_refused_before_any_work() {
 }
 
 /// The widest 95 % interval of any settle-time Sobol' index in a summary.
-fn widest_settle_interval(summary: &laservs::campaign::summary::Summary) -> f64 {
+fn widest_settle_interval(summary: &laservs::internal::campaign::summary::Summary) -> f64 {
     let mut widest: f64 = 0.0;
     for p in &summary.points {
         for o in p.sobol.as_ref().expect("indices").controllers.values() {

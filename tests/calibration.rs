@@ -6,13 +6,13 @@
 
 mod common;
 
-use laservs::campaign::run::Preparer;
-use laservs::campaign::{self, plan::Overrides};
-use laservs::check::Comparison;
-use laservs::config::{Backend, LoadedConfig};
-use laservs::engine::Engine;
-use laservs::model::{Failure, Law};
-use laservs::scenario::Scenario;
+use laservs::internal::campaign::run::Preparer;
+use laservs::internal::campaign::{self, plan::Overrides};
+use laservs::internal::check::Comparison;
+use laservs::internal::config::{Backend, LoadedConfig};
+use laservs::internal::engine::Engine;
+use laservs::internal::model::{Failure, Law};
+use laservs::internal::scenario::Scenario;
 use std::path::{Path, PathBuf};
 
 const MODULES: &str = "cv2, numpy";
@@ -161,8 +161,8 @@ fn exact_and_noise_free() -> (Vec<Scenario>, Vec<Scenario>) {
 
 /// Compares two runs of the same trials with `check`'s bounds.
 fn compare(
-    a: &[Vec<laservs::cpu::metrics::Metrics>],
-    b: &[Vec<laservs::cpu::metrics::Metrics>],
+    a: &[Vec<laservs::internal::cpu::metrics::Metrics>],
+    b: &[Vec<laservs::internal::cpu::metrics::Metrics>],
 ) -> Comparison {
     let mut c = Comparison::default();
     for (t, (ra, rb)) in a.iter().zip(b).enumerate() {
@@ -228,7 +228,7 @@ fn a_calibrated_campaign_passes_check() {
     let src = source(&[("points = 24", "points = 12")], "");
     let cfg = LoadedConfig::parse(&src).unwrap();
     let plan = plan_of(&cfg, 1000);
-    let c = laservs::check::compare_backends(&cfg, &plan, &gpu(), 1.0, &|_| {}).unwrap();
+    let c = laservs::internal::check::compare_backends(&cfg, &plan, &gpu(), 1.0, &|_| {}).unwrap();
     let report = c.result.report(c.tolerance_px);
     eprintln!("{report}");
     assert_eq!(c.result.pairs, 4000);
@@ -267,7 +267,7 @@ fn too_few_poses_fail_every_law() {
     assert_eq!(point.calibration["calibration.poses_used"].max, 7.0);
     assert!(!point.calibration.contains_key("calibration.f_error_deg[0]"));
     let csv = dir.path().join("t.csv");
-    laservs::table::export_csv(dir.path(), &csv).unwrap();
+    laservs::internal::table::export_csv(dir.path(), &csv).unwrap();
     let rows = common::csv_rows(&csv);
     assert_eq!(rows.len(), 80);
     assert!(rows.iter().all(|r| r["failure"] == "calibration_failed"));

@@ -4,11 +4,11 @@
 
 mod common;
 
-use laservs::campaign::summary::Precision;
-use laservs::campaign::{self, plan::Overrides, replay};
-use laservs::config::LoadedConfig;
-use laservs::model::Law;
-use laservs::simulate::simulate;
+use laservs::internal::campaign::summary::Precision;
+use laservs::internal::campaign::{self, plan::Overrides, replay};
+use laservs::internal::config::LoadedConfig;
+use laservs::internal::model::Law;
+use laservs::internal::simulate::simulate;
 use serde_json::Value;
 use std::collections::HashMap;
 use std::path::Path;
@@ -32,7 +32,7 @@ fn run(source: &str, dir: &Path) -> campaign::Report {
 fn read_rows(table: &Path) -> Vec<HashMap<String, String>> {
     let path = if table.extension().is_some_and(|e| e == "parquet") {
         let csv = table.with_extension("exported.csv");
-        laservs::table::export_csv(table.parent().unwrap(), &csv).unwrap();
+        laservs::internal::table::export_csv(table.parent().unwrap(), &csv).unwrap();
         csv
     } else {
         table.to_path_buf()
@@ -274,7 +274,7 @@ fn robustness_config_separates_the_laws() {
     }
     if let Some(a) = &report.summary.adapter {
         assert_eq!(
-            a.device_type == laservs::schema::summary::DeviceType::Cpu,
+            a.device_type == laservs::internal::schema::summary::DeviceType::Cpu,
             page.contains("a software renderer on the CPU"),
             "{a:?}"
         );
@@ -496,7 +496,7 @@ fn settle_times_over_all_trials_count_the_unsettled() {
         let all = c.settle_all_trials.as_ref().expect("a regulation task");
         assert_eq!(all.n, c.n);
         assert_eq!(all.settled, c.converged);
-        let converged_p50 = c.metrics[&laservs::model::Metric::SettleTimeS]
+        let converged_p50 = c.metrics[&laservs::internal::model::Metric::SettleTimeS]
             .as_ref()
             .map(|m| m.p50);
         if c.converged == c.n {
@@ -546,7 +546,10 @@ fn tail_rates_tell_slow_from_stalled() {
         let report = run(&source, dir.path());
         let rows = read_rows(&dir.path().join("trials.csv"));
         for (law, c) in &report.summary.points[0].controllers {
-            if c.failures.get(&laservs::model::Failure::NotConverged) != Some(&c.n) {
+            if c.failures
+                .get(&laservs::internal::model::Failure::NotConverged)
+                != Some(&c.n)
+            {
                 continue; // a law that fails otherwise (trifocal-printed) is not the point here
             }
             let split = c.not_converged_split.expect("a split");
@@ -576,7 +579,8 @@ fn tail_rates_tell_slow_from_stalled() {
         for law in [Law::Standard, Law::Alternate, Law::Epipolar] {
             let c = &report.summary.points[0].controllers[&law];
             assert_eq!(
-                c.failures.get(&laservs::model::Failure::NotConverged),
+                c.failures
+                    .get(&laservs::internal::model::Failure::NotConverged),
                 Some(&40),
                 "{law}"
             );

@@ -6,11 +6,11 @@
 mod common;
 
 use common::harness;
-use laservs::claims::criterion::{Criterion, Outcome, Statistic, Verdict};
-use laservs::claims::run::{self, ClaimResult, ClaimsReport, Options};
-use laservs::config::Backend;
-use laservs::engine::Engine;
-use laservs::model::Law;
+use laservs::internal::claims::criterion::{Criterion, Outcome, Statistic, Verdict};
+use laservs::internal::claims::run::{self, ClaimResult, ClaimsReport, Options};
+use laservs::internal::config::Backend;
+use laservs::internal::engine::Engine;
+use laservs::internal::model::Law;
 use std::path::Path;
 
 fn small(backend: Backend, trials: u32) -> (tempfile::TempDir, ClaimsReport) {
@@ -135,7 +135,7 @@ fn config_in_repository(c: &run::CampaignRun) -> String {
         std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(&c.config)).unwrap();
     assert_eq!(
         c.config_hash,
-        laservs::campaign::config_hash(&text),
+        laservs::internal::campaign::config_hash(&text),
         "{}: the config changed since the run",
         c.name
     );
@@ -193,20 +193,22 @@ fn small_gpu_run_keeps_the_deterministic_verdicts() {
 
 /// The shipped program with the trifocal law's rate scaled by the encoder's reading: a law
 /// that reads the encoder. Test-only; nothing in the production path knows of it.
-fn encoder_reaching_trifocal(backend: Backend) -> Result<Engine, laservs::gpu::GpuError> {
+fn encoder_reaching_trifocal(backend: Backend) -> Result<Engine, laservs::internal::gpu::GpuError> {
     assert_eq!(backend, Backend::Gpu);
-    let gpu = laservs::gpu::device::select(laservs::gpu::device::Choice::Gpu)?
+    let gpu = laservs::internal::gpu::device::select(laservs::internal::gpu::device::Choice::Gpu)?
         .expect("a required GPU is an adapter or an error");
-    let shipped = laservs::gpu::shader::source(laservs::gpu::shader::Integers::of(&gpu.device));
+    let shipped = laservs::internal::gpu::shader::source(
+        laservs::internal::gpu::shader::Integers::of(&gpu.device),
+    );
     let call = "return trifocal(cam0.f, cam1.f, m0, m1, pd0, pd1, false);";
     assert_eq!(shipped.matches(call).count(), 1, "the trifocal case moved");
     let variant = shipped.replace(
         call,
         "var r = trifocal(cam0.f, cam1.f, m0, m1, pd0, pd1, false); r.omega = r.omega * (1.0 + z_hat.x); return r;",
     );
-    Ok(Engine::Gpu(Box::new(laservs::gpu::runner::Runner::new(
-        gpu, &variant,
-    )?)))
+    Ok(Engine::Gpu(Box::new(
+        laservs::internal::gpu::runner::Runner::new(gpu, &variant)?,
+    )))
 }
 
 fn a_trifocal_law_that_reads_the_encoder_is_caught() {
@@ -263,7 +265,7 @@ fn the_committed_claims_report_says_what_was_written_by_hand() {
         config_in_repository(c);
     }
     // The catalogue has not changed since: the same tests, in the same words.
-    let now: Vec<Vec<String>> = laservs::claims::catalogue::claims()
+    let now: Vec<Vec<String>> = laservs::internal::claims::catalogue::claims()
         .into_iter()
         .map(|c| c.tests.into_iter().map(|t| t.says).collect())
         .collect();

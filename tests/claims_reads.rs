@@ -1,4 +1,4 @@
-//! Which beliefs each law reads, measured (`laservs::claims::reads`), against a table written by
+//! Which beliefs each law reads, measured (`laservs::internal::claims::reads`), against a table written by
 //! hand from the paper's equations (docs/model.md, "The laws"), not from the code:
 //!
 //! | law | pose R̂, Ĉ | intrinsics K̂ | plane n̂, δ̂ | encoder ẑ |
@@ -11,13 +11,13 @@
 
 mod common;
 
-use laservs::claims::reads::{PROBES, measure, same_trajectory};
-use laservs::cpu::trial::run_trial;
-use laservs::model::Law;
+use laservs::internal::claims::reads::{PROBES, measure, same_trajectory};
+use laservs::internal::cpu::trial::run_trial;
+use laservs::internal::model::Law;
 
 const TRIALS: u32 = 100;
 
-fn rig() -> laservs::config::LoadedConfig {
+fn rig() -> laservs::internal::config::LoadedConfig {
     common::load(&common::paper_with(&[
         ("start = [-0.12, 0.10, 1.0]\n", ""),
         ("target = [0.10, -0.08, 1.0]\n", ""),

@@ -50,12 +50,12 @@ fn simulate_writes_metrics_and_trajectories() {
         // The steps are the MCAP's: every key of `laservs.Step` and no other, two cameras, and
         // the last step's state says how the trial ended.
         let traj = entry["trajectory"].as_array().unwrap();
-        let schema = laservs::report::step::schema();
+        let schema = laservs::internal::report::step::schema();
         let keys: Vec<&String> = schema["properties"].as_object().unwrap().keys().collect();
         for (k, step) in traj.iter().enumerate() {
             let fields: Vec<&String> = step.as_object().unwrap().keys().collect();
             assert_eq!(fields, keys, "{law}: step {k}");
-            let m: laservs::report::step::StepMessage =
+            let m: laservs::internal::report::step::StepMessage =
                 serde_json::from_value(step.clone()).unwrap();
             assert_eq!((m.k as usize, m.cameras.len()), (k, 2), "{law}");
             let last = k + 1 == traj.len();

@@ -3,14 +3,14 @@
 
 mod common;
 
-use laservs::config::LoadedConfig;
-use laservs::resolve::Calibration;
+use laservs::internal::config::LoadedConfig;
+use laservs::internal::resolve::Calibration;
 
 /// The error for `source`, whether from parsing or from building the scenario.
 fn error(source: &str) -> String {
     match LoadedConfig::parse(source) {
         Err(e) => e.to_string(),
-        Ok(cfg) => match laservs::resolve::single(&cfg, 0, Calibration::Exact) {
+        Ok(cfg) => match laservs::internal::resolve::single(&cfg, 0, Calibration::Exact) {
             Err(e) => e.to_string(),
             Ok(_) => panic!("config was accepted:\n{source}"),
         },

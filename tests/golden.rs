@@ -5,10 +5,10 @@
 
 mod common;
 
-use laservs::campaign::summary::Precision;
-use laservs::campaign::{self, plan::Overrides};
-use laservs::config::Backend;
-use laservs::table::Format;
+use laservs::internal::campaign::summary::Precision;
+use laservs::internal::campaign::{self, plan::Overrides};
+use laservs::internal::config::Backend;
+use laservs::internal::table::Format;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -51,7 +51,7 @@ fn golden_dir(g: &Golden) -> PathBuf {
 
 fn run(g: &Golden, table: Format, out: &Path) -> campaign::Report {
     let path = root().join(g.config);
-    let cfg = laservs::config::LoadedConfig::read(&path).unwrap();
+    let cfg = laservs::internal::config::LoadedConfig::read(&path).unwrap();
     let over = Overrides {
         out: Some(out.to_path_buf()),
         trials: g.trials,
@@ -170,7 +170,7 @@ fn parquet_table_gives_the_same_summary_and_exports_the_same_csv() {
         assert!(!dir.path().join("trials.csv").exists());
         assert_summary_is_golden(g, &report.summary_json);
         let exported = dir.path().join("exported.csv");
-        laservs::table::export_csv(dir.path(), &exported).unwrap();
+        laservs::internal::table::export_csv(dir.path(), &exported).unwrap();
         let want = std::fs::read(golden_dir(g).join("trials.csv")).unwrap();
         assert!(
             landed_columns(&std::fs::read(&exported).unwrap()) == want,

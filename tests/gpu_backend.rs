@@ -4,11 +4,11 @@
 
 mod common;
 
-use laservs::campaign::{self, plan::Overrides};
-use laservs::check::compare_backends;
-use laservs::config::{Backend, LoadedConfig};
-use laservs::engine::Engine;
-use laservs::model::{Failure, Law};
+use laservs::internal::campaign::{self, plan::Overrides};
+use laservs::internal::check::compare_backends;
+use laservs::internal::config::{Backend, LoadedConfig};
+use laservs::internal::engine::Engine;
+use laservs::internal::model::{Failure, Law};
 use std::path::Path;
 
 /// The engine on the best adapter; the harness runs the tests that call this only where there
@@ -145,7 +145,8 @@ fn a_wrong_gain_on_the_gpu_is_caught() {
     );
     // The tail rate scales with the gain, so its own bound catches it too.
     assert!(
-        bad.result.tail_total > 100 && bad.result.tail_rate() < laservs::check::TAIL_RATE_BOUND,
+        bad.result.tail_total > 100
+            && bad.result.tail_rate() < laservs::internal::check::TAIL_RATE_BOUND,
         "a 5 % gain error left the tail rates within their bound:\n{}",
         bad.result.report(0.5)
     );
@@ -218,11 +219,11 @@ fn specialised_and_general_programs_agree() {
         .collect();
     let trials: Vec<_> = scenarios
         .iter()
-        .map(laservs::gpu::layout::Trial::pack)
+        .map(laservs::internal::gpu::layout::Trial::pack)
         .collect();
     let (bumps, smooth): (Vec<_>, Vec<_>) = trials
         .iter()
-        .partition(|t| t.surface.kind == laservs::gpu::layout::SURFACE_BUMPS);
+        .partition(|t| t.surface.kind == laservs::internal::gpu::layout::SURFACE_BUMPS);
     assert!(!bumps.is_empty() && smooth.len() > 100);
     let mixed: Vec<_> = smooth.iter().chain(&bumps[..1]).copied().copied().collect();
     let smooth: Vec<_> = smooth.into_iter().copied().collect();
@@ -352,8 +353,8 @@ fn gpu_trajectories_follow_the_reference() {
 
 /// Three shards on the GPU, merged, give the unsharded GPU run's table and summary.
 fn gpu_shards_merge_to_the_unsharded_run() {
-    use laservs::campaign::plan::Shard;
-    use laservs::campaign::shard;
+    use laservs::internal::campaign::plan::Shard;
+    use laservs::internal::campaign::shard;
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/rotation_sweep.toml");
     let cfg = LoadedConfig::read(&path).unwrap();
     let root = tempfile::tempdir().unwrap();
@@ -411,9 +412,9 @@ fn a_killed_gpu_run_resumes_to_the_same_table() {
             .arg(out)
             .args(["--trials", "40", "--backend", "gpu", "--quiet"])
             .args(extra)
-            .env_remove(laservs::output::FAULT);
+            .env_remove(laservs::internal::output::FAULT);
         if let Some(f) = fault {
-            c.env(laservs::output::FAULT, f);
+            c.env(laservs::internal::output::FAULT, f);
         }
         c.output().unwrap()
     };

@@ -7,11 +7,11 @@
 
 mod common;
 
-use laservs::cpu::rng::philox4x32_10;
-use laservs::gpu::device::{self, Choice, Gpu};
-use laservs::gpu::layout::{Trial, TrialResult};
-use laservs::gpu::runner::{Needs, Records, Runner};
-use laservs::model::Law;
+use laservs::internal::cpu::rng::philox4x32_10;
+use laservs::internal::gpu::device::{self, Choice, Gpu};
+use laservs::internal::gpu::layout::{Trial, TrialResult};
+use laservs::internal::gpu::runner::{Needs, Records, Runner};
+use laservs::internal::model::Law;
 use std::sync::Mutex;
 
 /// The adapter; the harness runs the tests that call this only where there is one.
@@ -93,7 +93,7 @@ fn expected(n: u32, laws: &[Law]) -> Vec<TrialResult> {
     let mut out = Vec::new();
     for i in 0..n {
         for (j, law) in laws.iter().enumerate() {
-            let mut metrics = [0.0; laservs::model::Metric::ALL.len()];
+            let mut metrics = [0.0; laservs::internal::model::Metric::ALL.len()];
             metrics[0] = n_laws as f32 * (i as f32 * 0.5);
             metrics[1] = j as f32;
             out.push(TrialResult {
@@ -108,7 +108,7 @@ fn expected(n: u32, laws: &[Law]) -> Vec<TrialResult> {
     out
 }
 
-use laservs::cpu::rng::PHILOX_KNOWN_ANSWERS as KAT;
+use laservs::internal::cpu::rng::PHILOX_KNOWN_ANSWERS as KAT;
 
 /// 10 000 (counter, key) cases whose words come from the CPU generator itself.
 fn random_cases() -> Vec<([u32; 4], [u32; 2])> {
@@ -188,7 +188,7 @@ fn philox_on_the_gpu_equals_the_cpu() {
 /// The real program, in the variant the device gets and in the 32-bit one: each compiles on
 /// this device and its generator is bit-exact with the CPU's.
 fn real_program_compiles_and_its_philox_matches() {
-    use laservs::gpu::shader::{Integers, source};
+    use laservs::internal::gpu::shader::{Integers, source};
     let gpu = open_gpu();
     let best = Integers::of(&gpu.device);
     if best == Integers::Int32 {

@@ -6,9 +6,9 @@
 
 mod common;
 
-use laservs::cpu::trial::{StepRecord, run_trial};
-use laservs::model::{Failure, Law};
-use laservs::scenario::Scenario;
+use laservs::internal::cpu::trial::{StepRecord, run_trial};
+use laservs::internal::model::{Failure, Law};
+use laservs::internal::scenario::Scenario;
 use nalgebra::{Vector2, Vector3};
 
 fn with_noise(noise: &str) -> Scenario {
@@ -30,7 +30,7 @@ fn with_noise_long(noise: &str) -> Scenario {
 }
 
 /// The last recorded step of `law` on `sc`.
-fn last_step(sc: &Scenario, law: Law) -> (laservs::model::Metrics, StepRecord) {
+fn last_step(sc: &Scenario, law: Law) -> (laservs::internal::model::Metrics, StepRecord) {
     let mut steps: Vec<StepRecord> = Vec::new();
     let m = run_trial(sc, law, &mut steps);
     (m, *steps.last().expect("a step"))
@@ -159,10 +159,10 @@ fn a_given_target_outside_the_image_is_refused() {
         "target = [0.10, -0.08, 1.0]",
         "target = [0.10, -0.08, 1.0]\ntarget_noise_px = 2000.0",
     )]);
-    let err = laservs::resolve::single(
+    let err = laservs::internal::resolve::single(
         &common::load(&source),
         0,
-        laservs::resolve::Calibration::Exact,
+        laservs::internal::resolve::Calibration::Exact,
     )
     .unwrap_err()
     .to_string();

@@ -3,12 +3,12 @@
 
 mod common;
 
-use laservs::cpu::rng::NoiseKey;
-use laservs::cpu::trial::{StepRecord, run_trial};
-use laservs::model::{Failure, Law};
-use laservs::scenario::Scenario;
+use laservs::internal::cpu::rng::NoiseKey;
+use laservs::internal::cpu::trial::{StepRecord, run_trial};
+use laservs::internal::model::{Failure, Law};
+use laservs::internal::scenario::Scenario;
 
-fn record(sc: &Scenario, law: Law) -> (laservs::cpu::metrics::Metrics, Vec<StepRecord>) {
+fn record(sc: &Scenario, law: Law) -> (laservs::internal::cpu::metrics::Metrics, Vec<StepRecord>) {
     let mut traj = Vec::new();
     let m = run_trial(sc, law, &mut traj);
     (m, traj)

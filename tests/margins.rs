@@ -7,9 +7,9 @@
 
 mod common;
 
-use laservs::campaign::{self, plan::Overrides};
-use laservs::config::Backend;
-use laservs::stats::{self, Grouped, Link};
+use laservs::internal::campaign::{self, plan::Overrides};
+use laservs::internal::config::Backend;
+use laservs::internal::stats::{self, Grouped, Link};
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 
@@ -35,7 +35,7 @@ fn run_source(source: &str, trials: u32, out: &Path) -> campaign::Report {
         backend: Some(Backend::Cpu),
         ..Default::default()
     };
-    let cfg = laservs::config::LoadedConfig::parse(source).unwrap();
+    let cfg = laservs::internal::config::LoadedConfig::parse(source).unwrap();
     campaign::run(&cfg, Path::new("t.toml"), &over, true).unwrap()
 }
 
@@ -301,7 +301,7 @@ fn bad_analysis_values_are_refused() {
         ("margin_confidence = 0.4", "analysis.margin_confidence"),
     ] {
         let source = format!("{}\n[analysis]\n{line}\n", common::small_rotation_sweep());
-        let cfg = laservs::config::LoadedConfig::parse(&source).unwrap();
+        let cfg = laservs::internal::config::LoadedConfig::parse(&source).unwrap();
         let err = campaign::plan::plan(&cfg, Path::new("t.toml"), &Overrides::default())
             .err()
             .unwrap_or_else(|| panic!("{line} accepted"))
@@ -312,7 +312,7 @@ fn bad_analysis_values_are_refused() {
         "{}\n[analysis]\nmargin_scale = \"cubic\"\n",
         common::small_rotation_sweep()
     );
-    let Err(err) = laservs::config::LoadedConfig::parse(&source) else {
+    let Err(err) = laservs::internal::config::LoadedConfig::parse(&source) else {
         panic!("an unknown scale was accepted");
     };
     let err = err.to_string();

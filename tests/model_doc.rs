@@ -4,7 +4,7 @@
 
 mod common;
 
-use laservs::model::Law;
+use laservs::internal::model::Law;
 
 fn doc() -> String {
     std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/model.md")).unwrap()
@@ -97,7 +97,10 @@ fn the_documents_constants_are_the_codes() {
             .unwrap_or_else(|| panic!("no row `{start}`"))
     };
     let bumps = numbers(&row("bumps residual")[1].replace(" / ", ", ")).unwrap();
-    assert_eq!(bumps[0], laservs::cpu::surface::BUMPS_RESIDUAL_TOL);
+    assert_eq!(
+        bumps[0],
+        laservs::internal::cpu::surface::BUMPS_RESIDUAL_TOL
+    );
     let shader = include_str!("../shaders/surface.wgsl");
     assert!(
         shader.contains(&format!("BUMPS_RESIDUAL_TOL: f32 = {:e}", bumps[1]))
@@ -107,14 +110,14 @@ fn the_documents_constants_are_the_codes() {
     );
     assert_eq!(
         numbers(&row("pivot-on-baseline")[1]).unwrap()[0],
-        laservs::resolve::COLLINEAR_TOLERANCE_RAD
+        laservs::internal::resolve::COLLINEAR_TOLERANCE_RAD
     );
     assert_eq!(
         numbers(&row("trifocal singular")[1]).unwrap()[0],
-        laservs::cpu::laws::TRIFOCAL_SINGULAR
+        laservs::internal::cpu::laws::TRIFOCAL_SINGULAR
     );
     assert!(doc.contains(&format!(
         "`MAX_LATENCY_FRAMES` = {}",
-        laservs::scenario::MAX_LATENCY_FRAMES
+        laservs::internal::scenario::MAX_LATENCY_FRAMES
     )));
 }

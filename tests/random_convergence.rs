@@ -3,11 +3,11 @@
 
 mod common;
 
-use laservs::cpu::rng::{NoiseKey, Stream, draw, uniform_open};
-use laservs::cpu::target::TargetPath;
-use laservs::cpu::trial::run_trial;
-use laservs::model::Law;
-use laservs::scenario::Scenario;
+use laservs::internal::cpu::rng::{NoiseKey, Stream, draw, uniform_open};
+use laservs::internal::cpu::target::TargetPath;
+use laservs::internal::cpu::trial::run_trial;
+use laservs::internal::model::Law;
+use laservs::internal::scenario::Scenario;
 use nalgebra::Vector3;
 
 const LAWS: [Law; 4] = [Law::Standard, Law::Alternate, Law::Epipolar, Law::Trifocal];

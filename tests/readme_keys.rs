@@ -8,7 +8,7 @@ fn readme() -> String {
 
 /// Whether `readme` holds the registry's table, whole.
 fn check(readme: &str) -> Result<(), String> {
-    let table = laservs::keys::markdown_table();
+    let table = laservs::internal::keys::markdown_table();
     if readme.contains(&table) {
         Ok(())
     } else {
@@ -36,7 +36,7 @@ fn a_relabelled_key_in_the_readme_is_caught() {
 
 #[test]
 fn the_readme_lists_every_metric_column_as_the_model_defines_it() {
-    let table = laservs::model::Metric::markdown_table();
+    let table = laservs::internal::model::Metric::markdown_table();
     assert!(
         readme().contains(&table),
         "README.md lacks the metric columns as src/model.rs defines them; paste this under \"Outputs\":\n{table}"

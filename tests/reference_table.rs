@@ -3,8 +3,8 @@
 
 mod common;
 
-use laservs::model::{Failure, Law};
-use laservs::simulate::{Run, simulate};
+use laservs::internal::model::{Failure, Law};
+use laservs::internal::simulate::{Run, simulate};
 
 use common::REFERENCE_TABLE as TABLE;
 

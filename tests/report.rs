@@ -5,11 +5,11 @@
 
 mod common;
 
-use laservs::report::foxglove;
+use laservs::internal::report::foxglove;
 
-use laservs::campaign::{self, replay};
-use laservs::model::Law;
-use laservs::report::{self, recording, step};
+use laservs::internal::campaign::{self, replay};
+use laservs::internal::model::Law;
+use laservs::internal::report::{self, recording, step};
 use serde_json::Value;
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -88,7 +88,7 @@ fn recordings_round_trip_and_equal_the_replayed_trajectories() {
         let law = law(&rec.controller);
         let r = replay::replay(&cfg, &report.plan, rec.point, rec.trial, law, None).unwrap();
         let steps = r.trajectory.len();
-        if r.metrics.failure == laservs::model::Failure::None {
+        if r.metrics.failure == laservs::internal::model::Failure::None {
             assert_eq!(steps, 401, "{}: steps + 1 messages", rec.topic());
         }
         let expected = campaign::record::recording(
@@ -421,7 +421,7 @@ fn report_rebuilds_from_the_files() {
     // A table cut short contradicts the summary: an error, not thinner plots. As CSV (one
     // trial's rows dropped) and as a truncated Parquet file.
     let parquet = std::fs::read(dir.path().join("trials.parquet")).unwrap();
-    laservs::table::export_csv(dir.path(), &dir.path().join("trials.csv")).unwrap();
+    laservs::internal::table::export_csv(dir.path(), &dir.path().join("trials.csv")).unwrap();
     std::fs::remove_file(dir.path().join("trials.parquet")).unwrap();
     let csv = std::fs::read_to_string(dir.path().join("trials.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
@@ -803,7 +803,7 @@ fn the_pdf_reader_catches_missing_text_and_fonts() {
              font-family=\"DejaVu Sans, sans-serif\" font-size=\"16\">kept</text>{extra}</svg>"
         )
     };
-    let pdf = laservs::report::plots::font::pdf(&svg("")).unwrap();
+    let pdf = laservs::internal::report::plots::font::pdf(&svg("")).unwrap();
     std::fs::write(dir.path().join("a.pdf"), &pdf).unwrap();
     let lost = "<text x=\"5\" y=\"40\" font-size=\"16\">lost</text>";
     std::fs::write(dir.path().join("a.svg"), svg(lost)).unwrap();

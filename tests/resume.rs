@@ -6,7 +6,7 @@
 
 mod common;
 
-use laservs::report::recording;
+use laservs::internal::report::recording;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -32,7 +32,7 @@ fn run(config: &Path, out: &Path, trials: u32, extra: &[&str]) -> Command {
             "--quiet",
         ])
         .args(extra)
-        .env_remove(laservs::output::FAULT);
+        .env_remove(laservs::internal::output::FAULT);
     c
 }
 
@@ -86,7 +86,7 @@ fn contents(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
 /// Killed by the fault hook at `stage`: no summary (the report does not look complete).
 fn killed_at(config: &Path, out: &Path, trials: u32, stage: &str, extra: &[&str]) {
     let o = run(config, out, trials, extra)
-        .env(laservs::output::FAULT, stage)
+        .env(laservs::internal::output::FAULT, stage)
         .output()
         .unwrap();
     assert!(

@@ -4,10 +4,10 @@
 
 mod common;
 
-use laservs::campaign::plan::{Overrides, Shard};
-use laservs::campaign::{self, shard};
-use laservs::config::{Backend, LoadedConfig};
-use laservs::report::recording;
+use laservs::internal::campaign::plan::{Overrides, Shard};
+use laservs::internal::campaign::{self, shard};
+use laservs::internal::config::{Backend, LoadedConfig};
+use laservs::internal::report::recording;
 use std::path::{Path, PathBuf};
 
 /// The campaign of [`common::small_rotation_sweep`], and the config file it stands for.
@@ -160,7 +160,7 @@ fn a_merge_refuses_shards_that_are_not_one_whole_campaign() {
                 .unwrap()
                 .0
         },
-        laservs::campaign::summary::Precision::F64,
+        laservs::internal::campaign::summary::Precision::F64,
     )
     .err()
     .unwrap()

@@ -59,7 +59,7 @@ fn unsharded(cfg: &Path, out: &Path) -> (Vec<u8>, serde_json::Value, Vec<u8>) {
 }
 
 fn report_of(dir: &Path) -> (Vec<u8>, serde_json::Value, Vec<u8>) {
-    let rec = laservs::report::recording::read(&dir.join("trajectories.mcap"))
+    let rec = laservs::internal::report::recording::read(&dir.join("trajectories.mcap"))
         .unwrap()
         .recordings;
     (
@@ -71,7 +71,7 @@ fn report_of(dir: &Path) -> (Vec<u8>, serde_json::Value, Vec<u8>) {
 
 /// The job ids of the campaign in `dir` (from its jobs.json).
 fn job_ids(dir: &Path) -> Vec<String> {
-    let jobs = laservs::slurm::jobs(dir).unwrap();
+    let jobs = laservs::internal::slurm::jobs(dir).unwrap();
     jobs.submissions
         .iter()
         .flat_map(|s| s.array.clone().into_iter().chain([s.merge.clone()]))
@@ -159,7 +159,7 @@ fn a_cancelled_task_is_recovered_with_resubmit() {
     };
     submit("--submit");
     // One task at a time: the last is still pending, so cancelling it races nothing.
-    let array = laservs::slurm::jobs(&dir).unwrap().submissions[0]
+    let array = laservs::internal::slurm::jobs(&dir).unwrap().submissions[0]
         .array
         .clone()
         .unwrap();

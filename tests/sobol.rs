@@ -5,8 +5,8 @@
 
 mod common;
 
-use laservs::campaign::{self, plan::Overrides};
-use laservs::config::Backend;
+use laservs::internal::campaign::{self, plan::Overrides};
+use laservs::internal::config::Backend;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -24,7 +24,7 @@ fn run_source(
     source: &str,
     trials: u32,
     out: &Path,
-    table: Option<laservs::table::Format>,
+    table: Option<laservs::internal::table::Format>,
 ) -> campaign::Report {
     let over = Overrides {
         out: Some(out.to_path_buf()),
@@ -33,7 +33,7 @@ fn run_source(
         table,
         ..Default::default()
     };
-    let cfg = laservs::config::LoadedConfig::parse(source).unwrap();
+    let cfg = laservs::internal::config::LoadedConfig::parse(source).unwrap();
     campaign::run(&cfg, Path::new("t.toml"), &over, true).unwrap()
 }
 
@@ -112,7 +112,7 @@ fn ishigami_from_salib_agrees() {
         .iter()
         .map(|v| v.as_f64().unwrap())
         .collect();
-    let ours = laservs::stats::sobol_point_estimates(&y, 3).unwrap();
+    let ours = laservs::internal::stats::sobol_point_estimates(&y, 3).unwrap();
     let analytic_first = [0.3139, 0.4424, 0.0];
     let analytic_total = [0.5576, 0.4424, 0.2437];
     for i in 0..3 {
@@ -157,7 +157,7 @@ fn runs_mix_a_and_b_and_statistics_use_a() {
         &sobol_source(),
         n,
         dir.path(),
-        Some(laservs::table::Format::Csv),
+        Some(laservs::internal::table::Format::Csv),
     );
     let design = report.summary.sobol.clone().unwrap();
     let inputs: Vec<String> = design.inputs.iter().map(|i| i.name.clone()).collect();
@@ -238,7 +238,7 @@ fn runs_mix_a_and_b_and_statistics_use_a() {
     }
 
     // Replay names the run and reproduces its row.
-    let cfg = laservs::config::LoadedConfig::parse(&sobol_source()).unwrap();
+    let cfg = laservs::internal::config::LoadedConfig::parse(&sobol_source()).unwrap();
     let over = Overrides {
         trials: Some(n),
         backend: Some(Backend::Cpu),
@@ -246,9 +246,16 @@ fn runs_mix_a_and_b_and_statistics_use_a() {
     };
     let plan = campaign::plan::plan(&cfg, Path::new("t.toml"), &over).unwrap();
     let t = (3 * step + 2) as u32;
-    let r =
-        campaign::replay::replay(&cfg, &plan, 0, t, laservs::model::Law::Standard, None).unwrap();
-    let doc = campaign::replay::to_json(&r, 0, laservs::model::Law::Standard);
+    let r = campaign::replay::replay(
+        &cfg,
+        &plan,
+        0,
+        t,
+        laservs::internal::model::Law::Standard,
+        None,
+    )
+    .unwrap();
+    let doc = campaign::replay::to_json(&r, 0, laservs::internal::model::Law::Standard);
     assert_eq!(doc["trial"], t);
     assert_eq!(
         doc["design_run"],
@@ -312,7 +319,7 @@ fn dependent_and_unknown_inputs_are_refused() {
         ),
     ];
     for (source, key, words) in cases {
-        let cfg = laservs::config::LoadedConfig::parse(&source).unwrap();
+        let cfg = laservs::internal::config::LoadedConfig::parse(&source).unwrap();
         let dir = tempfile::tempdir().unwrap();
         let over = Overrides {
             out: Some(dir.path().join("out")),

@@ -6,13 +6,13 @@
 mod common;
 
 use common::harness;
-use laservs::config::LoadedConfig;
-use laservs::cpu::stereo::{self, StereoPair};
-use laservs::gpu::layout::Trial;
-use laservs::gpu::runner::Runner;
-use laservs::model::Law;
-use laservs::resolve::{Calibration, single};
-use laservs::scenario::Scenario;
+use laservs::internal::config::LoadedConfig;
+use laservs::internal::cpu::stereo::{self, StereoPair};
+use laservs::internal::gpu::layout::Trial;
+use laservs::internal::gpu::runner::Runner;
+use laservs::internal::model::Law;
+use laservs::internal::resolve::{Calibration, single};
+use laservs::internal::scenario::Scenario;
 use nalgebra::Vector2;
 
 /// The paper rig with start and target cones and pixel noise, corrected; beliefs exact (the
@@ -117,7 +117,7 @@ fn the_wgsl_stage_agrees_with_the_cpu() {
 fn stage_agrees(sc: &Scenario) {
     let sc = sc.clone();
     let pair = sc.stereo.unwrap();
-    let gpu = laservs::gpu::device::select(laservs::gpu::device::Choice::Auto)
+    let gpu = laservs::internal::gpu::device::select(laservs::internal::gpu::device::Choice::Auto)
         .unwrap()
         .unwrap();
     let runner = Runner::new(gpu, &stage_program()).unwrap_or_else(|e| panic!("{e}"));
@@ -183,7 +183,7 @@ fn opencv_cases(tamper: bool) -> serde_json::Value {
         }
         cases.push(serde_json::json!({
             "name": format!("trial {trial}, {} beliefs, pairs up to {spread} px off", if perturbed { "perturbed" } else { "exact" }),
-            "scenario": laservs::campaign::replay::scenario_json(&sc),
+            "scenario": laservs::internal::campaign::replay::scenario_json(&sc),
             "measured": measured.iter().map(|(a, b)| [a.x, a.y, b.x, b.y]).collect::<Vec<_>>(),
             "corrected": corrected,
         }));
@@ -325,20 +325,20 @@ fn text_with(mode: &str, noise: f64, latency: u32) -> String {
         .replace("latency_frames = 0", &format!("latency_frames = {latency}"))
 }
 
-fn run_cpu(text: &str, trials: u32) -> laservs::campaign::Report {
+fn run_cpu(text: &str, trials: u32) -> laservs::internal::campaign::Report {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("c.toml");
     std::fs::write(&path, text).unwrap();
     let cfg = LoadedConfig::parse(text).unwrap();
-    let over = laservs::campaign::plan::Overrides {
+    let over = laservs::internal::campaign::plan::Overrides {
         out: Some(dir.path().join("out")),
         trials: Some(trials),
         record: Some(0),
-        backend: Some(laservs::config::Backend::Cpu),
-        table: Some(laservs::table::Format::Csv),
+        backend: Some(laservs::internal::config::Backend::Cpu),
+        table: Some(laservs::internal::table::Format::Csv),
         ..Default::default()
     };
-    let report = laservs::campaign::run(&cfg, &path, &over, true).unwrap();
+    let report = laservs::internal::campaign::run(&cfg, &path, &over, true).unwrap();
     // Keep the directory alive with the report: leak it (a test process).
     std::mem::forget(dir);
     report
@@ -357,7 +357,7 @@ fn without_noise_the_correction_changes_nothing() {
     };
     let on = run_cpu(&exact("optimal"), 50);
     let off = run_cpu(&exact("none"), 50);
-    let rows = |r: &laservs::campaign::Report| common::csv_rows(&r.table);
+    let rows = |r: &laservs::internal::campaign::Report| common::csv_rows(&r.table);
     let (a, b) = (rows(&on), rows(&off));
     assert_eq!(a.len(), b.len());
     for (x, y) in a.iter().zip(&b) {
@@ -400,7 +400,8 @@ fn the_correction_reaches_the_two_camera_laws_only() {
 /// beliefs; and calibration by procedure from 24 poses, where F̂₀₁ comes from the poses'
 /// pairs), within `check`'s bounds.
 fn the_backends_agree_with_the_correction() {
-    let engine = laservs::engine::Engine::select(laservs::config::Backend::Gpu).unwrap();
+    let engine =
+        laservs::internal::engine::Engine::select(laservs::internal::config::Backend::Gpu).unwrap();
     let procedure = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/configs/claims/calibration.toml"
@@ -420,12 +421,13 @@ fn the_backends_agree_with_the_correction() {
         let path = dir.path().join("c.toml");
         std::fs::write(&path, &text).unwrap();
         let cfg = LoadedConfig::parse(&text).unwrap();
-        let over = laservs::campaign::plan::Overrides {
+        let over = laservs::internal::campaign::plan::Overrides {
             trials: Some(trials),
             ..Default::default()
         };
-        let plan = laservs::campaign::plan::plan(&cfg, &path, &over).unwrap();
-        let c = laservs::check::compare_backends(&cfg, &plan, &engine, 1.0, &|_| {}).unwrap();
+        let plan = laservs::internal::campaign::plan::plan(&cfg, &path, &over).unwrap();
+        let c =
+            laservs::internal::check::compare_backends(&cfg, &plan, &engine, 1.0, &|_| {}).unwrap();
         let report = c.result.report(c.tolerance_px);
         eprintln!("{report}");
         assert!(c.result.passes(), "{report}");
@@ -441,7 +443,7 @@ fn bad_stereo_configs_are_refused() {
         let end = t[second..].find("\n\n").map_or(t.len(), |e| second + e);
         format!("{}{}", &t[..second], &t[end..]).replace(", \"trifocal\"]", "]")
     };
-    let err = laservs::resolve::Resolver::new(
+    let err = laservs::internal::resolve::Resolver::new(
         &LoadedConfig::parse(&one_camera).unwrap(),
         Calibration::Perturbed,
     )

@@ -4,9 +4,9 @@
 
 mod common;
 
-use laservs::campaign::{self, plan::Overrides};
-use laservs::config::Backend;
-use laservs::table::{self, Format, Sink, Source, Want};
+use laservs::internal::campaign::{self, plan::Overrides};
+use laservs::internal::config::Backend;
+use laservs::internal::table::{self, Format, Sink, Source, Want};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -16,7 +16,7 @@ fn root() -> PathBuf {
 
 fn run(config: &str, trials: u32, table: Format, out: &Path) -> campaign::Report {
     let path = root().join(config);
-    let cfg = laservs::config::LoadedConfig::read(&path).unwrap();
+    let cfg = laservs::internal::config::LoadedConfig::read(&path).unwrap();
     let over = Overrides {
         out: Some(out.to_path_buf()),
         trials: Some(trials),
@@ -97,7 +97,7 @@ fn parquet_bytes_do_not_depend_on_the_block_size() {
     let mut source = table::open(dir.path()).unwrap();
     let schema = source.schema().clone();
     let whole = source.read(0, &Want::all(&schema)).unwrap();
-    let identity = laservs::table::Identity {
+    let identity = laservs::internal::table::Identity {
         version: "test".into(),
         config_hash: "h".into(),
         seed: 1,
@@ -108,8 +108,10 @@ fn parquet_bytes_do_not_depend_on_the_block_size() {
         let path = dir.path().join("t.parquet");
         let file = std::fs::File::create(&path).unwrap();
         let mut sink: Box<dyn Sink> = Box::new(
-            laservs::table::parquet::ParquetSink::with_row_groups(file, &schema, &identity, 8)
-                .unwrap(),
+            laservs::internal::table::parquet::ParquetSink::with_row_groups(
+                file, &schema, &identity, 8,
+            )
+            .unwrap(),
         );
         let mut at = 0;
         let mut k = 0;
@@ -128,7 +130,8 @@ fn parquet_bytes_do_not_depend_on_the_block_size() {
     // ⌈50 / 8⌉ row groups, read back as the same rows.
     std::fs::write(dir.path().join("trials.parquet"), &one).unwrap();
     let mut again =
-        laservs::table::parquet::ParquetSource::open(&dir.path().join("trials.parquet")).unwrap();
+        laservs::internal::table::parquet::ParquetSource::open(&dir.path().join("trials.parquet"))
+            .unwrap();
     let meta = parquet_row_groups(&dir.path().join("trials.parquet"));
     assert_eq!(meta, 7);
     let back = again.read(0, &Want::all(&schema)).unwrap();
@@ -136,8 +139,11 @@ fn parquet_bytes_do_not_depend_on_the_block_size() {
 }
 
 /// A block as the CSV sink writes it (NaN cells compare equal as empty text).
-fn csv_text(schema: &laservs::table::Schema, block: &laservs::table::Block) -> String {
-    let mut sink = laservs::table::csv::CsvSink::new(Vec::new(), schema).unwrap();
+fn csv_text(
+    schema: &laservs::internal::table::Schema,
+    block: &laservs::internal::table::Block,
+) -> String {
+    let mut sink = laservs::internal::table::csv::CsvSink::new(Vec::new(), schema).unwrap();
     sink.write(block).unwrap();
     String::from_utf8(sink.into_inner()).unwrap()
 }

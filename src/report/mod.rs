@@ -196,6 +196,13 @@ pub fn build(dir: &Path, summary: &Summary) -> anyhow::Result<Built> {
 
 /// `laservs report DIR`: the plots and the page rebuilt from the files of a finished campaign.
 pub fn rebuild(dir: &Path) -> anyhow::Result<Built> {
+    let summary = read_summary(dir)?;
+    build(dir, &summary)
+}
+
+/// The `summary.json` of the report directory `dir`, typed (summaries written by earlier
+/// versions read too: fields added since default).
+pub fn read_summary(dir: &Path) -> anyhow::Result<Summary> {
     let path = dir.join(SUMMARY);
     let text = std::fs::read_to_string(&path).with_context(|| {
         format!(
@@ -203,7 +210,6 @@ pub fn rebuild(dir: &Path) -> anyhow::Result<Built> {
             path.display()
         )
     })?;
-    let summary: Summary = serde_json::from_str(&text)
-        .with_context(|| format!("{} is not a laservs summary", path.display()))?;
-    build(dir, &summary)
+    serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a laservs summary", path.display()))
 }

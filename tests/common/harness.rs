@@ -63,7 +63,7 @@ pub fn missing(what: &str, why: impl std::fmt::Display) -> Need {
 /// not fill the test output.
 pub fn prepare() {
     // SAFETY: called first in `main`, before the harness starts any thread.
-    unsafe { laservs::gpu::device::private_runtime_dir() };
+    unsafe { laservs::internal::gpu::device::private_runtime_dir() };
 }
 
 /// Runs `tests` as libtest would, with the command line's filters and flags.

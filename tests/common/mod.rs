@@ -3,11 +3,11 @@
 
 pub mod harness;
 
-use laservs::campaign;
-use laservs::config::{Backend, LoadedConfig};
-use laservs::model::Law;
-use laservs::resolve::Calibration;
-use laservs::scenario::Scenario;
+use laservs::internal::campaign;
+use laservs::internal::config::{Backend, LoadedConfig};
+use laservs::internal::model::Law;
+use laservs::internal::resolve::Calibration;
+use laservs::internal::scenario::Scenario;
 
 /// `configs/rotation_sweep.toml` (five sweep points, four laws, every error class) made small
 /// for the shard, resume and Slurm tests: row groups of 8 trials (so that a run has many parts
@@ -109,7 +109,7 @@ pub fn load(source: &str) -> LoadedConfig {
 }
 
 pub fn scenario(source: &str) -> Scenario {
-    laservs::resolve::single(&load(source), 0, Calibration::Exact)
+    laservs::internal::resolve::single(&load(source), 0, Calibration::Exact)
         .unwrap_or_else(|e| panic!("config is invalid: {e}"))
 }
 
@@ -178,7 +178,7 @@ pub fn python_with(modules: &str) -> String {
 
 /// The harness's need of a GPU (Vulkan) adapter; lavapipe (`mesa-vulkan-drivers`) is one.
 pub fn gpu_need() -> harness::Need {
-    match laservs::gpu::device::select(laservs::gpu::device::Choice::Auto) {
+    match laservs::internal::gpu::device::select(laservs::internal::gpu::device::Choice::Auto) {
         Ok(Some(_)) => Ok(()),
         Ok(None) => harness::missing(
             "no GPU/Vulkan adapter",
@@ -193,7 +193,7 @@ pub fn gpu_need() -> harness::Need {
 /// override constants as the real program declares them (the stand-in must accept every one
 /// the runner passes), `entries` (its `run_trials`), and the real `rng_test` entry.
 pub fn stand_in_program(stages: &[&str], entries: &str) -> String {
-    let overrides: Vec<&str> = laservs::gpu::shader::FILES
+    let overrides: Vec<&str> = laservs::internal::gpu::shader::FILES
         .iter()
         .flat_map(|(_, text)| text.lines())
         .filter(|line| line.starts_with("override "))
