@@ -53,7 +53,7 @@ pub fn run(
     run_on(cfg, config_path, over, quiet, &Engine::select)
 }
 
-/// [`run`] on the engine that `engine_for` gives for the plan's backend.
+/// [`run()`] on the engine that `engine_for` gives for the plan's backend.
 pub fn run_on(
     cfg: &LoadedConfig,
     config_path: &Path,
