@@ -75,6 +75,8 @@ impl Default for AnalysisConfig {
     }
 }
 
+/// Where the trials run: the GPU when one opens (`auto`), the WGSL program on a GPU (`gpu`),
+/// or the f64 CPU reference (`cpu`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {

@@ -137,6 +137,7 @@ pub struct PointSummary {
     pub calibration: IndexMap<String, stats::Summary>,
 }
 
+/// One law at one sweep point: its outcomes over the trials, and its metrics.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ControllerSummary {
     pub n: u64,
@@ -191,6 +192,7 @@ pub struct Censored {
     pub beyond_horizon: bool,
 }
 
+/// Two laws compared on the same trials of one point: the paired outcome counts and tests.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Paired {
     pub a: Law,
