@@ -693,6 +693,34 @@ fn the_checker_reads_the_real_crate() {
     assert!(targets.contains("src/gpu/runner.rs"), "{targets:?}");
 }
 
+/// ARCHITECTURE.md lists the layers in the order the checker enforces: every module of
+/// [`LAYERS`] in its table, in the same order.
+#[test]
+fn the_architecture_page_lists_the_layers_in_order() {
+    let page =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("ARCHITECTURE.md"))
+            .unwrap();
+    let table: Vec<&str> = page.lines().filter(|l| l.starts_with("| ")).collect();
+    let listed: Vec<String> = table
+        .iter()
+        .flat_map(|row| {
+            let modules = row.split('|').nth(2).unwrap_or("");
+            modules
+                .split('`')
+                .skip(1)
+                .step_by(2)
+                .filter(|m| !m.ends_with(".rs"))
+                .map(str::to_string)
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let layers: Vec<String> = LAYERS
+        .iter()
+        .flat_map(|l| l.iter().map(|m| m.to_string()))
+        .collect();
+    assert_eq!(listed, layers, "ARCHITECTURE.md's table and LAYERS differ");
+}
+
 fn fake(files: &[(&str, &str)]) -> Crate {
     let sources: Vec<(String, String)> = files
         .iter()

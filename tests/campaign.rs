@@ -359,11 +359,15 @@ fn bad_distributions_and_sweeps_are_rejected() {
         ),
     ];
     for (extra, key, words) in cases {
-        let cfg = common::load(&cone_campaign(extra));
-        let err = campaign::plan::plan(&cfg, Path::new("t.toml"), &Overrides::default())
-            .err()
-            .unwrap()
-            .to_string();
+        // A sweep key outside the registry is refused as the config is read; the rest when
+        // the plan is made: either way before any trial.
+        let err = match laservs::LoadedConfig::parse(&cone_campaign(extra)) {
+            Err(e) => e.to_string(),
+            Ok(cfg) => campaign::plan::plan(&cfg, Path::new("t.toml"), &Overrides::default())
+                .err()
+                .unwrap()
+                .to_string(),
+        };
         assert!(err.contains(key) && err.contains(words), "{err}");
         assert!(err.contains("line "), "{err}");
     }
