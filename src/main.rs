@@ -34,7 +34,7 @@ enum Command {
     /// Rebuild plots/ and index.html of a finished campaign from its summary.json, trial table
     /// and trajectories.mcap, without running any trial.
     Report(ReportArgs),
-    /// Write the trial table of a finished campaign as CSV text (today's trials.csv layout).
+    /// Write the trial table of a finished campaign as CSV text (the 0.1 layout of `trials.csv`).
     Export(ExportArgs),
     /// Join the shards of a campaign (`run --shard I/N`) into its report: the same table and
     /// summary as the unsharded run; runs no trial.

@@ -185,7 +185,7 @@ impl DrawPlan {
             rotation_axis: per_camera(Key::CameraRotationDeg, "axis"),
             center_direction: per_camera(Key::CameraCenterMm, "direction"),
             principal_point_direction: per_camera(Key::PrincipalPointPx, "direction"),
-            // MODEL.md names it `task.target_noise_px[i].dir`.
+            // docs/model.md names it `task.target_noise_px[i].dir`.
             target_noise_direction: per_camera(Key::TargetNoisePx, "dir"),
             normal_axis: key_stream("perturb.normal_deg.axis"),
             start: slot("task.start"),

@@ -1,8 +1,8 @@
-//! Incoherent targets (`task.target_noise_px`, MODEL.md "Stereo spot correction and incoherent
+//! Incoherent targets (`task.target_noise_px`, docs/model.md "Stereo spot correction and incoherent
 //! targets") on the CPU reference, on the paper rig with exact calibration and no noise: each
 //! camera is given the target's image moved by the offset, the monocular laws reach camera 0's
 //! given target, and the trifocal law, whose two given targets cannot both be reached, settles
-//! on the beam unit(F̂₀ p̃*₀ × F̂₁ p̃*₁) that MODEL.md names as its fixed point.
+//! on the beam unit(F̂₀ p̃*₀ × F̂₁ p̃*₁) that docs/model.md names as its fixed point.
 
 mod common;
 
@@ -68,7 +68,7 @@ fn the_monocular_laws_reach_camera_0s_given_target() {
             (last.p_true[0].unwrap() - given).norm() < 0.5,
             "{law:?}: not at the given target"
         );
-        // So the spot is not at the target point: final_error_mm (MODEL.md's
+        // So the spot is not at the target point: final_error_mm (docs/model.md's
         // intended_error_mm) is 5 px at about 32 mm and f = 800 px, some 0.2 mm.
         let mm = m.final_error_mm.unwrap();
         assert!(mm > 0.1 && mm < 0.5, "{law:?}: {mm} mm");

@@ -308,7 +308,7 @@ pub fn claims() -> Vec<Claim> {
                     ),
                 })
                 .collect(),
-            note: "Incoherent targets (configs/claims/incoherent.toml): each camera's given target moved by an offset in a random direction. The monocular laws reach camera 0's given target; the trifocal law settles on the beam that both given targets' epipolar lines define. The test compares the distance on the surface from the final spot to the intended point (final_error_mm, MODEL.md's intended_error_mm) over the trials both laws end without failure.",
+            note: "Incoherent targets (configs/claims/incoherent.toml): each camera's given target moved by an offset in a random direction. The monocular laws reach camera 0's given target; the trifocal law settles on the beam that both given targets' epipolar lines define. The test compares the distance on the surface from the final spot to the intended point (final_error_mm, the model's intended error) over the trials both laws end without failure.",
         },
         Claim {
             id: 7,

@@ -61,7 +61,7 @@ impl StereoPair {
         })
     }
 
-    /// `F₀₁ = K̂₁⁻ᵀ [t]x R K̂₀⁻¹` with `R = R̂₁ᵀ R̂₀`, `t = R̂₁ᵀ (Ĉ₀ − Ĉ₁)` (MODEL.md): camera
+    /// `F₀₁ = K̂₁⁻ᵀ [t]x R K̂₀⁻¹` with `R = R̂₁ᵀ R̂₀`, `t = R̂₁ᵀ (Ĉ₀ − Ĉ₁)` (docs/model.md): camera
     /// `i` with intrinsics `k_i`, axes `r_i` (columns, in R0) and centre `c_i`.
     pub fn of_cameras(
         k0: &Matrix3<f64>,
