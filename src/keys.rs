@@ -1,7 +1,7 @@
 //! The registry of numeric config keys: every key a distribution or a sweep may set, defined
 //! once with its name, unit, meaning, domain, whether it is drawn per camera, and where its
 //! value sits in the config. Validation (`campaign::plan`), sampling (`sampler`), the table's
-//! draw columns and the README's key list all read it.
+//! draw columns and docs/guide.md's key list all read it.
 
 use crate::param::{IntParam, Param};
 use crate::scenario::MAX_LATENCY_FRAMES;
@@ -315,7 +315,7 @@ impl Key {
     }
 }
 
-/// The registry as the README's table of labels and directions (a test holds the README to
+/// The registry as docs/guide.md's table of labels and directions (a test holds the guide to
 /// it): key, label, unit, direction.
 pub fn markdown_table() -> String {
     let mut out = String::from("| key | label | unit | direction |\n|---|---|---|---|\n");

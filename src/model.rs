@@ -163,7 +163,7 @@ macro_rules! metrics {
                 match self { $(Metric::$variant => $unit,)* }
             }
 
-            /// What it measures, in words (the table's metadata and the README say the same).
+            /// What it measures, in words (the table's metadata and docs/outputs.md say the same).
             pub fn meaning(self) -> &'static str {
                 match self { $(Metric::$variant => $meaning,)* }
             }
@@ -239,7 +239,7 @@ metrics! {
 }
 
 impl Metric {
-    /// The README's table of the table's metric columns (a test holds the README to it).
+    /// docs/outputs.md's table of the table's metric columns (a test holds the page to it).
     pub fn markdown_table() -> String {
         let mut out = String::from("| column | unit | meaning |\n|---|---|---|\n");
         for m in Metric::ALL {

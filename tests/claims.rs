@@ -1,7 +1,7 @@
 //! `laservs claims` (issue 17): small runs on both backends keep the verdicts that hold at any
 //! size, with the key numbers of docs/model.md's reference table; a shader variant in which the
 //! encoder reaches the trifocal law is caught; the committed `reports/claims/` says what is
-//! written here by hand, and the README's findings are its table.
+//! written here by hand, and docs/claims.md's findings are its table.
 
 mod common;
 
@@ -280,13 +280,14 @@ fn the_committed_claims_report_says_what_was_written_by_hand() {
     );
 }
 
-fn the_readme_findings_are_the_committed_claims_table() {
-    let readme =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+fn the_claims_page_findings_are_the_committed_claims_table() {
+    let page =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/claims.md"))
+            .unwrap();
     let table = run::markdown(&committed());
     assert!(
-        readme.contains(&table),
-        "README.md lacks the table of reports/claims/claims.json:\n{table}"
+        page.contains(&table),
+        "docs/claims.md lacks the table of reports/claims/claims.json:\n{table}"
     );
 }
 
@@ -296,7 +297,7 @@ fn main() -> std::process::ExitCode {
     let mut tests = tests![
         small_cpu_run_keeps_the_deterministic_verdicts,
         the_committed_claims_report_says_what_was_written_by_hand,
-        the_readme_findings_are_the_committed_claims_table,
+        the_claims_page_findings_are_the_committed_claims_table,
     ];
     tests.extend(
         tests![

@@ -310,7 +310,7 @@ pub fn run_on(
     Ok(report)
 }
 
-/// The verdicts as a Markdown table (the README's findings are this table, checked by a test).
+/// The verdicts as a Markdown table (docs/claims.md's findings are this table, checked by a test).
 pub fn markdown(report: &ClaimsReport) -> String {
     let mut out =
         String::from("| claim | verdict | tests held | what decided it |\n|---|---|---|---|\n");

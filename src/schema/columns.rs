@@ -34,7 +34,7 @@ pub struct DiagnosticColumn {
 }
 
 /// The calibration's diagnostics, defined once: the table's columns, their metadata, the
-/// summary's quantiles and the README's list derive from it.
+/// summary's quantiles and docs/outputs.md's list derive from it.
 pub const DIAGNOSTICS: [DiagnosticColumn; 4] = [
     DiagnosticColumn {
         name: "poses_used",
