@@ -29,7 +29,8 @@ struct Cli {
 enum Command {
     /// Run a campaign: every trial of every sweep point for every controller; writes
     /// trials.parquet (or trials.csv), trajectories.mcap, plots/, index.html and summary.json to
-    /// reports/<name>/ and prints a table per point.
+    /// runs/<name>/ (or --out) and prints a table per point. A directory holding another
+    /// campaign's report is refused unless --force.
     Run(RunArgs),
     /// Rebuild plots/ and index.html of a finished campaign from its summary.json, trial table
     /// and trajectories.mcap, without running any trial.
@@ -94,9 +95,15 @@ struct ClaimsArgs {
 struct RunArgs {
     /// The config (TOML) of the campaign or scenario, e.g. configs/robustness.toml.
     config: PathBuf,
-    /// Output directory (default: reports/<campaign.name>).
+    /// Output directory (default: runs/<campaign.name> under the working directory, never the
+    /// repository's committed reports/).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace the report of another campaign (other config, seed or trials) that the output
+    /// directory holds; without it, such a run is refused and nothing is changed. The same
+    /// campaign is always rerun in place.
+    #[arg(long, conflicts_with = "resume")]
+    force: bool,
     /// Trials per controller and sweep point (overrides campaign.trials; at least 1).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     trials: Option<u32>,
@@ -196,6 +203,9 @@ struct MergeArgs {
     /// order.
     #[arg(required = true)]
     shards: Vec<PathBuf>,
+    /// Replace the report of another campaign that OUT holds.
+    #[arg(long)]
+    force: bool,
 }
 
 // Arguments of `export`.
@@ -351,6 +361,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         table,
         shard,
         resume,
+        force,
     } = args;
     if let Some(n) = threads {
         rayon::ThreadPoolBuilder::new()
@@ -367,6 +378,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         table,
         shard,
         resume,
+        force,
     };
     if over.shard.is_some() {
         let done = campaign::shard::run(&cfg, &config, &over, quiet)?;
@@ -390,8 +402,8 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
 }
 
 fn merge(args: MergeArgs) -> anyhow::Result<()> {
-    let MergeArgs { out, shards } = args;
-    let report = campaign::shard::merge(&out, &shards)?;
+    let MergeArgs { out, shards, force } = args;
+    let report = campaign::shard::merge(&out, &shards, force)?;
     print_report(&report);
     Ok(())
 }

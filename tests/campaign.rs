@@ -412,8 +412,10 @@ fn failed_run_leaves_no_report_that_looks_complete() {
     std::fs::write(out.join("index.html"), "an earlier run").unwrap();
     std::fs::write(out.join("trajectories.mcap"), "an earlier run").unwrap();
     let cfg = common::load(&cone_campaign(""));
+    // The earlier "report" is no campaign's: replacing it takes --force.
     let over = Overrides {
         out: Some(out.clone()),
+        force: true,
         ..Overrides::default()
     };
     assert!(campaign::run(&cfg, Path::new("t.toml"), &over, true).is_err());

@@ -257,15 +257,15 @@ fn the_readme_minimal_config_runs_as_the_readme_says() {
     );
     common::stdout_of_success(&out);
     let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("reports/first/summary.json")).unwrap(),
+        &std::fs::read_to_string(dir.path().join("runs/first/summary.json")).unwrap(),
     )
     .unwrap();
     let controllers = &summary["points"][0]["controllers"];
     for law in ["standard", "alternate", "epipolar", "trifocal"] {
         assert_eq!(controllers[law]["n"], 12, "{law} in {controllers}");
     }
-    assert!(dir.path().join("reports/first/trials.parquet").exists());
-    assert!(dir.path().join("reports/first/index.html").exists());
+    assert!(dir.path().join("runs/first/trials.parquet").exists());
+    assert!(dir.path().join("runs/first/index.html").exists());
 }
 
 fn a_broken_minimal_config_is_caught() {

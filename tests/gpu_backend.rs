@@ -381,7 +381,7 @@ fn gpu_shards_merge_to_the_unsharded_run() {
         })
         .collect();
     let merged = root.path().join("merged");
-    shard::merge(&merged, &dirs).unwrap();
+    shard::merge(&merged, &dirs, false).unwrap();
     assert!(
         std::fs::read(merged.join("trials.parquet")).unwrap()
             == std::fs::read(whole.join("trials.parquet")).unwrap()

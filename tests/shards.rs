@@ -59,7 +59,7 @@ fn merge_equals_the_run(backend: Backend, counts: &[u32]) {
         let mut given = dirs.clone();
         given.reverse();
         let merged = root.path().join(format!("merged{count}"));
-        shard::merge(&merged, &given).unwrap();
+        shard::merge(&merged, &given, false).unwrap();
         assert!(
             std::fs::read(merged.join("trials.parquet")).unwrap()
                 == std::fs::read(whole.join("trials.parquet")).unwrap(),
@@ -94,7 +94,7 @@ fn copy_dir(from: &Path, to: &Path) {
 }
 
 fn merge_error(out: &Path, dirs: &[PathBuf]) -> String {
-    let e = shard::merge(out, dirs)
+    let e = shard::merge(out, dirs, false)
         .err()
         .expect("the merge was refused");
     assert!(
@@ -175,11 +175,14 @@ fn a_merge_refuses_shards_that_are_not_one_whole_campaign() {
     let e = merge_error(&out, &[dirs[0].clone(), impossible, dirs[2].clone()]);
     assert!(e.contains("is not a shard"), "{e}");
     // The report cannot go into a shard's own directory, whose recordings it copies.
-    let e = shard::merge(&dirs[0], &dirs).err().unwrap().to_string();
+    let e = shard::merge(&dirs[0], &dirs, false)
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("is one of the shard directories"), "{e}");
     assert!(dirs[0].join(recording::FILE).is_file());
     // And the shards as they are merge.
-    shard::merge(&out, &dirs).unwrap();
+    shard::merge(&out, &dirs, false).unwrap();
 }
 
 #[test]

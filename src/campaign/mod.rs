@@ -3,6 +3,7 @@
 
 pub mod adaptive;
 mod files;
+pub mod guard;
 mod hash;
 pub mod horizon;
 pub mod identity;

@@ -90,6 +90,11 @@ impl Plan {
 /// MCAP channel ids are 16 bits: one channel per recorded (point, trial, controller).
 pub const MAX_RECORDED: u64 = u16::MAX as u64;
 
+/// Where a campaign's report goes without `--out`: `runs/<name>`, under the working directory.
+/// Not `reports/`, where the repository keeps its committed reports, so that a default run
+/// never rewrites them.
+pub const DEFAULT_OUT_ROOT: &str = "runs";
+
 /// Command-line values that override the config's `[campaign]`.
 #[derive(Clone, Debug, Default)]
 pub struct Overrides {
@@ -104,6 +109,8 @@ pub struct Overrides {
     pub shard: Option<Shard>,
     /// Continue the run that the output directory holds (`--resume`), if any.
     pub resume: bool,
+    /// Replace a report of another campaign in the output directory (`--force`).
+    pub force: bool,
 }
 
 /// Shard `index` of `count`: trials `[⌊index·T/count⌋, ⌊(index+1)·T/count⌋)` of every sweep
@@ -234,7 +241,7 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
         out_dir: over
             .out
             .clone()
-            .unwrap_or_else(|| Path::new("reports").join(&name)),
+            .unwrap_or_else(|| Path::new(DEFAULT_OUT_ROOT).join(&name)),
         name,
         seed: over.seed.or(campaign.map(|c| c.seed)).unwrap_or(0),
         trials,
@@ -261,7 +268,7 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
 }
 
 /// The campaign's name (`campaign.name`, or the config file's stem), which names its
-/// directory under `reports/`.
+/// directory under [`DEFAULT_OUT_ROOT`].
 fn name_of(cfg: &LoadedConfig, config_path: &Path) -> Result<String, ConfigError> {
     let campaign = cfg.config.campaign.as_ref();
     let name = campaign.and_then(|c| c.name.clone()).unwrap_or_else(|| {

@@ -211,8 +211,8 @@ fn checked(shards: &[PathBuf]) -> anyhow::Result<Vec<(PathBuf, Manifest)>> {
 }
 
 /// `laservs merge OUT SHARD_DIR...`: the report of the whole campaign, in `out`, as `run`
-/// writes it.
-pub fn merge(out: &Path, shards: &[PathBuf]) -> anyhow::Result<Report> {
+/// writes it. A report of another campaign in `out` is refused unless `force`.
+pub fn merge(out: &Path, shards: &[PathBuf], force: bool) -> anyhow::Result<Report> {
     let started = Instant::now();
     let shards = checked(shards)?;
     // Writing the report into a shard's directory would remove the recordings it copies.
@@ -255,6 +255,12 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> anyhow::Result<Report> {
         plan.trials,
         plan.points.len()
     );
+    if let Some(note) = super::guard::may_write(out, &plan.name, c, plan.until.is_some(), force)? {
+        eprintln!(
+            "replacing the report of this campaign in {}, now on {note}",
+            out.display()
+        );
+    }
     let _lock = crate::output::lock_directory(out, "merge OUT")?;
     crate::output::remove_temporaries(out, "merge OUT")?;
     remove_earlier_report(out, plan.table)?;

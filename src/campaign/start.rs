@@ -60,7 +60,7 @@ pub(super) fn resumable(
 /// The refusal of `dir`, which holds another campaign's report: `differ` names what differs.
 fn another_campaign(dir: &Path, differ: &[&str]) -> anyhow::Error {
     anyhow::anyhow!(
-        "{} holds the report of another campaign (its {} differ): nothing was changed; run without --resume to replace it, or choose another --out",
+        "{} holds the report of another campaign (its {} differ): nothing was changed; pass --force (without --resume) to replace it, or choose another --out",
         dir.display(),
         differ.join(", ")
     )

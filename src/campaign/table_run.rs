@@ -3,6 +3,7 @@
 //! rest of a report (or a shard's manifest) is computed from.
 
 use super::files::remove_leftovers;
+use super::guard;
 use super::plan::{self, Overrides, Plan};
 use super::progress::progress_bar;
 use super::sink::identity_of;
@@ -64,9 +65,16 @@ pub(super) fn run_table(
         table_path,
         progress,
         start,
+        rerun,
         cells,
         done,
     } = checked(cfg, config_path, over, engine_for)?;
+    if let (Some(note), false) = (&rerun, quiet) {
+        eprintln!(
+            "replacing the report of this campaign in {}, now on {note}",
+            plan.out_dir.display()
+        );
+    }
     let dir = &plan.out_dir;
     let preparer = run::Preparer::new(cfg, &plan).map_err(located(config_path))?;
     let from =
@@ -127,6 +135,8 @@ struct Checked {
     table_path: PathBuf,
     progress: resume::Progress,
     start: Start,
+    /// What differs from the report of this campaign that the run replaces, if anything.
+    rerun: Option<String>,
     /// The table's parts, and how many of them are complete.
     cells: Vec<(u32, Range<u32>)>,
     done: usize,
@@ -151,10 +161,12 @@ fn checked(
     let engine = engine_for(plan.backend).map_err(anyhow::Error::msg)?;
     let table_path = dir.join(plan.table.file());
     let progress = resume::progress_of(cfg, &plan, over, &engine);
-    let start = if over.resume {
-        resumable(dir, &progress, &plan, &table_path)?
+    let (start, rerun) = if over.resume {
+        (resumable(dir, &progress, &plan, &table_path)?, None)
     } else {
-        Start::Fresh
+        let adaptive = plan.until.is_some();
+        let rerun = guard::may_write(dir, &plan.name, &progress.campaign, adaptive, over.force)?;
+        (Start::Fresh, rerun)
     };
     let cells = resume::cells(&plan);
     let done = start.done(cells.len());
@@ -166,6 +178,7 @@ fn checked(
         table_path,
         progress,
         start,
+        rerun,
         cells,
         done,
     })

@@ -95,6 +95,8 @@ fn run_campaign(
         trials: opts.trials.or(c.trials),
         record: Some(0),
         backend: Some(opts.backend),
+        // `claims` owns its campaigns' directories: a run at another --trials replaces them.
+        force: true,
         ..Default::default()
     };
     let report = crate::campaign::run_on(cfg, path, &over, opts.quiet, engine_for)

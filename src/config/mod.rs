@@ -100,7 +100,8 @@ impl Backend {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CampaignConfig {
-    /// Reports go to `reports/<name>/`; defaults to the config file's stem.
+    /// Reports go to `runs/<name>/` unless `--out` says otherwise; defaults to the config
+    /// file's stem.
     pub name: Option<String>,
     #[serde(default)]
     pub seed: u64,
