@@ -231,7 +231,9 @@ struct ReportArgs {
 // Arguments of `replay`.
 #[derive(clap::Args)]
 struct ReplayArgs {
-    /// The config (TOML) of the campaign or scenario, e.g. configs/robustness.toml.
+    /// The config (TOML) of the campaign or scenario, e.g. configs/robustness.toml, or the
+    /// directory of its report (e.g. runs/robustness): its config.toml, the config as run with
+    /// the run's overrides, is read.
     config: PathBuf,
     /// The trial's index, from 0 (trial I is the last of `run --trials I+1`).
     #[arg(long)]
@@ -568,6 +570,39 @@ fn report(args: ReportArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `path`, or where `path` is a report's directory, the config as run that it holds.
+fn config_of_report(path: PathBuf) -> anyhow::Result<PathBuf> {
+    if !path.is_dir() {
+        return Ok(path);
+    }
+    let file = path.join(campaign::as_run::FILE);
+    anyhow::ensure!(
+        file.is_file(),
+        "{} is a directory without {}, the config as run (a report older than that file): give the config file instead",
+        path.display(),
+        campaign::as_run::FILE
+    );
+    Ok(file)
+}
+
+/// The law named `name`; an unknown name is refused with the campaign's controllers and every
+/// law's name.
+fn law_named(name: &str, cfg: &LoadedConfig) -> anyhow::Result<Law> {
+    Law::ALL
+        .into_iter()
+        .find(|l| l.name() == name)
+        .ok_or_else(|| {
+            let names = |laws: &mut dyn Iterator<Item = Law>| {
+                laws.map(Law::name).collect::<Vec<_>>().join(", ")
+            };
+            anyhow::anyhow!(
+                "unknown controller `{name}`: this campaign's are {}; the laws are {}",
+                names(&mut cfg.config.controllers.iter().copied()),
+                names(&mut Law::ALL.into_iter())
+            )
+        })
+}
+
 fn replay(args: ReplayArgs) -> anyhow::Result<()> {
     let ReplayArgs {
         config,
@@ -578,9 +613,9 @@ fn replay(args: ReplayArgs) -> anyhow::Result<()> {
         backend,
         json,
     } = args;
+    let config = config_of_report(config)?;
     let cfg = LoadedConfig::read(&config)?;
-    let law: Law = serde_json::from_value(serde_json::Value::String(controller.clone()))
-        .map_err(|_| anyhow::anyhow!("unknown controller `{controller}`"))?;
+    let law = law_named(&controller, &cfg)?;
     let over = Overrides {
         seed,
         backend: backend.map(Backend::from),

@@ -145,3 +145,116 @@ fn a_default_run_writes_under_runs_not_reports() {
     assert!(help.contains("runs/<campaign.name>"), "{help}");
     assert_eq!(laservs::internal::campaign::plan::DEFAULT_OUT_ROOT, "runs");
 }
+
+/// A small campaign that draws: start and target in cones, pixel noise, so that trials differ
+/// and a seed matters.
+fn write_drawn_config(dir: &Path, name: &str) {
+    let config = common::paper_with(&[
+        (
+            "[task]                # beam directions in R0 (normalised on read)\nstart = [-0.12, 0.10, 1.0]\ntarget = [0.10, -0.08, 1.0]",
+            "[task]\n\n[scenario]\nstart_cone_deg = 6\ntarget_cone_deg = 6",
+        ),
+        ("pixel_noise_px = 0.0", "pixel_noise_px = 0.3"),
+        ("steps = 1000", "steps = 300"),
+    ]);
+    let config =
+        format!("{config}\n[campaign]\nname = \"{name}\"\ntrials = 8\nbackend = \"cpu\"\n");
+    std::fs::write(dir.join(format!("{name}.toml")), config).unwrap();
+}
+
+fn csv_of(dir: &Path, report: &str) -> String {
+    let csv = format!("{report}.csv");
+    common::stdout_of_success(&laservs(dir, &["export", report, "--csv", "--out", &csv]));
+    std::fs::read_to_string(dir.join(csv)).unwrap()
+}
+
+#[test]
+fn a_report_holds_the_config_as_run_and_reruns_to_the_same_rows() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    write_drawn_config(dir, "d");
+    let run = |args: &[&str]| {
+        common::stdout_of_success(&laservs(dir, &[&["run"], args, &["--quiet"]].concat()))
+    };
+    // Without overrides: config.toml is the file, byte for byte, and a rerun of it gives the
+    // same table bytes.
+    run(&["d.toml", "--out", "plain"]);
+    let source = std::fs::read_to_string(dir.join("d.toml")).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(dir.join("plain/config.toml")).unwrap(),
+        source
+    );
+    run(&["plain/config.toml", "--out", "plain_again"]);
+    assert_eq!(
+        std::fs::read(dir.join("plain/trials.parquet")).unwrap(),
+        std::fs::read(dir.join("plain_again/trials.parquet")).unwrap()
+    );
+
+    // With overrides: config.toml has them written in, keeps the file's comments, and a rerun
+    // of it with no flag gives the same rows.
+    run(&[
+        "d.toml", "--out", "over", "--trials", "5", "--seed", "11", "--table", "csv",
+    ]);
+    let as_run = std::fs::read_to_string(dir.join("over/config.toml")).unwrap();
+    assert!(
+        as_run.contains("trials = 5") && as_run.contains("seed = 11"),
+        "{as_run}"
+    );
+    assert!(as_run.contains("table = \"csv\""), "{as_run}");
+    assert!(
+        as_run.contains("# The reference rig of docs/model.md"),
+        "{as_run}"
+    );
+    run(&["over/config.toml", "--out", "over_again"]);
+    let rows = csv_of(dir, "over");
+    assert_eq!(rows.lines().count(), 1 + 5 * 6, "{rows}");
+    assert_eq!(rows, csv_of(dir, "over_again"));
+    // And they are not the rows of the file without its overrides.
+    assert_ne!(rows.lines().nth(1), csv_of(dir, "plain").lines().nth(1));
+}
+
+fn replay_stdout(dir: &Path, args: &[&str]) -> String {
+    common::stdout_of_success(&laservs(dir, &[&["replay"], args].concat()))
+}
+
+#[test]
+fn replay_takes_a_report_directory_with_its_overrides() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    write_drawn_config(dir, "d");
+    let args = ["run", "d.toml", "--out", "r", "--seed", "5", "--quiet"];
+    common::stdout_of_success(&laservs(dir, &args));
+    let trial = ["--trial", "3", "--controller", "epipolar"];
+    let from_dir = replay_stdout(dir, &[&["r"][..], &trial].concat());
+    // The report's seed, not the config's: the same as naming the seed by hand.
+    let by_hand = replay_stdout(dir, &[&["d.toml"][..], &trial, &["--seed", "5"]].concat());
+    let unseeded = replay_stdout(dir, &[&["d.toml"][..], &trial].concat());
+    assert_eq!(from_dir, by_hand);
+    assert_ne!(from_dir, unseeded);
+
+    // An unknown controller lists the campaign's and every law's names.
+    let out = laservs(
+        dir,
+        &["replay", "r", "--trial", "0", "--controller", "epipolr"],
+    );
+    assert!(!out.status.success());
+    let e = stderr(&out);
+    assert!(
+        e.contains("`epipolr`") && e.contains("trifocal-printed"),
+        "{e}"
+    );
+    // A directory that is not a report says what it lacks.
+    std::fs::create_dir(dir.join("empty")).unwrap();
+    let out = laservs(
+        dir,
+        &[
+            "replay",
+            "empty",
+            "--trial",
+            "0",
+            "--controller",
+            "standard",
+        ],
+    );
+    assert!(stderr(&out).contains("config.toml"), "{}", stderr(&out));
+}

@@ -19,7 +19,7 @@ pub fn remove_leftovers(dir: &Path, flag: &str, table: Format) -> anyhow::Result
 }
 
 /// Removes what an earlier run or merge left in `dir` that would make it look complete: the
-/// summary, shard manifest, page, Foxglove layout, recording, and the table of the other
+/// summary, shard manifest, page, Foxglove layout, recording, config as run, and the table of the other
 /// format than `table`
 /// (a table of `table`'s format is replaced when the new one is renamed into place).
 pub fn remove_earlier_report(dir: &Path, table: Format) -> std::io::Result<()> {
@@ -29,6 +29,7 @@ pub fn remove_earlier_report(dir: &Path, table: Format) -> std::io::Result<()> {
         crate::report::PAGE,
         crate::report::foxglove::LAYOUT_FILE,
         crate::report::recording::FILE,
+        super::as_run::FILE,
     ];
     let other_tables = Format::ALL
         .into_iter()

@@ -73,7 +73,8 @@ pub struct ShardOverrides {
 }
 
 impl ShardOverrides {
-    fn of(over: &Overrides) -> Self {
+    /// The overrides of `over` that change a run's results.
+    pub fn of(over: &Overrides) -> Self {
         ShardOverrides {
             trials: over.trials,
             record: over.record,

@@ -2,6 +2,7 @@
 //! summarised with statistics. Results depend only on the config and the seed.
 
 pub mod adaptive;
+pub mod as_run;
 mod files;
 pub mod guard;
 mod hash;
@@ -41,7 +42,8 @@ use table_run::run_table;
 use write::{RanOn, write_report};
 
 /// Runs the campaign and writes the table (`trials.parquet` or `trials.csv`),
-/// `trajectories.mcap`, `plots/`, `index.html` and `summary.json` to the plan's directory.
+/// `trajectories.mcap`, `plots/`, `index.html`, `config.toml` (the config as run) and
+/// `summary.json` to the plan's directory.
 /// Every file is written to a temporary name and renamed when complete, `summary.json` last, so
 /// an interrupted run never leaves a report that looks complete. A shard (`over.shard`) is run
 /// by [`shard::run`] instead.
@@ -66,6 +68,7 @@ pub fn run_on(
         over.shard.is_none(),
         "a shard is run by campaign::shard::run"
     );
+    let as_run = as_run::config_as_run(&cfg.source, &identity::ShardOverrides::of(over))?;
     let mut ran = run_table(cfg, config_path, over, quiet, engine_for)?;
     let pending = ran.pending.take();
     let engine = &ran.engine;
@@ -80,6 +83,7 @@ pub fn run_on(
         on,
         ran.timing,
         (ran.table_path.clone(), pending),
+        &as_run,
         |selected, mcap| record::record(cfg, &ran.plan, engine, selected, mcap),
     )
 }

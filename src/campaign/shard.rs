@@ -301,6 +301,7 @@ pub fn merge(out: &Path, shards: &[PathBuf], force: bool) -> anyhow::Result<Repo
         on,
         timing,
         (table_path, None),
+        &super::as_run::config_as_run(&m.config, &c.overrides)?,
         |selected, mcap| copy_recordings(&shards, selected, mcap),
     )
 }

@@ -48,8 +48,8 @@ pub(super) fn table_done(pending: resume::Pending) -> anyhow::Result<()> {
 
 /// The report of a campaign whose table is in place (or pending: then made durable while the
 /// statistics read it): `summary.json` computed from the table,
-/// `trajectories.mcap` (its trials recorded by `record`), `plots/`, `index.html`, and
-/// `summary.json` last.
+/// `trajectories.mcap` (its trials recorded by `record`), `plots/`, `index.html`, `config.toml`
+/// (`as_run`, the config as run) and `summary.json` last.
 pub(super) fn write_report(
     cfg: &LoadedConfig,
     plan: &Plan,
@@ -57,6 +57,7 @@ pub(super) fn write_report(
     on: RanOn,
     timing: Timing,
     (table_path, pending): (PathBuf, Option<resume::Pending>),
+    as_run: &str,
     record: impl FnOnce(&[record::Selected], &mut McapWriter) -> anyhow::Result<()>,
 ) -> anyhow::Result<Report> {
     let Timing {
@@ -85,6 +86,7 @@ pub(super) fn write_report(
     write_recording(cfg, plan, &summary, &summary_text, &selected, record)?;
     let report = crate::report::build(dir, &summary)?;
     crate::output::fault("plots");
+    write_atomic(&dir.join(super::as_run::FILE), as_run.as_bytes())?;
     write_atomic(&summary_json, summary_text.as_bytes())?;
     // The report is complete: what a resumed run would need is not.
     resume::remove(dir)?;
