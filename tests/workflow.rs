@@ -258,3 +258,25 @@ fn replay_takes_a_report_directory_with_its_overrides() {
     );
     assert!(stderr(&out).contains("config.toml"), "{}", stderr(&out));
 }
+
+#[test]
+fn a_config_needs_no_task_table_when_cones_give_start_and_target() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    write_drawn_config(dir, "d");
+    let with_task = std::fs::read_to_string(dir.join("d.toml")).unwrap();
+    let without = with_task.replacen("[task]\n\n", "", 1);
+    assert_ne!(without, with_task);
+    std::fs::write(dir.join("d.toml"), &without).unwrap();
+    common::stdout_of_success(&laservs(dir, &["run", "d.toml", "--out", "r", "--quiet"]));
+    // Without the cones either, the error names both ways to give the start.
+    let neither = without.replacen("start_cone_deg = 6\n", "", 1);
+    std::fs::write(dir.join("d.toml"), neither).unwrap();
+    let out = laservs(dir, &["run", "d.toml", "--out", "r2", "--quiet"]);
+    assert!(!out.status.success());
+    let e = stderr(&out);
+    assert!(
+        e.contains("task.start") && e.contains("scenario.start_cone_deg"),
+        "{e}"
+    );
+}

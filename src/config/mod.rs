@@ -23,6 +23,9 @@ pub struct Config {
     pub surface: SurfaceConfig,
     #[serde(rename = "camera")]
     pub cameras: Vec<CameraConfig>,
+    /// Optional: regulation by default, its start and target from the cones where they are
+    /// drawn.
+    #[serde(default)]
     pub task: TaskConfig,
     #[serde(default)]
     pub sensor: SensorConfig,
@@ -413,7 +416,7 @@ pub enum PathKind {
     Line,
 }
 
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TaskConfig {
     #[serde(default)]
