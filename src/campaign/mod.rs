@@ -76,14 +76,17 @@ pub fn run_on(
         backend: engine.name().into(),
         adapter: engine.adapter(),
     };
-    write_report(
+    let config = write::Config {
         cfg,
+        as_run: &as_run,
+    };
+    write_report(
+        config,
         &ran.plan,
         &ran.identity,
         on,
         ran.timing,
         (ran.table_path.clone(), pending),
-        &as_run,
         |selected, mcap| record::record(cfg, &ran.plan, engine, selected, mcap),
     )
 }

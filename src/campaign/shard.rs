@@ -294,14 +294,18 @@ pub fn merge(out: &Path, shards: &[PathBuf], force: bool) -> anyhow::Result<Repo
         setup_s: 0.0,
         trials_s,
     };
+    let as_run = super::as_run::config_as_run(&m.config, &c.overrides)?;
+    let config = super::write::Config {
+        cfg: &cfg,
+        as_run: &as_run,
+    };
     write_report(
-        &cfg,
+        config,
         &plan,
         &identity,
         on,
         timing,
         (table_path, None),
-        &super::as_run::config_as_run(&m.config, &c.overrides)?,
         |selected, mcap| copy_recordings(&shards, selected, mcap),
     )
 }

@@ -33,6 +33,12 @@ pub(super) struct Timing {
     pub(super) trials_s: f64,
 }
 
+/// A campaign's config: as read, and as run (`config.toml`: with the command line's overrides).
+pub(super) struct Config<'a> {
+    pub(super) cfg: &'a LoadedConfig,
+    pub(super) as_run: &'a str,
+}
+
 /// Where a campaign's trials ran, as its summary states it.
 pub(super) struct RanOn {
     pub(super) backend: String,
@@ -51,13 +57,12 @@ pub(super) fn table_done(pending: resume::Pending) -> anyhow::Result<()> {
 /// `trajectories.mcap` (its trials recorded by `record`), `plots/`, `index.html`, `config.toml`
 /// (`as_run`, the config as run) and `summary.json` last.
 pub(super) fn write_report(
-    cfg: &LoadedConfig,
+    config: Config,
     plan: &Plan,
     identity: &Identity,
     on: RanOn,
     timing: Timing,
     (table_path, pending): (PathBuf, Option<resume::Pending>),
-    as_run: &str,
     record: impl FnOnce(&[record::Selected], &mut McapWriter) -> anyhow::Result<()>,
 ) -> anyhow::Result<Report> {
     let Timing {
@@ -65,6 +70,7 @@ pub(super) fn write_report(
         setup_s,
         trials_s,
     } = timing;
+    let Config { cfg, as_run } = config;
     let dir = &plan.out_dir;
     let summary_json = dir.join(crate::report::SUMMARY);
     let precision = summary::Precision::of_backend(&on.backend);
