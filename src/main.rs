@@ -4,6 +4,7 @@
 
 use clap::{Parser, Subcommand};
 use laservs::internal::campaign::{self, plan::Overrides};
+use laservs::internal::config::edit::Edit;
 use laservs::internal::config::{Backend, LoadedConfig};
 use laservs::internal::engine::Engine;
 use laservs::internal::model::Law;
@@ -58,10 +59,51 @@ enum Command {
     /// (stated in advance) and write DIR/claims.json and DIR/index.html beside the campaigns'
     /// reports.
     Claims(ClaimsArgs),
+    /// Print the config as it would run (with --set and --sweep made) and the outcome of every
+    /// check made before a trial runs, without running one. The output is itself a config.
+    Config(ConfigArgs),
     /// List the GPU adapters wgpu can see.
     Devices,
     /// Run the configured scenario once per controller, without perturbation, and print the metrics.
     Simulate(SimulateArgs),
+}
+
+/// The command line's edits of a config, for `run` and `config`.
+#[derive(clap::Args)]
+struct EditArgs {
+    /// Set any key of the config, dotted as in docs/guide.md (`camera[1].f` for one of the
+    /// [[camera]] tables): VALUE in TOML syntax (a number, "text", [a, list], or an inline table
+    /// such as `{ uniform = [0.0, 5.0] }`), a bare word read as a string. Repeatable; made in
+    /// order, before any --sweep. The same as editing the file.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Sweep KEY over these values: replaces the config's [[sweep]] on KEY, or adds one.
+    /// Repeatable.
+    #[arg(long = "sweep", value_name = "KEY=V1,V2,...")]
+    sweeps: Vec<String>,
+}
+
+impl EditArgs {
+    fn edits(self) -> Vec<Edit> {
+        let sets = self.sets.into_iter().map(Edit::Set);
+        sets.chain(self.sweeps.into_iter().map(Edit::Sweep))
+            .collect()
+    }
+}
+
+// Arguments of `config`.
+#[derive(clap::Args)]
+struct ConfigArgs {
+    /// The config (TOML).
+    config: PathBuf,
+    #[command(flatten)]
+    edits: EditArgs,
+    /// Overrides campaign.trials.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    trials: Option<u32>,
+    /// Overrides campaign.seed.
+    #[arg(long)]
+    seed: Option<u64>,
 }
 
 // Arguments of `reads`.
@@ -95,6 +137,8 @@ struct ClaimsArgs {
 struct RunArgs {
     /// The config (TOML) of the campaign or scenario, e.g. configs/robustness.toml.
     config: PathBuf,
+    #[command(flatten)]
+    edits: EditArgs,
     /// Output directory (default: runs/<campaign.name> under the working directory, never the
     /// repository's committed reports/).
     #[arg(long)]
@@ -316,6 +360,7 @@ fn main() -> std::process::ExitCode {
         Command::Check(args) => check(args),
         Command::Reads(args) => reads(args),
         Command::Claims(args) => claims(args),
+        Command::Config(args) => config(args),
         Command::Devices => devices(),
         Command::Simulate(args) => simulate(args),
     };
@@ -353,6 +398,7 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
 fn run(args: RunArgs) -> anyhow::Result<()> {
     let RunArgs {
         config,
+        edits,
         out,
         trials,
         record,
@@ -370,7 +416,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
             .num_threads(n)
             .build_global()?;
     }
-    let cfg = LoadedConfig::read(&config)?;
+    let cfg = LoadedConfig::read_with(&config, &edits.edits())?;
     let over = Overrides {
         out,
         trials,
@@ -401,6 +447,37 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     let report = campaign::run(&cfg, &config, &over, quiet)?;
     print_report(&report);
     Ok(())
+}
+
+/// `laservs config`: the config as run, then every check's outcome as comments, so that the
+/// output is a config too.
+fn config(args: ConfigArgs) -> anyhow::Result<()> {
+    let ConfigArgs {
+        config,
+        edits,
+        trials,
+        seed,
+    } = args;
+    let cfg = LoadedConfig::read_with(&config, &edits.edits())?;
+    let over = Overrides {
+        trials,
+        seed,
+        ..Overrides::default()
+    };
+    let as_run = campaign::as_run::config_as_run(
+        &cfg.source,
+        &campaign::identity::ShardOverrides::of(&cfg, &over),
+    )?;
+    print!("{as_run}");
+    let checks = campaign::checks(&cfg, &config, &over);
+    println!("\n# laservs config: the checks made before any trial");
+    for line in &checks.lines {
+        println!("# {line}");
+    }
+    match checks.error {
+        None => Ok(()),
+        Some(e) => Err(e),
+    }
 }
 
 fn merge(args: MergeArgs) -> anyhow::Result<()> {

@@ -280,3 +280,158 @@ fn a_config_needs_no_task_table_when_cones_give_start_and_target() {
         "{e}"
     );
 }
+
+fn summary_of(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn a_set_is_the_same_as_editing_the_file_and_is_recorded() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    write_drawn_config(dir, "d");
+    let source = std::fs::read_to_string(dir.join("d.toml")).unwrap();
+    let edited = source.replacen("pixel_noise_px = 0.3", "pixel_noise_px = 0.9", 1);
+    assert_ne!(edited, source);
+    std::fs::write(dir.join("e.toml"), &edited).unwrap();
+    let run = |args: &[&str]| {
+        common::stdout_of_success(&laservs(dir, &[&["run"], args, &["--quiet"]].concat()))
+    };
+    run(&[
+        "d.toml",
+        "--out",
+        "set",
+        "--set",
+        "sensor.pixel_noise_px=0.9",
+    ]);
+    run(&["e.toml", "--out", "edited"]);
+    run(&["d.toml", "--out", "plain"]);
+    assert_eq!(csv_of(dir, "set"), csv_of(dir, "edited"));
+    assert_ne!(csv_of(dir, "set"), csv_of(dir, "plain"));
+    // Recorded: the summary names the edit and keeps the file's hash; config.toml holds it.
+    let s = summary_of(&dir.join("set"));
+    assert_eq!(
+        s["edits"],
+        serde_json::json!(["--set sensor.pixel_noise_px=0.9"])
+    );
+    assert_eq!(
+        s["config_hash"],
+        summary_of(&dir.join("plain"))["config_hash"]
+    );
+    let as_run = std::fs::read_to_string(dir.join("set/config.toml")).unwrap();
+    assert_eq!(as_run, edited);
+    // An edit makes another campaign: the plain one is not replaced by it.
+    let out = laservs(
+        dir,
+        &[
+            "run",
+            "d.toml",
+            "--out",
+            "plain",
+            "--set",
+            "sensor.pixel_noise_px=0.9",
+        ],
+    );
+    assert!(!out.status.success());
+    assert!(
+        stderr(&out).contains("--set and --sweep edits"),
+        "{}",
+        stderr(&out)
+    );
+    // A bad value names the key and the flag.
+    let out = laservs(
+        dir,
+        &["run", "d.toml", "--out", "x", "--set", "sim.gain=fast"],
+    );
+    let e = stderr(&out);
+    assert!(
+        e.contains("`sim.gain`") && e.contains("(from --set sim.gain=fast)"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_sweep_flag_adds_or_replaces_a_sweep() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    write_drawn_config(dir, "d");
+    let args = [
+        "run",
+        "d.toml",
+        "--out",
+        "s",
+        "--quiet",
+        "--trials",
+        "3",
+        "--sweep",
+        "perturb.camera_rotation_deg=0,1.5,3",
+    ];
+    common::stdout_of_success(&laservs(dir, &args));
+    let s = summary_of(&dir.join("s"));
+    let points = s["points"].as_array().unwrap();
+    assert_eq!(points.len(), 3);
+    assert_eq!(
+        points[1]["sweep"]["perturb.camera_rotation_deg"], 1.5,
+        "{}",
+        points[1]["sweep"]
+    );
+}
+
+#[test]
+fn config_prints_a_config_that_runs_and_every_check() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    write_drawn_config(dir, "d");
+    let out = laservs(
+        dir,
+        &[
+            "config",
+            "d.toml",
+            "--set",
+            "sensor.pixel_noise_px=0.9",
+            "--trials",
+            "4",
+        ],
+    );
+    let text = common::stdout_of_success(&out);
+    for needle in [
+        "pixel_noise_px = 0.9",
+        "trials = 4",
+        "# plan: 1 sweep point(s) x 6 law(s) x 4 trials",
+        "# trials: the first 4",
+        "# directory: runs/d",
+    ] {
+        assert!(text.contains(needle), "{needle} not in:\n{text}");
+    }
+    assert!(!dir.join("runs").exists(), "config wrote a report");
+    // The output is a config: run as it is, it gives the rows of the edited run.
+    std::fs::write(dir.join("printed.toml"), &text).unwrap();
+    common::stdout_of_success(&laservs(
+        dir,
+        &["run", "printed.toml", "--out", "p", "--quiet"],
+    ));
+    let args = [
+        "run",
+        "d.toml",
+        "--out",
+        "q",
+        "--quiet",
+        "--trials",
+        "4",
+        "--set",
+        "sensor.pixel_noise_px=0.9",
+    ];
+    common::stdout_of_success(&laservs(dir, &args));
+    assert_eq!(csv_of(dir, "p"), csv_of(dir, "q"));
+    // A check that fails is said, and config exits non-zero.
+    let out = laservs(
+        dir,
+        &["config", "d.toml", "--set", "scenario.start_cone_deg=95"],
+    );
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("# FAILED"),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+}

@@ -10,6 +10,8 @@ use std::path::Path;
 struct Found {
     name: String,
     config_hash: String,
+    /// The command line's edits of the config.
+    edits: Vec<String>,
     seed: u64,
     /// Trials per point, unless the campaign was adaptive (it then records the trials it
     /// ran, which a rerun of the same campaign may not match until it has run).
@@ -26,18 +28,21 @@ impl Found {
             points: s.points.len() as u32,
             name: s.name,
             config_hash: s.config_hash,
+            edits: s.edits,
             seed: s.seed,
             version: s.version,
             backend: s.backend,
         }
     }
 
-    /// What makes `c` another campaign than this one: its config's bytes, its seed, its
-    /// trials per point (where the command line sets them) and its sweep points.
+    /// What makes `c` another campaign than this one: its config's bytes and edits, its seed,
+    /// its trials per point (where the command line sets them) and its sweep points.
     fn differences(&self, c: &Campaign, adaptive: bool) -> Vec<&'static str> {
         let trials = !adaptive && self.trials.is_some_and(|t| t != c.trials);
+        let edits: Vec<String> = c.overrides.edits.iter().map(ToString::to_string).collect();
         [
             ("config", self.config_hash != c.config_hash),
+            ("--set and --sweep edits", self.edits != edits),
             ("seed", self.seed != c.seed),
             ("trials per point", trials),
             ("sweep points", self.points != c.points),
@@ -133,6 +138,7 @@ mod tests {
         Found {
             name: "a".into(),
             config_hash: hash.into(),
+            edits: Vec::new(),
             seed,
             trials,
             points: 1,

@@ -2,6 +2,7 @@
 
 use super::hash::config_hash;
 use super::plan::{Overrides, Plan};
+use crate::config::edit::Edit;
 use crate::config::{Backend, LoadedConfig};
 use crate::engine::Engine;
 use crate::schema::summary::Adapter;
@@ -32,9 +33,9 @@ impl Campaign {
     pub fn of(cfg: &LoadedConfig, plan: &Plan, over: &Overrides, engine: &Engine) -> Campaign {
         Campaign {
             version: env!("CARGO_PKG_VERSION").into(),
-            config_hash: config_hash(&cfg.source),
+            config_hash: config_hash(&cfg.given),
             seed: plan.seed,
-            overrides: ShardOverrides::of(over),
+            overrides: ShardOverrides::of(cfg, over),
             trials: plan.trials,
             points: plan.points.len() as u32,
             backend: engine.name().into(),
@@ -70,17 +71,22 @@ pub struct ShardOverrides {
     pub seed: Option<u64>,
     pub backend: Option<Backend>,
     pub table: Option<Format>,
+    /// `--set` and `--sweep`, in order (absent from shards written before they existed).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub edits: Vec<Edit>,
 }
 
 impl ShardOverrides {
-    /// The overrides of `over` that change a run's results.
-    pub fn of(over: &Overrides) -> Self {
+    /// The overrides of `over`, and the edits `cfg` was read with, that change a run's
+    /// results.
+    pub fn of(cfg: &LoadedConfig, over: &Overrides) -> Self {
         ShardOverrides {
             trials: over.trials,
             record: over.record,
             seed: over.seed,
             backend: over.backend,
             table: over.table,
+            edits: cfg.edits.clone(),
         }
     }
 }

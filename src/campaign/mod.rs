@@ -3,6 +3,7 @@
 
 pub mod adaptive;
 pub mod as_run;
+mod checks;
 mod files;
 pub mod guard;
 mod hash;
@@ -27,6 +28,7 @@ mod table_run;
 pub mod verdict;
 mod write;
 
+pub use checks::{Checks, checks};
 pub use hash::{config_hash, hex};
 pub use progress::progress_bar;
 pub use sink::{identity_of, sink};
@@ -68,7 +70,7 @@ pub fn run_on(
         over.shard.is_none(),
         "a shard is run by campaign::shard::run"
     );
-    let as_run = as_run::config_as_run(&cfg.source, &identity::ShardOverrides::of(over))?;
+    let as_run = as_run::config_as_run(&cfg.source, &identity::ShardOverrides::of(cfg, over))?;
     let mut ran = run_table(cfg, config_path, over, quiet, engine_for)?;
     let pending = ran.pending.take();
     let engine = &ran.engine;

@@ -114,7 +114,7 @@ pub fn run(
     let range = plan.trial_range();
     let manifest = Manifest {
         campaign: Campaign::of(cfg, plan, over, &ran.engine),
-        config: cfg.source.clone(),
+        config: cfg.given.clone(),
         config_file: config_path.display().to_string(),
         shard,
         first: range.start,
@@ -227,11 +227,11 @@ pub fn merge(out: &Path, shards: &[PathBuf], force: bool) -> anyhow::Result<Repo
         );
     }
     let m = shards[0].1.clone();
-    let cfg = LoadedConfig::parse(&m.config)
-        .map_err(|e| anyhow!("{}: the config of the shards: {e}", m.config_file))?;
     let c = &m.campaign;
+    let cfg = LoadedConfig::with_edits(&m.config, &c.overrides.edits)
+        .map_err(|e| anyhow!("{}: the config of the shards: {e}", m.config_file))?;
     anyhow::ensure!(
-        config_hash(&cfg.source) == c.config_hash,
+        config_hash(&cfg.given) == c.config_hash,
         "the shards' config does not match its hash"
     );
     crate::output::check_directory(out, "merge OUT")?;
@@ -294,7 +294,7 @@ pub fn merge(out: &Path, shards: &[PathBuf], force: bool) -> anyhow::Result<Repo
         setup_s: 0.0,
         trials_s,
     };
-    let as_run = super::as_run::config_as_run(&m.config, &c.overrides)?;
+    let as_run = super::as_run::config_as_run(&cfg.source, &c.overrides)?;
     let config = super::write::Config {
         cfg: &cfg,
         as_run: &as_run,

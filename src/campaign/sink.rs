@@ -10,7 +10,7 @@ use std::io::BufWriter;
 pub fn identity_of(cfg: &LoadedConfig, plan: &Plan) -> Identity {
     Identity {
         version: env!("CARGO_PKG_VERSION").into(),
-        config_hash: config_hash(&cfg.source),
+        config_hash: config_hash(&cfg.given),
         seed: plan.seed,
         trials: plan.trials,
         points: plan.points.len() as u32,

@@ -87,7 +87,8 @@ pub(super) fn write_report(
             statistics_s,
         },
     };
-    let summary = summary_of(plan, identity, on, run, points, &selected, margins);
+    let mut summary = summary_of(plan, identity, on, run, points, &selected, margins);
+    summary.edits = cfg.edits.iter().map(ToString::to_string).collect();
     let summary_text = serde_json::to_string_pretty(&summary)?;
     write_recording(cfg, plan, &summary, &summary_text, &selected, record)?;
     let report = crate::report::build(dir, &summary)?;
@@ -144,6 +145,7 @@ fn summary_of(
         version: identity.version.clone(),
         config_hash: identity.config_hash.clone(),
         seed: plan.seed,
+        edits: Vec::new(),
         trials: plan.statistic_trials(),
         backend: on.backend.clone(),
         adapter: on.adapter,

@@ -1,6 +1,7 @@
 //! The TOML configuration: its keys (unknown keys are rejected), and errors that name the key
 //! and its line.
 
+pub mod edit;
 mod params;
 pub mod settings;
 
@@ -465,7 +466,12 @@ impl std::error::Error for ConfigError {}
 #[derive(Clone, Debug)]
 pub struct LoadedConfig {
     pub config: Config,
+    /// The text parsed: the file with the command line's edits made.
     pub source: String,
+    /// The file as given, whose SHA-256 is the campaign's `config_hash`.
+    pub given: String,
+    /// The command line's `--set` and `--sweep`, in order.
+    pub edits: Vec<edit::Edit>,
 }
 
 impl LoadedConfig {
@@ -492,24 +498,37 @@ impl LoadedConfig {
         Ok(Self {
             config,
             source: source.to_string(),
+            given: source.to_string(),
+            edits: Vec::new(),
         })
+    }
+
+    /// `given` with `edits` made, parsed; an error in an edited key says which edit made it.
+    pub fn with_edits(given: &str, edits: &[edit::Edit]) -> Result<Self, ConfigError> {
+        let text = edit::apply(given, edits)?;
+        let mut cfg = Self::parse(&text).map_err(|mut e| {
+            let mut by = edits
+                .iter()
+                .filter(|d| d.key().is_some_and(|k| e.key.starts_with(k)));
+            if let Some(d) = by.next_back() {
+                e.message = format!("{} (from {d})", e.message);
+            }
+            e
+        })?;
+        cfg.given = given.to_string();
+        cfg.edits = edits.to_vec();
+        Ok(cfg)
     }
 
     /// Reads and parses the config at `path`; every error names the path.
     pub fn read(path: &Path) -> anyhow::Result<Self> {
-        let bytes = std::fs::read(path)
-            .map_err(|e| anyhow::anyhow!("cannot read config {}: {e}", path.display()))?;
-        let source = String::from_utf8(bytes).map_err(|e| {
-            let at = e.utf8_error().valid_up_to();
-            let bytes = e.as_bytes();
-            let line = bytes[..at].iter().filter(|b| **b == b'\n').count() + 1;
-            anyhow::anyhow!(
-                "{}: line {line}: not UTF-8 text (byte {at} is 0x{:02x}); a config is TOML, which is UTF-8",
-                path.display(),
-                bytes[at]
-            )
-        })?;
-        Self::parse(&source).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+        Self::read_with(path, &[])
+    }
+
+    /// [`LoadedConfig::read`] with the command line's edits made.
+    pub fn read_with(path: &Path, edits: &[edit::Edit]) -> anyhow::Result<Self> {
+        let source = read_text(path)?;
+        Self::with_edits(&source, edits).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
     }
 
     /// An error at `key` (dotted, with `[i]` for array elements).
@@ -520,6 +539,22 @@ impl LoadedConfig {
             message: message.into(),
         }
     }
+}
+
+/// The text of the config file at `path`; an unreadable or non-UTF-8 file names the path.
+fn read_text(path: &Path) -> anyhow::Result<String> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| anyhow::anyhow!("cannot read config {}: {e}", path.display()))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let line = bytes[..at].iter().filter(|b| **b == b'\n').count() + 1;
+        anyhow::anyhow!(
+            "{}: line {line}: not UTF-8 text (byte {at} is 0x{:02x}); a config is TOML, which is UTF-8",
+            path.display(),
+            bytes[at]
+        )
+    })
 }
 
 /// 1-based line of a byte offset.

@@ -20,6 +20,10 @@ pub struct Summary {
     /// SHA-256 of the config text.
     pub config_hash: String,
     pub seed: u64,
+    /// The command line's edits of the config (`--set KEY=VALUE`, `--sweep KEY=V1,V2`), in
+    /// order; `config_hash` is the file's before them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub edits: Vec<String>,
     /// Trials per controller and sweep point.
     pub trials: u32,
     /// `cpu` or `gpu`.
