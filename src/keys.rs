@@ -414,6 +414,37 @@ impl std::fmt::Display for SweepKey {
     }
 }
 
+/// Levenshtein's edit distance between `a` and `b`, in characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut diagonal = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let above = row[j + 1];
+            row[j + 1] = (diagonal + usize::from(ca != *cb))
+                .min(row[j] + 1)
+                .min(above + 1);
+            diagonal = above;
+        }
+    }
+    row[b.len()]
+}
+
+/// The candidate nearest to `word` by edit distance, if it is near enough to be a typing
+/// error (at most a third of the word's length, and at least one edit allowed); for "did you
+/// mean" in error messages.
+pub fn nearest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let most = (word.chars().count() / 3).max(1);
+    candidates
+        .into_iter()
+        .map(|c| (edit_distance(word, c), c))
+        .filter(|(d, _)| *d <= most)
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, c)| c)
+}
+
 impl std::str::FromStr for SweepKey {
     type Err = String;
 
@@ -426,7 +457,10 @@ impl std::str::FromStr for SweepKey {
         let indexed = name.len() != text.len();
         match Key::from_name(name) {
             Some(key) if !indexed || camera.is_some() => Ok(SweepKey { key, camera }),
-            _ => Err(format!("`{text}` is not a numeric key")),
+            _ => Err(match nearest(name, Key::ALL.iter().map(|k| k.name())) {
+                Some(near) => format!("`{text}` is not a numeric key; did you mean `{near}`?"),
+                None => format!("`{text}` is not a numeric key"),
+            }),
         }
     }
 }
@@ -460,8 +494,24 @@ mod tests {
         assert_eq!(k.to_string(), "perturb.camera_rotation_deg[1]");
         for bad in ["perturb.camera_rotation", "sim.dt[", "sim.dt[x]", "", "[0]"] {
             let e = bad.parse::<SweepKey>().unwrap_err();
-            assert_eq!(e, format!("`{bad}` is not a numeric key"));
+            assert!(
+                e.starts_with(&format!("`{bad}` is not a numeric key")),
+                "{e}"
+            );
         }
+    }
+
+    #[test]
+    fn edit_distances_are_levenshteins() {
+        // By hand: kitten → sitten → sittin → sitting.
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        assert_eq!(edit_distance("", "abc"), 3);
+        assert_eq!(edit_distance("gain", "gain"), 0);
+        assert_eq!(
+            nearest("pixel_nosie_px", ["latency_frames", "pixel_noise_px"]),
+            Some("pixel_noise_px")
+        );
+        assert_eq!(nearest("zzz", ["latency_frames", "pixel_noise_px"]), None);
     }
 
     #[test]
@@ -485,6 +535,13 @@ mod tests {
             assert!(Key::ALL[..i].iter().all(|o| o.name() != k.name()));
         }
         assert_eq!(Key::from_name("sim.gains"), None);
+        let e = "sim.gains".parse::<SweepKey>().unwrap_err();
+        assert_eq!(
+            e,
+            "`sim.gains` is not a numeric key; did you mean `sim.gain`?"
+        );
+        let e = "warp.speed".parse::<SweepKey>().unwrap_err();
+        assert_eq!(e, "`warp.speed` is not a numeric key");
     }
 
     #[test]

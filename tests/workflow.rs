@@ -435,3 +435,50 @@ fn config_prints_a_config_that_runs_and_every_check() {
         String::from_utf8_lossy(&out.stdout)
     );
 }
+
+/// The error `laservs config` gives for the paper's rig with `edits`.
+fn config_error(edits: &[&str]) -> String {
+    let tmp = tempfile::tempdir().unwrap();
+    write_config(tmp.path(), "a");
+    let mut args = vec!["config", "a.toml"];
+    for e in edits {
+        args.extend(["--set", e]);
+    }
+    let out = laservs(tmp.path(), &args);
+    assert!(!out.status.success(), "{edits:?} was accepted");
+    stderr(&out)
+}
+
+#[test]
+fn config_errors_suggest_the_key_and_say_numbers_in_words() {
+    // A mistyped key, and a mistyped sweep key: the nearest accepted one is suggested.
+    let e = config_error(&["sensor.pixel_nosie_px=1"]);
+    assert!(e.contains("did you mean `pixel_noise_px`?"), "{e}");
+    let tmp = tempfile::tempdir().unwrap();
+    write_config(tmp.path(), "a");
+    let out = laservs(tmp.path(), &["config", "a.toml", "--sweep", "sim.gian=1,2"]);
+    let e = stderr(&out);
+    assert!(
+        e.contains("`sim.gian` is not a numeric key; did you mean `sim.gain`?"),
+        "{e}"
+    );
+    // Nothing near: no suggestion.
+    let e = config_error(&["sensor.zzz=1"]);
+    assert!(
+        e.contains("unknown field `zzz`") && !e.contains("did you mean"),
+        "{e}"
+    );
+    // No Rust type names.
+    let e = config_error(&["campaign.trials=-1"]);
+    assert!(
+        e.contains("a whole number from 0 to 4294967295") && !e.contains("u32"),
+        "{e}"
+    );
+    // A constant out of its key's domain is said as the value it is.
+    let e = config_error(&["perturb.focal_scale=-1.5"]);
+    assert!(
+        e.contains("`perturb.focal_scale`: is -1.5, outside (-1, ∞)"),
+        "{e}"
+    );
+    assert!(!e.contains("can take values"), "{e}");
+}

@@ -159,13 +159,16 @@ pub fn validate(cfg: &LoadedConfig) -> Result<(Vec<Law>, Vec<Point>), ConfigErro
     for k in &keys {
         let (lo, hi) = k.support;
         if !k.domain.holds(k.support) {
-            return Err(cfg.error(
-                k.key,
+            let domain = k.domain.describe();
+            let message = if lo == hi {
+                // A constant (or a distribution of one value): said as the value it is.
+                format!("is {lo}, outside {domain}")
+            } else {
                 format!(
-                    "can take values in [{lo}, {hi}], outside {}; clamp the distribution or choose another",
-                    k.domain.describe()
-                ),
-            ));
+                    "can take values in [{lo}, {hi}], outside {domain}; clamp the distribution or choose another"
+                )
+            };
+            return Err(cfg.error(k.key, message));
         }
     }
     let mut points: Vec<Point> = vec![Vec::new()];

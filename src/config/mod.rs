@@ -483,7 +483,7 @@ impl LoadedConfig {
                 // serde's message alone names neither.
                 key: at.and_then(|at| key_at(source, at)).unwrap_or_default(),
                 line: at.map(|at| line_of(source, at)),
-                message: e.message().trim_end().to_string(),
+                message: in_words(e.message().trim_end()),
             }
         })?;
         if let Some((key, line, text)) = non_finite(source) {
@@ -555,6 +555,50 @@ fn read_text(path: &Path) -> anyhow::Result<String> {
             bytes[at]
         )
     })
+}
+
+/// serde's message in a researcher's words: an unknown field gets the nearest accepted one
+/// ("did you mean"), and Rust's integer types are said as the numbers they take.
+fn in_words(message: &str) -> String {
+    let mut out = message.to_string();
+    for (ty, words) in [
+        ("u8", "a whole number from 0 to 255"),
+        ("u32", "a whole number from 0 to 4294967295"),
+        ("u64", "a whole number ≥ 0"),
+        ("usize", "a whole number ≥ 0"),
+        ("i64", "a whole number"),
+        ("f64", "a number"),
+    ] {
+        out = replace_word(
+            &out,
+            &format!("expected {ty}"),
+            &format!("expected {words}"),
+        );
+    }
+    if let Some(rest) = message.strip_prefix("unknown field `")
+        && let Some((word, expected)) = rest.split_once('`')
+    {
+        let accepted = expected.split('`').skip(1).step_by(2);
+        if let Some(near) = crate::keys::nearest(word, accepted) {
+            out.push_str(&format!("; did you mean `{near}`?"));
+        }
+    }
+    out
+}
+
+/// `text` with each `word` that no letter, digit or `_` follows replaced by `by`.
+fn replace_word(text: &str, word: &str, by: &str) -> String {
+    let mut out = String::new();
+    let mut rest = text;
+    while let Some(at) = rest.find(word) {
+        let after = &rest[at + word.len()..];
+        let whole = !after.starts_with(|c: char| c.is_alphanumeric() || c == '_');
+        out.push_str(&rest[..at]);
+        out.push_str(if whole { by } else { word });
+        rest = after;
+    }
+    out.push_str(rest);
+    out
 }
 
 /// 1-based line of a byte offset.
