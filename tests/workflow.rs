@@ -482,3 +482,68 @@ fn config_errors_suggest_the_key_and_say_numbers_in_words() {
     );
     assert!(!e.contains("can take values"), "{e}");
 }
+
+/// A printed settle cell as the summary gives it: the value to 4 places, or `> horizon`.
+fn censored(q: &serde_json::Value) -> String {
+    if q["beyond_horizon"] == true {
+        "> horizon".into()
+    } else {
+        format!("{:.4}", q["value"].as_f64().unwrap())
+    }
+}
+
+#[test]
+fn the_printed_table_shows_settle_times_over_every_trial() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let config = common::small_rotation_sweep_file(dir);
+    let args = [
+        "run",
+        config.to_str().unwrap(),
+        "--out",
+        "r",
+        "--trials",
+        "40",
+        "--backend",
+        "cpu",
+        "--quiet",
+    ];
+    let printed = common::stdout_of_success(&laservs(dir, &args));
+    let s = summary_of(&dir.join("r"));
+    assert!(
+        printed.contains("settle_p50_all_s")
+            && printed.contains("counting as later than the horizon")
+    );
+    let mut beyond = 0;
+    for (p, point) in s["points"].as_array().unwrap().iter().enumerate() {
+        let block = printed.split("\n\n").nth(p).unwrap();
+        for (law, c) in point["controllers"].as_object().unwrap() {
+            let row = block
+                .lines()
+                .find(|l| l.split_whitespace().next() == Some(law))
+                .unwrap();
+            let all = &c["settle_all_trials"];
+            let (p50, p99) = (censored(&all["p50"]), censored(&all["p99"]));
+            assert!(
+                row.contains(&format!("  {p50}  ")) && row.contains(&format!("  {p99}  ")),
+                "{law} at {p}: {row} vs {all}"
+            );
+            beyond += usize::from(p99 == "> horizon");
+            // Where trials failed, the converged-only p99 (which the table showed before) is
+            // not what is printed.
+            let converged_p99 = format!(
+                "{:.4}",
+                c["metrics"]["settle_time_s"]["p99"]
+                    .as_f64()
+                    .unwrap_or(f64::NAN)
+            );
+            if c["converged"] != c["n"] {
+                assert!(
+                    !row.contains(&converged_p99) || p99 == converged_p99,
+                    "{row}"
+                );
+            }
+        }
+    }
+    assert!(beyond > 0, "no law failed often enough to test > horizon");
+}

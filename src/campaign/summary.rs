@@ -728,8 +728,61 @@ fn cell(v: Option<f64>, digits: usize) -> String {
     v.map_or_else(|| "-".into(), |x| format!("{x:.digits$}"))
 }
 
-/// The table printed for one point: success rate with its interval, settle time p50 and p99,
-/// p99 final error and the most frequent failure.
+/// A censored quantile as printed: its value, or `> horizon` where it lies beyond; `-` where
+/// there is none (a tracking task has no settle time).
+fn censored_cell(q: Option<Censored>) -> String {
+    match q {
+        Some(Censored {
+            beyond_horizon: true,
+            ..
+        }) => "> horizon".into(),
+        Some(q) => cell(q.value, 4),
+        None => "-".into(),
+    }
+}
+
+/// What the printed table's all-trial columns are, said under it.
+pub const ALL_TRIALS_NOTE: &str = "settle_*_all_s: over every trial, one that did not converge counting as later than the horizon";
+
+/// One controller's row of the printed table; `all`: its settle times over every trial.
+fn controller_row(law: Law, c: &ControllerSummary, all: bool) -> Vec<String> {
+    let settle = c.metrics.get(&Metric::SettleTimeS).copied().flatten();
+    let (p50, p99) = match (&c.settle_all_trials, all) {
+        (Some(s), true) => (censored_cell(Some(s.p50)), censored_cell(Some(s.p99))),
+        (None, true) => ("-".into(), "-".into()),
+        (_, false) => (
+            cell(settle.map(|s| s.p50), 4),
+            cell(settle.map(|s| s.p99), 4),
+        ),
+    };
+    let final_error = c.metrics.get(&Metric::FinalErrorPx).copied().flatten();
+    // The last of the most frequent failures, in failure order (as `max_by_key` picks).
+    let top = c
+        .failures
+        .iter()
+        .fold(None::<(&Failure, &u64)>, |best, (f, n)| match best {
+            Some((_, m)) if m > n => best,
+            _ => Some((f, n)),
+        })
+        .map_or("-".to_string(), |(k, n)| format!("{} ({n})", k.name()));
+    vec![
+        law.name().to_string(),
+        format!("{}/{}", c.converged, c.n),
+        format!(
+            "[{}, {}]",
+            cell(Some(c.success_ci95[0]), 4),
+            cell(Some(c.success_ci95[1]), 4)
+        ),
+        p50,
+        p99,
+        cell(final_error.map(|s| s.p99), 4),
+        top,
+    ]
+}
+
+/// The table printed for one point: success rate with its interval, settle time p50 and p99
+/// over every trial (as the page shows them: no survivorship bias), p99 final error over the
+/// converged trials and the most frequent failure.
 pub fn point_table(point: &PointSummary) -> String {
     let sweep = point
         .sweep
@@ -741,43 +794,35 @@ pub fn point_table(point: &PointSummary) -> String {
     if !sweep.is_empty() {
         out += &format!("{sweep}\n");
     }
+    // Over every trial where the summary has it; a tracking task's settle time is the
+    // converged trials' only.
+    let all = point
+        .controllers
+        .values()
+        .any(|c| c.settle_all_trials.is_some());
+    let (p50, p99) = if all {
+        ("settle_p50_all_s", "settle_p99_all_s")
+    } else {
+        ("settle_p50_s", "settle_p99_s")
+    };
     let header = [
         "controller",
         "success",
         "ci95",
-        "settle_p50_s",
-        "settle_p99_s",
+        p50,
+        p99,
         "final_p99_px",
         "top_failure",
     ];
-    let mut rows = Vec::new();
-    for (law, c) in &point.controllers {
-        let settle = c.metrics.get(&Metric::SettleTimeS).copied().flatten();
-        let final_error = c.metrics.get(&Metric::FinalErrorPx).copied().flatten();
-        // The last of the most frequent failures, in failure order (as `max_by_key` picks).
-        let top = c
-            .failures
-            .iter()
-            .fold(None::<(&Failure, &u64)>, |best, (f, n)| match best {
-                Some((_, m)) if m > n => best,
-                _ => Some((f, n)),
-            })
-            .map_or("-".to_string(), |(k, n)| format!("{} ({n})", k.name()));
-        rows.push(vec![
-            law.name().to_string(),
-            format!("{}/{}", c.converged, c.n),
-            format!(
-                "[{}, {}]",
-                cell(Some(c.success_ci95[0]), 4),
-                cell(Some(c.success_ci95[1]), 4)
-            ),
-            cell(settle.map(|s| s.p50), 4),
-            cell(settle.map(|s| s.p99), 4),
-            cell(final_error.map(|s| s.p99), 4),
-            top,
-        ]);
-    }
+    let rows: Vec<Vec<String>> = point
+        .controllers
+        .iter()
+        .map(|(law, c)| controller_row(*law, c, all))
+        .collect();
     out += &crate::output::text_table(&header, &rows);
+    if all {
+        out += &format!("{ALL_TRIALS_NOTE}\n");
+    }
     out
 }
 
