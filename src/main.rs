@@ -186,6 +186,9 @@ struct RunArgs {
 struct SlurmArgs {
     /// The config (TOML) of the campaign, e.g. configs/robustness.toml.
     config: PathBuf,
+    /// Passed to every shard, as `run` takes them.
+    #[command(flatten)]
+    edits: EditArgs,
     /// Shards, one array task each (at most the cluster's MaxArraySize).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     shards: u32,
@@ -516,6 +519,7 @@ fn print_report(report: &campaign::Report) {
 fn slurm(args: SlurmArgs) -> anyhow::Result<()> {
     let SlurmArgs {
         config,
+        edits,
         shards,
         out,
         partition,
@@ -544,6 +548,7 @@ fn slurm(args: SlurmArgs) -> anyhow::Result<()> {
         seed,
         backend: backend.map(Backend::from),
         table,
+        edits: edits.edits(),
     };
     laservs::internal::slurm::write(&config, &opts)?;
     let sdir = laservs::internal::slurm::slurm_dir(&opts.out);

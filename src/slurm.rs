@@ -11,6 +11,7 @@
 //! shard's directory), and the merged report in `DIR` itself.
 
 use crate::campaign::plan::Overrides;
+use crate::config::edit::Edit;
 use crate::config::{Backend, LoadedConfig};
 use crate::output::write_atomic;
 use crate::table::Format;
@@ -40,6 +41,8 @@ pub struct Options {
     pub seed: Option<u64>,
     pub backend: Option<Backend>,
     pub table: Option<Format>,
+    /// `--set` and `--sweep`, passed to every shard in order.
+    pub edits: Vec<Edit>,
 }
 
 /// `DIR/slurm/jobs.json`: the campaign the scripts run, and every submission.
@@ -113,7 +116,7 @@ pub fn scripts(config: &Path, opts: &Options) -> anyhow::Result<Scripts> {
         "--shards {n}: this cluster's MaxArraySize is {max} (array indices 0..{}); use at most {max} shards, or ask the administrators to raise MaxArraySize",
         max - 1
     );
-    let cfg = LoadedConfig::read(config)?;
+    let cfg = LoadedConfig::read_with(config, &opts.edits)?;
     // Checked as a shard's run checks it (a shard of an adaptive campaign is refused there).
     let over = Overrides {
         shard: Some(crate::campaign::plan::Shard { index: 0, count: n }),
@@ -156,6 +159,12 @@ pub fn scripts(config: &Path, opts: &Options) -> anyhow::Result<Scripts> {
     }
     if let Some(t) = opts.table {
         flags += &format!(" --table {}", t.name());
+    }
+    for edit in &opts.edits {
+        flags += &match edit {
+            Edit::Set(s) => format!(" --set {}", quote(s)),
+            Edit::Sweep(s) => format!(" --sweep {}", quote(s)),
+        };
     }
     let array = match opts.max_running {
         Some(k) => format!("0-{}%{k}", n - 1),

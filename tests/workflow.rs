@@ -547,3 +547,40 @@ fn the_printed_table_shows_settle_times_over_every_trial() {
     }
     assert!(beyond > 0, "no law failed often enough to test > horizon");
 }
+
+#[test]
+fn edits_reach_shards_their_merge_and_the_slurm_scripts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    write_drawn_config(dir, "d");
+    let set = ["--set", "sensor.pixel_noise_px=0.9"];
+    let ok = |args: &[&str]| common::stdout_of_success(&laservs(dir, args));
+    ok(&[&["run", "d.toml", "--out", "whole", "--quiet"][..], &set].concat());
+    for i in 0..2 {
+        let shard = format!("{i}/2");
+        let out = format!("s{i}");
+        ok(&[
+            &["run", "d.toml", "--shard", &shard, "--out", &out, "--quiet"][..],
+            &set,
+        ]
+        .concat());
+    }
+    ok(&["merge", "merged", "s0", "s1"]);
+    assert_eq!(csv_of(dir, "merged"), csv_of(dir, "whole"));
+    assert_eq!(
+        summary_of(&dir.join("merged"))["edits"],
+        summary_of(&dir.join("whole"))["edits"]
+    );
+    // The job array's shards get the edits, quoted for the shell.
+    ok(&[
+        &["slurm", "d.toml", "--shards", "2", "--out", "cluster"][..],
+        &set,
+        &["--sweep", "sim.gain=5,10"],
+    ]
+    .concat());
+    let script = std::fs::read_to_string(dir.join("cluster/slurm/run.sbatch")).unwrap();
+    assert!(
+        script.contains("--set 'sensor.pixel_noise_px=0.9' --sweep 'sim.gain=5,10'"),
+        "{script}"
+    );
+}
