@@ -45,6 +45,7 @@ pub mod internal {
     pub mod campaign;
     pub mod check;
     pub mod claims;
+    pub mod compare;
     pub mod config;
     pub mod cpu;
     pub mod engine;

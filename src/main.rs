@@ -62,6 +62,10 @@ enum Command {
     /// Print the config as it would run (with --set and --sweep made) and the outcome of every
     /// check made before a trial runs, without running one. The output is itself a config.
     Config(ConfigArgs),
+    /// Compare two reports of the same trials (same seed and trial count) under different
+    /// conditions, law by law: the paired change in success (McNemar, Tango's interval) and in
+    /// settle time and final error (Wilcoxon, Hodges–Lehmann shift), Holm-adjusted.
+    Compare(CompareArgs),
     /// List the GPU adapters wgpu can see.
     Devices,
     /// Run the configured scenario once per controller, without perturbation, and print the metrics.
@@ -89,6 +93,18 @@ impl EditArgs {
         sets.chain(self.sweeps.into_iter().map(Edit::Sweep))
             .collect()
     }
+}
+
+// Arguments of `compare`.
+#[derive(clap::Args)]
+struct CompareArgs {
+    /// The report of the first condition (a directory `run` wrote).
+    a: PathBuf,
+    /// The report of the second condition; changes are B − A.
+    b: PathBuf,
+    /// Also write the comparison as JSON to this file.
+    #[arg(long)]
+    json: Option<PathBuf>,
 }
 
 // Arguments of `config`.
@@ -364,6 +380,7 @@ fn main() -> std::process::ExitCode {
         Command::Reads(args) => reads(args),
         Command::Claims(args) => claims(args),
         Command::Config(args) => config(args),
+        Command::Compare(args) => compare(args),
         Command::Devices => devices(),
         Command::Simulate(args) => simulate(args),
     };
@@ -481,6 +498,15 @@ fn config(args: ConfigArgs) -> anyhow::Result<()> {
         None => Ok(()),
         Some(e) => Err(e),
     }
+}
+
+fn compare(args: CompareArgs) -> anyhow::Result<()> {
+    let c = laservs::internal::compare::compare(&args.a, &args.b)?;
+    print!("{}", laservs::internal::compare::text(&c));
+    if let Some(path) = args.json {
+        write_json(&path, &serde_json::to_value(&c)?)?;
+    }
+    Ok(())
 }
 
 fn merge(args: MergeArgs) -> anyhow::Result<()> {

@@ -32,7 +32,7 @@ const LAYERS: &[&[&str]] = &[
     &["table"],
     &["report"],
     &["campaign"],
-    &["simulate", "check"],
+    &["simulate", "check", "compare"],
     &["claims"],
     &["slurm"],
 ];

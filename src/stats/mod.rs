@@ -16,6 +16,7 @@ mod logistic;
 mod paired;
 mod quantiles;
 mod ranks;
+mod shift;
 mod sobol;
 mod special;
 mod tango;
@@ -30,6 +31,7 @@ pub use quantiles::{Summary, quantile_sorted, summarize, summarize_sorted};
 pub use ranks::{
     DefinedRanks, Order, Ordered, RankCache, average_ranks, spearman, spearman_of_ranks,
 };
+pub use shift::hodges_lehmann;
 pub use sobol::{SobolIndex, SobolUndefined, sobol_indices, sobol_point_estimates};
 pub use special::{chi2_sf, erfc, gamma_q, ln_gamma, normal_cdf, normal_pdf, normal_quantile};
 pub use tango::{tango_interval, tango_z};
