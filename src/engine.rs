@@ -179,6 +179,51 @@ pub enum Engine {
     Gpu(Box<Runner>),
 }
 
+/// The work, in trial runs (trials × laws × sweep points), from which `auto` takes a software
+/// adapter (lavapipe, SwiftShader, WARP) over the CPU reference: below it the software
+/// device's start-up (about a second) outweighs its speed, and it computes in f32.
+/// docs/performance.md gives the measurement (1000-step trials) it comes from. A hardware
+/// adapter is taken for any work.
+pub const SOFTWARE_MIN_RUNS: u64 = 4_000;
+
+/// What `auto` chose for a campaign, and the rule that chose it, in words.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AutoChoice {
+    pub backend: Backend,
+    pub rule: String,
+}
+
+/// `auto` for a campaign of `runs` trial runs, given the adapters there are (best first as
+/// [`device::select`] ranks them): a hardware adapter; a software one only from
+/// [`SOFTWARE_MIN_RUNS`] on; else the CPU reference.
+pub fn auto_choice(runs: u64, best: Option<&wgpu::AdapterInfo>) -> AutoChoice {
+    let choice = |backend, rule: String| AutoChoice { backend, rule };
+    match best {
+        None => choice(
+            Backend::Cpu,
+            "auto: no GPU adapter, so the CPU reference".into(),
+        ),
+        Some(a) if device::is_hardware(a) => choice(
+            Backend::Gpu,
+            format!("auto: the hardware adapter {}", a.name),
+        ),
+        Some(a) if runs >= SOFTWARE_MIN_RUNS => choice(
+            Backend::Gpu,
+            format!(
+                "auto: only a software adapter ({}), taken since the campaign's {runs} trial runs are at least {SOFTWARE_MIN_RUNS}",
+                a.name
+            ),
+        ),
+        Some(a) => choice(
+            Backend::Cpu,
+            format!(
+                "auto: only a software adapter ({}), and the campaign's {runs} trial runs are below the {SOFTWARE_MIN_RUNS} from which it is faster, so the CPU reference",
+                a.name
+            ),
+        ),
+    }
+}
+
 impl Engine {
     /// The engine for `backend`; `Backend::Gpu` without an adapter is an error.
     pub fn select(backend: Backend) -> Result<Engine, GpuError> {
@@ -194,6 +239,13 @@ impl Engine {
                 Ok(Engine::Gpu(Box::new(Runner::new(gpu, &program)?)))
             }
         }
+    }
+
+    /// What `auto` chooses for a campaign of `runs` trial runs on this machine's adapters.
+    pub fn auto_for(runs: u64) -> AutoChoice {
+        let mut found = device::adapters();
+        found.sort_by_key(|a| !device::is_hardware(a));
+        auto_choice(runs, found.first())
     }
 
     pub fn name(&self) -> &'static str {
@@ -353,6 +405,34 @@ mod tests {
     use super::*;
     use crate::config::{LoadedConfig, TEST_RIG};
     use crate::resolve::{Calibration, single};
+
+    fn adapter(ty: wgpu::DeviceType, name: &str) -> wgpu::AdapterInfo {
+        let mut info = wgpu::AdapterInfo::new(ty, wgpu::Backend::Vulkan);
+        info.name = name.into();
+        info
+    }
+
+    #[test]
+    fn auto_takes_hardware_always_and_software_only_for_large_campaigns() {
+        let hw = adapter(wgpu::DeviceType::DiscreteGpu, "card");
+        let sw = adapter(wgpu::DeviceType::Cpu, "llvmpipe");
+        assert_eq!(auto_choice(1, Some(&hw)).backend, Backend::Gpu);
+        assert_eq!(auto_choice(1, None).backend, Backend::Cpu);
+        let small = auto_choice(SOFTWARE_MIN_RUNS - 1, Some(&sw));
+        assert_eq!(small.backend, Backend::Cpu);
+        assert!(
+            small.rule.contains("llvmpipe") && small.rule.contains("below"),
+            "{}",
+            small.rule
+        );
+        let large = auto_choice(SOFTWARE_MIN_RUNS, Some(&sw));
+        assert_eq!(large.backend, Backend::Gpu);
+        assert!(
+            large.rule.contains("software adapter (llvmpipe)"),
+            "{}",
+            large.rule
+        );
+    }
 
     /// Uneven chunks give what one flat vector gives, in trial order.
     #[test]

@@ -737,8 +737,16 @@ fn replay(args: ReplayArgs) -> anyhow::Result<()> {
             u64::from(trial) + 1
         );
     }
-    let engine = Engine::select(plan.backend).map_err(anyhow::Error::msg)?;
-    eprintln!("backend: {}", engine.describe());
+    // One trial: `auto` weighs it as a campaign of one run per law.
+    let (backend, rule) = match plan.backend {
+        Backend::Auto => {
+            let a = Engine::auto_for(1);
+            (a.backend, format!(" ({})", a.rule))
+        }
+        b => (b, String::new()),
+    };
+    let engine = Engine::select(backend).map_err(anyhow::Error::msg)?;
+    eprintln!("backend: {}{rule}", engine.describe());
     let r = located(
         &config,
         campaign::replay::replay(&cfg, &plan, point, trial, law, Some(&engine)),

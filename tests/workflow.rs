@@ -584,3 +584,39 @@ fn edits_reach_shards_their_merge_and_the_slurm_scripts() {
         "{script}"
     );
 }
+
+#[test]
+fn auto_says_what_it_chose_and_why_and_a_small_campaign_skips_a_software_adapter() {
+    use laservs::internal::engine::Engine;
+    use laservs::internal::gpu::device;
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    write_config(dir, "a");
+    // 6 trials x 6 laws: 36 runs, far below the threshold.
+    let out = laservs(dir, &["run", "a.toml", "--out", "r"]);
+    common::stdout_of_success(&out);
+    let choice = Engine::auto_for(36);
+    let first = stderr(&out).lines().next().unwrap_or_default().to_string();
+    assert!(
+        first.starts_with("backend: ") && first.contains(&choice.rule),
+        "{first}"
+    );
+    let s = summary_of(&dir.join("r"));
+    assert_eq!(s["backend_rule"], choice.rule.as_str());
+    let hardware = device::adapters().iter().any(device::is_hardware);
+    if !hardware {
+        // No GPU here (CI's lavapipe, or nothing): the CPU reference, and the rule says why.
+        assert_eq!(s["backend"], "cpu");
+        assert!(
+            choice.rule.contains("software adapter") || choice.rule.contains("no GPU adapter"),
+            "{}",
+            choice.rule
+        );
+    }
+    // An explicit backend has no rule to record.
+    common::stdout_of_success(&laservs(
+        dir,
+        &["run", "a.toml", "--out", "c", "--backend", "cpu", "--quiet"],
+    ));
+    assert!(summary_of(&dir.join("c")).get("backend_rule").is_none());
+}

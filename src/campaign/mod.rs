@@ -77,6 +77,7 @@ pub fn run_on(
     let on = RanOn {
         backend: engine.name().into(),
         adapter: engine.adapter(),
+        auto_rule: ran.auto_rule.clone(),
     };
     let config = write::Config {
         cfg,

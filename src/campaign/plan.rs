@@ -72,6 +72,11 @@ pub struct Plan {
 }
 
 impl Plan {
+    /// The trial runs this run makes: its trials at every point, for every controller.
+    pub fn runs(&self) -> u64 {
+        self.trial_range().len() as u64 * self.points.len() as u64 * self.controllers.len() as u64
+    }
+
     /// The trials per controller and point that the statistics are computed from: every trial,
     /// or a Saltelli design's A runs (one per base sample).
     pub fn statistic_trials(&self) -> u32 {

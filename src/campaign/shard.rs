@@ -288,6 +288,7 @@ pub fn merge(out: &Path, shards: &[PathBuf], force: bool) -> anyhow::Result<Repo
     let on = RanOn {
         backend: c.backend.clone(),
         adapter: c.adapter.clone(),
+        auto_rule: None,
     };
     let timing = Timing {
         started,

@@ -38,6 +38,8 @@ pub(super) struct Ran {
     _lock: crate::output::DirectoryLock,
     pub(super) plan: Plan,
     pub(super) engine: Engine,
+    /// With `backend = "auto"`, the rule that chose the engine.
+    pub(super) auto_rule: Option<String>,
     pub(super) identity: Identity,
     pub(super) table_path: PathBuf,
     pub(super) pending: Option<resume::Pending>,
@@ -66,6 +68,7 @@ pub(super) fn run_table(
         progress,
         start,
         rerun,
+        auto_rule,
         cells,
         done,
     } = checked(cfg, config_path, over, engine_for)?;
@@ -81,7 +84,7 @@ pub(super) fn run_table(
         first_trials(&preparer, &plan, &schema, &cells, done).map_err(located(config_path))?;
     let setup_s = started.elapsed().as_secs_f64();
     let resumed = (over.resume && done > 0).then_some((dir.as_path(), done, cells.len()));
-    announce(&engine, quiet, resumed);
+    announce(&engine, auto_rule.as_deref(), quiet, resumed);
     let lock = claim_directory(dir, flag, plan.table, &start, &progress)?;
     let identity = identity_of(cfg, &plan);
     // An adaptive campaign's plan of the trials that ran.
@@ -109,6 +112,7 @@ pub(super) fn run_table(
         _lock: lock,
         plan: adapted.unwrap_or(plan),
         engine,
+        auto_rule,
         identity,
         table_path,
         pending,
@@ -137,6 +141,8 @@ struct Checked {
     start: Start,
     /// What differs from the report of this campaign that the run replaces, if anything.
     rerun: Option<String>,
+    /// With `backend = "auto"`, the rule that chose the engine.
+    auto_rule: Option<String>,
     /// The table's parts, and how many of them are complete.
     cells: Vec<(u32, Range<u32>)>,
     done: usize,
@@ -158,7 +164,10 @@ fn checked(
         "from campaign.name; --out sets another"
     };
     crate::output::check_directory(dir, flag)?;
-    let engine = engine_for(plan.backend).map_err(anyhow::Error::msg)?;
+    let auto =
+        (plan.backend == crate::config::Backend::Auto).then(|| Engine::auto_for(plan.runs()));
+    let backend = auto.as_ref().map_or(plan.backend, |a| a.backend);
+    let engine = engine_for(backend).map_err(anyhow::Error::msg)?;
     let table_path = dir.join(plan.table.file());
     let progress = resume::progress_of(cfg, &plan, over, &engine);
     let (start, rerun) = if over.resume {
@@ -179,6 +188,7 @@ fn checked(
         progress,
         start,
         rerun,
+        auto_rule: auto.map(|a| a.rule),
         cells,
         done,
     })
@@ -206,9 +216,17 @@ fn first_trials(
 
 /// Says the backend (unless `quiet`), and that the run is resumed: `resumed` is its directory,
 /// the parts complete and the parts in all.
-fn announce(engine: &Engine, quiet: bool, resumed: Option<(&Path, usize, usize)>) {
+fn announce(
+    engine: &Engine,
+    auto_rule: Option<&str>,
+    quiet: bool,
+    resumed: Option<(&Path, usize, usize)>,
+) {
     if !quiet {
-        eprintln!("backend: {}", engine.describe());
+        match auto_rule {
+            Some(rule) => eprintln!("backend: {} ({rule})", engine.describe()),
+            None => eprintln!("backend: {}", engine.describe()),
+        }
     }
     // Said even with --quiet (which only hides the progress bar): a resumed run's log should
     // say that it was one.

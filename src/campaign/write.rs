@@ -43,6 +43,8 @@ pub(super) struct Config<'a> {
 pub(super) struct RanOn {
     pub(super) backend: String,
     pub(super) adapter: Option<summary::Adapter>,
+    /// With `backend = "auto"`, the rule that chose it.
+    pub(super) auto_rule: Option<String>,
 }
 
 /// Makes a pending table durable and puts it in place; the table is then complete.
@@ -74,6 +76,7 @@ pub(super) fn write_report(
     let dir = &plan.out_dir;
     let summary_json = dir.join(crate::report::SUMMARY);
     let precision = summary::Precision::of_backend(&on.backend);
+    let rule = on.auto_rule.clone();
     let (points, selected, margins) = table_statistics(dir, plan, precision, pending)?;
     crate::output::fault("statistics");
     let statistics_s = started.elapsed().as_secs_f64() - setup_s - trials_s;
@@ -89,6 +92,7 @@ pub(super) fn write_report(
     };
     let mut summary = summary_of(plan, identity, on, run, points, &selected, margins);
     summary.edits = cfg.edits.iter().map(ToString::to_string).collect();
+    summary.backend_rule = rule;
     let summary_text = serde_json::to_string_pretty(&summary)?;
     write_recording(cfg, plan, &summary, &summary_text, &selected, record)?;
     let report = crate::report::build(dir, &summary)?;
@@ -148,6 +152,7 @@ fn summary_of(
         edits: Vec::new(),
         trials: plan.statistic_trials(),
         backend: on.backend.clone(),
+        backend_rule: None,
         adapter: on.adapter,
         controllers: plan.controllers.clone(),
         run,

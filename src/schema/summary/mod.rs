@@ -28,6 +28,10 @@ pub struct Summary {
     pub trials: u32,
     /// `cpu` or `gpu`.
     pub backend: String,
+    /// With `backend = "auto"`, the rule that chose the backend, in words (whether the adapter
+    /// is software, and the campaign's size against the threshold).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backend_rule: Option<String>,
     /// The GPU adapter; `null` on the CPU.
     pub adapter: Option<Adapter>,
     pub controllers: Vec<Law>,
