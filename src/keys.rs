@@ -3,7 +3,7 @@
 //! value sits in the config. Validation (`campaign::plan`), sampling (`sampler`), the table's
 //! draw columns and docs/guide.md's key list all read it.
 
-use crate::param::{IntParam, Param};
+use crate::param::{IntParam, Param, PerCamera};
 use crate::scenario::MAX_LATENCY_FRAMES;
 
 /// The values a numeric key may take.
@@ -122,13 +122,24 @@ impl Domain {
 pub enum ParamRef<'a> {
     Real(&'a Param),
     Int(&'a IntParam),
+    /// A per-camera key: one value for every camera, or one each.
+    PerCamera(&'a PerCamera),
 }
 
-impl ParamRef<'_> {
+impl<'a> ParamRef<'a> {
     pub fn is_fixed(&self) -> bool {
         match self {
             ParamRef::Real(p) => p.is_fixed(),
             ParamRef::Int(p) => p.is_fixed(),
+            ParamRef::PerCamera(p) => p.is_fixed(),
+        }
+    }
+
+    /// Camera `i`'s parameter: the camera's own for a per-camera key, else the key's.
+    pub fn at(self, i: usize) -> ParamRef<'a> {
+        match self {
+            ParamRef::PerCamera(p) => ParamRef::Real(p.of(i)),
+            other => other,
         }
     }
 
@@ -136,6 +147,7 @@ impl ParamRef<'_> {
     pub fn support(&self) -> (f64, f64) {
         match self {
             ParamRef::Real(p) => p.support(),
+            ParamRef::PerCamera(p) => p.support(),
             ParamRef::Int(p) => {
                 let (lo, hi) = p.support();
                 (f64::from(lo), f64::from(hi))

@@ -236,96 +236,183 @@ struct LogNormalSpec {
     sigma: f64,
 }
 
+/// Reads a [`Param`]: a number or a one-kind table.
+struct ParamVisitor;
+
+impl<'de> Visitor<'de> for ParamVisitor {
+    type Value = Param;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(DIST_HELP)
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Param, E> {
+        Ok(Param::Fixed(v))
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Param, E> {
+        Ok(Param::Fixed(v as f64))
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Param, E> {
+        Ok(Param::Fixed(v as f64))
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Param, A::Error> {
+        let Some(name) = map.next_key::<String>()? else {
+            return Err(de::Error::custom(format!(
+                "an empty table; expected {DIST_HELP}"
+            )));
+        };
+        let p = match name.as_str() {
+            "uniform" => {
+                let [a, b] = map.next_value::<[f64; 2]>()?;
+                if !(a <= b) {
+                    return Err(de::Error::custom(format!(
+                        "uniform = [{a}, {b}] needs a <= b"
+                    )));
+                }
+                Param::Uniform(a, b)
+            }
+            "normal" => {
+                let s = map.next_value::<NormalSpec>()?;
+                if !(s.std >= 0.0) {
+                    return Err(de::Error::custom(format!(
+                        "normal std must be >= 0, got {}",
+                        s.std
+                    )));
+                }
+                let clamp = match s.clamp {
+                    Some([a, b]) if !(a <= b) => {
+                        return Err(de::Error::custom(format!(
+                            "clamp = [{a}, {b}] needs a <= b"
+                        )));
+                    }
+                    c => c.map(|[a, b]| (a, b)),
+                };
+                Param::Normal {
+                    mean: s.mean,
+                    std: s.std,
+                    clamp,
+                }
+            }
+            "lognormal" => {
+                let s = map.next_value::<LogNormalSpec>()?;
+                if !(s.sigma >= 0.0) {
+                    return Err(de::Error::custom(format!(
+                        "lognormal sigma must be >= 0, got {}",
+                        s.sigma
+                    )));
+                }
+                Param::LogNormal {
+                    mu: s.mu,
+                    sigma: s.sigma,
+                }
+            }
+            "choice" => {
+                let v = map.next_value::<Vec<f64>>()?;
+                if v.is_empty() {
+                    return Err(de::Error::custom("choice needs at least one value"));
+                }
+                Param::Choice(v)
+            }
+            other => {
+                return Err(de::Error::custom(format!(
+                    "unknown distribution `{other}`; expected {DIST_HELP}"
+                )));
+            }
+        };
+        if let Some(extra) = map.next_key::<String>()? {
+            return Err(de::Error::custom(format!(
+                "`{extra}` after `{name}`: a distribution has exactly one kind"
+            )));
+        }
+        if let Some(why) = p.overflow() {
+            return Err(de::Error::custom(why));
+        }
+        Ok(p)
+    }
+}
+
 impl<'de> Deserialize<'de> for Param {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(ParamVisitor)
+    }
+}
+
+/// The value of a per-camera key: one for every camera (a number or a distribution), or a
+/// list of one per camera, `[camera0, camera1]`, each a number or a distribution.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PerCamera {
+    All(Param),
+    Each(Vec<Param>),
+}
+
+impl PerCamera {
+    /// Camera `i`'s value. A list shorter than the cameras is refused before any trial; its
+    /// last value stands for the cameras it does not reach.
+    pub fn of(&self, i: usize) -> &Param {
+        match self {
+            PerCamera::All(p) => p,
+            PerCamera::Each(v) => &v[i.min(v.len() - 1)],
+        }
+    }
+
+    /// Every value it gives, camera by camera (one for [`PerCamera::All`]).
+    pub fn values(&self) -> &[Param] {
+        match self {
+            PerCamera::All(p) => std::slice::from_ref(p),
+            PerCamera::Each(v) => v,
+        }
+    }
+
+    pub fn is_fixed(&self) -> bool {
+        self.values().iter().all(Param::is_fixed)
+    }
+
+    /// The smallest closed interval holding every value of every camera.
+    pub fn support(&self) -> (f64, f64) {
+        self.values()
+            .iter()
+            .map(Param::support)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (a, b)| {
+                (lo.min(a), hi.max(b))
+            })
+    }
+}
+
+impl From<Param> for PerCamera {
+    fn from(p: Param) -> Self {
+        PerCamera::All(p)
+    }
+}
+
+impl<'de> Deserialize<'de> for PerCamera {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         struct V;
         impl<'de> Visitor<'de> for V {
-            type Value = Param;
+            type Value = PerCamera;
             fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str(DIST_HELP)
+                write!(f, "{DIST_HELP}, or a list of one per camera")
             }
-            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Param, E> {
-                Ok(Param::Fixed(v))
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<PerCamera, E> {
+                ParamVisitor.visit_f64(v).map(PerCamera::All)
             }
-            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Param, E> {
-                Ok(Param::Fixed(v as f64))
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<PerCamera, E> {
+                ParamVisitor.visit_i64(v).map(PerCamera::All)
             }
-            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Param, E> {
-                Ok(Param::Fixed(v as f64))
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<PerCamera, E> {
+                ParamVisitor.visit_u64(v).map(PerCamera::All)
             }
-            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Param, A::Error> {
-                let Some(name) = map.next_key::<String>()? else {
-                    return Err(de::Error::custom(format!(
-                        "an empty table; expected {DIST_HELP}"
-                    )));
-                };
-                let p = match name.as_str() {
-                    "uniform" => {
-                        let [a, b] = map.next_value::<[f64; 2]>()?;
-                        if !(a <= b) {
-                            return Err(de::Error::custom(format!(
-                                "uniform = [{a}, {b}] needs a <= b"
-                            )));
-                        }
-                        Param::Uniform(a, b)
-                    }
-                    "normal" => {
-                        let s = map.next_value::<NormalSpec>()?;
-                        if !(s.std >= 0.0) {
-                            return Err(de::Error::custom(format!(
-                                "normal std must be >= 0, got {}",
-                                s.std
-                            )));
-                        }
-                        let clamp = match s.clamp {
-                            Some([a, b]) if !(a <= b) => {
-                                return Err(de::Error::custom(format!(
-                                    "clamp = [{a}, {b}] needs a <= b"
-                                )));
-                            }
-                            c => c.map(|[a, b]| (a, b)),
-                        };
-                        Param::Normal {
-                            mean: s.mean,
-                            std: s.std,
-                            clamp,
-                        }
-                    }
-                    "lognormal" => {
-                        let s = map.next_value::<LogNormalSpec>()?;
-                        if !(s.sigma >= 0.0) {
-                            return Err(de::Error::custom(format!(
-                                "lognormal sigma must be >= 0, got {}",
-                                s.sigma
-                            )));
-                        }
-                        Param::LogNormal {
-                            mu: s.mu,
-                            sigma: s.sigma,
-                        }
-                    }
-                    "choice" => {
-                        let v = map.next_value::<Vec<f64>>()?;
-                        if v.is_empty() {
-                            return Err(de::Error::custom("choice needs at least one value"));
-                        }
-                        Param::Choice(v)
-                    }
-                    other => {
-                        return Err(de::Error::custom(format!(
-                            "unknown distribution `{other}`; expected {DIST_HELP}"
-                        )));
-                    }
-                };
-                if let Some(extra) = map.next_key::<String>()? {
-                    return Err(de::Error::custom(format!(
-                        "`{extra}` after `{name}`: a distribution has exactly one kind"
-                    )));
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<PerCamera, A::Error> {
+                ParamVisitor.visit_map(map).map(PerCamera::All)
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<PerCamera, A::Error> {
+                let mut v = Vec::new();
+                while let Some(p) = seq.next_element::<Param>()? {
+                    v.push(p);
                 }
-                if let Some(why) = p.overflow() {
-                    return Err(de::Error::custom(why));
+                if v.is_empty() {
+                    return Err(de::Error::custom(
+                        "an empty list; give one value per camera",
+                    ));
                 }
-                Ok(p)
+                Ok(PerCamera::Each(v))
             }
         }
         d.deserialize_any(V)
@@ -429,6 +516,42 @@ mod tests {
     /// The message of `s`'s parse error.
     fn parse_error(s: &str) -> String {
         parse(s).expect_err(s).to_string()
+    }
+
+    #[derive(Deserialize, Debug)]
+    struct Cameras {
+        x: PerCamera,
+    }
+
+    fn cameras(s: &str) -> Result<PerCamera, toml::de::Error> {
+        toml::from_str::<Cameras>(&format!("x = {s}")).map(|d| d.x)
+    }
+
+    #[test]
+    fn a_per_camera_value_is_one_for_all_or_a_list_of_one_each() {
+        let all = cameras("2.5").unwrap();
+        assert_eq!(all, PerCamera::All(Param::Fixed(2.5)));
+        assert_eq!(
+            (all.of(0), all.of(1)),
+            (&Param::Fixed(2.5), &Param::Fixed(2.5))
+        );
+        let each = cameras("[2, { uniform = [0.0, 1.0] }]").unwrap();
+        assert_eq!(each.of(0), &Param::Fixed(2.0));
+        assert_eq!(each.of(1), &Param::Uniform(0.0, 1.0));
+        assert!(!each.is_fixed() && cameras("[1.0, 3.0]").unwrap().is_fixed());
+        assert_eq!(each.support(), (0.0, 2.0));
+        assert_eq!(
+            cameras("{ normal = { mean = 1.0, std = 0.0 } }").unwrap(),
+            PerCamera::All(parse("{ normal = { mean = 1.0, std = 0.0 } }").unwrap())
+        );
+        let e = cameras("[]").unwrap_err().to_string();
+        assert!(e.contains("one value per camera"), "{e}");
+        let e = cameras("[1.0, { uniform = [2.0, 1.0] }]")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("needs a <= b"), "{e}");
+        let e = cameras("\"x\"").unwrap_err().to_string();
+        assert!(e.contains("a list of one per camera"), "{e}");
     }
 
     #[test]

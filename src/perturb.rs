@@ -132,7 +132,7 @@ mod tests {
     use super::*;
     use crate::cpu::camera::{intrinsics, look_at_rotation};
     use crate::cpu::rng::NoiseKey;
-    use crate::param::Param;
+    use crate::param::{Param, PerCamera};
     use crate::sampler::DrawPlan;
 
     fn cam() -> Camera {
@@ -143,10 +143,10 @@ mod tests {
 
     fn config(rot: f64, center: f64, focal: f64, pp: f64, normal: f64, dist: f64) -> PerturbConfig {
         PerturbConfig {
-            camera_rotation_deg: Param::Fixed(rot),
-            camera_center_mm: Param::Fixed(center),
-            focal_scale: Param::Fixed(focal),
-            principal_point_px: Param::Fixed(pp),
+            camera_rotation_deg: PerCamera::All(Param::Fixed(rot)),
+            camera_center_mm: PerCamera::All(Param::Fixed(center)),
+            focal_scale: PerCamera::All(Param::Fixed(focal)),
+            principal_point_px: PerCamera::All(Param::Fixed(pp)),
             normal_deg: Param::Fixed(normal),
             distance_scale: Param::Fixed(dist),
         }

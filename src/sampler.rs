@@ -9,7 +9,7 @@
 use crate::config::{Config, LoadedConfig, PathKind, SurfaceKind, TaskKind};
 use crate::cpu::rng::NoiseKey;
 use crate::keys::{Key, SweepKey};
-use crate::param::{Choice, IntParam, Param, key_stream, key_words_in};
+use crate::param::{Choice, IntParam, Param, PerCamera, key_stream, key_words_in};
 use crate::scenario::MAX_CAMERAS;
 use crate::schema::columns::{DrawColumn, DrawKind};
 
@@ -109,7 +109,8 @@ impl Mix {
 #[derive(Clone, Debug)]
 pub struct DrawPlan {
     keys: [[Slot; MAX_CAMERAS]; Key::ALL.len()],
-    overrides: [Option<f64>; Key::ALL.len()],
+    /// Per key and camera (a key drawn once per trial uses camera 0's).
+    overrides: [[Option<f64>; MAX_CAMERAS]; Key::ALL.len()],
     surface_kind: Slot,
     /// Streams of the random directions, per camera, and of the plane tilt's axis.
     rotation_axis: [u32; MAX_CAMERAS],
@@ -143,6 +144,13 @@ pub struct InputMap {
 }
 
 /// `key[i]`: the recorded name of a per-camera key's draw for camera `i`.
+/// Whether a sweep sets camera `i`'s value of `key` (all of them, or that camera's).
+pub fn swept(c: &Config, key: Key, i: usize) -> bool {
+    c.sweeps
+        .iter()
+        .any(|s| s.key.key == key && s.key.camera.is_none_or(|j| j == i))
+}
+
 pub fn per_camera_name(key: Key, camera: usize) -> String {
     format!("{}[{camera}]", key.name())
 }
@@ -180,7 +188,7 @@ impl DrawPlan {
         };
         DrawPlan {
             keys,
-            overrides: [None; Key::ALL.len()],
+            overrides: [[None; MAX_CAMERAS]; Key::ALL.len()],
             surface_kind: slot("surface.kind"),
             rotation_axis: per_camera(Key::CameraRotationDeg, "axis"),
             center_direction: per_camera(Key::CameraCenterMm, "direction"),
@@ -212,18 +220,18 @@ impl DrawPlan {
         if let Choice::Choice(_) = c.surface.kind {
             plan.surface_kind.column = column("surface.kind".into(), DrawKind::Name);
         }
-        let swept = |key: Key| c.sweeps.iter().any(|s| s.key.key == key);
         let cameras = c.cameras.len().min(MAX_CAMERAS);
         for key in Key::ALL {
-            if !key.param(c).is_some_and(|p| !p.is_fixed() || swept(key)) {
-                continue;
-            }
+            let Some(p) = key.param(c) else { continue };
+            let recorded = |i: usize| !p.at(i).is_fixed() || swept(c, key, i);
             let slots = &mut plan.keys[key as usize];
             if key.per_camera() {
                 for (i, slot) in slots.iter_mut().enumerate().take(cameras) {
-                    slot.column = column(per_camera_name(key, i), DrawKind::Number);
+                    if recorded(i) {
+                        slot.column = column(per_camera_name(key, i), DrawKind::Number);
+                    }
                 }
-            } else {
+            } else if recorded(0) {
                 slots[0].column = column(key.name().into(), DrawKind::Number);
             }
         }
@@ -254,7 +262,11 @@ impl DrawPlan {
     pub fn at(&self, point: &[(SweepKey, f64)]) -> DrawPlan {
         let mut plan = self.clone();
         for (swept, v) in point {
-            plan.overrides[swept.key as usize] = Some(*v);
+            let cameras = &mut plan.overrides[swept.key as usize];
+            match swept.camera {
+                Some(i) => cameras[i] = Some(*v),
+                None => *cameras = [Some(*v); MAX_CAMERAS],
+            }
         }
         plan
     }
@@ -333,7 +345,7 @@ impl<'a> Sampler<'a> {
 
     fn real(&mut self, key: Key, camera: usize, p: &Param) -> f64 {
         let slot = self.plan.keys[key as usize][camera];
-        let v = match self.plan.overrides[key as usize] {
+        let v = match self.plan.overrides[key as usize][camera] {
             Some(v) => v,
             None if p.is_fixed() => return p.sample([0; 4]),
             None => p.sample(key_words_in(self.mix.of(slot.input), slot.stream, 0)),
@@ -349,14 +361,14 @@ impl<'a> Sampler<'a> {
     }
 
     /// A key drawn separately for each camera, recorded as `key[camera]`.
-    pub fn per_camera(&mut self, key: Key, camera: usize, p: &Param) -> f64 {
+    pub fn per_camera(&mut self, key: Key, camera: usize, p: &PerCamera) -> f64 {
         debug_assert!(key.per_camera());
-        self.real(key, camera, p)
+        self.real(key, camera, p.of(camera))
     }
 
     pub fn int(&mut self, key: Key, p: &IntParam) -> u32 {
         let slot = self.plan.keys[key as usize][0];
-        let v = match self.plan.overrides[key as usize] {
+        let v = match self.plan.overrides[key as usize][0] {
             // Sweep values of integer keys are checked to be integers before any work.
             Some(v) => v as u32,
             None if p.is_fixed() => return p.sample([0; 4]),
@@ -464,11 +476,11 @@ mod tests {
         let at = plan.at(&[(SweepKey::whole(Key::FocalScale), 0.05)]);
         let mut row = at.row();
         let mut s = Sampler::new(NoiseKey { seed: 1, trial: 0 }, &at, &mut row);
-        let p = Param::Normal {
+        let p = PerCamera::All(Param::Normal {
             mean: 0.0,
             std: 1.0,
             clamp: None,
-        };
+        });
         assert_eq!(s.per_camera(Key::FocalScale, 1, &p), 0.05);
         assert_eq!(
             at.named(&row),
@@ -477,23 +489,45 @@ mod tests {
     }
 
     #[test]
+    fn a_sweep_of_one_camera_overrides_that_camera_only() {
+        let plan = plan(
+            "[perturb]\nfocal_scale = [0.0, { uniform = [0.0, 0.01] }]\n[[sweep]]\nkey = \"perturb.focal_scale[0]\"\nvalues = [0.05]\n",
+        );
+        let names: Vec<_> = plan.columns().iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names, ["perturb.focal_scale[0]", "perturb.focal_scale[1]"]);
+        let key = SweepKey {
+            key: Key::FocalScale,
+            camera: Some(0),
+        };
+        let at = plan.at(&[(key, 0.05)]);
+        let mut row = at.row();
+        let noise = NoiseKey { seed: 1, trial: 0 };
+        let mut s = Sampler::new(noise, &at, &mut row);
+        let p = PerCamera::Each(vec![Param::Fixed(0.0), Param::Uniform(0.0, 0.01)]);
+        assert_eq!(s.per_camera(Key::FocalScale, 0, &p), 0.05);
+        let drawn = Param::Uniform(0.0, 0.01).sample(key_words(noise, "perturb.focal_scale[1]", 0));
+        assert_eq!(s.per_camera(Key::FocalScale, 1, &p), drawn);
+    }
+
+    #[test]
     fn per_camera_draws_are_independent_and_keyed_by_name() {
         let plan = plan("[perturb]\nfocal_scale = { uniform = [0.0, 1.0] }\n");
         let p = Param::Uniform(0.0, 1.0);
+        let all = PerCamera::All(p.clone());
         let noise = NoiseKey { seed: 9, trial: 4 };
         let mut row = plan.row();
         let mut a = Sampler::new(noise, &plan, &mut row);
         let (a0, a1) = (
-            a.per_camera(Key::FocalScale, 0, &p),
-            a.per_camera(Key::FocalScale, 1, &p),
+            a.per_camera(Key::FocalScale, 0, &all),
+            a.per_camera(Key::FocalScale, 1, &all),
         );
         assert_ne!(a0, a1);
         assert_eq!(a1, p.sample(key_words(noise, "perturb.focal_scale[1]", 0)));
         let mut row = plan.row();
         let mut b = Sampler::new(noise, &plan, &mut row);
         // Asking in another order gives the same values.
-        assert_eq!(b.per_camera(Key::FocalScale, 1, &p), a1);
-        assert_eq!(b.per_camera(Key::FocalScale, 0, &p), a0);
+        assert_eq!(b.per_camera(Key::FocalScale, 1, &all), a1);
+        assert_eq!(b.per_camera(Key::FocalScale, 0, &all), a0);
     }
 
     #[test]

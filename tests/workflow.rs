@@ -620,3 +620,98 @@ fn auto_says_what_it_chose_and_why_and_a_small_campaign_skips_a_software_adapter
     ));
     assert!(summary_of(&dir.join("c")).get("backend_rule").is_none());
 }
+
+/// The rows of a report's table, the columns `drop` left out.
+fn rows_without(dir: &Path, report: &str, drop: &str) -> Vec<Vec<(String, String)>> {
+    csv_of(dir, report);
+    common::csv_rows(&dir.join(format!("{report}.csv")))
+        .into_iter()
+        .map(|r| {
+            let mut r: Vec<_> = r.into_iter().filter(|(k, _)| k != drop).collect();
+            r.sort();
+            r
+        })
+        .collect()
+}
+
+#[test]
+fn per_camera_keys_take_a_value_per_camera_and_sweep_one_camera() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    write_drawn_config(dir, "d");
+    let run = |out: &str, edits: &[&str]| {
+        let mut args = vec!["run", "d.toml", "--quiet", "--out", out];
+        for e in edits {
+            args.extend(["--set", e]);
+        }
+        laservs(dir, &args)
+    };
+    let ok = |out: &str, edits: &[&str]| common::stdout_of_success(&run(out, edits));
+    ok("both", &["perturb.camera_rotation_deg=1.5"]);
+    ok("same", &["perturb.camera_rotation_deg=[1.5, 1.5]"]);
+    ok("first", &["perturb.camera_rotation_deg=[1.5, 0.0]"]);
+    // One value for both cameras is a list of that value twice; camera 1 unrotated is not.
+    assert_eq!(csv_of(dir, "same"), csv_of(dir, "both"));
+    assert_ne!(csv_of(dir, "first"), csv_of(dir, "both"));
+    // A distribution for one camera: only its column is drawn, within its range.
+    ok(
+        "drawn",
+        &["perturb.camera_rotation_deg=[{ uniform = [1.0, 2.0] }, 0.0]"],
+    );
+    csv_of(dir, "drawn");
+    let rows = common::csv_rows(&dir.join("drawn.csv"));
+    assert!(!rows[0].contains_key("perturb.camera_rotation_deg[1]"));
+    for r in &rows {
+        let v: f64 = r["perturb.camera_rotation_deg[0]"].parse().unwrap();
+        assert!((1.0..=2.0).contains(&v), "{v}");
+    }
+
+    // Sweeping camera 0's value to 1.5 over [0, 0] is the file with [1.5, 0.0]: the same rows
+    // but for the sweep's column.
+    let sweep = laservs(
+        dir,
+        &[
+            "run",
+            "d.toml",
+            "--quiet",
+            "--out",
+            "swept",
+            "--set",
+            "perturb.camera_rotation_deg=[0.0, 0.0]",
+            "--sweep",
+            "perturb.camera_rotation_deg[0]=1.5",
+        ],
+    );
+    common::stdout_of_success(&sweep);
+    let column = "perturb.camera_rotation_deg[0]";
+    let swept = common::csv_rows(&{
+        csv_of(dir, "swept");
+        dir.join("swept.csv")
+    });
+    assert!(swept.iter().all(|r| r[column] == "1.5"));
+    assert!(!swept[0].contains_key("perturb.camera_rotation_deg[1]"));
+    assert_eq!(
+        rows_without(dir, "swept", column),
+        rows_without(dir, "first", column)
+    );
+
+    // A list of the wrong length and a camera the rig lacks are refused, naming the key.
+    let e = stderr(&run("x", &["perturb.camera_rotation_deg=[1.5]"]));
+    assert!(
+        e.contains("`perturb.camera_rotation_deg`") && e.contains("2 cameras"),
+        "{e}"
+    );
+    let e = stderr(&laservs(
+        dir,
+        &["run", "d.toml", "--sweep", "perturb.focal_scale[2]=0.1"],
+    ));
+    assert!(
+        e.contains("perturb.focal_scale[2]") && e.contains("camera 2"),
+        "{e}"
+    );
+    let e = stderr(&laservs(
+        dir,
+        &["run", "d.toml", "--sweep", "sim.gain[0]=5"],
+    ));
+    assert!(e.contains("not one per camera"), "{e}");
+}

@@ -2,7 +2,7 @@
 //! backend), its sweep grid, and the ranges every distribution and sweep value can take.
 
 use crate::config::{Backend, Config, ConfigError, LoadedConfig};
-use crate::keys::{Domain, Key};
+use crate::keys::{Domain, Key, SweepKey};
 use crate::model::Law;
 use crate::resolve;
 use std::path::{Path, PathBuf};
@@ -176,18 +176,17 @@ pub fn validate(cfg: &LoadedConfig) -> Result<(Vec<Law>, Vec<Point>), ConfigErro
             return Err(cfg.error(k.key, message));
         }
     }
+    check_per_camera_lists(cfg)?;
     let mut points: Vec<Point> = vec![Vec::new()];
     for (i, sweep) in c.sweeps.iter().enumerate() {
         let at = format!("sweep[{i}].key");
-        let Some(k) = keys
-            .iter()
-            .find(|k| sweep.key.camera.is_none() && k.id == sweep.key.key)
-        else {
+        let Some(k) = keys.iter().find(|k| k.id == sweep.key.key) else {
             return Err(cfg.error(
                 &at,
                 format!("`{}` is not a numeric key of this config", sweep.key),
             ));
         };
+        check_camera_index(cfg, &at, sweep.key)?;
         if c.sweeps[..i].iter().any(|s| s.key == sweep.key) {
             return Err(cfg.error(&at, format!("`{}` is swept twice", sweep.key)));
         }
@@ -216,6 +215,62 @@ pub fn validate(cfg: &LoadedConfig) -> Result<(Vec<Law>, Vec<Point>), ConfigErro
             .collect();
     }
     Ok((controllers, points))
+}
+
+/// A sweep of one camera's value (`KEY[i]`) needs a per-camera key and a camera `i`; the
+/// whole key and its per-camera parts are not swept together.
+fn check_camera_index(cfg: &LoadedConfig, at: &str, key: SweepKey) -> Result<(), ConfigError> {
+    let Some(i) = key.camera else {
+        return Ok(());
+    };
+    let cameras = cfg.config.cameras.len();
+    if !key.key.per_camera() {
+        return Err(cfg.error(
+            at,
+            format!(
+                "`{}` is one value for the rig, not one per camera: sweep `{}`",
+                key,
+                key.key.name()
+            ),
+        ));
+    }
+    if i >= cameras {
+        return Err(cfg.error(
+            at,
+            format!("`{key}` names camera {i}, but the rig has {cameras} (numbered from 0)"),
+        ));
+    }
+    let overlaps = |s: &crate::config::SweepConfig| {
+        s.key.key == key.key && s.key != key && s.key.camera.is_none_or(|j| j == i)
+    };
+    if let Some(other) = cfg.config.sweeps.iter().find(|s| overlaps(s)) {
+        return Err(cfg.error(
+            at,
+            format!("`{key}` and `{}` both set camera {i}'s value", other.key),
+        ));
+    }
+    Ok(())
+}
+
+/// A per-camera key given as a list has one value per camera of the rig.
+fn check_per_camera_lists(cfg: &LoadedConfig) -> Result<(), ConfigError> {
+    let cameras = cfg.config.cameras.len();
+    for key in Key::ALL.into_iter().filter(|k| k.per_camera()) {
+        if let Some(crate::keys::ParamRef::PerCamera(crate::param::PerCamera::Each(v))) =
+            key.param(&cfg.config)
+            && v.len() != cameras
+        {
+            return Err(cfg.error(
+                key.name(),
+                format!(
+                    "gives {} values, one per camera, but the rig has {cameras} camera{}",
+                    v.len(),
+                    if cameras == 1 { "" } else { "s" }
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Builds the plan: [`validate`], then the campaign's identity, sample size and outputs.

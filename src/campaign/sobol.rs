@@ -30,7 +30,7 @@ use crate::cpu::rng::NoiseKey;
 use crate::keys::Key;
 use crate::model::{Failure, Metric};
 use crate::param::{Choice, Param};
-use crate::sampler::{InputMap, Mix, anchor_key, per_camera_name};
+use crate::sampler::{InputMap, Mix, anchor_key, per_camera_name, swept};
 pub use crate::schema::summary::sobol::{
     Entry, Input, Output, Outputs, PairOutputs, PointSobol, SobolDesign,
 };
@@ -160,26 +160,31 @@ fn sources(c: &Config) -> (Vec<(String, Origin)>, Vec<Key>) {
 /// direction of a magnitude that is drawn, swept or not zero; per camera for the camera keys.
 /// Returns the drawn keys.
 fn key_sources(c: &Config, sources: &mut Vec<(String, Origin)>) -> Vec<Key> {
-    let swept = |key: Key| c.sweeps.iter().any(|s| s.key.key == key);
     let cameras = c.cameras.len().min(crate::scenario::MAX_CAMERAS);
     let mut drawn_keys = Vec::new();
     for key in Key::ALL {
         let Some(p) = key.param(c) else { continue };
-        let drawn = !p.is_fixed() && !swept(key);
-        let zero = matches!(p, crate::keys::ParamRef::Real(Param::Fixed(v)) if *v == 0.0);
-        let direction = has_direction(key) && (drawn || swept(key) || !zero);
-        if drawn {
-            drawn_keys.push(key);
-        }
-        if !(drawn || direction) {
-            continue;
-        }
-        if key.per_camera() {
-            for i in 0..cameras {
-                sources.push((per_camera_name(key, i), Origin::Key(key, i)));
+        let of = if key.per_camera() { 0..cameras } else { 0..1 };
+        let mut any_drawn = false;
+        for i in of {
+            let p = p.at(i);
+            let swept = swept(c, key, i);
+            let drawn = !p.is_fixed() && !swept;
+            let zero = matches!(p, crate::keys::ParamRef::Real(Param::Fixed(v)) if *v == 0.0);
+            let direction = has_direction(key) && (drawn || swept || !zero);
+            any_drawn |= drawn;
+            if !(drawn || direction) {
+                continue;
             }
-        } else {
-            sources.push((key.name().into(), Origin::Key(key, 0)));
+            let name = if key.per_camera() {
+                per_camera_name(key, i)
+            } else {
+                key.name().into()
+            };
+            sources.push((name, Origin::Key(key, i)));
+        }
+        if any_drawn {
+            drawn_keys.push(key);
         }
     }
     drawn_keys

@@ -123,9 +123,10 @@ fn probed(cfg: &LoadedConfig, probe: Option<Probe>) -> Result<LoadedConfig, Read
         &mut p.camera_center_mm,
         &mut p.focal_scale,
         &mut p.principal_point_px,
-        &mut p.normal_deg,
-        &mut p.distance_scale,
     ] {
+        *param = zero.clone().into();
+    }
+    for param in [&mut p.normal_deg, &mut p.distance_scale] {
         *param = zero.clone();
     }
     c.config.sensor.pixel_noise_px = zero.clone();
@@ -133,11 +134,19 @@ fn probed(cfg: &LoadedConfig, probe: Option<Probe>) -> Result<LoadedConfig, Read
     if let Some(probe) = probe {
         let v = Param::Fixed(probe.value);
         let p = &mut c.config.perturb;
+        let camera = match probe.key {
+            Key::CameraRotationDeg => Some(&mut p.camera_rotation_deg),
+            Key::CameraCenterMm => Some(&mut p.camera_center_mm),
+            Key::FocalScale => Some(&mut p.focal_scale),
+            Key::PrincipalPointPx => Some(&mut p.principal_point_px),
+            _ => None,
+        };
+        if let Some(slot) = camera {
+            *slot = v.into();
+            return Ok(c);
+        }
+        let p = &mut c.config.perturb;
         let slot = match probe.key {
-            Key::CameraRotationDeg => &mut p.camera_rotation_deg,
-            Key::CameraCenterMm => &mut p.camera_center_mm,
-            Key::FocalScale => &mut p.focal_scale,
-            Key::PrincipalPointPx => &mut p.principal_point_px,
             Key::NormalDeg => &mut p.normal_deg,
             Key::DistanceScale => &mut p.distance_scale,
             Key::SensorEncoderNoiseRad => &mut c.config.sensor.encoder_noise_rad,

@@ -6,7 +6,7 @@ mod params;
 pub mod settings;
 
 use crate::model::Law;
-use crate::param::{Choice, IntParam, Param};
+use crate::param::{Choice, IntParam, Param, PerCamera};
 use serde::Deserialize;
 use std::fmt;
 use std::ops::Range;
@@ -159,14 +159,15 @@ pub struct ScenarioConfig {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PerturbConfig {
-    /// Rotation error of each camera about a uniformly random axis, degrees.
-    pub camera_rotation_deg: Param,
+    /// Rotation error of each camera about a uniformly random axis, degrees. Each per-camera
+    /// key takes one value for every camera or a list `[camera0, camera1]`.
+    pub camera_rotation_deg: PerCamera,
     /// Centre error of each camera in a uniformly random direction, mm.
-    pub camera_center_mm: Param,
+    pub camera_center_mm: PerCamera,
     /// `f̂ = f (1 + s)`, per camera.
-    pub focal_scale: Param,
+    pub focal_scale: PerCamera,
     /// Principal point offset in a uniformly random image direction, px, per camera.
-    pub principal_point_px: Param,
+    pub principal_point_px: PerCamera,
     /// The estimated plane's normal tilted by this angle about a random axis ⟂ n, degrees.
     pub normal_deg: Param,
     /// `δ̂ = δ (1 + s)`.
@@ -176,10 +177,10 @@ pub struct PerturbConfig {
 impl Default for PerturbConfig {
     fn default() -> Self {
         Self {
-            camera_rotation_deg: Param::Fixed(0.0),
-            camera_center_mm: Param::Fixed(0.0),
-            focal_scale: Param::Fixed(0.0),
-            principal_point_px: Param::Fixed(0.0),
+            camera_rotation_deg: PerCamera::All(Param::Fixed(0.0)),
+            camera_center_mm: PerCamera::All(Param::Fixed(0.0)),
+            focal_scale: PerCamera::All(Param::Fixed(0.0)),
+            principal_point_px: PerCamera::All(Param::Fixed(0.0)),
             normal_deg: Param::Fixed(0.0),
             distance_scale: Param::Fixed(0.0),
         }
@@ -436,7 +437,7 @@ pub struct TaskConfig {
     pub direction: Option<[f64; 3]>,
     /// Per camera, how far (px) camera i's given target lies from the image of the target
     /// point, in a uniformly random image direction: incoherent targets (docs/model.md).
-    pub target_noise_px: Option<Param>,
+    pub target_noise_px: Option<PerCamera>,
 }
 
 /// A configuration error, located where the parser knows the place.

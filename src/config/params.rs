@@ -3,7 +3,7 @@
 
 use super::{Config, PlaneBelief};
 use crate::keys::Key;
-use crate::keys::ParamRef::{self, Int, Real};
+use crate::keys::ParamRef::{self, Int, PerCamera, Real};
 
 impl Key {
     /// The key's parameter in `c`, or `None` where the config does not give it (an optional
@@ -19,10 +19,10 @@ impl Key {
             Key::SensorPixelNoisePx => Some(Real(&c.sensor.pixel_noise_px)),
             Key::SensorLatencyFrames => Some(Int(&c.sensor.latency_frames)),
             Key::SensorEncoderNoiseRad => Some(Real(&c.sensor.encoder_noise_rad)),
-            Key::CameraRotationDeg => Some(Real(&c.perturb.camera_rotation_deg)),
-            Key::CameraCenterMm => Some(Real(&c.perturb.camera_center_mm)),
-            Key::FocalScale => Some(Real(&c.perturb.focal_scale)),
-            Key::PrincipalPointPx => Some(Real(&c.perturb.principal_point_px)),
+            Key::CameraRotationDeg => Some(PerCamera(&c.perturb.camera_rotation_deg)),
+            Key::CameraCenterMm => Some(PerCamera(&c.perturb.camera_center_mm)),
+            Key::FocalScale => Some(PerCamera(&c.perturb.focal_scale)),
+            Key::PrincipalPointPx => Some(PerCamera(&c.perturb.principal_point_px)),
             Key::NormalDeg => Some(Real(&c.perturb.normal_deg)),
             Key::DistanceScale => Some(Real(&c.perturb.distance_scale)),
             Key::CalibrationPoints => c
@@ -57,7 +57,7 @@ impl Key {
             Key::TaskRadiusMm => c.task.radius_mm.as_ref().map(Real),
             Key::TaskSpeedMmS => c.task.speed_mm_s.as_ref().map(Real),
             Key::TaskPhaseDeg => c.task.phase_deg.as_ref().map(Real),
-            Key::TargetNoisePx => c.task.target_noise_px.as_ref().map(Real),
+            Key::TargetNoisePx => c.task.target_noise_px.as_ref().map(PerCamera),
             Key::MotionAmplitude => c.surface.motion.as_ref().map(|m| Real(&m.amplitude)),
             Key::MotionFrequency => c.surface.motion.as_ref().map(|m| Real(&m.frequency)),
             Key::MotionPhase => c.surface.motion.as_ref().map(|m| Real(&m.phase)),

@@ -6,7 +6,7 @@ use super::settings::drawn;
 use crate::config::{ConfigError, LoadedConfig, PathKind, TaskConfig, TaskKind};
 use crate::cpu::target::TargetPath;
 use crate::keys::Key;
-use crate::param::Param;
+use crate::param::{Param, PerCamera};
 use crate::perturb;
 use crate::sampler::{Aux, Beam, Sampler};
 use crate::scenario::{MAX_CAMERAS, Scenario};
@@ -159,7 +159,7 @@ impl<'a> Task<'a> {
 /// Incoherent targets: camera i's given target moved by `task.target_noise_px` in a random
 /// image direction (the cameras past the rig's unmoved).
 pub(super) fn target_offsets(
-    noise_px: &Param,
+    noise_px: &PerCamera,
     cameras: usize,
     sampler: &mut Sampler,
 ) -> [Vector2<f64>; MAX_CAMERAS] {
