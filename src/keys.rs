@@ -135,6 +135,29 @@ impl<'a> ParamRef<'a> {
         }
     }
 
+    /// The value, where the parameter is one number (for every camera).
+    pub fn fixed_value(&self) -> Option<f64> {
+        match self {
+            ParamRef::Real(Param::Fixed(v))
+            | ParamRef::PerCamera(PerCamera::All(Param::Fixed(v))) => Some(*v),
+            ParamRef::Int(IntParam::Fixed(n)) => Some(f64::from(*n)),
+            _ => None,
+        }
+    }
+
+    /// The value or distribution in words ([`Param::in_words`]); a per-camera list camera by
+    /// camera.
+    pub fn in_words(&self) -> String {
+        match *self {
+            ParamRef::Real(p) | ParamRef::PerCamera(PerCamera::All(p)) => p.in_words(),
+            ParamRef::Int(p) => p.in_words(),
+            ParamRef::PerCamera(PerCamera::Each(v)) => {
+                let each: Vec<String> = v.iter().map(Param::in_words).collect();
+                format!("[{}]", each.join("; "))
+            }
+        }
+    }
+
     /// Camera `i`'s parameter: the camera's own for a per-camera key, else the key's.
     pub fn at(self, i: usize) -> ParamRef<'a> {
         match self {

@@ -30,6 +30,22 @@ impl Param {
         matches!(self, Param::Fixed(_))
     }
 
+    /// The value or distribution in words: `2`, `uniform on [0, 5]`,
+    /// `normal (mean 0, std 1) clamped to [-2, 2]`, `lognormal (mu 0, sigma 0.5)`,
+    /// `one of 1, 2, 4`.
+    pub fn in_words(&self) -> String {
+        match self {
+            Param::Fixed(v) => format!("{v}"),
+            Param::Uniform(a, b) => format!("uniform on [{a}, {b}]"),
+            Param::Normal { mean, std, clamp } => {
+                let clamp = clamp.map_or(String::new(), |(a, b)| format!(" clamped to [{a}, {b}]"));
+                format!("normal (mean {mean}, std {std}){clamp}")
+            }
+            Param::LogNormal { mu, sigma } => format!("lognormal (mu {mu}, sigma {sigma})"),
+            Param::Choice(v) => format!("one of {}", list_words(v)),
+        }
+    }
+
     /// The smallest closed interval that holds every value the parameter can take. A normal's
     /// tails end at `mean ± Z_MAX·std` ([`z_max`]): no draw of the generator lies beyond.
     pub fn support(&self) -> (f64, f64) {
@@ -143,9 +159,25 @@ pub enum IntParam {
     Choice(Vec<u32>),
 }
 
+/// `1, 2, 4`: numbers as they read back.
+pub fn list_words<T: fmt::Display>(v: &[T]) -> String {
+    v.iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 impl IntParam {
     pub fn is_fixed(&self) -> bool {
         matches!(self, IntParam::Fixed(_))
+    }
+
+    /// The value or choice in words, as [`Param::in_words`].
+    pub fn in_words(&self) -> String {
+        match self {
+            IntParam::Fixed(v) => v.to_string(),
+            IntParam::Choice(v) => format!("one of {}", list_words(v)),
+        }
     }
 
     pub fn support(&self) -> (u32, u32) {

@@ -66,7 +66,8 @@ fn run(g: &Golden, table: Format, out: &Path) -> campaign::Report {
 /// comparisons' identity flag and Holm-adjusted p-values, the settle times over all trials, the
 /// verdict:
 /// `tests/campaign.rs`).
-const ADDED: [&str; 13] = [
+const ADDED: [&str; 14] = [
+    "conditions",
     "tail_rate_per_s",
     "not_converged_split",
     "identical",

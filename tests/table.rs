@@ -103,6 +103,7 @@ fn parquet_bytes_do_not_depend_on_the_block_size() {
         seed: 1,
         trials: whole.len as u32,
         points: 1,
+        conditions: Vec::new(),
     };
     let write = |sizes: &[usize]| -> Vec<u8> {
         let path = dir.path().join("t.parquet");

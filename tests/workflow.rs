@@ -715,3 +715,81 @@ fn per_camera_keys_take_a_value_per_camera_and_sweep_one_camera() {
     ));
     assert!(e.contains("not one per camera"), "{e}");
 }
+
+/// The `laservs.conditions` metadata of a Parquet table.
+fn table_conditions(path: &Path) -> serde_json::Value {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    let reader = SerializedFileReader::new(std::fs::File::open(path).unwrap()).unwrap();
+    let kv = reader
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .unwrap();
+    let text = kv
+        .iter()
+        .find(|k| k.key == "laservs.conditions")
+        .and_then(|k| k.value.clone())
+        .expect("no laservs.conditions in the table's metadata");
+    serde_json::from_str(&text).unwrap()
+}
+
+#[test]
+fn a_report_says_what_it_tested_in_its_summary_page_and_table() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    write_drawn_config(dir, "d");
+    common::stdout_of_success(&laservs(
+        dir,
+        &[
+            "run",
+            "d.toml",
+            "--quiet",
+            "--out",
+            "out",
+            "--set",
+            "perturb.camera_rotation_deg={ uniform = [0.0, 2.0] }",
+        ],
+    ));
+    let s = summary_of(&dir.join("out"));
+    let keys: Vec<&str> = s.as_object().unwrap().keys().map(String::as_str).collect();
+    assert!(
+        keys.iter().position(|k| *k == "conditions") < keys.iter().position(|k| *k == "points"),
+        "{keys:?}"
+    );
+    let find = |key: &str| {
+        s["conditions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["key"] == key)
+            .cloned()
+    };
+    // The paper's rig: a plane; the file's fixed pixel noise, the --set distribution, the
+    // cones; not the gain, which is at its default.
+    assert_eq!(find("surface.kind").unwrap()["value"], "plane");
+    let noise = find("sensor.pixel_noise_px").unwrap();
+    assert_eq!(
+        (&noise["how"], &noise["value"], &noise["label"]),
+        (
+            &serde_json::json!("fixed"),
+            &serde_json::json!("0.3"),
+            &serde_json::json!("pixel noise (px)")
+        )
+    );
+    let rot = find("perturb.camera_rotation_deg").unwrap();
+    assert_eq!(rot["how"], "drawn");
+    assert_eq!(rot["value"], "uniform on [0, 2] (each camera)");
+    assert_eq!(find("scenario.start_cone_deg").unwrap()["how"], "drawn");
+    assert!(find("sim.gain").is_none());
+    // The table carries the same, and the page opens with them.
+    assert_eq!(
+        table_conditions(&dir.join("out/trials.parquet")),
+        s["conditions"]
+    );
+    let page = std::fs::read_to_string(dir.join("out/index.html")).unwrap();
+    let at = page
+        .find("<h2>Conditions</h2>")
+        .expect("no conditions on the page");
+    assert!(at < page.find("<h2>Verdict</h2>").unwrap());
+    assert!(page.contains("<td>camera rotation error (deg)</td><td><code>perturb.camera_rotation_deg</code></td><td>drawn</td><td>uniform on [0, 2] (each camera)</td>"));
+}

@@ -14,6 +14,7 @@ pub fn identity_of(cfg: &LoadedConfig, plan: &Plan) -> Identity {
         seed: plan.seed,
         trials: plan.trials,
         points: plan.points.len() as u32,
+        conditions: super::conditions::conditions(&cfg.config),
     }
 }
 

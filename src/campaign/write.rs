@@ -150,6 +150,7 @@ fn summary_of(
         config_hash: identity.config_hash.clone(),
         seed: plan.seed,
         edits: Vec::new(),
+        conditions: identity.conditions.clone(),
         trials: plan.statistic_trials(),
         backend: on.backend.clone(),
         backend_rule: None,

@@ -64,3 +64,30 @@ impl Key {
         }
     }
 }
+
+impl super::Config {
+    /// This config with every registry key that has a default at its default, and the keys
+    /// that have none (the surface's sizes, a tracking path's, the motion) absent: what a
+    /// config's [`Key::param`] is compared with to say which settings it changed.
+    pub fn with_defaults(&self) -> super::Config {
+        let mut d = self.clone();
+        d.sim = Default::default();
+        d.mirror = Default::default();
+        d.sensor = super::SensorConfig {
+            stereo_correction: self.sensor.stereo_correction,
+            ..Default::default()
+        };
+        d.perturb = Default::default();
+        d.calibration = super::CalibrationConfig {
+            method: self.calibration.method,
+            plane: self.calibration.plane,
+            ..Default::default()
+        };
+        let s = &mut d.surface;
+        (s.distance, s.radius, s.amplitude, s.wavelength, s.motion) =
+            (None, None, None, None, None);
+        let t = &mut d.task;
+        (t.radius_mm, t.speed_mm_s, t.phase_deg, t.target_noise_px) = (None, None, None, None);
+        d
+    }
+}

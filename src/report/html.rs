@@ -247,6 +247,26 @@ fn trials_words(s: &Summary) -> String {
     )
 }
 
+/// What the campaign tested, first: `conditions` of the summary.
+fn conditions(out: &mut String, s: &Summary) {
+    out.push_str(
+        "<h2>Conditions</h2>\n<p>Every setting other than its default, every drawn key and every \
+         swept key (the rest of the config is the rig: <a href=\"config.toml\">config.toml</a>).</p>\n\
+         <table>\n<tr><th>setting</th><th>key</th><th></th><th>value</th></tr>\n",
+    );
+    for c in &s.conditions {
+        let _ = writeln!(
+            out,
+            "<tr><td>{}</td><td><code>{}</code></td><td>{}</td><td>{}</td></tr>",
+            escape(&c.label),
+            escape(&c.key),
+            json_name(&c.how),
+            escape(&c.value)
+        );
+    }
+    out.push_str("</table>\n");
+}
+
 fn identity(out: &mut String, s: &Summary, recordings: usize) {
     let rows = [
         ("campaign", escape(&s.name)),
@@ -1047,6 +1067,7 @@ pub fn page(s: &Summary, data: &ReportData, plots: &[Plot]) -> String {
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
          <title>laservs: {name}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>laservs report: {name}</h1>\n",
     );
+    conditions(&mut out, s);
     verdicts(&mut out, s);
     legend(&mut out, &s.controllers);
     identity(&mut out, s, data.recordings.len());

@@ -440,6 +440,10 @@ pub struct Identity {
     /// Trials of each point.
     pub trials: u32,
     pub points: u32,
+    /// What the campaign tested (`summary.json`'s `conditions`), stored beside the identity
+    /// as `laservs.conditions`.
+    #[serde(skip)]
+    pub conditions: Vec<crate::schema::summary::Condition>,
 }
 
 /// A table read back, point by point.

@@ -8,8 +8,9 @@
 //!   so the file's bytes depend only on the config and seed.
 //! - The file's key-value metadata: `laservs.identity` (version, config hash, seed, trials,
 //!   points), `laservs.schema` (draw columns, controllers, task), `laservs.columns` (name, unit
-//!   and meaning of every column) and `laservs.row_groups` (point, first trial and trials of each
-//!   row group), all JSON.
+//!   and meaning of every column), `laservs.conditions` (what the campaign tested, as
+//!   `summary.json`'s `conditions`) and `laservs.row_groups` (point, first trial and trials of
+//!   each row group), all JSON.
 
 use super::{
     Block, DrawKind, DrawValues, Grid, Identity, NO_NAME, Schema, Sink, Source, Want,
@@ -36,6 +37,7 @@ use std::sync::Arc;
 pub const ROW_GROUP_TRIALS: usize = 1 << 16;
 
 const IDENTITY: &str = "laservs.identity";
+const CONDITIONS: &str = "laservs.conditions";
 const SCHEMA: &str = "laservs.schema";
 const COLUMNS: &str = "laservs.columns";
 const ROW_GROUPS: &str = "laservs.row_groups";
@@ -155,6 +157,10 @@ impl ParquetSink {
             KeyValue::new(
                 COLUMNS.into(),
                 serde_json::to_string(&column_meanings(schema))?,
+            ),
+            KeyValue::new(
+                CONDITIONS.into(),
+                serde_json::to_string(&identity.conditions)?,
             ),
         ];
         let props = properties(schema, identity, kv)?;

@@ -24,6 +24,10 @@ pub struct Summary {
     /// order; `config_hash` is the file's before them.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub edits: Vec<String>,
+    /// What the campaign tested, in words: every setting that differs from its default, every
+    /// drawn key with its distribution and every swept key with its values.
+    #[serde(default)]
+    pub conditions: Vec<Condition>,
     /// Trials per controller and sweep point.
     pub trials: u32,
     /// `cpu` or `gpu`.
@@ -51,6 +55,32 @@ pub struct Summary {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub until: Option<stopping::Stopped>,
     pub points: Vec<PointSummary>,
+}
+
+/// One condition of a campaign (`conditions` of `summary.json`, `laservs.conditions` of the
+/// table's metadata, the page's first table).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Condition {
+    /// The config key, `KEY[i]` for one camera's value: `perturb.camera_rotation_deg`.
+    pub key: String,
+    /// The key in words with its unit: `camera rotation error (deg)`.
+    pub label: String,
+    pub how: How,
+    /// The value, distribution or sweep values in words, in the label's unit:
+    /// `2`, `uniform on [0, 5]`, `0, 1, 2`, `sphere`.
+    pub value: String,
+}
+
+/// How a condition's key gets its value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum How {
+    /// One value, other than the default, in every trial.
+    Fixed,
+    /// Drawn for each trial from a distribution.
+    Drawn,
+    /// Set to each sweep value in turn, one sweep point each.
+    Swept,
 }
 
 /// The GPU adapter a campaign ran on, as wgpu reports it.
