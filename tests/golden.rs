@@ -66,8 +66,13 @@ fn run(g: &Golden, table: Format, out: &Path) -> campaign::Report {
 /// comparisons' identity flag and Holm-adjusted p-values, the settle times over all trials, the
 /// verdict:
 /// `tests/campaign.rs`).
-const ADDED: [&str; 14] = [
+const ADDED: [&str; 19] = [
     "conditions",
+    "settle_all_later",
+    "wilcoxon_final_error_p",
+    "wilcoxon_final_error_p_holm",
+    "median_diff_final_error_px",
+    "final_error_larger",
     "tail_rate_per_s",
     "not_converged_split",
     "identical",

@@ -11,7 +11,9 @@ pub use crate::schema::summary::{
     Adapter, Censored, ControllerSummary, NotConvergedSplit, Paired, PointSummary, RecordedTrial,
     RunInfo, SLOW_WITHIN_HORIZONS, Sensitivity, SettleAllTrials, Stages, Summary,
 };
-use crate::stats::{self, Z95, mcnemar_exact, summarize, wilcoxon_signed_rank, wilson_interval};
+use crate::stats::{
+    self, WilcoxonResult, Z95, mcnemar_exact, summarize, wilcoxon_signed_rank, wilson_interval,
+};
 use crate::table::{Schema, Source, Want};
 use indexmap::IndexMap;
 
@@ -93,6 +95,7 @@ fn paired_tests(laws: &[Law], converged: &[Vec<bool>], settle: &[Vec<f64>]) -> V
             }
             let w = wilcoxon_signed_rank(&diffs);
             let w_all = wilcoxon_signed_rank(&all);
+            let settle_all_later = w_all.as_ref().and_then(|w| higher(w, laws[a], laws[b]));
             paired.push(Paired {
                 a: laws[a],
                 b: laws[b],
@@ -115,6 +118,11 @@ fn paired_tests(laws: &[Law], converged: &[Vec<bool>], settle: &[Vec<f64>]) -> V
                 wilcoxon_p_holm: None,
                 wilcoxon_all_p: w_all.map(|w| w.p).filter(|p| p.is_finite()),
                 wilcoxon_all_p_holm: None,
+                settle_all_later,
+                wilcoxon_final_error_p: None,
+                wilcoxon_final_error_p_holm: None,
+                median_diff_final_error_px: None,
+                final_error_larger: None,
                 identical: false,
             });
         }
@@ -129,6 +137,56 @@ fn paired_tests(laws: &[Law], converged: &[Vec<bool>], settle: &[Vec<f64>]) -> V
         q.mcnemar_p_holm = h;
         q.wilcoxon_p_holm = w;
         q.wilcoxon_all_p_holm = a;
+    }
+    paired
+}
+
+/// The law whose values the signed ranks put higher: `a` where W⁺ (the ranks of a − b > 0)
+/// is above its mean n(n + 1)/4, `b` below it, neither at it.
+fn higher(w: &WilcoxonResult, a: Law, b: Law) -> Option<Law> {
+    let mean = (w.n * (w.n + 1)) as f64 / 4.0;
+    match w.w_plus.total_cmp(&mean) {
+        std::cmp::Ordering::Greater => Some(a),
+        std::cmp::Ordering::Less => Some(b),
+        std::cmp::Ordering::Equal => None,
+    }
+}
+
+/// The Wilcoxon test of each pair's final errors (a before b, as [`paired_tests`] orders the
+/// pairs), over the trials both laws finish.
+fn final_error_tests(columns: &[Vec<f64>]) -> Vec<Option<WilcoxonResult>> {
+    let mut out = Vec::new();
+    for a in 0..columns.len() {
+        for b in a + 1..columns.len() {
+            let diffs: Vec<f64> = columns[a]
+                .iter()
+                .zip(&columns[b])
+                .filter(|(x, y)| !x.is_nan() && !y.is_nan())
+                .map(|(x, y)| x - y)
+                .collect();
+            out.push(wilcoxon_signed_rank(&diffs));
+        }
+    }
+    out
+}
+
+/// `paired` with the final-error tests written in, Holm-adjusted over the pairs that have one.
+fn with_final_error(
+    mut paired: Vec<Paired>,
+    mut tests: Vec<Option<WilcoxonResult>>,
+) -> Vec<Paired> {
+    // A table without a final-error column has no tests: none for every pair.
+    tests.resize_with(paired.len(), || None);
+    let p: Vec<Option<f64>> = tests
+        .iter()
+        .map(|t| finite(t.as_ref().map(|w| w.p)))
+        .collect();
+    let holm = stats::holm_defined(&p);
+    for ((q, t), (p, h)) in paired.iter_mut().zip(&tests).zip(p.into_iter().zip(holm)) {
+        q.wilcoxon_final_error_p = p;
+        q.wilcoxon_final_error_p_holm = h;
+        q.median_diff_final_error_px = finite(t.as_ref().map(|w| w.median_diff));
+        q.final_error_larger = t.as_ref().and_then(|w| higher(w, q.a, q.b));
     }
     paired
 }
@@ -253,6 +311,7 @@ pub fn point_summary(
         &laws,
         &by_metric.same,
     );
+    let paired = with_final_error(paired, std::mem::take(&mut by_metric.final_error_tests));
     let controllers = controllers(&point, &mut by_metric);
     let selected = recorded(&point, record, &by_metric.worst);
     let drawn = drawn_columns(source, &point, &schema, analysis, by_metric.ranks)?;
@@ -339,6 +398,8 @@ struct ByMetric {
     /// Per controller, the ranks of its final error and of its settle time.
     ranks: Vec<[Option<stats::DefinedRanks>; 2]>,
     paired: Vec<Paired>,
+    /// Per pair, the Wilcoxon test of the final errors (read before the settle times).
+    final_error_tests: Vec<Option<WilcoxonResult>>,
     worst: Vec<Option<usize>>,
     settle_all: Vec<Option<SettleAllTrials>>,
     /// The slow/stalled split: the final error of each `not_converged` trial (taken with the
@@ -364,6 +425,7 @@ fn metric_columns(
         metrics: vec![IndexMap::new(); n],
         ranks: (0..n).map(|_| [None, None]).collect(),
         paired: Vec::new(),
+        final_error_tests: Vec::new(),
         worst: vec![None; n],
         settle_all: vec![None; n],
         unconverged: vec![Vec::new(); n],
@@ -477,6 +539,7 @@ impl ByMetric {
     /// Each controller's worst trial, and the final error of each of its `not_converged`
     /// trials (for the split the tail rate decides).
     fn final_errors(&mut self, columns: &[Vec<f64>], point: &Point) {
+        self.final_error_tests = final_error_tests(columns);
         let failures = point.failures;
         self.worst = (0..point.laws.len())
             .map(|c| worst_trial(failures[c], &columns[c]))
@@ -887,5 +950,28 @@ mod settle_tests {
                 beyond_horizon: false
             }
         );
+    }
+}
+
+#[cfg(test)]
+mod final_error_tests {
+    use super::*;
+
+    #[test]
+    fn final_errors_pair_the_trials_both_finish_and_say_which_is_larger() {
+        // Trial 2 failed for a, trial 3 for b: the test sees trials 0, 1 and 4, a − b =
+        // 1, 2, −0.5. Ranks of |d|: 0.5 → 1, 1 → 2, 2 → 3; W⁺ = 5 > n(n + 1)/4 = 3: a larger.
+        let a = vec![1.0, 2.5, f64::NAN, 4.0, 0.5];
+        let b = vec![0.0, 0.5, 3.0, f64::NAN, 1.0];
+        let tests = final_error_tests(&[a.clone(), b.clone()]);
+        let w = tests[0].as_ref().unwrap();
+        assert_eq!((w.n, w.w_plus), (3, 5.0));
+        assert_eq!(higher(w, Law::Standard, Law::Epipolar), Some(Law::Standard));
+        let swapped = final_error_tests(&[b, a]);
+        let w = swapped[0].as_ref().unwrap();
+        assert_eq!(higher(w, Law::Standard, Law::Epipolar), Some(Law::Epipolar));
+        // Balanced ranks say neither: d = 1, −1.
+        let w = wilcoxon_signed_rank(&[1.0, -1.0]).unwrap();
+        assert_eq!(higher(&w, Law::Standard, Law::Epipolar), None);
     }
 }

@@ -11,7 +11,7 @@ use crate::schema::summary::margins::{LinkFit, Margin};
 use crate::schema::summary::odds::{Standardised, SuccessModel};
 use crate::schema::summary::sobol::{Entry, Output, Outputs, PointSobol, SobolDesign};
 use crate::schema::summary::stopping::Reason;
-use crate::schema::summary::verdict::{ALPHA, MIN_TRIALS, Ranked};
+use crate::schema::summary::verdict::{ALPHA, MIN_TRIALS, Ranked, Separation};
 use crate::schema::summary::{
     Censored, ControllerSummary, DeviceType, Paired, PointSummary, SLOW_WITHIN_HORIZONS,
     SettleAllTrials, Summary,
@@ -782,7 +782,10 @@ fn verdicts(out: &mut String, s: &Summary) {
          Holm-adjusted over the point's pairs, p ≥ {}), <code>&gt;</code> separated. A law's \
          group is that of the law leading it, tested against it; the difference is its success \
          rate minus that law's, on the same trials, with Tango's score interval for paired \
-         proportions.</p>",
+         proportions. Within a group, laws tied on success are then separated into tiers \
+         (group.tier) by their settle times over every trial (an unsettled trial later than any \
+         settled one) and, where those do not separate them, by their final errors over the \
+         trials both finish: paired Wilcoxon tests, Holm-adjusted over the point's pairs.</p>",
         ALPHA
     );
     for (p, point) in s.points.iter().enumerate() {
@@ -798,7 +801,8 @@ fn verdicts(out: &mut String, s: &Summary) {
         out.push_str(
             "<table>\n<tr><th>group</th><th>controller</th><th>success rate</th>\
              <th>95 % interval</th><th>against</th><th>difference</th>\
-             <th>95 % interval (Tango)</th><th>Holm-adjusted McNemar p</th></tr>\n",
+             <th>95 % interval (Tango)</th><th>Holm-adjusted McNemar p</th>\
+             <th>then separated by</th><th>Holm-adjusted Wilcoxon p</th></tr>\n",
         );
         for i in 0..v.ranking.len() {
             let _ = writeln!(out, "{}", ranked_row(point, p, &v.ranking, i));
@@ -814,12 +818,23 @@ fn ranked_row(point: &PointSummary, p: usize, ranking: &[Ranked], i: usize) -> S
     let law = r.law.name();
     let base = format!("/points/{p}/controllers/{}", segment(law));
     let at = format!("/points/{p}/verdict/ranking/{i}");
-    let against = if r.leader != r.law {
-        escape(r.leader.name())
-    } else if i > 0 {
-        escape(ranking[i - 1].leader.name())
+    // Summaries written before `against` existed: the leader, or the group above's.
+    let before = if r.leader != r.law {
+        Some(r.leader)
     } else {
-        "–".into()
+        i.checked_sub(1).map(|j| ranking[j].leader)
+    };
+    let against = r
+        .against
+        .or(before)
+        .map_or("–".into(), |l| escape(l.name()));
+    let tie = match r.separated_by {
+        Some(by @ (Separation::SettleTime | Separation::FinalError)) => format!(
+            "<td>{}</td>{}",
+            json_name(&by).replace('_', " "),
+            td(&format!("{at}/tie_p_holm"), r.tie_p_holm)
+        ),
+        _ => "<td>–</td><td>–</td>".to_string(),
     };
     let p_cell = if r.identical_to_leader {
         "<td>identical</td>".to_string()
@@ -839,8 +854,9 @@ fn ranked_row(point: &PointSummary, p: usize, ranking: &[Ranked], i: usize) -> S
     };
     let cs = point.controllers.get(&r.law);
     format!(
-        "<tr><td>{}</td><td>{}</td>{}<td>[{}, {}]</td><td>{against}</td>{gap}{p_cell}</tr>",
+        "<tr><td>{}.{}</td><td>{}</td>{}<td>[{}, {}]</td><td>{against}</td>{gap}{p_cell}{tie}</tr>",
         r.group,
+        r.tier,
         escape(law),
         td(&format!("{base}/success_rate"), cs.map(|c| c.success_rate)),
         span(

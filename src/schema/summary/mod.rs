@@ -265,6 +265,21 @@ pub struct Paired {
     /// `wilcoxon_all_p` adjusted by Holm's method over the point's pairs that have one.
     #[serde(default)]
     pub wilcoxon_all_p_holm: Option<f64>,
+    /// The law the all-trial signed ranks put later to settle (W⁺ of a − b above its mean
+    /// n(n + 1)/4: `a`; below: `b`); `null` where they balance or there is no test.
+    #[serde(default)]
+    pub settle_all_later: Option<Law>,
+    /// The Wilcoxon signed-rank test on the final errors of the trials both laws finish (a
+    /// final error that is not null for both), its Holm adjustment over the point's pairs that
+    /// have one, the median of a − b, and the law the signed ranks put larger.
+    #[serde(default)]
+    pub wilcoxon_final_error_p: Option<f64>,
+    #[serde(default)]
+    pub wilcoxon_final_error_p_holm: Option<f64>,
+    #[serde(default)]
+    pub median_diff_final_error_px: Option<f64>,
+    #[serde(default)]
+    pub final_error_larger: Option<Law>,
     /// The two laws gave the same outcome on every trial and the same metrics within the
     /// table's rounding (`campaign::summary::Precision::identical_tolerances`): one law written two ways
     /// (standard and alternate are, for every estimate: docs/model.md, "Corrections").

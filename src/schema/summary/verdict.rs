@@ -38,4 +38,37 @@ pub struct Ranked {
     pub difference: Option<f64>,
     #[serde(default)]
     pub difference_ci95: Option<[f64; 2]>,
+    /// The law `p_holm` and `difference` compare it with; `null` for the best law.
+    #[serde(default)]
+    pub against: Option<Law>,
+    /// Within its group, the laws the settle-time and final-error tests separate, best first:
+    /// 1 for the first tier.
+    #[serde(default = "first_tier")]
+    pub tier: u32,
+    /// What puts this law behind the one before it in the ranking; `null` where nothing
+    /// does (the best law, and a law in the same group and tier as the one before).
+    #[serde(default)]
+    pub separated_by: Option<Separation>,
+    /// For a `settle_time` or `final_error` separation, the Holm-adjusted Wilcoxon p of this
+    /// law against the leader of the tier above.
+    #[serde(default)]
+    pub tie_p_holm: Option<f64>,
+}
+
+fn first_tier() -> u32 {
+    1
+}
+
+/// The test that separates two laws of a verdict.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Separation {
+    /// The success rate (McNemar, Holm-adjusted): another group.
+    Success,
+    /// Tied on success, the settle time over every trial (Wilcoxon, Holm-adjusted; an
+    /// unsettled trial is later than any settled one).
+    SettleTime,
+    /// Tied on success and settle time, the final error over the trials both laws finish
+    /// (Wilcoxon, Holm-adjusted).
+    FinalError,
 }
