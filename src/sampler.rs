@@ -316,6 +316,16 @@ pub struct Sampler<'a> {
     mix: Mix,
     plan: &'a DrawPlan,
     row: &'a mut [Option<Drawn>],
+    /// Per [`Beam`], the draws its cone took before one was admissible (0: not drawn on a
+    /// cone), and the beam taken: what a pilot of the conditioned draws counts.
+    pub cones: [ConeDraw; 2],
+}
+
+/// What the rejection loop of one cone did in one trial.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ConeDraw {
+    pub attempts: u32,
+    pub beam: Option<nalgebra::Vector3<f64>>,
 }
 
 impl<'a> Sampler<'a> {
@@ -334,6 +344,7 @@ impl<'a> Sampler<'a> {
             mix,
             plan,
             row,
+            cones: [ConeDraw::default(); 2],
         }
     }
 
@@ -428,6 +439,7 @@ impl<'a> Sampler<'a> {
 
     /// Records the components of a beam drawn on a cone.
     pub fn record_beam(&mut self, beam: Beam, z: &nalgebra::Vector3<f64>) {
+        self.cones[beam as usize].beam = Some(*z);
         let slot = match beam {
             Beam::Start => self.plan.start,
             Beam::Anchor => self.plan.anchor,

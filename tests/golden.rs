@@ -66,8 +66,9 @@ fn run(g: &Golden, table: Format, out: &Path) -> campaign::Report {
 /// comparisons' identity flag and Holm-adjusted p-values, the settle times over all trials, the
 /// verdict:
 /// `tests/campaign.rs`).
-const ADDED: [&str; 19] = [
+const ADDED: [&str; 20] = [
     "conditions",
+    "conditioned",
     "settle_all_later",
     "wilcoxon_final_error_p",
     "wilcoxon_final_error_p_holm",

@@ -793,3 +793,126 @@ fn a_report_says_what_it_tested_in_its_summary_page_and_table() {
     assert!(at < page.find("<h2>Verdict</h2>").unwrap());
     assert!(page.contains("<td>camera rotation error (deg)</td><td><code>perturb.camera_rotation_deg</code></td><td>drawn</td><td>uniform on [0, 2] (each camera)</td>"));
 }
+
+#[test]
+fn conditioned_draws_are_reported_and_refused_below_the_floors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    write_drawn_config(dir, "d");
+    // 6° cones on the paper's rig: every draw admitted, the beams within the cone.
+    common::stdout_of_success(&laservs(dir, &["run", "d.toml", "--quiet", "--out", "ok"]));
+    let s = summary_of(&dir.join("ok"));
+    let c = &s["points"][0]["conditioned"];
+    assert_eq!(c.as_array().unwrap().len(), 2, "{c}");
+    assert_eq!(c[0]["key"], "scenario.start_cone_deg");
+    assert_eq!(c[0]["beam"], "task.start");
+    assert_eq!(
+        (c[0]["acceptance"].as_f64(), c[0]["pilot_draws"].as_u64()),
+        (Some(1.0), Some(4096))
+    );
+    let [lo, hi] = [0, 1].map(|i| c[0]["realised_deg"][i].as_f64().unwrap());
+    assert!(0.0 <= lo && lo <= hi && hi <= 6.0, "{lo} {hi}");
+    // The angles are those of the table's own beams: the widest start's z is cos(hi).
+    let rows = common::csv_rows(&{
+        csv_of(dir, "ok");
+        dir.join("ok.csv")
+    });
+    let min_z = rows
+        .iter()
+        .map(|r| r["task.start.z"].parse::<f64>().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        (min_z.acos().to_degrees() - hi).abs() < 1e-9,
+        "{min_z} {hi}"
+    );
+
+    // An 80° start cone: the rig reaches a small part of it. Refused before any file is
+    // written, naming the key, the figures and the way out.
+    let out = laservs(
+        dir,
+        &[
+            "run",
+            "d.toml",
+            "--out",
+            "wide",
+            "--set",
+            "scenario.start_cone_deg=80",
+        ],
+    );
+    assert!(!out.status.success());
+    let e = stderr(&out);
+    for needle in [
+        "`scenario.start_cone_deg`",
+        "80° from z_nom",
+        "allow_conditioned = true",
+        "pilot of 4096 trials",
+    ] {
+        assert!(e.contains(needle), "{needle} not in: {e}");
+    }
+    assert!(!dir.join("wide").exists());
+    // Allowed: it runs, and says how conditioned the draws were.
+    common::stdout_of_success(&laservs(
+        dir,
+        &[
+            "run",
+            "d.toml",
+            "--quiet",
+            "--out",
+            "wide",
+            "--set",
+            "scenario.start_cone_deg=80",
+            "--set",
+            "campaign.allow_conditioned=true",
+        ],
+    ));
+    let c = &summary_of(&dir.join("wide"))["points"][0]["conditioned"][0];
+    let acceptance = c["acceptance"].as_f64().unwrap();
+    assert!(acceptance > 0.0 && acceptance < 0.5, "{c}");
+    assert!(c["pilot_widest_deg"].as_f64().unwrap() < 0.95 * 80.0, "{c}");
+    assert!(c["realised_deg"][1].as_f64().unwrap() < 0.95 * 80.0, "{c}");
+    let page = std::fs::read_to_string(dir.join("wide/index.html")).unwrap();
+    assert!(page.contains("redrawn until the rig reaches them"));
+    // `laservs config` says the pilot's figures and refuses as run does.
+    let out = laservs(
+        dir,
+        &["config", "d.toml", "--set", "scenario.start_cone_deg=80"],
+    );
+    assert!(!out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout).into_owned() + &stderr(&out);
+    assert!(
+        text.contains("conditioned draws: `scenario.start_cone_deg` (point 0) admits"),
+        "{text}"
+    );
+}
+
+#[test]
+fn a_verdict_separates_laws_tied_on_success_by_settle_time() {
+    // The committed rotation sweep (tests/report.rs holds it current): at 0° every law
+    // converges in all 100 trials, and epipolar settles later than the standard laws.
+    let s = summary_of(&Path::new(env!("CARGO_MANIFEST_DIR")).join("reports/rotation_sweep"));
+    let point = &s["points"][0];
+    let rates: Vec<f64> = point["controllers"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|c| c["success_rate"].as_f64().unwrap())
+        .collect();
+    assert!(rates.iter().all(|r| *r == 1.0), "{rates:?}");
+    let v = &point["verdict"];
+    let statement = v["statement"].as_str().unwrap();
+    assert!(
+        statement.contains("epipolar (100.0 %; +0.0 pp"),
+        "{statement}"
+    );
+    assert!(statement.contains("settles later, p = "), "{statement}");
+    let epipolar = v["ranking"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["law"] == "epipolar")
+        .unwrap();
+    assert_eq!(epipolar["separated_by"], "settle_time");
+    assert!(epipolar["tie_p_holm"].as_f64().unwrap() < 0.05);
+    assert_eq!(epipolar["group"], 1);
+    assert!(epipolar["tier"].as_u64().unwrap() > 1);
+}

@@ -44,6 +44,7 @@ fn run_checks(
         plan.seed,
         serde_json::to_value(plan.backend)?.as_str().unwrap_or("?"),
     ));
+    conditioned(cfg, &plan, lines).map_err(located)?;
     let preparer = super::run::Preparer::new(cfg, &plan).map_err(located)?;
     let n = super::run::CHUNK.min(plan.trials);
     for p in 0..plan.points.len() {
@@ -64,4 +65,26 @@ fn run_checks(
         format!("directory: {} (no report there yet)", dir.display())
     });
     Ok(())
+}
+
+/// The pilot of the cones' rejection loops: each cone's acceptance and reach, then the floors.
+fn conditioned(
+    cfg: &LoadedConfig,
+    plan: &super::plan::Plan,
+    lines: &mut Vec<String>,
+) -> Result<(), crate::config::ConfigError> {
+    let pilots = super::conditioned::pilot(cfg, plan)?;
+    for (p, point) in pilots.iter().enumerate() {
+        for c in point {
+            lines.push(format!(
+                "conditioned draws: `{}` (point {p}) admits {:.1} % of its draws, reaching {:.1}° of {}° (pilot of {} trials)",
+                c.key,
+                100.0 * c.acceptance,
+                c.pilot_widest_deg,
+                c.cone_deg,
+                c.pilot_trials
+            ));
+        }
+    }
+    super::conditioned::check(cfg, &pilots)
 }

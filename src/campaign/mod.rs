@@ -4,6 +4,7 @@
 pub mod adaptive;
 pub mod as_run;
 mod checks;
+pub mod conditioned;
 pub mod conditions;
 mod files;
 pub mod guard;

@@ -320,6 +320,7 @@ pub fn point_summary(
     Ok(PointResult {
         summary: PointSummary {
             sweep: sweep.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+            conditioned: Vec::new(),
             verdict: Some(super::verdict::verdict(&controllers, &paired)),
             controllers,
             paired,

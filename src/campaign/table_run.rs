@@ -157,6 +157,8 @@ fn checked(
     engine_for: EngineFor,
 ) -> anyhow::Result<Checked> {
     let (plan, schema) = prepare(cfg, config_path, over).map_err(located(config_path))?;
+    let pilots = super::conditioned::pilot(cfg, &plan).map_err(located(config_path))?;
+    super::conditioned::check(cfg, &pilots).map_err(located(config_path))?;
     let dir = &plan.out_dir;
     let flag = if over.out.is_some() {
         "--out"

@@ -386,8 +386,16 @@ mod tests {
             slower(tie(Epipolar, Trifocal, false), 1e-10, Epipolar),
             slower(tie(Epipolar, Standard, false), 1e-10, Epipolar),
             slower(tie(Epipolar, Alternate, false), 1e-10, Epipolar),
-            larger(slower(tie(Trifocal, Standard, false), 0.4, Trifocal), 0.002, Trifocal),
-            larger(slower(tie(Trifocal, Alternate, false), 0.4, Trifocal), 0.002, Trifocal),
+            larger(
+                slower(tie(Trifocal, Standard, false), 0.4, Trifocal),
+                0.002,
+                Trifocal,
+            ),
+            larger(
+                slower(tie(Trifocal, Alternate, false), 0.4, Trifocal),
+                0.002,
+                Trifocal,
+            ),
             tie(Standard, Alternate, true),
         ];
         let v = verdict(&controllers, &paired);

@@ -77,7 +77,13 @@ pub(super) fn write_report(
     let summary_json = dir.join(crate::report::SUMMARY);
     let precision = summary::Precision::of_backend(&on.backend);
     let rule = on.auto_rule.clone();
-    let (points, selected, margins) = table_statistics(dir, plan, precision, pending)?;
+    let (mut points, selected, margins) = table_statistics(dir, plan, precision, pending)?;
+    for (point, c) in points
+        .iter_mut()
+        .zip(super::conditioned::with_realised(cfg, plan, dir)?)
+    {
+        point.conditioned = c;
+    }
     crate::output::fault("statistics");
     let statistics_s = started.elapsed().as_secs_f64() - setup_s - trials_s;
     let tables = points.iter().map(summary::point_table).collect();

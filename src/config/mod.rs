@@ -130,6 +130,10 @@ pub struct CampaignConfig {
     /// Adaptive sample size: trials added `block` at a time until every Wilson half-width is
     /// at most `success_ci_halfwidth`, or `max_trials` (`campaign::adaptive`).
     pub until: Option<settings::Until>,
+    /// Run although a cone's rejection loop admits under 5 % of its draws, or its admitted
+    /// beams reach less than 95 % of its half-angle (`campaign::conditioned`).
+    #[serde(default)]
+    pub allow_conditioned: bool,
 }
 
 /// How a campaign's trials are drawn.

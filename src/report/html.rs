@@ -265,6 +265,49 @@ fn conditions(out: &mut String, s: &Summary) {
         );
     }
     out.push_str("</table>\n");
+    conditioned(out, s);
+}
+
+/// The beams a rejection loop conditions: what the pilot admitted and the range the
+/// campaign's beams realised.
+fn conditioned(out: &mut String, s: &Summary) {
+    if s.points.iter().all(|p| p.conditioned.is_empty()) {
+        return;
+    }
+    out.push_str(
+        "<p>Beams drawn on a cone are redrawn until the rig reaches them: the fraction of draws \
+         admitted (a pilot at setup) and the angles from z_nom the campaign's beams realised.</p>\n\
+         <table>\n<tr><th>point</th><th>beam</th><th>cone, °</th><th>admitted</th>\
+         <th>pilot's widest, °</th><th>realised, °</th></tr>\n",
+    );
+    for (p, point) in s.points.iter().enumerate() {
+        for (i, c) in point.conditioned.iter().enumerate() {
+            let at = format!("/points/{p}/conditioned/{i}");
+            let realised = match c.realised_deg {
+                Some(_) => format!(
+                    "<td>{} – {}</td>",
+                    span(
+                        &format!("{at}/realised_deg/0"),
+                        c.realised_deg.map(|r| r[0])
+                    ),
+                    span(
+                        &format!("{at}/realised_deg/1"),
+                        c.realised_deg.map(|r| r[1])
+                    )
+                ),
+                None => "<td>–</td>".into(),
+            };
+            let _ = writeln!(
+                out,
+                "<tr><td>{p}</td><td><code>{}</code></td>{}{}{}{realised}</tr>",
+                escape(&c.beam),
+                td(&format!("{at}/cone_deg"), c.cone_deg),
+                td(&format!("{at}/acceptance"), c.acceptance),
+                td(&format!("{at}/pilot_widest_deg"), c.pilot_widest_deg),
+            );
+        }
+    }
+    out.push_str("</table>\n");
 }
 
 fn identity(out: &mut String, s: &Summary, recordings: usize) {

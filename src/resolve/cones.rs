@@ -96,6 +96,7 @@ pub(super) fn draw_on_cone<T>(
     };
     let mut last = None;
     for j in 0..MAX_CONE_ATTEMPTS {
+        sampler.cones[which as usize].attempts = j + 1;
         let z = cap_direction(sampler.words(aux, j), cone_deg);
         match accept(&z) {
             Ok(t) => {

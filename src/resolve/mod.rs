@@ -145,6 +145,17 @@ impl<'a> Resolver<'a> {
         Ok(sc)
     }
 
+    /// The true rig, start and target of one trial, without the beliefs: what a pilot of the
+    /// cones' rejection loops needs (the sampler's `cones` say what they did).
+    pub fn beams(&self, sampler: &mut Sampler) -> Result<()> {
+        let mut sc = self.untargeted(sampler)?;
+        sc.start = self.task.start(&sc, sampler)?;
+        if let Some(p) = &self.cfg.config.task.target_noise_px {
+            sc.target_offset_px = task::target_offsets(p, sc.cameras.len(), sampler);
+        }
+        self.task.target(&sc, sampler).map(|_| ())
+    }
+
     /// The trial's settings and surface drawn, the true rig in place and believed exactly; the
     /// start, the target and the plane believed are placeholders until they are known.
     fn untargeted(&self, sampler: &mut Sampler) -> Result<Scenario> {

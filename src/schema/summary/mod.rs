@@ -83,6 +83,28 @@ pub enum How {
     Swept,
 }
 
+/// A draw that a rejection loop conditions: a beam drawn on a cone until it is admissible
+/// (`points[].conditioned[]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Conditioned {
+    /// The cone's key: `scenario.start_cone_deg` or `scenario.target_cone_deg`.
+    pub key: String,
+    /// The beam's columns in the table (`task.start` for `task.start.x`, `.y`, `.z`).
+    pub beam: String,
+    /// The half-angle asked, deg.
+    pub cone_deg: f64,
+    /// The pilot at setup: trials drawn, draws their loops made, and the fraction of draws
+    /// admitted.
+    pub pilot_trials: u32,
+    pub pilot_draws: u64,
+    pub acceptance: f64,
+    /// The widest admitted beam of the pilot, deg from z_nom.
+    pub pilot_widest_deg: f64,
+    /// The campaign's own beams, from the table's columns: the narrowest and widest angle
+    /// from z_nom, deg.
+    pub realised_deg: Option<[f64; 2]>,
+}
+
 /// The GPU adapter a campaign ran on, as wgpu reports it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Adapter {
@@ -151,6 +173,10 @@ pub struct RecordedTrial {
 pub struct PointSummary {
     /// The value of each swept key, in sweep order.
     pub sweep: IndexMap<String, f64>,
+    /// The draws rejection loops condition at this point: each cone's acceptance and reach
+    /// (`campaign::conditioned`); absent without cones.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub conditioned: Vec<Conditioned>,
     pub controllers: IndexMap<Law, ControllerSummary>,
     /// Every pair of controllers (a before b in controller order), on the same trials.
     pub paired: Vec<Paired>,
