@@ -1,7 +1,7 @@
 //! Pinhole cameras of the rig (docs/model.md, "Cameras"): look-at construction, projection, visibility,
 //! and the laser-to-camera epipolar geometry the laws use.
 
-use nalgebra::{Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
 /// A calibrated pinhole camera. `r` has the camera axes (x, y, z) as columns, expressed in R0.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -145,6 +145,156 @@ impl Camera {
 
 /// A camera of the paper's rig at `center`, looking at (0, 0, 30): f = 800 px, 640 x 480, the
 /// principal point at the centre (unit tests of several modules).
+/// OpenCV's plumb_bob lens distortion (docs/model.md, "Lens distortion"): the coefficients
+/// `D = (k1, k2, p1, p2, k3)` of one camera, acting on normalised coordinates.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Distortion {
+    pub k1: f64,
+    pub k2: f64,
+    pub p1: f64,
+    pub p2: f64,
+    pub k3: f64,
+}
+
+/// Newton's iterations of an undistortion, at most.
+pub const UNDISTORT_ITERATIONS: u32 = 20;
+/// An undistortion has converged when the distorted root is this close to the point, in
+/// normalised coordinates.
+pub const UNDISTORT_TOLERANCE: f64 = 1e-14;
+
+/// Why a raw point could not be undistorted: the failure `undistort_failed`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UndistortError {
+    /// Newton's method did not reach the tolerance in its iterations (or left the finite).
+    NotConverged,
+    /// The root lies beyond the fold: the map's Jacobian there is not positive.
+    BeyondFold,
+}
+
+impl Distortion {
+    /// From OpenCV's order, `[k1, k2, p1, p2, k3]`.
+    pub fn from_coefficients([k1, k2, p1, p2, k3]: [f64; 5]) -> Self {
+        Distortion { k1, k2, p1, p2, k3 }
+    }
+
+    pub fn coefficients(&self) -> [f64; 5] {
+        [self.k1, self.k2, self.p1, self.p2, self.k3]
+    }
+
+    /// All coefficients zero: the pinhole model, whose code paths skip distortion entirely.
+    pub fn is_zero(&self) -> bool {
+        self.coefficients().iter().all(|c| *c == 0.0)
+    }
+
+    /// The distorted normalised point of `x`.
+    pub fn distort(&self, x: &Vector2<f64>) -> Vector2<f64> {
+        let Distortion { k1, k2, p1, p2, k3 } = *self;
+        let (u, v) = (x.x, x.y);
+        let r2 = u * u + v * v;
+        let rho = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+        Vector2::new(
+            u * rho + 2.0 * p1 * u * v + p2 * (r2 + 2.0 * u * u),
+            v * rho + p1 * (r2 + 2.0 * v * v) + 2.0 * p2 * u * v,
+        )
+    }
+
+    /// The Jacobian of [`Distortion::distort`] at `x`.
+    pub fn jacobian(&self, x: &Vector2<f64>) -> Matrix2<f64> {
+        let Distortion { k1, k2, p1, p2, k3 } = *self;
+        let (u, v) = (x.x, x.y);
+        let r2 = u * u + v * v;
+        let rho = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+        // dρ/du = 2u ρ', dρ/dv = 2v ρ'.
+        let rho_1 = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2);
+        let cross = 2.0 * u * v * rho_1 + 2.0 * p1 * u + 2.0 * p2 * v;
+        Matrix2::new(
+            rho + 2.0 * u * u * rho_1 + 2.0 * p1 * v + 6.0 * p2 * u,
+            cross,
+            cross,
+            rho + 2.0 * v * v * rho_1 + 6.0 * p1 * v + 2.0 * p2 * u,
+        )
+    }
+
+    /// The normalised point whose distortion is `xd`: Newton's method from `xd`.
+    pub fn undistort(&self, xd: &Vector2<f64>) -> Result<Vector2<f64>, UndistortError> {
+        let mut x = *xd;
+        for _ in 0..=UNDISTORT_ITERATIONS {
+            let residual = self.distort(&x) - xd;
+            if !residual.iter().all(|r| r.is_finite()) {
+                return Err(UndistortError::NotConverged);
+            }
+            let j = self.jacobian(&x);
+            if residual.norm() <= UNDISTORT_TOLERANCE {
+                return if j.determinant() > 0.0 {
+                    Ok(x)
+                } else {
+                    Err(UndistortError::BeyondFold)
+                };
+            }
+            let Some(step) = j.try_inverse().map(|inv| inv * residual) else {
+                return Err(UndistortError::NotConverged);
+            };
+            x -= step;
+        }
+        Err(UndistortError::NotConverged)
+    }
+
+    /// The fold radius r_f: the smallest r > 0 where 1 + 3 k1 r² + 5 k2 r⁴ + 7 k3 r⁶ = 0, where
+    /// the radial map stops being one-to-one; infinite if there is none.
+    pub fn fold_radius(&self) -> f64 {
+        let q = |s: f64| 1.0 + s * (3.0 * self.k1 + s * (5.0 * self.k2 + s * 7.0 * self.k3));
+        // q's turning points split s > 0 into intervals on which q is monotone.
+        let mut ends = positive_roots(3.0 * self.k1, 10.0 * self.k2, 21.0 * self.k3);
+        ends.push(f64::INFINITY);
+        let mut a = 0.0_f64;
+        for b in ends {
+            let mut b = b;
+            if b.is_infinite() {
+                // Past the last turning point q is monotone: find where it has turned negative.
+                b = a.max(1.0);
+                while q(b) > 0.0 && b < 1e300 {
+                    b *= 2.0;
+                }
+            }
+            if q(b) <= 0.0 {
+                return bisect(q, a, b).sqrt();
+            }
+            a = b;
+        }
+        f64::INFINITY
+    }
+}
+
+/// The positive roots of c0 + c1 s + c2 s², ascending.
+fn positive_roots(c0: f64, c1: f64, c2: f64) -> Vec<f64> {
+    let mut roots = if c2 == 0.0 {
+        if c1 == 0.0 { vec![] } else { vec![-c0 / c1] }
+    } else {
+        let disc = c1 * c1 - 4.0 * c2 * c0;
+        if disc < 0.0 {
+            vec![]
+        } else {
+            let sq = disc.sqrt();
+            vec![(-c1 - sq) / (2.0 * c2), (-c1 + sq) / (2.0 * c2)]
+        }
+    };
+    roots.retain(|s| *s > 0.0 && s.is_finite());
+    roots.sort_by(f64::total_cmp);
+    roots
+}
+
+/// The root of `q` in [a, b], where q(a) > 0 ≥ q(b), to the last bit.
+fn bisect(q: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+    for _ in 0..2100 {
+        let m = 0.5 * (a + b);
+        if m <= a || m >= b {
+            break;
+        }
+        if q(m) > 0.0 { a = m } else { b = m }
+    }
+    b
+}
+
 #[cfg(test)]
 pub(crate) fn paper_rig_camera(center: [f64; 3]) -> Camera {
     let c = Vector3::from(center);
@@ -158,6 +308,66 @@ mod tests {
 
     fn paper_camera() -> Camera {
         paper_rig_camera([8.0, -5.0, 0.0])
+    }
+
+    const ENDOSCOPE: Distortion = Distortion {
+        k1: -0.3,
+        k2: 0.1,
+        p1: 1e-3,
+        p2: -2e-3,
+        k3: 0.01,
+    };
+
+    #[test]
+    fn the_fold_radius_is_where_the_radial_map_turns() {
+        // 1 + 3 k1 r² = 0: r = √(2/3) at k1 = −0.5; 1 + 5 k2 r⁴ = 0: r = 2^¼ at k2 = −0.1.
+        let only = |k1, k2| Distortion {
+            k1,
+            k2,
+            ..Default::default()
+        };
+        assert!((only(-0.5, 0.0).fold_radius() - (2.0f64 / 3.0).sqrt()).abs() < 1e-15);
+        assert!((only(0.0, -0.1).fold_radius() - 2f64.powf(0.25)).abs() < 1e-15);
+        assert_eq!(only(0.1, 0.0).fold_radius(), f64::INFINITY);
+        assert_eq!(Distortion::default().fold_radius(), f64::INFINITY);
+        // k1 > 0 with k2 < 0: q(s) = 1 + 0.3 s − 0.5 s² has its root at s = (0.3 + √2.09)/1.
+        let r = only(0.1, -0.1).fold_radius();
+        assert!((r * r - (0.3 + 2.09f64.sqrt())).abs() < 1e-14, "{r}");
+    }
+
+    #[test]
+    fn the_jacobian_is_the_derivative_and_undistortion_inverts() {
+        let d = ENDOSCOPE;
+        for (u, v) in [(0.3, -0.2), (-0.45, 0.35), (0.0, 0.0), (0.1, 0.5)] {
+            let x = Vector2::new(u, v);
+            let h = 1e-6;
+            let j = d.jacobian(&x);
+            for (c, e) in [Vector2::x(), Vector2::y()].iter().enumerate() {
+                let fd = (d.distort(&(x + e * h)) - d.distort(&(x - e * h))) / (2.0 * h);
+                assert!((fd - j.column(c)).norm() < 1e-9, "{x} {c}");
+            }
+            let back = d.undistort(&d.distort(&x)).unwrap();
+            assert!((back - x).norm() < 1e-14, "{x}: {back}");
+        }
+        // No distortion: distort is the identity and undistort returns the point itself.
+        let x = Vector2::new(0.2, -0.1);
+        assert_eq!(Distortion::default().distort(&x), x);
+        assert_eq!(Distortion::default().undistort(&x), Ok(x));
+    }
+
+    #[test]
+    fn a_point_beyond_the_fold_does_not_undistort() {
+        // k1 = −0.5: the radial map r (1 − r²/2) peaks at r_f = √(2/3) with r_d = 0.544; a
+        // distorted radius of 0.6 has no preimage.
+        let d = Distortion {
+            k1: -0.5,
+            ..Default::default()
+        };
+        assert_eq!(
+            d.undistort(&Vector2::new(0.6, 0.0)),
+            Err(UndistortError::NotConverged)
+        );
+        assert!(d.undistort(&Vector2::new(0.5, 0.0)).is_ok());
     }
 
     #[test]
