@@ -36,3 +36,57 @@ fn pixel_velocity(cam: Camera, p: vec3<f32>, p_dot: vec3<f32>) -> vec2<f32> {
 fn diagonal(cam: Camera) -> f32 {
     return length(cam.size.xy);
 }
+
+// OpenCV's plumb_bob lens distortion, mirroring cpu::camera::Distortion: d = (k1, k2, p1, p2)
+// and k3, on normalised coordinates.
+fn distort(d: vec4<f32>, k3: f32, x: vec2<f32>) -> vec2<f32> {
+    let r2 = dot(x, x);
+    let rho = 1.0 + r2 * (d.x + r2 * (d.y + r2 * k3));
+    return vec2<f32>(
+        x.x * rho + 2.0 * d.z * x.x * x.y + d.w * (r2 + 2.0 * x.x * x.x),
+        x.y * rho + d.z * (r2 + 2.0 * x.y * x.y) + 2.0 * d.w * x.x * x.y,
+    );
+}
+
+// The Jacobian of `distort` at x (columns: d/dx, d/dy).
+fn distortion_jacobian(d: vec4<f32>, k3: f32, x: vec2<f32>) -> mat2x2<f32> {
+    let r2 = dot(x, x);
+    let rho = 1.0 + r2 * (d.x + r2 * (d.y + r2 * k3));
+    let rho_1 = d.x + r2 * (2.0 * d.y + 3.0 * k3 * r2);
+    let cross = 2.0 * x.x * x.y * rho_1 + 2.0 * d.z * x.x + 2.0 * d.w * x.y;
+    return mat2x2<f32>(
+        vec2<f32>(rho + 2.0 * x.x * x.x * rho_1 + 2.0 * d.z * x.y + 6.0 * d.w * x.x, cross),
+        vec2<f32>(cross, rho + 2.0 * x.y * x.y * rho_1 + 6.0 * d.z * x.y + 2.0 * d.w * x.x),
+    );
+}
+
+struct Undistorted {
+    x: vec2<f32>,
+    ok: bool,
+}
+
+// Newton's iterations and tolerance (normalised) of an undistortion in f32: the CPU's 20 and
+// 1e-14 cannot be reached in f32, whose residual at |x| near 0.5 rounds to about 6e-8; 4e-7 is
+// about 3e-4 px at f = 800.
+const UNDISTORT_ITERATIONS: u32 = 20u;
+const UNDISTORT_TOLERANCE_F32: f32 = 4e-7;
+
+// The normalised point whose distortion is xd, by Newton's method from xd; not ok when it does
+// not converge or its root lies beyond the fold (det J <= 0), as cpu::camera::Distortion says.
+fn undistort(d: vec4<f32>, k3: f32, xd: vec2<f32>) -> Undistorted {
+    var x = xd;
+    for (var i = 0u; i <= UNDISTORT_ITERATIONS; i = i + 1u) {
+        let residual = distort(d, k3, x) - xd;
+        let j = distortion_jacobian(d, k3, x);
+        let det = determinant(j);
+        if (length(residual) <= UNDISTORT_TOLERANCE_F32) {
+            return Undistorted(x, det > 0.0);
+        }
+        if (det == 0.0 || !(abs(residual.x) < 1e30 && abs(residual.y) < 1e30)) {
+            break;
+        }
+        let inv = mat2x2<f32>(vec2<f32>(j[1].y, -j[0].y), vec2<f32>(-j[1].x, j[0].x)) * (1.0 / det);
+        x = x - inv * residual;
+    }
+    return Undistorted(x, false);
+}

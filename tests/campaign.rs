@@ -318,18 +318,30 @@ fn cones_that_admit_nothing_are_an_error_before_any_work() {
         "kind = \"plane\"\nnormal = [-0.29552020666133955, 0.0, 0.955336489125606]\ndistance = 28.66009467376818",
         "kind = \"sphere\"\ncenter = [20.0, 0.0, 30.0]\nradius = 1.0",
     );
-    let cfg = common::load(&source);
     let over = Overrides {
         out: Some(dir.path().join("out")),
         ..Overrides::default()
     };
-    let err = campaign::run(&cfg, Path::new("t.toml"), &over, true)
-        .err()
-        .unwrap()
-        .to_string();
+    let err = |source: &str| {
+        campaign::run(&common::load(source), Path::new("t.toml"), &over, true)
+            .err()
+            .unwrap()
+            .to_string()
+    };
+    // The pilot of the conditioned draws finds that the cone admits nothing.
+    let e = err(&source);
     assert!(
-        err.contains("scenario.start_cone_deg") && err.contains("no admissible task.start"),
-        "{err}"
+        e.contains("`scenario.start_cone_deg`: admits 0.00 % of its draws")
+            && e.contains("0 of 4096000 draws admitted"),
+        "{e}"
+    );
+    assert!(!dir.path().join("out").exists(), "work was done");
+    // Allowed to be conditioned, the first trial's loop finds no admissible beam.
+    let allowed = source.replace("[campaign]\n", "[campaign]\nallow_conditioned = true\n");
+    let e = err(&allowed);
+    assert!(
+        e.contains("scenario.start_cone_deg") && e.contains("no admissible task.start"),
+        "{e}"
     );
     assert!(!dir.path().join("out").exists(), "work was done");
 }

@@ -1,11 +1,15 @@
 //! Lens distortion (docs/model.md, "Lens distortion"): laservs's plumb_bob projection and
 //! undistortion against OpenCV's `projectPoints` and `undistortPoints`, over the whole image
-//! and coefficients up to |k1| = 0.5; and the comparison's power to catch 1e-8 px.
+//! and coefficients up to |k1| = 0.5, and the comparison's power to catch 1e-8 px; the WGSL
+//! stage (`shaders/camera.wgsl`) against the CPU's.
 
 mod common;
 
 use common::harness;
 use laservs::internal::cpu::camera::{Distortion, intrinsics, intrinsics_inverse};
+use laservs::internal::gpu::layout::Trial;
+use laservs::internal::gpu::runner::Runner;
+use laservs::internal::model::Law;
 use nalgebra::{Vector2, Vector3};
 
 const MODULES: &str = "cv2, numpy";
@@ -91,15 +95,126 @@ fn an_undistorted_pixel_moved_by_1e_8_px_is_caught() {
     );
 }
 
+const STAGE_ENTRIES: &str = r#"
+const ANY_LAW: u32 = 0xFFFFFFFFu;
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> trials: array<Trial>;
+@group(0) @binding(2) var<storage, read_write> results: array<TrialResult>;
+
+// One case per trial: D = (plane, sim.x), a distorted point in start.xy, a point to distort in
+// start.zw; its undistortion in metrics[0..2], ok in metrics[2], the distorted point in
+// metrics[3..5].
+@compute @workgroup_size(64)
+fn run_trials(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = gid.y * (nwg.x * 64u) + gid.x;
+    if (i >= params.count) {
+        return;
+    }
+    let t = trials[i];
+    let u = undistort(t.plane, t.sim.x, t.start.xy);
+    let dx = distort(t.plane, t.sim.x, t.start.zw);
+    var r: TrialResult;
+    r.metrics[0] = u.x.x;
+    r.metrics[1] = u.x.y;
+    r.metrics[2] = select(0.0, 1.0, u.ok);
+    r.metrics[3] = dx.x;
+    r.metrics[4] = dx.y;
+    results[i] = r;
+}
+"#;
+
+/// shaders/camera.wgsl's `undistort` and `distort` against the CPU's, on the grid of
+/// [`raw_pixels`] for every coefficient set, in f32: the undistorted and distorted points
+/// within 1e-3 px at f = 800 (the f32 tolerance of the undistortion is 4e-7 normalised, about
+/// 3e-4 px; the coordinates' own rounding about 3e-5 px).
+fn the_wgsl_stage_agrees_with_the_cpu() {
+    let worst = wgsl_against_cpu(include_str!("../shaders/camera.wgsl"));
+    eprintln!(
+        "worst: undistorted {:.2e} px, distorted {:.2e} px",
+        worst[0], worst[1]
+    );
+    assert!(worst[0] < 1e-3 && worst[1] < 1e-3, "{worst:?}");
+}
+
+/// The comparison catches a stage whose k1 is 0.1 % off.
+fn a_wgsl_stage_with_k1_off_by_a_thousandth_is_caught() {
+    let stage = include_str!("../shaders/camera.wgsl");
+    let wrong = stage.replace("1.0 + r2 * (d.x + ", "1.0 + r2 * (1.001 * d.x + ");
+    assert_ne!(wrong, stage);
+    let worst = wgsl_against_cpu(&wrong);
+    assert!(worst[1] > 1e-3, "{worst:?}");
+}
+
+/// The largest distance (px at f = 800) between the stage `camera_wgsl`'s undistorted and
+/// distorted points and the CPU's.
+fn wgsl_against_cpu(camera_wgsl: &str) -> [f64; 2] {
+    let gpu = laservs::internal::gpu::device::select(laservs::internal::gpu::device::Choice::Auto)
+        .unwrap()
+        .unwrap();
+    let program = common::stand_in_program(&[camera_wgsl], STAGE_ENTRIES);
+    let runner = Runner::new(gpu, &program).unwrap_or_else(|e| panic!("{e}"));
+    let k = intrinsics(800.0, 800.0, 320.0, 240.0);
+    let k_inv = intrinsics_inverse(&k);
+    let mut worst = [0.0_f64; 2];
+    for coefficients in COEFFICIENTS {
+        let d = Distortion::from_coefficients(coefficients);
+        let points: Vec<(Vector2<f64>, Vector2<f64>)> = raw_pixels()
+            .iter()
+            .map(|m| {
+                let xd = k_inv * Vector3::new(m[0], m[1], 1.0);
+                let xd = Vector2::new(xd.x, xd.y);
+                (xd, d.undistort(&xd).unwrap())
+            })
+            .collect();
+        let trials: Vec<Trial> = points
+            .iter()
+            .map(|(xd, x)| {
+                let mut t: Trial = bytemuck::Zeroable::zeroed();
+                t.plane = [
+                    coefficients[0],
+                    coefficients[1],
+                    coefficients[2],
+                    coefficients[3],
+                ]
+                .map(|c| c as f32);
+                t.sim[0] = coefficients[4] as f32;
+                t.start = [xd.x, xd.y, x.x, x.y].map(|c| c as f32);
+                t
+            })
+            .collect();
+        let out = runner.run(&trials, &[Law::Standard]).unwrap();
+        for ((_, x), r) in points.iter().zip(&out) {
+            let m = &r.metrics;
+            if m[2] != 1.0 {
+                worst[0] = f64::INFINITY;
+            }
+            let ux = Vector2::new(f64::from(m[0]), f64::from(m[1]));
+            let dx = Vector2::new(f64::from(m[3]), f64::from(m[4]));
+            worst[0] = worst[0].max(800.0 * (ux - x).norm());
+            worst[1] = worst[1].max(800.0 * (dx - d.distort(x)).norm());
+        }
+    }
+    worst
+}
+
 fn main() -> std::process::ExitCode {
     harness::prepare();
     let python = common::python_need(MODULES);
-    let tests = tests![
+    let gpu = common::gpu_need();
+    let mut tests: Vec<_> = tests![
         undistortion_and_projection_equal_opencv,
         an_undistorted_pixel_moved_by_1e_8_px_is_caught
     ]
     .into_iter()
     .map(|t| t.needs(&python))
     .collect();
+    tests.extend(
+        tests![
+            the_wgsl_stage_agrees_with_the_cpu,
+            a_wgsl_stage_with_k1_off_by_a_thousandth_is_caught
+        ]
+        .into_iter()
+        .map(|t| t.needs(&gpu)),
+    );
     harness::run(tests)
 }
