@@ -397,14 +397,29 @@ fn zero() -> Param {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraConfig {
-    pub center: [f64; 3],
-    pub look_at: [f64; 3],
+    /// The optical centre in R0, mm (with `look_at` or `rotation`).
+    pub center: Option<[f64; 3]>,
+    /// The pose by look-at: the point the optical axis passes through.
+    pub look_at: Option<[f64; 3]>,
     pub down: Option<[f64; 3]>,
+    /// The pose as calibrated: the camera-to-R0 rotation, rows as written, its columns the
+    /// camera's axes in R0 (with `center`).
+    pub rotation: Option<[[f64; 3]; 3]>,
+    /// The pose in OpenCV's extrinsic convention, cP = R P + t (instead of `center`).
+    pub rig_to_camera: Option<RigToCamera>,
     pub f: Option<f64>,
     pub fx: Option<f64>,
     pub fy: Option<f64>,
     pub principal_point: [f64; 2],
     pub resolution: [u32; 2],
+}
+
+/// OpenCV's extrinsics of a camera: `cP = rotation P + translation`, P in R0, mm.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigToCamera {
+    pub rotation: [[f64; 3]; 3],
+    pub translation: [f64; 3],
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]

@@ -5,7 +5,7 @@ use crate::config::{CameraConfig, ConfigError, LoadedConfig};
 use crate::cpu::camera::{Camera, CameraError, intrinsics, look_at_rotation};
 use crate::model::Law;
 use crate::scenario::{MAX_CAMERAS, Rig};
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 /// The pivot may not lie within this angle (rad) of the line through the two camera centres.
 pub const COLLINEAR_TOLERANCE_RAD: f64 = 1e-3;
@@ -71,15 +71,7 @@ fn camera(cfg: &LoadedConfig, i: usize, cc: &CameraConfig) -> Result<Camera> {
             ));
         }
     };
-    let center = Vector3::from(cc.center);
-    let down = Vector3::from(cc.down.unwrap_or([0.0, 1.0, 0.0]));
-    let r = look_at_rotation(center, Vector3::from(cc.look_at), down).map_err(|e| match e {
-        CameraError::LookAtIsCenter => cfg.error(&key("look_at"), "equals the camera centre"),
-        _ => cfg.error(
-            &key("down"),
-            "is parallel to the viewing direction (or zero)",
-        ),
-    })?;
+    let (r, center) = pose(cfg, i, cc)?;
     let [cx, cy] = cc.principal_point;
     let [w, h] = cc.resolution;
     Camera::new(
@@ -104,6 +96,87 @@ fn camera(cfg: &LoadedConfig, i: usize, cc: &CameraConfig) -> Result<Camera> {
     })
 }
 
+/// Camera `i`'s pose, (R with the camera axes as columns, C), from one of: `center` with
+/// `look_at` (and `down`), `center` with `rotation`, or `rig_to_camera` (docs/model.md,
+/// "Cameras").
+fn pose(cfg: &LoadedConfig, i: usize, cc: &CameraConfig) -> Result<(Matrix3<f64>, Vector3<f64>)> {
+    let key = |k: &str| format!("camera[{i}].{k}");
+    let given = |k: &str, v: bool| v.then(|| key(k));
+    let extra = |keys: &[(&str, bool)]| keys.iter().find_map(|(k, v)| given(k, *v));
+    let (look_at, rotation, opencv) = (cc.look_at, cc.rotation, cc.rig_to_camera);
+    match (look_at, rotation, opencv) {
+        (Some(at), None, None) => {
+            let center = Vector3::from(required_center(cfg, i, cc, "look_at")?);
+            let down = Vector3::from(cc.down.unwrap_or([0.0, 1.0, 0.0]));
+            let r = look_at_rotation(center, Vector3::from(at), down).map_err(|e| match e {
+                CameraError::LookAtIsCenter => cfg.error(&key("look_at"), "equals the camera centre"),
+                _ => cfg.error(&key("down"), "is parallel to the viewing direction (or zero)"),
+            })?;
+            Ok((r, center))
+        }
+        (None, Some(rows), None) => {
+            if let Some(k) = extra(&[("down", cc.down.is_some())]) {
+                return Err(cfg.error(&k, "belongs to a look-at pose, not to `rotation`"));
+            }
+            let center = Vector3::from(required_center(cfg, i, cc, "rotation")?);
+            Ok((rotation_of(cfg, &key("rotation"), rows)?, center))
+        }
+        (None, None, Some(x)) => {
+            if let Some(k) = extra(&[("center", cc.center.is_some()), ("down", cc.down.is_some())]) {
+                return Err(cfg.error(&k, "`rig_to_camera` gives the whole pose"));
+            }
+            let r_cv = rotation_of(cfg, &key("rig_to_camera.rotation"), x.rotation)?;
+            // cP = R P + t: the camera axes in R0 are Rᵀ's columns, the centre −Rᵀ t.
+            Ok((r_cv.transpose(), -(r_cv.transpose() * Vector3::from(x.translation))))
+        }
+        (None, None, None) => Err(cfg.error(
+            &key("look_at"),
+            "give the camera's pose: `center` with `look_at`, `center` with `rotation`, or `rig_to_camera`",
+        )),
+        _ => Err(cfg.error(
+            &key(if look_at.is_some() { "rotation" } else { "rig_to_camera" }),
+            "give one pose: `look_at`, `rotation` or `rig_to_camera`",
+        )),
+    }
+}
+
+fn required_center(
+    cfg: &LoadedConfig,
+    i: usize,
+    cc: &CameraConfig,
+    with: &str,
+) -> Result<[f64; 3]> {
+    cc.center.ok_or_else(|| {
+        cfg.error(
+            &format!("camera[{i}].center"),
+            format!("`{with}` needs the camera's `center`"),
+        )
+    })
+}
+
+/// A rotation as written (rows), refused unless orthonormal to 1e-9 with determinant +1.
+fn rotation_of(cfg: &LoadedConfig, key: &str, rows: [[f64; 3]; 3]) -> Result<Matrix3<f64>> {
+    let r = Matrix3::from_fn(|a, b| rows[a][b]);
+    let off = (r.transpose() * r - Matrix3::identity()).abs().max();
+    if !(off <= ROTATION_TOLERANCE) {
+        return Err(cfg.error(
+            key,
+            format!("is not orthonormal: RᵀR differs from the identity by {off:.1e} (at most {ROTATION_TOLERANCE:e})"),
+        ));
+    }
+    let det = r.determinant();
+    if !((det - 1.0).abs() <= ROTATION_TOLERANCE) {
+        return Err(cfg.error(
+            key,
+            format!("has determinant {det}: a rotation's is +1 (this one reflects)"),
+        ));
+    }
+    Ok(r)
+}
+
+/// How far from orthonormal (each entry of RᵀR − I) and from determinant 1 a rotation may be.
+pub const ROTATION_TOLERANCE: f64 = 1e-9;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -116,9 +189,11 @@ mod tests {
     /// TEST_RIG's camera 0, as its table gives it.
     fn camera_0() -> CameraConfig {
         CameraConfig {
-            center: [8.0, -5.0, 0.0],
-            look_at: [0.0, 0.0, 30.0],
+            center: Some([8.0, -5.0, 0.0]),
+            look_at: Some([0.0, 0.0, 30.0]),
             down: None,
+            rotation: None,
+            rig_to_camera: None,
             f: Some(800.0),
             fx: None,
             fy: None,
@@ -148,6 +223,102 @@ mod tests {
         assert_eq!((cam.width, cam.height), (640.0, 480.0));
     }
 
+    fn rows(r: &Matrix3<f64>) -> [[f64; 3]; 3] {
+        std::array::from_fn(|a| std::array::from_fn(|b| r[(a, b)]))
+    }
+
+    #[test]
+    fn a_calibrated_pose_is_the_look_at_pose_it_writes_down() {
+        let cfg = rig();
+        let look = camera(&cfg, 0, &camera_0()).unwrap();
+        let rotation = CameraConfig {
+            look_at: None,
+            rotation: Some(rows(&look.r)),
+            ..camera_0()
+        };
+        assert_eq!(camera(&cfg, 0, &rotation).unwrap(), look);
+        // OpenCV's extrinsics: R_cv = Rᵀ, t = −R_cv C.
+        let r_cv = look.r.transpose();
+        let t = -(r_cv * look.c);
+        let opencv = CameraConfig {
+            center: None,
+            look_at: None,
+            rig_to_camera: Some(crate::config::RigToCamera {
+                rotation: rows(&r_cv),
+                translation: [t.x, t.y, t.z],
+            }),
+            ..camera_0()
+        };
+        let cam = camera(&cfg, 0, &opencv).unwrap();
+        assert!((cam.r - look.r).abs().max() < 1e-15 && (cam.c - look.c).norm() < 1e-12);
+        // The same point projects to the same pixel.
+        let p = Vector3::new(1.0, -2.0, 29.0);
+        assert!((cam.project(&p).unwrap() - look.project(&p).unwrap()).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_rotation_that_is_not_one_is_refused() {
+        let cfg = rig();
+        let with = |r: [[f64; 3]; 3]| CameraConfig {
+            look_at: None,
+            rotation: Some(r),
+            ..camera_0()
+        };
+        let e = camera(
+            &cfg,
+            0,
+            &with([[1.0, 0.0, 0.0], [0.0, 1.0, 1e-8], [0.0, 0.0, 1.0]]),
+        )
+        .unwrap_err();
+        assert_eq!(e.key, "camera[0].rotation");
+        assert!(e.message.contains("not orthonormal"), "{e}");
+        // Within 1e-9 it is a rotation.
+        assert!(
+            camera(
+                &cfg,
+                0,
+                &with([[1.0, 0.0, 0.0], [0.0, 1.0, 1e-10], [0.0, -1e-10, 1.0]])
+            )
+            .is_ok()
+        );
+        let e = camera(
+            &cfg,
+            0,
+            &with([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]]),
+        )
+        .unwrap_err();
+        assert!(e.message.contains("determinant -1"), "{e}");
+        // One pose only, and each with what it needs.
+        let both = CameraConfig {
+            rotation: Some([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
+            ..camera_0()
+        };
+        assert!(
+            camera(&cfg, 0, &both)
+                .unwrap_err()
+                .message
+                .contains("give one pose")
+        );
+        let no_center = CameraConfig {
+            center: None,
+            ..camera_0()
+        };
+        assert_eq!(
+            camera(&cfg, 0, &no_center).unwrap_err().key,
+            "camera[0].center"
+        );
+        let none = CameraConfig {
+            look_at: None,
+            ..camera_0()
+        };
+        assert!(
+            camera(&cfg, 0, &none)
+                .unwrap_err()
+                .message
+                .contains("give the camera's pose")
+        );
+    }
+
     #[test]
     fn bad_camera_values_name_their_key() {
         let cfg = rig();
@@ -158,7 +329,7 @@ mod tests {
         };
         assert_eq!(camera(&cfg, 1, &both).unwrap_err().key, "camera[1].f");
         let at_center = CameraConfig {
-            look_at: [8.0, -5.0, 0.0],
+            look_at: Some([8.0, -5.0, 0.0]),
             ..camera_0()
         };
         assert_eq!(
