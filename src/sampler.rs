@@ -143,14 +143,24 @@ pub struct InputMap {
     pub noise: Option<u8>,
 }
 
-/// `key[i]`: the recorded name of a per-camera key's draw for camera `i`.
-/// Whether a sweep sets camera `i`'s value of `key` (all of them, or that camera's).
-pub fn swept(c: &Config, key: Key, i: usize) -> bool {
+/// The sweep that sets `key` for `camera`: a sweep of the whole key, or of that camera's
+/// value (`camera` = `None`, the key as a whole, matches a sweep of the whole key only).
+pub fn sweep_of(
+    c: &Config,
+    key: Key,
+    camera: Option<usize>,
+) -> Option<&crate::config::SweepConfig> {
     c.sweeps
         .iter()
-        .any(|s| s.key.key == key && s.key.camera.is_none_or(|j| j == i))
+        .find(|s| s.key.key == key && s.key.camera.is_none_or(|j| Some(j) == camera))
 }
 
+/// Whether a sweep sets camera `i`'s value of `key` (all of them, or that camera's).
+pub fn swept(c: &Config, key: Key, i: usize) -> bool {
+    sweep_of(c, key, Some(i)).is_some()
+}
+
+/// `key[i]`: the recorded name of a per-camera key's draw for camera `i`.
 pub fn per_camera_name(key: Key, camera: usize) -> String {
     format!("{}[{camera}]", key.name())
 }
@@ -162,6 +172,37 @@ pub fn anchor_key(c: &Config) -> &'static str {
     } else {
         "task.target"
     }
+}
+
+/// A beam that may be drawn on a cone (`scenario.start_cone_deg`, `target_cone_deg`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cone {
+    pub beam: Beam,
+    /// The cone's key.
+    pub key: &'static str,
+    /// The beam's key, its table columns' prefix (`task.start` for `task.start.x`, ...).
+    pub beam_key: &'static str,
+    /// The half-angle, deg, where the beam is drawn on the cone.
+    pub deg: Option<f64>,
+}
+
+/// The start's and the anchor's cones, drawn or not, in that order.
+pub fn cones(c: &Config) -> [Cone; 2] {
+    let s = &c.scenario;
+    [
+        Cone {
+            beam: Beam::Start,
+            key: "scenario.start_cone_deg",
+            beam_key: "task.start",
+            deg: s.start_cone_deg,
+        },
+        Cone {
+            beam: Beam::Anchor,
+            key: "scenario.target_cone_deg",
+            beam_key: anchor_key(c),
+            deg: s.target_cone_deg,
+        },
+    ]
 }
 
 impl DrawPlan {

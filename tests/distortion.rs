@@ -197,17 +197,43 @@ fn wgsl_against_cpu(camera_wgsl: &str) -> [f64; 2] {
     worst
 }
 
+/// The stage's iteration limit is the CPU's, and its f32 tolerance is looser than f32's own
+/// rounding of |x| ≈ 0.5 (6e-8) yet within 1e-3 px at f = 800.
+fn the_stage_constants_are_the_cpus() {
+    let stage = include_str!("../shaders/camera.wgsl");
+    let value = |name: &str| -> String {
+        let line = stage
+            .lines()
+            .find(|l| l.starts_with(&format!("const {name}:")))
+            .unwrap_or_else(|| panic!("shaders/camera.wgsl lacks {name}"));
+        line.split('=')
+            .nth(1)
+            .unwrap()
+            .trim()
+            .trim_end_matches(';')
+            .to_string()
+    };
+    assert_eq!(
+        value("UNDISTORT_ITERATIONS"),
+        format!("{}u", laservs::internal::cpu::camera::UNDISTORT_ITERATIONS)
+    );
+    let tolerance: f64 = value("UNDISTORT_TOLERANCE_F32").parse().unwrap();
+    assert!(tolerance > 6e-8 && 800.0 * tolerance < 1e-3, "{tolerance}");
+}
+
 fn main() -> std::process::ExitCode {
     harness::prepare();
     let python = common::python_need(MODULES);
     let gpu = common::gpu_need();
-    let mut tests: Vec<_> = tests![
-        undistortion_and_projection_equal_opencv,
-        an_undistorted_pixel_moved_by_1e_8_px_is_caught
-    ]
-    .into_iter()
-    .map(|t| t.needs(&python))
-    .collect();
+    let mut tests = tests![the_stage_constants_are_the_cpus];
+    tests.extend(
+        tests![
+            undistortion_and_projection_equal_opencv,
+            an_undistorted_pixel_moved_by_1e_8_px_is_caught
+        ]
+        .into_iter()
+        .map(|t| t.needs(&python)),
+    );
     tests.extend(
         tests![
             the_wgsl_stage_agrees_with_the_cpu,

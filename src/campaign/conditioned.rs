@@ -11,7 +11,7 @@ use super::plan::Plan;
 use crate::config::{ConfigError, LoadedConfig};
 use crate::cpu::rng::NoiseKey;
 use crate::resolve::{Calibration, Resolver};
-use crate::sampler::{Beam, DrawPlan, Mix, Sampler, anchor_key};
+use crate::sampler::{Beam, DrawPlan, Mix, Sampler};
 use crate::schema::summary::Conditioned;
 use rayon::prelude::*;
 use std::path::Path;
@@ -25,18 +25,12 @@ pub const MIN_ACCEPTANCE: f64 = 0.05;
 /// probability below 1e-150: a shortfall is the rig's doing.
 pub const MIN_WIDEST: f64 = 0.95;
 
-/// The cones of `cfg`: key, beam, its [`Beam`] and half-angle.
+/// The cones of `cfg` its beams are drawn on: key, beam, its [`Beam`] and half-angle.
 fn cones(cfg: &LoadedConfig) -> Vec<(&'static str, &'static str, Beam, f64)> {
-    let s = &cfg.config.scenario;
-    let mut out = Vec::new();
-    if let Some(deg) = s.start_cone_deg {
-        out.push(("scenario.start_cone_deg", "task.start", Beam::Start, deg));
-    }
-    if let Some(deg) = s.target_cone_deg {
-        let beam = anchor_key(&cfg.config);
-        out.push(("scenario.target_cone_deg", beam, Beam::Anchor, deg));
-    }
-    out
+    crate::sampler::cones(&cfg.config)
+        .into_iter()
+        .filter_map(|c| Some((c.key, c.beam_key, c.beam, c.deg?)))
+        .collect()
 }
 
 /// The angle of a beam from z_nom, deg.
@@ -104,19 +98,19 @@ fn summary_of(key: &str, beam: &str, deg: f64, trials: &[TrialDraws], i: usize) 
 /// Refuses a campaign whose draws are conditioned beyond the floors, naming the key and the
 /// figures, unless the config allows it.
 pub fn check(cfg: &LoadedConfig, pilots: &[Vec<Conditioned>]) -> Result<(), ConfigError> {
-    let allowed = cfg
+    if cfg
         .config
         .campaign
         .as_ref()
-        .is_some_and(|c| c.allow_conditioned);
+        .is_some_and(|c| c.allow_conditioned)
+    {
+        return Ok(());
+    }
     for (p, c) in pilots
         .iter()
         .enumerate()
         .flat_map(|(p, v)| v.iter().map(move |c| (p, c)))
     {
-        if allowed {
-            break;
-        }
         let at = if pilots.len() > 1 {
             format!(" at sweep point {p}")
         } else {

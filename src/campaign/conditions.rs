@@ -5,7 +5,7 @@
 use crate::config::{CalibrationMethod, Config, StereoCorrection, TaskKind};
 use crate::keys::{Key, ParamRef, column_label};
 use crate::param::{Choice, PerCamera, list_words};
-use crate::sampler::per_camera_name;
+use crate::sampler::{Beam, per_camera_name, sweep_of};
 use crate::schema::summary::{Condition, How};
 
 /// Every condition of `c`, in the registry's order after the surface, the task and the
@@ -48,11 +48,7 @@ fn condition(
     defaults: &Config,
 ) -> Option<Condition> {
     let label = column_label(name);
-    let sweep = c
-        .sweeps
-        .iter()
-        .find(|s| s.key.key == key && s.key.camera.is_none_or(|j| Some(j) == camera));
-    let (how, value) = if let Some(s) = sweep {
+    let (how, value) = if let Some(s) = sweep_of(c, key, camera) {
         (How::Swept, list_words(&s.values))
     } else if !p.is_fixed() {
         (How::Drawn, p.in_words())
@@ -71,12 +67,7 @@ fn condition(
     } else {
         value
     };
-    Some(Condition {
-        key: name.into(),
-        label,
-        how,
-        value,
-    })
+    Some(words(name, &label, how, value))
 }
 
 fn words(key: &str, label: &str, how: How, value: String) -> Condition {
@@ -127,25 +118,17 @@ fn settings(c: &Config) -> Vec<Condition> {
 
 /// Start and target beams drawn on cones.
 fn cones(c: &Config) -> Vec<Condition> {
-    let cap = |deg: f64| format!("uniform on the {deg}° cap around z_nom");
-    let mut out = Vec::new();
-    if let Some(deg) = c.scenario.start_cone_deg {
-        out.push(words(
-            "scenario.start_cone_deg",
-            "start beam",
-            How::Drawn,
-            cap(deg),
-        ));
-    }
-    if let Some(deg) = c.scenario.target_cone_deg {
-        out.push(words(
-            "scenario.target_cone_deg",
-            "target beam",
-            How::Drawn,
-            cap(deg),
-        ));
-    }
-    out
+    crate::sampler::cones(c)
+        .into_iter()
+        .filter_map(|cone| {
+            let label = match cone.beam {
+                Beam::Start => "start beam",
+                Beam::Anchor => "target beam",
+            };
+            let cap = format!("uniform on the {}° cap around z_nom", cone.deg?);
+            Some(words(cone.key, label, How::Drawn, cap))
+        })
+        .collect()
 }
 
 #[cfg(test)]

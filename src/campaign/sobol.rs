@@ -30,7 +30,7 @@ use crate::cpu::rng::NoiseKey;
 use crate::keys::Key;
 use crate::model::{Failure, Metric};
 use crate::param::{Choice, Param};
-use crate::sampler::{InputMap, Mix, anchor_key, per_camera_name, swept};
+use crate::sampler::{InputMap, Mix, per_camera_name, swept};
 pub use crate::schema::summary::sobol::{
     Entry, Input, Output, Outputs, PairOutputs, PointSobol, SobolDesign,
 };
@@ -116,20 +116,13 @@ fn kind_drawn(c: &Config) -> bool {
 
 /// The beams drawn on a cone: (drawn, source name, origin, which beam in words).
 fn cones(c: &Config) -> [(bool, &'static str, Origin, &'static str); 2] {
-    [
-        (
-            c.scenario.start_cone_deg.is_some(),
-            "task.start",
-            Origin::Start,
-            "start",
-        ),
-        (
-            c.scenario.target_cone_deg.is_some(),
-            anchor_key(c),
-            Origin::Anchor,
-            "target",
-        ),
-    ]
+    crate::sampler::cones(c).map(|cone| {
+        let (origin, which) = match cone.beam {
+            crate::sampler::Beam::Start => (Origin::Start, "start"),
+            crate::sampler::Beam::Anchor => (Origin::Anchor, "target"),
+        };
+        (cone.deg.is_some(), cone.beam_key, origin, which)
+    })
 }
 
 /// The config's random sources, in the design's order: the surface kind where it is drawn,

@@ -128,14 +128,7 @@ impl<'a> Resolver<'a> {
 
     /// The scenario of one trial.
     pub fn trial(&self, sampler: &mut Sampler) -> Result<Scenario> {
-        let mut sc = self.untargeted(sampler)?;
-        sc.start = self.task.start(&sc, sampler)?;
-        // Incoherent targets: drawn before the target, whose admissibility checks the given
-        // targets too.
-        if let Some(p) = &self.cfg.config.task.target_noise_px {
-            sc.target_offset_px = task::target_offsets(p, sc.cameras.len(), sampler);
-        }
-        sc.target = self.task.target(&sc, sampler)?;
+        let mut sc = self.targeted(sampler)?;
         let true_plane = sc
             .target_tangent_plane()
             .expect("the target was checked to hit the surface");
@@ -148,12 +141,21 @@ impl<'a> Resolver<'a> {
     /// The true rig, start and target of one trial, without the beliefs: what a pilot of the
     /// cones' rejection loops needs (the sampler's `cones` say what they did).
     pub fn beams(&self, sampler: &mut Sampler) -> Result<()> {
+        self.targeted(sampler).map(|_| ())
+    }
+
+    /// The trial's settings, surface, start and target drawn; the beliefs exact until
+    /// [`Resolver::trial`] draws them.
+    fn targeted(&self, sampler: &mut Sampler) -> Result<Scenario> {
         let mut sc = self.untargeted(sampler)?;
         sc.start = self.task.start(&sc, sampler)?;
+        // Incoherent targets: drawn before the target, whose admissibility checks the given
+        // targets too.
         if let Some(p) = &self.cfg.config.task.target_noise_px {
             sc.target_offset_px = task::target_offsets(p, sc.cameras.len(), sampler);
         }
-        self.task.target(&sc, sampler).map(|_| ())
+        sc.target = self.task.target(&sc, sampler)?;
+        Ok(sc)
     }
 
     /// The trial's settings and surface drawn, the true rig in place and believed exactly; the
