@@ -90,3 +90,31 @@ fn undistort(d: vec4<f32>, k3: f32, xd: vec2<f32>) -> Undistorted {
     }
     return Undistorted(x, false);
 }
+
+// The raw pixel of the ideal pixel `ideal` (K distort(K⁻¹ ideal)), not in front (not seen)
+// beyond the fold; `ideal` itself for an undistorted camera (cpu::camera::Camera::raw).
+fn raw_pixel(cam: Camera, ideal: vec2<f32>) -> Pixel {
+    if (cam.d2.z == 0.0) {
+        return Pixel(ideal, true);
+    }
+    let x = (ideal - cam.k.zw) / cam.k.xy;
+    if (cam.d2.y > 0.0 && !(dot(x, x) < cam.d2.y)) {
+        return Pixel(vec2<f32>(0.0), false);
+    }
+    return Pixel(cam.k.xy * distort(cam.d, cam.d2.x, x) + cam.k.zw, true);
+}
+
+// K undistort_D(K⁻¹ m) for intrinsics k = (fx, fy, cx, cy) and coefficients (d, k3)
+// (cpu::camera::undistort_pixel); the caller skips it for an undistorted camera.
+fn undistort_pixel(k: vec4<f32>, d: vec4<f32>, k3: f32, m: vec2<f32>) -> Undistorted {
+    let u = undistort(d, k3, (m - k.zw) / k.xy);
+    return Undistorted(k.xy * u.x + k.zw, u.ok);
+}
+
+// What a law reads of the raw pixel m: undistorted with its belief (cpu::laws::LawCamera::undistort).
+fn law_undistort(cam: LawCamera, m: vec2<f32>) -> Undistorted {
+    if (cam.d2.y == 0.0) {
+        return Undistorted(m, true);
+    }
+    return undistort_pixel(cam.k, cam.d, cam.d2.x, m);
+}

@@ -3,16 +3,20 @@
 // to 16 bytes), so the Rust side is plain [f32; 4] arrays.
 
 // A true camera: axes as the columns of r, centre c, intrinsics k = (fx, fy, cx, cy),
-// size = (width, height, 0, 0).
+// size = (width, height, 0, 0), lens distortion d = (k1, k2, p1, p2) and
+// d2 = (k3, the fold radius squared or 0 for none, 1 when distorted, 0).
 struct Camera {
     r: mat3x3<f32>,
     c: vec4<f32>,
     k: vec4<f32>,
     size: vec4<f32>,
+    d: vec4<f32>,
+    d2: vec4<f32>,
 }
 
 // What a law believes about a camera (cpu::laws::LawCamera): R̂, Ê = [Ĉ]x R̂, F̂ = Ê K̂⁻¹,
-// k = (fx, fy, cx, cy), k_inv = (1/fx, 1/fy, -cx/fx, -cy/fy), c = Ĉ.
+// k = (fx, fy, cx, cy), k_inv = (1/fx, 1/fy, -cx/fx, -cy/fy), c = Ĉ, the believed distortion
+// d = (k1, k2, p1, p2) and d2 = (k3, 1 when distorted, 0, 0).
 struct LawCamera {
     r: mat3x3<f32>,
     e: mat3x3<f32>,
@@ -20,6 +24,8 @@ struct LawCamera {
     k: vec4<f32>,
     k_inv: vec4<f32>,
     c: vec4<f32>,
+    d: vec4<f32>,
+    d2: vec4<f32>,
 }
 
 // kind 0 plane: a = n, p.x = δ | 1 sphere: a = centre, p.x = r | 2 cylinder: a = point,

@@ -27,6 +27,7 @@ const FAILURE_MIRROR_LIMIT: u32 = 5u;
 const FAILURE_SINGULAR: u32 = 6u;
 const FAILURE_NON_FINITE: u32 = 7u;
 const FAILURE_CALIBRATION_FAILED: u32 = 8u;
+const FAILURE_UNDISTORT_FAILED: u32 = 9u;
 // Not a Failure code (see the default of law_omega): the GPU's answer to a law code that is no law.
 const FAILURE_NO_SUCH_LAW: u32 = 0xFFFFFFFFu;
 const LN_10: f32 = 2.302585092994046;

@@ -11,6 +11,9 @@ override WITH_ENCODER_NOISE: bool = true;
 override WITH_LATENCY: bool = true;
 // Set false for batches in which no trial corrects its measured pairs.
 override WITH_STEREO: bool = true;
+// Set false for batches in which no camera, true or believed, has lens distortion: the
+// distortion's code paths are then skipped exactly, as the CPU skips them.
+override WITH_DISTORTION: bool = true;
 // The law every invocation runs, or ANY_LAW: each reads its own from params. lavapipe runs
 // every branch masked on both sides, uniform condition or not, so a law switch costs all six
 // laws; a specialised pipeline runs one.
@@ -22,27 +25,65 @@ override LAW: u32 = ANY_LAW;
 @group(0) @binding(2) var<storage, read_write> results: array<TrialResult>;
 @group(0) @binding(5) var<storage, read_write> records: array<StepRecord>;
 
-// The reference point at time t with its pixels and pixel velocities in both cameras.
+// The reference point at time t with, in both cameras, its given target's true ideal pixel
+// (metrics), the pixel the law reads (law_ok: it could be undistorted) and its pixel velocity.
 struct TargetImages {
     point: vec3<f32>,
     pixels: array<vec2<f32>, 2>,
+    law_pixels: array<vec2<f32>, 2>,
     velocities: array<vec2<f32>, 2>,
     ok: bool,
+    law_ok0: bool,
+    law_ok1: bool,
+}
+
+// A camera's given target (cpu's Scenario::given_target): the raw pixel of `point` moved by
+// `offset`, its true ideal pixel, and what the law reads of it.
+struct Given {
+    ideal: vec2<f32>,
+    law: vec2<f32>,
+    ok: bool,
+}
+
+fn given_target(cam: Camera, law: LawCamera, point: vec3<f32>, offset: vec2<f32>) -> Given {
+    let p = project(cam, point);
+    if (!WITH_DISTORTION || (cam.d2.z == 0.0 && law.d2.y == 0.0)) {
+        let g = p.uv + offset;
+        return Given(g, g, true);
+    }
+    let raw = raw_pixel(cam, p.uv);
+    if (!raw.in_front) {
+        return Given(vec2<f32>(0.0), vec2<f32>(0.0), false);
+    }
+    let given = raw.uv + offset;
+    var ideal = p.uv;
+    if (any(offset != vec2<f32>(0.0)) && cam.d2.z != 0.0) {
+        ideal = undistort_pixel(cam.k, cam.d, cam.d2.x, given).x;
+    }
+    let l = law_undistort(law, given);
+    return Given(ideal, l.x, l.ok);
 }
 
 // Cameras are passed one by one, not as an indexed array: a dynamically indexed array of
 // structs lives in memory on most devices (lavapipe included) and costs more than the math.
 // Each camera's given target is the point's image moved by `offset` (task.target_noise_px).
-fn target_images(cam0: Camera, cam1: Camera, n_cams: u32, path: Target, s: Surface, t: f32,
-                 offset: vec4<f32>) -> TargetImages {
+fn target_images(cam0: Camera, cam1: Camera, law0: LawCamera, law1: LawCamera, n_cams: u32,
+                 path: Target, s: Surface, t: f32, offset: vec4<f32>) -> TargetImages {
     var out: TargetImages;
     let r = reference(path, s, t);
     out.ok = r.ok;
     out.point = r.point;
-    out.pixels[0] = project(cam0, r.point).uv + offset.xy;
+    let g0 = given_target(cam0, law0, r.point, offset.xy);
+    out.pixels[0] = g0.ideal;
+    out.law_pixels[0] = g0.law;
+    out.law_ok0 = g0.ok;
+    out.law_ok1 = true;
     out.velocities[0] = pixel_velocity(cam0, r.point, r.velocity);
     if (n_cams > 1u) {
-        out.pixels[1] = project(cam1, r.point).uv + offset.zw;
+        let g1 = given_target(cam1, law1, r.point, offset.zw);
+        out.pixels[1] = g1.ideal;
+        out.law_pixels[1] = g1.law;
+        out.law_ok1 = g1.ok;
         out.velocities[1] = pixel_velocity(cam1, r.point, r.velocity);
     }
     return out;
@@ -115,7 +156,7 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
 
     // A regulation target does not move: its images are computed once.
     let target_offset = trials[index].target_offset;
-    let fixed_target = target_images(cam0, cam1, n_cams, path, surface, 0.0, target_offset);
+    let fixed_target = target_images(cam0, cam1, law_cam0, law_cam1, n_cams, path, surface, 0.0, target_offset);
     var acc = metrics_new(dt, steps, tolerance_px, tracking, fixed_target.pixels[0]);
     let stereo_scale = trials[index].stereo_e0.w;
     let stereo_origin = trials[index].stereo_origin;
@@ -124,6 +165,8 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
     // Measurements of the last latency + 1 steps, per camera.
     var history0: array<vec2<f32>, 33>;
     var history1: array<vec2<f32>, 33>;
+    // Whether the measurement of each of those steps could not be undistorted.
+    var unreadable_history: array<bool, 33>;
     var diverge_above = 3.4028235e38;
     var z = trials[index].start.xyz;
     // One exit, after the loop: a `return` inside it costs more than a `break` on lavapipe.
@@ -165,18 +208,27 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
             break;
         }
         let spot = z * hit.t;
+        // The ideal pixels (metrics) and the raw ones (what each camera shows).
         let p0 = project(cam0, spot);
         var p1 = Pixel(vec2<f32>(0.0), false);
         if (n_cams > 1u) {
             p1 = project(cam1, spot);
         }
-        if (!(p0.in_front && in_image(cam0, p0.uv)) || (used > 1u && !(p1.in_front && in_image(cam1, p1.uv)))) {
+        var raw0 = p0;
+        var raw1 = p1;
+        if (WITH_DISTORTION) {
+            raw0 = raw_pixel(cam0, p0.uv);
+            raw0.in_front = raw0.in_front && p0.in_front;
+            raw1 = raw_pixel(cam1, p1.uv);
+            raw1.in_front = raw1.in_front && p1.in_front;
+        }
+        if (!(raw0.in_front && in_image(cam0, raw0.uv)) || (used > 1u && !(raw1.in_front && in_image(cam1, raw1.uv)))) {
             failure = FAILURE_LEFT_FOV;
             break;
         }
         var goal = fixed_target;
         if (WITH_TRACKING && tracking) {
-            goal = target_images(cam0, cam1, n_cams, path, surface, t, target_offset);
+            goal = target_images(cam0, cam1, law_cam0, law_cam1, n_cams, path, surface, t, target_offset);
             if (!goal.ok) {
                 failure = FAILURE_MISSED_SURFACE;
                 break;
@@ -202,10 +254,11 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
             break;
         }
 
-        // 2. Measurements, latency, encoder.
+        // 2. Measurements (the raw detection with its noise, as the law reads it), latency,
+        // encoder.
         let slot = k % (latency + 1u);
-        var meas0 = p0.uv;
-        var meas1 = p1.uv;
+        var meas0 = raw0.uv;
+        var meas1 = raw1.uv;
         if (pixel_noise) {
             meas0 = meas0 + pixel_n.xy;
             // A camera the law does not read is measured only for the record.
@@ -213,8 +266,19 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
                 meas1 = meas1 + pixel_n.zw;
             }
         }
+        var unreadable = false;
+        if (WITH_DISTORTION) {
+            let u0 = law_undistort(law_cam0, meas0);
+            meas0 = u0.x;
+            unreadable = !u0.ok;
+            if (n_cams > 1u) {
+                let u1 = law_undistort(law_cam1, meas1);
+                meas1 = u1.x;
+                unreadable = unreadable || (used > 1u && !u1.ok);
+            }
+        }
         // The optimal stereo correction of the pair the law reads (both cameras see the spot).
-        if (WITH_STEREO && acc.stereo) {
+        if (WITH_STEREO && acc.stereo && !unreadable) {
             let c = correct(stereo, (meas0 - stereo_origin.xy) / stereo_scale, (meas1 - stereo_origin.zw) / stereo_scale);
             if (c.ok) {
                 meas0 = c.m0 * stereo_scale + stereo_origin.xy;
@@ -231,6 +295,9 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
         if (WITH_LATENCY) {
             history0[slot] = meas0;
             history1[slot] = meas1;
+            if (WITH_DISTORTION) {
+                unreadable_history[slot] = unreadable;
+            }
         }
         var seen_slot = 0u;
         if (k >= latency) {
@@ -245,12 +312,25 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
         // Without latency the law sees this step's measurement.
         var m0 = meas0;
         var m1 = meas1;
+        var unreadable_seen = unreadable;
         if (WITH_LATENCY) {
             m0 = history0[seen_slot];
             m1 = history1[seen_slot];
+            if (WITH_DISTORTION) {
+                unreadable_seen = unreadable_history[seen_slot];
+            }
         }
-        let pd0 = -gain * (m0 - goal.pixels[0]) + goal.velocities[0];
-        let pd1 = -gain * (m1 - goal.pixels[1]) + goal.velocities[1];
+        // The measurement or target the law reads could not be undistorted.
+        if (WITH_DISTORTION && (unreadable_seen || !goal.law_ok0 || (used > 1u && !goal.law_ok1))) {
+            failure = FAILURE_UNDISTORT_FAILED;
+            if (WITH_RECORDING) {
+                record_step(record_base, k, t, error_px, error_mm, p0, p1, meas0, meas1, goal, n_cams, z, vec3<f32>(0.0), false);
+                recorded = k + 1u;
+            }
+            break;
+        }
+        let pd0 = -gain * (m0 - goal.law_pixels[0]) + goal.velocities[0];
+        let pd1 = -gain * (m1 - goal.law_pixels[1]) + goal.velocities[1];
         let result = law_omega(
             law, z_hat,
             vec3<f32>(m0, 1.0), vec3<f32>(m1, 1.0),

@@ -57,6 +57,8 @@ impl Disagreement {
             "the spot at the image border"
         } else if either(Failure::MirrorLimit) {
             "the beam at the edge of the mirror range"
+        } else if either(Failure::UndistortFailed) {
+            "a measurement at the believed distortion's fold"
         } else {
             "another failure threshold"
         }

@@ -273,6 +273,21 @@ keys! {
     DistanceScale = "perturb.distance_scale", "plane distance error", "", Error,
         Domain::ABOVE_MINUS_ONE, false,
         "s in δ̂ = δ (1 + s)";
+    DistortionK1 = "perturb.distortion_k1", "camera k1 error", "", Error,
+        Domain::ANY, true,
+        "signed error of the believed radial coefficient k1 (k̂1 = k1 + δ)";
+    DistortionK2 = "perturb.distortion_k2", "camera k2 error", "", Error,
+        Domain::ANY, true,
+        "signed error of the believed radial coefficient k2";
+    DistortionP1 = "perturb.distortion_p1", "camera p1 error", "", Error,
+        Domain::ANY, true,
+        "signed error of the believed tangential coefficient p1";
+    DistortionP2 = "perturb.distortion_p2", "camera p2 error", "", Error,
+        Domain::ANY, true,
+        "signed error of the believed tangential coefficient p2";
+    DistortionK3 = "perturb.distortion_k3", "camera k3 error", "", Error,
+        Domain::ANY, true,
+        "signed error of the believed radial coefficient k3";
     CalibrationPoints = "calibration.points", "calibration poses", "", Resource,
         Domain::integers(crate::scenario::MIN_POSES as f64, crate::scenario::MAX_POSES as f64), false,
         "beam poses of the calibration (method = \"estimate\")";

@@ -96,10 +96,11 @@ pub enum Failure {
     Singular = 6,
     NonFinite = 7,
     CalibrationFailed = 8,
+    UndistortFailed = 9,
 }
 
 impl Failure {
-    pub const ALL: [Failure; 9] = [
+    pub const ALL: [Failure; 10] = [
         Failure::None,
         Failure::NotConverged,
         Failure::Diverged,
@@ -109,6 +110,7 @@ impl Failure {
         Failure::Singular,
         Failure::NonFinite,
         Failure::CalibrationFailed,
+        Failure::UndistortFailed,
     ];
 
     pub fn name(self) -> &'static str {
@@ -122,6 +124,7 @@ impl Failure {
             Failure::Singular => "singular",
             Failure::NonFinite => "non_finite",
             Failure::CalibrationFailed => "calibration_failed",
+            Failure::UndistortFailed => "undistort_failed",
         }
     }
 

@@ -3,7 +3,7 @@
 //! shifted; the scene plane tilted about a random axis and its distance scaled.
 
 use crate::config::PerturbConfig;
-use crate::cpu::camera::{Camera, intrinsics_inverse};
+use crate::cpu::camera::{Camera, Distortion, intrinsics_inverse};
 use crate::cpu::laws::LawCamera;
 use crate::cpu::mirror::{Rotation, perpendicular_basis, rotate};
 use crate::cpu::surface::Plane;
@@ -91,7 +91,25 @@ pub fn camera(
         c,
         e,
         f: e * k_inv,
+        distortion: believed_distortion(&cam.distortion, i, p, s),
     })
+}
+
+/// `D̂ = D + δ`, δ drawn from `perturb.distortion_*` for camera `i`.
+fn believed_distortion(d: &Distortion, i: usize, p: &PerturbConfig, s: &mut Sampler) -> Distortion {
+    let mut error = |key, param| s.per_camera(key, i, param);
+    let delta = [
+        error(Key::DistortionK1, &p.distortion_k1),
+        error(Key::DistortionK2, &p.distortion_k2),
+        error(Key::DistortionP1, &p.distortion_p1),
+        error(Key::DistortionP2, &p.distortion_p2),
+        error(Key::DistortionK3, &p.distortion_k3),
+    ];
+    if delta.iter().all(|x| *x == 0.0) {
+        return *d;
+    }
+    let c = d.coefficients();
+    Distortion::from_coefficients(std::array::from_fn(|j| c[j] + delta[j]))
 }
 
 /// Whether any of `xs` is −0.0.
@@ -149,7 +167,33 @@ mod tests {
             principal_point_px: PerCamera::All(Param::Fixed(pp)),
             normal_deg: Param::Fixed(normal),
             distance_scale: Param::Fixed(dist),
+            ..PerturbConfig::default()
         }
+    }
+
+    #[test]
+    fn distortion_errors_add_to_the_true_coefficients_of_their_camera() {
+        let truth =
+            cam().with_distortion(Distortion::from_coefficients([-0.3, 0.1, 0.0, 0.0, 0.0]));
+        let p = PerturbConfig {
+            distortion_k1: PerCamera::Each(vec![Param::Fixed(0.05), Param::Fixed(-0.02)]),
+            distortion_p2: PerCamera::All(Param::Fixed(1e-3)),
+            ..PerturbConfig::default()
+        };
+        let plan = DrawPlan::unrecorded();
+        let mut s = Sampler::new(NoiseKey { seed: 1, trial: 0 }, &plan, &mut []);
+        let law0 = camera(&truth, 0, &p, &mut s).unwrap();
+        let law1 = camera(&truth, 1, &p, &mut s).unwrap();
+        assert_eq!(
+            law0.distortion.coefficients(),
+            [-0.3 + 0.05, 0.1, 0.0, 1e-3, 0.0]
+        );
+        assert_eq!(
+            law1.distortion.coefficients(),
+            [-0.3 - 0.02, 0.1, 0.0, 1e-3, 0.0]
+        );
+        // Nothing else about the camera is believed wrongly.
+        assert_eq!((law0.k, law0.r, law0.c), (truth.k, truth.r, truth.c));
     }
 
     #[test]
@@ -209,6 +253,7 @@ mod tests {
             c,
             e,
             f: e * k_inv,
+            distortion: cam.distortion,
         }
     }
 

@@ -134,13 +134,25 @@ pub struct DrawPlan {
 
 /// The input of a Saltelli design each random source of a trial belongs to (`None`: no input,
 /// drawn from the first set).
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct InputMap {
     pub keys: [[Option<u8>; MAX_CAMERAS]; Key::ALL.len()],
     pub surface_kind: Option<u8>,
     pub start: Option<u8>,
     pub anchor: Option<u8>,
     pub noise: Option<u8>,
+}
+
+impl Default for InputMap {
+    fn default() -> Self {
+        InputMap {
+            keys: [[None; MAX_CAMERAS]; Key::ALL.len()],
+            surface_kind: None,
+            start: None,
+            anchor: None,
+            noise: None,
+        }
+    }
 }
 
 /// The sweep that sets `key` for `camera`: a sweep of the whole key, or of that camera's

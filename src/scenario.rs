@@ -1,7 +1,7 @@
 //! A fully specified trial: the true rig, what the controller believes, the task, the sensor,
 //! and the key of its random sequence. A trial is a pure function of a `Scenario` and a law.
 
-use crate::cpu::camera::Camera;
+use crate::cpu::camera::{Camera, UndistortError};
 use crate::cpu::laws::Estimate;
 use crate::cpu::mirror::within_range;
 pub use crate::cpu::rig::{MAX_CAMERAS, Rig};
@@ -96,6 +96,14 @@ pub struct Scenario {
     pub fixed_point_px: Option<Vector2<f64>>,
 }
 
+/// A camera's given target: its true ideal pixel (what the metrics compare with) and what the
+/// law reads (the raw pixel undistorted with the believed coefficients), both homogeneous.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GivenTarget {
+    pub ideal: Vector3<f64>,
+    pub law: Result<Vector3<f64>, UndistortError>,
+}
+
 /// Why a beam direction is not admissible as a start or target.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum BeamProblem {
@@ -178,8 +186,7 @@ impl Scenario {
             return None;
         }
         let point = self.target.reference(&self.surface, 0.0)?.point;
-        let given =
-            |i: usize| Some(self.cameras[i].project(&point)? + self.target_offset_px[i].push(0.0));
+        let given = |i: usize| self.given_target(i, &point).and_then(|g| g.law.ok());
         let (g0, g1) = (given(0)?, given(1)?);
         let mut z = (self.estimate.cameras[0].f * g0).cross(&(self.estimate.cameras[1].f * g1));
         if z.z < 0.0 {
@@ -242,12 +249,48 @@ impl Scenario {
             if offset == Vector2::zeros() {
                 continue;
             }
-            let given = cam.project(p).map(|px| px + offset.push(0.0));
+            let given = cam
+                .project(p)
+                .and_then(|px| cam.raw(&px))
+                .map(|px| px + offset.push(0.0));
             if !given.is_some_and(|g| cam.in_image(&g)) {
                 return Err(BeamProblem::GivenTargetOutside { index });
             }
         }
         Ok(())
+    }
+
+    /// Camera `i`'s given target for the target point `p`, or `None` when `p` is behind the
+    /// camera (docs/model.md, "Lens distortion"): the camera shows the raw pixel of `p` moved by
+    /// the camera's `target_offset_px`; the metrics compare the true ideal pixel of that, the
+    /// law reads it undistorted with its believed coefficients.
+    pub fn given_target(&self, i: usize, p: &Vector3<f64>) -> Option<GivenTarget> {
+        let (cam, law) = (&self.cameras[i], &self.estimate.cameras[i]);
+        let ideal = cam.project(p)?;
+        let offset = self.target_offset_px[i].push(0.0);
+        if cam.distortion.is_zero() && law.distortion.is_zero() {
+            let given = ideal + offset;
+            return Some(GivenTarget {
+                ideal: given,
+                law: Ok(given),
+            });
+        }
+        let Some(raw) = cam.raw(&ideal).map(|raw| raw + offset) else {
+            let beyond = Err(UndistortError::BeyondFold);
+            return Some(GivenTarget {
+                ideal: Vector3::repeat(f64::NAN),
+                law: beyond,
+            });
+        };
+        let ideal = if offset == Vector3::zeros() {
+            ideal
+        } else {
+            cam.ideal_of_raw(&raw).unwrap_or(Vector3::repeat(f64::NAN))
+        };
+        Some(GivenTarget {
+            ideal,
+            law: law.undistort(&raw),
+        })
     }
 
     /// Whether every camera sees the surface point `p`.

@@ -1,7 +1,8 @@
 //! Lens distortion (docs/model.md, "Lens distortion"): laservs's plumb_bob projection and
 //! undistortion against OpenCV's `projectPoints` and `undistortPoints`, over the whole image
 //! and coefficients up to |k1| = 0.5, and the comparison's power to catch 1e-8 px; the WGSL
-//! stage (`shaders/camera.wgsl`) against the CPU's.
+//! stage (`shaders/camera.wgsl`) against the CPU's, and whole closed loops with distortion on
+//! both backends (`laservs check`), failures to undistort included.
 
 mod common;
 
@@ -221,6 +222,51 @@ fn the_stage_constants_are_the_cpus() {
     assert!(tolerance > 6e-8 && 800.0 * tolerance < 1e-3, "{tolerance}");
 }
 
+/// configs/distortion.toml at no belief error and at k̂1 = k1 − 4, where a third of the
+/// trials fail to undistort: both backends agree within `check`'s bounds.
+fn closed_loops_with_distortion_agree_on_both_backends() {
+    let source = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/configs/distortion.toml"
+    ))
+    .unwrap();
+    let values = "values = [-0.3, -0.1, -0.03, 0.0, 0.03, 0.1, 0.3]";
+    assert!(source.contains(values));
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("lens.toml");
+    std::fs::write(&config, source.replace(values, "values = [0.0, -4.0]")).unwrap();
+    let laservs = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_laservs"))
+            .args(args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let out = common::stdout_of_success(&laservs(&["check", "lens.toml", "--trials", "200"]));
+    assert!(out.contains("check passed"), "{out}");
+    common::stdout_of_success(&laservs(&[
+        "run",
+        "lens.toml",
+        "--backend",
+        "cpu",
+        "--trials",
+        "200",
+        "--quiet",
+        "--out",
+        "r",
+    ]));
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("r/summary.json")).unwrap()).unwrap();
+    let standard = &summary["points"][1]["controllers"]["standard"];
+    let failed = standard["failures"]["undistort_failed"]
+        .as_u64()
+        .unwrap_or(0);
+    let converged = standard["converged"].as_u64().unwrap();
+    assert!(failed > 20 && converged > 20, "{standard}");
+    let nominal = &summary["points"][0]["controllers"]["standard"]["failures"];
+    assert!(nominal.get("undistort_failed").is_none(), "{nominal}");
+}
+
 fn main() -> std::process::ExitCode {
     harness::prepare();
     let python = common::python_need(MODULES);
@@ -237,7 +283,8 @@ fn main() -> std::process::ExitCode {
     tests.extend(
         tests![
             the_wgsl_stage_agrees_with_the_cpu,
-            a_wgsl_stage_with_k1_off_by_a_thousandth_is_caught
+            a_wgsl_stage_with_k1_off_by_a_thousandth_is_caught,
+            closed_loops_with_distortion_agree_on_both_backends
         ]
         .into_iter()
         .map(|t| t.needs(&gpu)),

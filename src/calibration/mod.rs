@@ -273,7 +273,16 @@ fn beliefs(
         let mut pixels = [None; MAX_CAMERAS];
         if let Some(p) = point {
             for (i, cam) in truth.iter().enumerate() {
-                pixels[i] = cam.visible(&p).map(|px| px.xy() + noise[i]);
+                // The raw detection, undistorted with the believed coefficients: a pose
+                // whose detection cannot be undistorted is not used.
+                pixels[i] = cam
+                    .visible(&p)
+                    .and_then(|px| {
+                        intrinsics[i]
+                            .undistort(&(px.xy() + noise[i]).push(1.0))
+                            .ok()
+                    })
+                    .map(|px| px.xy());
             }
         }
         let used = pixels[..truth.len()].iter().all(Option::is_some);
@@ -408,7 +417,8 @@ fn fit_plane(
         let noise = noise_of(s.pixel_noise_px, w)[0];
         let pixel = point
             .and_then(|p| truth.visible(&p))
-            .map(|px| px.xy() + noise);
+            .and_then(|px| believed.undistort(&(px.xy() + noise).push(1.0)).ok())
+            .map(|px| px.xy());
         observer.plane_spot(&Seeing {
             z: &z,
             z_hat: &z_hat,

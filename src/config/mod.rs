@@ -176,6 +176,13 @@ pub struct PerturbConfig {
     pub normal_deg: Param,
     /// `δ̂ = δ (1 + s)`.
     pub distance_scale: Param,
+    /// Absolute errors of the believed lens distortion coefficients, `D̂ = D + δ`, per camera,
+    /// signed.
+    pub distortion_k1: PerCamera,
+    pub distortion_k2: PerCamera,
+    pub distortion_p1: PerCamera,
+    pub distortion_p2: PerCamera,
+    pub distortion_k3: PerCamera,
 }
 
 impl Default for PerturbConfig {
@@ -187,6 +194,11 @@ impl Default for PerturbConfig {
             principal_point_px: PerCamera::All(Param::Fixed(0.0)),
             normal_deg: Param::Fixed(0.0),
             distance_scale: Param::Fixed(0.0),
+            distortion_k1: PerCamera::All(Param::Fixed(0.0)),
+            distortion_k2: PerCamera::All(Param::Fixed(0.0)),
+            distortion_p1: PerCamera::All(Param::Fixed(0.0)),
+            distortion_p2: PerCamera::All(Param::Fixed(0.0)),
+            distortion_k3: PerCamera::All(Param::Fixed(0.0)),
         }
     }
 }
@@ -412,6 +424,9 @@ pub struct CameraConfig {
     pub fy: Option<f64>,
     pub principal_point: [f64; 2],
     pub resolution: [u32; 2],
+    /// OpenCV's plumb_bob coefficients `[k1, k2, p1, p2, k3]` of the true lens.
+    #[serde(default)]
+    pub distortion: [f64; 5],
 }
 
 /// OpenCV's extrinsics of a camera: `cP = rotation P + translation`, P in R0, mm.

@@ -25,6 +25,11 @@ impl Key {
             Key::PrincipalPointPx => Some(PerCamera(&c.perturb.principal_point_px)),
             Key::NormalDeg => Some(Real(&c.perturb.normal_deg)),
             Key::DistanceScale => Some(Real(&c.perturb.distance_scale)),
+            Key::DistortionK1 => Some(PerCamera(&c.perturb.distortion_k1)),
+            Key::DistortionK2 => Some(PerCamera(&c.perturb.distortion_k2)),
+            Key::DistortionP1 => Some(PerCamera(&c.perturb.distortion_p1)),
+            Key::DistortionP2 => Some(PerCamera(&c.perturb.distortion_p2)),
+            Key::DistortionK3 => Some(PerCamera(&c.perturb.distortion_k3)),
             Key::CalibrationPoints => c
                 .calibration
                 .estimates()

@@ -12,6 +12,11 @@ pub struct Camera {
     pub c: Vector3<f64>,
     pub width: f64,
     pub height: f64,
+    /// The lens's distortion (zero: a pinhole).
+    pub distortion: Distortion,
+    /// The square of the distortion's fold radius (infinite for none): a point farther from
+    /// the axis (normalised) is not seen.
+    pub fold_radius2: f64,
 }
 
 /// Why a camera layout cannot be built.
@@ -87,7 +92,19 @@ impl Camera {
             c,
             width,
             height,
+            distortion: Distortion::default(),
+            fold_radius2: f64::INFINITY,
         })
+    }
+
+    /// This camera with the lens distortion `d`.
+    pub fn with_distortion(self, d: Distortion) -> Self {
+        let r = d.fold_radius();
+        Self {
+            distortion: d,
+            fold_radius2: r * r,
+            ..self
+        }
     }
 
     /// A point of R0 in the camera frame: `cP = Rᵀ (P - C)`.
@@ -112,10 +129,36 @@ impl Camera {
         px.x >= 0.0 && px.x < self.width && px.y >= 0.0 && px.y < self.height
     }
 
-    /// The pixel of a point when the camera sees it (in front and inside the image).
+    /// The raw pixel of the ideal pixel `ideal` (what the lens shows, `K distort(K⁻¹ ideal)`),
+    /// or `None` beyond the fold. Without distortion, `ideal` itself.
+    #[inline]
+    pub fn raw(&self, ideal: &Vector3<f64>) -> Option<Vector3<f64>> {
+        if self.distortion.is_zero() {
+            return Some(*ideal);
+        }
+        let x = (self.k_inv * ideal).xy();
+        (x.norm_squared() < self.fold_radius2)
+            .then(|| self.k * self.distortion.distort(&x).push(1.0))
+    }
+
+    /// The ideal and the raw pixel of a point when the camera sees it (docs/model.md, "Lens
+    /// distortion"): in front, inside the fold and its raw pixel inside the image.
+    #[inline]
+    pub fn sees(&self, p: &Vector3<f64>) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let ideal = self.project(p)?;
+        let raw = self.raw(&ideal)?;
+        self.in_image(&raw).then_some((ideal, raw))
+    }
+
+    /// The raw pixel of a point when the camera sees it.
     #[inline]
     pub fn visible(&self, p: &Vector3<f64>) -> Option<Vector3<f64>> {
-        self.project(p).filter(|px| self.in_image(px))
+        self.sees(p).map(|(_, raw)| raw)
+    }
+
+    /// The ideal pixel of the raw pixel `m`, undistorted with the true coefficients.
+    pub fn ideal_of_raw(&self, m: &Vector3<f64>) -> Result<Vector3<f64>, UndistortError> {
+        undistort_pixel(&self.k, &self.k_inv, &self.distortion, m)
     }
 
     /// Pixel velocity of a point moving at `p_dot`: `(1/Z) K [[1,0,-x],[0,1,-y],[0,0,0]] Rᵀ Ṗ`.
@@ -143,8 +186,6 @@ impl Camera {
     }
 }
 
-/// A camera of the paper's rig at `center`, looking at (0, 0, 30): f = 800 px, 640 x 480, the
-/// principal point at the centre (unit tests of several modules).
 /// OpenCV's plumb_bob lens distortion (docs/model.md, "Lens distortion"): the coefficients
 /// `D = (k1, k2, p1, p2, k3)` of one camera, acting on normalised coordinates.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -265,6 +306,21 @@ impl Distortion {
     }
 }
 
+/// `K undistort_D(K⁻¹ m)`: the ideal pixel of the raw pixel `m` for intrinsics `k` (inverse
+/// `k_inv`) and coefficients `d`; `m` itself, untouched, when `d` is zero.
+pub fn undistort_pixel(
+    k: &Matrix3<f64>,
+    k_inv: &Matrix3<f64>,
+    d: &Distortion,
+    m: &Vector3<f64>,
+) -> Result<Vector3<f64>, UndistortError> {
+    if d.is_zero() {
+        return Ok(*m);
+    }
+    let x = d.undistort(&(k_inv * m).xy())?;
+    Ok(k * x.push(1.0))
+}
+
 /// The positive roots of c0 + c1 s + c2 s², ascending.
 fn positive_roots(c0: f64, c1: f64, c2: f64) -> Vec<f64> {
     let mut roots = if c2 == 0.0 {
@@ -296,6 +352,8 @@ fn bisect(q: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
 }
 
 #[cfg(test)]
+/// A camera of the paper's rig at `center`, looking at (0, 0, 30): f = 800 px, 640 x 480, the
+/// principal point at the centre (unit tests of several modules).
 pub(crate) fn paper_rig_camera(center: [f64; 3]) -> Camera {
     let c = Vector3::from(center);
     let r = look_at_rotation(c, Vector3::new(0.0, 0.0, 30.0), Vector3::y()).unwrap();

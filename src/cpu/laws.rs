@@ -4,7 +4,7 @@
 //! Inputs are homogeneous pixels `m̃ = (u, v, 1)` and desired pixel velocities
 //! `ṗ_d = (u̇, v̇, 0)`; everything the law knows about the rig is in [`Estimate`].
 
-use super::camera::Camera;
+use super::camera::{Camera, Distortion, UndistortError, undistort_pixel};
 use super::mirror::omega_from_beam_velocity;
 use super::rig::Rig;
 use super::surface::Plane;
@@ -24,6 +24,8 @@ pub struct LawCamera {
     pub e: Matrix3<f64>,
     /// `F̂ = Ê K̂⁻¹`.
     pub f: Matrix3<f64>,
+    /// `D̂`, the believed lens distortion.
+    pub distortion: Distortion,
 }
 
 impl LawCamera {
@@ -35,7 +37,13 @@ impl LawCamera {
             c: cam.c,
             e: cam.essential(),
             f: cam.fundamental(),
+            distortion: cam.distortion,
         }
+    }
+
+    /// The ideal pixel the law believes the raw pixel `m` shows: `K̂ undistort_D̂(K̂⁻¹ m)`.
+    pub fn undistort(&self, m: &Vector3<f64>) -> Result<Vector3<f64>, UndistortError> {
+        undistort_pixel(&self.k, &self.k_inv, &self.distortion, m)
     }
 }
 

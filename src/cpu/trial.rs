@@ -50,31 +50,40 @@ fn pixel(p: &Vector3<f64>) -> Vector2<f64> {
     Vector2::new(p.x, p.y)
 }
 
-/// The reference point at time `t` and its pixels and pixel velocities in every camera
-/// (`NaN` pixels for a camera that has the point behind it).
+/// The reference point at time `t` and, in every camera, its given target's true ideal pixel
+/// (metrics), the pixel the law reads, and its pixel velocity (`NaN` pixels for a camera that
+/// has the point behind it; a law pixel that could not be undistorted is `None`).
 #[derive(Clone, Copy, Debug)]
 struct TargetImages {
     point: Vector3<f64>,
     pixels: [Vector3<f64>; MAX_CAMERAS],
+    law_pixels: [Option<Vector3<f64>>; MAX_CAMERAS],
     velocities: [Vector3<f64>; MAX_CAMERAS],
 }
 
 fn target_images(sc: &Scenario, t: f64) -> Option<TargetImages> {
     let reference = sc.target.reference(&sc.surface, t)?;
+    let nan = Vector3::repeat(f64::NAN);
     let mut images = TargetImages {
         point: reference.point,
-        pixels: [Vector3::repeat(f64::NAN); MAX_CAMERAS],
+        pixels: [nan; MAX_CAMERAS],
+        law_pixels: [Some(nan); MAX_CAMERAS],
         velocities: [Vector3::zeros(); MAX_CAMERAS],
     };
     for (i, cam) in sc.cameras.iter().enumerate() {
-        // Camera i's given target: the point's image, moved by `task.target_noise_px`.
-        let offset = sc.target_offset_px[i].push(0.0);
-        images.pixels[i] = cam
-            .project(&reference.point)
-            .map_or(images.pixels[i], |p| p + offset);
+        if let Some(given) = sc.given_target(i, &reference.point) {
+            images.pixels[i] = given.ideal;
+            images.law_pixels[i] = given.law.ok();
+        }
         images.velocities[i] = cam.pixel_velocity(&reference.point, &reference.velocity);
     }
     Some(images)
+}
+
+/// What the law reads of a camera's raw detection `m`: undistorted with its belief, `None`
+/// where that fails (`undistort_failed` once the law reads it).
+fn law_reading(sc: &Scenario, i: usize, m: &Vector3<f64>) -> Option<Vector3<f64>> {
+    sc.estimate.cameras[i].undistort(m).ok()
 }
 
 /// Step k's pixel noise in pixels, per camera, from the step's generator words `w`: camera i's
@@ -121,6 +130,7 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
         acc.stereo_degenerate = Some(0);
     }
     let mut history = [[nan; MAX_CAMERAS]; MAX_LATENCY_FRAMES as usize + 1];
+    let mut unreadable_history = [false; MAX_LATENCY_FRAMES as usize + 1];
     let mut diverge_above = f64::INFINITY;
     let mut z = sc.start;
     // The last step's spot image and given target in camera 0 (incoherent targets' metrics).
@@ -136,11 +146,15 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
             return acc.finish(Some(Failure::MirrorLimit));
         }
         let spot = z * d;
+        // The ideal pixels (metrics) and the raw ones (what each camera shows; `None` beyond
+        // the distortion's fold).
         let mut p_true = [None; MAX_CAMERAS];
-        for (p, cam) in p_true.iter_mut().zip(cams) {
-            *p = cam.project(&spot);
+        let mut p_raw = [None; MAX_CAMERAS];
+        for (i, cam) in cams.iter().enumerate() {
+            p_true[i] = cam.project(&spot);
+            p_raw[i] = p_true[i].and_then(|p| cam.raw(&p));
         }
-        if (0..used).any(|i| !p_true[i].is_some_and(|p| cams[i].in_image(&p))) {
+        if (0..used).any(|i| !p_raw[i].is_some_and(|p| cams[i].in_image(&p))) {
             return acc.finish(Some(Failure::LeftFov));
         }
         let target = match regulation_target {
@@ -153,6 +167,7 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
             },
         };
         let p_star = target.pixels;
+        let law_star = target.law_pixels;
         let p0 = p_true[0].unwrap_or(nan);
         let error_px = (pixel(&p0) - pixel(&p_star[0])).norm();
         let error_mm = (spot - target.point).norm();
@@ -167,21 +182,29 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
         acc.update(k, error_px, error_mm, pixel(&p0));
         last = (p0, p_star[0]);
 
-        // 2. Measurements, latency, encoder.
+        // 2. Measurements (the raw detection with its noise, as the law reads it), latency,
+        // encoder.
         let mut measured = [nan; MAX_CAMERAS];
         let sigma_px = sc.sensor.pixel_noise_px;
         let noise = (sigma_px > 0.0)
             .then(|| pixel_noise_of(draw(sc.noise, Stream::PixelNoise, k), sigma_px));
         // A camera the law does not read is measured only for the record.
         let measured_cams = if R::ENABLED { n_cams } else { used };
+        let mut unreadable = false;
         for i in 0..measured_cams {
-            if let Some(p) = p_true[i] {
-                measured[i] = noise.map_or(p, |n| p + n[i]);
+            if let Some(p) = p_raw[i] {
+                let raw = noise.map_or(p, |n| p + n[i]);
+                match law_reading(sc, i, &raw) {
+                    Some(m) => measured[i] = m,
+                    None => unreadable |= i < used,
+                }
             }
         }
         // The optimal stereo correction of the pair the law reads (both cameras see the spot:
         // a law that uses them both has passed the field-of-view check).
-        if let (Some(pair), Some(degenerate)) = (&sc.stereo, acc.stereo_degenerate.as_mut()) {
+        if let (Some(pair), Some(degenerate)) = (&sc.stereo, acc.stereo_degenerate.as_mut())
+            && !unreadable
+        {
             match stereo::correct(pair, pixel(&measured[0]), pixel(&measured[1])) {
                 Some((m0, m1)) => {
                     measured[0] = m0.push(1.0);
@@ -191,6 +214,7 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
             }
         }
         history[k as usize % (latency + 1)] = measured;
+        unreadable_history[k as usize % (latency + 1)] = unreadable;
         let mut emit = |omega: Option<Vector3<f64>>| {
             if R::ENABLED {
                 recorder.record(&StepRecord {
@@ -212,11 +236,17 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
             break;
         }
         let k = k as usize;
-        let seen = if k >= latency {
-            history[(k - latency) % (latency + 1)]
+        let seen_slot = if k >= latency {
+            (k - latency) % (latency + 1)
         } else {
-            history[0]
+            0
         };
+        let seen = history[seen_slot];
+        // The measurement or target the law reads could not be undistorted.
+        if unreadable_history[seen_slot] || law_star[..used].iter().any(Option::is_none) {
+            emit(None);
+            return acc.finish(Some(Failure::UndistortFailed));
+        }
         let sigma_enc = sc.sensor.encoder_noise_rad;
         let z_hat = if sigma_enc > 0.0 {
             let (n0, n1) = encoder_noise_of(draw(sc.noise, Stream::EncoderNoise, k as u32));
@@ -228,7 +258,7 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
         // 3. The law, saturated.
         let mut pd_dot = [Vector3::zeros(); MAX_CAMERAS];
         for i in 0..n_cams {
-            let e = seen[i] - p_star[i];
+            let e = seen[i] - law_star[i].unwrap_or(nan);
             pd_dot[i] = Vector3::new(
                 -sc.sim.gain * e.x + target.velocities[i].x,
                 -sc.sim.gain * e.y + target.velocities[i].y,

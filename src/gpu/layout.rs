@@ -32,6 +32,10 @@ pub struct Camera {
     pub c: Vec4,
     pub k: Vec4,
     pub size: Vec4,
+    /// (k1, k2, p1, p2)
+    pub d: Vec4,
+    /// (k3, the fold radius squared or 0 for none, 1 when distorted, 0)
+    pub d2: Vec4,
 }
 
 #[repr(C)]
@@ -43,6 +47,10 @@ pub struct LawCameraGpu {
     pub k: Vec4,
     pub k_inv: Vec4,
     pub c: Vec4,
+    /// (k1, k2, p1, p2)
+    pub d: Vec4,
+    /// (k3, 1 when distorted, 0, 0)
+    pub d2: Vec4,
 }
 
 #[repr(C)]
@@ -195,7 +203,24 @@ fn camera(cam: &crate::cpu::camera::Camera) -> Camera {
         c: v4(&cam.c),
         k: [k[(0, 0)], k[(1, 1)], k[(0, 2)], k[(1, 2)]].map(|x| x as f32),
         size: [cam.width as f32, cam.height as f32, 0.0, 0.0],
+        d: distortion_of(&cam.distortion),
+        d2: if cam.distortion.is_zero() {
+            [0.0; 4]
+        } else {
+            // An infinite fold radius is written 0: the shader then checks no fold.
+            let fold2 = if cam.fold_radius2.is_finite() {
+                cam.fold_radius2 as f32
+            } else {
+                0.0
+            };
+            [cam.distortion.k3 as f32, fold2, 1.0, 0.0]
+        },
     }
+}
+
+/// (k1, k2, p1, p2) of a lens, f32.
+fn distortion_of(d: &crate::cpu::camera::Distortion) -> Vec4 {
+    [d.k1, d.k2, d.p1, d.p2].map(|x| x as f32)
 }
 
 fn law_camera(cam: &LawCamera) -> LawCameraGpu {
@@ -207,6 +232,12 @@ fn law_camera(cam: &LawCamera) -> LawCameraGpu {
         k: [k[(0, 0)], k[(1, 1)], k[(0, 2)], k[(1, 2)]].map(|x| x as f32),
         k_inv: [ki[(0, 0)], ki[(1, 1)], ki[(0, 2)], ki[(1, 2)]].map(|x| x as f32),
         c: v4(&cam.c),
+        d: distortion_of(&cam.distortion),
+        d2: if cam.distortion.is_zero() {
+            [0.0; 4]
+        } else {
+            [cam.distortion.k3 as f32, 1.0, 0.0, 0.0]
+        },
     }
 }
 
@@ -445,8 +476,8 @@ mod tests {
 
     #[test]
     fn rust_structs_match_the_wgsl_layout() {
-        same_layout!(Camera, "Camera", [r, c, k, size]);
-        same_layout!(LawCameraGpu, "LawCamera", [r, e, f, k, k_inv, c]);
+        same_layout!(Camera, "Camera", [r, c, k, size, d, d2]);
+        same_layout!(LawCameraGpu, "LawCamera", [r, e, f, k, k_inv, c, d, d2]);
         same_layout!(Surface, "Surface", [kind, a, b, e2, p, motion, direction]);
         same_layout!(Target, "Target", [kind, a, e1, e2, p]);
         same_layout!(

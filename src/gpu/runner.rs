@@ -53,6 +53,7 @@ pub struct Needs {
     encoder_noise: bool,
     latency: bool,
     stereo: bool,
+    distortion: bool,
 }
 
 impl Needs {
@@ -66,6 +67,7 @@ impl Needs {
         encoder_noise: true,
         latency: true,
         stereo: true,
+        distortion: true,
     };
 
     /// What one trial needs.
@@ -81,6 +83,8 @@ impl Needs {
             encoder_noise: t.sensor[1] > 0.0,
             latency: t.ints[1] > 0,
             stereo: t.stereo_e0[3] > 0.0,
+            distortion: t.cameras.iter().any(|c| c.d2[2] != 0.0)
+                || t.law_cameras.iter().any(|c| c.d2[1] != 0.0),
         }
     }
 
@@ -96,6 +100,7 @@ impl Needs {
             encoder_noise: self.encoder_noise || o.encoder_noise,
             latency: self.latency || o.latency,
             stereo: self.stereo || o.stereo,
+            distortion: self.distortion || o.distortion,
         }
     }
 
@@ -132,6 +137,7 @@ impl Variant {
             ("WITH_ENCODER_NOISE", f64::from(needs.encoder_noise)),
             ("WITH_LATENCY", f64::from(needs.latency)),
             ("WITH_STEREO", f64::from(needs.stereo)),
+            ("WITH_DISTORTION", f64::from(needs.distortion)),
             ("WITH_RECORDING", f64::from(recording)),
         ];
         if let Variant::Specialised(law, _) = self {

@@ -2,7 +2,7 @@
 //! the configured laws cannot use.
 
 use crate::config::{CameraConfig, ConfigError, LoadedConfig};
-use crate::cpu::camera::{Camera, CameraError, intrinsics, look_at_rotation};
+use crate::cpu::camera::{Camera, CameraError, Distortion, intrinsics, look_at_rotation};
 use crate::model::Law;
 use crate::scenario::{MAX_CAMERAS, Rig};
 use nalgebra::{Matrix3, Vector3};
@@ -72,6 +72,7 @@ fn camera(cfg: &LoadedConfig, i: usize, cc: &CameraConfig) -> Result<Camera> {
         }
     };
     let (r, center) = pose(cfg, i, cc)?;
+    let distortion = distortion(cfg, i, cc)?;
     let [cx, cy] = cc.principal_point;
     let [w, h] = cc.resolution;
     Camera::new(
@@ -94,6 +95,16 @@ fn camera(cfg: &LoadedConfig, i: usize, cc: &CameraConfig) -> Result<Camera> {
             format!("must be at least 1 x 1, got {w} x {h}"),
         ),
     })
+    .map(|cam| cam.with_distortion(distortion))
+}
+
+/// Camera `i`'s lens distortion, refused where a coefficient is not finite.
+fn distortion(cfg: &LoadedConfig, i: usize, cc: &CameraConfig) -> Result<Distortion> {
+    let key = format!("camera[{i}].distortion");
+    if let Some(c) = cc.distortion.iter().find(|c| !c.is_finite()) {
+        return Err(cfg.error(&key, format!("has a coefficient that is not finite ({c})")));
+    }
+    Ok(Distortion::from_coefficients(cc.distortion))
 }
 
 /// Camera `i`'s pose, (R with the camera axes as columns, C), from one of: `center` with
@@ -198,6 +209,7 @@ mod tests {
             fx: None,
             fy: None,
             principal_point: [320.0, 240.0],
+            distortion: [0.0; 5],
             resolution: [640, 480],
         }
     }
