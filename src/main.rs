@@ -484,10 +484,8 @@ fn config(args: ConfigArgs) -> anyhow::Result<()> {
         seed,
         ..Overrides::default()
     };
-    let as_run = campaign::as_run::config_as_run(
-        &cfg.source,
-        &campaign::identity::ShardOverrides::of(&cfg, &over),
-    )?;
+    let as_run =
+        campaign::as_run::of_config(&cfg, &campaign::identity::ShardOverrides::of(&cfg, &over))?;
     print!("{as_run}");
     let checks = campaign::checks(&cfg, &config, &over);
     println!("\n# laservs config: the checks made before any trial");

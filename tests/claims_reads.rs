@@ -1,11 +1,14 @@
 //! Which beliefs each law reads, measured (`laservs::internal::claims::reads`), against a table written by
 //! hand from the paper's equations (docs/model.md, "The laws"), not from the code:
 //!
-//! | law | pose R̂, Ĉ | intrinsics K̂ | plane n̂, δ̂ | encoder ẑ |
-//! |---|---|---|---|---|
-//! | standard (9)-(11), alternate (13)-(15) | yes | yes | yes | yes |
-//! | epipolar (16)-(27) and as printed | yes (Ê = [Ĉ]x R̂) | yes | no: "relieving us from estimating the normal" | yes |
-//! | trifocal (28)-(37) and as printed | yes, through F̂ᵢ | yes, through F̂ᵢ | no | no: "no proprioceptive sensing" |
+//! | law | pose R̂, Ĉ | intrinsics K̂ | lens D̂ | plane n̂, δ̂ | encoder ẑ |
+//! |---|---|---|---|---|---|
+//! | standard (9)-(11), alternate (13)-(15) | yes | yes | yes | yes | yes |
+//! | epipolar (16)-(27) and as printed | yes (Ê = [Ĉ]x R̂) | yes | yes | no: "relieving us from estimating the normal" | yes |
+//! | trifocal (28)-(37) and as printed | yes, through F̂ᵢ | yes, through F̂ᵢ | yes | no | no: "no proprioceptive sensing" |
+//!
+//! The lens column is not the paper's (its cameras are pinholes): every law reads a measurement
+//! only after undistorting it with K̂ and D̂ (docs/model.md, "Lens distortion").
 //!
 //! The paper rig, start and target on 8° cones, no noise; 100 trials per law and probe.
 

@@ -5,10 +5,90 @@
 //! is the file byte for byte (the same SHA-256, so the same table bytes on a rerun).
 
 use super::identity::ShardOverrides;
+use crate::config::{CameraConfig, LoadedConfig};
 use toml_edit::{DocumentMut, Item, Value};
 
 /// The name of the config as run, in a report's directory.
 pub const FILE: &str = "config.toml";
+
+/// The config `cfg` ran as: each calibration file's values written into its camera's table
+/// (so the report needs no file beside it), then `over` applied.
+pub fn of_config(cfg: &LoadedConfig, over: &ShardOverrides) -> anyhow::Result<String> {
+    config_as_run(&with_camera_files(cfg)?, over)
+}
+
+/// `cfg.source` with each `[[camera]] file = ...` replaced by the values the camera took from
+/// it, under a comment naming the file and its SHA-256; the source itself without files.
+fn with_camera_files(cfg: &LoadedConfig) -> anyhow::Result<String> {
+    if cfg.camera_files.is_empty() {
+        return Ok(cfg.source.clone());
+    }
+    let mut doc: DocumentMut =
+        (cfg.source.parse()).map_err(|e| anyhow::anyhow!("the config as run: {e}"))?;
+    let tables = doc
+        .get_mut("camera")
+        .and_then(Item::as_array_of_tables_mut)
+        .ok_or_else(|| anyhow::anyhow!("the config as run has no [[camera]] tables"))?;
+    for used in &cfg.camera_files {
+        let (Some(table), Some(cc)) = (
+            tables.get_mut(used.camera),
+            cfg.config.cameras.get(used.camera),
+        ) else {
+            anyhow::bail!("the config as run has no camera {}", used.camera);
+        };
+        table.remove("file");
+        let note = format!("# read from {} (SHA-256 {}):\n", used.given, used.sha256);
+        let mut first = true;
+        for (key, value) in file_values(cc) {
+            if table.contains_key(key) {
+                continue;
+            }
+            let mut item = toml_edit::Item::Value(value);
+            if std::mem::take(&mut first) {
+                if let Some(v) = item.as_value_mut() {
+                    v.decor_mut().set_prefix(" ");
+                }
+                table.insert(key, item);
+                if let Some(mut k) = table.key_mut(key) {
+                    k.leaf_decor_mut().set_prefix(note.clone());
+                }
+            } else {
+                table.insert(key, item);
+            }
+        }
+    }
+    Ok(doc.to_string())
+}
+
+/// The keys a calibration file can give a camera, with the values `cc` has for them.
+fn file_values(cc: &CameraConfig) -> Vec<(&'static str, Value)> {
+    let floats = |v: &[f64]| Value::Array(v.iter().copied().collect());
+    let mut out = Vec::new();
+    if let (Some(fx), Some(fy)) = (cc.fx, cc.fy) {
+        out.push(("fx", Value::from(fx)));
+        out.push(("fy", Value::from(fy)));
+    }
+    if let Some(p) = cc.principal_point {
+        out.push(("principal_point", floats(&p)));
+    }
+    if let Some([w, h]) = cc.resolution {
+        out.push((
+            "resolution",
+            Value::Array([i64::from(w), i64::from(h)].into_iter().collect()),
+        ));
+    }
+    if let Some(d) = cc.distortion {
+        out.push(("distortion", floats(&d)));
+    }
+    if let Some(x) = cc.from_camera0 {
+        let mut t = toml_edit::InlineTable::new();
+        let rows: toml_edit::Array = x.rotation.iter().map(|r| floats(r)).collect();
+        t.insert("rotation", Value::Array(rows));
+        t.insert("translation", floats(&x.translation));
+        out.push(("from_camera0", Value::InlineTable(t)));
+    }
+    out
+}
 
 /// `source` with `over` applied: each override sets its `[campaign]` key (the table is added
 /// at the end where the file has none).

@@ -105,6 +105,7 @@ fn settings(c: &Config) -> Vec<Condition> {
             "estimated by a simulated calibration".into(),
         ));
     }
+    out.extend(lenses(c));
     if c.sensor.stereo_correction == StereoCorrection::Optimal {
         out.push(words(
             "sensor.stereo_correction",
@@ -112,6 +113,33 @@ fn settings(c: &Config) -> Vec<Condition> {
             How::Fixed,
             "optimal".into(),
         ));
+    }
+    out
+}
+
+/// Each camera's calibration file and lens distortion, where it has them.
+fn lenses(c: &Config) -> Vec<Condition> {
+    let mut out = Vec::new();
+    for (i, cam) in c.cameras.iter().enumerate() {
+        if let Some(file) = &cam.file {
+            let (key, label) = (
+                format!("camera[{i}].file"),
+                format!("camera {i} calibration"),
+            );
+            out.push(words(&key, &label, How::Fixed, file.clone()));
+        }
+        let names = ["k1", "k2", "p1", "p2", "k3"];
+        let terms: Vec<String> = (names.iter().zip(cam.distortion()))
+            .filter(|(_, v)| *v != 0.0)
+            .map(|(n, v)| format!("{n} = {v}"))
+            .collect();
+        if !terms.is_empty() {
+            let (key, label) = (
+                format!("camera[{i}].distortion"),
+                format!("camera {i} lens"),
+            );
+            out.push(words(&key, &label, How::Fixed, terms.join(", ")));
+        }
     }
     out
 }
@@ -183,6 +211,36 @@ mod tests {
                 ),
                 row("surface.distance", How::Fixed, "30"),
             ]
+        );
+    }
+
+    #[test]
+    fn a_lens_is_said_with_its_coefficients() {
+        let source = RIG.replacen(
+            "resolution = [640, 480]",
+            "resolution = [640, 480]\ndistortion = [-0.3, 0.1, 0.0, 0.0, 0.0]",
+            1,
+        );
+        assert_ne!(source, RIG);
+        let rows = |source: &str| -> Vec<_> {
+            let cfg = LoadedConfig::parse(source).unwrap();
+            (conditions(&cfg.config).into_iter())
+                .map(|c| (c.key, c.how, c.value))
+                .collect()
+        };
+        let got = rows(&source);
+        assert!(
+            got.contains(&row(
+                "camera[0].distortion",
+                How::Fixed,
+                "k1 = -0.3, k2 = 0.1"
+            )),
+            "{got:?}"
+        );
+        let pinhole = rows(RIG);
+        assert!(
+            !pinhole.iter().any(|c| c.0.ends_with("distortion")),
+            "{pinhole:?}"
         );
     }
 

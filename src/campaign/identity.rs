@@ -1,6 +1,6 @@
 //! What a run of a campaign is: the fields that its shards and its resumption must share.
 
-use super::hash::config_hash;
+use super::hash::campaign_config_hash;
 use super::plan::{Overrides, Plan};
 use crate::config::edit::Edit;
 use crate::config::{Backend, LoadedConfig};
@@ -33,7 +33,7 @@ impl Campaign {
     pub fn of(cfg: &LoadedConfig, plan: &Plan, over: &Overrides, engine: &Engine) -> Campaign {
         Campaign {
             version: env!("CARGO_PKG_VERSION").into(),
-            config_hash: config_hash(&cfg.given),
+            config_hash: campaign_config_hash(cfg),
             seed: plan.seed,
             overrides: ShardOverrides::of(cfg, over),
             trials: plan.trials,

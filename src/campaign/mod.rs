@@ -31,7 +31,7 @@ pub mod verdict;
 mod write;
 
 pub use checks::{Checks, checks};
-pub use hash::{config_hash, hex};
+pub use hash::{campaign_config_hash, config_hash, hex};
 pub use progress::progress_bar;
 pub use sink::{identity_of, sink};
 pub use statistics::{Statistics, summarize_table};
@@ -72,7 +72,7 @@ pub fn run_on(
         over.shard.is_none(),
         "a shard is run by campaign::shard::run"
     );
-    let as_run = as_run::config_as_run(&cfg.source, &identity::ShardOverrides::of(cfg, over))?;
+    let as_run = as_run::of_config(cfg, &identity::ShardOverrides::of(cfg, over))?;
     let mut ran = run_table(cfg, config_path, over, quiet, engine_for)?;
     let pending = ran.pending.take();
     let engine = &ran.engine;

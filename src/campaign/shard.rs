@@ -12,7 +12,7 @@
 //! shard that holds it, with the same tie rule: the earliest trial).
 
 use super::files::remove_earlier_report;
-use super::hash::{config_hash, sha256_of};
+use super::hash::{campaign_config_hash, sha256_of};
 pub use super::identity::{Campaign, ShardOverrides};
 pub use super::manifest::{Manifest, manifest};
 use super::plan::{Overrides, Plan};
@@ -228,10 +228,11 @@ pub fn merge(out: &Path, shards: &[PathBuf], force: bool) -> anyhow::Result<Repo
     }
     let m = shards[0].1.clone();
     let c = &m.campaign;
-    let cfg = LoadedConfig::with_edits(&m.config, &c.overrides.edits)
+    let dir = Path::new(&m.config_file).parent().unwrap_or(Path::new(""));
+    let cfg = LoadedConfig::with_edits_in(&m.config, &c.overrides.edits, dir)
         .map_err(|e| anyhow!("{}: the config of the shards: {e}", m.config_file))?;
     anyhow::ensure!(
-        config_hash(&cfg.given) == c.config_hash,
+        campaign_config_hash(&cfg) == c.config_hash,
         "the shards' config does not match its hash"
     );
     crate::output::check_directory(out, "merge OUT")?;
@@ -295,7 +296,7 @@ pub fn merge(out: &Path, shards: &[PathBuf], force: bool) -> anyhow::Result<Repo
         setup_s: 0.0,
         trials_s,
     };
-    let as_run = super::as_run::config_as_run(&cfg.source, &c.overrides)?;
+    let as_run = super::as_run::of_config(&cfg, &c.overrides)?;
     let config = super::write::Config {
         cfg: &cfg,
         as_run: &as_run,

@@ -1,6 +1,6 @@
 //! The table's sink in the plan's format, and the identity it stores in the table's metadata.
 
-use super::hash::config_hash;
+use super::hash::campaign_config_hash;
 use super::plan::Plan;
 use crate::config::LoadedConfig;
 use crate::table::{self, Format, Identity, Schema};
@@ -10,7 +10,7 @@ use std::io::BufWriter;
 pub fn identity_of(cfg: &LoadedConfig, plan: &Plan) -> Identity {
     Identity {
         version: env!("CARGO_PKG_VERSION").into(),
-        config_hash: config_hash(&cfg.given),
+        config_hash: campaign_config_hash(cfg),
         seed: plan.seed,
         trials: plan.trials,
         points: plan.points.len() as u32,

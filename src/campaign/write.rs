@@ -229,7 +229,9 @@ fn identity_metadata(
     .into_iter()
     .map(|k| (k.to_string(), text(&json[k])))
     .collect();
-    let sizes: Vec<[u32; 2]> = cfg.config.cameras.iter().map(|c| c.resolution).collect();
+    let sizes: Vec<[u32; 2]> = (cfg.config.cameras.iter())
+        .map(|c| c.resolution.unwrap_or_default())
+        .collect();
     m.insert("image_sizes".into(), serde_json::json!(sizes).to_string());
     // Each point's settling tolerance where it is one number (`null` where it is drawn), for
     // the tolerance line of the error plots.

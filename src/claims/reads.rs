@@ -34,9 +34,9 @@ pub struct Probe {
 }
 
 /// One probe per calibration belief and the encoder: the camera's pose (rotation, centre), its
-/// intrinsics (focal length, principal point), the plane (normal, distance) and the mirror's
-/// encoder.
-pub const PROBES: [Probe; 7] = [
+/// intrinsics (focal length, principal point, lens distortion), the plane (normal, distance)
+/// and the mirror's encoder.
+pub const PROBES: [Probe; 8] = [
     Probe {
         key: Key::CameraRotationDeg,
         value: 1.0,
@@ -52,6 +52,10 @@ pub const PROBES: [Probe; 7] = [
     Probe {
         key: Key::PrincipalPointPx,
         value: 3.0,
+    },
+    Probe {
+        key: Key::DistortionK1,
+        value: 0.05,
     },
     Probe {
         key: Key::NormalDeg,
@@ -117,18 +121,8 @@ fn probed(cfg: &LoadedConfig, probe: Option<Probe>) -> Result<LoadedConfig, Read
     let mut c = cfg.clone();
     c.config.calibration.method = crate::config::CalibrationMethod::Perturb;
     let zero = Param::Fixed(0.0);
-    let p = &mut c.config.perturb;
-    for param in [
-        &mut p.camera_rotation_deg,
-        &mut p.camera_center_mm,
-        &mut p.focal_scale,
-        &mut p.principal_point_px,
-    ] {
-        *param = zero.clone().into();
-    }
-    for param in [&mut p.normal_deg, &mut p.distance_scale] {
-        *param = zero.clone();
-    }
+    // Every belief exact.
+    c.config.perturb = Default::default();
     c.config.sensor.pixel_noise_px = zero.clone();
     c.config.sensor.encoder_noise_rad = zero;
     if let Some(probe) = probe {
@@ -139,6 +133,11 @@ fn probed(cfg: &LoadedConfig, probe: Option<Probe>) -> Result<LoadedConfig, Read
             Key::CameraCenterMm => Some(&mut p.camera_center_mm),
             Key::FocalScale => Some(&mut p.focal_scale),
             Key::PrincipalPointPx => Some(&mut p.principal_point_px),
+            Key::DistortionK1 => Some(&mut p.distortion_k1),
+            Key::DistortionK2 => Some(&mut p.distortion_k2),
+            Key::DistortionP1 => Some(&mut p.distortion_p1),
+            Key::DistortionP2 => Some(&mut p.distortion_p2),
+            Key::DistortionK3 => Some(&mut p.distortion_k3),
             _ => None,
         };
         if let Some(slot) = camera {

@@ -1,6 +1,7 @@
 //! The TOML configuration: its keys (unknown keys are rejected), and errors that name the key
 //! and its line.
 
+pub mod camera_file;
 pub mod edit;
 mod params;
 pub mod settings;
@@ -419,14 +420,29 @@ pub struct CameraConfig {
     pub rotation: Option<[[f64; 3]; 3]>,
     /// The pose in OpenCV's extrinsic convention, cP = R P + t (instead of `center`).
     pub rig_to_camera: Option<RigToCamera>,
+    /// The pose relative to camera 0 in OpenCV's stereo convention, `c1P = R c0P + T`
+    /// (`stereoCalibrate`'s R and T, mm).
+    pub from_camera0: Option<RigToCamera>,
     pub f: Option<f64>,
     pub fx: Option<f64>,
     pub fy: Option<f64>,
-    pub principal_point: [f64; 2],
-    pub resolution: [u32; 2],
-    /// OpenCV's plumb_bob coefficients `[k1, k2, p1, p2, k3]` of the true lens.
-    #[serde(default)]
-    pub distortion: [f64; 5],
+    /// Required, unless a calibration `file` gives it.
+    pub principal_point: Option<[f64; 2]>,
+    /// Required, unless a calibration `file` gives it.
+    pub resolution: Option<[u32; 2]>,
+    /// OpenCV's plumb_bob coefficients `[k1, k2, p1, p2, k3]` of the true lens (zeros when
+    /// neither the table nor its file gives them).
+    pub distortion: Option<[f64; 5]>,
+    /// A calibration file (ROS `camera_info`, OpenCV FileStorage YAML or JSON), relative to
+    /// the config: it fills the keys the table leaves out.
+    pub file: Option<String>,
+}
+
+impl CameraConfig {
+    /// The lens's coefficients, zeros for a pinhole.
+    pub fn distortion(&self) -> [f64; 5] {
+        self.distortion.unwrap_or_default()
+    }
 }
 
 /// OpenCV's extrinsics of a camera: `cP = rotation P + translation`, P in R0, mm.
@@ -507,10 +523,33 @@ pub struct LoadedConfig {
     pub given: String,
     /// The command line's `--set` and `--sweep`, in order.
     pub edits: Vec<edit::Edit>,
+    /// The calibration files the cameras were read from, in camera order.
+    pub camera_files: Vec<UsedFile>,
+}
+
+/// A calibration file a camera was read from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UsedFile {
+    pub camera: usize,
+    /// As the config writes it.
+    pub given: String,
+    pub sha256: String,
 }
 
 impl LoadedConfig {
+    /// Parses `source`, reading calibration files relative to the working directory.
     pub fn parse(source: &str) -> Result<Self, ConfigError> {
+        Self::parse_in(source, Path::new(""))
+    }
+
+    /// Parses `source`, reading calibration files relative to `dir`.
+    pub fn parse_in(source: &str, dir: &Path) -> Result<Self, ConfigError> {
+        let mut cfg = Self::parse_toml(source)?;
+        cfg.read_camera_files(dir)?;
+        Ok(cfg)
+    }
+
+    fn parse_toml(source: &str) -> Result<Self, ConfigError> {
         let config = toml::from_str::<Config>(source).map_err(|e| {
             let at = e.span().map(|s| s.start);
             ConfigError {
@@ -535,13 +574,42 @@ impl LoadedConfig {
             source: source.to_string(),
             given: source.to_string(),
             edits: Vec::new(),
+            camera_files: Vec::new(),
         })
+    }
+
+    /// Each camera's `file` read (relative to `dir`) into the keys its table leaves out.
+    fn read_camera_files(&mut self, dir: &Path) -> Result<(), ConfigError> {
+        for i in 0..self.config.cameras.len() {
+            let Some(given) = self.config.cameras[i].file.clone() else {
+                continue;
+            };
+            let key = format!("camera[{i}].file");
+            let file = camera_file::read(&dir.join(&given), i)
+                .map_err(|e| self.error(&key, e.to_string()))?;
+            camera_file::fill(&mut self.config.cameras[i], &file);
+            self.camera_files.push(UsedFile {
+                camera: i,
+                given,
+                sha256: file.sha256,
+            });
+        }
+        Ok(())
     }
 
     /// `given` with `edits` made, parsed; an error in an edited key says which edit made it.
     pub fn with_edits(given: &str, edits: &[edit::Edit]) -> Result<Self, ConfigError> {
+        Self::with_edits_in(given, edits, Path::new(""))
+    }
+
+    /// [`LoadedConfig::with_edits`] reading calibration files relative to `dir`.
+    pub fn with_edits_in(
+        given: &str,
+        edits: &[edit::Edit],
+        dir: &Path,
+    ) -> Result<Self, ConfigError> {
         let text = edit::apply(given, edits)?;
-        let mut cfg = Self::parse(&text).map_err(|mut e| {
+        let mut cfg = Self::parse_in(&text, dir).map_err(|mut e| {
             let mut by = edits
                 .iter()
                 .filter(|d| d.key().is_some_and(|k| e.key.starts_with(k)));
@@ -563,7 +631,9 @@ impl LoadedConfig {
     /// [`LoadedConfig::read`] with the command line's edits made.
     pub fn read_with(path: &Path, edits: &[edit::Edit]) -> anyhow::Result<Self> {
         let source = read_text(path)?;
-        Self::with_edits(&source, edits).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+        let dir = path.parent().unwrap_or(Path::new(""));
+        Self::with_edits_in(&source, edits, dir)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
     }
 
     /// An error at `key` (dotted, with `[i]` for array elements).

@@ -43,7 +43,8 @@ pub const PATH_MESSAGES: usize = 50;
 /// The layout a report ships beside its recording.
 pub const LAYOUT_FILE: &str = "foxglove-layout.json";
 
-/// A camera's intrinsics and resolution, as the config gives them.
+/// A camera's intrinsics, resolution and true lens distortion, as the config (with its calibration
+/// file) gives them.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CameraInfo {
     pub fx: f64,
@@ -52,6 +53,8 @@ pub struct CameraInfo {
     pub cy: f64,
     pub width: u32,
     pub height: u32,
+    /// The true lens's plumb_bob coefficients.
+    pub d: [f64; 5],
 }
 
 impl CameraInfo {
@@ -60,10 +63,11 @@ impl CameraInfo {
         CameraInfo {
             fx: c.f.or(c.fx).unwrap_or(f64::NAN),
             fy: c.f.or(c.fy).unwrap_or(f64::NAN),
-            cx: c.principal_point[0],
-            cy: c.principal_point[1],
-            width: c.resolution[0],
-            height: c.resolution[1],
+            cx: c.principal_point.map_or(f64::NAN, |p| p[0]),
+            cy: c.principal_point.map_or(f64::NAN, |p| p[1]),
+            width: c.resolution.map_or(0, |r| r[0]),
+            height: c.resolution.map_or(0, |r| r[1]),
+            d: c.distortion(),
         }
     }
 }
@@ -260,7 +264,7 @@ pub fn messages(steps: &[StepMessage], cameras: &[CameraInfo]) -> Vec<Message> {
             width: cam.width,
             height: cam.height,
             distortion_model: "plumb_bob",
-            D: vec![0.0; 5],
+            D: cam.d.to_vec(),
             K: [cam.fx, 0.0, cam.cx, 0.0, cam.fy, cam.cy, 0.0, 0.0, 1.0],
             R: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
             P: [
