@@ -156,6 +156,41 @@ fn a_stereo_file_places_the_second_camera() {
         &config(&format!("{}file = \"stereo.yml\"\n", pose(0)), &from),
     );
     assert_eq!(by_hand.cameras[1], got.cameras[1]);
+    // A file whose T is in metres, scaled.
+    let metres = |extra: &str| {
+        config(
+            &format!("{}file = \"stereo.yml\"\n", pose(0)),
+            &format!("file = \"stereo_m.yml\"\nresolution = [640, 480]\n{extra}"),
+        )
+    };
+    let scaled = scenario_in(dir.path(), &metres("translation_scale = 1000.0\n"));
+    assert!(
+        (scaled.cameras[1].c - b.c).norm() < 1e-9,
+        "{}",
+        scaled.cameras[1].c
+    );
+    let translation = |source: &str| {
+        let cfg = LoadedConfig::parse_in(source, dir.path()).unwrap();
+        cfg.config.cameras[1].from_camera0.unwrap().translation
+    };
+    let (mm, m) = (
+        translation(&metres("translation_scale = 1000.0\n")),
+        translation(&metres("")),
+    );
+    assert!(
+        (0..3).all(|i| (mm[i] - 1000.0 * m[i]).abs() < 1e-12 && mm[i] != m[i]),
+        "{mm:?} {m:?}"
+    );
+    // A scale that scales nothing is refused.
+    let posed = config(
+        &format!(
+            "{}file = \"left.yaml\"\ntranslation_scale = 1000.0\n",
+            pose(0)
+        ),
+        &typed_cam1(),
+    );
+    let e = LoadedConfig::parse_in(&posed, dir.path()).unwrap_err();
+    assert_eq!(e.key, "camera[0].translation_scale", "{e}");
 }
 
 fn keys_beside_the_file_override_it() {

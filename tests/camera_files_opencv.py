@@ -9,6 +9,7 @@ cv2.FileStorage (so the files are what calibrateCamera / stereoCalibrate users h
     left.yaml    image_width, image_height, camera_matrix = K0, distortion_coefficients = D0
     left.json    the same, as FileStorage JSON
     stereo.yml   M1, D1 = K0, D0; M2, D2 = K1, D1; R, T (c1P = R c0P + T)
+    stereo_m.yml the same without the image size, T in metres
 
 and with PyYAML a ROS camera_info of camera 1 as camera_calibration writes it:
 
@@ -50,6 +51,8 @@ def main():
     storage(os.path.join(out, "stereo.yml"),
             [("image_width", w), ("image_height", h), ("M1", k0), ("D1", d0),
              ("M2", k1), ("D2", d1), ("R", r), ("T", t)])
+    storage(os.path.join(out, "stereo_m.yml"),
+            [("M1", k0), ("D1", d0), ("M2", k1), ("D2", d1), ("R", r), ("T", t / 1000.0)])
     p1 = np.hstack([k1, np.zeros((3, 1))])
     info = {
         "image_width": w,

@@ -37,6 +37,8 @@ fn with_camera_files(cfg: &LoadedConfig) -> anyhow::Result<String> {
             anyhow::bail!("the config as run has no camera {}", used.camera);
         };
         table.remove("file");
+        // The pose written below is in mm already.
+        table.remove("translation_scale");
         let note = format!("# read from {} (SHA-256 {}):\n", used.given, used.sha256);
         let mut first = true;
         for (key, value) in file_values(cc) {

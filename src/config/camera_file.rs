@@ -51,12 +51,12 @@ impl std::error::Error for CameraFileError {}
 /// The distortion model this crate implements, as ROS names it.
 pub const PLUMB_BOB: &str = "plumb_bob";
 
-type Result<T> = std::result::Result<T, CameraFileError>;
+type FileResult<T> = std::result::Result<T, CameraFileError>;
 
 /// Reads camera `camera`'s calibration from `path`: the first camera reads `camera_matrix`,
 /// `K` or `M1` and `distortion_coefficients`, `D` or `D1`; the second also `M2`/`D2` and a
 /// stereo file's `R` and `T`.
-pub fn read(path: &Path, camera: usize) -> Result<CameraFile> {
+pub fn read(path: &Path, camera: usize) -> FileResult<CameraFile> {
     let refuse = |key: &str, reason: String| CameraFileError {
         path: path.to_path_buf(),
         key: key.into(),
@@ -310,8 +310,9 @@ fn sha256_hex(bytes: &[u8]) -> String {
 
 /// Fills the keys `cc` leaves out from `file`: the focal lengths unless the table gives `f`,
 /// `fx` or `fy`, the principal point, the resolution and the distortion, and, for a camera
-/// whose table gives no pose, the file's stereo pose.
-pub fn fill(cc: &mut CameraConfig, file: &CameraFile) {
+/// whose table gives no pose, the file's stereo pose with `T` times `translation_scale`.
+/// Refuses a `translation_scale` that is not a positive number or that scales nothing.
+pub fn fill(cc: &mut CameraConfig, file: &CameraFile) -> Result<(), String> {
     if cc.f.is_none() && cc.fx.is_none() && cc.fy.is_none() {
         cc.fx = Some(file.fx);
         cc.fy = Some(file.fy);
@@ -326,9 +327,28 @@ pub fn fill(cc: &mut CameraConfig, file: &CameraFile) {
         || cc.rotation.is_some()
         || cc.rig_to_camera.is_some()
         || cc.from_camera0.is_some();
-    if !posed {
-        cc.from_camera0 = file.from_camera0;
+    let scale = cc.translation_scale.unwrap_or(1.0);
+    if !(scale > 0.0 && scale.is_finite()) {
+        return Err(format!(
+            "must be a positive number of mm per unit, got {scale}"
+        ));
     }
+    match (posed, file.from_camera0) {
+        (false, Some(x)) => {
+            cc.from_camera0 = Some(RigToCamera {
+                rotation: x.rotation,
+                translation: x.translation.map(|t| t * scale),
+            });
+        }
+        _ if cc.translation_scale.is_some() => {
+            return Err(
+                "scales the file's stereo `T`, but the camera does not take its pose from it"
+                    .into(),
+            );
+        }
+        _ => {}
+    }
+    Ok(())
 }
 
 #[cfg(test)]

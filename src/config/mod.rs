@@ -436,6 +436,8 @@ pub struct CameraConfig {
     /// A calibration file (ROS `camera_info`, OpenCV FileStorage YAML or JSON), relative to
     /// the config: it fills the keys the table leaves out.
     pub file: Option<String>,
+    /// Millimetres per unit of the calibration file's stereo `T` (1: the file's T is in mm).
+    pub translation_scale: Option<f64>,
 }
 
 impl CameraConfig {
@@ -581,13 +583,20 @@ impl LoadedConfig {
     /// Each camera's `file` read (relative to `dir`) into the keys its table leaves out.
     fn read_camera_files(&mut self, dir: &Path) -> Result<(), ConfigError> {
         for i in 0..self.config.cameras.len() {
+            let scale = self.config.cameras[i].translation_scale;
             let Some(given) = self.config.cameras[i].file.clone() else {
+                if scale.is_some() {
+                    let key = format!("camera[{i}].translation_scale");
+                    return Err(self.error(&key, "scales a calibration file's `T`; give `file`"));
+                }
                 continue;
             };
             let key = format!("camera[{i}].file");
             let file = camera_file::read(&dir.join(&given), i)
                 .map_err(|e| self.error(&key, e.to_string()))?;
-            camera_file::fill(&mut self.config.cameras[i], &file);
+            camera_file::fill(&mut self.config.cameras[i], &file).map_err(|message| {
+                self.error(&format!("camera[{i}].translation_scale"), message)
+            })?;
             self.camera_files.push(UsedFile {
                 camera: i,
                 given,

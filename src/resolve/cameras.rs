@@ -294,6 +294,7 @@ mod tests {
             distortion: None,
             resolution: Some([640, 480]),
             file: None,
+            translation_scale: None,
         }
     }
 
