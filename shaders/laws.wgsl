@@ -1,4 +1,4 @@
-// The six control laws, mirroring src/cpu/laws.rs. m: measured homogeneous pixel (u, v, 1);
+// The control laws, mirroring src/cpu/laws.rs. m: measured homogeneous pixel (u, v, 1);
 // pd: desired pixel velocity (u̇, v̇, 0); the LawCamera and the plane are what the law believes.
 
 const LAW_STANDARD: u32 = 0u;
@@ -7,6 +7,8 @@ const LAW_EPIPOLAR: u32 = 2u;
 const LAW_EPIPOLAR_PRINTED: u32 = 3u;
 const LAW_TRIFOCAL: u32 = 4u;
 const LAW_TRIFOCAL_PRINTED: u32 = 5u;
+const LAW_STANDARD_DESIRED: u32 = 6u;
+const LAW_STANDARD_MEAN: u32 = 7u;
 const TRIFOCAL_SINGULAR: f32 = 1e-9;
 
 // A law's ω, or the failure that ends the trial instead of it: FAILURE_NONE when ω is the
@@ -45,9 +47,14 @@ fn plane_depths(z: vec3<f32>, cam: LawCamera, plane: vec4<f32>) -> vec2<f32> {
     return vec2<f32>(d, dot(cam.r[2], z * d - cam.c.xyz));
 }
 
-// Standard law (9)-(11): ż = L⁺ ṗ_d with L⁺ = [A⁺ 0], A⁺ = Aᵀ (A Aᵀ)⁻¹, A the upper 2x3 block of
-// L = (d̂/Ẑ) K̂ [[1,0,-x],[0,1,-y],[0,0,0]] R̂ᵀ (I - ẑ n̂ᵀ / (n̂·ẑ)).
-fn standard(z: vec3<f32>, m: vec3<f32>, pd: vec3<f32>, cam: LawCamera, plane: vec4<f32>) -> vec3<f32> {
+// The upper 2 x 3 block A of law 1's interaction matrix at the pixel m and the beam z,
+// L = (d̂/Ẑ) K̂ [[1,0,-x],[0,1,-y],[0,0,0]] R̂ᵀ (I - ẑ n̂ᵀ / (n̂·ẑ)), as its two rows.
+struct Interaction {
+    a0: vec3<f32>,
+    a1: vec3<f32>,
+}
+
+fn interaction(z: vec3<f32>, m: vec3<f32>, cam: LawCamera, plane: vec4<f32>) -> Interaction {
     let x = normalised(cam, m);
     let depths = plane_depths(z, cam, plane);
     let n = plane.xyz;
@@ -57,16 +64,50 @@ fn standard(z: vec3<f32>, m: vec3<f32>, pd: vec3<f32>, cam: LawCamera, plane: ve
     let b1 = cam.r[1] - n * (dot(cam.r[1], z) / nz);
     let b2 = cam.r[2] - n * (dot(cam.r[2], z) / nz);
     let s = depths.x / depths.y;
-    let a0 = (b0 - b2 * x.x) * (cam.k.x * s);
-    let a1 = (b1 - b2 * x.y) * (cam.k.y * s);
-    let g00 = dot(a0, a0);
-    let g01 = dot(a0, a1);
-    let g11 = dot(a1, a1);
+    return Interaction((b0 - b2 * x.x) * (cam.k.x * s), (b1 - b2 * x.y) * (cam.k.y * s));
+}
+
+// ż = L⁺ ṗ_d with L⁺ = [A⁺ 0], A⁺ = Aᵀ (A Aᵀ)⁻¹; ω = ½ ẑ × ż with the encoder reading z.
+fn through_pseudo_inverse(z: vec3<f32>, a: Interaction, pd: vec3<f32>) -> vec3<f32> {
+    let g00 = dot(a.a0, a.a0);
+    let g01 = dot(a.a0, a.a1);
+    let g11 = dot(a.a1, a.a1);
     let det = g00 * g11 - g01 * g01;
     // A singular Gram matrix gives non-finite values, reported as non_finite by the loop.
     let y0 = (g11 * pd.x - g01 * pd.y) / det;
     let y1 = (g00 * pd.y - g01 * pd.x) / det;
-    return omega_from_beam_velocity(z, a0 * y0 + a1 * y1);
+    return omega_from_beam_velocity(z, a.a0 * y0 + a.a1 * y1);
+}
+
+// Standard law (9)-(11): ż = L⁺ ṗ_d, L at the measurement and the encoder reading.
+fn standard(z: vec3<f32>, m: vec3<f32>, pd: vec3<f32>, cam: LawCamera, plane: vec4<f32>) -> vec3<f32> {
+    return through_pseudo_inverse(z, interaction(z, m, cam, plane), pd);
+}
+
+// The beam the law believes reaches the goal: the back-projection of p̃* meets the believed
+// plane at P̂*, ẑ* = unit(P̂*).
+fn desired_beam(goal: vec3<f32>, cam: LawCamera, plane: vec4<f32>) -> vec3<f32> {
+    let ray = cam.r * normalised(cam, goal);
+    let t = (plane.w - dot(plane.xyz, cam.c.xyz)) / dot(plane.xyz, ray);
+    return normalize(cam.c.xyz + ray * t);
+}
+
+// L*: law 1's interaction matrix at the goal, with the beam of desired_beam.
+fn interaction_at_target(goal: vec3<f32>, cam: LawCamera, plane: vec4<f32>) -> Interaction {
+    return interaction(desired_beam(goal, cam, plane), goal, cam, plane);
+}
+
+// standard-desired: ż = L*⁺ ṗ_d (ViSP's DESIRED); ω with the encoder reading, as law 1.
+fn standard_desired(z: vec3<f32>, goal: vec3<f32>, pd: vec3<f32>, cam: LawCamera, plane: vec4<f32>) -> vec3<f32> {
+    return through_pseudo_inverse(z, interaction_at_target(goal, cam, plane), pd);
+}
+
+// standard-mean: ż = ((L + L*)/2)⁺ ṗ_d (ViSP's MEAN).
+fn standard_mean(z: vec3<f32>, m: vec3<f32>, goal: vec3<f32>, pd: vec3<f32>, cam: LawCamera, plane: vec4<f32>) -> vec3<f32> {
+    let l = interaction(z, m, cam, plane);
+    let l_star = interaction_at_target(goal, cam, plane);
+    let mean = Interaction((l.a0 + l_star.a0) * 0.5, (l.a1 + l_star.a1) * 0.5);
+    return through_pseudo_inverse(z, mean, pd);
 }
 
 // Alternate law (13)-(15): v = R̂ x̃, ż = (Ẑ/d̂) (I - ẑẑᵀ) (I - v n̂ᵀ / (n̂·v)) R̂ ẋ.
@@ -125,10 +166,16 @@ fn trifocal(f0: mat3x3<f32>, f1: mat3x3<f32>, m0: vec3<f32>, m1: vec3<f32>, pd0:
 
 // One case per law, selected by its LAW_* code (src/gpu/shader.rs has a test that parses
 // this switch and checks it against Law::ALL).
-fn law_omega(law: u32, z_hat: vec3<f32>, m0: vec3<f32>, m1: vec3<f32>, pd0: vec3<f32>, pd1: vec3<f32>, cam0: LawCamera, cam1: LawCamera, plane: vec4<f32>) -> LawResult {
+fn law_omega(law: u32, z_hat: vec3<f32>, m0: vec3<f32>, m1: vec3<f32>, pd0: vec3<f32>, pd1: vec3<f32>, goal0: vec3<f32>, cam0: LawCamera, cam1: LawCamera, plane: vec4<f32>) -> LawResult {
     switch (law) {
         case LAW_STANDARD: {
             return LawResult(standard(z_hat, m0, pd0, cam0, plane), FAILURE_NONE);
+        }
+        case LAW_STANDARD_DESIRED: {
+            return LawResult(standard_desired(z_hat, goal0, pd0, cam0, plane), FAILURE_NONE);
+        }
+        case LAW_STANDARD_MEAN: {
+            return LawResult(standard_mean(z_hat, m0, goal0, pd0, cam0, plane), FAILURE_NONE);
         }
         case LAW_ALTERNATE: {
             return LawResult(alternate(z_hat, m0, pd0, cam0, plane), FAILURE_NONE);

@@ -125,5 +125,5 @@ struct Params {
     n_laws: u32,
     reserved: u32,
     record_stride: u32,
-    laws: array<vec4<u32>, 2>,
+    laws: array<vec4<u32>, 4>,
 }

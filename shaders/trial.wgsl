@@ -335,6 +335,7 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
             law, z_hat,
             vec3<f32>(m0, 1.0), vec3<f32>(m1, 1.0),
             vec3<f32>(pd0, 0.0), vec3<f32>(pd1, 0.0),
+            vec3<f32>(goal.law_pixels[0], 1.0),
             law_cam0, law_cam1, plane,
         );
         if (result.failure != FAILURE_NONE || !all_finite(result.omega)) {

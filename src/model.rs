@@ -15,10 +15,26 @@ pub enum Law {
     EpipolarPrinted = 3,
     Trifocal = 4,
     TrifocalPrinted = 5,
+    StandardDesired = 6,
+    StandardMean = 7,
 }
 
 impl Law {
-    pub const ALL: [Law; 6] = [
+    /// Every law of the registry, in code order.
+    pub const ALL: [Law; 8] = [
+        Law::Standard,
+        Law::Alternate,
+        Law::Epipolar,
+        Law::EpipolarPrinted,
+        Law::Trifocal,
+        Law::TrifocalPrinted,
+        Law::StandardDesired,
+        Law::StandardMean,
+    ];
+
+    /// The paper's six: its four laws and two as-printed controls (the claims catalogue, the
+    /// reference table of `configs/paper.toml` and the plots that expect them).
+    pub const PAPER: [Law; 6] = [
         Law::Standard,
         Law::Alternate,
         Law::Epipolar,
@@ -35,6 +51,8 @@ impl Law {
             Law::EpipolarPrinted => "epipolar-printed",
             Law::Trifocal => "trifocal",
             Law::TrifocalPrinted => "trifocal-printed",
+            Law::StandardDesired => "standard-desired",
+            Law::StandardMean => "standard-mean",
         }
     }
 
@@ -59,6 +77,12 @@ impl Law {
             Law::TrifocalPrinted => {
                 "trifocal with the sign of (37) as printed: positive feedback, a negative control that must fail"
             }
+            Law::StandardDesired => {
+                "the standard law with the interaction matrix at the target (ViSP's DESIRED), not the paper's"
+            }
+            Law::StandardMean => {
+                "the standard law with the mean of the interaction matrices at the measurement and the target (ViSP's MEAN), not the paper's"
+            }
         }
     }
 
@@ -72,7 +96,10 @@ impl Law {
 
     /// Whether the law needs a non-degenerate laser-to-camera epipolar geometry (`C != 0`).
     pub fn uses_epipolar_geometry(self) -> bool {
-        !matches!(self, Law::Standard | Law::Alternate)
+        !matches!(
+            self,
+            Law::Standard | Law::Alternate | Law::StandardDesired | Law::StandardMean
+        )
     }
 }
 

@@ -4,6 +4,7 @@
 //! | law | pose R̂, Ĉ | intrinsics K̂ | lens D̂ | plane n̂, δ̂ | encoder ẑ |
 //! |---|---|---|---|---|---|
 //! | standard (9)-(11), alternate (13)-(15) | yes | yes | yes | yes | yes |
+//! | standard-desired, standard-mean (L at the target; docs/model.md 7, 8) | yes | yes | yes | yes (L*) | yes (ω = ½ ẑ × ż) |
 //! | epipolar (16)-(27) and as printed | yes (Ê = [Ĉ]x R̂) | yes | yes | no: "relieving us from estimating the normal" | yes |
 //! | trifocal (28)-(37) and as printed | yes, through F̂ᵢ | yes, through F̂ᵢ | yes | no | no: "no proprioceptive sensing" |
 //!
@@ -21,14 +22,16 @@ use laservs::internal::model::Law;
 const TRIALS: u32 = 100;
 
 fn rig() -> laservs::internal::config::LoadedConfig {
-    common::load(&common::paper_with(&[
-        ("start = [-0.12, 0.10, 1.0]\n", ""),
-        ("target = [0.10, -0.08, 1.0]\n", ""),
-        (
+    let source = common::paper_with_every_law()
+        .replacen("start = [-0.12, 0.10, 1.0]\n", "", 1)
+        .replacen("target = [0.10, -0.08, 1.0]\n", "", 1)
+        .replacen(
             "[sensor]",
             "[scenario]\nstart_cone_deg = 8\ntarget_cone_deg = 8\n\n[sensor]",
-        ),
-    ]))
+            1,
+        );
+    assert!(source.contains("start_cone_deg") && !source.contains("start = "));
+    common::load(&source)
 }
 
 /// The hand table: does `law` read the belief that `key` perturbs?
@@ -36,7 +39,7 @@ fn paper_says(law: Law, key: &str) -> bool {
     let plane = matches!(key, "perturb.normal_deg" | "perturb.distance_scale");
     let encoder = key == "sensor.encoder_noise_rad";
     match law {
-        Law::Standard | Law::Alternate => true,
+        Law::Standard | Law::Alternate | Law::StandardDesired | Law::StandardMean => true,
         Law::Epipolar | Law::EpipolarPrinted => !plane,
         Law::Trifocal | Law::TrifocalPrinted => !plane && !encoder,
     }

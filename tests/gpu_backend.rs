@@ -26,20 +26,13 @@ fn close(got: f64, want: f64) -> bool {
 /// docs/model.md's reference numbers from the GPU: e(0.1 s) as the final error of a 100-step run.
 fn reference_table_on_the_gpu() {
     let engine = gpu();
-    let table: [(Law, f64, f64, f64, f64); 5] = [
-        (Law::Standard, 80.8897, 9.537e-3, 0.0, 0.230),
-        (Law::Alternate, 80.8897, 9.537e-3, 0.0, 0.230),
-        (Law::Epipolar, 82.5707, 1.177e-2, 0.2122, 0.234),
-        (Law::EpipolarPrinted, 133.6603, 2.294, 6.9677, 0.491),
-        (Law::Trifocal, 86.8088, 1.069e-2, 0.8009, 0.240),
-    ];
     let full = common::scenario(&common::paper_source());
     let short = common::scenario(&common::paper_with(&[("steps = 1000", "steps = 100")]));
     let laws: Vec<Law> = Law::ALL.to_vec();
     let m = engine.run(&[full, short], &laws).unwrap();
-    for (j, (law, e01, e1, straight, t90)) in table.iter().enumerate() {
+    for (law, _, e01, e1, straight, t90) in &common::REFERENCE_TABLE {
+        let j = laws.iter().position(|l| l == law).unwrap();
         let (f, s) = (&m[0][j], &m[1][j]);
-        assert_eq!(laws[j], *law);
         assert!(
             close(s.final_error_px.unwrap(), *e01),
             "{law}: e(0.1 s) = {:?}",
@@ -57,10 +50,17 @@ fn reference_table_on_the_gpu() {
         );
         assert!(close(f.t90_s.unwrap(), *t90), "{law}: t90 {:?}", f.t90_s);
     }
+    let j_printed = laws
+        .iter()
+        .position(|l| *l == Law::TrifocalPrinted)
+        .unwrap();
     assert!(
-        matches!(m[0][5].failure, Failure::LeftFov | Failure::Diverged),
+        matches!(
+            m[0][j_printed].failure,
+            Failure::LeftFov | Failure::Diverged
+        ),
         "{:?}",
-        m[0][5].failure
+        m[0][j_printed].failure
     );
 }
 

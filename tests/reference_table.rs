@@ -23,8 +23,8 @@ fn runs(source: &str) -> Vec<Run> {
 
 #[test]
 fn paper_rig_reproduces_the_reference_table() {
-    let runs = runs(&common::paper_source());
-    assert_eq!(runs.len(), 6);
+    let runs = runs(&common::paper_with_every_law());
+    assert_eq!(runs.len(), Law::ALL.len());
     for (law, e0, e01, e1, straight, t90) in TABLE {
         let run = runs.iter().find(|r| r.law == law).unwrap();
         let m = &run.metrics;

@@ -498,7 +498,7 @@ fn the_paper_report_plots_its_data() {
         .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
         .collect();
     files.sort();
-    let mut expected: Vec<String> = Law::ALL
+    let mut expected: Vec<String> = Law::PAPER
         .iter()
         .map(|l| format!("p0_image_paths_{}.svg", l.name()))
         .collect();
@@ -552,7 +552,7 @@ fn the_paper_report_plots_its_data() {
     assert_eq!(series.len(), 5);
     let summary = report.summary.to_json();
     let point = &summary["points"][0]["controllers"];
-    let drawn = Law::ALL.into_iter().filter(|l| *l != Law::Alternate);
+    let drawn = Law::PAPER.into_iter().filter(|l| *l != Law::Alternate);
     for (s, law) in series.iter().zip(drawn) {
         let name = if law == Law::Standard {
             "standard ≡ alternate".to_string()

@@ -614,6 +614,7 @@ mod tests {
                 z_hat: Vector3::new(0.02, -0.01, 1.0).normalize(),
                 measured: [Vector3::new(300.0, 250.0, 1.0); 2],
                 pd_dot: [Vector3::new(40.0, -30.0, 0.0); 2],
+                target: [Vector3::new(320.0, 240.0, 1.0); 2],
                 estimate: e,
             };
             let (wa, wb) = (

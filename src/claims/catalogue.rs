@@ -186,7 +186,7 @@ pub const STRAIGHT_PX: f64 = 0.05;
 pub const EXPONENTIAL_R2: f64 = 0.99;
 
 pub fn claims() -> Vec<Claim> {
-    let all_laws = Law::ALL;
+    let all_laws = Law::PAPER;
     vec![
         Claim {
             id: 1,

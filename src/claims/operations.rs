@@ -17,6 +17,8 @@ pub fn function_of(law: Law) -> &'static str {
         Law::Epipolar => "epipolar",
         Law::EpipolarPrinted => "epipolar_printed",
         Law::Trifocal | Law::TrifocalPrinted => "trifocal",
+        Law::StandardDesired => "standard_desired",
+        Law::StandardMean => "standard_mean",
     }
 }
 

@@ -63,6 +63,9 @@ pub struct LawInput<'a> {
     pub measured: [Vector3<f64>; 2],
     /// Desired pixel velocity per camera, `ṗ_d = -λ e + ṗ*` (11), (12).
     pub pd_dot: [Vector3<f64>; 2],
+    /// The target per camera as the law is given it (homogeneous pixel, undistorted with the
+    /// belief), `p̃*`: the interaction matrix at the desired position reads it.
+    pub target: [Vector3<f64>; 2],
     pub estimate: &'a Estimate,
 }
 
@@ -80,6 +83,8 @@ pub fn omega(law: Law, input: &LawInput) -> Result<Vector3<f64>, Singular> {
     let cam0 = &est.cameras[0];
     Ok(match law {
         Law::Standard => standard(z, m, pd, cam0, &est.plane),
+        Law::StandardDesired => standard_desired(z, &input.target[0], pd, cam0, &est.plane),
+        Law::StandardMean => standard_mean(z, m, &input.target[0], pd, cam0, &est.plane),
         Law::Alternate => alternate(z, m, pd, cam0, &est.plane),
         Law::Epipolar => epipolar(z, m, pd, cam0),
         Law::EpipolarPrinted => epipolar_printed(z, m, pd, cam0),
@@ -104,22 +109,26 @@ fn plane_depths(z: &Vector3<f64>, cam: &LawCamera, plane: &Plane) -> (f64, f64) 
     (d, depth)
 }
 
-/// Standard law, (9)-(11): `L = (d̂/Ẑ) K̂ [[1,0,-x],[0,1,-y],[0,0,0]] R̂ᵀ (I - ẑ n̂ᵀ / (n̂·ẑ))`,
-/// `ż = L⁺ ṗ_d` with the rank-2 pseudo-inverse `L⁺ = [A⁺ 0]`, `A⁺ = Aᵀ (A Aᵀ)⁻¹`.
-pub fn standard(
+/// The upper 2 x 3 block `A` of law 1's interaction matrix at the pixel `m` and the beam `z`:
+/// `L = (d̂/Ẑ) K̂ [[1,0,-x],[0,1,-y],[0,0,0]] R̂ᵀ (I - ẑ n̂ᵀ / (n̂·ẑ))` (its third row is zero).
+pub fn interaction(
     z: &Vector3<f64>,
     m: &Vector3<f64>,
-    pd: &Vector3<f64>,
     cam: &LawCamera,
     plane: &Plane,
-) -> Vector3<f64> {
+) -> Matrix2x3<f64> {
     let x = cam.k_inv * m;
     let (d, depth) = plane_depths(z, cam, plane);
     let n = &plane.normal;
     let projector = Matrix3::identity() - z * n.transpose() / n.dot(z);
     let image = Matrix3::new(1.0, 0.0, -x.x, 0.0, 1.0, -x.y, 0.0, 0.0, 0.0);
     let l = (cam.k * image * cam.r.transpose() * projector) * (d / depth);
-    let a: Matrix2x3<f64> = l.fixed_rows::<2>(0).into();
+    l.fixed_rows::<2>(0).into()
+}
+
+/// `ż = L⁺ ṗ_d` with the rank-2 pseudo-inverse `L⁺ = [A⁺ 0]`, `A⁺ = Aᵀ (A Aᵀ)⁻¹`, and
+/// `ω = ½ ẑ × ż` with the encoder reading `z`.
+fn through_pseudo_inverse(z: &Vector3<f64>, a: &Matrix2x3<f64>, pd: &Vector3<f64>) -> Vector3<f64> {
     let gram: Matrix2<f64> = a * a.transpose();
     // A singular Gram matrix gives non-finite values, reported as `non_finite` by the loop.
     let gram_inv = gram
@@ -127,6 +136,61 @@ pub fn standard(
         .unwrap_or(Matrix2::from_element(f64::NAN));
     let z_dot = a.transpose() * (gram_inv * Vector2::new(pd.x, pd.y));
     omega_from_beam_velocity(z, &z_dot)
+}
+
+/// Standard law, (9)-(11): `ż = L⁺ ṗ_d`, `L` at the measurement and the encoder reading.
+pub fn standard(
+    z: &Vector3<f64>,
+    m: &Vector3<f64>,
+    pd: &Vector3<f64>,
+    cam: &LawCamera,
+    plane: &Plane,
+) -> Vector3<f64> {
+    through_pseudo_inverse(z, &interaction(z, m, cam, plane), pd)
+}
+
+/// The beam the law believes reaches the target `p̃*`: the back-projection of `p̃*` through
+/// the believed camera meets the believed plane at `P̂*`, and `ẑ* = unit(P̂*)`.
+pub fn desired_beam(target: &Vector3<f64>, cam: &LawCamera, plane: &Plane) -> Vector3<f64> {
+    let ray = cam.r * (cam.k_inv * target);
+    let n = &plane.normal;
+    let t = (plane.distance - n.dot(&cam.c)) / n.dot(&ray);
+    (cam.c + ray * t).normalize()
+}
+
+/// `L*`: law 1's interaction matrix at the target (docs/model.md, "Controllers beyond the
+/// paper"): `(x*, y*)` from `K̂⁻¹ p̃*`, the beam `ẑ*` of [`desired_beam`].
+pub fn interaction_at_target(
+    target: &Vector3<f64>,
+    cam: &LawCamera,
+    plane: &Plane,
+) -> Matrix2x3<f64> {
+    interaction(&desired_beam(target, cam, plane), target, cam, plane)
+}
+
+/// standard-desired: `ż = L*⁺ ṗ_d` (ViSP's `vpServo::DESIRED`); `ω = ½ ẑ × ż` with the
+/// encoder reading, as law 1.
+pub fn standard_desired(
+    z: &Vector3<f64>,
+    target: &Vector3<f64>,
+    pd: &Vector3<f64>,
+    cam: &LawCamera,
+    plane: &Plane,
+) -> Vector3<f64> {
+    through_pseudo_inverse(z, &interaction_at_target(target, cam, plane), pd)
+}
+
+/// standard-mean: `ż = ((L + L*)/2)⁺ ṗ_d` (ViSP's `vpServo::MEAN`; Malis 2004).
+pub fn standard_mean(
+    z: &Vector3<f64>,
+    m: &Vector3<f64>,
+    target: &Vector3<f64>,
+    pd: &Vector3<f64>,
+    cam: &LawCamera,
+    plane: &Plane,
+) -> Vector3<f64> {
+    let mean = (interaction(z, m, cam, plane) + interaction_at_target(target, cam, plane)) * 0.5;
+    through_pseudo_inverse(z, &mean, pd)
 }
 
 /// Alternate law, (13)-(15) as corrected: `v = R̂ x̃`,
@@ -274,6 +338,7 @@ mod tests {
                 z_hat: z,
                 measured: m,
                 pd_dot: pd,
+                target: m,
                 estimate: &est,
             };
             for law in [
@@ -408,6 +473,7 @@ mod tests {
                 z_hat: z,
                 measured: m,
                 pd_dot: pd,
+                target: m,
                 estimate: &est,
             };
             let want = omega_from_beam_velocity(&z, &z_dot_true);

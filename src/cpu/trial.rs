@@ -269,6 +269,7 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
             z_hat,
             measured: seen,
             pd_dot,
+            target: law_star.map(|t| t.unwrap_or(nan)),
             estimate: &sc.estimate,
         };
         let rate = match laws::omega(law, &input) {

@@ -154,7 +154,7 @@ impl StepRecordGpu {
 }
 
 /// Laws a single dispatch can run on each trial.
-pub const MAX_LAWS: usize = 8;
+pub const MAX_LAWS: usize = 16;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -165,7 +165,7 @@ pub struct Params {
     pub reserved: u32,
     /// Records per (trial, law) in recording dispatches, else 0.
     pub record_stride: u32,
-    pub laws: [[u32; 4]; 2],
+    pub laws: [[u32; 4]; MAX_LAWS / 4],
 }
 
 impl Params {
@@ -174,7 +174,7 @@ impl Params {
             laws.len() <= MAX_LAWS,
             "at most {MAX_LAWS} laws per dispatch"
         );
-        let mut codes = [[0u32; 4]; 2];
+        let mut codes = [[0u32; 4]; MAX_LAWS / 4];
         for (i, law) in laws.iter().enumerate() {
             codes[i / 4][i % 4] = *law as u32;
         }

@@ -334,6 +334,8 @@ mod tests {
             Law::EpipolarPrinted => ("epipolar_printed", None),
             Law::Trifocal => ("trifocal", Some(false)),
             Law::TrifocalPrinted => ("trifocal", Some(true)),
+            Law::StandardDesired => ("standard_desired", None),
+            Law::StandardMean => ("standard_mean", None),
         };
         let mut seen = Vec::new();
         let mut defaults = 0;

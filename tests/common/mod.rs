@@ -65,7 +65,7 @@ pub type Reference = (Law, f64, f64, f64, f64, f64);
 /// (law, e_0, e(0.1 s), e(1 s), straightness, t90) of the reference rig (`configs/paper.toml`),
 /// as the reference model gives them (docs/model.md, "Reference numbers"; an implementation
 /// independent of this one computed them).
-pub const REFERENCE_TABLE: [Reference; 5] = [
+pub const REFERENCE_TABLE: [Reference; 7] = [
     (Law::Standard, 221.089, 80.8897, 9.537e-3, 0.0, 0.230),
     (Law::Alternate, 221.089, 80.8897, 9.537e-3, 0.0, 0.230),
     (Law::Epipolar, 221.089, 82.5707, 1.177e-2, 0.2122, 0.234),
@@ -78,7 +78,20 @@ pub const REFERENCE_TABLE: [Reference; 5] = [
         0.491,
     ),
     (Law::Trifocal, 221.089, 86.8088, 1.069e-2, 0.8009, 0.240),
+    (Law::StandardDesired, 221.089, 92.6351, 1.205e-2, 0.0, 0.250),
+    (Law::StandardMean, 221.089, 86.0920, 1.061e-2, 0.0, 0.239),
 ];
+
+/// configs/paper.toml with every law of the registry as its controllers.
+pub fn paper_with_every_law() -> String {
+    let names: Vec<String> = Law::ALL.iter().map(|l| format!("\"{l}\"")).collect();
+    let paper = paper_source();
+    let line = paper
+        .lines()
+        .find(|l| l.starts_with("controllers = "))
+        .expect("configs/paper.toml lists its controllers");
+    paper.replacen(line, &format!("controllers = [{}]", names.join(", ")), 1)
+}
 
 /// The `summary.json` at `path` as JSON, without its `run` key (the machine's, not the
 /// config's).
