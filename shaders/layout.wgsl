@@ -66,7 +66,7 @@ struct Trial {
     // The law's plane: normal in xyz, distance in w.
     plane: vec4<f32>,
     start: vec4<f32>,
-    // dt, gain, tolerance_px, max_rate
+    // dt, 0 (the gains are per law: `gains`), tolerance_px, max_rate
     sim: vec4<f32>,
     // pixel_noise_px, encoder_noise_rad, cos(range), 0
     sensor: vec4<f32>,
@@ -87,6 +87,9 @@ struct Trial {
     // Incoherent targets: camera 0's image of the trifocal fixed point in xy, z = 1 when there
     // is one; w = 1 when the metrics of incoherent targets apply (task.target_noise_px).
     fixed_point: vec4<f32>,
+    // Each law's gain schedule by its code: (a, b, λ∞, 0), λ(x) = a e^(−b x) + λ∞ (a = 0: the
+    // constant λ∞).
+    gains: array<vec4<f32>, 16>,
 }
 
 // One (trial, law): failure code (crate::model::Failure), converged (0/1), bit i of present set

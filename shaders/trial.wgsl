@@ -142,7 +142,7 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
     let plane = trials[index].plane;
     let key = trials[index].key;
     let dt = trials[index].sim.x;
-    let gain = trials[index].sim.y;
+    let gain = trials[index].gains[law];
     let tolerance_px = trials[index].sim.z;
     let max_rate = trials[index].sim.w;
     let sigma_px = trials[index].sensor.x;
@@ -329,8 +329,13 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
             }
             break;
         }
-        let pd0 = -gain * (m0 - goal.law_pixels[0]) + goal.velocities[0];
-        let pd1 = -gain * (m1 - goal.law_pixels[1]) + goal.velocities[1];
+        // λ(x) at the measured camera-0 error the law receives.
+        var lambda = gain.z;
+        if (gain.x != 0.0) {
+            lambda = gain.x * exp(-gain.y * length(m0 - goal.law_pixels[0])) + gain.z;
+        }
+        let pd0 = -lambda * (m0 - goal.law_pixels[0]) + goal.velocities[0];
+        let pd1 = -lambda * (m1 - goal.law_pixels[1]) + goal.velocities[1];
         let result = law_omega(
             law, z_hat,
             vec3<f32>(m0, 1.0), vec3<f32>(m1, 1.0),

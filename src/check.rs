@@ -383,7 +383,7 @@ pub fn compare_backends(
                 .iter()
                 .map(|sc| {
                     let mut sc = sc.clone();
-                    sc.sim.gain *= gain_factor;
+                    sc.sim.gains = sc.sim.gains.map(|g| g.scaled(gain_factor));
                     sc
                 })
                 .collect();

@@ -3,6 +3,7 @@
 //! value sits in the config. Validation (`campaign::plan`), sampling (`sampler`), the table's
 //! draw columns and docs/guide.md's key list all read it.
 
+use crate::model::Law;
 use crate::param::{IntParam, Param, PerCamera};
 use crate::scenario::MAX_LATENCY_FRAMES;
 
@@ -237,6 +238,30 @@ keys! {
     SimGain = "sim.gain", "gain λ", "1/s", Setting,
         Domain::POSITIVE, false,
         "the gain λ of every law";
+    GainStandard = "sim.gains.standard", "standard's gain λ", "1/s", Setting,
+        Domain::POSITIVE, false,
+        "the standard law's own gain, instead of sim.gain";
+    GainAlternate = "sim.gains.alternate", "alternate's gain λ", "1/s", Setting,
+        Domain::POSITIVE, false,
+        "the alternate law's own gain, instead of sim.gain";
+    GainEpipolar = "sim.gains.epipolar", "epipolar's gain λ", "1/s", Setting,
+        Domain::POSITIVE, false,
+        "the epipolar law's own gain, instead of sim.gain";
+    GainEpipolarPrinted = "sim.gains.epipolar-printed", "epipolar-printed's gain λ", "1/s", Setting,
+        Domain::POSITIVE, false,
+        "the printed epipolar law's own gain, instead of sim.gain";
+    GainTrifocal = "sim.gains.trifocal", "trifocal's gain λ", "1/s", Setting,
+        Domain::POSITIVE, false,
+        "the trifocal law's own gain, instead of sim.gain";
+    GainTrifocalPrinted = "sim.gains.trifocal-printed", "trifocal-printed's gain λ", "1/s", Setting,
+        Domain::POSITIVE, false,
+        "the printed trifocal law's own gain, instead of sim.gain";
+    GainStandardDesired = "sim.gains.standard-desired", "standard-desired's gain λ", "1/s", Setting,
+        Domain::POSITIVE, false,
+        "the standard-desired law's own gain, instead of sim.gain";
+    GainStandardMean = "sim.gains.standard-mean", "standard-mean's gain λ", "1/s", Setting,
+        Domain::POSITIVE, false,
+        "the standard-mean law's own gain, instead of sim.gain";
     SimTolerancePx = "sim.tolerance_px", "settling tolerance", "px", Resource,
         Domain::POSITIVE, false,
         "image error below which a trial has settled";
@@ -357,6 +382,25 @@ pub enum Direction {
 impl Key {
     pub fn from_name(name: &str) -> Option<Key> {
         Key::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// The key of `law`'s own gain, `sim.gains.<law>`.
+    pub fn gain_of(law: Law) -> Key {
+        match law {
+            Law::Standard => Key::GainStandard,
+            Law::Alternate => Key::GainAlternate,
+            Law::Epipolar => Key::GainEpipolar,
+            Law::EpipolarPrinted => Key::GainEpipolarPrinted,
+            Law::Trifocal => Key::GainTrifocal,
+            Law::TrifocalPrinted => Key::GainTrifocalPrinted,
+            Law::StandardDesired => Key::GainStandardDesired,
+            Law::StandardMean => Key::GainStandardMean,
+        }
+    }
+
+    /// The law whose own gain this key is.
+    pub fn law(self) -> Option<Law> {
+        Law::ALL.into_iter().find(|l| Key::gain_of(*l) == self)
     }
 
     /// The label with its unit: `camera rotation error (deg)`.

@@ -291,7 +291,18 @@ impl<'de> Visitor<'de> for ParamVisitor {
                 "an empty table; expected {DIST_HELP}"
             )));
         };
-        let p = match name.as_str() {
+        distribution_named(&name, map)
+    }
+}
+
+/// The distribution of a one-kind table whose kind, `name`, is read: its value, and no
+/// other key after it.
+pub fn distribution_named<'de, A: MapAccess<'de>>(
+    name: &str,
+    mut map: A,
+) -> Result<Param, A::Error> {
+    {
+        let p = match name {
             "uniform" => {
                 let [a, b] = map.next_value::<[f64; 2]>()?;
                 if !(a <= b) {

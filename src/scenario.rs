@@ -8,6 +8,7 @@ pub use crate::cpu::rig::{MAX_CAMERAS, Rig};
 use crate::cpu::rng::NoiseKey;
 use crate::cpu::surface::{Plane, Surface};
 use crate::cpu::target::TargetPath;
+use crate::model::Law;
 use nalgebra::{Vector2, Vector3};
 
 /// The most calibration poses (and plane-fit spots) a trial may take.
@@ -25,9 +26,61 @@ pub struct Sim {
     pub dt: f64,
     /// Number of steps N; metrics use k = 0 … N.
     pub steps: u32,
-    /// λ, 1/s.
-    pub gain: f64,
+    /// Each law's gain λ(x), indexed by its code.
+    pub gains: [GainSchedule; Law::ALL.len()],
     pub tolerance_px: f64,
+}
+
+impl Sim {
+    /// `law`'s gain schedule.
+    pub fn gain(&self, law: Law) -> GainSchedule {
+        self.gains[law as usize]
+    }
+}
+
+/// A law's gain as a function of the measured camera-0 error x (px), docs/model.md "Gain
+/// schedule": `λ(x) = a e^(−b x) + λ∞`; a constant gain has `a = b = 0`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GainSchedule {
+    pub a: f64,
+    pub b: f64,
+    pub at_infinity: f64,
+}
+
+impl GainSchedule {
+    pub fn constant(gain: f64) -> Self {
+        Self {
+            a: 0.0,
+            b: 0.0,
+            at_infinity: gain,
+        }
+    }
+
+    /// ViSP's `vpAdaptiveGain(λ0, λ∞, λ'0)`: `a = λ0 − λ∞`, `b = λ'0 / a`, 0 where `a` is 0.
+    pub fn adaptive(at_zero: f64, at_infinity: f64, slope_at_zero: f64) -> Self {
+        let a = at_zero - at_infinity;
+        let b = if a == 0.0 { 0.0 } else { slope_at_zero / a };
+        Self { a, b, at_infinity }
+    }
+
+    /// λ(x); exactly `λ∞` where `a` is 0, so an adaptive gain with `λ0 = λ∞` is the constant
+    /// gain bit for bit.
+    pub fn at(&self, x: f64) -> f64 {
+        if self.a == 0.0 {
+            self.at_infinity
+        } else {
+            self.a * (-self.b * x).exp() + self.at_infinity
+        }
+    }
+
+    /// The schedule with λ scaled by `factor` at every x.
+    pub fn scaled(self, factor: f64) -> Self {
+        Self {
+            a: self.a * factor,
+            b: self.b,
+            at_infinity: self.at_infinity * factor,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -8,6 +8,7 @@ mod common;
 use common::harness;
 use laservs::internal::model::Law;
 use laservs::internal::simulate::simulate;
+use std::collections::BTreeMap;
 
 /// Within 0.5 %, or 1e-4 px where the reference is near 0 (the reference table's tolerance).
 fn close(got: f64, want: f64) -> bool {
@@ -79,12 +80,137 @@ fn a_law_swapped_for_another_is_caught() {
     assert!(!close(standard[1], desired[1]), "{standard:?} {desired:?}");
 }
 
+/// configs/robustness.toml's campaign at 60 trials (errors, noise, latency, plane and sphere)
+/// with `laws`, and `sim` (keys of `[sim]`) in place of its gain.
+fn robustness_with(laws: &str, sim: &str) -> String {
+    let source = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/configs/robustness.toml"
+    ))
+    .unwrap();
+    let line = source
+        .lines()
+        .find(|l| l.starts_with("controllers = "))
+        .unwrap();
+    let source = source.replacen(line, &format!("controllers = [{laws}]"), 1);
+    assert!(
+        source.contains("\ngain = 10.0\n"),
+        "configs/robustness.toml's [sim] has gain 10"
+    );
+    source.replacen("\ngain = 10.0\n", &format!("\n{sim}"), 1)
+}
+
+/// The rows of `config` on the CPU, by law: each law's CSV lines (the law column included).
+fn rows_by_law(dir: &std::path::Path, name: &str, config: &str) -> BTreeMap<String, Vec<String>> {
+    std::fs::write(dir.join(format!("{name}.toml")), config).unwrap();
+    let laservs = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_laservs"))
+            .args(args)
+            .current_dir(dir)
+            .output()
+            .unwrap();
+        common::stdout_of_success(&out)
+    };
+    let toml = format!("{name}.toml");
+    let run = [
+        "run",
+        &toml,
+        "--quiet",
+        "--backend",
+        "cpu",
+        "--trials",
+        "60",
+        "--out",
+        name,
+    ];
+    laservs(&run);
+    let csv = format!("{name}.csv");
+    laservs(&["export", name, "--csv", "--out", &csv]);
+    let mut by_law = BTreeMap::new();
+    for row in common::csv_rows(&dir.join(&csv)) {
+        let mut line: Vec<(String, String)> = row.into_iter().collect();
+        line.sort();
+        let law = line
+            .iter()
+            .find(|(k, _)| k == "controller")
+            .unwrap()
+            .1
+            .clone();
+        let cells: Vec<String> = line.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        by_law
+            .entry(law)
+            .or_insert_with(Vec::new)
+            .push(cells.join(","));
+    }
+    by_law
+}
+
+const LAWS: &str = "\"standard\", \"epipolar\", \"trifocal\", \"standard-mean\"";
+
+/// λ0 = λ∞ = 10 is the constant gain 10, row for row and bit for bit; a per-law gain changes
+/// that law's rows and no other's.
+fn gains_change_exactly_the_rows_they_should() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = rows_by_law(dir.path(), "base", &robustness_with(LAWS, "gain = 10.0\n"));
+    assert_eq!(base.len(), 4);
+    let flat =
+        "gain = { adaptive = { at_zero = 10.0, at_infinity = 10.0, slope_at_zero = 2.0 } }\n";
+    let flat = rows_by_law(dir.path(), "flat", &robustness_with(LAWS, flat));
+    assert_eq!(flat, base);
+    let own = rows_by_law(
+        dir.path(),
+        "own",
+        &robustness_with(LAWS, "gain = 10.0\ngains.epipolar = 14.0\n"),
+    );
+    for (law, rows) in &own {
+        if law == "epipolar" {
+            assert_ne!(rows, &base[law], "{law}");
+        } else {
+            assert_eq!(rows, &base[law], "{law}");
+        }
+    }
+    let adaptive =
+        "gain = { adaptive = { at_zero = 30.0, at_infinity = 5.0, slope_at_zero = 2.0 } }\n";
+    let adaptive = rows_by_law(dir.path(), "adaptive", &robustness_with(LAWS, adaptive));
+    assert!(adaptive.iter().all(|(law, rows)| rows != &base[law]));
+}
+
+/// Both backends agree with an adaptive schedule, a per-law gain and a swept one.
+fn gain_schedules_agree_on_both_backends() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = "gain = { adaptive = { at_zero = 30.0, at_infinity = 5.0, slope_at_zero = 2.0 } }\n\
+               gains.epipolar = 14.0\n";
+    let source = format!(
+        "{}\n[[sweep]]\nkey = \"sim.gains.trifocal\"\nvalues = [6.0, 20.0]\n",
+        robustness_with(LAWS, sim)
+    );
+    std::fs::write(dir.path().join("gains.toml"), source).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_laservs"))
+        .args(["check", "gains.toml", "--trials", "150"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let out = common::stdout_of_success(&out);
+    assert!(out.contains("check passed"), "{out}");
+}
+
 fn main() -> std::process::ExitCode {
     harness::prepare();
     let python = common::python_need("numpy");
-    let tests = tests![
-        the_interaction_matrix_choices_equal_numpys,
-        a_law_swapped_for_another_is_caught
-    ];
-    harness::run(tests.into_iter().map(|t| t.needs(&python)).collect())
+    let gpu = common::gpu_need();
+    let mut tests = tests![gains_change_exactly_the_rows_they_should];
+    tests.extend(
+        tests![
+            the_interaction_matrix_choices_equal_numpys,
+            a_law_swapped_for_another_is_caught
+        ]
+        .into_iter()
+        .map(|t| t.needs(&python)),
+    );
+    tests.extend(
+        tests![gain_schedules_agree_on_both_backends]
+            .into_iter()
+            .map(|t| t.needs(&gpu)),
+    );
+    harness::run(tests)
 }

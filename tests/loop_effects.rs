@@ -203,7 +203,7 @@ fn tracking_a_circle_with_feed_forward() {
         // Image speed of the target in camera 0, from its recorded pixels.
         let step = |i: usize| traj[i + 1].p_target[0].unwrap() - traj[i].p_target[0].unwrap();
         let speed = step(500).norm() / sc.sim.dt;
-        let proportional_lag = speed / sc.sim.gain;
+        let proportional_lag = speed / sc.sim.gain(law).at(0.0);
         assert!(proportional_lag > 20.0, "lag {proportional_lag}");
         let max = m.tracking_max_px.unwrap();
         assert!(max < 0.5, "{law}: tracking max {max} px");

@@ -2,7 +2,7 @@
 //! and travel in the table's metadata, so that a report (or a table concatenated with
 //! others) says what it ran under without its config.
 
-use crate::config::{CalibrationMethod, Config, StereoCorrection, TaskKind};
+use crate::config::{CalibrationMethod, Config, Gain, StereoCorrection, TaskKind};
 use crate::keys::{Key, ParamRef, column_label};
 use crate::param::{Choice, PerCamera, list_words};
 use crate::sampler::{Beam, per_camera_name, sweep_of};
@@ -104,6 +104,13 @@ fn settings(c: &Config) -> Vec<Condition> {
             How::Fixed,
             "estimated by a simulated calibration".into(),
         ));
+    }
+    if let Gain::Adaptive(a) = &c.sim.gain {
+        let value = format!(
+            "adaptive: λ(0) = {}, λ(∞) = {}, λ'(0) = {}",
+            a.at_zero, a.at_infinity, a.slope_at_zero
+        );
+        out.push(words("sim.gain", "gain λ", How::Fixed, value));
     }
     out.extend(lenses(c));
     if c.sensor.stereo_correction == StereoCorrection::Optimal {
@@ -211,6 +218,35 @@ mod tests {
                 ),
                 row("surface.distance", How::Fixed, "30"),
             ]
+        );
+    }
+
+    #[test]
+    fn gain_schedules_and_per_law_gains_are_said() {
+        let got = of(
+            "[sim]\ngain = { adaptive = { at_zero = 40.0, at_infinity = 4.0, slope_at_zero = 3.0 } }\n\
+             [sim.gains]\ntrifocal = 12.0\n",
+        );
+        assert!(
+            got.contains(&row(
+                "sim.gain",
+                How::Fixed,
+                "adaptive: λ(0) = 40, λ(∞) = 4, λ'(0) = 3"
+            )),
+            "{got:?}"
+        );
+        assert!(
+            got.contains(&row("sim.gains.trifocal", How::Fixed, "12")),
+            "{got:?}"
+        );
+        let swept = of("[[sweep]]\nkey = \"sim.gains.epipolar\"\nvalues = [5.0, 20.0]\n");
+        assert!(
+            swept.contains(&row("sim.gains.epipolar", How::Swept, "5, 20")),
+            "{swept:?}"
+        );
+        assert!(
+            !swept.iter().any(|r| r.0 == "sim.gains.trifocal"),
+            "{swept:?}"
         );
     }
 

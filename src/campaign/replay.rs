@@ -258,7 +258,7 @@ pub fn scenario_json(sc: &Scenario) -> Value {
         }),
     };
     json!({
-        "sim": {"dt": sc.sim.dt, "steps": sc.sim.steps, "gain": sc.sim.gain, "tolerance_px": sc.sim.tolerance_px},
+        "sim": {"dt": sc.sim.dt, "steps": sc.sim.steps, "gains": gains_json(sc), "tolerance_px": sc.sim.tolerance_px},
         "mirror": {"max_rate": sc.mirror.max_rate, "range_deg": sc.mirror.range_rad().to_degrees()},
         "sensor": {
             "pixel_noise_px": sc.sensor.pixel_noise_px,
@@ -278,6 +278,23 @@ pub fn scenario_json(sc: &Scenario) -> Value {
         // sensor.stereo_correction: the believed F₀₁ (m̃1ᵀ F m̃0 = 0, unit norm) and its epipoles.
         "stereo": sc.stereo.map(|p| json!({"F": mat3(&p.f), "e0": vec3(&p.e0), "e1": vec3(&p.e1)})),
     })
+}
+
+/// Each law's gain: the constant λ, or the schedule's (a, b, λ∞).
+fn gains_json(sc: &Scenario) -> Value {
+    let gains: serde_json::Map<String, Value> = Law::ALL
+        .iter()
+        .map(|&law| {
+            let g = sc.sim.gain(law);
+            let v = if g.a == 0.0 {
+                json!(g.at_infinity)
+            } else {
+                json!({"a": g.a, "b": g.b, "at_infinity": g.at_infinity})
+            };
+            (law.name().to_string(), v)
+        })
+        .collect();
+    Value::Object(gains)
 }
 
 pub fn draws_json(draws: &[(String, Drawn)]) -> Value {

@@ -289,8 +289,10 @@ pub struct SweepConfig {
 pub struct SimConfig {
     pub dt: Param,
     pub steps: IntParam,
-    pub gain: Param,
+    pub gain: Gain,
     pub tolerance_px: Param,
+    /// `[sim.gains]`: a law's own constant gain, instead of `gain`.
+    pub gains: LawGains,
 }
 
 impl Default for SimConfig {
@@ -298,9 +300,96 @@ impl Default for SimConfig {
         Self {
             dt: Param::Fixed(0.001),
             steps: IntParam::Fixed(1000),
-            gain: Param::Fixed(10.0),
+            gain: Gain::Constant(Param::Fixed(10.0)),
             tolerance_px: Param::Fixed(0.5),
+            gains: LawGains::default(),
         }
+    }
+}
+
+/// `sim.gain`: a constant λ (a number or a distribution), or ViSP's adaptive schedule
+/// `{ adaptive = { at_zero, at_infinity, slope_at_zero } }` (docs/model.md, "Gain schedule").
+#[derive(Clone, Debug, PartialEq)]
+pub enum Gain {
+    Constant(Param),
+    Adaptive(AdaptiveGain),
+}
+
+impl Gain {
+    /// The constant gain's parameter (`None` for a schedule).
+    pub fn constant(&self) -> Option<&Param> {
+        match self {
+            Gain::Constant(p) => Some(p),
+            Gain::Adaptive(_) => None,
+        }
+    }
+}
+
+/// `λ(x) = a e^(−b x) + λ∞`, `a = λ0 − λ∞`, `b = λ'0 / a` (0 where `a` is 0), x in pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdaptiveGain {
+    /// λ0 = λ(0), 1/s.
+    pub at_zero: f64,
+    /// λ∞, the gain far from the target, 1/s.
+    pub at_infinity: f64,
+    /// λ'0 = −dλ/dx at 0 as ViSP states it (positive: the gain falls as the error grows),
+    /// 1/(s px).
+    pub slope_at_zero: f64,
+}
+
+impl<'de> Deserialize<'de> for Gain {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(GainVisitor)
+    }
+}
+
+struct GainVisitor;
+
+impl<'de> serde::de::Visitor<'de> for GainVisitor {
+    type Value = Gain;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(
+            "a number, a distribution, or { adaptive = { at_zero, at_infinity, slope_at_zero } }",
+        )
+    }
+    fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Gain, E> {
+        Ok(Gain::Constant(Param::Fixed(v)))
+    }
+    fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Gain, E> {
+        Ok(Gain::Constant(Param::Fixed(v as f64)))
+    }
+    fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Gain, E> {
+        Ok(Gain::Constant(Param::Fixed(v as f64)))
+    }
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Gain, A::Error> {
+        use serde::de::Error;
+        let Some(name) = map.next_key::<String>()? else {
+            return Err(A::Error::custom(
+                "an empty table; expected a number, a distribution or { adaptive = ... }",
+            ));
+        };
+        if name != "adaptive" {
+            return crate::param::distribution_named(&name, map).map(Gain::Constant);
+        }
+        let a: AdaptiveGain = map.next_value()?;
+        if let Some(extra) = map.next_key::<String>()? {
+            return Err(A::Error::custom(format!(
+                "`{extra}` after `adaptive`: the gain is one schedule"
+            )));
+        }
+        Ok(Gain::Adaptive(a))
+    }
+}
+
+/// `[sim.gains]`: per law, its own constant gain (a number or a distribution).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(transparent)]
+pub struct LawGains(pub std::collections::BTreeMap<Law, Param>);
+
+impl LawGains {
+    pub fn get(&self, law: Law) -> Option<&Param> {
+        self.0.get(&law)
     }
 }
 

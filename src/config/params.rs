@@ -5,6 +5,9 @@ use super::{Config, PlaneBelief};
 use crate::keys::Key;
 use crate::keys::ParamRef::{self, Int, PerCamera, Real};
 
+/// The parameter of a per-law gain that only a sweep sets.
+static SWEPT_ONLY: crate::param::Param = crate::param::Param::Fixed(10.0);
+
 impl Key {
     /// The key's parameter in `c`, or `None` where the config does not give it (an optional
     /// key: a surface or task key of another kind, no surface motion).
@@ -12,7 +15,21 @@ impl Key {
         match self {
             Key::SimDt => Some(Real(&c.sim.dt)),
             Key::SimSteps => Some(Int(&c.sim.steps)),
-            Key::SimGain => Some(Real(&c.sim.gain)),
+            Key::SimGain => c.sim.gain.constant().map(Real),
+            Key::GainStandard
+            | Key::GainAlternate
+            | Key::GainEpipolar
+            | Key::GainEpipolarPrinted
+            | Key::GainTrifocal
+            | Key::GainTrifocalPrinted
+            | Key::GainStandardDesired
+            | Key::GainStandardMean => {
+                let given = self.law().and_then(|l| c.sim.gains.get(l));
+                // Swept without a value of its own: the sweep gives every value, so what
+                // stands in for the config's is never drawn.
+                let swept = c.sweeps.iter().any(|s| s.key.key == self);
+                given.or(swept.then_some(&SWEPT_ONLY)).map(Real)
+            }
             Key::SimTolerancePx => Some(Real(&c.sim.tolerance_px)),
             Key::MirrorMaxRate => Some(Real(&c.mirror.max_rate)),
             Key::MirrorRangeDeg => Some(Real(&c.mirror.range_deg)),

@@ -257,11 +257,14 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
 
         // 3. The law, saturated.
         let mut pd_dot = [Vector3::zeros(); MAX_CAMERAS];
-        for i in 0..n_cams {
-            let e = seen[i] - law_star[i].unwrap_or(nan);
-            pd_dot[i] = Vector3::new(
-                -sc.sim.gain * e.x + target.velocities[i].x,
-                -sc.sim.gain * e.y + target.velocities[i].y,
+        let error = |i: usize| seen[i] - law_star[i].unwrap_or(nan);
+        // λ(x) at the measured camera-0 error the law receives.
+        let gain = sc.sim.gain(law).at(error(0).xy().norm());
+        for (i, pd) in pd_dot.iter_mut().enumerate().take(n_cams) {
+            let e = error(i);
+            *pd = Vector3::new(
+                -gain * e.x + target.velocities[i].x,
+                -gain * e.y + target.velocities[i].y,
                 0.0,
             );
         }

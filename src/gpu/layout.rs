@@ -100,6 +100,8 @@ pub struct Trial {
     /// Camera 0's image of the trifocal fixed point (xy; z = 1 when there is one), w = 1 when
     /// the metrics of incoherent targets apply.
     pub fixed_point: Vec4,
+    /// Each law's gain schedule by its code: (a, b, λ∞, 0), λ(x) = a e^(−b x) + λ∞.
+    pub gains: [Vec4; MAX_LAWS],
 }
 
 #[repr(C)]
@@ -339,13 +341,7 @@ impl Trial {
                 p
             },
             start: v4(&sc.start),
-            sim: [
-                sc.sim.dt,
-                sc.sim.gain,
-                sc.sim.tolerance_px,
-                sc.mirror.max_rate,
-            ]
-            .map(|x| x as f32),
+            sim: [sc.sim.dt, 0.0, sc.sim.tolerance_px, sc.mirror.max_rate].map(|x| x as f32),
             sensor: [
                 sc.sensor.pixel_noise_px,
                 sc.sensor.encoder_noise_rad,
@@ -376,6 +372,9 @@ impl Trial {
         }
         for (i, cam) in sc.estimate.cameras.iter().enumerate() {
             t.law_cameras[i] = law_camera(cam);
+        }
+        for (slot, g) in t.gains.iter_mut().zip(&sc.sim.gains) {
+            *slot = [g.a, g.b, g.at_infinity, 0.0].map(|x| x as f32);
         }
         if let Some(pair) = &sc.stereo {
             stereo_pair(&mut t, pair, sc);
@@ -499,7 +498,8 @@ mod tests {
                 stereo_e0,
                 stereo_e1,
                 stereo_origin,
-                fixed_point
+                fixed_point,
+                gains
             ]
         );
         same_layout!(

@@ -1,11 +1,12 @@
 //! The trial's scalar settings (`[sim]`, `[mirror]`, `[sensor]`): each value drawn and held to
 //! its key's domain, and the checks the scenario's fixed sizes add.
 
-use crate::config::{ConfigError, LoadedConfig};
-use crate::keys::Key;
+use crate::config::{AdaptiveGain, ConfigError, Gain, LoadedConfig};
+use crate::keys::{Key, ParamRef};
+use crate::model::Law;
 use crate::param::Param;
 use crate::sampler::Sampler;
-use crate::scenario::{MAX_LATENCY_FRAMES, MirrorLimits, Sensor, Sim};
+use crate::scenario::{GainSchedule, MAX_LATENCY_FRAMES, MirrorLimits, Sensor, Sim};
 
 type Result<T> = std::result::Result<T, ConfigError>;
 
@@ -25,13 +26,52 @@ pub(super) fn sim(cfg: &LoadedConfig, sampler: &mut Sampler) -> Result<Sim> {
     let sim = Sim {
         dt: drawn(cfg, sampler, Key::SimDt, &s.dt)?,
         steps: sampler.int(Key::SimSteps, &s.steps),
-        gain: drawn(cfg, sampler, Key::SimGain, &s.gain)?,
+        gains: gains(cfg, sampler)?,
         tolerance_px: drawn(cfg, sampler, Key::SimTolerancePx, &s.tolerance_px)?,
     };
     if sim.steps == 0 {
         return Err(cfg.error("sim.steps", "must be at least 1"));
     }
     Ok(sim)
+}
+
+/// Each law's gain: `sim.gain` (a constant, drawn or not, or an adaptive schedule), or the
+/// law's own `sim.gains.<law>` where the config gives or sweeps it.
+fn gains(cfg: &LoadedConfig, sampler: &mut Sampler) -> Result<[GainSchedule; Law::ALL.len()]> {
+    let common = match &cfg.config.sim.gain {
+        Gain::Constant(p) => GainSchedule::constant(drawn(cfg, sampler, Key::SimGain, p)?),
+        Gain::Adaptive(a) => adaptive(cfg, a)?,
+    };
+    let mut gains = [common; Law::ALL.len()];
+    for law in Law::ALL {
+        let key = Key::gain_of(law);
+        if let Some(ParamRef::Real(p)) = key.param(&cfg.config) {
+            gains[law as usize] = GainSchedule::constant(drawn(cfg, sampler, key, p)?);
+        }
+    }
+    Ok(gains)
+}
+
+/// An adaptive schedule, refused unless both gains are positive and it falls (or stays) as
+/// the error grows (`b ≥ 0`).
+fn adaptive(cfg: &LoadedConfig, g: &AdaptiveGain) -> Result<GainSchedule> {
+    let key = |k: &str| format!("sim.gain.adaptive.{k}");
+    for (k, v) in [("at_zero", g.at_zero), ("at_infinity", g.at_infinity)] {
+        if !(v > 0.0 && v.is_finite()) {
+            return Err(cfg.error(&key(k), format!("must be a positive gain (1/s), got {v}")));
+        }
+    }
+    let s = GainSchedule::adaptive(g.at_zero, g.at_infinity, g.slope_at_zero);
+    if !(s.b >= 0.0 && s.b.is_finite()) {
+        return Err(cfg.error(
+            &key("slope_at_zero"),
+            format!(
+                "gives b = slope_at_zero / (at_zero − at_infinity) = {}; the schedule must not grow                  with the error (b ≥ 0)",
+                s.b
+            ),
+        ));
+    }
+    Ok(s)
 }
 
 /// The mirror's rate limit and range (given in degrees).
@@ -101,9 +141,64 @@ mod tests {
     #[test]
     fn fixed_values_are_taken_as_given() {
         let s = with_sampler("[sim]\ndt = 0.002\nsteps = 7\ngain = 3.5\n", sim).unwrap();
-        assert_eq!((s.dt, s.steps, s.gain), (0.002, 7, 3.5));
+        assert_eq!((s.dt, s.steps), (0.002, 7));
+        assert!(
+            Law::ALL
+                .iter()
+                .all(|&l| s.gain(l) == GainSchedule::constant(3.5))
+        );
         let s = with_sampler("[sensor]\nlatency_frames = 32\n", sensor).unwrap();
         assert_eq!(s.latency_frames, 32);
+    }
+
+    #[test]
+    fn a_law_s_own_gain_replaces_the_common_one_for_that_law_only() {
+        let s = with_sampler("[sim]\ngain = 4.0\n[sim.gains]\ntrifocal = 12.0\n", sim).unwrap();
+        for law in Law::ALL {
+            let want = if law == Law::Trifocal { 12.0 } else { 4.0 };
+            assert_eq!(s.gain(law), GainSchedule::constant(want), "{law}");
+        }
+        let e = with_sampler("[sim.gains]\ntrifocal = -1.0\n", sim).unwrap_err();
+        assert_eq!(e.key, "sim.gains.trifocal");
+    }
+
+    #[test]
+    fn an_adaptive_gain_is_visps_schedule() {
+        let cfg = "[sim]\ngain = { adaptive = { at_zero = 40.0, at_infinity = 4.0, slope_at_zero = 3.0 } }\n";
+        let s = with_sampler(cfg, sim).unwrap();
+        let g = s.gain(Law::Standard);
+        // a = 40 − 4 = 36, b = 3 / 36 = 1/12: λ(x) = 36 e^(−x/12) + 4.
+        assert_eq!((g.a, g.b, g.at_infinity), (36.0, 3.0 / 36.0, 4.0));
+        for (x, want) in [
+            (0.0, 40.0),
+            (12.0, 36.0 / std::f64::consts::E + 4.0),
+            (120.0, 36.0 * (-10f64).exp() + 4.0),
+        ] {
+            assert!(
+                (g.at(x) - want).abs() < 1e-12,
+                "λ({x}) = {}, by hand {want}",
+                g.at(x)
+            );
+        }
+        // λ'(0) = −a b = −λ'0: the slope ViSP names, falling.
+        let h = 1e-6;
+        assert!(((g.at(h) - g.at(0.0)) / h + 3.0).abs() < 1e-4);
+        // λ0 = λ∞: the constant gain, bit for bit at every x.
+        let flat = with_sampler(
+            "[sim]\ngain = { adaptive = { at_zero = 10.0, at_infinity = 10.0, slope_at_zero = 5.0 } }\n",
+            sim,
+        )
+        .unwrap();
+        assert_eq!(flat.gain(Law::Trifocal), GainSchedule::constant(10.0));
+        // A schedule that grows with the error, and a gain that is not positive, are refused.
+        let grows = "[sim]\ngain = { adaptive = { at_zero = 4.0, at_infinity = 40.0, slope_at_zero = 3.0 } }\n";
+        let e = with_sampler(grows, sim).unwrap_err();
+        assert_eq!(e.key, "sim.gain.adaptive.slope_at_zero", "{e}");
+        let zero = "[sim]\ngain = { adaptive = { at_zero = 0.0, at_infinity = 4.0, slope_at_zero = 0.0 } }\n";
+        assert_eq!(
+            with_sampler(zero, sim).unwrap_err().key,
+            "sim.gain.adaptive.at_zero"
+        );
     }
 
     #[test]
