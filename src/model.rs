@@ -94,6 +94,23 @@ impl Law {
         }
     }
 
+    /// A negative control: a law as the paper prints it, which the model says does not
+    /// converge on the paper rig (docs/model.md, "The control laws").
+    pub fn is_negative_control(self) -> bool {
+        matches!(self, Law::EpipolarPrinted | Law::TrifocalPrinted)
+    }
+
+    /// Whether the law's equations read the believed plane (n̂, δ̂): what the conformance
+    /// suite holds its measured `reads` row to.
+    pub fn reads_plane(self) -> bool {
+        !self.uses_epipolar_geometry()
+    }
+
+    /// Whether the law's equations read the encoder ẑ.
+    pub fn reads_encoder(self) -> bool {
+        self.cameras_used() == 1
+    }
+
     /// Whether the law needs a non-degenerate laser-to-camera epipolar geometry (`C != 0`).
     pub fn uses_epipolar_geometry(self) -> bool {
         !matches!(

@@ -198,7 +198,10 @@ fn main() -> std::process::ExitCode {
     harness::prepare();
     let python = common::python_need("numpy");
     let gpu = common::gpu_need();
-    let mut tests = tests![gains_change_exactly_the_rows_they_should];
+    let mut tests = tests![
+        gains_change_exactly_the_rows_they_should,
+        tune_gain_reports_the_grid_and_the_campaign_at_the_best_gains
+    ];
     tests.extend(
         tests![
             the_interaction_matrix_choices_equal_numpys,
@@ -213,4 +216,107 @@ fn main() -> std::process::ExitCode {
             .map(|t| t.needs(&gpu)),
     );
     harness::run(tests)
+}
+
+/// `[campaign] tune_gain`: the grid's numbers are the campaign's own at each gain on the
+/// tuning seed (the same trials at every gain), the best gain is the grid's best, and the
+/// comparison at the best gains is the campaign run with them.
+fn tune_gain_reports_the_grid_and_the_campaign_at_the_best_gains() {
+    let dir = tempfile::tempdir().unwrap();
+    let laws = "\"standard\", \"epipolar\"";
+    let tuned = robustness_with(laws, "gain = 10.0\n").replacen(
+        "[campaign]\n",
+        "[campaign]\ntune_gain = { range = [3.0, 30.0], points = 4 }\n",
+        1,
+    );
+    assert!(tuned.contains("tune_gain"));
+    rows_by_law(dir.path(), "t", &tuned);
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("t/summary.json")).unwrap()).unwrap();
+    let tune = &summary["tune_gain"];
+    let seed = tune["seed"].as_u64().unwrap();
+    assert_ne!(seed, summary["seed"].as_u64().unwrap());
+    for law in ["standard", "epipolar"] {
+        let c = &tune["controllers"][law];
+        let grid = c["grid"].as_array().unwrap();
+        assert_eq!(grid.len(), 4);
+        // 3, 3·10^(1/3), 3·10^(2/3), 30.
+        let gains: Vec<f64> = grid.iter().map(|g| g["gain"].as_f64().unwrap()).collect();
+        for (g, want) in gains.iter().zip([3.0, 6.463304, 13.924767, 30.0]) {
+            assert!((g - want).abs() < 1e-5, "{gains:?}");
+        }
+        let best = c["best_gain"].as_f64().unwrap();
+        let top = grid
+            .iter()
+            .map(|g| g["success"].as_f64().unwrap())
+            .fold(0.0, f64::max);
+        let at_best = grid
+            .iter()
+            .find(|g| g["gain"].as_f64() == Some(best))
+            .unwrap();
+        assert_eq!(at_best["success"].as_f64(), Some(top));
+        // The grid point at the second gain is the campaign at that gain on the tuning seed.
+        let again = robustness_with(laws, &format!("gain = {:?}\n", gains[1])).replacen(
+            "seed = 7",
+            &format!("seed = {seed}"),
+            1,
+        );
+        assert!(again.contains(&format!("seed = {seed}")));
+        let name = format!("g_{law}");
+        rows_by_law(dir.path(), &name, &again);
+        let s: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(dir.path().join(format!("{name}/summary.json"))).unwrap(),
+        )
+        .unwrap();
+        let rate = s["points"][0]["controllers"][law]["success_rate"].as_f64();
+        assert_eq!(rate, grid[1]["success"].as_f64(), "{law}");
+    }
+    // The comparison at the best gains is the tuned report's, beside the campaign's own.
+    let tuned_summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("t/tuned/summary.json")).unwrap())
+            .unwrap();
+    let at_best = &tune["at_best_gain"]["points"][0];
+    assert_eq!(
+        at_best["verdict"],
+        tuned_summary["points"][0]["verdict"]["statement"]
+    );
+    // A grid the wrong way round, and an adaptive campaign, are refused naming the key.
+    for (bad, why) in [
+        (
+            "tune_gain = { range = [30.0, 3.0], points = 4 }",
+            "two positive gains",
+        ),
+        (
+            "tune_gain = { range = [3.0, 30.0], points = 1 }",
+            "2 to 200",
+        ),
+        (
+            "tune_gain = { range = [3.0, 30.0], points = 4 }\nuntil = { success_ci_halfwidth = 0.1, max_trials = 100, block = 50 }",
+            "fixed trials",
+        ),
+    ] {
+        let source = robustness_with(laws, "gain = 10.0\n").replacen(
+            "[campaign]\n",
+            &format!("[campaign]\n{bad}\n"),
+            1,
+        );
+        let cfg = common::load(&source);
+        let e = laservs::internal::campaign::plan::plan(
+            &cfg,
+            std::path::Path::new("t.toml"),
+            &Default::default(),
+        )
+        .unwrap_err();
+        assert_eq!(e.key, "campaign.tune_gain", "{e}");
+        assert!(e.message.contains(why), "{e}");
+    }
+    let at_common = &tune["at_common_gain"]["points"][0];
+    assert_eq!(
+        at_common["verdict"],
+        summary["points"][0]["verdict"]["statement"]
+    );
+    assert_eq!(
+        at_common["controllers"]["standard"]["gain"].as_f64(),
+        Some(10.0)
+    );
 }

@@ -27,6 +27,7 @@ mod start;
 mod statistics;
 pub mod summary;
 mod table_run;
+pub mod tune;
 pub mod verdict;
 mod write;
 
@@ -60,6 +61,45 @@ pub fn run(
     run_on(cfg, config_path, over, quiet, &Engine::select)
 }
 
+/// `[campaign] tune_gain`: the grid on the tuning seed, then the campaign at each law's best
+/// gain as the report `tuned/` inside this one (replaced if there is one).
+fn tune_gains(
+    cfg: &LoadedConfig,
+    config_path: &Path,
+    over: &Overrides,
+    engine_for: EngineFor,
+    (plan, engine): (&plan::Plan, &Engine),
+    t: &crate::config::settings::TuneGain,
+) -> anyhow::Result<crate::schema::summary::tune::TuneGain> {
+    let (seed, controllers) = tune::measure(cfg, plan, engine, t)?;
+    let source = tune::at_best_gains(cfg, &controllers)?;
+    let dir = config_path.parent().unwrap_or(Path::new(""));
+    let tuned = LoadedConfig::parse_in(&source, dir)
+        .map_err(|e| anyhow::anyhow!("the config at the best gains: {e}"))?;
+    let tuned_over = Overrides {
+        out: Some(plan.out_dir.join(tune::TUNED_DIR)),
+        force: true,
+        shard: None,
+        resume: false,
+        ..over.clone()
+    };
+    let at_best = run_on(&tuned, config_path, &tuned_over, true, engine_for)?;
+    let best = |law| controllers.get(&law).map(|c| c.best_gain);
+    Ok(crate::schema::summary::tune::TuneGain {
+        range: t.range,
+        points: t.points,
+        seed,
+        trials: plan.trials,
+        at_best_gain: tune::at_gains(tune::TUNED_DIR, &at_best.summary, best),
+        // Filled from this report's own points when they are summarised.
+        at_common_gain: crate::schema::summary::tune::AtGains {
+            report: ".".into(),
+            points: Vec::new(),
+        },
+        controllers,
+    })
+}
+
 /// [`run()`] on the engine that `engine_for` gives for the plan's backend.
 pub fn run_on(
     cfg: &LoadedConfig,
@@ -76,6 +116,18 @@ pub fn run_on(
     let mut ran = run_table(cfg, config_path, over, quiet, engine_for)?;
     let pending = ran.pending.take();
     let engine = &ran.engine;
+    let tune_gain = cfg.config.campaign.as_ref().and_then(|c| c.tune_gain);
+    let tune = match tune_gain {
+        Some(t) => Some(tune_gains(
+            cfg,
+            config_path,
+            over,
+            engine_for,
+            (&ran.plan, engine),
+            &t,
+        )?),
+        None => None,
+    };
     let on = RanOn {
         backend: engine.name().into(),
         adapter: engine.adapter(),
@@ -84,6 +136,7 @@ pub fn run_on(
     let config = write::Config {
         cfg,
         as_run: &as_run,
+        tune,
     };
     write_report(
         config,

@@ -273,6 +273,35 @@ fn check_per_camera_lists(cfg: &LoadedConfig) -> Result<(), ConfigError> {
     Ok(())
 }
 
+/// `tune_gain`: a valid grid, on a campaign of fixed trials run whole.
+fn check_tune(
+    cfg: &LoadedConfig,
+    over: &Overrides,
+    t: &crate::config::settings::TuneGain,
+    designed: bool,
+) -> Result<(), ConfigError> {
+    let key = "campaign.tune_gain";
+    let [lo, hi] = t.range;
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        let m = format!("range = [{lo}, {hi}] must be two positive gains, the smaller first");
+        return Err(cfg.error(key, m));
+    }
+    if !(2..=200).contains(&t.points) {
+        let m = format!("points = {} must be 2 to 200", t.points);
+        return Err(cfg.error(key, m));
+    }
+    if designed {
+        return Err(cfg.error(
+            key,
+            "tunes a campaign of fixed trials: not with `design = \"saltelli\"` or `until`",
+        ));
+    }
+    if over.shard.is_some() {
+        return Err(cfg.error(key, "runs whole campaigns: run it without --shard"));
+    }
+    Ok(())
+}
+
 /// Builds the plan: [`validate`], then the campaign's identity, sample size and outputs.
 pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<Plan, ConfigError> {
     let (controllers, points) = validate(cfg)?;
@@ -288,6 +317,9 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
     let until = campaign.and_then(|c| c.until);
     if let Some(u) = until {
         check_until(cfg, over, u, design.as_ref())?;
+    }
+    if let Some(t) = campaign.and_then(|c| c.tune_gain) {
+        check_tune(cfg, over, &t, design.is_some() || until.is_some())?;
     }
     // An adaptive campaign is planned at its largest; its blocks are the row groups.
     let design = match (design, until) {

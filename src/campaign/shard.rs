@@ -300,6 +300,7 @@ pub fn merge(out: &Path, shards: &[PathBuf], force: bool) -> anyhow::Result<Repo
     let config = super::write::Config {
         cfg: &cfg,
         as_run: &as_run,
+        tune: None,
     };
     write_report(
         config,

@@ -37,6 +37,16 @@ pub(super) struct Timing {
 pub(super) struct Config<'a> {
     pub(super) cfg: &'a LoadedConfig,
     pub(super) as_run: &'a str,
+    /// The gain tuning's grid and the comparison at the best gains (`at_common_gain` is
+    /// filled here, from this report's points).
+    pub(super) tune: Option<crate::schema::summary::tune::TuneGain>,
+}
+
+/// `law`'s gain where the config fixes it: its own, or the common constant gain.
+fn common_gain(cfg: &LoadedConfig, law: crate::model::Law) -> Option<f64> {
+    let sim = &cfg.config.sim;
+    let p = sim.gains.get(law).or(sim.gain.constant())?;
+    crate::keys::ParamRef::Real(p).fixed_value()
 }
 
 /// Where a campaign's trials ran, as its summary states it.
@@ -72,7 +82,7 @@ pub(super) fn write_report(
         setup_s,
         trials_s,
     } = timing;
-    let Config { cfg, as_run } = config;
+    let Config { cfg, as_run, tune } = config;
     let dir = &plan.out_dir;
     let summary_json = dir.join(crate::report::SUMMARY);
     let precision = summary::Precision::of_backend(&on.backend);
@@ -99,6 +109,10 @@ pub(super) fn write_report(
     let mut summary = summary_of(plan, identity, on, run, points, &selected, margins);
     summary.edits = cfg.edits.iter().map(ToString::to_string).collect();
     summary.backend_rule = rule;
+    summary.tune_gain = tune.map(|mut t| {
+        t.at_common_gain = super::tune::at_gains(".", &summary, |law| common_gain(cfg, law));
+        t
+    });
     let summary_text = serde_json::to_string_pretty(&summary)?;
     write_recording(cfg, plan, &summary, &summary_text, &selected, record)?;
     let report = crate::report::build(dir, &summary)?;
@@ -169,6 +183,7 @@ fn summary_of(
         margins,
         sobol: plan.design.as_ref().map(sobol::Design::summary),
         until: plan.stopped.clone(),
+        tune_gain: None,
         points,
     }
 }

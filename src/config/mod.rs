@@ -135,6 +135,8 @@ pub struct CampaignConfig {
     /// beams reach less than 95 % of its half-angle (`campaign::conditioned`).
     #[serde(default)]
     pub allow_conditioned: bool,
+    /// Each law over a gain grid, and the comparison at each law's best gain.
+    pub tune_gain: Option<settings::TuneGain>,
 }
 
 /// How a campaign's trials are drawn.

@@ -40,6 +40,17 @@ impl Default for Settings {
     }
 }
 
+/// `[campaign] tune_gain`: each law over a gain grid, and the comparison at each law's best
+/// gain (`campaign::tune`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TuneGain {
+    /// The grid's smallest and largest gain, 1/s (log-spaced between them).
+    pub range: [f64; 2],
+    /// Gains on the grid.
+    pub points: u32,
+}
+
 /// The stopping rule, as the config gives it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -5,6 +5,7 @@ pub mod margins;
 pub mod odds;
 pub mod sobol;
 pub mod stopping;
+pub mod tune;
 pub mod verdict;
 
 use crate::model::{Failure, Law, Metric};
@@ -54,6 +55,9 @@ pub struct Summary {
     /// An adaptive campaign's rule, the trials it ran and why it stopped.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub until: Option<stopping::Stopped>,
+    /// `[campaign] tune_gain`: each law over a gain grid and the comparison at its best gain.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tune_gain: Option<tune::TuneGain>,
     pub points: Vec<PointSummary>,
 }
 
