@@ -525,6 +525,9 @@ fn print_report(report: &campaign::Report) {
     for t in &report.tables {
         println!("{t}");
     }
+    if let Some(t) = &report.summary.tune_gain {
+        println!("{}", campaign::tune::table(t));
+    }
     println!(
         "wrote {}, {} recorded trials in {}, {} plots (SVG and PDF), {} and {}",
         report.table.display(),

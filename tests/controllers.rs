@@ -280,6 +280,18 @@ fn tune_gain_reports_the_grid_and_the_campaign_at_the_best_gains() {
         at_best["verdict"],
         tuned_summary["points"][0]["verdict"]["statement"]
     );
+    // The page shows the grid, each number with its place in the summary.
+    let page = std::fs::read_to_string(dir.path().join("t/index.html")).unwrap();
+    assert!(page.contains("<h2>Each law at its best gain</h2>"));
+    let best = tune["controllers"]["epipolar"]["best_gain"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        page.contains(&format!(
+            "data-path=\"/tune_gain/controllers/epipolar/best_gain\" data-value=\"{best:?}\""
+        )),
+        "{page}"
+    );
     // A grid the wrong way round, and an adaptive campaign, are refused naming the key.
     for (bad, why) in [
         (

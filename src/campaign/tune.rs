@@ -138,6 +138,44 @@ fn median(times: &mut [f64]) -> Option<f64> {
     Some(times[(times.len() - 1) / 2]).filter(|t| t.is_finite())
 }
 
+/// The grid as text: each law's best gain and its success rate there and at the common gain
+/// (point 0), then each point's verdict at the best gains.
+pub fn table(t: &crate::schema::summary::tune::TuneGain) -> String {
+    let rows: Vec<Vec<String>> = (t.controllers.iter())
+        .map(|(law, c)| {
+            let success = |a: &AtGains| {
+                (a.points.first())
+                    .and_then(|p| p.controllers.get(law))
+                    .map_or("-".into(), |g| format!("{:.4}", g.success))
+            };
+            let top = c.grid.iter().find(|g| g.gain == c.best_gain);
+            vec![
+                law.name().to_string(),
+                format!("{:.4}", c.best_gain),
+                top.map_or("-".into(), |g| format!("{:.4}", g.success)),
+                success(&t.at_best_gain),
+                success(&t.at_common_gain),
+            ]
+        })
+        .collect();
+    let header = [
+        "controller",
+        "best_gain",
+        "grid_success",
+        "success_at_best",
+        "success_at_common",
+    ];
+    let mut out = format!(
+        "tune_gain: {} gains from {} to {} /s on the tuning seed {} (grid), then the campaign at the best gains ({}/)\n",
+        t.points, t.range[0], t.range[1], t.seed, t.at_best_gain.report
+    );
+    out.push_str(&crate::output::text_table(&header, &rows));
+    for (p, b) in t.at_best_gain.points.iter().enumerate() {
+        out.push_str(&format!("\npoint {p} at the best gains: {}", b.verdict));
+    }
+    out
+}
+
 /// `cfg`'s source with each law's best gain as its own (`[sim.gains]`) and no tuning.
 pub fn at_best_gains(cfg: &LoadedConfig, best: &IndexMap<Law, TunedLaw>) -> anyhow::Result<String> {
     let mut doc: toml_edit::DocumentMut =

@@ -854,6 +854,75 @@ fn verdicts(out: &mut String, s: &Summary) {
     }
 }
 
+/// `[campaign] tune_gain`: each law's success and median settle time over the gain grid, its
+/// best gain, and the verdicts at the best gains beside those at the common gain.
+fn tune_gain(out: &mut String, s: &Summary) {
+    let Some(t) = &s.tune_gain else {
+        return;
+    };
+    let _ = writeln!(
+        out,
+        "<h2>Each law at its best gain</h2>\n<p>Each law over {} gains from {} to {} /s \
+         (log-spaced) on the same trials at every gain, on the tuning seed {}: success rate, \
+         then median settle time over every trial (s). The best gain has the highest success, \
+         then the shortest settle time; the campaign at the best gains is the report \
+         <a href=\"{dir}/index.html\">{dir}/</a>.</p>",
+        t.points,
+        t.range[0],
+        t.range[1],
+        t.seed,
+        dir = escape(&t.at_best_gain.report)
+    );
+    let Some(first) = t.controllers.values().next() else {
+        return;
+    };
+    out.push_str("<table>\n<tr><th>controller</th><th>best gain</th>");
+    for (i, g) in first.grid.iter().enumerate() {
+        let gain = span(
+            &format!(
+                "/tune_gain/controllers/{}/grid/{i}/gain",
+                t.controllers.keys().next().map_or("", |l| l.name())
+            ),
+            g.gain,
+        );
+        let _ = write!(out, "<th>λ = {gain}</th>");
+    }
+    out.push_str("</tr>\n");
+    for (law, c) in &t.controllers {
+        let base = format!("/tune_gain/controllers/{}", law.name());
+        let _ = write!(
+            out,
+            "<tr><td>{law}</td>{}",
+            td(&format!("{base}/best_gain"), c.best_gain)
+        );
+        for (i, g) in c.grid.iter().enumerate() {
+            let at = format!("{base}/grid/{i}");
+            let _ = write!(
+                out,
+                "<td>{} · {}</td>",
+                span(&format!("{at}/success"), g.success),
+                span(&format!("{at}/settle_p50_s"), g.settle_p50_s)
+            );
+        }
+        out.push_str("</tr>\n");
+    }
+    out.push_str("</table>\n");
+    for (p, (best, common)) in t
+        .at_best_gain
+        .points
+        .iter()
+        .zip(&t.at_common_gain.points)
+        .enumerate()
+    {
+        let _ = writeln!(
+            out,
+            "<p><b>Point {p}</b> at the best gains: {}<br>at the common gain: {}</p>",
+            escape(&best.verdict),
+            escape(&common.verdict)
+        );
+    }
+}
+
 /// The row of the `i`th law of point `p`'s ranking: its success rate, the law it is tested
 /// against, the difference and the p.
 fn ranked_row(point: &PointSummary, p: usize, ranking: &[Ranked], i: usize) -> String {
@@ -1128,6 +1197,7 @@ pub fn page(s: &Summary, data: &ReportData, plots: &[Plot]) -> String {
     );
     conditions(&mut out, s);
     verdicts(&mut out, s);
+    tune_gain(&mut out, s);
     legend(&mut out, &s.controllers);
     identity(&mut out, s, data.recordings.len());
     let _ = writeln!(
