@@ -6,8 +6,9 @@
 //! pure function of its arguments.
 //!
 //! One file per topic: `intervals` (Wilson), `quantiles` (quantiles and [`Summary`]), `paired`
-//! (McNemar, Wilcoxon), `ranks` (average ranks, Spearman) and `special` (erfc, Φ, ln Γ and
-//! the pieces of Loader's binomial probabilities). Everything public is re-exported here, so
+//! (McNemar, Wilcoxon), `ranks` (average ranks, Spearman), `subset` (subset simulation of
+//! small failure probabilities) and `special` (erfc, Φ, ln Γ and the pieces of Loader's
+//! binomial probabilities). Everything public is re-exported here, so
 //! callers write `crate::stats::wilson_interval` whichever file it lives in.
 
 mod glm;
@@ -19,6 +20,7 @@ mod ranks;
 mod shift;
 mod sobol;
 mod special;
+mod subset;
 mod tango;
 
 pub use glm::{
@@ -34,6 +36,7 @@ pub use ranks::{
 pub use shift::hodges_lehmann;
 pub use sobol::{SobolIndex, SobolUndefined, sobol_indices, sobol_point_estimates};
 pub use special::{chi2_sf, erfc, gamma_q, ln_gamma, normal_cdf, normal_pdf, normal_quantile};
+pub use subset::{Level, SubsetEstimate, SubsetSettings, subset_simulation};
 pub use tango::{tango_interval, tango_z};
 
 /// Comparisons shared by the unit tests of every file.
