@@ -228,18 +228,24 @@ fn a_run_killed_at_random_moments_resumes_to_the_same_report() {
     let mut interrupted = 0;
     for k in 0..6 {
         let out = root.path().join(format!("k{k}"));
-        let mut child = run(&cfg, &out, trials, &[])
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(duration.mul_f64(0.05 + 0.75 * lcg(&mut state)));
-        // SIGKILL: no destructor, no flush.
-        child.kill().unwrap();
-        let status = child.wait().unwrap();
-        if !status.success() {
-            interrupted += 1;
-            assert!(!out.join("summary.json").exists());
+        let moment = 0.05 + 0.75 * lcg(&mut state);
+        // A machine that sped up since the whole runs were timed can finish before the kill:
+        // then the run is made again (replacing its report) and killed sooner.
+        for attempt in 0..4 {
+            let mut child = run(&cfg, &out, trials, &["--force"])
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .unwrap();
+            std::thread::sleep(duration.mul_f64(moment * 0.5f64.powi(attempt)));
+            // SIGKILL: no destructor, no flush.
+            child.kill().unwrap();
+            let status = child.wait().unwrap();
+            if !status.success() {
+                interrupted += 1;
+                assert!(!out.join("summary.json").exists());
+                break;
+            }
         }
         // Resumed once, or twice: a resumed run can be killed and resumed again.
         if k % 2 == 1 {

@@ -378,6 +378,58 @@ mod tests {
         assert!(reported >= 0.7 * measured, "CoV {reported} vs {measured}");
     }
 
+    /// Waarts's four-branch series system with k = 6 (Waarts 2000; a benchmark of subset
+    /// simulation since Au & Beck), failure
+    /// where the least of its four branches is negative; as a performance value,
+    /// `G = 1 − g / 3`, above 1 exactly where `g < 0`.
+    fn four_branch(u: &[f64]) -> f64 {
+        let (x1, x2) = (u[0], u[1]);
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        let q = 3.0 + 0.1 * (x1 - x2).powi(2);
+        let g = (q - (x1 + x2) * s)
+            .min(q + (x1 + x2) * s)
+            .min(x1 - x2 + 6.0 * s)
+            .min(x2 - x1 + 6.0 * s);
+        1.0 - g / 3.0
+    }
+
+    /// P(G > 1) by directional integration: over equally spaced directions on the circle, the
+    /// probability mass of the radius R (χ with 2 degrees of freedom, P(R > r) = e^(−r²/2))
+    /// on the cells of the ray where the system fails (each cell judged at its midpoint).
+    fn directional_integral(g: fn(&[f64]) -> f64) -> f64 {
+        let (directions, dr, r_max) = (20_000, 1e-3, 12.0);
+        let mut total = 0.0;
+        for k in 0..directions {
+            let theta = std::f64::consts::TAU * (k as f64 + 0.5) / directions as f64;
+            let (c, s) = (theta.cos(), theta.sin());
+            let mut r = 0.0;
+            while r < r_max {
+                let mid = r + 0.5 * dr;
+                if g(&[mid * c, mid * s]) > 1.0 {
+                    total += (-0.5 * r * r).exp() - (-0.5 * (r + dr) * (r + dr)).exp();
+                }
+                r += dr;
+            }
+        }
+        total / directions as f64
+    }
+
+    /// Not met yet (issue 35): 74 % of 500 intervals cover the four-branch system's p; chains
+    /// that stay in one branch make Au & Beck's CoV too small there. Run with `--ignored`.
+    #[test]
+    #[ignore]
+    fn the_four_branch_series_system_is_covered() {
+        let exact = directional_integral(four_branch);
+        // The published value for k = 6 (the branches' 6/√2) is 4.46e-3.
+        assert!(
+            (exact - 4.46e-3).abs() < 2e-5,
+            "directional integration gives {exact}"
+        );
+        let (covered, reported, measured) = coverage(2, &[], &four_branch, exact, 500);
+        assert!(covered >= 0.9, "covered {covered}");
+        assert!(reported >= 0.7 * measured, "CoV {reported} vs {measured}");
+    }
+
     #[test]
     fn the_design_point_is_the_nearest_failure() {
         let r = subset_simulation(10, &[], &linear(10, 4.0), SETTINGS, 7);
