@@ -13,7 +13,6 @@ use laservs::internal::config::LoadedConfig;
 use laservs::internal::scenario::Scenario;
 use nalgebra::Matrix3;
 use std::path::Path;
-use std::process::Command;
 
 const MODULES: &str = "cv2, numpy, yaml";
 
@@ -219,16 +218,11 @@ fn the_report_records_what_the_file_gave() {
         1,
     );
     std::fs::write(dir.path().join("rig.toml"), &source).unwrap();
-    let laservs = |args: &[&str]| {
-        let out = Command::new(env!("CARGO_BIN_EXE_laservs"))
-            .args(args)
-            .current_dir(dir.path())
-            .output()
-            .unwrap();
-        common::stdout_of_success(&out)
-    };
     let run = ["--quiet", "--backend", "cpu", "--trials", "6"];
-    laservs(&[&["run", "rig.toml", "--out", "a"][..], &run].concat());
+    common::laservs_in(
+        dir.path(),
+        &[&["run", "rig.toml", "--out", "a"][..], &run].concat(),
+    );
     let as_run = std::fs::read_to_string(dir.path().join("a/config.toml")).unwrap();
     assert!(!as_run.contains("file = "), "{as_run}");
     assert!(
@@ -249,19 +243,10 @@ fn the_report_records_what_the_file_gave() {
         elsewhere.path().join("as_run.toml"),
     )
     .unwrap();
-    let rerun = Command::new(env!("CARGO_BIN_EXE_laservs"))
-        .args([&["run", "as_run.toml", "--out", "b"][..], &run].concat())
-        .current_dir(elsewhere.path())
-        .output()
-        .unwrap();
-    common::stdout_of_success(&rerun);
+    let rerun = [&["run", "as_run.toml", "--out", "b"][..], &run].concat();
+    common::laservs_in(elsewhere.path(), &rerun);
     let csv = |d: &Path, name: &str| {
-        let out = Command::new(env!("CARGO_BIN_EXE_laservs"))
-            .args(["export", name, "--csv", "--out", "rows.csv"])
-            .current_dir(d)
-            .output()
-            .unwrap();
-        common::stdout_of_success(&out);
+        common::laservs_in(d, &["export", name, "--csv", "--out", "rows.csv"]);
         std::fs::read_to_string(d.join("rows.csv")).unwrap()
     };
     assert_eq!(csv(dir.path(), "a"), csv(elsewhere.path(), "b"));

@@ -22,16 +22,7 @@ use laservs::internal::model::Law;
 const TRIALS: u32 = 100;
 
 fn rig() -> laservs::internal::config::LoadedConfig {
-    let source = common::paper_with_every_law()
-        .replacen("start = [-0.12, 0.10, 1.0]\n", "", 1)
-        .replacen("target = [0.10, -0.08, 1.0]\n", "", 1)
-        .replacen(
-            "[sensor]",
-            "[scenario]\nstart_cone_deg = 8\ntarget_cone_deg = 8\n\n[sensor]",
-            1,
-        );
-    assert!(source.contains("start_cone_deg") && !source.contains("start = "));
-    common::load(&source)
+    common::load(&common::paper_on_cones(&common::paper_with_every_law()))
 }
 
 /// The hand table: does `law` read the belief that `key` perturbs?

@@ -16,7 +16,7 @@
 
 mod common;
 
-use common::harness;
+use common::{harness, with_controllers};
 use laservs::internal::campaign::plan::{Overrides, plan};
 use laservs::internal::campaign::run::Preparer;
 use laservs::internal::check::compare_backends;
@@ -25,15 +25,6 @@ use laservs::internal::config::LoadedConfig;
 use laservs::internal::engine::Engine;
 use laservs::internal::model::{Failure, Law};
 use std::path::Path;
-
-fn with_controllers(source: &str, laws: &[Law]) -> String {
-    let line = source
-        .lines()
-        .find(|l| l.starts_with("controllers = "))
-        .expect("the config lists its controllers");
-    let names: Vec<String> = laws.iter().map(|l| format!("\"{l}\"")).collect();
-    source.replacen(line, &format!("controllers = [{}]", names.join(", ")), 1)
-}
 
 /// 1: CPU and `gpu` agree on the check campaign for `law`.
 fn backends_agree(law: Law, gpu: &Engine) -> Result<(), String> {
@@ -76,14 +67,7 @@ fn nominal(law: Law, engine: &Engine) -> Result<(), String> {
 
 /// 3: the measured reads row against the registry's declaration.
 fn reads_as_declared(law: Law) -> Result<(), String> {
-    let source = with_controllers(&common::paper_source(), &[law])
-        .replacen("start = [-0.12, 0.10, 1.0]\n", "", 1)
-        .replacen("target = [0.10, -0.08, 1.0]\n", "", 1)
-        .replacen(
-            "[sensor]",
-            "[scenario]\nstart_cone_deg = 8\ntarget_cone_deg = 8\n\n[sensor]",
-            1,
-        );
+    let source = common::paper_on_cones(&with_controllers(&common::paper_source(), &[law]));
     let reads = measure(&common::load(&source), &PROBES, 12).map_err(|e| e.to_string())?;
     for (p, probe) in reads.probes.iter().enumerate() {
         let key = probe.key.name();
@@ -108,14 +92,7 @@ fn exact_calibration_converges(law: Law) -> Result<(), String> {
     if law.is_negative_control() {
         return Ok(());
     }
-    let source = with_controllers(&common::paper_source(), &[law])
-        .replacen("start = [-0.12, 0.10, 1.0]\n", "", 1)
-        .replacen("target = [0.10, -0.08, 1.0]\n", "", 1)
-        .replacen(
-            "[sensor]",
-            "[scenario]\nstart_cone_deg = 8\ntarget_cone_deg = 8\n\n[sensor]",
-            1,
-        );
+    let source = common::paper_on_cones(&with_controllers(&common::paper_source(), &[law]));
     let cfg: LoadedConfig = common::load(&source);
     let over = Overrides {
         trials: Some(60),

@@ -102,32 +102,9 @@ fn robustness_with(laws: &str, sim: &str) -> String {
 
 /// The rows of `config` on the CPU, by law: each law's CSV lines (the law column included).
 fn rows_by_law(dir: &std::path::Path, name: &str, config: &str) -> BTreeMap<String, Vec<String>> {
-    std::fs::write(dir.join(format!("{name}.toml")), config).unwrap();
-    let laservs = |args: &[&str]| {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_laservs"))
-            .args(args)
-            .current_dir(dir)
-            .output()
-            .unwrap();
-        common::stdout_of_success(&out)
-    };
-    let toml = format!("{name}.toml");
-    let run = [
-        "run",
-        &toml,
-        "--quiet",
-        "--backend",
-        "cpu",
-        "--trials",
-        "60",
-        "--out",
-        name,
-    ];
-    laservs(&run);
-    let csv = format!("{name}.csv");
-    laservs(&["export", name, "--csv", "--out", &csv]);
+    let csv = common::cpu_rows_csv(dir, name, config, 60);
     let mut by_law = BTreeMap::new();
-    for row in common::csv_rows(&dir.join(&csv)) {
+    for row in common::csv_rows(&csv) {
         let mut line: Vec<(String, String)> = row.into_iter().collect();
         line.sort();
         let law = line
@@ -185,12 +162,7 @@ fn gain_schedules_agree_on_both_backends() {
         robustness_with(LAWS, sim)
     );
     std::fs::write(dir.path().join("gains.toml"), source).unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_laservs"))
-        .args(["check", "gains.toml", "--trials", "150"])
-        .current_dir(dir.path())
-        .output()
-        .unwrap();
-    let out = common::stdout_of_success(&out);
+    let out = common::laservs_in(dir.path(), &["check", "gains.toml", "--trials", "150"]);
     assert!(out.contains("check passed"), "{out}");
 }
 

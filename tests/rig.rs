@@ -9,29 +9,7 @@ use std::path::Path;
 use std::process::Command;
 
 fn run_rows(dir: &Path, name: &str, config: &str) -> String {
-    std::fs::write(dir.join(format!("{name}.toml")), config).unwrap();
-    let laservs = |args: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_laservs"))
-            .args(args)
-            .current_dir(dir)
-            .output()
-            .unwrap()
-    };
-    let toml = format!("{name}.toml");
-    common::stdout_of_success(&laservs(&[
-        "run",
-        &toml,
-        "--quiet",
-        "--backend",
-        "cpu",
-        "--trials",
-        "12",
-        "--out",
-        name,
-    ]));
-    let csv = format!("{name}.csv");
-    common::stdout_of_success(&laservs(&["export", name, "--csv", "--out", &csv]));
-    std::fs::read_to_string(dir.join(csv)).unwrap()
+    std::fs::read_to_string(common::cpu_rows_csv(dir, name, config, 12)).unwrap()
 }
 
 /// `[[a, b, c], ...]` in TOML, each number as Rust writes it back exactly.

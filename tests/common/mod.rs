@@ -84,13 +84,73 @@ pub const REFERENCE_TABLE: [Reference; 7] = [
 
 /// configs/paper.toml with every law of the registry as its controllers.
 pub fn paper_with_every_law() -> String {
-    let names: Vec<String> = Law::ALL.iter().map(|l| format!("\"{l}\"")).collect();
-    let paper = paper_source();
-    let line = paper
+    with_controllers(&paper_source(), &Law::ALL)
+}
+
+/// `source` with `laws` as its controllers.
+pub fn with_controllers(source: &str, laws: &[Law]) -> String {
+    let line = source
         .lines()
         .find(|l| l.starts_with("controllers = "))
-        .expect("configs/paper.toml lists its controllers");
-    paper.replacen(line, &format!("controllers = [{}]", names.join(", ")), 1)
+        .expect("the config lists its controllers");
+    let names: Vec<String> = laws.iter().map(|l| format!("\"{l}\"")).collect();
+    source.replacen(line, &format!("controllers = [{}]", names.join(", ")), 1)
+}
+
+/// A config built on configs/paper.toml (`source`) with its start and target drawn on 8°
+/// cones instead.
+pub fn paper_on_cones(source: &str) -> String {
+    let out = source
+        .replacen("start = [-0.12, 0.10, 1.0]\n", "", 1)
+        .replacen("target = [0.10, -0.08, 1.0]\n", "", 1)
+        .replacen(
+            "[sensor]",
+            "[scenario]\nstart_cone_deg = 8\ntarget_cone_deg = 8\n\n[sensor]",
+            1,
+        );
+    assert!(out.contains("start_cone_deg") && !out.contains("start = "));
+    out
+}
+
+/// Runs `laservs ARGS` in `dir` and returns its standard output; a failure panics with its
+/// standard error.
+pub fn laservs_in(dir: &std::path::Path, args: &[&str]) -> String {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_laservs"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    stdout_of_success(&out)
+}
+
+/// `config` (written to `dir/NAME.toml`) run on the CPU at `trials` into `dir/NAME`, and its
+/// table exported as `dir/NAME.csv`: that file's path.
+pub fn cpu_rows_csv(
+    dir: &std::path::Path,
+    name: &str,
+    config: &str,
+    trials: u32,
+) -> std::path::PathBuf {
+    let toml = format!("{name}.toml");
+    std::fs::write(dir.join(&toml), config).unwrap();
+    let trials = trials.to_string();
+    laservs_in(
+        dir,
+        &[
+            "run",
+            &toml,
+            "--quiet",
+            "--backend",
+            "cpu",
+            "--trials",
+            &trials,
+            "--out",
+            name,
+        ],
+    );
+    let csv = format!("{name}.csv");
+    laservs_in(dir, &["export", name, "--csv", "--out", &csv]);
+    dir.join(csv)
 }
 
 /// The `summary.json` at `path` as JSON, without its `run` key (the machine's, not the
