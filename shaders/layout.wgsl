@@ -66,9 +66,9 @@ struct Trial {
     // The law's plane: normal in xyz, distance in w.
     plane: vec4<f32>,
     start: vec4<f32>,
-    // dt, 0 (the gains are per law: `gains`), tolerance_px, max_rate
+    // dt, 1 when the trial computes its performance value (else 0), tolerance_px, max_rate
     sim: vec4<f32>,
-    // pixel_noise_px, encoder_noise_rad, cos(range), 0
+    // pixel_noise_px, encoder_noise_rad, cos(range), range (rad)
     sensor: vec4<f32>,
     // steps, latency_frames, number of cameras, the failure decided before the first step
     // (crate::model::Failure; 0 when the trial runs)
@@ -100,7 +100,7 @@ struct TrialResult {
     converged: u32,
     present: u32,
     recorded: u32,
-    metrics: array<f32, 13>,
+    metrics: array<f32, 14>,
 }
 
 // One recorded step (cpu::trial::StepRecord). flags: bit 0 omega is present; bit 1 + i camera i

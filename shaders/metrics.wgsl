@@ -15,6 +15,7 @@ const METRIC_STEREO_DEGENERATE_STEPS: u32 = 9u;
 const METRIC_FINAL_ERROR_ACROSS_PX: u32 = 10u;
 const METRIC_FINAL_ERROR_ALONG_PX: u32 = 11u;
 const METRIC_FIXED_POINT_ERROR_PX: u32 = 12u;
+const METRIC_PERFORMANCE: u32 = 13u;
 // Below this error (px) ln e is taken at the floor (cpu::metrics::TAIL_ERROR_FLOOR_PX).
 const TAIL_ERROR_FLOOR_PX: f32 = 1e-30;
 
@@ -61,6 +62,52 @@ struct MetricsAccumulator {
     // The stereo correction applies (cpu::metrics' stereo_degenerate is Some), and its count.
     stereo: bool,
     stereo_degenerate: u32,
+    // The performance value is wanted (cpu::metrics' margin is Some), and the largest margin of
+    // the running failure modes so far.
+    performance: bool,
+    margin: f32,
+}
+
+// cpu::metrics::PERFORMANCE_OF_DISCRETE_FAILURE and PERFORMANCE_OF_FAILURE.
+const PERFORMANCE_OF_DISCRETE_FAILURE: f32 = 2.0;
+const PERFORMANCE_OF_FAILURE: f32 = 1.00000012;
+
+// cpu::metrics::image_margin: the larger of |2x/W − 1| and |2y/H − 1|, 1 on the border.
+fn image_margin(cam: Camera, uv: vec2<f32>) -> f32 {
+    let m = abs(2.0 * uv / cam.size.xy - vec2<f32>(1.0));
+    return max(m.x, m.y);
+}
+
+// cpu::metrics::mirror_margin: the beam's angle from the rest beam over the range.
+fn mirror_margin(z_z: f32, range_rad: f32) -> f32 {
+    return acos(clamp(z_z, -1.0, 1.0)) / range_rad;
+}
+
+// cpu::metrics::MetricsAccumulator::bound.
+fn metrics_bound(acc: ptr<function, MetricsAccumulator>, margin: f32) {
+    if (WITH_PERFORMANCE && (*acc).performance) {
+        (*acc).margin = max((*acc).margin, margin);
+    }
+}
+
+// cpu::metrics::MetricsAccumulator::performance, into r.
+fn set_performance(r: ptr<function, TrialResult>, acc: MetricsAccumulator, failure: u32, failed: bool) {
+    if (!(WITH_PERFORMANCE && acc.performance)) {
+        return;
+    }
+    var g = max(acc.margin, acc.last_error_px / acc.tolerance_px);
+    if (failure == FAILURE_LEFT_FOV || failure == FAILURE_MIRROR_LIMIT || failure == FAILURE_DIVERGED) {
+        g = acc.margin;
+    } else if (failure != FAILURE_NONE) {
+        g = PERFORMANCE_OF_DISCRETE_FAILURE;
+    }
+    if (failed) {
+        g = max(g, PERFORMANCE_OF_FAILURE);
+    } else {
+        g = min(g, 1.0);
+    }
+    (*r).metrics[METRIC_PERFORMANCE] = g;
+    (*r).present = (*r).present | (1u << METRIC_PERFORMANCE);
 }
 
 // ceil(0.8 steps), as cpu::metrics::tail_from.
@@ -71,7 +118,7 @@ fn tail_from(steps: u32) -> u32 {
 fn metrics_new(dt: f32, steps: u32, tolerance_px: f32, tracking: bool, target_px: vec2<f32>) -> MetricsAccumulator {
     let first = tail_from(steps);
     let centre = 0.5 * (f32(first) + f32(steps));
-    return MetricsAccumulator(dt, tolerance_px, tracking, target_px, target_px, 0.0, 0.0, 0.0, NO_STEP, NO_STEP, 0.0, false, 0.0, 0u, 0.0, first, centre, 0u, 0.0, 0.0, 0.0, 0.0, false, 0u);
+    return MetricsAccumulator(dt, tolerance_px, tracking, target_px, target_px, 0.0, 0.0, 0.0, NO_STEP, NO_STEP, 0.0, false, 0.0, 0u, 0.0, first, centre, 0u, 0.0, 0.0, 0.0, 0.0, false, 0u, false, 0.0);
 }
 
 fn distance_to_segment(p: vec2<f32>, a: vec2<f32>, b: vec2<f32>) -> f32 {
@@ -140,9 +187,11 @@ fn metrics_finish(acc: MetricsAccumulator, failure: u32) -> TrialResult {
         r.present = r.present | (1u << METRIC_STEREO_DEGENERATE_STEPS);
     }
     if (failure != FAILURE_NONE) {
+        set_performance(&r, acc, failure, true);
         return r;
     }
     let converged = acc.last_error_px <= acc.tolerance_px;
+    set_performance(&r, acc, FAILURE_NONE, !converged);
     if (converged) {
         r.converged = 1u;
         var settle_step = 0u;

@@ -14,6 +14,8 @@ override WITH_STEREO: bool = true;
 // Set false for batches in which no camera, true or believed, has lens distortion: the
 // distortion's code paths are then skipped exactly, as the CPU skips them.
 override WITH_DISTORTION: bool = true;
+// Set true for batches of rare-event estimation, whose trials compute their performance value.
+override WITH_PERFORMANCE: bool = false;
 // The law every invocation runs, or ANY_LAW: each reads its own from params. lavapipe runs
 // every branch masked on both sides, uniform condition or not, so a law switch costs all six
 // laws; a specialised pipeline runs one.
@@ -131,6 +133,10 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
     if (failed_before != FAILURE_NONE) {
         var out: TrialResult;
         out.failure = failed_before;
+        if (WITH_PERFORMANCE && trials[index].sim.y != 0.0) {
+            out.metrics[METRIC_PERFORMANCE] = PERFORMANCE_OF_DISCRETE_FAILURE;
+            out.present = 1u << METRIC_PERFORMANCE;
+        }
         return out;
     }
     let cam0 = trials[index].cameras[0];
@@ -158,6 +164,8 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
     let target_offset = trials[index].target_offset;
     let fixed_target = target_images(cam0, cam1, law_cam0, law_cam1, n_cams, path, surface, 0.0, target_offset);
     var acc = metrics_new(dt, steps, tolerance_px, tracking, fixed_target.pixels[0]);
+    acc.performance = trials[index].sim.y != 0.0;
+    let range_rad = trials[index].sensor.w;
     let stereo_scale = trials[index].stereo_e0.w;
     let stereo_origin = trials[index].stereo_origin;
     let stereo = StereoPair(trials[index].stereo_f, trials[index].stereo_e0.xyz, trials[index].stereo_e1.xyz);
@@ -203,6 +211,7 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
             failure = FAILURE_MISSED_SURFACE;
             break;
         }
+        metrics_bound(&acc, mirror_margin(z.z, range_rad));
         if (!within_range(z, cos_range)) {
             failure = FAILURE_MIRROR_LIMIT;
             break;
@@ -221,6 +230,12 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
             raw0.in_front = raw0.in_front && p0.in_front;
             raw1 = raw_pixel(cam1, p1.uv);
             raw1.in_front = raw1.in_front && p1.in_front;
+        }
+        if (raw0.in_front) {
+            metrics_bound(&acc, image_margin(cam0, raw0.uv));
+        }
+        if (used > 1u && raw1.in_front) {
+            metrics_bound(&acc, image_margin(cam1, raw1.uv));
         }
         if (!(raw0.in_front && in_image(cam0, raw0.uv)) || (used > 1u && !(raw1.in_front && in_image(cam1, raw1.uv)))) {
             failure = FAILURE_LEFT_FOV;
@@ -242,9 +257,12 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
         }
         if (k == 0u) {
             diverge_above = max(10.0 * error_px, diagonal(cam0));
-        } else if (error_px > diverge_above) {
-            failure = FAILURE_DIVERGED;
-            break;
+        } else {
+            metrics_bound(&acc, error_px / diverge_above);
+            if (error_px > diverge_above) {
+                failure = FAILURE_DIVERGED;
+                break;
+            }
         }
         metrics_update(&acc, k, error_px, error_mm, p0.uv);
         last_p0 = p0.uv;

@@ -427,6 +427,7 @@ mod tests {
             final_error_across_px: None,
             final_error_along_px: None,
             fixed_point_error_px: None,
+            performance: None,
         }
     }
 

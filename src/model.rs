@@ -189,7 +189,7 @@ impl fmt::Display for Failure {
 /// GPU result layout and the WGSL constants (`METRIC_*`, checked by the shared-constants test)
 /// all derive from this one list.
 macro_rules! metrics {
-    ($( $variant:ident = $code:literal, $field:ident, $unit:literal, $tracking:literal, $stereo:literal, $incoherent:literal, $meaning:literal; )*) => {
+    ($( $variant:ident = $code:literal, $field:ident, $unit:literal, $tracking:literal, $stereo:literal, $incoherent:literal, $rare:literal, $meaning:literal; )*) => {
         /// A per-trial metric (docs/model.md, "Metrics"); its code indexes `TrialResult::metrics`.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
         #[serde(rename_all = "snake_case")]
@@ -229,6 +229,11 @@ macro_rules! metrics {
             pub fn incoherent_only(self) -> bool {
                 match self { $(Metric::$variant => $incoherent,)* }
             }
+
+            /// Computed for rare-event estimation only (`[rare]`), never a column of the table.
+            pub fn rare_only(self) -> bool {
+                match self { $(Metric::$variant => $rare,)* }
+            }
         }
 
         /// The outcome of one trial, in camera 0: `None` where a metric does not apply.
@@ -257,39 +262,41 @@ macro_rules! metrics {
 }
 
 metrics! {
-    SettleTimeS = 0, settle_time_s, "s", false, false, false,
+    SettleTimeS = 0, settle_time_s, "s", false, false, false, false,
         "time of the first step from which the image error stays within tolerance (converged trials only)";
-    FinalErrorPx = 1, final_error_px, "px", false, false, false,
+    FinalErrorPx = 1, final_error_px, "px", false, false, false, false,
         "image error in camera 0 at the last step";
-    FinalErrorMm = 2, final_error_mm, "mm", false, false, false,
+    FinalErrorMm = 2, final_error_mm, "mm", false, false, false, false,
         "distance of the spot from its target on the surface at the last step";
-    StraightnessPx = 3, straightness_px, "px", false, false, false,
+    StraightnessPx = 3, straightness_px, "px", false, false, false, false,
         "largest distance of the image path from the straight segment start-target (regulation)";
-    T90S = 4, t90_s, "s", false, false, false,
+    T90S = 4, t90_s, "s", false, false, false, false,
         "first time the image error is at most 10 % of the initial error";
-    Rate = 5, rate, "1/s", false, false, false,
+    Rate = 5, rate, "1/s", false, false, false, false,
         "ln 10 / t90_s, the equivalent exponential rate (ideal: about the gain)";
-    TrackingRmsPx = 6, tracking_rms_px, "px", true, false, false,
+    TrackingRmsPx = 6, tracking_rms_px, "px", true, false, false, false,
         "tracking only: RMS image error from the first settle on";
-    TrackingMaxPx = 7, tracking_max_px, "px", true, false, false,
+    TrackingMaxPx = 7, tracking_max_px, "px", true, false, false, false,
         "tracking only: largest image error from the first settle on";
-    TailRatePerS = 8, tail_rate_per_s, "1/s", false, false, false,
+    TailRatePerS = 8, tail_rate_per_s, "1/s", false, false, false, false,
         "-d ln e/dt, least squares over the steps k >= 0.8 N; trials that reach the horizon unconverged only";
-    StereoDegenerateSteps = 9, stereo_degenerate_steps, "steps", false, true, false,
+    StereoDegenerateSteps = 9, stereo_degenerate_steps, "steps", false, true, false, false,
         "stereo correction only: steps whose measured pair was left uncorrected, a spot at its image's epipole (laws that use both cameras)";
-    FinalErrorAcrossPx = 10, final_error_across_px, "px", false, false, true,
+    FinalErrorAcrossPx = 10, final_error_across_px, "px", false, false, true, false,
         "incoherent targets only: distance of camera 0's given target from the final beam's epipolar line in camera 0, at the last step";
-    FinalErrorAlongPx = 11, final_error_along_px, "px", false, false, true,
+    FinalErrorAlongPx = 11, final_error_along_px, "px", false, false, true, false,
         "incoherent targets only: the rest of final_error_px, along that line (final_error_px² = across² + along²)";
-    FixedPointErrorPx = 12, fixed_point_error_px, "px", false, false, true,
+    FixedPointErrorPx = 12, fixed_point_error_px, "px", false, false, true, false,
         "incoherent targets only: distance in camera 0 of the final spot from the image of the trifocal law's fixed point (regulation, two cameras)";
+    Performance = 13, performance, "1", false, false, false, true,
+        "rare-event estimation only: the performance value, the largest margin over the failure modes, above 1 exactly when the trial fails (docs/model.md, \"Performance value\")";
 }
 
 impl Metric {
     /// docs/outputs.md's table of the table's metric columns (a test holds the page to it).
     pub fn markdown_table() -> String {
         let mut out = String::from("| column | unit | meaning |\n|---|---|---|\n");
-        for m in Metric::ALL {
+        for m in Metric::ALL.into_iter().filter(|m| !m.rare_only()) {
             out += &format!("| `{}` | {} | {} |\n", m.name(), m.unit(), m.meaning());
         }
         out
@@ -302,6 +309,7 @@ impl Metric {
             (tracking || !m.tracking_only())
                 && (stereo || !m.stereo_only())
                 && (incoherent || !m.incoherent_only())
+                && !m.rare_only()
         })
     }
 }

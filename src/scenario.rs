@@ -29,6 +29,8 @@ pub struct Sim {
     /// Each law's gain λ(x), indexed by its code.
     pub gains: [GainSchedule; Law::ALL.len()],
     pub tolerance_px: f64,
+    /// Whether the trial computes its performance value (rare-event estimation, `[rare]`).
+    pub performance: bool,
 }
 
 impl Sim {

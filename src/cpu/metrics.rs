@@ -29,6 +29,32 @@ pub struct MetricsAccumulator {
     /// Steps whose measured pair the stereo correction left as it was; `None` where the trial
     /// corrects no pair (no correction, or a law that uses one camera).
     pub stereo_degenerate: Option<u32>,
+    /// The largest margin of the running failure modes so far (field of view, mirror range,
+    /// divergence); `None` where the performance value is not wanted.
+    margin: Option<f64>,
+}
+
+/// The performance value of a trial that failed without a margin of its own (the spot missed
+/// the surface, a singular law, a non-finite value, calibration or undistortion failed).
+pub const PERFORMANCE_OF_DISCRETE_FAILURE: f64 = 2.0;
+
+/// The smallest performance value of a failed trial: a trial failing exactly at a margin of 1
+/// (a pixel on the image's edge) is put above 1, so that `performance > 1` is the failure.
+pub const PERFORMANCE_OF_FAILURE: f64 = 1.0 + f32::EPSILON as f64;
+
+/// How far the image point `p` is toward leaving an image of `width` × `height`: the larger of
+/// |2x/W − 1| and |2y/H − 1|, 1 on its border.
+#[inline]
+pub fn image_margin(p: &Vector2<f64>, width: f64, height: f64) -> f64 {
+    (2.0 * p.x / width - 1.0)
+        .abs()
+        .max((2.0 * p.y / height - 1.0).abs())
+}
+
+/// How far the beam `z` is toward the mirror's range: its angle from the rest beam over the range.
+#[inline]
+pub fn mirror_margin(z_z: f64, range_rad: f64) -> f64 {
+    z_z.clamp(-1.0, 1.0).acos() / range_rad
 }
 
 /// The least-squares slope of ln e against the step over the tail window k >= ceil(0.8 N), the
@@ -115,7 +141,39 @@ impl MetricsAccumulator {
             tracking_max: 0.0,
             tail: TailFit::new(steps),
             stereo_degenerate: None,
+            margin: None,
         }
+    }
+
+    /// Computes the performance value (`performance`) when `wanted`.
+    pub fn with_margin(mut self, wanted: bool) -> Self {
+        self.margin = wanted.then_some(0.0);
+        self
+    }
+
+    /// A running failure mode's margin at this step (above 1: that mode fails).
+    #[inline]
+    pub fn bound(&mut self, margin: f64) {
+        if let Some(m) = &mut self.margin {
+            *m = m.max(margin);
+        }
+    }
+
+    /// The performance value of the trial ending with `failure` (docs/model.md "Performance
+    /// value"): the running margins, with the final error over the tolerance for a trial that
+    /// ran to the end, above 1 exactly when it failed.
+    fn performance(&self, failure: Option<Failure>, failed: bool) -> Option<f64> {
+        let running = self.margin?;
+        let g = match failure.filter(|f| f.ends_trial()) {
+            Some(Failure::LeftFov | Failure::MirrorLimit | Failure::Diverged) => running,
+            Some(_) => PERFORMANCE_OF_DISCRETE_FAILURE,
+            None => running.max(self.last_error_px / self.tolerance_px),
+        };
+        Some(if failed {
+            g.max(PERFORMANCE_OF_FAILURE)
+        } else {
+            g.min(1.0)
+        })
     }
 
     /// Step `k`: image error `e_px` and spot error `e_mm`, true pixel `p` in camera 0.
@@ -154,6 +212,7 @@ impl MetricsAccumulator {
             .filter(|t| *t > 0.0)
             .map(|t| std::f64::consts::LN_10 / t);
         if let Some(failure) = failure.filter(|f| f.ends_trial()) {
+            let performance = self.performance(Some(failure), true);
             return Metrics {
                 converged: false,
                 failure,
@@ -170,6 +229,7 @@ impl MetricsAccumulator {
                 final_error_across_px: None,
                 final_error_along_px: None,
                 fixed_point_error_px: None,
+                performance,
             };
         }
         let converged = self.last_error_px <= self.tolerance_px;
@@ -201,6 +261,7 @@ impl MetricsAccumulator {
             final_error_across_px: None,
             final_error_along_px: None,
             fixed_point_error_px: None,
+            performance: self.performance(None, !converged),
         }
     }
 }

@@ -1,7 +1,9 @@
 //! One closed-loop trial, step by step, exactly as docs/model.md's "The closed loop, step by step" states it.
 
 use super::laws::{self, LawInput};
-use super::metrics::{Metrics, MetricsAccumulator};
+use super::metrics::{
+    Metrics, MetricsAccumulator, PERFORMANCE_OF_DISCRETE_FAILURE, image_margin, mirror_margin,
+};
 use super::mirror::{advance, encoder_reading, saturate, within_range};
 use super::rng::{Stream, draw, normal_pair};
 use super::stereo;
@@ -106,7 +108,11 @@ fn encoder_noise_of(w: [u32; 4]) -> (f64, f64) {
 pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metrics {
     if let Some(failure) = sc.failed {
         // Decided before the first step (calibration_failed): no step runs, no metric applies.
-        return Metrics::empty(false, failure);
+        let mut m = Metrics::empty(false, failure);
+        if sc.sim.performance {
+            m.performance = Some(PERFORMANCE_OF_DISCRETE_FAILURE);
+        }
+        return m;
     }
     let cams = &sc.cameras;
     let n_cams = cams.len();
@@ -125,7 +131,9 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
     };
     let target_px0 =
         target_images(sc, 0.0).map_or(Vector2::repeat(f64::NAN), |r| pixel(&r.pixels[0]));
-    let mut acc = MetricsAccumulator::new(dt, steps, sc.sim.tolerance_px, tracking, target_px0);
+    let mut acc = MetricsAccumulator::new(dt, steps, sc.sim.tolerance_px, tracking, target_px0)
+        .with_margin(sc.sim.performance);
+    let range_rad = sc.mirror.range_rad();
     if sc.stereo.is_some() && used > 1 {
         acc.stereo_degenerate = Some(0);
     }
@@ -142,6 +150,7 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
         let Some(d) = sc.surface.intersect(&z, t) else {
             return acc.finish(Some(Failure::MissedSurface));
         };
+        acc.bound(mirror_margin(z.z, range_rad));
         if !within_range(&z, cos_range) {
             return acc.finish(Some(Failure::MirrorLimit));
         }
@@ -153,6 +162,11 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
         for (i, cam) in cams.iter().enumerate() {
             p_true[i] = cam.project(&spot);
             p_raw[i] = p_true[i].and_then(|p| cam.raw(&p));
+        }
+        for i in 0..used {
+            if let Some(p) = p_raw[i] {
+                acc.bound(image_margin(&p.xy(), cams[i].width, cams[i].height));
+            }
         }
         if (0..used).any(|i| !p_raw[i].is_some_and(|p| cams[i].in_image(&p))) {
             return acc.finish(Some(Failure::LeftFov));
@@ -176,8 +190,11 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
         }
         if k == 0 {
             diverge_above = (10.0 * error_px).max(cams[0].diagonal());
-        } else if error_px > diverge_above {
-            return acc.finish(Some(Failure::Diverged));
+        } else {
+            acc.bound(error_px / diverge_above);
+            if error_px > diverge_above {
+                return acc.finish(Some(Failure::Diverged));
+            }
         }
         acc.update(k, error_px, error_mm, pixel(&p0));
         last = (p0, p_star[0]);

@@ -341,12 +341,18 @@ impl Trial {
                 p
             },
             start: v4(&sc.start),
-            sim: [sc.sim.dt, 0.0, sc.sim.tolerance_px, sc.mirror.max_rate].map(|x| x as f32),
+            sim: [
+                sc.sim.dt,
+                f64::from(u8::from(sc.sim.performance)),
+                sc.sim.tolerance_px,
+                sc.mirror.max_rate,
+            ]
+            .map(|x| x as f32),
             sensor: [
                 sc.sensor.pixel_noise_px,
                 sc.sensor.encoder_noise_rad,
                 sc.mirror.cos_range(),
-                0.0,
+                sc.mirror.range_rad(),
             ]
             .map(|x| x as f32),
             ints: [
@@ -527,7 +533,7 @@ mod tests {
             present: 0b10_0010,
             recorded: 0,
             metrics: [
-                0.0, 1.5, 0.0, 0.0, 0.0, 7.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                0.0, 1.5, 0.0, 0.0, 0.0, 7.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
             ],
         };
         let m = r.metrics();

@@ -54,6 +54,7 @@ pub struct Needs {
     latency: bool,
     stereo: bool,
     distortion: bool,
+    performance: bool,
 }
 
 impl Needs {
@@ -68,6 +69,7 @@ impl Needs {
         latency: true,
         stereo: true,
         distortion: true,
+        performance: true,
     };
 
     /// What one trial needs.
@@ -85,6 +87,7 @@ impl Needs {
             stereo: t.stereo_e0[3] > 0.0,
             distortion: t.cameras.iter().any(|c| c.d2[2] != 0.0)
                 || t.law_cameras.iter().any(|c| c.d2[1] != 0.0),
+            performance: t.sim[1] != 0.0,
         }
     }
 
@@ -101,6 +104,7 @@ impl Needs {
             latency: self.latency || o.latency,
             stereo: self.stereo || o.stereo,
             distortion: self.distortion || o.distortion,
+            performance: self.performance || o.performance,
         }
     }
 
@@ -138,6 +142,7 @@ impl Variant {
             ("WITH_LATENCY", f64::from(needs.latency)),
             ("WITH_STEREO", f64::from(needs.stereo)),
             ("WITH_DISTORTION", f64::from(needs.distortion)),
+            ("WITH_PERFORMANCE", f64::from(needs.performance)),
             ("WITH_RECORDING", f64::from(recording)),
         ];
         if let Variant::Specialised(law, _) = self {

@@ -28,6 +28,7 @@ pub(super) fn sim(cfg: &LoadedConfig, sampler: &mut Sampler) -> Result<Sim> {
         steps: sampler.int(Key::SimSteps, &s.steps),
         gains: gains(cfg, sampler)?,
         tolerance_px: drawn(cfg, sampler, Key::SimTolerancePx, &s.tolerance_px)?,
+        performance: false,
     };
     if sim.steps == 0 {
         return Err(cfg.error("sim.steps", "must be at least 1"));
