@@ -1,13 +1,17 @@
 //! Subset simulation (Au & Beck 2001) for small failure probabilities: `P(G(u) > 1)` for
 //! independent standard normal inputs `u`, through intermediate failure events `G > b_i` whose
 //! thresholds are the `1 − p0` quantiles of each level, each level's samples grown from the
-//! previous level's failures by Markov chains (component-wise modified Metropolis). A group of
-//! inputs that must be redrawn as a whole (a trial's noise) is one component whose proposal
-//! keeps it or redraws it from its prior.
+//! previous level's failures by Markov chains (component-wise modified Metropolis with the
+//! conditional-sampling proposal of Papaioannou et al. 2015), run in lockstep so that each
+//! step of every chain is one batch of evaluations. A group of inputs that must be redrawn as
+//! a whole (a trial's noise) is one component whose proposal keeps it or redraws it from its
+//! prior.
 //!
-//! Reported: the estimate, its coefficient of variation with each level's chain correlation
-//! (Au & Beck's γ, which ignores the correlation between levels, so it is biased low), a
-//! log-normal 95 % interval, the evaluations spent, and the failures' most probable point.
+//! Reported: the estimate; its coefficient of variation, the larger of Au & Beck's (each
+//! level's chain correlation γ, blind to the correlation between levels, so biased low) and
+//! the lineage estimate (each first-level sample's descendants' influence on ln p̂, which
+//! carries that correlation); a log-normal 95 % interval; the evaluations per level; the
+//! failures' most probable point.
 
 use crate::cpu::rng::{normal_pair, philox4x32_10};
 use std::ops::Range;
@@ -23,6 +27,25 @@ pub struct SubsetSettings {
     pub max_levels: usize,
 }
 
+/// The input space: `dim` independent standard normals, of which the blocks `redrawn` are
+/// labels of something drawn as a whole (a trial's per-step noise): a proposal keeps such a
+/// block or redraws it from its prior, never moves it a little, and the design point ignores it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Space {
+    pub dim: usize,
+    pub redrawn: Vec<Range<usize>>,
+}
+
+impl Space {
+    /// The squared distance of `x` from the origin over the inputs that are not labels.
+    pub fn norm2(&self, x: &[f64]) -> f64 {
+        (0..self.dim)
+            .filter(|j| !self.redrawn.iter().any(|b| b.contains(j)))
+            .map(|j| x[j] * x[j])
+            .sum()
+    }
+}
+
 /// One level: its threshold on G, its conditional probability and its chains' correlation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Level {
@@ -31,6 +54,8 @@ pub struct Level {
     pub gamma: f64,
     /// Fraction of the chains' candidates accepted (1 for the first, crude level).
     pub acceptance: f64,
+    /// Evaluations of G that made this level's samples.
+    pub evaluations: u64,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -49,15 +74,24 @@ pub struct SubsetEstimate {
     pub reached: bool,
 }
 
-/// Standard normal and uniform numbers from Philox, keyed by the seed.
-struct Stream {
+/// Why an estimate could not be made.
+#[derive(Debug, PartialEq)]
+pub enum SubsetError<E> {
+    /// The performance function failed.
+    Evaluate(E),
+    /// Draws from the prior kept landing outside the admissible set (G is NaN there).
+    Inadmissible { rounds: u32 },
+}
+
+/// Standard normal numbers from Philox, keyed by the seed.
+pub(crate) struct Stream {
     key: [u32; 2],
     counter: u64,
     spare: Option<f64>,
 }
 
 impl Stream {
-    fn new(seed: u64, stream: u32) -> Self {
+    pub(crate) fn new(seed: u64, stream: u32) -> Self {
         Stream {
             key: [
                 seed as u32,
@@ -74,7 +108,7 @@ impl Stream {
         philox4x32_10([c as u32, (c >> 32) as u32, 0x5355_5353, 0], self.key)
     }
 
-    fn normal(&mut self) -> f64 {
+    pub(crate) fn normal(&mut self) -> f64 {
         if let Some(z) = self.spare.take() {
             return z;
         }
@@ -83,82 +117,77 @@ impl Stream {
         self.spare = Some(b);
         a
     }
+
+    /// A uniform number in (0, 1).
+    fn uniform(&mut self) -> f64 {
+        crate::cpu::rng::uniform_open(self.words()[0])
+    }
+
+    pub(crate) fn point(&mut self, dim: usize) -> Vec<f64> {
+        (0..dim).map(|_| self.normal()).collect()
+    }
 }
 
-/// A component of the input: one coordinate, or a block redrawn as a whole.
-fn components(dim: usize, blocks: &[Range<usize>]) -> Vec<Range<usize>> {
-    let mut out: Vec<Range<usize>> = blocks.to_vec();
-    for i in 0..dim {
-        if !blocks.iter().any(|b| b.contains(&i)) {
-            out.push(i..i + 1);
+/// How a component of the input moves in a chain.
+#[derive(Clone, Debug, PartialEq)]
+enum Move {
+    /// Conditional sampling: `ρ x + √(1 − ρ²) ξ`, ρ set from the level's spread.
+    Continuous(f64),
+    /// Kept, or redrawn from the prior with probability [`REDRAW`].
+    Redrawn,
+}
+
+/// The probability that a proposal redraws a redrawn block.
+pub const REDRAW: f64 = 0.5;
+
+/// The candidate of one chain step: every component moved by its proposal.
+fn propose(x: &[f64], comps: &[(Range<usize>, Move)], rng: &mut Stream) -> Vec<f64> {
+    let mut cand = x.to_vec();
+    for (c, m) in comps {
+        match m {
+            Move::Continuous(rho) => {
+                let spread = (1.0 - rho * rho).sqrt();
+                for j in c.clone() {
+                    cand[j] = rho * x[j] + spread * rng.normal();
+                }
+            }
+            Move::Redrawn => {
+                if rng.uniform() < REDRAW {
+                    for j in c.clone() {
+                        cand[j] = rng.normal();
+                    }
+                }
+            }
         }
     }
-    out
+    cand
 }
 
-/// One step of component-wise modified Metropolis with the conditional-sampling proposal
-/// (Papaioannou, Betz, Zwirglmaier & Straub 2015): each component `c` (a coordinate, or a
-/// block, moved as one) proposes `ρ_c x_c + √(1 − ρ_c²) z`, which the standard normal prior is
-/// reversible for, so each component's own acceptance is 1; the candidate replaces `x` if
-/// `G > b` there.
-fn step(
-    x: &mut Vec<f64>,
-    y: &mut f64,
-    b: f64,
-    comps: &[(Range<usize>, f64)],
-    g: &(dyn Fn(&[f64]) -> f64 + Sync),
-    rng: &mut Stream,
-) -> bool {
-    let mut cand = x.clone();
-    for (c, rho) in comps {
-        let spread = (1.0 - rho * rho).sqrt();
-        for j in c.clone() {
-            cand[j] = rho * x[j] + spread * rng.normal();
-        }
-    }
-    let v = g(&cand);
-    if v > b {
-        *x = cand;
-        *y = v;
-        true
-    } else {
-        false
-    }
-}
-
-/// The acceptance the proposal's spread is adapted toward (Papaioannou et al.).
+/// The acceptance rate the spread of the proposals is adapted toward (Papaioannou et al. 2015).
 const TARGET_ACCEPTANCE: f64 = 0.44;
-/// Chains between two adaptations of the spread.
-const ADAPT_EVERY: usize = 10;
 
-/// Each component's correlation ρ for the scale `lambda`: its spread is
-/// `σ_c = min(1, λ s_c)`, `s_c` the seeds' standard deviation of the component (a block's,
-/// averaged over its coordinates), and `ρ_c = √(1 − σ_c²)`.
-fn correlations(
-    comps: &[Range<usize>],
-    seeds: &[&Vec<f64>],
-    lambda: f64,
-) -> Vec<(Range<usize>, f64)> {
+/// Each continuous input's proposal correlation ρ = √(1 − σ²), σ = min(1, λ × the input's
+/// standard deviation over the seeds).
+fn correlations(space: &Space, seeds: &[&Vec<f64>], lambda: f64) -> Vec<(Range<usize>, Move)> {
     let n = seeds.len().max(2) as f64;
-    comps
-        .iter()
-        .map(|c| {
-            let sd = c
-                .clone()
-                .map(|j| {
-                    let mean = seeds.iter().map(|x| x[j]).sum::<f64>() / n;
-                    (seeds.iter().map(|x| (x[j] - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-                })
-                .sum::<f64>()
-                / c.len() as f64;
-            let sigma = (lambda * sd).min(1.0);
-            (c.clone(), (1.0 - sigma * sigma).sqrt())
+    (0..space.dim)
+        .filter_map(|j| {
+            if let Some(b) = space.redrawn.iter().find(|b| b.start == j) {
+                return Some((b.clone(), Move::Redrawn));
+            }
+            if space.redrawn.iter().any(|b| b.contains(&j)) {
+                return None;
+            }
+            let mean = seeds.iter().map(|x| x[j]).sum::<f64>() / n;
+            let var = seeds.iter().map(|x| (x[j] - mean).powi(2)).sum::<f64>() / (n - 1.0);
+            let sigma = (lambda * var.sqrt()).min(1.0);
+            Some((j..j + 1, Move::Continuous((1.0 - sigma * sigma).sqrt())))
         })
         .collect()
 }
 
-/// Au & Beck's γ of a level: the correlation of the indicators `G > b` along its chains
-/// (`chains[j]` the values of chain j in order), `p` their mean.
+/// Au & Beck's γ of one level from its chains' values of G: the correlation of the indicator
+/// `G > b` along the chains, summed over the lags with the weights 2 (1 − k / length).
 fn chain_gamma(chains: &[Vec<f64>], b: f64, p: f64) -> f64 {
     let len = chains.iter().map(Vec::len).max().unwrap_or(0);
     let r0 = p * (1.0 - p);
@@ -183,111 +212,224 @@ fn chain_gamma(chains: &[Vec<f64>], b: f64, p: f64) -> f64 {
     gamma.max(0.0)
 }
 
-/// `P(G(u) > 1)` for `u` standard normal in `dim` dimensions; `blocks` are the groups of
-/// inputs redrawn as a whole.
-pub fn subset_simulation(
-    dim: usize,
-    blocks: &[Range<usize>],
-    g: &(dyn Fn(&[f64]) -> f64 + Sync),
+/// Draws from the prior until every sample is admissible (G not NaN).
+const MAX_REDRAW_ROUNDS: u32 = 1000;
+
+fn first_level<E>(
+    space: &Space,
+    n: usize,
+    g: &mut impl FnMut(&[Vec<f64>]) -> Result<Vec<f64>, E>,
+    rng: &mut Stream,
+) -> Result<(Samples, u64), SubsetError<E>> {
+    let mut xs: Vec<Vec<f64>> = (0..n).map(|_| rng.point(space.dim)).collect();
+    let mut ys = g(&xs).map_err(SubsetError::Evaluate)?;
+    let mut evaluations = n as u64;
+    for round in 0.. {
+        let bad: Vec<usize> = (0..n).filter(|&i| ys[i].is_nan()).collect();
+        if bad.is_empty() {
+            break;
+        }
+        if round >= MAX_REDRAW_ROUNDS {
+            return Err(SubsetError::Inadmissible { rounds: round });
+        }
+        let fresh: Vec<Vec<f64>> = bad.iter().map(|_| rng.point(space.dim)).collect();
+        let y = g(&fresh).map_err(SubsetError::Evaluate)?;
+        evaluations += bad.len() as u64;
+        for ((i, x), y) in bad.into_iter().zip(fresh).zip(y) {
+            (xs[i], ys[i]) = (x, y);
+        }
+    }
+    let roots = (0..n as u32).collect();
+    Ok((Samples { xs, ys, roots }, evaluations))
+}
+
+/// One conditional level: `seeds` (indices of the previous level's samples above `b`) grow
+/// into `n` samples by chains that step in lockstep, each round one batch of candidates, with
+/// the proposals' scale `lambda`, which is then adapted toward [`TARGET_ACCEPTANCE`] for the
+/// next level. Returns the samples, their values and roots (the first level's sample each
+/// descends from), the chains' values, the acceptance and the evaluations.
+fn conditional_level<E>(
+    space: &Space,
+    level: &Samples,
+    seeds: &[usize],
+    b: f64,
+    g: &mut impl FnMut(&[Vec<f64>]) -> Result<Vec<f64>, E>,
+    rng: &mut Stream,
+    lambda: &mut f64,
+) -> Result<Next, SubsetError<E>> {
+    let (n, m) = (level.xs.len(), seeds.len());
+    let lengths: Vec<usize> = (0..m).map(|c| n / m + usize::from(c < n % m)).collect();
+    let seed_points: Vec<&Vec<f64>> = seeds.iter().map(|&i| &level.xs[i]).collect();
+    let mut state: Vec<(Vec<f64>, f64)> = seeds
+        .iter()
+        .map(|&i| (level.xs[i].clone(), level.ys[i]))
+        .collect();
+    let mut chains: Vec<Vec<(Vec<f64>, f64)>> = state.iter().map(|s| vec![s.clone()]).collect();
+    let (mut moved, mut tried) = (0u64, 0u64);
+    let comps = correlations(space, &seed_points, *lambda);
+    for k in 1..lengths[0] {
+        let active: Vec<usize> = (0..m).filter(|&c| k < lengths[c]).collect();
+        let cands: Vec<Vec<f64>> = active
+            .iter()
+            .map(|&c| propose(&state[c].0, &comps, rng))
+            .collect();
+        let values = g(&cands).map_err(SubsetError::Evaluate)?;
+        for ((&c, x), y) in active.iter().zip(cands).zip(values) {
+            if y > b {
+                state[c] = (x, y);
+                moved += 1;
+            }
+            chains[c].push(state[c].clone());
+        }
+        tried += active.len() as u64;
+    }
+    let values: Vec<Vec<f64>> = chains
+        .iter()
+        .map(|c| c.iter().map(|s| s.1).collect())
+        .collect();
+    let roots = (seeds.iter().zip(&chains))
+        .flat_map(|(&i, c)| std::iter::repeat_n(level.roots[i], c.len()))
+        .collect();
+    let (xs, ys): (Vec<Vec<f64>>, Vec<f64>) = chains.into_iter().flatten().unzip();
+    let acceptance = moved as f64 / tried.max(1) as f64;
+    *lambda *= (acceptance - TARGET_ACCEPTANCE).exp();
+    Ok(Next {
+        level: Samples { xs, ys, roots },
+        chains: values,
+        acceptance,
+        evaluations: tried,
+    })
+}
+
+/// A conditional level's samples, its chains' values of G, acceptance and evaluations.
+struct Next {
+    level: Samples,
+    chains: Vec<Vec<f64>>,
+    acceptance: f64,
+    evaluations: u64,
+}
+
+/// One level's samples, their values of G and their roots.
+struct Samples {
+    xs: Vec<Vec<f64>>,
+    ys: Vec<f64>,
+    roots: Vec<u32>,
+}
+
+/// Adds one level's terms to each root's influence on ln p̂: (c(r) − p n(r)) / (N p), with
+/// n(r) the level's samples descending from root r and c(r) those above the threshold.
+fn add_influence(influence: &mut [f64], level: &Samples, threshold: f64, p: f64) {
+    if p <= 0.0 {
+        return;
+    }
+    let n = level.ys.len() as f64;
+    for (&r, &y) in level.roots.iter().zip(&level.ys) {
+        influence[r as usize] += (f64::from(u8::from(y > threshold)) - p) / (n * p);
+    }
+}
+
+/// `P(G(u) > 1)` for `space`'s standard normal inputs, `g` evaluating a batch of points
+/// (NaN: a point outside the admissible set, redrawn in the first level and rejected in the
+/// chains). The same `seed` and `g` give the same estimate.
+pub fn subset_simulation<E>(
+    space: &Space,
+    mut g: impl FnMut(&[Vec<f64>]) -> Result<Vec<f64>, E>,
     s: SubsetSettings,
     seed: u64,
-) -> SubsetEstimate {
-    let comps = components(dim, blocks);
+) -> Result<SubsetEstimate, SubsetError<E>> {
     let n = s.per_level.max(2);
     let seeds_per_level = ((s.p0 * n as f64).round() as usize).clamp(1, n - 1);
     let mut rng = Stream::new(seed, 0);
-    let mut xs: Vec<Vec<f64>> = (0..n)
-        .map(|_| (0..dim).map(|_| rng.normal()).collect())
-        .collect();
-    let mut ys: Vec<f64> = xs.iter().map(|x| g(x)).collect();
-    let mut evaluations = n as u64;
+    let (mut level, first) = first_level(space, n, &mut g, &mut rng)?;
     let mut levels = Vec::new();
-    // The previous level's chains (values in order), for the next level's γ.
-    let mut chains: Vec<Vec<f64>> = ys.iter().map(|&y| vec![y]).collect();
-    let mut acceptance = 1.0;
+    let mut chains: Vec<Vec<f64>> = level.ys.iter().map(|&y| vec![y]).collect();
+    let (mut acceptance, mut spent, mut lambda) = (1.0, first, 0.6);
+    let mut influence = vec![0.0; n];
     let reached = loop {
         let mut order: Vec<usize> = (0..n).collect();
-        order.sort_by(|&a, &b| ys[b].total_cmp(&ys[a]));
-        let b = 0.5 * (ys[order[seeds_per_level - 1]] + ys[order[seeds_per_level]]);
+        order.sort_by(|&a, &b| level.ys[b].total_cmp(&level.ys[a]));
+        let b = 0.5 * (level.ys[order[seeds_per_level - 1]] + level.ys[order[seeds_per_level]]);
         let last = b >= 1.0 || levels.len() + 1 >= s.max_levels;
         let threshold = if last { 1.0 } else { b };
-        let hits = ys.iter().filter(|&&y| y > threshold).count();
+        let hits = level.ys.iter().filter(|&&y| y > threshold).count();
         let p = hits as f64 / n as f64;
+        add_influence(&mut influence, &level, threshold, p);
         levels.push(Level {
             threshold,
             p,
             gamma: chain_gamma(&chains, threshold, p),
             acceptance,
+            evaluations: spent,
         });
         if last {
             break b >= 1.0 || hits > 0;
         }
-        // Grow the next level from the failures of this one.
-        let seeds: Vec<usize> = order[..seeds_per_level].to_vec();
-        let seed_points: Vec<&Vec<f64>> = seeds.iter().map(|&i| &xs[i]).collect();
-        let mut lambda = 0.6;
-        let mut rhos = correlations(&comps, &seed_points, lambda);
-        let (mut next_x, mut next_y) = (Vec::with_capacity(n), Vec::with_capacity(n));
-        let mut new_chains = Vec::with_capacity(seeds.len());
-        let (mut moved, mut tried) = (0u64, 0u64);
-        let (mut window_moved, mut window_tried, mut adaptations) = (0u64, 0u64, 0u32);
-        for (c, &i) in seeds.iter().enumerate() {
-            let len = n / seeds.len() + usize::from(c < n % seeds.len());
-            let (mut x, mut y) = (xs[i].clone(), ys[i]);
-            let mut chain = Vec::with_capacity(len);
-            for k in 0..len {
-                if k > 0 {
-                    let ok = step(&mut x, &mut y, threshold, &rhos, g, &mut rng);
-                    moved += u64::from(ok);
-                    window_moved += u64::from(ok);
-                    tried += 1;
-                    window_tried += 1;
-                    evaluations += 1;
-                }
-                next_x.push(x.clone());
-                next_y.push(y);
-                chain.push(y);
-            }
-            new_chains.push(chain);
-            if (c + 1) % ADAPT_EVERY == 0 && window_tried > 0 {
-                adaptations += 1;
-                let rate = window_moved as f64 / window_tried as f64;
-                lambda *= ((rate - TARGET_ACCEPTANCE) / f64::from(adaptations).sqrt()).exp();
-                rhos = correlations(&comps, &seed_points, lambda);
-                (window_moved, window_tried) = (0, 0);
-            }
-        }
-        chains = new_chains;
-        acceptance = moved as f64 / tried.max(1) as f64;
-        (xs, ys) = (next_x, next_y);
+        let seeds = &order[..seeds_per_level];
+        let next = conditional_level(
+            space,
+            &level,
+            seeds,
+            threshold,
+            &mut g,
+            &mut rng,
+            &mut lambda,
+        )?;
+        (level, chains) = (next.level, next.chains);
+        (acceptance, spent) = (next.acceptance, next.evaluations);
     };
+    let lineage = influence.iter().map(|f| f * f).sum::<f64>();
+    Ok(estimate(space, levels, n, level, lineage, reached))
+}
+
+/// The product of the levels' probabilities, its CoV, the log-normal interval and the
+/// failures of the last level. The CoV is the larger of Au & Beck's (each level's chain
+/// correlation γ, no correlation between levels) and the lineage estimate (`lineage`, the
+/// variance of ln p̂ from each first-level sample's descendants, which carries the levels'
+/// correlation; Lee & Whiteley 2018 for sequential Monte Carlo).
+fn estimate(
+    space: &Space,
+    levels: Vec<Level>,
+    n: usize,
+    last: Samples,
+    lineage: f64,
+    reached: bool,
+) -> SubsetEstimate {
     let p: f64 = levels.iter().map(|l| l.p).product();
     let var: f64 = levels
         .iter()
         .filter(|l| l.p > 0.0)
         .map(|l| (1.0 - l.p) / (n as f64 * l.p) * (1.0 + l.gamma))
         .sum();
-    let cov = if p > 0.0 { var.sqrt() } else { f64::INFINITY };
-    let sigma = (1.0 + cov * cov).ln().sqrt();
-    let failures: Vec<Vec<f64>> = (xs.iter().zip(&ys))
-        .filter(|(_, y)| **y > 1.0)
-        .map(|(x, _)| x.clone())
+    let cov = if p > 0.0 {
+        var.sqrt().max(lineage.exp_m1().sqrt())
+    } else {
+        f64::INFINITY
+    };
+    let failures: Vec<Vec<f64>> = (last.xs.into_iter().zip(last.ys))
+        .filter(|(_, y)| *y > 1.0)
+        .map(|(x, _)| x)
         .collect();
-    let norm = |x: &Vec<f64>| x.iter().map(|v| v * v).sum::<f64>();
     let design_point = failures
         .iter()
-        .min_by(|a, b| norm(a).total_cmp(&norm(b)))
+        .min_by(|a, b| space.norm2(a).total_cmp(&space.norm2(b)))
         .cloned();
     SubsetEstimate {
         p,
         cov,
-        ci95: [p * (-1.96 * sigma).exp(), p * (1.96 * sigma).exp()],
-        evaluations,
+        ci95: lognormal_interval(p, cov),
+        evaluations: levels.iter().map(|l| l.evaluations).sum(),
         levels,
         design_point,
         failures,
         reached,
     }
+}
+
+/// The 95 % interval of a positive estimate `p` with coefficient of variation `cov`, taking
+/// ln p̂ as normal with the variance ln(1 + CoV²).
+pub fn lognormal_interval(p: f64, cov: f64) -> [f64; 2] {
+    let sigma = (1.0 + cov * cov).ln().sqrt();
+    [p * (-1.96 * sigma).exp(), p * (1.96 * sigma).exp()]
 }
 
 #[cfg(test)]
@@ -310,6 +452,22 @@ mod tests {
 
     /// Over `seeds` runs: the fraction of intervals that cover `exact`, the mean reported CoV
     /// and the CoV measured across runs.
+    /// The estimate for `g` evaluated point by point.
+    fn run(
+        dim: usize,
+        redrawn: &[Range<usize>],
+        g: &(dyn Fn(&[f64]) -> f64 + Sync),
+        settings: SubsetSettings,
+        seed: u64,
+    ) -> SubsetEstimate {
+        let space = Space {
+            dim,
+            redrawn: redrawn.to_vec(),
+        };
+        let batch = |xs: &[Vec<f64>]| Ok::<_, ()>(xs.iter().map(|x| g(x)).collect());
+        subset_simulation(&space, batch, settings, seed).expect("no error")
+    }
+
     fn coverage(
         dim: usize,
         blocks: &[Range<usize>],
@@ -324,7 +482,7 @@ mod tests {
         };
         let runs: Vec<SubsetEstimate> = (0..seeds)
             .into_par_iter()
-            .map(|s| subset_simulation(dim, blocks, g, settings, 1000 + s))
+            .map(|s| run(dim, blocks, g, settings, 1000 + s))
             .collect();
         let covered = runs
             .iter()
@@ -414,10 +572,9 @@ mod tests {
         total / directions as f64
     }
 
-    /// Not met yet (issue 35): 74 % of 500 intervals cover the four-branch system's p; chains
-    /// that stay in one branch make Au & Beck's CoV too small there. Run with `--ignored`.
+    /// Chains that stay in one branch make Au & Beck's CoV too small here (74 % coverage); the
+    /// lineage estimate carries that correlation.
     #[test]
-    #[ignore]
     fn the_four_branch_series_system_is_covered() {
         let exact = directional_integral(four_branch);
         // The published value for k = 6 (the branches' 6/√2) is 4.46e-3.
@@ -432,7 +589,7 @@ mod tests {
 
     #[test]
     fn the_design_point_is_the_nearest_failure() {
-        let r = subset_simulation(10, &[], &linear(10, 4.0), SETTINGS, 7);
+        let r = run(10, &[], &linear(10, 4.0), SETTINGS, 7);
         let x = r.design_point.expect("failures");
         // The exact design point is β a (every coordinate 4 / √10): the nearest failure found
         // lies in the failure domain, near the sphere of radius β and near a's direction.
