@@ -12,6 +12,7 @@ use crate::keys::{Key, SweepKey};
 use crate::param::{Choice, IntParam, Param, PerCamera, key_stream, key_words_in};
 use crate::scenario::MAX_CAMERAS;
 use crate::schema::columns::{DrawColumn, DrawKind};
+use crate::stats::normal_cdf;
 
 /// A value a trial drew (or had set by a sweep), under its config key.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,7 +41,7 @@ impl std::fmt::Display for Drawn {
 
 /// Random words a trial uses that are not a config value: the random directions of the
 /// perturbations and the attempts on the start and target cones.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Aux {
     /// The axis of camera `i`'s rotation error.
     RotationAxis(usize),
@@ -359,6 +360,104 @@ impl DrawPlan {
     }
 }
 
+/// One random input of a trial in rare-event estimation (`crate::campaign::rare`): a drawn
+/// key's value for one camera, the surface kind, or the `j`-th words of an auxiliary draw.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Input {
+    Key(Key, usize),
+    SurfaceKind,
+    Aux(Aux, u32),
+}
+
+impl Input {
+    /// Standard normals it takes: one for a value (through its distribution's inverse CDF),
+    /// four for a draw's four words (each `⌊Φ(z) 2³²⌋`).
+    pub fn width(self) -> usize {
+        match self {
+            Input::Aux(..) => 4,
+            _ => 1,
+        }
+    }
+}
+
+/// Where each input of a trial sits in a vector of standard normals: the inputs in the order
+/// trials first asked for them ([`Sampler::recording`] finds them).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct InputLayout {
+    at: std::collections::HashMap<Input, usize>,
+    order: Vec<Input>,
+    dim: usize,
+}
+
+impl InputLayout {
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// The inputs in the order of the vector.
+    pub fn inputs(&self) -> &[Input] {
+        &self.order
+    }
+
+    fn get(&self, input: Input) -> Option<usize> {
+        self.at.get(&input).copied()
+    }
+
+    fn add(&mut self, input: Input) {
+        if !self.at.contains_key(&input) {
+            self.at.insert(input, self.dim);
+            self.order.push(input);
+            self.dim += input.width();
+        }
+    }
+}
+
+/// Where one trial's random numbers come from.
+#[derive(Clone, Copy)]
+enum Source<'a> {
+    /// Philox words, from one or two draw sets (a Saltelli design).
+    Words(Mix),
+    /// Standard normals laid out by `layout`; inputs it lacks and the per-step noise come from
+    /// the words of `rest`.
+    Normals {
+        layout: &'a InputLayout,
+        z: &'a [f64],
+        rest: NoiseKey,
+    },
+    /// The words of `rest`, every input asked for added to the layout.
+    Recording {
+        layout: &'a std::cell::RefCell<InputLayout>,
+        rest: NoiseKey,
+    },
+}
+
+/// A value drawn through its distribution's inverse CDF from a standard normal `z`: the normal
+/// as `mean + std z` (a clamp an atom at its bound), the lognormal as `exp(mu + sigma z)`, the
+/// uniform and the choices through `u = Φ(z)`.
+pub fn value_of_normal(p: &Param, z: f64) -> f64 {
+    match p {
+        Param::Fixed(v) => *v,
+        Param::Uniform(a, b) => a + (b - a) * normal_cdf(z),
+        Param::Normal { mean, std, clamp } => {
+            let x = mean + std * z;
+            clamp.map_or(x, |(a, b)| x.clamp(a, b))
+        }
+        Param::LogNormal { mu, sigma } => (mu + sigma * z).exp(),
+        Param::Choice(v) => v[index_of_normal(z, v.len())],
+    }
+}
+
+/// The index of one of `len` equally likely choices from a standard normal.
+pub fn index_of_normal(z: f64, len: usize) -> usize {
+    ((normal_cdf(z) * len as f64) as usize).min(len - 1)
+}
+
+/// Four random words from four standard normals, each `⌊Φ(z) 2³²⌋`: uniform words, so every
+/// use of a draw's words keeps its distribution.
+pub fn words_of_normals(z: &[f64]) -> [u32; 4] {
+    std::array::from_fn(|i| (normal_cdf(z[i]) * 4_294_967_296.0).min(4_294_967_295.0) as u32)
+}
+
 /// One trial's draws: values come from the plan's overrides, the config, or the trial's
 /// generator, and drawn or overridden values are written to `row` (one cell per column).
 pub struct Sampler<'a> {
@@ -366,7 +465,7 @@ pub struct Sampler<'a> {
     pub noise: NoiseKey,
     /// The trial's index in the campaign's table (for messages).
     pub trial: u32,
-    mix: Mix,
+    source: Source<'a>,
     plan: &'a DrawPlan,
     row: &'a mut [Option<Drawn>],
     /// Per [`Beam`], the draws its cone took before one was admissible (0: not drawn on a
@@ -394,10 +493,67 @@ impl<'a> Sampler<'a> {
         Self {
             noise: mix.of(plan.noise_input),
             trial,
-            mix,
+            source: Source::Words(mix),
             plan,
             row,
             cones: [ConeDraw::default(); 2],
+        }
+    }
+
+    /// A trial whose inputs are the standard normals `z` laid out by `layout`; the per-step
+    /// noise and any input the layout lacks come from `rest`.
+    pub fn normals(
+        layout: &'a InputLayout,
+        z: &'a [f64],
+        rest: NoiseKey,
+        plan: &'a DrawPlan,
+        row: &'a mut [Option<Drawn>],
+    ) -> Self {
+        let mut s = Self::new(rest, plan, row);
+        s.source = Source::Normals { layout, z, rest };
+        s
+    }
+
+    /// A trial drawn from `rest` that adds every input it asks for to `layout`.
+    pub fn recording(
+        layout: &'a std::cell::RefCell<InputLayout>,
+        rest: NoiseKey,
+        plan: &'a DrawPlan,
+        row: &'a mut [Option<Drawn>],
+    ) -> Self {
+        let mut s = Self::new(rest, plan, row);
+        s.source = Source::Recording { layout, rest };
+        s
+    }
+
+    /// Draws on a cone a trial may take: one where its inputs are normals (a beam outside the
+    /// admissible set makes the trial inadmissible, not drawn again).
+    pub fn cone_attempts(&self, most: u32) -> u32 {
+        match self.source {
+            Source::Words(_) => most,
+            Source::Normals { .. } | Source::Recording { .. } => 1,
+        }
+    }
+
+    /// The standard normals of `input`, where the source has them.
+    fn normals_of(&self, input: Input) -> Option<&'a [f64]> {
+        match self.source {
+            Source::Normals { layout, z, .. } => {
+                layout.get(input).map(|i| &z[i..i + input.width()])
+            }
+            Source::Recording { layout, .. } => {
+                layout.borrow_mut().add(input);
+                None
+            }
+            Source::Words(_) => None,
+        }
+    }
+
+    /// The draw set of a Saltelli input (or the rest of a trial on normals).
+    fn key_of(&self, input: Option<u8>) -> NoiseKey {
+        match self.source {
+            Source::Words(mix) => mix.of(input),
+            Source::Normals { rest, .. } | Source::Recording { rest, .. } => rest,
         }
     }
 
@@ -412,7 +568,10 @@ impl<'a> Sampler<'a> {
         let v = match self.plan.overrides[key as usize][camera] {
             Some(v) => v,
             None if p.is_fixed() => return p.sample([0; 4]),
-            None => p.sample(key_words_in(self.mix.of(slot.input), slot.stream, 0)),
+            None => match self.normals_of(Input::Key(key, camera)) {
+                Some(z) => value_of_normal(p, z[0]),
+                None => p.sample(key_words_in(self.key_of(slot.input), slot.stream, 0)),
+            },
         };
         self.put(slot.column, Drawn::Number(v));
         v
@@ -436,7 +595,10 @@ impl<'a> Sampler<'a> {
             // Sweep values of integer keys are checked to be integers before any work.
             Some(v) => v as u32,
             None if p.is_fixed() => return p.sample([0; 4]),
-            None => p.sample(key_words_in(self.mix.of(slot.input), slot.stream, 0)),
+            None => match (self.normals_of(Input::Key(key, 0)), p) {
+                (Some(z), IntParam::Choice(v)) => v[index_of_normal(z[0], v.len())],
+                _ => p.sample(key_words_in(self.key_of(slot.input), slot.stream, 0)),
+            },
         };
         self.put(slot.column, Drawn::Number(f64::from(v)));
         v
@@ -445,7 +607,10 @@ impl<'a> Sampler<'a> {
     /// The trial's surface kind (recorded when the config gives a choice).
     pub fn surface_kind(&mut self, c: &Choice<SurfaceKind>) -> SurfaceKind {
         let slot = self.plan.surface_kind;
-        let v = c.sample(key_words_in(self.mix.of(slot.input), slot.stream, 0));
+        let v = match (c, self.normals_of(Input::SurfaceKind)) {
+            (Choice::Choice(v), Some(z)) => v[index_of_normal(z[0], v.len())],
+            _ => c.sample(key_words_in(self.key_of(slot.input), slot.stream, 0)),
+        };
         self.put(slot.column, Drawn::Name(v.name()));
         v
     }
@@ -470,7 +635,10 @@ impl<'a> Sampler<'a> {
             Aux::Anchor => (p.anchor.stream, p.anchor.input),
             Aux::Calibration(d) => (p.calibration[d as usize], p.noise_input),
         };
-        key_words_in(self.mix.of(input), stream, j)
+        match self.normals_of(Input::Aux(aux, j)) {
+            Some(z) => words_of_normals(z),
+            None => key_words_in(self.key_of(input), stream, j),
+        }
     }
 
     /// Records the calibration's diagnostics (absent where a camera's F̂ was not estimated).

@@ -23,7 +23,7 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::Serialize;
 
 /// The random draws of the procedure, each a keyed stream indexed by the pose.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Draw {
     /// `calibration.z`: pose `j`'s beam on the cap.
     Z,

@@ -95,7 +95,8 @@ pub(super) fn draw_on_cone<T>(
         Beam::Anchor => Aux::Anchor,
     };
     let mut last = None;
-    for j in 0..MAX_CONE_ATTEMPTS {
+    let attempts = sampler.cone_attempts(MAX_CONE_ATTEMPTS);
+    for j in 0..attempts {
         sampler.cones[which as usize].attempts = j + 1;
         let z = cap_direction(sampler.words(aux, j), cone_deg);
         match accept(&z) {
@@ -119,7 +120,7 @@ pub(super) fn draw_on_cone<T>(
     Err(cfg.error(
         cone_key,
         format!(
-            "no admissible {name} in {MAX_CONE_ATTEMPTS} draws on a {cone_deg}° cone (trial {}; the last: {last})",
+            "no admissible {name} in {attempts} draws on a {cone_deg}° cone (trial {}; the last: {last})",
             sampler.trial
         ),
     ))
