@@ -329,6 +329,7 @@ pub fn point_summary(
             success_sensitivity,
             sobol: None,
             calibration: drawn.calibration,
+            rare: None,
         },
         selected,
         successes: converged

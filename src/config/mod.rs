@@ -42,6 +42,8 @@ pub struct Config {
     pub sweeps: Vec<SweepConfig>,
     #[serde(default)]
     pub analysis: AnalysisConfig,
+    /// Rare-event estimation of each law's failure probability (`campaign::rare`).
+    pub rare: Option<settings::Rare>,
 }
 
 /// How the statistics are computed from the table (not the trials: changing it changes the

@@ -51,6 +51,59 @@ pub struct TuneGain {
     pub points: u32,
 }
 
+/// `[rare]`: each law's failure probability at each sweep point by rare-event estimation
+/// (`campaign::rare`), beside the campaign's crude trials.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Rare {
+    pub method: RareMethod,
+    /// Subset simulation: each intermediate level's conditional probability. Importance
+    /// sampling: the fraction of each cross-entropy round that sets its threshold.
+    pub p0: f64,
+    /// Trials per level (subset simulation) or per round (importance sampling).
+    pub per_level: u32,
+    /// Independent estimates are added, and averaged, until the CoV is at most this (or
+    /// `max_trials` would be passed).
+    pub target_cov: f64,
+    /// Levels (subset simulation) or rounds (importance sampling) at most.
+    pub max_levels: u32,
+    /// Trials per law and sweep point at most, over every estimate.
+    pub max_trials: u64,
+}
+
+impl Default for Rare {
+    fn default() -> Self {
+        Rare {
+            method: RareMethod::Subset,
+            p0: 0.1,
+            per_level: 10_000,
+            target_cov: 0.2,
+            max_levels: 10,
+            max_trials: 1_000_000,
+        }
+    }
+}
+
+/// How `[rare]` estimates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RareMethod {
+    /// Subset simulation (Au & Beck 2001).
+    #[default]
+    Subset,
+    /// Importance sampling, a Gaussian proposal whose mean is fitted by cross-entropy.
+    Importance,
+}
+
+impl RareMethod {
+    pub fn name(self) -> &'static str {
+        match self {
+            RareMethod::Subset => "subset",
+            RareMethod::Importance => "importance",
+        }
+    }
+}
+
 /// The stopping rule, as the config gives it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -12,6 +12,7 @@
 //! callers write `crate::stats::wilson_interval` whichever file it lives in.
 
 mod glm;
+mod importance;
 mod intervals;
 mod logistic;
 mod paired;
@@ -26,6 +27,7 @@ mod tango;
 pub use glm::{
     Crossing, Fit, GoodnessOfFit, Grouped, Link, Mat2, Side, Undefined, band, crossing, fit,
 };
+pub use importance::{ImportanceEstimate, importance_sampling};
 pub use intervals::{Z95, wilson_interval};
 pub use logistic::{LogisticFit, logistic};
 pub use paired::{WilcoxonResult, holm, holm_defined, mcnemar_exact, wilcoxon_signed_rank};
@@ -36,7 +38,10 @@ pub use ranks::{
 pub use shift::hodges_lehmann;
 pub use sobol::{SobolIndex, SobolUndefined, sobol_indices, sobol_point_estimates};
 pub use special::{chi2_sf, erfc, gamma_q, ln_gamma, normal_cdf, normal_pdf, normal_quantile};
-pub use subset::{Level, SubsetEstimate, SubsetSettings, subset_simulation};
+pub use subset::{
+    Level, REDRAW, Space, SubsetError, SubsetEstimate, SubsetSettings, lognormal_interval,
+    subset_simulation,
+};
 pub use tango::{tango_interval, tango_z};
 
 /// Comparisons shared by the unit tests of every file.

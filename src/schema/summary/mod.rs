@@ -3,6 +3,7 @@
 
 pub mod margins;
 pub mod odds;
+pub mod rare;
 pub mod sobol;
 pub mod stopping;
 pub mod tune;
@@ -203,6 +204,9 @@ pub struct PointSummary {
     /// where it is defined (`crate::calibration::DIAGNOSTICS`).
     #[serde(default, skip_serializing_if = "IndexMap::is_empty")]
     pub calibration: IndexMap<String, stats::Summary>,
+    /// `[rare]`: each law's failure probability by rare-event estimation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rare: Option<rare::PointRare>,
 }
 
 /// One law at one sweep point: its outcomes over the trials, and its metrics.
