@@ -66,6 +66,8 @@ struct MetricsAccumulator {
     // the running failure modes so far.
     performance: bool,
     margin: f32,
+    // The trial's steps N (the horizon).
+    steps: u32,
 }
 
 // cpu::metrics::PERFORMANCE_OF_DISCRETE_FAILURE and PERFORMANCE_OF_FAILURE.
@@ -83,6 +85,15 @@ fn mirror_margin(z_z: f32, range_rad: f32) -> f32 {
     return acos(clamp(z_z, -1.0, 1.0)) / range_rad;
 }
 
+// cpu::metrics::excess: a margin beyond the task's own reference, rescaled so that 1 stays the
+// mode's failure.
+fn excess(m: f32, reference: f32) -> f32 {
+    if (reference < 1.0) {
+        return max((m - reference) / (1.0 - reference), 0.0);
+    }
+    return m;
+}
+
 // cpu::metrics::MetricsAccumulator::bound.
 fn metrics_bound(acc: ptr<function, MetricsAccumulator>, margin: f32) {
     if (WITH_PERFORMANCE && (*acc).performance) {
@@ -96,6 +107,14 @@ fn set_performance(r: ptr<function, TrialResult>, acc: MetricsAccumulator, failu
         return;
     }
     var g = max(acc.margin, acc.last_error_px / acc.tolerance_px);
+    if (failure == FAILURE_NONE && !failed) {
+        // How late the trial settled: its settle step over the horizon's steps.
+        var settled_at = 0u;
+        if (acc.last_violation != NO_STEP) {
+            settled_at = acc.last_violation + 1u;
+        }
+        g = max(g, f32(settled_at) / f32(acc.steps));
+    }
     if (failure == FAILURE_LEFT_FOV || failure == FAILURE_MIRROR_LIMIT || failure == FAILURE_DIVERGED) {
         g = acc.margin;
     } else if (failure != FAILURE_NONE) {
@@ -118,7 +137,7 @@ fn tail_from(steps: u32) -> u32 {
 fn metrics_new(dt: f32, steps: u32, tolerance_px: f32, tracking: bool, target_px: vec2<f32>) -> MetricsAccumulator {
     let first = tail_from(steps);
     let centre = 0.5 * (f32(first) + f32(steps));
-    return MetricsAccumulator(dt, tolerance_px, tracking, target_px, target_px, 0.0, 0.0, 0.0, NO_STEP, NO_STEP, 0.0, false, 0.0, 0u, 0.0, first, centre, 0u, 0.0, 0.0, 0.0, 0.0, false, 0u, false, 0.0);
+    return MetricsAccumulator(dt, tolerance_px, tracking, target_px, target_px, 0.0, 0.0, 0.0, NO_STEP, NO_STEP, 0.0, false, 0.0, 0u, 0.0, first, centre, 0u, 0.0, 0.0, 0.0, 0.0, false, 0u, false, 0.0, steps);
 }
 
 fn distance_to_segment(p: vec2<f32>, a: vec2<f32>, b: vec2<f32>) -> f32 {

@@ -165,7 +165,11 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
     let fixed_target = target_images(cam0, cam1, law_cam0, law_cam1, n_cams, path, surface, 0.0, target_offset);
     var acc = metrics_new(dt, steps, tolerance_px, tracking, fixed_target.pixels[0]);
     acc.performance = trials[index].sim.y != 0.0;
+    // The performance value's margins count from the task's own extent (cpu::trial).
     let range_rad = trials[index].sensor.w;
+    let mirror_ref = max(mirror_margin(normalize(fixed_target.point).z, range_rad), mirror_margin(trials[index].start.z, range_rad));
+    var image_ref0 = image_margin(cam0, fixed_target.pixels[0]);
+    var image_ref1 = image_margin(cam1, fixed_target.pixels[1]);
     let stereo_scale = trials[index].stereo_e0.w;
     let stereo_origin = trials[index].stereo_origin;
     let stereo = StereoPair(trials[index].stereo_f, trials[index].stereo_e0.xyz, trials[index].stereo_e1.xyz);
@@ -211,7 +215,7 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
             failure = FAILURE_MISSED_SURFACE;
             break;
         }
-        metrics_bound(&acc, mirror_margin(z.z, range_rad));
+        metrics_bound(&acc, excess(mirror_margin(z.z, range_rad), mirror_ref));
         if (!within_range(z, cos_range)) {
             failure = FAILURE_MIRROR_LIMIT;
             break;
@@ -231,11 +235,19 @@ fn run_trial(index: u32, law: u32, record_base: u32) -> TrialResult {
             raw1 = raw_pixel(cam1, p1.uv);
             raw1.in_front = raw1.in_front && p1.in_front;
         }
-        if (raw0.in_front) {
-            metrics_bound(&acc, image_margin(cam0, raw0.uv));
+        if (WITH_PERFORMANCE && raw0.in_front) {
+            let m = image_margin(cam0, raw0.uv);
+            if (k == 0u) {
+                image_ref0 = max(image_ref0, m);
+            }
+            metrics_bound(&acc, excess(m, image_ref0));
         }
-        if (used > 1u && raw1.in_front) {
-            metrics_bound(&acc, image_margin(cam1, raw1.uv));
+        if (WITH_PERFORMANCE && used > 1u && raw1.in_front) {
+            let m = image_margin(cam1, raw1.uv);
+            if (k == 0u) {
+                image_ref1 = max(image_ref1, m);
+            }
+            metrics_bound(&acc, excess(m, image_ref1));
         }
         if (!(raw0.in_front && in_image(cam0, raw0.uv)) || (used > 1u && !(raw1.in_front && in_image(cam1, raw1.uv)))) {
             failure = FAILURE_LEFT_FOV;

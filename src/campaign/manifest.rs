@@ -26,6 +26,9 @@ pub struct Manifest {
     pub rows: u64,
     /// SHA-256 of the table file, hex.
     pub table_sha256: String,
+    /// `[rare]`: the estimates of this shard's (point, law) pairs.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rare: Vec<super::rare::Entry>,
 }
 
 /// The manifest of the shard in `dir`.

@@ -16,6 +16,7 @@ pub mod margins;
 pub mod odds;
 pub mod plan;
 mod progress;
+pub mod rare;
 pub mod record;
 pub mod replay;
 pub mod resume;
@@ -128,6 +129,8 @@ pub fn run_on(
         )?),
         None => None,
     };
+    let pairs = rare::pairs(&ran.plan, None);
+    let rare = rare::estimate(cfg, &ran.plan, engine, &pairs, quiet)?;
     let on = RanOn {
         backend: engine.name().into(),
         adapter: engine.adapter(),
@@ -137,6 +140,7 @@ pub fn run_on(
         cfg,
         as_run: &as_run,
         tune,
+        rare,
     };
     write_report(
         config,

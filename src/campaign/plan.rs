@@ -302,6 +302,32 @@ fn check_tune(
     Ok(())
 }
 
+/// `[rare]`: settings the estimators can work with.
+fn check_rare(cfg: &LoadedConfig, r: &crate::config::settings::Rare) -> Result<(), ConfigError> {
+    let bad = |key: &str, m: String| Err(cfg.error(&format!("rare.{key}"), m));
+    if !(r.p0 > 0.0 && r.p0 <= 0.5) {
+        return bad("p0", format!("= {} must be in (0, 0.5]", r.p0));
+    }
+    if r.per_level < 100 || (r.p0 * f64::from(r.per_level)) < 10.0 {
+        let m = format!(
+            "= {} must be at least 100, and p0 × per_level at least 10 (the chains of a level)",
+            r.per_level
+        );
+        return bad("per_level", m);
+    }
+    if !(r.target_cov > 0.0 && r.target_cov.is_finite()) {
+        return bad("target_cov", format!("= {} must be positive", r.target_cov));
+    }
+    if !(1..=50).contains(&r.max_levels) {
+        return bad("max_levels", format!("= {} must be 1 to 50", r.max_levels));
+    }
+    if r.max_trials < u64::from(r.per_level) {
+        let m = format!("= {} must be at least per_level", r.max_trials);
+        return bad("max_trials", m);
+    }
+    Ok(())
+}
+
 /// Builds the plan: [`validate`], then the campaign's identity, sample size and outputs.
 pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<Plan, ConfigError> {
     let (controllers, points) = validate(cfg)?;
@@ -320,6 +346,9 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
     }
     if let Some(t) = campaign.and_then(|c| c.tune_gain) {
         check_tune(cfg, over, &t, design.is_some() || until.is_some())?;
+    }
+    if let Some(r) = &cfg.config.rare {
+        check_rare(cfg, r)?;
     }
     // An adaptive campaign is planned at its largest; its blocks are the row groups.
     let design = match (design, until) {

@@ -111,6 +111,8 @@ pub fn run(
     super::record::record(cfg, plan, &ran.engine, &selected, &mut mcap)?;
     mcap.finish(&[]).map_err(anyhow::Error::msg)?;
     crate::output::fault("recording");
+    let pairs = super::rare::pairs(plan, Some(shard));
+    let rare = super::rare::estimate(cfg, plan, &ran.engine, &pairs, quiet)?;
     let range = plan.trial_range();
     let manifest = Manifest {
         campaign: Campaign::of(cfg, plan, over, &ran.engine),
@@ -121,6 +123,7 @@ pub fn run(
         end: range.end,
         rows: range.len() as u64 * plan.points.len() as u64 * plan.controllers.len() as u64,
         table_sha256: sha256_of(&ran.table_path)?,
+        rare,
     };
     crate::output::write_atomic(
         &dir.join(MANIFEST),
@@ -301,6 +304,10 @@ pub fn merge(out: &Path, shards: &[PathBuf], force: bool) -> anyhow::Result<Repo
         cfg: &cfg,
         as_run: &as_run,
         tune: None,
+        rare: shards
+            .iter()
+            .flat_map(|(_, m)| m.rare.iter().cloned())
+            .collect(),
     };
     write_report(
         config,

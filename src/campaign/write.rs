@@ -40,6 +40,8 @@ pub(super) struct Config<'a> {
     /// The gain tuning's grid and the comparison at the best gains (`at_common_gain` is
     /// filled here, from this report's points).
     pub(super) tune: Option<crate::schema::summary::tune::TuneGain>,
+    /// `[rare]`: every (point, law)'s estimate.
+    pub(super) rare: Vec<super::rare::Entry>,
 }
 
 /// `law`'s gain where the config fixes it: its own, or the common constant gain.
@@ -82,7 +84,12 @@ pub(super) fn write_report(
         setup_s,
         trials_s,
     } = timing;
-    let Config { cfg, as_run, tune } = config;
+    let Config {
+        cfg,
+        as_run,
+        tune,
+        rare,
+    } = config;
     let dir = &plan.out_dir;
     let summary_json = dir.join(crate::report::SUMMARY);
     let precision = summary::Precision::of_backend(&on.backend);
@@ -93,6 +100,12 @@ pub(super) fn write_report(
         .zip(super::conditioned::with_realised(cfg, plan, dir)?)
     {
         point.conditioned = c;
+    }
+    for (point, r) in points
+        .iter_mut()
+        .zip(super::rare::by_point(cfg, plan, &rare))
+    {
+        point.rare = r;
     }
     crate::output::fault("statistics");
     let statistics_s = started.elapsed().as_secs_f64() - setup_s - trials_s;

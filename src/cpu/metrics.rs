@@ -57,11 +57,26 @@ pub fn mirror_margin(z_z: f64, range_rad: f64) -> f64 {
     z_z.clamp(-1.0, 1.0).acos() / range_rad
 }
 
+/// A margin `m` beyond the task's own `reference` (the larger of the start's and the target's),
+/// rescaled so that 1 stays the mode's failure: `max(0, (m − r) / (1 − r))`. A trial whose path
+/// stays between its start and target scores 0; one at the border scores 1. A reference of 1
+/// or more (a start already outside) leaves the margin as it is.
+#[inline]
+pub fn excess(m: f64, reference: f64) -> f64 {
+    if reference < 1.0 {
+        ((m - reference) / (1.0 - reference)).max(0.0)
+    } else {
+        m
+    }
+}
+
 /// The least-squares slope of ln e against the step over the tail window k >= ceil(0.8 N), the
 /// step index centred on the window's middle so that the sums stay small (the WGSL side keeps
 /// them in f32).
 #[derive(Clone, Debug)]
 struct TailFit {
+    /// The trial's steps N (the horizon).
+    steps: u32,
     from: u32,
     centre: f64,
     n: u32,
@@ -83,6 +98,7 @@ impl TailFit {
     fn new(steps: u32) -> Self {
         let from = tail_from(steps);
         Self {
+            steps,
             from,
             centre: 0.5 * (f64::from(from) + f64::from(steps)),
             n: 0,
@@ -164,10 +180,16 @@ impl MetricsAccumulator {
     /// ran to the end, above 1 exactly when it failed.
     fn performance(&self, failure: Option<Failure>, failed: bool) -> Option<f64> {
         let running = self.margin?;
+        // How late a trial settled: its settle step over the horizon's steps (at most 1).
+        let settled_at = self.last_violation.map_or(0, |k| k + 1);
+        let late = f64::from(settled_at) / f64::from(self.tail.steps);
         let g = match failure.filter(|f| f.ends_trial()) {
             Some(Failure::LeftFov | Failure::MirrorLimit | Failure::Diverged) => running,
             Some(_) => PERFORMANCE_OF_DISCRETE_FAILURE,
-            None => running.max(self.last_error_px / self.tolerance_px),
+            None if failed => running.max(self.last_error_px / self.tolerance_px),
+            None => running
+                .max(self.last_error_px / self.tolerance_px)
+                .max(late),
         };
         Some(if failed {
             g.max(PERFORMANCE_OF_FAILURE)

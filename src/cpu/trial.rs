@@ -2,7 +2,8 @@
 
 use super::laws::{self, LawInput};
 use super::metrics::{
-    Metrics, MetricsAccumulator, PERFORMANCE_OF_DISCRETE_FAILURE, image_margin, mirror_margin,
+    Metrics, MetricsAccumulator, PERFORMANCE_OF_DISCRETE_FAILURE, excess, image_margin,
+    mirror_margin,
 };
 use super::mirror::{advance, encoder_reading, saturate, within_range};
 use super::rng::{Stream, draw, normal_pair};
@@ -133,7 +134,23 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
         target_images(sc, 0.0).map_or(Vector2::repeat(f64::NAN), |r| pixel(&r.pixels[0]));
     let mut acc = MetricsAccumulator::new(dt, steps, sc.sim.tolerance_px, tracking, target_px0)
         .with_margin(sc.sim.performance);
+    // The performance value's margins count from the task's own extent: the start's and the
+    // target's beam angle and image positions (the images' set at step 0).
     let range_rad = sc.mirror.range_rad();
+    let target0 = if sc.sim.performance {
+        target_images(sc, 0.0)
+    } else {
+        None
+    };
+    let mirror_ref = target0.as_ref().map_or(0.0, |r| {
+        mirror_margin(r.point.normalize().z, range_rad).max(mirror_margin(sc.start.z, range_rad))
+    });
+    let mut image_ref = [0.0; MAX_CAMERAS];
+    for (i, cam) in cams.iter().enumerate() {
+        if let Some(r) = &target0 {
+            image_ref[i] = image_margin(&r.pixels[i].xy(), cam.width, cam.height);
+        }
+    }
     if sc.stereo.is_some() && used > 1 {
         acc.stereo_degenerate = Some(0);
     }
@@ -150,7 +167,7 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
         let Some(d) = sc.surface.intersect(&z, t) else {
             return acc.finish(Some(Failure::MissedSurface));
         };
-        acc.bound(mirror_margin(z.z, range_rad));
+        acc.bound(excess(mirror_margin(z.z, range_rad), mirror_ref));
         if !within_range(&z, cos_range) {
             return acc.finish(Some(Failure::MirrorLimit));
         }
@@ -165,7 +182,11 @@ pub fn run_trial<R: Recorder>(sc: &Scenario, law: Law, recorder: &mut R) -> Metr
         }
         for i in 0..used {
             if let Some(p) = p_raw[i] {
-                acc.bound(image_margin(&p.xy(), cams[i].width, cams[i].height));
+                let m = image_margin(&p.xy(), cams[i].width, cams[i].height);
+                if k == 0 {
+                    image_ref[i] = image_ref[i].max(m);
+                }
+                acc.bound(excess(m, image_ref[i]));
             }
         }
         if (0..used).any(|i| !p_raw[i].is_some_and(|p| cams[i].in_image(&p))) {

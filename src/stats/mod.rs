@@ -39,8 +39,8 @@ pub use shift::hodges_lehmann;
 pub use sobol::{SobolIndex, SobolUndefined, sobol_indices, sobol_point_estimates};
 pub use special::{chi2_sf, erfc, gamma_q, ln_gamma, normal_cdf, normal_pdf, normal_quantile};
 pub use subset::{
-    Level, REDRAW, Space, SubsetError, SubsetEstimate, SubsetSettings, lognormal_interval,
-    subset_simulation,
+    Level, REDRAW, Space, Stream as NormalStream, SubsetError, SubsetEstimate, SubsetSettings,
+    lognormal_interval, subset_simulation,
 };
 pub use tango::{tango_interval, tango_z};
 

@@ -70,7 +70,8 @@ pub struct SubsetEstimate {
     pub design_point: Option<Vec<f64>>,
     /// Every failing sample of the last level.
     pub failures: Vec<Vec<f64>>,
-    /// Whether the last level reached G > 1 within `max_levels`.
+    /// Whether the last level reached G > 1 within `max_levels`; if not, `p` is the last
+    /// intermediate level's probability P(G > its threshold), an upper bound.
     pub reached: bool,
 }
 
@@ -84,14 +85,14 @@ pub enum SubsetError<E> {
 }
 
 /// Standard normal numbers from Philox, keyed by the seed.
-pub(crate) struct Stream {
+pub struct Stream {
     key: [u32; 2],
     counter: u64,
     spare: Option<f64>,
 }
 
 impl Stream {
-    pub(crate) fn new(seed: u64, stream: u32) -> Self {
+    pub fn new(seed: u64, stream: u32) -> Self {
         Stream {
             key: [
                 seed as u32,
@@ -108,7 +109,7 @@ impl Stream {
         philox4x32_10([c as u32, (c >> 32) as u32, 0x5355_5353, 0], self.key)
     }
 
-    pub(crate) fn normal(&mut self) -> f64 {
+    pub fn normal(&mut self) -> f64 {
         if let Some(z) = self.spare.take() {
             return z;
         }
@@ -123,7 +124,8 @@ impl Stream {
         crate::cpu::rng::uniform_open(self.words()[0])
     }
 
-    pub(crate) fn point(&mut self, dim: usize) -> Vec<f64> {
+    /// A point of `dim` standard normals.
+    pub fn point(&mut self, dim: usize) -> Vec<f64> {
         (0..dim).map(|_| self.normal()).collect()
     }
 }
@@ -394,8 +396,14 @@ fn estimate(
     lineage: f64,
     reached: bool,
 ) -> SubsetEstimate {
-    let p: f64 = levels.iter().map(|l| l.p).product();
-    let var: f64 = levels
+    // Not reached: the last intermediate level's probability, an upper bound.
+    let counted = if reached {
+        levels.len()
+    } else {
+        levels.len() - 1
+    };
+    let p: f64 = levels[..counted].iter().map(|l| l.p).product();
+    let var: f64 = levels[..counted]
         .iter()
         .filter(|l| l.p > 0.0)
         .map(|l| (1.0 - l.p) / (n as f64 * l.p) * (1.0 + l.gamma))

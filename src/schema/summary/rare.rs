@@ -21,10 +21,10 @@ pub struct PointRare {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RareEstimate {
     /// The estimate p̂ of P(the trial fails), its coefficient of variation and its log-normal
-    /// 95 % interval.
+    /// 95 % interval (absent where p̂ = 0: no failure was found).
     pub p: f64,
-    pub cov: f64,
-    pub ci95: [f64; 2],
+    pub cov: Option<f64>,
+    pub ci95: Option<[f64; 2]>,
     /// Trials spent, every estimate and level together.
     pub trials: u64,
     /// Independent estimates averaged (more were added until the CoV met `target_cov`).
