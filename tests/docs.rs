@@ -335,6 +335,7 @@ const TABLES: &[(&str, &str)] = &[
     ("calibration", "[calibration]"),
     ("sweep", "[[sweep]]"),
     ("analysis", "[analysis]"),
+    ("rare", "[rare]"),
 ];
 
 /// The fields serde names when it refuses `zzz` in one table ("expected one of `a`, `b`").

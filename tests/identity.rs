@@ -14,8 +14,11 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// Each config's name, file, trials and further arguments.
+type Run = (String, PathBuf, (u32, &'static [&'static str]));
+
 /// Every config the identity is held for, with a name for its golden and its trial count.
-fn configs() -> Vec<(String, PathBuf, u32)> {
+fn configs() -> Vec<Run> {
     let mut out = Vec::new();
     for (dir, prefix) in [
         ("configs", ""),
@@ -32,7 +35,18 @@ fn configs() -> Vec<(String, PathBuf, u32)> {
             let stem = f.file_stem().unwrap().to_string_lossy().into_owned();
             // A Saltelli design runs N (d + 2) trials per point: a smaller base keeps it quick.
             let trials = if stem == "sobol" { 12 } else { 40 };
-            out.push((format!("{prefix}{stem}"), f, trials));
+            // Rare-event estimation runs trials of its own: fewer keep it quick.
+            let edits: &[&str] = if stem == "rare" {
+                &[
+                    "--set",
+                    "rare.per_level=200",
+                    "--set",
+                    "rare.max_trials=2000",
+                ]
+            } else {
+                &[]
+            };
+            out.push((format!("{prefix}{stem}"), f, (trials, edits)));
         }
     }
     out
@@ -55,12 +69,13 @@ fn sha256_hex(path: &Path) -> String {
 }
 
 /// Runs `config` and returns (summary without `run`, the table's SHA-256).
-fn run(config: &Path, trials: u32, out: &Path) -> (String, String) {
+fn run(config: &Path, (trials, edits): (u32, &[&str]), out: &Path) -> (String, String) {
     let status = Command::new(env!("CARGO_BIN_EXE_laservs"))
         .arg("run")
         .arg(config)
         .args(["--backend", "cpu", "--quiet", "--trials"])
         .arg(trials.to_string())
+        .args(edits)
         .arg("--out")
         .arg(out)
         .output()

@@ -854,6 +854,142 @@ fn verdicts(out: &mut String, s: &Summary) {
     }
 }
 
+/// `[rare]` at point `p`: each law's failure probability with its interval, on a log axis and
+/// in a table, its design point, and the inputs that separate two laws' failures.
+fn rare(out: &mut String, point: &PointSummary, p: usize) {
+    let Some(r) = &point.rare else {
+        return;
+    };
+    let _ = writeln!(
+        out,
+        "<h3>Rare failures</h3>\n<p>Each law's failure probability by {} (docs/rare.md), with its \
+         coefficient of variation and log-normal 95 % interval; the design point is the most \
+         probable failure found, as the trial's drawn values.</p>",
+        if r.method == "importance" {
+            "importance sampling"
+        } else {
+            "subset simulation"
+        }
+    );
+    out.push_str(&rare_axis(r));
+    out.push_str(
+        "<table>\n<tr><th>controller</th><th>p</th><th>95 % interval</th><th>CoV</th>\
+         <th>trials</th><th>runs</th><th>design point</th></tr>\n",
+    );
+    for (law, e) in &r.controllers {
+        let base = format!("/points/{p}/rare/controllers/{}", law.name());
+        let ci = e.ci95.map_or_else(
+            || dash("span"),
+            |_| {
+                format!(
+                    "[{}, {}]",
+                    span(&format!("{base}/ci95/0"), e.ci95.map(|c| c[0])),
+                    span(&format!("{base}/ci95/1"), e.ci95.map(|c| c[1]))
+                )
+            },
+        );
+        let design: Vec<String> = (e.design_point.iter().enumerate())
+            .filter(|(_, v)| !v.name.starts_with("task."))
+            .map(|(i, v)| {
+                let at = format!("{base}/design_point/{i}/value");
+                format!("{} = {}", escape(&v.label), span(&at, v.value))
+            })
+            .collect();
+        let bound = if e.reached { "" } else { " (upper bound)" };
+        let _ = writeln!(
+            out,
+            "<tr><td>{law}</td><td>{}{bound}</td><td>{ci}</td>{}{}{}<td>{}</td></tr>",
+            span(&format!("{base}/p"), e.p),
+            td(&format!("{base}/cov"), e.cov),
+            td(&format!("{base}/trials"), e.trials),
+            td(&format!("{base}/runs"), e.runs),
+            design.join("; ")
+        );
+    }
+    out.push_str("</table>\n");
+    for (i, s) in r.separating.iter().enumerate() {
+        let inputs: Vec<String> = (s.inputs.iter().enumerate())
+            .map(|(j, x)| {
+                let at = format!("/points/{p}/rare/separating/{i}/inputs/{j}/difference_sd");
+                format!("{} ({} sd)", escape(&x.label), span(&at, x.difference_sd))
+            })
+            .collect();
+        let _ = writeln!(
+            out,
+            "<p>The failures of <b>{}</b> and <b>{}</b> differ in {}: the mean among {}'s \
+             failures minus the mean among {}'s, in prior standard deviations.</p>",
+            s.a,
+            s.b,
+            inputs.join(", "),
+            s.a,
+            s.b
+        );
+    }
+}
+
+/// Each law's p̂ (a dot) and interval (a line) on a log axis of whole decades.
+fn rare_axis(r: &crate::schema::summary::rare::PointRare) -> String {
+    let values: Vec<f64> = (r.controllers.values())
+        .flat_map(|e| [Some(e.p), e.ci95.map(|c| c[0]), e.ci95.map(|c| c[1])])
+        .flatten()
+        .filter(|v| *v > 0.0 && v.is_finite())
+        .collect();
+    let (Some(lo), Some(hi)) = (
+        values.iter().copied().reduce(f64::min),
+        values.iter().copied().reduce(f64::max),
+    ) else {
+        return String::new();
+    };
+    let (d0, d1) = (
+        lo.log10().floor(),
+        hi.log10().ceil().max(lo.log10().floor() + 1.0),
+    );
+    let (left, width, row) = (140.0, 420.0, 22.0);
+    let x = |v: f64| left + width * (v.log10() - d0) / (d1 - d0);
+    let height = row * (r.controllers.len() as f64 + 1.5);
+    let mut svg = format!(
+        "<svg width=\"{}\" height=\"{height}\" role=\"img\" aria-label=\"failure probability per law, log axis\">\n",
+        left + width + 30.0
+    );
+    for d in (d0 as i32)..=(d1 as i32) {
+        let xd = x(10f64.powi(d));
+        let _ = writeln!(
+            svg,
+            "<line x1=\"{xd}\" x2=\"{xd}\" y1=\"0\" y2=\"{}\" stroke=\"#ccc\"/>\
+             <text x=\"{xd}\" y=\"{}\" font-size=\"11\" text-anchor=\"middle\">1e{d}</text>",
+            height - row,
+            height - 6.0
+        );
+    }
+    for (i, (law, e)) in r.controllers.iter().enumerate() {
+        let y = row * (i as f64 + 0.7);
+        let _ = writeln!(
+            svg,
+            "<text x=\"{}\" y=\"{}\" font-size=\"12\" text-anchor=\"end\">{}</text>",
+            left - 8.0,
+            y + 4.0,
+            escape(law.name())
+        );
+        if let Some([a, b]) = e.ci95 {
+            let _ = writeln!(
+                svg,
+                "<line x1=\"{}\" x2=\"{}\" y1=\"{y}\" y2=\"{y}\" stroke=\"#336\" stroke-width=\"2\"/>",
+                x(a),
+                x(b)
+            );
+        }
+        if e.p > 0.0 {
+            let _ = writeln!(
+                svg,
+                "<circle cx=\"{}\" cy=\"{y}\" r=\"4\" fill=\"#336\"/>",
+                x(e.p)
+            );
+        }
+    }
+    svg.push_str("</svg>\n");
+    svg
+}
+
 /// `[campaign] tune_gain`: each law's success and median settle time over the gain grid, its
 /// best gain, and the verdicts at the best gains beside those at the common gain.
 fn tune_gain(out: &mut String, s: &Summary) {
@@ -1180,6 +1316,7 @@ fn point_section(
     }
     point_margins(out, point, p, &s.controllers);
     sobol(out, s, point, p, &s.controllers);
+    rare(out, point, p);
     success_sensitivity(out, point, p, &s.controllers);
     sensitivity(out, point, p, &s.controllers);
     let here: Vec<&Plot> = plots.iter().filter(|pl| pl.point == Some(p)).collect();

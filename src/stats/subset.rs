@@ -188,9 +188,34 @@ fn correlations(space: &Space, seeds: &[&Vec<f64>], lambda: f64) -> Vec<(Range<u
         .collect()
 }
 
+/// A level's region: `G ≥ b` for an intermediate level (so that ties at the threshold, which a
+/// performance value with atoms has, count on the side of the seeds they are), `G > 1` for the
+/// failures.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Region {
+    AtLeast(f64),
+    Fails,
+}
+
+impl Region {
+    fn contains(self, y: f64) -> bool {
+        match self {
+            Region::AtLeast(b) => y >= b,
+            Region::Fails => y > 1.0,
+        }
+    }
+
+    fn threshold(self) -> f64 {
+        match self {
+            Region::AtLeast(b) => b,
+            Region::Fails => 1.0,
+        }
+    }
+}
+
 /// Au & Beck's γ of one level from its chains' values of G: the correlation of the indicator
-/// `G > b` along the chains, summed over the lags with the weights 2 (1 − k / length).
-fn chain_gamma(chains: &[Vec<f64>], b: f64, p: f64) -> f64 {
+/// of the region along the chains, summed over the lags with the weights 2 (1 − k / length).
+fn chain_gamma(chains: &[Vec<f64>], b: Region, p: f64) -> f64 {
     let len = chains.iter().map(Vec::len).max().unwrap_or(0);
     let r0 = p * (1.0 - p);
     if len < 2 || r0 <= 0.0 {
@@ -201,7 +226,7 @@ fn chain_gamma(chains: &[Vec<f64>], b: f64, p: f64) -> f64 {
         let (mut sum, mut n) = (0.0, 0usize);
         for c in chains {
             for l in 0..c.len().saturating_sub(k) {
-                sum += f64::from(u8::from(c[l] > b && c[l + k] > b));
+                sum += f64::from(u8::from(b.contains(c[l]) && b.contains(c[l + k])));
                 n += 1;
             }
         }
@@ -254,7 +279,7 @@ fn conditional_level<E>(
     space: &Space,
     level: &Samples,
     seeds: &[usize],
-    b: f64,
+    b: Region,
     g: &mut impl FnMut(&[Vec<f64>]) -> Result<Vec<f64>, E>,
     rng: &mut Stream,
     lambda: &mut f64,
@@ -277,7 +302,7 @@ fn conditional_level<E>(
             .collect();
         let values = g(&cands).map_err(SubsetError::Evaluate)?;
         for ((&c, x), y) in active.iter().zip(cands).zip(values) {
-            if y > b {
+            if b.contains(y) {
                 state[c] = (x, y);
                 moved += 1;
             }
@@ -320,13 +345,13 @@ struct Samples {
 
 /// Adds one level's terms to each root's influence on ln p̂: (c(r) − p n(r)) / (N p), with
 /// n(r) the level's samples descending from root r and c(r) those above the threshold.
-fn add_influence(influence: &mut [f64], level: &Samples, threshold: f64, p: f64) {
+fn add_influence(influence: &mut [f64], level: &Samples, region: Region, p: f64) {
     if p <= 0.0 {
         return;
     }
     let n = level.ys.len() as f64;
     for (&r, &y) in level.roots.iter().zip(&level.ys) {
-        influence[r as usize] += (f64::from(u8::from(y > threshold)) - p) / (n * p);
+        influence[r as usize] += (f64::from(u8::from(region.contains(y))) - p) / (n * p);
     }
 }
 
@@ -350,32 +375,30 @@ pub fn subset_simulation<E>(
     let reached = loop {
         let mut order: Vec<usize> = (0..n).collect();
         order.sort_by(|&a, &b| level.ys[b].total_cmp(&level.ys[a]));
-        let b = 0.5 * (level.ys[order[seeds_per_level - 1]] + level.ys[order[seeds_per_level]]);
+        // The level's threshold: its p0 N-th largest value.
+        let b = level.ys[order[seeds_per_level - 1]];
         let last = b >= 1.0 || levels.len() + 1 >= s.max_levels;
-        let threshold = if last { 1.0 } else { b };
-        let hits = level.ys.iter().filter(|&&y| y > threshold).count();
+        let region = if last {
+            Region::Fails
+        } else {
+            Region::AtLeast(b)
+        };
+        let hits = level.ys.iter().filter(|&&y| region.contains(y)).count();
         let p = hits as f64 / n as f64;
-        add_influence(&mut influence, &level, threshold, p);
+        add_influence(&mut influence, &level, region, p);
         levels.push(Level {
-            threshold,
+            threshold: region.threshold(),
             p,
-            gamma: chain_gamma(&chains, threshold, p),
+            gamma: chain_gamma(&chains, region, p),
             acceptance,
             evaluations: spent,
         });
         if last {
-            break b >= 1.0 || hits > 0;
+            break b > 1.0 || hits > 0;
         }
-        let seeds = &order[..seeds_per_level];
-        let next = conditional_level(
-            space,
-            &level,
-            seeds,
-            threshold,
-            &mut g,
-            &mut rng,
-            &mut lambda,
-        )?;
+        // Every sample in the region seeds a chain (more than p0 N where values tie).
+        let seeds = &order[..hits];
+        let next = conditional_level(space, &level, seeds, region, &mut g, &mut rng, &mut lambda)?;
         (level, chains) = (next.level, next.chains);
         (acceptance, spent) = (next.acceptance, next.evaluations);
     };
