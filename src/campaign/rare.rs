@@ -273,7 +273,7 @@ impl<'a> Problem<'a> {
             let seed = run_seed(self.noise_seed, point, law, runs.len() as u32);
             runs.push(self.run(law, s.method, settings, seed)?);
             let (p, cov) = combined(&runs);
-            let spent: u64 = runs.iter().map(|r| r.trials).sum();
+            let spent: u64 = runs.iter().map(|r| r.evaluations).sum();
             let next = spent / runs.len() as u64;
             let unreached = runs.last().is_some_and(|r| !r.reached);
             if unreached || p > 0.0 && cov <= s.target_cov || spent + next > s.max_trials {
@@ -299,37 +299,11 @@ impl<'a> Problem<'a> {
                 "rare: after {rounds} rounds, draws from the prior still give beams outside the admissible set"
             ),
         };
-        Ok(match method {
-            RareMethod::Subset => {
-                let r = stats::subset_simulation(&space, g, settings, seed).map_err(failed)?;
-                let weights = vec![1.0; r.failures.len()];
-                Run {
-                    p: r.p,
-                    cov: r.cov,
-                    trials: r.evaluations,
-                    reached: r.reached,
-                    levels: levels(&r.levels),
-                    ess: None,
-                    design_point: r.design_point,
-                    failures: r.failures,
-                    weights,
-                }
-            }
-            RareMethod::Importance => {
-                let r = stats::importance_sampling(&space, g, settings, seed).map_err(failed)?;
-                Run {
-                    p: r.p,
-                    cov: r.cov,
-                    trials: r.evaluations,
-                    reached: r.reached,
-                    levels: levels(&r.levels),
-                    ess: Some(r.ess),
-                    design_point: r.design_point,
-                    failures: r.failures,
-                    weights: r.weights,
-                }
-            }
-        })
+        match method {
+            RareMethod::Subset => stats::subset_simulation(&space, g, settings, seed),
+            RareMethod::Importance => stats::importance_sampling(&space, g, settings, seed),
+        }
+        .map_err(failed)
     }
 
     /// The summary's entry from the runs: the average, the first run's levels, the nearest
@@ -355,10 +329,10 @@ impl<'a> Problem<'a> {
             p,
             cov: defined.then_some(cov),
             ci95: defined.then(|| stats::lognormal_interval(p, cov)),
-            trials: runs.iter().map(|r| r.trials).sum(),
+            trials: runs.iter().map(|r| r.evaluations).sum(),
             runs: runs.len() as u32,
             reached: runs.iter().all(|r| r.reached),
-            levels: runs[0].levels.clone(),
+            levels: levels(&runs[0].levels),
             ess: runs[0].ess,
             design_point: design.map_or_else(Vec::new, |x| labelled(self.values(x))),
             design_performance,
@@ -397,18 +371,8 @@ impl<'a> Problem<'a> {
     }
 }
 
-/// One run's estimate in the campaign's terms.
-struct Run {
-    p: f64,
-    cov: f64,
-    trials: u64,
-    reached: bool,
-    levels: Vec<RareLevel>,
-    ess: Option<f64>,
-    design_point: Option<Vec<f64>>,
-    failures: Vec<Vec<f64>>,
-    weights: Vec<f64>,
-}
+/// One run's estimate.
+type Run = stats::FailureEstimate;
 
 fn levels(levels: &[stats::Level]) -> Vec<RareLevel> {
     levels

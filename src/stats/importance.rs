@@ -10,28 +10,9 @@
 //! carry it. A NaN G (a point outside the admissible set) counts as no failure: the estimate is
 //! then P(fails and admissible), which the caller divides by P(admissible).
 
-use super::subset::{Level, Space, Stream, SubsetError, SubsetSettings, lognormal_interval};
-
-#[derive(Clone, Debug, PartialEq)]
-pub struct ImportanceEstimate {
-    pub p: f64,
-    pub cov: f64,
-    pub ci95: [f64; 2],
-    pub evaluations: u64,
-    /// The cross-entropy rounds and the final sample (threshold 1).
-    pub levels: Vec<Level>,
-    /// The proposal's mean.
-    pub shift: Vec<f64>,
-    /// The final sample's effective sample size.
-    pub ess: f64,
-    /// The failure nearest the origin.
-    pub design_point: Option<Vec<f64>>,
-    /// The final sample's failures and their weights.
-    pub failures: Vec<Vec<f64>>,
-    pub weights: Vec<f64>,
-    /// Whether a round's threshold reached 1 within `max_levels`.
-    pub reached: bool,
-}
+use super::subset::{
+    FailureEstimate, Level, Space, Stream, SubsetError, SubsetSettings, lognormal_interval,
+};
 
 /// ln of the density ratio prior / proposal at `x`: −μ·x + |μ|²/2.
 fn log_weight(mu: &[f64], x: &[f64]) -> f64 {
@@ -93,7 +74,7 @@ pub fn importance_sampling<E>(
     mut g: impl FnMut(&[Vec<f64>]) -> Result<Vec<f64>, E>,
     s: SubsetSettings,
     seed: u64,
-) -> Result<ImportanceEstimate, SubsetError<E>> {
+) -> Result<FailureEstimate, SubsetError<E>> {
     let n = s.per_level.max(2);
     let mut rng = Stream::new(seed, 1);
     let mut mu = vec![0.0; space.dim];
@@ -130,7 +111,7 @@ fn estimate(
     (xs, ys, ws): Round,
     reached: bool,
     n: usize,
-) -> ImportanceEstimate {
+) -> FailureEstimate {
     let terms: Vec<f64> = (ys.iter().zip(&ws))
         .map(|(y, w)| if *y > 1.0 { *w } else { 0.0 })
         .collect();
@@ -158,14 +139,14 @@ fn estimate(
         .map(|&i| &xs[i])
         .min_by(|a, b| space.norm2(a).total_cmp(&space.norm2(b)))
         .cloned();
-    ImportanceEstimate {
+    FailureEstimate {
         p,
         cov,
         ci95: lognormal_interval(p, cov),
         evaluations: levels.iter().map(|l| l.evaluations).sum(),
         levels,
-        shift: mu,
-        ess: if sw2 > 0.0 { sw * sw / sw2 } else { 0.0 },
+        shift: Some(mu),
+        ess: Some(if sw2 > 0.0 { sw * sw / sw2 } else { 0.0 }),
         design_point,
         weights: fails.iter().map(|&i| ws[i]).collect(),
         failures: fails.iter().map(|&i| xs[i].clone()).collect(),
@@ -199,7 +180,7 @@ mod tests {
                 dim: 10,
                 redrawn: Vec::new(),
             };
-            let runs: Vec<ImportanceEstimate> = (0..200u64)
+            let runs: Vec<FailureEstimate> = (0..200u64)
                 .into_par_iter()
                 .map(|s| {
                     let batch = |xs: &[Vec<f64>]| Ok::<_, ()>(xs.iter().map(|x| g(x)).collect());
@@ -213,12 +194,13 @@ mod tests {
             assert!(covered >= 180, "β = {beta}: {covered} of 200 cover");
             // The optimal mean shift of a linear limit state is near β a (every coordinate
             // β/√10), a little beyond it: the mean of the normal tail beyond β.
-            let along = runs[0].shift.iter().sum::<f64>() / 10f64.sqrt();
+            let along = runs[0].shift.as_ref().unwrap().iter().sum::<f64>() / 10f64.sqrt();
             assert!(
                 along > beta && along < beta + 0.6,
                 "β = {beta}: shift {along}"
             );
-            assert!(runs[0].ess > 100.0, "β = {beta}: ESS {}", runs[0].ess);
+            let ess = runs[0].ess.unwrap();
+            assert!(ess > 100.0, "β = {beta}: ESS {ess}");
         }
     }
 }

@@ -27,7 +27,7 @@ mod tango;
 pub use glm::{
     Crossing, Fit, GoodnessOfFit, Grouped, Link, Mat2, Side, Undefined, band, crossing, fit,
 };
-pub use importance::{ImportanceEstimate, importance_sampling};
+pub use importance::importance_sampling;
 pub use intervals::{Z95, wilson_interval};
 pub use logistic::{LogisticFit, logistic};
 pub use paired::{WilcoxonResult, holm, holm_defined, mcnemar_exact, wilcoxon_signed_rank};
@@ -39,7 +39,7 @@ pub use shift::hodges_lehmann;
 pub use sobol::{SobolIndex, SobolUndefined, sobol_indices, sobol_point_estimates};
 pub use special::{chi2_sf, erfc, gamma_q, ln_gamma, normal_cdf, normal_pdf, normal_quantile};
 pub use subset::{
-    Level, REDRAW, Space, Stream as NormalStream, SubsetError, SubsetEstimate, SubsetSettings,
+    FailureEstimate, Level, REDRAW, Space, Stream as NormalStream, SubsetError, SubsetSettings,
     lognormal_interval, subset_simulation,
 };
 pub use tango::{tango_interval, tango_z};

@@ -58,8 +58,9 @@ pub struct Level {
     pub evaluations: u64,
 }
 
+/// An estimate of a failure probability, by subset simulation or importance sampling.
 #[derive(Clone, Debug, PartialEq)]
-pub struct SubsetEstimate {
+pub struct FailureEstimate {
     pub p: f64,
     pub cov: f64,
     pub ci95: [f64; 2],
@@ -68,8 +69,15 @@ pub struct SubsetEstimate {
     pub levels: Vec<Level>,
     /// The failure nearest the origin: the most probable failure point found.
     pub design_point: Option<Vec<f64>>,
-    /// Every failing sample of the last level.
+    /// Every failing sample of the last level (importance sampling: of the final sample).
     pub failures: Vec<Vec<f64>>,
+    /// Each failure's weight (1 for subset simulation, whose failures are draws of the
+    /// failure's conditional distribution).
+    pub weights: Vec<f64>,
+    /// Importance sampling: the failures' effective sample size (Σw)²/Σw², and the proposal's
+    /// mean.
+    pub ess: Option<f64>,
+    pub shift: Option<Vec<f64>>,
     /// Whether the last level reached G > 1 within `max_levels`; if not, `p` is the last
     /// intermediate level's probability P(G > its threshold), an upper bound.
     pub reached: bool,
@@ -363,7 +371,7 @@ pub fn subset_simulation<E>(
     mut g: impl FnMut(&[Vec<f64>]) -> Result<Vec<f64>, E>,
     s: SubsetSettings,
     seed: u64,
-) -> Result<SubsetEstimate, SubsetError<E>> {
+) -> Result<FailureEstimate, SubsetError<E>> {
     let n = s.per_level.max(2);
     let seeds_per_level = ((s.p0 * n as f64).round() as usize).clamp(1, n - 1);
     let mut rng = Stream::new(seed, 0);
@@ -418,7 +426,7 @@ fn estimate(
     last: Samples,
     lineage: f64,
     reached: bool,
-) -> SubsetEstimate {
+) -> FailureEstimate {
     // Not reached: the last intermediate level's probability, an upper bound.
     let counted = if reached {
         levels.len()
@@ -444,14 +452,17 @@ fn estimate(
         .iter()
         .min_by(|a, b| space.norm2(a).total_cmp(&space.norm2(b)))
         .cloned();
-    SubsetEstimate {
+    FailureEstimate {
         p,
         cov,
         ci95: lognormal_interval(p, cov),
         evaluations: levels.iter().map(|l| l.evaluations).sum(),
         levels,
         design_point,
+        weights: vec![1.0; failures.len()],
         failures,
+        ess: None,
+        shift: None,
         reached,
     }
 }
@@ -490,7 +501,7 @@ mod tests {
         g: &(dyn Fn(&[f64]) -> f64 + Sync),
         settings: SubsetSettings,
         seed: u64,
-    ) -> SubsetEstimate {
+    ) -> FailureEstimate {
         let space = Space {
             dim,
             redrawn: redrawn.to_vec(),
@@ -511,7 +522,7 @@ mod tests {
             per_level: if dim > 10 { 2000 } else { SETTINGS.per_level },
             ..SETTINGS
         };
-        let runs: Vec<SubsetEstimate> = (0..seeds)
+        let runs: Vec<FailureEstimate> = (0..seeds)
             .into_par_iter()
             .map(|s| run(dim, blocks, g, settings, 1000 + s))
             .collect();
