@@ -8,6 +8,7 @@
 
 pub mod csv;
 pub mod parquet;
+pub mod spill;
 
 mod a_runs;
 
