@@ -131,6 +131,7 @@ pub fn by_point(cfg: &LoadedConfig, plan: &Plan, entries: &[Entry]) -> Vec<Optio
             let separating = separations(&controllers);
             Some(PointRare {
                 method: settings.method.name().into(),
+                settings,
                 controllers,
                 separating,
             })

@@ -10,6 +10,9 @@ use serde::{Deserialize, Serialize};
 pub struct PointRare {
     /// `subset` or `importance`.
     pub method: String,
+    /// The `[rare]` section as run.
+    #[serde(default)]
+    pub settings: crate::config::settings::Rare,
     pub controllers: IndexMap<Law, RareEstimate>,
     /// Per pair of laws (a before b in controller order), the inputs whose distributions
     /// among the two laws' failures differ the most.
