@@ -36,6 +36,8 @@ use std::cell::RefCell;
 const RARE_SALT: u64 = 0x7261_7265_5f65_7665;
 /// Trials of the pilot that finds which inputs a trial draws.
 const PILOT: u32 = 256;
+/// Prior points whose admissibility gives importance sampling's P(admissible).
+const ADMISSIBLE_DRAWS: u32 = 4096;
 /// Prior draws that give each input's prior mean and standard deviation.
 const PRIOR_DRAWS: u32 = 2000;
 /// Inputs whose means among two laws' failures differ by at least this many prior standard
@@ -301,10 +303,36 @@ impl<'a> Problem<'a> {
             ),
         };
         match method {
-            RareMethod::Subset => stats::subset_simulation(&space, g, settings, seed),
-            RareMethod::Importance => stats::importance_sampling(&space, g, settings, seed),
+            RareMethod::Subset => {
+                stats::subset_simulation(&space, g, settings, seed).map_err(failed)
+            }
+            RareMethod::Importance => {
+                let r = stats::importance_sampling(&space, g, settings, seed).map_err(failed)?;
+                Ok(self.conditioned(r, seed))
+            }
         }
-        .map_err(failed)
+    }
+
+    /// Importance sampling's P(fails and admissible) divided by P(admissible), the fraction of
+    /// [`ADMISSIBLE_DRAWS`] prior points whose beams fall in the cones' admissible sets (no
+    /// trial run), its sampling error added to the CoV.
+    fn conditioned(&self, mut r: Run, seed: u64) -> Run {
+        let mut rng = stats_stream(seed ^ 0x6164_6d69);
+        let dim = self.space().dim;
+        let admitted = (0..ADMISSIBLE_DRAWS)
+            .filter(|_| {
+                self.scenario(&rng.point(dim), &mut self.draws.row())
+                    .is_ok()
+            })
+            .count();
+        let a = admitted as f64 / f64::from(ADMISSIBLE_DRAWS);
+        if a >= 1.0 || a <= 0.0 {
+            return r;
+        }
+        r.p /= a;
+        r.cov = (r.cov * r.cov + (1.0 - a) / (a * f64::from(ADMISSIBLE_DRAWS))).sqrt();
+        r.ci95 = stats::lognormal_interval(r.p, r.cov);
+        r
     }
 
     /// The summary's entry from the runs: the average, the first run's levels, the nearest
