@@ -30,7 +30,9 @@ pub use glm::{
 pub use importance::importance_sampling;
 pub use intervals::{Z95, wilson_interval};
 pub use logistic::{LogisticFit, logistic};
-pub use paired::{WilcoxonResult, holm, holm_defined, mcnemar_exact, wilcoxon_signed_rank};
+pub use paired::{
+    Ties, WilcoxonResult, holm, holm_defined, mcnemar_exact, wilcoxon_of, wilcoxon_signed_rank,
+};
 pub use quantiles::{Summary, quantile_sorted, summarize, summarize_sorted};
 pub use ranks::{
     DefinedRanks, Order, Ordered, RankCache, average_ranks, spearman, spearman_of_ranks,

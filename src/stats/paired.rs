@@ -167,20 +167,46 @@ pub fn wilcoxon_signed_rank(diffs: &[f64]) -> Option<WilcoxonResult> {
         .filter(|(d, _)| **d > 0.0)
         .map(|(_, r)| r)
         .sum();
-    let has_ties = tie_sizes.iter().any(|&t| t > 1);
-    let p = if n <= WILCOXON_EXACT_MAX_N && !has_ties {
-        signed_rank_exact_p(n, w_plus as usize)
-    } else {
-        signed_rank_normal_p(n, w_plus, &tie_sizes)
-    };
+    let mut ties = Ties::default();
+    for t in tie_sizes {
+        ties.add(t);
+    }
     let mut sorted = diffs.to_vec();
     super::quantiles::sort_total(&mut sorted);
-    Some(WilcoxonResult {
+    Some(wilcoxon_of(n, w_plus, ties, quantile_sorted(&sorted, 0.5)?))
+}
+
+/// The tie groups of the ranked magnitudes, in their sorted order: whether any group has more
+/// than one, and Σ (t³ − t) summed in that order (the variance's correction).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Ties {
+    pub any: bool,
+    pub correction: f64,
+}
+
+impl Ties {
+    /// Adds the next group, of `t` equal magnitudes.
+    pub fn add(&mut self, t: usize) {
+        let tf = t as f64;
+        self.correction += tf * tf * tf - tf;
+        self.any |= t > 1;
+    }
+}
+
+/// The test from its parts: `n` non-zero differences, W⁺, the tie groups and the median of
+/// every difference (what an out-of-core pass over the sorted magnitudes gathers).
+pub fn wilcoxon_of(n: usize, w_plus: f64, ties: Ties, median_diff: f64) -> WilcoxonResult {
+    let p = if n <= WILCOXON_EXACT_MAX_N && !ties.any {
+        signed_rank_exact_p(n, w_plus as usize)
+    } else {
+        signed_rank_normal_p(n, w_plus, ties.correction)
+    };
+    WilcoxonResult {
         n,
         w_plus,
         p,
-        median_diff: quantile_sorted(&sorted, 0.5)?,
-    })
+        median_diff,
+    }
 }
 
 /// Exact two-sided p of W⁺ = w for n untied ranks.
@@ -203,16 +229,9 @@ fn signed_rank_exact_p(n: usize, w: usize) -> f64 {
 }
 
 /// Normal-approximation two-sided p of W⁺ with tie-corrected variance.
-fn signed_rank_normal_p(n: usize, w_plus: f64, tie_sizes: &[usize]) -> f64 {
+fn signed_rank_normal_p(n: usize, w_plus: f64, ties: f64) -> f64 {
     let nf = n as f64;
     let mean = nf * (nf + 1.0) / 4.0;
-    let ties: f64 = tie_sizes
-        .iter()
-        .map(|&t| {
-            let t = t as f64;
-            t * t * t - t
-        })
-        .sum();
     let var = nf * (nf + 1.0) * (2.0 * nf + 1.0) / 24.0 - ties / 48.0;
     // Clamped at 0: a W⁺ within 0.5 of the mean (possible with average ranks) gives p = 1,
     // where an unconditional correction would overshoot the mean and give p slightly below 1.

@@ -16,38 +16,72 @@ use std::fs::File;
 use std::io::{BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
-/// Bytes of one value in memory and in a run.
-const VALUE_BYTES: usize = 8;
+/// What a spilled sort sorts: fixed-size records with a total order.
+pub trait Item: Copy + Send {
+    const BYTES: usize;
+    fn to_bytes(self, out: &mut [u8]);
+    fn from_bytes(bytes: &[u8]) -> Self;
+    fn order(&self, other: &Self) -> std::cmp::Ordering;
+}
+
+/// A value in `f64::total_cmp` order, as the in-memory statistics sort.
+impl Item for f64 {
+    const BYTES: usize = 8;
+    fn to_bytes(self, out: &mut [u8]) {
+        out.copy_from_slice(&self.to_le_bytes());
+    }
+    fn from_bytes(bytes: &[u8]) -> Self {
+        f64::from_le_bytes(bytes.try_into().expect("8 bytes"))
+    }
+    fn order(&self, other: &Self) -> std::cmp::Ordering {
+        self.total_cmp(other)
+    }
+}
+
+/// A signed difference in the order of its magnitude (then of its value): the order of the
+/// signed-rank test's ranks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ByMagnitude(pub f64);
+
+impl Item for ByMagnitude {
+    const BYTES: usize = 8;
+    fn to_bytes(self, out: &mut [u8]) {
+        self.0.to_bytes(out);
+    }
+    fn from_bytes(bytes: &[u8]) -> Self {
+        ByMagnitude(f64::from_bytes(bytes))
+    }
+    fn order(&self, other: &Self) -> std::cmp::Ordering {
+        (self.0.abs().total_cmp(&other.0.abs())).then(self.0.total_cmp(&other.0))
+    }
+}
 /// Runs merged at once (each an open file and its read buffer); more are first merged into
 /// longer runs, this many at a time.
 const FAN_IN: usize = 64;
 
 /// Sorts values pushed one at a time in at most `budget` bytes of buffer.
-pub struct SpillSorter {
+pub struct SpillSorter<T: Item = f64> {
     dir: PathBuf,
     capacity: usize,
-    buffer: Vec<f64>,
+    buffer: Vec<T>,
     runs: Vec<PathBuf>,
-    /// Run files made so far (their names' numbers).
-    made: usize,
     len: u64,
 }
 
-impl SpillSorter {
+impl<T: Item> SpillSorter<T> {
     /// A sorter that spills to `dir` once `budget` bytes of values are held (at least one
     /// value per run).
     pub fn new(dir: &Path, budget: usize) -> Self {
         SpillSorter {
             dir: dir.to_path_buf(),
-            capacity: (budget / VALUE_BYTES).max(1),
+            capacity: (budget / T::BYTES).max(1),
             buffer: Vec::new(),
             runs: Vec::new(),
-            made: 0,
             len: 0,
         }
     }
 
-    pub fn push(&mut self, v: f64) -> anyhow::Result<()> {
+    pub fn push(&mut self, v: T) -> anyhow::Result<()> {
         self.buffer.push(v);
         self.len += 1;
         if self.buffer.len() >= self.capacity {
@@ -70,10 +104,12 @@ impl SpillSorter {
         self.runs.len()
     }
 
-    /// A new run file's writer (its path kept, so that it is removed with the others).
+    /// A new run file's writer (its path kept, so that it is removed with the others). The
+    /// number is the process's, so that sorters sharing a directory never share a file.
     fn new_run(&mut self) -> anyhow::Result<(PathBuf, BufWriter<File>)> {
-        let name = self.dir.join(format!("spill-{}", self.made));
-        self.made += 1;
+        static RUNS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let k = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let name = self.dir.join(format!("spill-{k}"));
         let path = temp_path(&name, "tmp")
             .with_context(|| format!("a spill file in {}", self.dir.display()))?;
         let file = File::create(&path)
@@ -83,11 +119,11 @@ impl SpillSorter {
 
     /// Sorts the buffer and writes it as a run.
     fn spill(&mut self) -> anyhow::Result<()> {
-        self.buffer.sort_by(f64::total_cmp);
+        self.buffer.sort_by(T::order);
         let (path, mut w) = self.new_run()?;
         self.runs.push(path.clone());
         for v in &self.buffer {
-            w.write_all(&v.to_le_bytes())?;
+            write_item(&mut w, *v)?;
         }
         w.flush()
             .with_context(|| format!("cannot write the spill file {}", path.display()))?;
@@ -96,8 +132,8 @@ impl SpillSorter {
     }
 
     /// The runs `paths` merged as one stream (each file open while it is read).
-    fn open(paths: &[PathBuf], last: Vec<f64>) -> anyhow::Result<Merge> {
-        let mut sources: Vec<Run> = Vec::with_capacity(paths.len() + 1);
+    fn open(paths: &[PathBuf], last: Vec<T>) -> anyhow::Result<Merge<T>> {
+        let mut sources: Vec<Run<T>> = Vec::with_capacity(paths.len() + 1);
         for path in paths {
             let file = File::open(path)
                 .with_context(|| format!("cannot read the spill file {}", path.display()))?;
@@ -115,7 +151,7 @@ impl SpillSorter {
             let (path, mut w) = self.new_run()?;
             self.runs.push(path.clone());
             while let Some(v) = merge.next_value()? {
-                w.write_all(&v.to_le_bytes())?;
+                write_item(&mut w, v)?;
             }
             w.flush()
                 .with_context(|| format!("cannot write the spill file {}", path.display()))?;
@@ -128,8 +164,8 @@ impl SpillSorter {
     }
 
     /// The values in `total_cmp` order, merged from the runs and the buffer.
-    pub fn sorted(mut self) -> anyhow::Result<Sorted> {
-        self.buffer.sort_by(f64::total_cmp);
+    pub fn sorted(mut self) -> anyhow::Result<Sorted<T>> {
+        self.buffer.sort_by(T::order);
         self.merge_passes()?;
         let merge = Self::open(&self.runs, std::mem::take(&mut self.buffer))?;
         Ok(Sorted {
@@ -139,14 +175,21 @@ impl SpillSorter {
     }
 }
 
-/// A k-way merge of sorted runs.
-struct Merge {
-    sources: Vec<Run>,
-    heap: BinaryHeap<Head>,
+fn write_item<T: Item>(w: &mut BufWriter<File>, v: T) -> anyhow::Result<()> {
+    let mut bytes = [0u8; 16];
+    v.to_bytes(&mut bytes[..T::BYTES]);
+    w.write_all(&bytes[..T::BYTES])?;
+    Ok(())
 }
 
-impl Merge {
-    fn of(mut sources: Vec<Run>) -> anyhow::Result<Merge> {
+/// A k-way merge of sorted runs.
+struct Merge<T: Item> {
+    sources: Vec<Run<T>>,
+    heap: BinaryHeap<Head<T>>,
+}
+
+impl<T: Item> Merge<T> {
+    fn of(mut sources: Vec<Run<T>>) -> anyhow::Result<Merge<T>> {
         let mut heap = BinaryHeap::new();
         for (i, s) in sources.iter_mut().enumerate() {
             if let Some(v) = s.next_value()? {
@@ -156,7 +199,7 @@ impl Merge {
         Ok(Merge { sources, heap })
     }
 
-    fn next_value(&mut self) -> anyhow::Result<Option<f64>> {
+    fn next_value(&mut self) -> anyhow::Result<Option<T>> {
         let Some(Head(v, i)) = self.heap.pop() else {
             return Ok(None);
         };
@@ -167,7 +210,7 @@ impl Merge {
     }
 }
 
-impl Drop for SpillSorter {
+impl<T: Item> Drop for SpillSorter<T> {
     fn drop(&mut self) {
         for path in &self.runs {
             let _ = std::fs::remove_file(path);
@@ -176,19 +219,19 @@ impl Drop for SpillSorter {
 }
 
 /// One sorted run: a spilled file or the last buffer.
-enum Run {
+enum Run<T: Item> {
     File(BufReader<File>),
-    Memory(std::vec::IntoIter<f64>),
+    Memory(std::vec::IntoIter<T>),
 }
 
-impl Run {
-    fn next_value(&mut self) -> anyhow::Result<Option<f64>> {
+impl<T: Item> Run<T> {
+    fn next_value(&mut self) -> anyhow::Result<Option<T>> {
         match self {
             Run::Memory(it) => Ok(it.next()),
             Run::File(r) => {
-                let mut bytes = [0u8; VALUE_BYTES];
-                match r.read_exact(&mut bytes) {
-                    Ok(()) => Ok(Some(f64::from_le_bytes(bytes))),
+                let mut bytes = [0u8; 16];
+                match r.read_exact(&mut bytes[..T::BYTES]) {
+                    Ok(()) => Ok(Some(T::from_bytes(&bytes[..T::BYTES]))),
                     Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => Ok(None),
                     Err(e) => Err(e).context("cannot read a spill file"),
                 }
@@ -198,35 +241,36 @@ impl Run {
 }
 
 /// A run's next value and the run's index, ordered so that the heap's top is the smallest
-/// (ties by run index: equal values are bitwise equal, so which run gives one does not matter).
-struct Head(f64, usize);
+/// (ties by run index: items equal in their order are bitwise equal, so which run gives one
+/// does not matter).
+struct Head<T: Item>(T, usize);
 
-impl PartialEq for Head {
+impl<T: Item> PartialEq for Head<T> {
     fn eq(&self, o: &Self) -> bool {
         self.cmp(o).is_eq()
     }
 }
-impl Eq for Head {}
-impl PartialOrd for Head {
+impl<T: Item> Eq for Head<T> {}
+impl<T: Item> PartialOrd for Head<T> {
     fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
         Some(self.cmp(o))
     }
 }
-impl Ord for Head {
+impl<T: Item> Ord for Head<T> {
     fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
+        o.0.order(&self.0).then(o.1.cmp(&self.1))
     }
 }
 
 /// The merged stream; its spill files are removed when it is dropped.
-pub struct Sorted {
-    merge: Merge,
-    _spilled: SpillSorter,
+pub struct Sorted<T: Item = f64> {
+    merge: Merge<T>,
+    _spilled: SpillSorter<T>,
 }
 
-impl Sorted {
+impl<T: Item> Sorted<T> {
     /// The next value in order, or `None` after the last.
-    pub fn next_value(&mut self) -> anyhow::Result<Option<f64>> {
+    pub fn next_value(&mut self) -> anyhow::Result<Option<T>> {
         self.merge.next_value()
     }
 }
@@ -259,6 +303,78 @@ pub fn summarize_spilled(sorter: SpillSorter) -> anyhow::Result<Option<crate::st
         p99: values[2],
         max: last,
     }))
+}
+
+/// [`crate::stats::wilcoxon_signed_rank`] of the differences `diffs`, out of core: the non-zero
+/// differences sorted by magnitude (their tie groups' average ranks summed over the positive
+/// ones: multiples of ½, so the sum is exact in any order below 2⁵² and equals the in-memory
+/// one) and every difference sorted for the median, each sorter in half of `budget`.
+pub fn wilcoxon_spilled(
+    diffs: impl IntoIterator<Item = f64>,
+    dir: &Path,
+    budget: usize,
+) -> anyhow::Result<Option<crate::stats::WilcoxonResult>> {
+    let mut magnitudes = SpillSorter::<ByMagnitude>::new(dir, budget / 2);
+    let mut all = SpillSorter::<f64>::new(dir, budget / 2);
+    for d in diffs {
+        if d.is_nan() {
+            return Ok(None);
+        }
+        if d != 0.0 {
+            magnitudes.push(ByMagnitude(d))?;
+        }
+        all.push(d)?;
+    }
+    let n = magnitudes.len();
+    if n == 0 {
+        return Ok(None);
+    }
+    let (w_plus, ties) = signed_ranks(magnitudes.sorted()?)?;
+    let median = median_of(all)?;
+    Ok(Some(crate::stats::wilcoxon_of(
+        n as usize, w_plus, ties, median,
+    )))
+}
+
+/// W⁺ and the tie groups from the differences in order of magnitude.
+fn signed_ranks(mut sorted: Sorted<ByMagnitude>) -> anyhow::Result<(f64, crate::stats::Ties)> {
+    let (mut w_plus, mut ties) = (0.0, crate::stats::Ties::default());
+    // The current group: its first position (0-based), size, positives and magnitude.
+    let (mut first, mut size, mut positives, mut magnitude) = (0u64, 0u64, 0u64, f64::NAN);
+    let mut close = |first: u64, size: u64, positives: u64, w: &mut f64| {
+        if size > 0 {
+            // Sorted positions first..first + size hold ranks first + 1 ..= first + size.
+            let rank = (2 * first + 1 + size) as f64 / 2.0;
+            *w += rank * positives as f64;
+            ties.add(size as usize);
+        }
+    };
+    while let Some(ByMagnitude(d)) = sorted.next_value()? {
+        if d.abs() != magnitude {
+            close(first, size, positives, &mut w_plus);
+            (first, size, positives, magnitude) = (first + size, 0, 0, d.abs());
+        }
+        size += 1;
+        positives += u64::from(d > 0.0);
+    }
+    close(first, size, positives, &mut w_plus);
+    Ok((w_plus, ties))
+}
+
+/// The median (Hyndman & Fan 7) of the sorter's values.
+fn median_of(all: SpillSorter<f64>) -> anyhow::Result<f64> {
+    let n = all.len();
+    let q = Quantile::at(n, 0.5);
+    let mut stream = all.sorted()?;
+    let (mut out, mut k) = (f64::NAN, 0u64);
+    while let Some(v) = stream.next_value()? {
+        q.take(k, v, &mut out);
+        k += 1;
+        if k > q.lo + 1 {
+            break;
+        }
+    }
+    Ok(out)
 }
 
 /// Where a quantile falls among n sorted values (`stats::quantile_sorted`'s definition 7):
@@ -340,6 +456,49 @@ mod tests {
                 assert_eq!(bits(got), bits(want), "n = {n}, budget {budget}");
             }
         }
+    }
+
+    #[test]
+    fn a_spilled_signed_rank_test_is_the_in_memory_one_to_the_last_digit() {
+        use crate::stats::wilcoxon_signed_rank;
+        let dir = tempfile::tempdir().unwrap();
+        // Ties of magnitude across signs, zeros, and small samples (the exact p).
+        let tied = |n: usize| -> Vec<f64> {
+            (0..n)
+                .map(|i| ((i * 7919) % 23) as f64 - 11.0 + if i % 5 == 0 { 0.5 } else { 0.0 })
+                .collect()
+        };
+        let untied =
+            |n: usize| -> Vec<f64> { awkward(n).into_iter().filter(|v| v.is_finite()).collect() };
+        for values in [tied(7), tied(24), tied(3000), untied(20), untied(5000)] {
+            let want = wilcoxon_signed_rank(&values);
+            assert!(want.is_some());
+            for budget in [16, 160, 1 << 20] {
+                let got = wilcoxon_spilled(values.iter().copied(), dir.path(), budget).unwrap();
+                let bits = |r: &Option<crate::stats::WilcoxonResult>| {
+                    r.as_ref()
+                        .map(|r| (r.n, [r.w_plus, r.p, r.median_diff].map(f64::to_bits)))
+                };
+                assert_eq!(
+                    bits(&got),
+                    bits(&want),
+                    "n = {}, budget {budget}",
+                    values.len()
+                );
+            }
+        }
+        let with_nan = [1.0, f64::NAN, -2.0];
+        assert!(
+            wilcoxon_spilled(with_nan, dir.path(), 16)
+                .unwrap()
+                .is_none()
+        );
+        assert!(
+            wilcoxon_spilled([0.0, 0.0], dir.path(), 16)
+                .unwrap()
+                .is_none()
+        );
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     }
 
     #[test]
