@@ -34,14 +34,16 @@ impl Law {
 
     /// The paper's six: its four laws and two as-printed controls (the claims catalogue, the
     /// reference table of `configs/paper.toml` and the plots that expect them).
-    pub const PAPER: [Law; 6] = [
-        Law::Standard,
-        Law::Alternate,
-        Law::Epipolar,
-        Law::EpipolarPrinted,
-        Law::Trifocal,
-        Law::TrifocalPrinted,
-    ];
+    pub const PAPER: [Law; 6] = {
+        // The first six of the registry.
+        let mut out = [Law::Standard; 6];
+        let mut i = 0;
+        while i < out.len() {
+            out[i] = Law::ALL[i];
+            i += 1;
+        }
+        out
+    };
 
     pub fn name(self) -> &'static str {
         match self {

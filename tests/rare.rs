@@ -125,7 +125,7 @@ fn the_gpu_computes_the_same_performance_value() {
                     c.get(Metric::Performance).unwrap(),
                     g.get(Metric::Performance).unwrap(),
                 );
-                // One step of settle time, or 1e-3 relative.
+                // About ten settle steps of configs/check.toml's 1000, or 1e-3 relative.
                 within += usize::from((a - b).abs() <= 0.011 + 1e-3 * a.abs());
             }
         }
@@ -252,6 +252,7 @@ fn bad_settings_are_refused_naming_the_key() {
     for (rare, key) in [
         ("p0 = 0.7\n", "rare.p0"),
         ("per_level = 50\n", "rare.per_level"),
+        ("per_level = 4000000000\n", "rare.per_level"),
         ("target_cov = 0.0\n", "rare.target_cov"),
         ("max_levels = 0\n", "rare.max_levels"),
         ("method = \"splitting\"\n", "method"),

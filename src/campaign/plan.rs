@@ -302,15 +302,18 @@ fn check_tune(
     Ok(())
 }
 
+/// The most trials per level of `[rare]`: a level's inputs are held in memory.
+const MAX_PER_LEVEL: u32 = 10_000_000;
+
 /// `[rare]`: settings the estimators can work with.
 fn check_rare(cfg: &LoadedConfig, r: &crate::config::settings::Rare) -> Result<(), ConfigError> {
     let bad = |key: &str, m: String| Err(cfg.error(&format!("rare.{key}"), m));
     if !(r.p0 > 0.0 && r.p0 <= 0.5) {
         return bad("p0", format!("= {} must be in (0, 0.5]", r.p0));
     }
-    if r.per_level < 100 || (r.p0 * f64::from(r.per_level)) < 10.0 {
+    if r.per_level < 100 || (r.p0 * f64::from(r.per_level)) < 10.0 || r.per_level > MAX_PER_LEVEL {
         let m = format!(
-            "= {} must be at least 100, and p0 × per_level at least 10 (the chains of a level)",
+            "= {} must be 100 to {MAX_PER_LEVEL} (a level's trials are held in memory), and p0 × per_level at least 10 (the chains of a level)",
             r.per_level
         );
         return bad("per_level", m);

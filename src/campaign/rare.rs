@@ -78,7 +78,7 @@ pub fn estimate(
     let mut out = Vec::with_capacity(pairs.len());
     for &(point, law) in pairs {
         let started = std::time::Instant::now();
-        let problem = Problem::new(&resolver, base.at(&plan.points[point]), plan.seed, engine)?;
+        let problem = Problem::new(&resolver, base.at(&plan.points[point]), plan.seed, engine);
         let estimate = problem.estimate(law, point, &settings)?;
         if !quiet {
             eprintln!(
@@ -158,12 +158,7 @@ enum NoTrial {
 }
 
 impl<'a> Problem<'a> {
-    fn new(
-        resolver: &'a Resolver<'a>,
-        draws: DrawPlan,
-        seed: u64,
-        engine: &'a Engine,
-    ) -> anyhow::Result<Self> {
+    fn new(resolver: &'a Resolver<'a>, draws: DrawPlan, seed: u64, engine: &'a Engine) -> Self {
         let noise_seed = seed ^ RARE_SALT;
         let layout = RefCell::new(InputLayout::default());
         for trial in 0..PILOT {
@@ -175,13 +170,13 @@ impl<'a> Problem<'a> {
             // A pilot trial only names the inputs it asks for; its outcome does not matter.
             let _ = resolver.trial(&mut Sampler::recording(&layout, rest, &draws, &mut row));
         }
-        Ok(Problem {
+        Problem {
             resolver,
             draws,
             layout: layout.into_inner(),
             noise_seed,
             engine,
-        })
+        }
     }
 
     /// The space: the layout's normals, then the noise's label.
@@ -340,11 +335,8 @@ impl<'a> Problem<'a> {
     fn summarise(&self, law: Law, runs: &[Run]) -> RareEstimate {
         let (p, cov) = combined(runs);
         let space = self.space();
-        let design = runs
-            .iter()
-            .filter_map(|r| r.design_point.as_ref())
-            .min_by(|a, b| space.norm2(a).total_cmp(&space.norm2(b)));
-        let design_performance = design.and_then(|x| {
+        let design = space.nearest(runs.iter().filter_map(|r| r.design_point.as_ref()));
+        let design_performance = design.as_ref().and_then(|x| {
             self.performance(law, std::slice::from_ref(x))
                 .ok()
                 .map(|v| v[0])
@@ -363,7 +355,7 @@ impl<'a> Problem<'a> {
             reached: runs.iter().all(|r| r.reached),
             levels: levels(&runs[0].levels),
             ess: runs[0].ess,
-            design_point: design.map_or_else(Vec::new, |x| labelled(self.values(x))),
+            design_point: design.map_or_else(Vec::new, |x| labelled(self.values(&x))),
             design_performance,
             failures: self.shifts(&failures),
         }

@@ -202,20 +202,29 @@ mod tests {
             let name = format!("METRIC_{}", m.name().to_uppercase());
             assert_eq!(value(&name), m as u32, "{name}");
         }
-        match module.global_expressions[module
-            .constants
-            .iter()
-            .find(|(_, c)| c.name.as_deref() == Some("TAIL_ERROR_FLOOR_PX"))
-            .expect("no const TAIL_ERROR_FLOOR_PX")
-            .1
-            .init]
-        {
-            naga::Expression::Literal(naga::Literal::F32(v)) => assert_eq!(
-                v,
-                crate::cpu::metrics::TAIL_ERROR_FLOOR_PX as f32,
-                "TAIL_ERROR_FLOOR_PX"
+        let float = |name: &str| {
+            let (_, c) = module
+                .constants
+                .iter()
+                .find(|(_, c)| c.name.as_deref() == Some(name))
+                .unwrap_or_else(|| panic!("no const {name}"));
+            match module.global_expressions[c.init] {
+                naga::Expression::Literal(naga::Literal::F32(v)) => v,
+                ref e => panic!("{name} = {e:?}"),
+            }
+        };
+        use crate::cpu::metrics::{
+            PERFORMANCE_OF_DISCRETE_FAILURE, PERFORMANCE_OF_FAILURE, TAIL_ERROR_FLOOR_PX,
+        };
+        for (name, v) in [
+            ("TAIL_ERROR_FLOOR_PX", TAIL_ERROR_FLOOR_PX),
+            (
+                "PERFORMANCE_OF_DISCRETE_FAILURE",
+                PERFORMANCE_OF_DISCRETE_FAILURE,
             ),
-            ref e => panic!("TAIL_ERROR_FLOOR_PX = {e:?}"),
+            ("PERFORMANCE_OF_FAILURE", PERFORMANCE_OF_FAILURE),
+        ] {
+            assert_eq!(float(name), v as f32, "{name}");
         }
         assert_eq!(value("STREAM_PIXEL_NOISE"), Stream::PixelNoise as u32);
         assert_eq!(value("STREAM_ENCODER_NOISE"), Stream::EncoderNoise as u32);

@@ -134,11 +134,7 @@ fn estimate(
         acceptance: 1.0,
         evaluations: n as u64,
     });
-    let design_point = fails
-        .iter()
-        .map(|&i| &xs[i])
-        .min_by(|a, b| space.norm2(a).total_cmp(&space.norm2(b)))
-        .cloned();
+    let design_point = space.nearest(fails.iter().map(|&i| &xs[i]));
     FailureEstimate {
         p,
         cov,
@@ -158,13 +154,8 @@ fn estimate(
 mod tests {
     use super::*;
     use crate::stats::special::normal_cdf;
+    use crate::stats::test_util::linear;
     use rayon::prelude::*;
-
-    /// A linear limit state in `dim` normals at reliability index β.
-    fn linear(dim: usize, beta: f64) -> impl Fn(&[f64]) -> f64 + Sync {
-        let a = 1.0 / (dim as f64).sqrt();
-        move |u: &[f64]| u.iter().sum::<f64>() * a / beta
-    }
 
     #[test]
     fn a_linear_limit_state_is_covered_and_its_shift_is_the_design_point() {

@@ -49,6 +49,13 @@ pub use tango::{tango_interval, tango_z};
 /// Comparisons shared by the unit tests of every file.
 #[cfg(test)]
 mod test_util {
+    /// A linear limit state in `dim` standard normals at reliability index β, as a performance
+    /// value: `G = (Σ u / √dim) / β`, above 1 with probability Φ(−β).
+    pub(super) fn linear(dim: usize, beta: f64) -> impl Fn(&[f64]) -> f64 + Sync {
+        let a = 1.0 / (dim as f64).sqrt();
+        move |u: &[f64]| u.iter().sum::<f64>() * a / beta
+    }
+
     pub(super) fn assert_close(actual: f64, expected: f64, tol: f64) {
         assert!(
             (actual - expected).abs() <= tol,

@@ -44,6 +44,14 @@ impl Space {
             .map(|j| x[j] * x[j])
             .sum()
     }
+
+    /// The point of `points` nearest the origin ([`Space::norm2`]): the most probable of them.
+    pub fn nearest<'p>(&self, points: impl IntoIterator<Item = &'p Vec<f64>>) -> Option<Vec<f64>> {
+        points
+            .into_iter()
+            .min_by(|a, b| self.norm2(a).total_cmp(&self.norm2(b)))
+            .cloned()
+    }
 }
 
 /// One level: its threshold on G, its conditional probability and its chains' correlation.
@@ -448,10 +456,7 @@ fn estimate(
         .filter(|(_, y)| *y > 1.0)
         .map(|(x, _)| x)
         .collect();
-    let design_point = failures
-        .iter()
-        .min_by(|a, b| space.norm2(a).total_cmp(&space.norm2(b)))
-        .cloned();
+    let design_point = space.nearest(&failures);
     FailureEstimate {
         p,
         cov,
@@ -478,6 +483,7 @@ pub fn lognormal_interval(p: f64, cov: f64) -> [f64; 2] {
 mod tests {
     use super::*;
     use crate::stats::special::normal_cdf;
+    use crate::stats::test_util::linear;
     use rayon::prelude::*;
 
     const SETTINGS: SubsetSettings = SubsetSettings {
@@ -487,11 +493,6 @@ mod tests {
     };
 
     /// G = a·u / β with a unit: P(G > 1) = Φ(−β).
-    fn linear(dim: usize, beta: f64) -> impl Fn(&[f64]) -> f64 + Sync {
-        let a = 1.0 / (dim as f64).sqrt();
-        move |u: &[f64]| u.iter().sum::<f64>() * a / beta
-    }
-
     /// Over `seeds` runs: the fraction of intervals that cover `exact`, the mean reported CoV
     /// and the CoV measured across runs.
     /// The estimate for `g` evaluated point by point.
@@ -536,11 +537,13 @@ mod tests {
         (covered as f64 / seeds as f64, reported, var.sqrt() / exact)
     }
 
-    #[test]
-    fn a_linear_limit_state_in_10_normals_is_covered() {
+    /// At β = 3, 4, 5 in `dim` normals over `seeds` runs: intervals cover Φ(−β) at least 90 %
+    /// of the time and the reported CoV is at least 0.7 × the CoV across seeds.
+    fn linear_is_covered(dim: usize, seeds: u64) {
         for beta in [3.0, 4.0, 5.0] {
             let exact = normal_cdf(-beta);
-            let (covered, reported, measured) = coverage(10, &[], &linear(10, beta), exact, 500);
+            let (covered, reported, measured) =
+                coverage(dim, &[], &linear(dim, beta), exact, seeds);
             assert!(covered >= 0.9, "β = {beta}: covered {covered}");
             assert!(
                 reported >= 0.7 * measured,
@@ -550,17 +553,14 @@ mod tests {
     }
 
     #[test]
+    fn a_linear_limit_state_in_10_normals_is_covered() {
+        linear_is_covered(10, 500);
+    }
+
+    #[test]
     fn a_linear_limit_state_in_100_normals_is_covered() {
         // 200 seeds (not 500) of 2000 samples per level: each step moves 100 coordinates.
-        for beta in [3.0, 4.0, 5.0] {
-            let exact = normal_cdf(-beta);
-            let (covered, reported, measured) = coverage(100, &[], &linear(100, beta), exact, 200);
-            assert!(covered >= 0.9, "β = {beta}: covered {covered}");
-            assert!(
-                reported >= 0.7 * measured,
-                "β = {beta}: CoV {reported} vs {measured}"
-            );
-        }
+        linear_is_covered(100, 200);
     }
 
     #[test]
