@@ -97,7 +97,8 @@ pub fn remove_temporaries(dir: &Path, flag: &str) -> anyhow::Result<()> {
 pub const FAULT: &str = "LASERVS_FAULT";
 
 /// A deterministic kill for tests of interruption: where `LASERVS_FAULT` names `stage`
-/// (`part:K` after the K-th part of the table, `table` once it is assembled, `statistics`,
+/// (`part:K` after the K-th part of the table, `table` once it is assembled, `spill` after a
+/// statistics sort writes a spill file, `statistics`,
 /// `recording`, `plots`), the process aborts there, as `kill -9` would stop it: no destructor
 /// runs and nothing more is written.
 pub fn fault(stage: &str) {

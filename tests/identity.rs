@@ -68,14 +68,32 @@ fn sha256_hex(path: &Path) -> String {
         .collect()
 }
 
+/// `run.spilled_mb` of the summary in `dir`.
+fn spilled_mb(dir: &Path) -> f64 {
+    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["run"]["spilled_mb"].as_f64().unwrap()
+}
+
 /// Runs `config` and returns (summary without `run`, the table's SHA-256).
-fn run(config: &Path, (trials, edits): (u32, &[&str]), out: &Path) -> (String, String) {
+fn run(config: &Path, trials: (u32, &[&str]), out: &Path) -> (String, String) {
+    run_with(config, trials, &[], out)
+}
+
+/// [`run`] with `more` arguments.
+fn run_with(
+    config: &Path,
+    (trials, edits): (u32, &[&str]),
+    more: &[&str],
+    out: &Path,
+) -> (String, String) {
     let status = Command::new(env!("CARGO_BIN_EXE_laservs"))
         .arg("run")
         .arg(config)
         .args(["--backend", "cpu", "--quiet", "--trials"])
         .arg(trials.to_string())
         .args(edits)
+        .args(more)
         .arg("--out")
         .arg(out)
         .output()
@@ -134,7 +152,10 @@ fn every_config_gives_the_golden_table_and_summary() {
     let tmp = tempfile::tempdir().unwrap();
     let mut failures = Vec::new();
     for (name, config, trials) in configs() {
-        let (summary, table) = run(&config, trials, &tmp.path().join(&name));
+        let out = tmp.path().join(&name);
+        let (summary, table) = run(&config, trials, &out);
+        // A small campaign's sorts fit in the default budget.
+        assert_eq!(spilled_mb(&out), 0.0, "{name}");
         if bless {
             std::fs::create_dir_all(&golden).unwrap();
             std::fs::write(golden.join(format!("{name}.summary.json")), &summary).unwrap();
@@ -142,6 +163,42 @@ fn every_config_gives_the_golden_table_and_summary() {
         } else if let Err(e) = compare(&golden, &name, &summary, &table) {
             failures.push(e);
         }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The statistics out of core: with a budget of 2 kB every sort spills (a few values per run),
+/// and every config's summary is still the golden one to the last digit (the budget changes
+/// where the work is done, never a number: only the edit that set it differs).
+#[test]
+fn every_config_gives_the_golden_summary_when_its_statistics_spill() {
+    let golden = root().join("tests/identity");
+    let tmp = tempfile::tempdir().unwrap();
+    let mut failures = Vec::new();
+    let edit = "--set analysis.memory_mb=0.002";
+    for (name, config, trials) in configs() {
+        let out = tmp.path().join(&name);
+        let more = ["--set", "analysis.memory_mb=0.002"];
+        let (summary, table) = run_with(&config, trials, &more, &out);
+        assert!(spilled_mb(&out) > 0.0, "{name}: nothing spilled");
+        // The edit that set the budget, the last one, taken out of the text (the key order
+        // is the file's).
+        let alone = format!("  \"edits\": [\n    \"{edit}\"\n  ],\n");
+        let after = format!(",\n    \"{edit}\"");
+        assert!(
+            summary.contains(&alone) || summary.contains(&after),
+            "{name}: the edit is not recorded"
+        );
+        let summary = summary.replace(&alone, "").replace(&after, "");
+        if let Err(e) = compare(&golden, &name, &summary, &table) {
+            failures.push(e);
+        }
+        let left: Vec<_> = std::fs::read_dir(&out)
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().contains("spill"))
+            .collect();
+        assert!(left.is_empty(), "{name}: spill files left: {left:?}");
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -133,6 +133,44 @@ fn a_run_killed_at_every_stage_resumes_to_the_same_report() {
     assert_eq!(report_of(&whole, "trials.parquet"), expected);
 }
 
+/// The files of `dir` (not below it) whose names hold `part`.
+fn named(dir: &Path, part: &str) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(part))
+        .collect()
+}
+
+#[test]
+fn a_run_killed_while_its_statistics_spill_resumes_to_the_same_report() {
+    let root = tempfile::tempdir().unwrap();
+    let cfg = config(root.path());
+    // 1 kB: every sort of the statistics spills runs of a few values.
+    let small = ["--set", "analysis.memory_mb=0.001"];
+    let whole = root.path().join("whole");
+    succeeded(run(&cfg, &whole, 60, &small).output().unwrap());
+    assert!(named(&whole, "spill").is_empty());
+    let out = root.path().join("killed");
+    killed_at(&cfg, &out, 60, "spill", &small);
+    assert!(
+        !named(&out, ".spill-").is_empty(),
+        "the kill left no spill file"
+    );
+    let resume = [small[0], small[1], "--resume"];
+    succeeded(run(&cfg, &out, 60, &resume).output().unwrap());
+    assert_eq!(
+        report_of(&out, "trials.parquet"),
+        report_of(&whole, "trials.parquet")
+    );
+    assert!(
+        named(&out, "spill").is_empty(),
+        "{:?}",
+        named(&out, "spill")
+    );
+}
+
 #[test]
 fn a_csv_run_killed_resumes_to_the_same_table() {
     let root = tempfile::tempdir().unwrap();

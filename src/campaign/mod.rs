@@ -13,6 +13,7 @@ pub mod horizon;
 pub mod identity;
 mod manifest;
 pub mod margins;
+pub mod metric_pass;
 pub mod odds;
 pub mod plan;
 mod progress;

@@ -58,6 +58,8 @@ pub struct Plan {
     pub row_group_trials: usize,
     /// How the margins are computed (`[analysis]`).
     pub analysis: crate::config::settings::Settings,
+    /// `[analysis] memory_mb`: the statistics' sorts' budget.
+    pub memory_mb: f64,
     /// Per point, the tolerance and horizon (the slow/stalled split of `not_converged`).
     pub horizons: Vec<Horizon>,
     /// A Saltelli design (`[campaign] design = "saltelli"`): then `trials` is its runs per
@@ -386,6 +388,7 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
         shard: over.shard,
         row_group_trials,
         analysis,
+        memory_mb: cfg.config.analysis.memory_mb,
         horizons,
         design,
         until,
@@ -433,6 +436,12 @@ fn analysis_of(cfg: &LoadedConfig) -> Result<crate::config::settings::Settings, 
         return Err(cfg.error(
             "analysis.margin_level",
             format!("must be in (0, 1), got {}", a.margin_level),
+        ));
+    }
+    if !(a.memory_mb > 0.0 && a.memory_mb.is_finite()) {
+        return Err(cfg.error(
+            "analysis.memory_mb",
+            format!("must be a positive number of MB, got {}", a.memory_mb),
         ));
     }
     if !(a.margin_confidence > 0.5 && a.margin_confidence < 1.0) {

@@ -32,19 +32,36 @@ const BATCH: usize = 64;
 /// any convergence, a failure with no final error (it stopped early) the worst of all, then the
 /// largest final error; the earliest trial on ties.
 pub fn worst_trial(failures: &[Failure], final_error_px: &[f64]) -> Option<usize> {
-    let badness = |i: usize| {
-        let error = final_error_px[i];
-        (
-            failures[i] != Failure::None,
-            if error.is_nan() { f64::INFINITY } else { error },
-        )
-    };
-    (0..failures.len()).fold(None, |worst, i| match worst {
-        Some(w) if badness(i).partial_cmp(&badness(w)) != Some(std::cmp::Ordering::Greater) => {
-            Some(w)
+    let mut worst = Worst::default();
+    worst.push_all(0, failures, final_error_px);
+    worst.trial()
+}
+
+/// [`worst_trial`] of trials taken a block at a time, in trial order.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Worst {
+    worst: Option<(usize, (bool, f64))>,
+}
+
+impl Worst {
+    /// Takes trials `first..` with their `failures` and `final_error_px`.
+    pub fn push_all(&mut self, first: usize, failures: &[Failure], final_error_px: &[f64]) {
+        for (i, (f, e)) in failures.iter().zip(final_error_px).enumerate() {
+            let badness = (
+                *f != Failure::None,
+                if e.is_nan() { f64::INFINITY } else { *e },
+            );
+            match self.worst {
+                Some((_, w)) if badness.partial_cmp(&w) != Some(std::cmp::Ordering::Greater) => {}
+                _ => self.worst = Some((first + i, badness)),
+            }
         }
-        _ => Some(i),
-    })
+    }
+
+    /// The worst trial so far.
+    pub fn trial(&self) -> Option<usize> {
+        self.worst.map(|(i, _)| i)
+    }
 }
 
 /// The `recorded` entry of `summary.json`.

@@ -338,7 +338,8 @@ fn merge_streamed(
     let read = (|| -> anyhow::Result<()> {
         for p in 0..plan.points.len() as u32 {
             for source in sources.iter_mut() {
-                source.for_each_block(p, &mut |b| writer.send(b.clone()))?;
+                let all = table::Want::all(source.schema());
+                source.for_each_block(p, &all, &mut |b| writer.send(b.clone()))?;
             }
         }
         Ok(())

@@ -38,11 +38,12 @@ pub(super) fn summarize_source(
             plan.points.len()
         ));
     }
+    let spill = super::metric_pass::Spill::new(dir, plan.memory_mb);
     let mut points = Vec::new();
     let mut selected = Vec::new();
     let mut successes = Vec::new();
     for (p, sweep) in plan.points.iter().enumerate() {
-        let result = point_statistics(&mut *source, plan, precision, p, sweep)?;
+        let result = point_statistics(&mut *source, &spill, plan, precision, p, sweep)?;
         check_trials(dir, plan, p, &result)?;
         points.push(result.summary);
         selected.extend(result.selected);
@@ -55,6 +56,7 @@ pub(super) fn summarize_source(
 /// The statistics of point `p` (at `sweep`), with a Saltelli design's indices.
 fn point_statistics(
     source: &mut dyn table::Source,
+    spill: &super::metric_pass::Spill,
     plan: &Plan,
     precision: summary::Precision,
     p: usize,
@@ -72,15 +74,14 @@ fn point_statistics(
     } else {
         &mut *source
     };
-    let mut result = summary::point_summary(
-        usual,
-        p as u32,
-        sweep,
-        plan.record,
+    let context = summary::Context {
+        record: plan.record,
         precision,
-        &plan.analysis,
-        &plan.horizons[p],
-    )?;
+        analysis: &plan.analysis,
+        horizon: &plan.horizons[p],
+        spill,
+    };
+    let mut result = summary::point_summary(usual, p as u32, sweep, &context)?;
     if let Some(d) = &plan.design {
         // The trials to record are named by their run in the table.
         for s in result.selected.iter_mut() {

@@ -4,16 +4,16 @@
 //! controllers (McNemar on success, Wilcoxon on settle time), Spearman sensitivities to each
 //! drawn parameter, and the trials to record (each controller's worst).
 
-use super::horizon::{Horizon, TrialHorizons, draw_column};
-use super::record::{Selected, worst_trial};
+use super::horizon::{Horizon, draw_column};
+pub use super::metric_pass::Precision;
+use super::metric_pass::{MetricPass, MetricStatistics, Spill};
+use super::record::Selected;
 use crate::model::{Failure, Law, Metric};
 pub use crate::schema::summary::{
     Adapter, Censored, ControllerSummary, NotConvergedSplit, Paired, PointSummary, RecordedTrial,
     RunInfo, SLOW_WITHIN_HORIZONS, Sensitivity, SettleAllTrials, Stages, Summary,
 };
-use crate::stats::{
-    self, WilcoxonResult, Z95, mcnemar_exact, summarize, wilcoxon_signed_rank, wilson_interval,
-};
+use crate::stats::{self, WilcoxonResult, Z95, mcnemar_exact, wilson_interval};
 use crate::table::{Schema, Source, Want};
 use indexmap::IndexMap;
 
@@ -31,7 +31,15 @@ impl SettleAllTrials {
     pub fn of(settled_sorted: &[f64], n: usize) -> SettleAllTrials {
         let mut all = settled_sorted.to_vec();
         all.resize(n, f64::INFINITY);
-        let q = |q: f64| match stats::quantile_sorted(&all, q) {
+        let q = |q: f64| stats::quantile_sorted(&all, q).unwrap_or(f64::NAN);
+        let over = (n > 0).then(|| [q(0.5), q(0.9), q(0.99)]);
+        SettleAllTrials::of_quantiles(n as u64, settled_sorted.len() as u64, over)
+    }
+
+    /// From the 0.5, 0.9 and 0.99 quantiles over all `n` trials (`None` for no trial), of which
+    /// `settled` converged: an infinite quantile lies beyond the horizon.
+    pub fn of_quantiles(n: u64, settled: u64, over: Option<[f64; 3]>) -> SettleAllTrials {
+        let q = |i: usize| match over.map(|o| o[i]) {
             Some(v) if v.is_finite() => Censored {
                 value: Some(v),
                 beyond_horizon: false,
@@ -46,11 +54,11 @@ impl SettleAllTrials {
             },
         };
         SettleAllTrials {
-            n: n as u64,
-            settled: settled_sorted.len() as u64,
-            p50: q(0.5),
-            p90: q(0.9),
-            p99: q(0.99),
+            n,
+            settled,
+            p50: q(0),
+            p90: q(1),
+            p99: q(2),
         }
     }
 }
@@ -65,67 +73,44 @@ fn finite(v: Option<f64>) -> Option<f64> {
     v.filter(|x| x.is_finite())
 }
 
-/// McNemar's and Wilcoxon's tests for every pair of controllers (a before b), on the trials
-/// of one point: success from `converged`, settle times from `settle`.
-fn paired_tests(laws: &[Law], converged: &[Vec<bool>], settle: &[Vec<f64>]) -> Vec<Paired> {
+/// McNemar's and Wilcoxon's tests for every pair of controllers (a before b), from the metric
+/// pass's counts (both, only a, only b, neither converged) and settle-time tests (over the
+/// trials both converged, over every trial).
+fn paired_tests(laws: &[Law], tests: Vec<super::metric_pass::PairTests>) -> Vec<Paired> {
+    let pairs = (0..laws.len()).flat_map(|a| (a + 1..laws.len()).map(move |b| (a, b)));
     let mut paired = Vec::new();
-    for a in 0..laws.len() {
-        for b in a + 1..laws.len() {
-            let (mut both, mut only_a, mut only_b, mut neither) = (0u64, 0u64, 0u64, 0u64);
-            let mut diffs = Vec::new();
-            // Over every trial: an unsettled one is later than any settled one.
-            let mut all = Vec::with_capacity(converged[a].len());
-            for (i, (ca, cb)) in converged[a].iter().zip(&converged[b]).enumerate() {
-                match (ca, cb) {
-                    (true, true) => {
-                        both += 1;
-                        diffs.push(settle[a][i] - settle[b][i]);
-                        all.push(settle[a][i] - settle[b][i]);
-                    }
-                    (true, false) => {
-                        only_a += 1;
-                        all.push(f64::NEG_INFINITY);
-                    }
-                    (false, true) => {
-                        only_b += 1;
-                        all.push(f64::INFINITY);
-                    }
-                    (false, false) => neither += 1,
-                }
-            }
-            let w = wilcoxon_signed_rank(&diffs);
-            let w_all = wilcoxon_signed_rank(&all);
-            let settle_all_later = w_all.as_ref().and_then(|w| higher(w, laws[a], laws[b]));
-            paired.push(Paired {
-                a: laws[a],
-                b: laws[b],
-                both,
+    for ((a, b), (counts, [w, w_all])) in pairs.zip(tests) {
+        let [both, only_a, only_b, neither] = counts;
+        let settle_all_later = w_all.as_ref().and_then(|w| higher(w, laws[a], laws[b]));
+        paired.push(Paired {
+            a: laws[a],
+            b: laws[b],
+            both,
+            only_a,
+            only_b,
+            neither,
+            mcnemar_p: mcnemar_exact(only_a, only_b),
+            difference: (only_a as f64 - only_b as f64)
+                / ((both + only_a + only_b + neither).max(1)) as f64,
+            difference_ci95: stats::tango_interval(
                 only_a,
                 only_b,
-                neither,
-                mcnemar_p: mcnemar_exact(only_a, only_b),
-                difference: (only_a as f64 - only_b as f64)
-                    / ((both + only_a + only_b + neither).max(1)) as f64,
-                difference_ci95: stats::tango_interval(
-                    only_a,
-                    only_b,
-                    both + only_a + only_b + neither,
-                    Z95,
-                ),
-                wilcoxon_p: finite(w.as_ref().map(|w| w.p)),
-                median_diff_settle_s: finite(w.as_ref().map(|w| w.median_diff)),
-                mcnemar_p_holm: f64::NAN,
-                wilcoxon_p_holm: None,
-                wilcoxon_all_p: w_all.map(|w| w.p).filter(|p| p.is_finite()),
-                wilcoxon_all_p_holm: None,
-                settle_all_later,
-                wilcoxon_final_error_p: None,
-                wilcoxon_final_error_p_holm: None,
-                median_diff_final_error_px: None,
-                final_error_larger: None,
-                identical: false,
-            });
-        }
+                both + only_a + only_b + neither,
+                Z95,
+            ),
+            wilcoxon_p: finite(w.as_ref().map(|w| w.p)),
+            median_diff_settle_s: finite(w.as_ref().map(|w| w.median_diff)),
+            mcnemar_p_holm: f64::NAN,
+            wilcoxon_p_holm: None,
+            wilcoxon_all_p: w_all.map(|w| w.p).filter(|p| p.is_finite()),
+            wilcoxon_all_p_holm: None,
+            settle_all_later,
+            wilcoxon_final_error_p: None,
+            wilcoxon_final_error_p_holm: None,
+            median_diff_final_error_px: None,
+            final_error_larger: None,
+            identical: false,
+        });
     }
     let holm = stats::holm(&paired.iter().map(|q| q.mcnemar_p).collect::<Vec<_>>());
     let wilcoxon = stats::holm_defined(&paired.iter().map(|q| q.wilcoxon_p).collect::<Vec<_>>());
@@ -152,24 +137,6 @@ fn higher(w: &WilcoxonResult, a: Law, b: Law) -> Option<Law> {
     }
 }
 
-/// The Wilcoxon test of each pair's final errors (a before b, as [`paired_tests`] orders the
-/// pairs), over the trials both laws finish.
-fn final_error_tests(columns: &[Vec<f64>]) -> Vec<Option<WilcoxonResult>> {
-    let mut out = Vec::new();
-    for a in 0..columns.len() {
-        for b in a + 1..columns.len() {
-            let diffs: Vec<f64> = columns[a]
-                .iter()
-                .zip(&columns[b])
-                .filter(|(x, y)| !x.is_nan() && !y.is_nan())
-                .map(|(x, y)| x - y)
-                .collect();
-            out.push(wilcoxon_signed_rank(&diffs));
-        }
-    }
-    out
-}
-
 /// `paired` with the final-error tests written in, Holm-adjusted over the pairs that have one.
 fn with_final_error(
     mut paired: Vec<Paired>,
@@ -189,54 +156,6 @@ fn with_final_error(
         q.final_error_larger = t.as_ref().and_then(|w| higher(w, q.a, q.b));
     }
     paired
-}
-
-/// The precision of a table's metrics: f64 from the CPU reference, f32 from the GPU.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Precision {
-    F64,
-    F32,
-}
-
-impl Precision {
-    /// The precision of the metrics a backend (`cpu`, `gpu`) writes.
-    pub fn of_backend(backend: &str) -> Precision {
-        if backend == "gpu" {
-            Precision::F32
-        } else {
-            Precision::F64
-        }
-    }
-
-    /// Relative and absolute tolerances within which two laws' metrics count as one: the same
-    /// law written two ways (standard and alternate) rounds differently. On the CPU (f64) one
-    /// metric of one trial in 40 of a cone campaign differs by 7e-15 relative; on the GPU
-    /// (f32, 1000 closed-loop steps) final errors differ by up to 1.2e-3 relative (2.3e-5 px)
-    /// in 2000 trials of `configs/robustness.toml`. Real differences between laws are far
-    /// larger, and show in outcomes and settle steps over many trials.
-    pub fn identical_tolerances(self) -> (f64, f64) {
-        match self {
-            Precision::F64 => (1e-9, 1e-12),
-            Precision::F32 => (1e-2, 1e-5),
-        }
-    }
-}
-
-/// Whether two metric columns agree within `precision`'s tolerances (NaN, "does not apply",
-/// agrees only with NaN). On f32 tables only the trials in `converged` are compared: a failed
-/// trial's closed loop runs on unconverged, often chaotic, and two ways of writing one law
-/// part there by rounding alone (standard and alternate on the GPU, `robustness.toml` at 10^5
-/// trials: in 4 of the 328 trials both failed, one failed `non_finite` or `left_fov` where the
-/// other ran to `not_converged`, or their final errors differ twofold), while success agrees
-/// on every trial. f64 tables compare every trial, and how each failed.
-fn same_column(a: &[f64], b: &[f64], precision: Precision, converged: &[bool]) -> bool {
-    let (relative, absolute) = precision.identical_tolerances();
-    a.len() == b.len()
-        && a.iter().zip(b).zip(converged).all(|((x, y), ok)| {
-            (precision == Precision::F32 && !ok)
-                || (x.is_nan() && y.is_nan())
-                || (x - y).abs() <= absolute + relative * x.abs().max(y.abs())
-        })
 }
 
 /// Reads `n` items from `source` one after the other and hands each to `work` while the next
@@ -262,13 +181,6 @@ fn overlapped<T: Send>(
     Ok(())
 }
 
-/// A metric column's sort, done where it is read: its order (the columns the sensitivities
-/// rank), or the summary of its converged values.
-enum Sorted {
-    Order(stats::Order),
-    Summary(Option<stats::Summary>),
-}
-
 /// What [`point_summary`] gives: the point's statistics, the trials it records (the first
 /// `record` and each controller's worst, in trial then controller order), and each
 /// controller's successes (for the swept keys' margins, which pool the points).
@@ -278,16 +190,30 @@ pub struct PointResult {
     pub successes: Vec<super::margins::Bits>,
 }
 
-/// The statistics of point `p` from the table.
+/// What a point's statistics are computed with, besides its table.
+pub struct Context<'a> {
+    /// The first trials of each controller to record.
+    pub record: u32,
+    pub precision: Precision,
+    pub analysis: &'a crate::config::settings::Settings,
+    pub horizon: &'a Horizon,
+    pub spill: &'a Spill,
+}
+
+/// The statistics of point `p` (at `sweep`) from the table.
 pub fn point_summary(
     source: &mut dyn Source,
     p: u32,
     sweep: &[(crate::keys::SweepKey, f64)],
-    record: u32,
-    precision: Precision,
-    analysis: &crate::config::settings::Settings,
-    horizon: &Horizon,
+    context: &Context,
 ) -> anyhow::Result<PointResult> {
+    let Context {
+        record,
+        precision,
+        analysis,
+        horizon,
+        spill,
+    } = *context;
     let schema: Schema = source.schema().clone();
     let laws = schema.controllers.clone();
     let outcomes = read_outcomes(source, p)?;
@@ -303,14 +229,11 @@ pub fn point_summary(
         converged: &converged,
         failures: &failures,
     };
-    let horizons = TrialHorizons::read(source, p, horizon)?;
     let same = same_outcomes(&point, &outcomes, precision);
-    let mut by_metric = metric_columns(source, &point, &schema, &horizons, precision, same)?;
-    let paired = paired_and_identity(
-        std::mem::take(&mut by_metric.paired),
-        &laws,
-        &by_metric.same,
-    );
+    let pass = MetricPass::new(&schema, horizon, precision, spill, same);
+    let mut by_metric = super::metric_pass::metric_statistics(source, p, pass)?;
+    let tests = by_metric.paired.take().unwrap_or_default();
+    let paired = paired_and_identity(paired_tests(&laws, tests), &laws, &by_metric.same);
     let paired = with_final_error(paired, std::mem::take(&mut by_metric.final_error_tests));
     let controllers = controllers(&point, &mut by_metric);
     let selected = recorded(&point, record, &by_metric.worst);
@@ -388,192 +311,6 @@ fn same_outcomes(
         .collect()
 }
 
-/// The columns the sensitivities rank, sorted once for both.
-fn ranked(m: Metric) -> bool {
-    matches!(m, Metric::FinalErrorPx | Metric::SettleTimeS)
-}
-
-/// What the paired tests, the worst trials and the sensitivities need of the metrics, taken
-/// as each column goes by: no metric column is kept.
-struct ByMetric {
-    metrics: Vec<IndexMap<Metric, Option<stats::Summary>>>,
-    /// Per controller, the ranks of its final error and of its settle time.
-    ranks: Vec<[Option<stats::DefinedRanks>; 2]>,
-    paired: Vec<Paired>,
-    /// Per pair, the Wilcoxon test of the final errors (read before the settle times).
-    final_error_tests: Vec<Option<WilcoxonResult>>,
-    worst: Vec<Option<usize>>,
-    settle_all: Vec<Option<SettleAllTrials>>,
-    /// The slow/stalled split: the final error of each `not_converged` trial (taken with the
-    /// final-error column), classified when the tail-rate column goes by.
-    unconverged: Vec<Vec<(usize, f64)>>,
-    split: Vec<Option<NotConvergedSplit>>,
-    /// `same[a][b]`: controllers a and b agree on every trial so far ([`same_outcomes`]).
-    same: Vec<Vec<bool>>,
-}
-
-/// Reads the point's metric columns one after the other, each column's work overlapping the
-/// next one's reading.
-fn metric_columns(
-    source: &mut dyn Source,
-    point: &Point,
-    schema: &Schema,
-    horizons: &TrialHorizons,
-    precision: Precision,
-    same: Vec<Vec<bool>>,
-) -> anyhow::Result<ByMetric> {
-    let n = point.laws.len();
-    let mut by_metric = ByMetric {
-        metrics: vec![IndexMap::new(); n],
-        ranks: (0..n).map(|_| [None, None]).collect(),
-        paired: Vec::new(),
-        final_error_tests: Vec::new(),
-        worst: vec![None; n],
-        settle_all: vec![None; n],
-        unconverged: vec![Vec::new(); n],
-        split: vec![None; n],
-        same,
-    };
-    let metric_list = schema.metrics();
-    overlapped(
-        source,
-        metric_list.len(),
-        |source, k| sorted_metric(source, point.p, &metric_list, k, point.converged),
-        |k, read| by_metric.take(metric_list[k], read, point, horizons, precision),
-    )?;
-    Ok(by_metric)
-}
-
-/// Metric column `k` of every controller, sorted where it is read (alongside the work on the
-/// one before): a ranked column's order, another's converged values summarised.
-fn sorted_metric(
-    source: &mut dyn Source,
-    p: u32,
-    metric_list: &[Metric],
-    k: usize,
-    converged: &[Vec<bool>],
-) -> anyhow::Result<Vec<(Vec<f64>, Sorted)>> {
-    let block = source.read(
-        p,
-        &Want {
-            metrics: vec![metric_list[k]],
-            ..Default::default()
-        },
-    )?;
-    Ok(block
-        .outcomes
-        .into_iter()
-        .zip(converged)
-        .map(|(o, converged)| {
-            let column = o.metrics.into_iter().nth(k).expect("requested");
-            let sorted = if ranked(metric_list[k]) {
-                Sorted::Order(stats::Order::of(&column))
-            } else {
-                let mut values: Vec<f64> = column
-                    .iter()
-                    .zip(converged)
-                    .filter(|(v, ok)| **ok && !v.is_nan())
-                    .map(|(v, _)| *v)
-                    .collect();
-                Sorted::Summary(summarize(&mut values))
-            };
-            (column, sorted)
-        })
-        .collect())
-}
-
-impl ByMetric {
-    /// Takes what is needed of metric `m`'s columns, one per controller.
-    fn take(
-        &mut self,
-        m: Metric,
-        read: Vec<(Vec<f64>, Sorted)>,
-        point: &Point,
-        horizons: &TrialHorizons,
-        precision: Precision,
-    ) {
-        let (columns, sorted): (Vec<Vec<f64>>, Vec<Sorted>) = read.into_iter().unzip();
-        for ((c, column), sorted) in columns.iter().enumerate().zip(sorted) {
-            self.summarise(c, m, column, sorted, &point.converged[c]);
-        }
-        let n = point.laws.len();
-        for a in 0..n {
-            for b in a + 1..n {
-                self.same[a][b] = self.same[a][b]
-                    && same_column(&columns[a], &columns[b], precision, &point.converged[a]);
-            }
-        }
-        match m {
-            Metric::SettleTimeS => {
-                self.paired = paired_tests(point.laws, point.converged, &columns);
-            }
-            Metric::FinalErrorPx => self.final_errors(&columns, point),
-            Metric::TailRatePerS => self.not_converged_split(&columns, horizons),
-            _ => {}
-        }
-    }
-
-    /// Controller `c`'s quantiles of metric `m` over its converged trials; of a ranked
-    /// column, its ranks too (and of the settle time, its quantiles over all trials).
-    fn summarise(&mut self, c: usize, m: Metric, column: &[f64], sorted: Sorted, ok: &[bool]) {
-        match sorted {
-            Sorted::Order(order) => {
-                let ordered = stats::Ordered::with_order(column, order);
-                let keep: Vec<bool> = column
-                    .iter()
-                    .zip(ok)
-                    .map(|(v, ok)| *ok && !v.is_nan())
-                    .collect();
-                let sorted = ordered.sorted_within(&keep);
-                if m == Metric::SettleTimeS {
-                    self.settle_all[c] = Some(SettleAllTrials::of(&sorted, column.len()));
-                }
-                self.metrics[c].insert(m, stats::summarize_sorted(&sorted));
-                self.ranks[c][usize::from(m == Metric::SettleTimeS)] =
-                    Some(stats::DefinedRanks::of(&ordered));
-            }
-            Sorted::Summary(summary) => {
-                self.metrics[c].insert(m, summary);
-            }
-        }
-    }
-
-    /// Each controller's worst trial, and the final error of each of its `not_converged`
-    /// trials (for the split the tail rate decides).
-    fn final_errors(&mut self, columns: &[Vec<f64>], point: &Point) {
-        self.final_error_tests = final_error_tests(columns);
-        let failures = point.failures;
-        self.worst = (0..point.laws.len())
-            .map(|c| worst_trial(failures[c], &columns[c]))
-            .collect();
-        for (c, column) in columns.iter().enumerate() {
-            self.unconverged[c] = failures[c]
-                .iter()
-                .enumerate()
-                .filter(|(_, f)| **f == Failure::NotConverged)
-                .map(|(i, _)| (i, column[i]))
-                .collect();
-        }
-    }
-
-    /// Each controller's `not_converged` trials split into slow and stalled by their tail
-    /// rates (`columns`).
-    fn not_converged_split(&mut self, columns: &[Vec<f64>], horizons: &TrialHorizons) {
-        for (c, column) in columns.iter().enumerate() {
-            let mut s = NotConvergedSplit::default();
-            for &(i, e) in &self.unconverged[c] {
-                let (tol, horizon_s) = horizons.of(i);
-                if NotConvergedSplit::is_slow(e, column[i], tol, horizon_s) {
-                    s.slow += 1;
-                } else {
-                    s.stalled += 1;
-                }
-            }
-            self.split[c] = Some(s);
-        }
-    }
-}
-
 /// The paired tests, each marked with whether its two controllers agree on every trial.
 fn paired_and_identity(mut paired: Vec<Paired>, laws: &[Law], same: &[Vec<bool>]) -> Vec<Paired> {
     for q in paired.iter_mut() {
@@ -589,7 +326,10 @@ fn paired_and_identity(mut paired: Vec<Paired>, laws: &[Law], same: &[Vec<bool>]
 
 /// Each controller's summary: its success rate and failures, with what the metric columns
 /// gave of it (taken out of `by_metric`).
-fn controllers(point: &Point, by_metric: &mut ByMetric) -> IndexMap<Law, ControllerSummary> {
+fn controllers(
+    point: &Point,
+    by_metric: &mut MetricStatistics,
+) -> IndexMap<Law, ControllerSummary> {
     let mut controllers = IndexMap::new();
     for (c, law) in point.laws.iter().enumerate() {
         let failures = point.failures[c];
@@ -672,16 +412,13 @@ fn drawn_columns(
     point: &Point,
     schema: &Schema,
     analysis: &crate::config::settings::Settings,
-    ranks: Vec<[Option<stats::DefinedRanks>; 2]>,
+    ranks: Vec<[stats::DefinedRanks; 2]>,
 ) -> anyhow::Result<Drawn> {
     let mut drawn = Drawn::new(point.laws);
     // Every column is sorted once; each correlation then ranks its pairs in one pass, and a
     // ranking within the same pairs is reused (a metric's is the same for every draw column
     // that is defined in every trial).
-    let mut metric_ranks: Vec<[stats::DefinedRanks; 2]> = ranks
-        .into_iter()
-        .map(|[f, s]| [f.expect("final error ranked"), s.expect("settle ranked")])
-        .collect();
+    let mut metric_ranks = ranks;
     // A draw column an input of the fits is sorted where it is read (alongside the work on
     // the one before).
     let input = |i: usize| schema.draws[i].kind != crate::table::DrawKind::Output;
@@ -893,7 +630,7 @@ pub fn point_table(point: &PointSummary) -> String {
 
 #[cfg(test)]
 mod identity_tests {
-    use super::{Precision, same_column};
+    use super::super::metric_pass::{Precision, same_column};
 
     #[test]
     fn f32_tables_compare_the_converged_trials_only() {
@@ -958,6 +695,7 @@ mod settle_tests {
 #[cfg(test)]
 mod final_error_tests {
     use super::*;
+    use crate::stats::wilcoxon_signed_rank;
 
     #[test]
     fn final_errors_pair_the_trials_both_finish_and_say_which_is_larger() {
@@ -965,12 +703,16 @@ mod final_error_tests {
         // 1, 2, −0.5. Ranks of |d|: 0.5 → 1, 1 → 2, 2 → 3; W⁺ = 5 > n(n + 1)/4 = 3: a larger.
         let a = vec![1.0, 2.5, f64::NAN, 4.0, 0.5];
         let b = vec![0.0, 0.5, 3.0, f64::NAN, 1.0];
-        let tests = final_error_tests(&[a.clone(), b.clone()]);
-        let w = tests[0].as_ref().unwrap();
+        let tests = |a: &[f64], b: &[f64]| {
+            let diffs: Vec<f64> = super::super::metric_pass::final_error_diffs(a, b).collect();
+            wilcoxon_signed_rank(&diffs)
+        };
+        let w = tests(&a, &b);
+        let w = w.as_ref().unwrap();
         assert_eq!((w.n, w.w_plus), (3, 5.0));
         assert_eq!(higher(w, Law::Standard, Law::Epipolar), Some(Law::Standard));
-        let swapped = final_error_tests(&[b, a]);
-        let w = swapped[0].as_ref().unwrap();
+        let swapped = tests(&b, &a);
+        let w = swapped.as_ref().unwrap();
         assert_eq!(higher(w, Law::Standard, Law::Epipolar), Some(Law::Epipolar));
         // Balanced ranks say neither: d = 1, −1.
         let w = wilcoxon_signed_rank(&[1.0, -1.0]).unwrap();

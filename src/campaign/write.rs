@@ -94,7 +94,9 @@ pub(super) fn write_report(
     let summary_json = dir.join(crate::report::SUMMARY);
     let precision = summary::Precision::of_backend(&on.backend);
     let rule = on.auto_rule.clone();
+    let spilled = crate::table::spill::spilled_bytes();
     let (mut points, selected, margins) = table_statistics(dir, plan, precision, pending)?;
+    let spilled_mb = (crate::table::spill::spilled_bytes() - spilled) as f64 / 1e6;
     for (point, c) in points
         .iter_mut()
         .zip(super::conditioned::with_realised(cfg, plan, dir)?)
@@ -118,6 +120,7 @@ pub(super) fn write_report(
             trials_s,
             statistics_s,
         },
+        spilled_mb,
     };
     let mut summary = summary_of(plan, identity, on, run, points, &selected, margins);
     summary.edits = cfg.edits.iter().map(ToString::to_string).collect();

@@ -66,6 +66,9 @@ pub struct AnalysisConfig {
     pub sobol_groups: indexmap::IndexMap<String, Vec<String>>,
     /// Saltelli designs: bootstrap resamples behind each index's interval.
     pub sobol_resamples: u32,
+    /// The memory the statistics' sorts hold at most, MB; beyond it they spill to the
+    /// report's temporaries. It changes where the work is done, never a number.
+    pub memory_mb: f64,
 }
 
 impl Default for AnalysisConfig {
@@ -78,6 +81,7 @@ impl Default for AnalysisConfig {
             drawn_fits: d.drawn_fits,
             sobol_groups: indexmap::IndexMap::new(),
             sobol_resamples: settings::DEFAULT_RESAMPLES,
+            memory_mb: settings::DEFAULT_MEMORY_MB,
         }
     }
 }

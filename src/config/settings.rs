@@ -40,6 +40,9 @@ impl Default for Settings {
     }
 }
 
+/// `[analysis] memory_mb` unless set: the statistics' sorts in 1 GB.
+pub const DEFAULT_MEMORY_MB: f64 = 1024.0;
+
 /// `[campaign] tune_gain`: each law over a gain grid, and the comparison at each law's best
 /// gain (`campaign::tune`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

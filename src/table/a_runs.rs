@@ -21,9 +21,20 @@ impl Source for ARuns<'_> {
     }
     fn for_each_block(
         &mut self,
-        _point: u32,
-        _f: &mut dyn FnMut(&Block) -> anyhow::Result<()>,
+        point: u32,
+        want: &Want,
+        f: &mut dyn FnMut(&Block) -> anyhow::Result<()>,
     ) -> anyhow::Result<()> {
-        anyhow::bail!("the A runs of a Saltelli design are read whole")
+        let step = self.step;
+        self.inner.for_each_block(point, want, &mut |b| {
+            // The block's first A run, and its index among the A runs.
+            let skip = (step - b.first as usize % step) % step;
+            if skip >= b.len {
+                return Ok(());
+            }
+            let mut runs = b.slice(skip, b.len).every(step);
+            runs.first = (b.first + skip as u32) / step as u32;
+            f(&runs)
+        })
     }
 }

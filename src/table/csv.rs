@@ -293,8 +293,10 @@ impl Source for CsvSource {
     fn for_each_block(
         &mut self,
         point: u32,
+        _want: &Want,
         f: &mut dyn FnMut(&Block) -> anyhow::Result<()>,
     ) -> anyhow::Result<()> {
+        // The text table is held whole: every column is there.
         let block = self
             .points
             .get(point as usize)

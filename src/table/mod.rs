@@ -455,10 +455,12 @@ pub trait Source: Send {
     fn points(&self) -> u32;
     /// The `want`ed columns of every trial of `point`, in trial order.
     fn read(&mut self, point: u32, want: &Want) -> anyhow::Result<Block>;
-    /// The point's trials, every column, block by block in trial order (for `export`).
+    /// The point's trials, the `want`ed columns, block by block in trial order: what reads a
+    /// point without holding it (`export`, the statistics).
     fn for_each_block(
         &mut self,
         point: u32,
+        want: &Want,
         f: &mut dyn FnMut(&Block) -> anyhow::Result<()>,
     ) -> anyhow::Result<()>;
 }
@@ -498,7 +500,7 @@ pub fn export_csv(dir: &Path, out: &Path) -> anyhow::Result<()> {
         let mut sink =
             csv::CsvSink::new(std::io::BufWriter::with_capacity(1 << 20, file), &schema)?;
         for p in 0..source.points() {
-            source.for_each_block(p, &mut |b| sink.write(b))?;
+            source.for_each_block(p, &Want::all(&schema), &mut |b| sink.write(b))?;
         }
         let file = sink.into_inner().into_inner().map_err(|e| e.into_error())?;
         file.sync_all()?;

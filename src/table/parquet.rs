@@ -650,12 +650,12 @@ impl Source for ParquetSource {
     fn for_each_block(
         &mut self,
         point: u32,
+        want: &Want,
         f: &mut dyn FnMut(&Block) -> anyhow::Result<()>,
     ) -> anyhow::Result<()> {
-        let want = Want::all(&self.schema);
         for g in 0..self.row_groups.len() {
             if self.row_groups[g][0] == point {
-                f(&self.read_group(g, &want)?)?;
+                f(&self.read_group(g, want)?)?;
             }
         }
         Ok(())

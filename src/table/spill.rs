@@ -59,6 +59,20 @@ impl Item for ByMagnitude {
 /// longer runs, this many at a time.
 const FAN_IN: usize = 64;
 
+/// Bytes this process has written to spill files.
+static SPILLED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// Bytes written to spill files by this process so far (what a report's `run.spilled_mb`
+/// counts over its statistics).
+pub fn spilled_bytes() -> u64 {
+    SPILLED.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+fn count_spilled<T: Item>(items: usize) {
+    let bytes = (items * T::BYTES) as u64;
+    SPILLED.fetch_add(bytes, std::sync::atomic::Ordering::Relaxed);
+}
+
 /// Sorts values pushed one at a time in at most `budget` bytes of buffer.
 pub struct SpillSorter<T: Item = f64> {
     dir: PathBuf,
@@ -119,7 +133,9 @@ impl<T: Item> SpillSorter<T> {
 
     /// Sorts the buffer and writes it as a run.
     fn spill(&mut self) -> anyhow::Result<()> {
-        self.buffer.sort_by(T::order);
+        use rayon::slice::ParallelSliceMut;
+        // Items equal in their order are bitwise equal: an unstable sort gives the same run.
+        self.buffer.par_sort_unstable_by(T::order);
         let (path, mut w) = self.new_run()?;
         self.runs.push(path.clone());
         for v in &self.buffer {
@@ -127,7 +143,10 @@ impl<T: Item> SpillSorter<T> {
         }
         w.flush()
             .with_context(|| format!("cannot write the spill file {}", path.display()))?;
+        count_spilled::<T>(self.buffer.len());
         self.buffer.clear();
+        // A kill here leaves spill files for `--resume` to remove (tests/resume.rs).
+        crate::output::fault("spill");
         Ok(())
     }
 
@@ -150,9 +169,12 @@ impl<T: Item> SpillSorter<T> {
             let mut merge = Self::open(&first, Vec::new())?;
             let (path, mut w) = self.new_run()?;
             self.runs.push(path.clone());
+            let mut items = 0;
             while let Some(v) = merge.next_value()? {
                 write_item(&mut w, v)?;
+                items += 1;
             }
+            count_spilled::<T>(items);
             w.flush()
                 .with_context(|| format!("cannot write the spill file {}", path.display()))?;
             drop(merge);
@@ -165,7 +187,8 @@ impl<T: Item> SpillSorter<T> {
 
     /// The values in `total_cmp` order, merged from the runs and the buffer.
     pub fn sorted(mut self) -> anyhow::Result<Sorted<T>> {
-        self.buffer.sort_by(T::order);
+        use rayon::slice::ParallelSliceMut;
+        self.buffer.par_sort_unstable_by(T::order);
         self.merge_passes()?;
         let merge = Self::open(&self.runs, std::mem::take(&mut self.buffer))?;
         Ok(Sorted {
@@ -280,29 +303,117 @@ impl<T: Item> Sorted<T> {
 /// summary to the last digit.
 pub fn summarize_spilled(sorter: SpillSorter) -> anyhow::Result<Option<crate::stats::Summary>> {
     let n = sorter.len();
-    if n == 0 {
-        return Ok(None);
-    }
+    Ok(summarize_spilled_over(sorter, n)?.0)
+}
+
+/// The 0.5, 0.9 and 0.99 quantiles over `n` values of which the sorter's are the smallest and
+/// the others sort after every one of them, as +∞ (a settle time over every trial, the
+/// unsettled ones later than the horizon); `None` when `n` is 0.
+pub type OverAll = Option<[f64; 3]>;
+
+/// [`summarize_spilled`] of `sorter`'s values, with their [`OverAll`] quantiles over `n` ≥ its
+/// length values, in one read of the sorted stream.
+pub fn summarize_spilled_over(
+    sorter: SpillSorter,
+    n: u64,
+) -> anyhow::Result<(Option<crate::stats::Summary>, OverAll)> {
+    let len = sorter.len();
+    debug_assert!(n >= len);
+    let quantiles = [0.5, 0.9, 0.99];
+    let own = quantiles.map(|q| (len > 0).then(|| Quantile::at(len, q)));
+    let over = quantiles.map(|q| (n > 0).then(|| Quantile::at(n, q)));
+    let (mut values, mut over_values) = ([0.0; 3], [0.0; 3]);
+    let mut take = |k: u64, v: f64, own_too: bool| {
+        for (w, out) in over.iter().zip(over_values.iter_mut()) {
+            if let Some(w) = w {
+                w.take(k, v, out);
+            }
+        }
+        if own_too {
+            for (w, out) in own.iter().zip(values.iter_mut()) {
+                if let Some(w) = w {
+                    w.take(k, v, out);
+                }
+            }
+        }
+    };
+    // As `Iterator::sum` of f64, from −0.0 (the sum of −0.0 alone is −0.0).
+    let (mut sum, mut last) = (-0.0, 0.0);
     let mut stream = sorter.sorted()?;
-    let wanted = [0.5, 0.9, 0.99].map(|q| Quantile::at(n, q));
-    let mut values = [0.0; 3];
-    let (mut sum, mut last) = (0.0, 0.0);
     let mut k = 0u64;
     while let Some(v) = stream.next_value()? {
         sum += v;
-        for (w, out) in wanted.iter().zip(values.iter_mut()) {
-            w.take(k, v, out);
-        }
+        take(k, v, true);
         last = v;
         k += 1;
     }
-    Ok(Some(crate::stats::Summary {
-        mean: sum / n as f64,
+    // The values beyond the sorter's, as far as a quantile over all of them reaches.
+    let reach = over
+        .iter()
+        .flatten()
+        .map(|q| q.lo + 2)
+        .max()
+        .unwrap_or(0)
+        .min(n);
+    while k < reach {
+        take(k, f64::INFINITY, false);
+        k += 1;
+    }
+    let summary = (len > 0).then(|| crate::stats::Summary {
+        mean: sum / len as f64,
         p50: values[0],
         p90: values[1],
         p99: values[2],
         max: last,
-    }))
+    });
+    Ok((summary, (n > 0).then_some(over_values)))
+}
+
+/// The signed-rank test of differences pushed one at a time, out of core: the non-zero ones
+/// sorted by magnitude, every one sorted for the median.
+pub struct SignedRanks {
+    magnitudes: SpillSorter<ByMagnitude>,
+    all: SpillSorter<f64>,
+    nan: bool,
+}
+
+impl SignedRanks {
+    /// The test's sorts, each in half of `budget` bytes, spilling to `dir`.
+    pub fn new(dir: &Path, budget: usize) -> Self {
+        SignedRanks {
+            magnitudes: SpillSorter::new(dir, budget / 2),
+            all: SpillSorter::new(dir, budget / 2),
+            nan: false,
+        }
+    }
+
+    pub fn push(&mut self, d: f64) -> anyhow::Result<()> {
+        if d.is_nan() {
+            // The test is undefined: nothing more is kept.
+            self.nan = true;
+        }
+        if self.nan {
+            return Ok(());
+        }
+        if d != 0.0 {
+            self.magnitudes.push(ByMagnitude(d))?;
+        }
+        self.all.push(d)
+    }
+
+    /// [`crate::stats::wilcoxon_signed_rank`] of the differences pushed: `None` with a NaN
+    /// among them or no non-zero one.
+    pub fn finish(self) -> anyhow::Result<Option<crate::stats::WilcoxonResult>> {
+        let n = self.magnitudes.len();
+        if self.nan || n == 0 {
+            return Ok(None);
+        }
+        let (w_plus, ties) = signed_ranks(self.magnitudes.sorted()?)?;
+        let median = median_of(self.all)?;
+        Ok(Some(crate::stats::wilcoxon_of(
+            n as usize, w_plus, ties, median,
+        )))
+    }
 }
 
 /// [`crate::stats::wilcoxon_signed_rank`] of the differences `diffs`, out of core: the non-zero
@@ -314,26 +425,11 @@ pub fn wilcoxon_spilled(
     dir: &Path,
     budget: usize,
 ) -> anyhow::Result<Option<crate::stats::WilcoxonResult>> {
-    let mut magnitudes = SpillSorter::<ByMagnitude>::new(dir, budget / 2);
-    let mut all = SpillSorter::<f64>::new(dir, budget / 2);
+    let mut test = SignedRanks::new(dir, budget);
     for d in diffs {
-        if d.is_nan() {
-            return Ok(None);
-        }
-        if d != 0.0 {
-            magnitudes.push(ByMagnitude(d))?;
-        }
-        all.push(d)?;
+        test.push(d)?;
     }
-    let n = magnitudes.len();
-    if n == 0 {
-        return Ok(None);
-    }
-    let (w_plus, ties) = signed_ranks(magnitudes.sorted()?)?;
-    let median = median_of(all)?;
-    Ok(Some(crate::stats::wilcoxon_of(
-        n as usize, w_plus, ties, median,
-    )))
+    test.finish()
 }
 
 /// W⁺ and the tie groups from the differences in order of magnitude.
@@ -456,6 +552,40 @@ mod tests {
                 assert_eq!(bits(got), bits(want), "n = {n}, budget {budget}");
             }
         }
+    }
+
+    #[test]
+    fn quantiles_over_all_count_the_missing_values_as_later_than_every_one() {
+        use crate::stats::quantile_sorted;
+        let dir = tempfile::tempdir().unwrap();
+        for (len, missing) in [
+            (0, 1),
+            (1, 0),
+            (3, 2),
+            (10, 1),
+            (99, 1),
+            (500, 7),
+            (40, 400),
+        ] {
+            let mut values: Vec<f64> = (0..len).map(|i| ((i * 37) % 101) as f64 / 7.0).collect();
+            let mut s = SpillSorter::new(dir.path(), 40);
+            for v in &values {
+                s.push(*v).unwrap();
+            }
+            let n = (len + missing) as u64;
+            let (_, over) = summarize_spilled_over(s, n).unwrap();
+            values.sort_by(f64::total_cmp);
+            values.resize(len + missing, f64::INFINITY);
+            let want = [0.5, 0.9, 0.99].map(|q| quantile_sorted(&values, q).unwrap().to_bits());
+            assert_eq!(over.unwrap().map(f64::to_bits), want, "{len} + {missing}");
+        }
+        let none = SpillSorter::new(dir.path(), 40);
+        assert_eq!(summarize_spilled_over(none, 0).unwrap(), (None, None));
+        // The mean of −0.0 alone is −0.0, as `Iterator::sum` gives it.
+        let mut zero = SpillSorter::new(dir.path(), 40);
+        zero.push(-0.0).unwrap();
+        let mean = summarize_spilled(zero).unwrap().unwrap().mean;
+        assert!(mean == 0.0 && mean.is_sign_negative());
     }
 
     #[test]

@@ -149,6 +149,10 @@ pub struct RunInfo {
     /// Where the time went (absent from summaries written before it was recorded).
     #[serde(default)]
     pub stages: Stages,
+    /// MB the statistics' sorts wrote to spill files, 0 where they fit in
+    /// `analysis.memory_mb` (absent from summaries written before it was recorded).
+    #[serde(default)]
+    pub spilled_mb: f64,
 }
 
 /// Wall seconds of a run's stages, up to the summary.
