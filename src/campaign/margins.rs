@@ -186,7 +186,7 @@ pub fn drawn(
     column: &str,
     values: &stats::Ordered,
     laws: &[Law],
-    success: &[Vec<bool>],
+    success: &[Bits],
 ) -> Option<KeyMargins> {
     let (by_value, values) = (values.order(), values.values());
     let key = key_of_column(column)?;
@@ -212,7 +212,7 @@ pub fn drawn(
     let order = predictor_order(direction, &x, values, by_value);
     let sorted: Vec<f64> = order.iter().map(|i| x[*i]).collect();
     let fitted = per_distinct(success, |s| {
-        let data = Grouped::of_sorted(&sorted, order.iter().map(|i| s[*i]));
+        let data = Grouped::of_sorted(&sorted, order.iter().map(|i| s.get(*i)));
         margin(
             settings,
             direction,
@@ -275,8 +275,8 @@ fn predictor_order(
 /// law with the same outcomes as an earlier one (standard and alternate) gets a copy of its
 /// result.
 pub(crate) fn per_distinct<T: Clone + Send>(
-    success: &[Vec<bool>],
-    fit: impl Fn(&[bool]) -> T + Sync,
+    success: &[Bits],
+    fit: impl Fn(&Bits) -> T + Sync,
 ) -> Vec<T> {
     let first = |c: usize| {
         success
@@ -294,13 +294,36 @@ pub(crate) fn per_distinct<T: Clone + Send>(
 }
 
 /// Successes of one law at one point, one bit per trial.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Bits {
     words: Vec<u64>,
     len: usize,
 }
 
 impl Bits {
+    /// Appends the next trial's bit.
+    pub fn push(&mut self, v: bool) {
+        if self.len % 64 == 0 {
+            self.words.push(0);
+        }
+        *self.words.last_mut().expect("a word") |= u64::from(v) << (self.len % 64);
+        self.len += 1;
+    }
+
+    /// Trial `i`'s bit.
+    pub fn get(&self, i: usize) -> bool {
+        debug_assert!(i < self.len);
+        self.words[i / 64] >> (i % 64) & 1 == 1
+    }
+
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
     pub fn of(values: &[bool]) -> Bits {
         let mut words = vec![0u64; values.len().div_ceil(64)];
         for (i, v) in values.iter().enumerate() {
@@ -402,6 +425,12 @@ mod tests {
         let a: Vec<bool> = (0..130).map(|i| i % 3 == 0).collect();
         let b: Vec<bool> = (0..130).map(|i| i % 2 == 0).collect();
         assert_eq!(Bits::of(&a).count(), 44);
+        let mut pushed = Bits::default();
+        for v in &a {
+            pushed.push(*v);
+        }
+        assert_eq!(pushed, Bits::of(&a));
+        assert!((0..a.len()).all(|i| pushed.get(i) == a[i]));
         // Multiples of 6 below 130: 0, 6, ..., 126.
         assert_eq!(Bits::of(&a).both(&Bits::of(&b)), 22);
     }

@@ -5,6 +5,7 @@
 //! split of `not_converged` are running values.
 
 use super::horizon::{Horizon, TrialHorizons};
+use super::margins::Bits;
 use super::record::Worst;
 use crate::model::{Failure, Metric};
 use crate::schema::summary::{NotConvergedSplit, SettleAllTrials};
@@ -94,6 +95,7 @@ struct Pair {
 
 /// What the pass keeps of one controller.
 struct Controller {
+    outcomes: Outcomes,
     /// Per metric of the schema, its values over the converged trials.
     metrics: Vec<SpillSorter>,
     worst: Worst,
@@ -108,6 +110,7 @@ pub type PairTests = ([u64; 4], [Option<WilcoxonResult>; 2]);
 
 /// What the metric columns give the point's summary.
 pub struct MetricStatistics {
+    pub outcomes: Vec<Outcomes>,
     pub metrics: Vec<indexmap::IndexMap<Metric, Option<stats::Summary>>>,
     pub ranks: Vec<[stats::DefinedRanks; 2]>,
     /// Per pair, McNemar's counts and the settle-time tests (both converged, every trial), when
@@ -134,13 +137,12 @@ pub struct MetricPass<'a> {
 }
 
 impl<'a> MetricPass<'a> {
-    /// A pass whose sorts share `spill`'s budget; `same` is where the laws' outcomes agree.
+    /// A pass whose sorts share `spill`'s budget.
     pub fn new(
         schema: &'a Schema,
         horizon: &'a Horizon,
         precision: Precision,
         spill: &Spill,
-        same: Vec<Vec<bool>>,
     ) -> Self {
         let metrics = schema.metrics();
         let n = schema.controllers.len();
@@ -151,6 +153,7 @@ impl<'a> MetricPass<'a> {
         let dir = &spill.dir;
         let controllers = (0..n)
             .map(|_| Controller {
+                outcomes: Outcomes::default(),
                 metrics: metrics
                     .iter()
                     .map(|_| SpillSorter::new(dir, share))
@@ -178,7 +181,7 @@ impl<'a> MetricPass<'a> {
             precision,
             controllers,
             pairs,
-            same,
+            same: vec![vec![true; n]; n],
             trials: 0,
         }
     }
@@ -208,8 +211,14 @@ impl<'a> MetricPass<'a> {
         self.metrics.iter().position(|x| *x == m)
     }
 
-    /// Takes the next trials of the point.
+    /// Takes the next trials of the point (the first block must start at trial 0).
     pub fn push(&mut self, block: &Block) -> anyhow::Result<()> {
+        anyhow::ensure!(
+            self.trials > 0 || block.first == 0,
+            "point {} of the table starts at trial {}: a shard's table (`laservs merge` joins the shards)",
+            block.point,
+            block.first
+        );
         let converged: Vec<Vec<bool>> = block
             .outcomes
             .iter()
@@ -224,6 +233,7 @@ impl<'a> MetricPass<'a> {
         );
         for (c, law) in self.controllers.iter_mut().enumerate() {
             let o = &block.outcomes[c];
+            law.outcomes.push(&o.failure);
             law.push(o, &converged[c], [final_error, settle])?;
             if let Some(e) = final_error {
                 law.worst.push_all(first, &o.failure, &o.metrics[e]);
@@ -246,11 +256,18 @@ impl<'a> MetricPass<'a> {
         Ok(())
     }
 
-    /// Whether each pair still agrees, on this block's metrics.
+    /// Whether each pair still agrees, on this block's outcomes and metrics. On f32 tables how
+    /// a failed trial failed is not compared, for the reason its metrics are not
+    /// ([`same_column`]).
     fn push_same(&mut self, block: &Block, converged: &[Vec<bool>]) {
         for pair in &self.pairs {
             let (a, b) = (pair.a, pair.b);
+            let (oa, ob) = (&block.outcomes[a], &block.outcomes[b]);
             let same = &mut self.same[a][b];
+            *same = *same
+                && converged[a] == converged[b]
+                && oa.converged == ob.converged
+                && (self.precision == Precision::F32 || oa.failure == ob.failure);
             for k in 0..self.metrics.len() {
                 *same = *same
                     && same_column(
@@ -288,6 +305,7 @@ impl<'a> MetricPass<'a> {
             })
             .collect::<anyhow::Result<_>>()?;
         let mut out = MetricStatistics {
+            outcomes: Vec::new(),
             metrics: Vec::new(),
             ranks: Vec::new(),
             paired: settle.map(|_| Vec::new()),
@@ -306,6 +324,7 @@ impl<'a> MetricPass<'a> {
             }
         }
         for law in laws {
+            out.outcomes.push(law.outcomes);
             out.metrics.push(law.metrics);
             out.ranks.push(law.ranks);
             out.settle_all.push(law.settle_all);
@@ -316,8 +335,31 @@ impl<'a> MetricPass<'a> {
     }
 }
 
+/// A controller's outcomes over the point: its trials, which converged, how each failed.
+#[derive(Clone, Debug, Default)]
+pub struct Outcomes {
+    pub converged: Bits,
+    /// Trials per failure, in [`Failure::ALL`] order.
+    pub failures: [u64; Failure::ALL.len()],
+}
+
+impl Outcomes {
+    pub fn trials(&self) -> u64 {
+        self.converged.len() as u64
+    }
+
+    fn push(&mut self, failures: &[Failure]) {
+        for f in failures {
+            self.converged.push(*f == Failure::None);
+            let k = Failure::ALL.iter().position(|x| x == f).expect("a failure");
+            self.failures[k] += 1;
+        }
+    }
+}
+
 /// What a controller's sorts give.
 struct Finished {
+    outcomes: Outcomes,
     metrics: indexmap::IndexMap<Metric, Option<stats::Summary>>,
     ranks: [stats::DefinedRanks; 2],
     settle_all: Option<SettleAllTrials>,
@@ -372,6 +414,7 @@ impl Controller {
             })
             .collect::<anyhow::Result<_>>()?;
         let mut out = Finished {
+            outcomes: self.outcomes,
             metrics: indexmap::IndexMap::new(),
             ranks: self.ranked.map(stats::DefinedRanks::new),
             settle_all: None,

@@ -25,7 +25,7 @@ pub struct Column<'a> {
 pub fn success_sensitivity(
     columns: &[Column<'_>],
     laws: &[Law],
-    success: &[Vec<bool>],
+    success: &[super::margins::Bits],
 ) -> Option<SuccessSensitivity> {
     let mut keys = Vec::new();
     let mut left_out = Vec::new();
@@ -69,7 +69,8 @@ pub fn success_sensitivity(
     })
 }
 
-fn model(keys: &[Standardised], x: &[Vec<f64>], y: &[bool]) -> SuccessModel {
+fn model(keys: &[Standardised], x: &[Vec<f64>], y: &super::margins::Bits) -> SuccessModel {
+    let y: Vec<bool> = (0..y.len()).map(|i| y.get(i)).collect();
     let successes = y.iter().filter(|s| **s).count();
     let undefined = if successes == y.len() {
         Some(Undefined::AllSucceeded)
@@ -89,7 +90,7 @@ fn model(keys: &[Standardised], x: &[Vec<f64>], y: &[bool]) -> SuccessModel {
     if let Some(u) = undefined {
         return empty(u);
     }
-    let Some(fit) = stats::logistic(x, y) else {
+    let Some(fit) = stats::logistic(x, &y) else {
         return empty(Undefined::NotConverged);
     };
     let odds_ratios = keys

@@ -5,8 +5,9 @@
 //! drawn parameter, and the trials to record (each controller's worst).
 
 use super::horizon::{Horizon, draw_column};
+use super::margins::Bits;
 pub use super::metric_pass::Precision;
-use super::metric_pass::{MetricPass, MetricStatistics, Spill};
+use super::metric_pass::{MetricPass, MetricStatistics, Outcomes, Spill};
 use super::record::Selected;
 use crate::model::{Failure, Law, Metric};
 pub use crate::schema::summary::{
@@ -14,7 +15,7 @@ pub use crate::schema::summary::{
     RunInfo, SLOW_WITHIN_HORIZONS, Sensitivity, SettleAllTrials, Stages, Summary,
 };
 use crate::stats::{self, WilcoxonResult, Z95, mcnemar_exact, wilson_interval};
-use crate::table::{Schema, Source, Want};
+use crate::table::{Schema, Source};
 use indexmap::IndexMap;
 
 impl NotConvergedSplit {
@@ -216,22 +217,16 @@ pub fn point_summary(
     } = *context;
     let schema: Schema = source.schema().clone();
     let laws = schema.controllers.clone();
-    let outcomes = read_outcomes(source, p)?;
-    let converged: Vec<Vec<bool>> = outcomes
-        .outcomes
-        .iter()
-        .map(|o| o.failure.iter().map(|f| *f == Failure::None).collect())
-        .collect();
-    let failures: Vec<&[Failure]> = outcomes.outcomes.iter().map(|o| &o.failure[..]).collect();
+    let pass = MetricPass::new(&schema, horizon, precision, spill);
+    let mut by_metric = super::metric_pass::metric_statistics(source, p, pass)?;
+    let outcomes = std::mem::take(&mut by_metric.outcomes);
+    let converged: Vec<Bits> = outcomes.iter().map(|o| o.converged.clone()).collect();
     let point = Point {
         p,
         laws: &laws,
         converged: &converged,
-        failures: &failures,
+        outcomes: &outcomes,
     };
-    let same = same_outcomes(&point, &outcomes, precision);
-    let pass = MetricPass::new(&schema, horizon, precision, spill, same);
-    let mut by_metric = super::metric_pass::metric_statistics(source, p, pass)?;
     let tests = by_metric.paired.take().unwrap_or_default();
     let paired = paired_and_identity(paired_tests(&laws, tests), &laws, &by_metric.same);
     let paired = with_final_error(paired, std::mem::take(&mut by_metric.final_error_tests));
@@ -255,10 +250,7 @@ pub fn point_summary(
             rare: None,
         },
         selected,
-        successes: converged
-            .iter()
-            .map(|c| super::margins::Bits::of(c))
-            .collect(),
+        successes: converged,
     })
 }
 
@@ -267,48 +259,8 @@ pub fn point_summary(
 struct Point<'a> {
     p: u32,
     laws: &'a [Law],
-    converged: &'a [Vec<bool>],
-    failures: &'a [&'a [Failure]],
-}
-
-/// The outcomes of point `p`, every trial of it: a shard's table, which starts past trial 0,
-/// is refused.
-fn read_outcomes(source: &mut dyn Source, p: u32) -> anyhow::Result<crate::table::Block> {
-    let outcomes = source.read(
-        p,
-        &Want {
-            outcomes: true,
-            ..Default::default()
-        },
-    )?;
-    anyhow::ensure!(
-        outcomes.first == 0,
-        "point {p} of the table starts at trial {}: a shard's table (`laservs merge` joins the shards)",
-        outcomes.first
-    );
-    Ok(outcomes)
-}
-
-/// `same[a][b]`: controllers a and b agree on every trial's outcome, the start of the
-/// comparison each metric column then continues. On f32 tables how a failed trial failed is
-/// not compared, for the reason its metrics are not ([`same_column`]).
-fn same_outcomes(
-    point: &Point,
-    outcomes: &crate::table::Block,
-    precision: Precision,
-) -> Vec<Vec<bool>> {
-    let (converged, failures) = (point.converged, point.failures);
-    (0..point.laws.len())
-        .map(|a| {
-            (0..point.laws.len())
-                .map(|b| {
-                    converged[a] == converged[b]
-                        && outcomes.outcomes[a].converged == outcomes.outcomes[b].converged
-                        && (precision == Precision::F32 || failures[a] == failures[b])
-                })
-                .collect()
-        })
-        .collect()
+    converged: &'a [Bits],
+    outcomes: &'a [Outcomes],
 }
 
 /// The paired tests, each marked with whether its two controllers agree on every trial.
@@ -332,14 +284,13 @@ fn controllers(
 ) -> IndexMap<Law, ControllerSummary> {
     let mut controllers = IndexMap::new();
     for (c, law) in point.laws.iter().enumerate() {
-        let failures = point.failures[c];
-        let n = failures.len() as u64;
-        let ok = point.converged[c].iter().filter(|x| **x).count() as u64;
+        let outcomes = &point.outcomes[c];
+        let n = outcomes.trials();
+        let ok = point.converged[c].count();
         let (lo, hi) = wilson_interval(ok, n, Z95);
         let mut counts = IndexMap::new();
-        for f in Failure::ALL.iter().filter(|f| **f != Failure::None) {
-            let count = failures.iter().filter(|x| *x == f).count() as u64;
-            if count > 0 {
+        for (f, count) in Failure::ALL.iter().zip(outcomes.failures) {
+            if *f != Failure::None && count > 0 {
                 counts.insert(*f, count);
             }
         }
@@ -367,7 +318,7 @@ fn recorded(point: &Point, record: u32, worst: &[Option<usize>]) -> Vec<Selected
     let mut chosen: std::collections::BTreeMap<(u32, usize), Vec<&'static str>> =
         Default::default();
     for (c, worst) in worst.iter().enumerate() {
-        for trial in 0..record.min(point.failures[c].len() as u32) {
+        for trial in 0..record.min(point.outcomes[c].trials() as u32) {
             chosen.entry((trial, c)).or_default().push("first");
         }
         if let Some(w) = *worst {
@@ -514,7 +465,7 @@ fn success_odds(
     schema: &Schema,
     key_columns: Vec<(usize, Vec<f64>)>,
     laws: &[Law],
-    converged: &[Vec<bool>],
+    converged: &[Bits],
 ) -> Option<super::odds::SuccessSensitivity> {
     let columns: Vec<super::odds::Column<'_>> = key_columns
         .into_iter()
