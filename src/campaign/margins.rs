@@ -303,7 +303,7 @@ pub struct Bits {
 impl Bits {
     /// Appends the next trial's bit.
     pub fn push(&mut self, v: bool) {
-        if self.len % 64 == 0 {
+        if self.len.is_multiple_of(64) {
             self.words.push(0);
         }
         *self.words.last_mut().expect("a word") |= u64::from(v) << (self.len % 64);
@@ -453,6 +453,7 @@ mod tests {
         let x: Vec<f64> = (0..200).map(|i| f64::from(i % 10)).collect();
         let s: Vec<bool> = (0..200).map(|i| (i * 7919) % 10 > i % 10 / 3).collect();
         let x = stats::Ordered::new(&x);
+        let s = Bits::of(&s);
         let m = drawn(&Settings::default(), "sim.gain", &x, &[Law::Standard], &[s]).expect("a key");
         let law = &m.laws[&Law::Standard];
         assert!(law.logit.is_some() && law.probit.is_some());

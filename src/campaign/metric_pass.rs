@@ -7,10 +7,11 @@
 use super::horizon::{Horizon, TrialHorizons};
 use super::margins::Bits;
 use super::record::Worst;
+use super::sensitivity::Ranking;
 use crate::model::{Failure, Metric};
 use crate::schema::summary::{NotConvergedSplit, SettleAllTrials};
 use crate::stats::{self, WilcoxonResult};
-use crate::table::spill::{SignedRanks, SpillSorter, summarize_spilled_over};
+use crate::table::spill::{ByValue, SignedRanks, SpillSorter, summarize_spilled_over};
 use crate::table::{Block, Schema, Source, Want};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -100,8 +101,9 @@ struct Controller {
     metrics: Vec<SpillSorter>,
     worst: Worst,
     split: NotConvergedSplit,
-    /// The final error and settle time of every trial, for the sensitivities' ranks.
-    ranked: [Vec<f64>; 2],
+    /// The final error and settle time of each trial where defined, for the sensitivities'
+    /// rankings.
+    ranked: [SpillSorter<ByValue>; 2],
 }
 
 /// A pair's counts of trials both, only a, only b and neither converged, and its settle-time
@@ -112,7 +114,8 @@ pub type PairTests = ([u64; 4], [Option<WilcoxonResult>; 2]);
 pub struct MetricStatistics {
     pub outcomes: Vec<Outcomes>,
     pub metrics: Vec<indexmap::IndexMap<Metric, Option<stats::Summary>>>,
-    pub ranks: Vec<[stats::DefinedRanks; 2]>,
+    /// Per controller, its final error's then its settle time's ranking.
+    pub ranks: Vec<Ranking>,
     /// Per pair, McNemar's counts and the settle-time tests (both converged, every trial), when
     /// the table has settle times.
     pub paired: Option<Vec<PairTests>>,
@@ -127,6 +130,7 @@ pub struct MetricStatistics {
 /// The pass over one point's metric columns.
 pub struct MetricPass<'a> {
     schema: &'a Schema,
+    spill: Spill,
     metrics: Vec<Metric>,
     horizon: &'a Horizon,
     precision: Precision,
@@ -148,7 +152,7 @@ impl<'a> MetricPass<'a> {
         let n = schema.controllers.len();
         let pairs = n * n.saturating_sub(1) / 2;
         // Every sort gets an equal share: a test holds two.
-        let sorts = (n * metrics.len() + 6 * pairs).max(1);
+        let sorts = (n * (metrics.len() + 2) + 6 * pairs).max(1);
         let share = spill.bytes / sorts;
         let dir = &spill.dir;
         let controllers = (0..n)
@@ -160,7 +164,7 @@ impl<'a> MetricPass<'a> {
                     .collect(),
                 worst: Worst::default(),
                 split: NotConvergedSplit::default(),
-                ranked: [Vec::new(), Vec::new()],
+                ranked: [(); 2].map(|_| SpillSorter::new(dir, share)),
             })
             .collect();
         let pairs = (0..n)
@@ -176,6 +180,7 @@ impl<'a> MetricPass<'a> {
             .collect();
         MetricPass {
             schema,
+            spill: spill.clone(),
             metrics,
             horizon,
             precision,
@@ -234,7 +239,7 @@ impl<'a> MetricPass<'a> {
         for (c, law) in self.controllers.iter_mut().enumerate() {
             let o = &block.outcomes[c];
             law.outcomes.push(&o.failure);
-            law.push(o, &converged[c], [final_error, settle])?;
+            law.push(o, &converged[c], [final_error, settle], first as u32)?;
             if let Some(e) = final_error {
                 law.worst.push_all(first, &o.failure, &o.metrics[e]);
                 if let Some(t) = tail {
@@ -285,7 +290,9 @@ impl<'a> MetricPass<'a> {
         let settle = self.index(Metric::SettleTimeS);
         let has_tail = self.index(Metric::TailRatePerS).is_some();
         let has_final = self.index(Metric::FinalErrorPx).is_some();
+        let share = self.spill.bytes / (2 * self.controllers.len()).max(1);
         let MetricPass {
+            spill,
             metrics,
             controllers,
             pairs,
@@ -295,7 +302,7 @@ impl<'a> MetricPass<'a> {
         } = self;
         let laws: Vec<Finished> = controllers
             .into_par_iter()
-            .map(|c| c.finish(&metrics, settle, trials))
+            .map(|c| c.finish(&metrics, settle, trials, (&spill, share)))
             .collect::<anyhow::Result<_>>()?;
         let tests: Vec<([u64; 4], [Option<WilcoxonResult>; 3])> = pairs
             .into_par_iter()
@@ -326,7 +333,7 @@ impl<'a> MetricPass<'a> {
         for law in laws {
             out.outcomes.push(law.outcomes);
             out.metrics.push(law.metrics);
-            out.ranks.push(law.ranks);
+            out.ranks.extend(law.ranks);
             out.settle_all.push(law.settle_all);
             out.worst.push(law.worst.filter(|_| has_final));
             out.split.push(has_tail.then_some(law.split));
@@ -361,7 +368,7 @@ impl Outcomes {
 struct Finished {
     outcomes: Outcomes,
     metrics: indexmap::IndexMap<Metric, Option<stats::Summary>>,
-    ranks: [stats::DefinedRanks; 2],
+    ranks: Vec<Ranking>,
     settle_all: Option<SettleAllTrials>,
     worst: Option<usize>,
     split: NotConvergedSplit,
@@ -375,6 +382,7 @@ impl Controller {
         o: &crate::table::Outcomes,
         converged: &[bool],
         ranked: [Option<usize>; 2],
+        first: u32,
     ) -> anyhow::Result<()> {
         for (sorter, column) in self.metrics.iter_mut().zip(&o.metrics) {
             for (v, ok) in column.iter().zip(converged) {
@@ -384,8 +392,14 @@ impl Controller {
             }
         }
         for (kept, k) in self.ranked.iter_mut().zip(ranked) {
-            if let Some(k) = k {
-                kept.extend_from_slice(&o.metrics[k]);
+            let Some(k) = k else { continue };
+            for (i, v) in o.metrics[k].iter().enumerate() {
+                if !v.is_nan() {
+                    kept.push(ByValue {
+                        value: *v,
+                        trial: first + i as u32,
+                    })?;
+                }
             }
         }
         Ok(())
@@ -398,7 +412,12 @@ impl Controller {
         metrics: &[Metric],
         settle: Option<usize>,
         trials: u64,
+        (spill, share): (&Spill, usize),
     ) -> anyhow::Result<Finished> {
+        let ranks = Vec::from(self.ranked)
+            .into_par_iter()
+            .map(|values| Ranking::of(values, trials, spill, share))
+            .collect::<anyhow::Result<Vec<_>>>()?;
         let summaries: Vec<(Option<stats::Summary>, Option<SettleAllTrials>)> = self
             .metrics
             .into_par_iter()
@@ -416,7 +435,7 @@ impl Controller {
         let mut out = Finished {
             outcomes: self.outcomes,
             metrics: indexmap::IndexMap::new(),
-            ranks: self.ranked.map(stats::DefinedRanks::new),
+            ranks,
             settle_all: None,
             worst: self.worst.trial(),
             split: self.split,

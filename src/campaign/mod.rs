@@ -22,6 +22,7 @@ pub mod record;
 pub mod replay;
 pub mod resume;
 pub mod run;
+pub mod sensitivity;
 pub mod shard;
 mod sink;
 pub mod sobol;

@@ -9,6 +9,7 @@ use super::margins::Bits;
 pub use super::metric_pass::Precision;
 use super::metric_pass::{MetricPass, MetricStatistics, Outcomes, Spill};
 use super::record::Selected;
+use super::sensitivity::Ranking;
 use crate::model::{Failure, Law, Metric};
 pub use crate::schema::summary::{
     Adapter, Censored, ControllerSummary, NotConvergedSplit, Paired, PointSummary, RecordedTrial,
@@ -159,29 +160,6 @@ fn with_final_error(
     paired
 }
 
-/// Reads `n` items from `source` one after the other and hands each to `work` while the next
-/// is read (decoding a column and computing on the last one take turns on the cores).
-fn overlapped<T: Send>(
-    source: &mut dyn Source,
-    n: usize,
-    read: impl Fn(&mut dyn Source, usize) -> anyhow::Result<T> + Sync,
-    mut work: impl FnMut(usize, T) + Send,
-) -> anyhow::Result<()> {
-    if n == 0 {
-        return Ok(());
-    }
-    let mut next = Some(read(source, 0)?);
-    for i in 0..n {
-        let item = next.take().expect("read ahead");
-        let (_, ahead) = rayon::join(
-            || work(i, item),
-            || (i + 1 < n).then(|| read(&mut *source, i + 1)),
-        );
-        next = ahead.transpose()?;
-    }
-    Ok(())
-}
-
 /// What [`point_summary`] gives: the point's statistics, the trials it records (the first
 /// `record` and each controller's worst, in trial then controller order), and each
 /// controller's successes (for the swept keys' margins, which pool the points).
@@ -232,7 +210,8 @@ pub fn point_summary(
     let paired = with_final_error(paired, std::mem::take(&mut by_metric.final_error_tests));
     let controllers = controllers(&point, &mut by_metric);
     let selected = recorded(&point, record, &by_metric.worst);
-    let drawn = drawn_columns(source, &point, &schema, analysis, by_metric.ranks)?;
+    let rankings = std::mem::take(&mut by_metric.ranks);
+    let drawn = drawn_columns(source, &point, &schema, analysis, rankings, spill)?;
     let success_sensitivity = success_odds(&schema, drawn.key_columns, &laws, &converged);
 
     Ok(PointResult {
@@ -356,108 +335,78 @@ impl Drawn {
     }
 }
 
-/// Reads the point's draw columns one after the other, each column's work overlapping the
-/// next one's reading; `ranks` are the metric ranks of [`ByMetric`].
+/// The point's draw columns one after the other: an input's sensitivities (from the
+/// metrics' `rankings`) and fits, a diagnostic's summary.
 fn drawn_columns(
     source: &mut dyn Source,
     point: &Point,
     schema: &Schema,
     analysis: &crate::config::settings::Settings,
-    ranks: Vec<[stats::DefinedRanks; 2]>,
+    mut rankings: Vec<Ranking>,
+    spill: &Spill,
 ) -> anyhow::Result<Drawn> {
     let mut drawn = Drawn::new(point.laws);
-    // Every column is sorted once; each correlation then ranks its pairs in one pass, and a
-    // ranking within the same pairs is reused (a metric's is the same for every draw column
-    // that is defined in every trial).
-    let mut metric_ranks = ranks;
-    // A draw column an input of the fits is sorted where it is read (alongside the work on
-    // the one before).
-    let input = |i: usize| schema.draws[i].kind != crate::table::DrawKind::Output;
-    overlapped(
-        source,
-        schema.draws.len(),
-        |source, i| {
-            let values = draw_column(source, point.p, i)?;
-            let order =
-                (input(i) && !values.iter().all(|v| v.is_nan())).then(|| stats::Order::of(&values));
-            Ok((values, order))
-        },
-        |i, (values, order)| {
-            let name = &schema.draws[i].name;
-            if !input(i) {
-                // An output of the trial's preparation, never an input of a fit.
-                calibration_diagnostics(&mut drawn.calibration, name, values);
-                return;
+    for (i, d) in schema.draws.iter().enumerate() {
+        let name = &d.name;
+        if d.kind == crate::table::DrawKind::Output {
+            // An output of the trial's preparation, never an input of a fit.
+            if let Some(q) = defined_summary(source, point.p, i, spill)? {
+                drawn.calibration.insert(name.to_owned(), q);
             }
-            let Some(order) = order else {
-                // Not defined in any trial.
-                return;
-            };
-            let x = stats::Ordered::with_order(&values, order);
-            sensitivities(
-                &mut drawn.sensitivity,
-                name,
-                &x,
-                &mut metric_ranks,
-                point.laws,
+            continue;
+        }
+        let rho = super::sensitivity::sensitivities(source, point.p, i, &mut rankings, spill)?;
+        let Some(rho) = rho else {
+            // Not defined in any trial.
+            continue;
+        };
+        for (c, law) in point.laws.iter().enumerate() {
+            drawn.sensitivity[law].insert(
+                name.to_owned(),
+                Sensitivity {
+                    final_error_px: finite(rho[2 * c]),
+                    settle_time_s: finite(rho[2 * c + 1]),
+                },
             );
-            if !analysis.drawn_fits {
-                return;
-            }
-            drawn.margins.extend(super::margins::drawn(
-                analysis,
-                name,
-                &x,
-                point.laws,
-                point.converged,
-            ));
-            if super::margins::key_of_column(name).is_some() {
-                drawn.key_columns.push((i, values));
-            }
-        },
-    )?;
+        }
+        if !analysis.drawn_fits || super::margins::key_of_column(name).is_none() {
+            continue;
+        }
+        let values = draw_column(source, point.p, i)?;
+        let x = stats::Ordered::with_order(&values, stats::Order::of(&values));
+        drawn.margins.extend(super::margins::drawn(
+            analysis,
+            name,
+            &x,
+            point.laws,
+            point.converged,
+        ));
+        drawn.key_columns.push((i, values));
+    }
     Ok(drawn)
 }
 
-/// A diagnostic column's mean and quantiles over the trials where it is defined.
-fn calibration_diagnostics(
-    calibration: &mut IndexMap<String, stats::Summary>,
-    name: &str,
-    values: Vec<f64>,
-) {
-    let mut defined: Vec<f64> = values.into_iter().filter(|v| !v.is_nan()).collect();
-    if let Some(q) = stats::summarize(&mut defined) {
-        calibration.insert(name.to_owned(), q);
-    }
-}
-
-/// Each controller's Spearman's ρ of its final error and settle time with draw column `x`.
-fn sensitivities(
-    sensitivity: &mut IndexMap<Law, IndexMap<String, Sensitivity>>,
-    name: &str,
-    x: &stats::Ordered,
-    metric_ranks: &mut [[stats::DefinedRanks; 2]],
-    laws: &[Law],
-) {
-    let values = x.values();
-    let mut x_ranks = stats::RankCache::new(x);
-    for (c, law) in laws.iter().enumerate() {
-        let mut rho = |m: usize| {
-            let y = &mut metric_ranks[c][m];
-            let keep = y.defined_with(values);
-            let rx = x_ranks.within(&keep);
-            finite(stats::spearman_of_ranks(rx, y.within(&keep), &keep))
-        };
-        let final_error_px = rho(0);
-        let settle_time_s = rho(1);
-        sensitivity[law].insert(
-            name.to_owned(),
-            Sensitivity {
-                final_error_px,
-                settle_time_s,
-            },
-        );
-    }
+/// Draw column `i`'s mean and quantiles over the trials of point `p` where it is defined.
+fn defined_summary(
+    source: &mut dyn Source,
+    p: u32,
+    i: usize,
+    spill: &Spill,
+) -> anyhow::Result<Option<stats::Summary>> {
+    let mut sorter = crate::table::spill::SpillSorter::new(&spill.dir, spill.bytes);
+    let want = crate::table::Want {
+        draws: vec![i],
+        ..Default::default()
+    };
+    source.for_each_block(p, &want, &mut |block| {
+        for v in block.draws[i].numbers() {
+            if !v.is_nan() {
+                sorter.push(v)?;
+            }
+        }
+        Ok(())
+    })?;
+    crate::table::spill::summarize_spilled(sorter)
 }
 
 /// Each law's logistic regression of success on the key columns.

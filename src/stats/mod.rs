@@ -34,9 +34,7 @@ pub use paired::{
     Ties, WilcoxonResult, holm, holm_defined, mcnemar_exact, wilcoxon_of, wilcoxon_signed_rank,
 };
 pub use quantiles::{Summary, quantile_sorted, summarize, summarize_sorted};
-pub use ranks::{
-    DefinedRanks, Order, Ordered, RankCache, average_ranks, spearman, spearman_of_ranks,
-};
+pub use ranks::{Order, Ordered, average_ranks, spearman, spearman_of_sums};
 pub use shift::hodges_lehmann;
 pub use sobol::{SobolIndex, SobolUndefined, sobol_indices, sobol_point_estimates};
 pub use special::{chi2_sf, erfc, gamma_q, ln_gamma, normal_cdf, normal_pdf, normal_quantile};

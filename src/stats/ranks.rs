@@ -17,26 +17,37 @@ pub fn spearman(x: &[f64], y: &[f64]) -> Option<f64> {
 }
 
 /// The Pearson correlation of two rankings of the same n ≥ 2 items (average ranks), given
-/// as (x rank, y rank) pairs, summed in the order given.
+/// as (x rank, y rank) pairs: the sums of [`spearman_of_sums`], exact.
 fn pearson_of_ranks(n: usize, pairs: impl Iterator<Item = (f64, f64)>) -> Option<f64> {
-    // Average ranks always sum to n(n + 1)/2, so the mean is exact without summing.
-    let mean = (n as f64 + 1.0) / 2.0;
-    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    // An average rank is a multiple of ½: its doubled deviation from the mean rank (n + 1)/2
+    // is an integer.
+    let deviation = |r: f64| (2.0 * r) as i64 - (n as i64 + 1);
+    let (mut sxy, mut sxx, mut syy) = (0i128, 0i128, 0i128);
     for (a, b) in pairs {
-        let (da, db) = (a - mean, b - mean);
+        let (da, db) = (i128::from(deviation(a)), i128::from(deviation(b)));
         sxy += da * db;
         sxx += da * da;
         syy += db * db;
     }
-    if sxx == 0.0 || syy == 0.0 {
+    spearman_of_sums(n as u64, sxy, sxx, syy)
+}
+
+/// Spearman's ρ of n items from the sums of products of their doubled rank deviations
+/// dx = 2 r_x − (n + 1), dy likewise: Σ dx dy / √(Σ dx² Σ dy²). The sums are exact integers,
+/// so ρ is the same number whatever order they were summed in; `None` with fewer than two
+/// items or a constant side.
+pub fn spearman_of_sums(n: u64, sxy: i128, sxx: i128, syy: i128) -> Option<f64> {
+    if n < 2 || sxx == 0 || syy == 0 {
         return None;
     }
+    // Quarters of the sums: the deviations' own (r − mean) sums, as they were summed in f64
+    // (exact below 2⁵¹, where the quotient is the same number).
+    let (sxy, sxx, syy) = (sxy as f64 / 4.0, sxx as f64 / 4.0, syy as f64 / 4.0);
     Some((sxy / (sxx * syy).sqrt()).clamp(-1.0, 1.0))
 }
 
-/// A column sorted once, so that the average ranks of any subset of its items take one pass
-/// instead of a sort: the sensitivities correlate each draw column with each controller's
-/// metrics over the trials where both are defined, which is a different subset for each.
+/// A column with its items' [`f64::total_cmp`] order, sorted once (the drawn keys' fits take
+/// the column in predictor order from it).
 #[derive(Clone, Debug)]
 pub struct Ordered<'a> {
     values: &'a [f64],
@@ -84,173 +95,6 @@ impl<'a> Ordered<'a> {
     pub fn values(&self) -> &'a [f64] {
         self.values
     }
-
-    /// The values of the items in `keep`, in [`f64::total_cmp`] order.
-    pub fn sorted_within(&self, keep: &[bool]) -> Vec<f64> {
-        self.order
-            .iter()
-            .filter(|&&i| keep[i as usize])
-            .map(|&i| self.values[i as usize])
-            .collect()
-    }
-
-    /// Average ranks (1-based, ties sharing their mean rank) of the items `i` with `keep[i]`,
-    /// indexed by item; items left out get NaN. Equal to [`average_ranks`] of the kept values.
-    pub fn ranks_within(&self, keep: &[bool]) -> Vec<f64> {
-        self.doubled_ranks_within(keep)
-            .into_iter()
-            .map(|r| if r == LEFT_OUT { f64::NAN } else { half(r) })
-            .collect()
-    }
-
-    /// Twice the average ranks within `keep` ([`LEFT_OUT`] for the items left out): integers,
-    /// held in half the memory of the ranks themselves, and exact (see [`half`]).
-    fn doubled_ranks_within(&self, keep: &[bool]) -> Vec<u32> {
-        let v = self.values;
-        let mut ranks = vec![LEFT_OUT; v.len()];
-        let kept: Vec<u32> = self
-            .order
-            .iter()
-            .copied()
-            .filter(|&i| keep[i as usize])
-            .collect();
-        let mut i = 0;
-        while i < kept.len() {
-            let first = v[kept[i] as usize];
-            let mut j = i + 1;
-            while j < kept.len() && v[kept[j] as usize] == first {
-                j += 1;
-            }
-            // Sorted positions i..j share the rank (i + 1 + j) / 2.
-            let doubled = (i + 1 + j) as u32;
-            for &k in &kept[i..j] {
-                ranks[k as usize] = doubled;
-            }
-            i = j;
-        }
-        ranks
-    }
-}
-
-/// Marks an item outside the subset in doubled ranks.
-const LEFT_OUT: u32 = u32::MAX;
-
-/// A rank from its double: `(i + 1 + j) as f64 / 2.0`, the same number [`average_ranks`]
-/// computes.
-#[inline]
-fn half(doubled: u32) -> f64 {
-    f64::from(doubled) / 2.0
-}
-
-/// Ranks of one [`Ordered`] column within subsets of its items, each subset's ranks
-/// computed once and kept while it is in use: the first subset asked for (usually the items
-/// where a metric is defined, the same for every draw column) and the last one.
-pub struct RankCache<'a> {
-    column: &'a Ordered<'a>,
-    done: Vec<(Vec<bool>, Vec<u32>)>,
-}
-
-impl<'a> RankCache<'a> {
-    pub fn new(column: &'a Ordered<'a>) -> Self {
-        RankCache {
-            column,
-            done: Vec::new(),
-        }
-    }
-
-    /// Twice [`Ordered::ranks_within`] `keep`, for [`spearman_of_ranks`].
-    pub fn within(&mut self, keep: &[bool]) -> &[u32] {
-        let at = match self.done.iter().position(|(k, _)| k[..] == *keep) {
-            Some(i) => i,
-            None => {
-                if self.done.len() == 2 {
-                    self.done.pop();
-                }
-                self.done
-                    .push((keep.to_vec(), self.column.doubled_ranks_within(keep)));
-                self.done.len() - 1
-            }
-        };
-        &self.done[at].1
-    }
-}
-
-/// A metric column's doubled ranks within the items where it is defined, in place of its
-/// values (the memory bound of a campaign's statistics is a few of these per controller).
-/// Ranks within a smaller subset (pairs with a draw column undefined in some trials) are
-/// ranks of these ranks: the map from a value to its rank is increasing and keeps ties.
-pub struct DefinedRanks {
-    defined: Vec<bool>,
-    ranks: Vec<u32>,
-    other: Option<(Vec<bool>, Vec<u32>)>,
-}
-
-impl DefinedRanks {
-    pub fn new(values: Vec<f64>) -> Self {
-        DefinedRanks::of(&Ordered::new(&values))
-    }
-
-    /// The ranks of a column already sorted.
-    pub fn of(column: &Ordered) -> Self {
-        let defined: Vec<bool> = column.values.iter().map(|v| !v.is_nan()).collect();
-        let ranks = column.doubled_ranks_within(&defined);
-        DefinedRanks {
-            defined,
-            ranks,
-            other: None,
-        }
-    }
-
-    /// The items where this column and `x` are both defined.
-    pub fn defined_with(&self, x: &[f64]) -> Vec<bool> {
-        self.defined
-            .iter()
-            .zip(x)
-            .map(|(d, v)| *d && !v.is_nan())
-            .collect()
-    }
-
-    /// Twice [`Ordered::ranks_within`] `keep` (a subset of the defined items), for
-    /// [`spearman_of_ranks`].
-    pub fn within(&mut self, keep: &[bool]) -> &[u32] {
-        if self.defined[..] == *keep {
-            return &self.ranks;
-        }
-        if !matches!(&self.other, Some((k, _)) if k[..] == *keep) {
-            debug_assert!(keep.iter().zip(&self.defined).all(|(k, d)| !k || *d));
-            let by_rank: Vec<f64> = self
-                .ranks
-                .iter()
-                .map(|&r| {
-                    if r == LEFT_OUT {
-                        f64::NAN
-                    } else {
-                        f64::from(r)
-                    }
-                })
-                .collect();
-            let ranks = Ordered::new(&by_rank).doubled_ranks_within(keep);
-            self.other = Some((keep.to_vec(), ranks));
-        }
-        &self.other.as_ref().expect("just computed").1
-    }
-}
-
-/// Spearman's ρ over the items in `keep`, from each column's doubled ranks within `keep`
-/// ([`RankCache::within`]): the same number as [`spearman`] of the kept pairs, summed in item
-/// order.
-pub fn spearman_of_ranks(rx: &[u32], ry: &[u32], keep: &[bool]) -> Option<f64> {
-    let n = keep.iter().filter(|k| **k).count();
-    if rx.len() != ry.len() || rx.len() != keep.len() || n < 2 {
-        return None;
-    }
-    let pairs = rx
-        .iter()
-        .zip(ry)
-        .zip(keep)
-        .filter(|(_, k)| **k)
-        .map(|((a, b), _)| (half(*a), half(*b)));
-    pearson_of_ranks(n, pairs)
 }
 
 /// A key whose unsigned order is [`f64::total_cmp`]'s (the IEEE 754 totalOrder trick: flip
@@ -361,27 +205,6 @@ pub(super) fn ranks_and_ties(values: &[f64]) -> (Vec<f64>, Vec<usize>) {
 mod tests {
     use super::*;
 
-    /// The items where both columns are defined (not NaN).
-    fn both_defined(x: &[f64], y: &[f64]) -> Vec<bool> {
-        x.iter()
-            .zip(y)
-            .map(|(a, b)| !a.is_nan() && !b.is_nan())
-            .collect()
-    }
-
-    /// Spearman's ρ of `x` and `y` over the items where both are defined (not NaN), in item
-    /// order; the same number as [`spearman`] of those pairs.
-    fn spearman_where_defined(x: &Ordered, y: &Ordered) -> Option<f64> {
-        if x.values.len() != y.values.len() {
-            return None;
-        }
-        let keep = both_defined(x.values, y.values);
-        spearman_of_ranks(
-            &x.doubled_ranks_within(&keep),
-            &y.doubled_ranks_within(&keep),
-            &keep,
-        )
-    }
     use crate::stats::test_util::assert_close;
 
     #[test]
@@ -494,97 +317,6 @@ mod tests {
             }
             i = j;
         }
-    }
-
-    #[test]
-    fn ranks_within_a_subset_are_the_subsets_ranks() {
-        // Pseudo-random values with ties and NaNs (a fixed LCG), compared with sorting the
-        // subset itself.
-        let mut s = 12345u64;
-        let mut next = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 33) as u32
-        };
-        let x: Vec<f64> = (0..500)
-            .map(|_| match next() % 10 {
-                0 => f64::NAN,
-                1 => 3.0,
-                _ => f64::from(next() % 100) / 7.0,
-            })
-            .collect();
-        let y: Vec<f64> = (0..500)
-            .map(|_| match next() % 8 {
-                0 => f64::NAN,
-                _ => f64::from(next() % 50),
-            })
-            .collect();
-        let (px, py): (Vec<f64>, Vec<f64>) = x
-            .iter()
-            .zip(&y)
-            .filter(|(a, b)| !a.is_nan() && !b.is_nan())
-            .map(|(a, b)| (*a, *b))
-            .unzip();
-        let direct = spearman(&px, &py).unwrap();
-        let (ox, oy) = (Ordered::new(&x), Ordered::new(&y));
-        assert_eq!(spearman_where_defined(&ox, &oy), Some(direct));
-        // Not merely close: the ranks are the subset's.
-        let keep: Vec<bool> = x
-            .iter()
-            .zip(&y)
-            .map(|(a, b)| !a.is_nan() && !b.is_nan())
-            .collect();
-        let within: Vec<f64> = ox
-            .ranks_within(&keep)
-            .into_iter()
-            .filter(|r| !r.is_nan())
-            .collect();
-        assert_eq!(within, average_ranks(&px));
-        // A different subset gives different ranks (the check above can fail).
-        let other: Vec<bool> = keep
-            .iter()
-            .enumerate()
-            .map(|(i, k)| *k && i % 3 != 0)
-            .collect();
-        assert_ne!(
-            ox.ranks_within(&other)
-                .into_iter()
-                .filter(|r| !r.is_nan())
-                .count(),
-            px.len()
-        );
-    }
-
-    #[test]
-    fn defined_ranks_serve_every_subset() {
-        let y = [3.0, f64::NAN, 1.0, 4.0, 1.0, 5.0, 9.0, f64::NAN, 6.0];
-        let full = [0.5, 0.1, 0.4, 0.3, 0.2, 0.9, 0.7, 0.8, 0.6];
-        let partial = [0.5, 0.1, f64::NAN, 0.3, 0.2, f64::NAN, 0.7, 0.8, 0.6];
-        let mut ranks = DefinedRanks::new(y.to_vec());
-        for x in [&full, &partial, &full] {
-            let keep = ranks.defined_with(x);
-            assert_eq!(keep, both_defined(x, &y));
-            let (ox, oy) = (Ordered::new(x), Ordered::new(&y));
-            let rx = ox.doubled_ranks_within(&keep);
-            assert_eq!(
-                spearman_of_ranks(&rx, ranks.within(&keep), &keep),
-                spearman_where_defined(&ox, &oy)
-            );
-        }
-        // And against ranking the kept pairs themselves.
-        let keep = both_defined(&full, &y);
-        let (px, py): (Vec<f64>, Vec<f64>) = full
-            .iter()
-            .zip(&y)
-            .filter(|(a, b)| !a.is_nan() && !b.is_nan())
-            .map(|(a, b)| (*a, *b))
-            .unzip();
-        let rx = Ordered::new(&full).doubled_ranks_within(&keep);
-        assert_eq!(
-            spearman_of_ranks(&rx, ranks.within(&keep), &keep),
-            spearman(&px, &py)
-        );
     }
 
     #[test]

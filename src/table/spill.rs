@@ -16,8 +16,12 @@ use std::fs::File;
 use std::io::{BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
-/// What a spilled sort sorts: fixed-size records with a total order.
-pub trait Item: Copy + Send {
+/// The largest [`Item`] a spill file holds, bytes.
+pub const MAX_ITEM_BYTES: usize = 72;
+
+/// What a spilled sort sorts: fixed-size records (at most [`MAX_ITEM_BYTES`]) with a total
+/// order.
+pub trait Item: Copy + Send + Sync {
     const BYTES: usize;
     fn to_bytes(self, out: &mut [u8]);
     fn from_bytes(bytes: &[u8]) -> Self;
@@ -55,6 +59,140 @@ impl Item for ByMagnitude {
         (self.0.abs().total_cmp(&other.0.abs())).then(self.0.total_cmp(&other.0))
     }
 }
+/// A value and the trial it belongs to, in the value's `total_cmp` order (then the trial's).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ByValue {
+    pub value: f64,
+    pub trial: u32,
+}
+
+impl Item for ByValue {
+    const BYTES: usize = 12;
+    fn to_bytes(self, out: &mut [u8]) {
+        out[..8].copy_from_slice(&self.value.to_le_bytes());
+        out[8..12].copy_from_slice(&self.trial.to_le_bytes());
+    }
+    fn from_bytes(b: &[u8]) -> Self {
+        ByValue {
+            value: f64::from_bytes(&b[..8]),
+            trial: u32::from_le_bytes(b[8..12].try_into().expect("4 bytes")),
+        }
+    }
+    fn order(&self, other: &Self) -> std::cmp::Ordering {
+        self.value
+            .total_cmp(&other.value)
+            .then(self.trial.cmp(&other.trial))
+    }
+}
+
+/// A number that belongs to a trial, in trial order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ByTrial {
+    pub trial: u32,
+    pub value: i32,
+}
+
+impl Item for ByTrial {
+    const BYTES: usize = 8;
+    fn to_bytes(self, out: &mut [u8]) {
+        out[..4].copy_from_slice(&self.trial.to_le_bytes());
+        out[4..8].copy_from_slice(&self.value.to_le_bytes());
+    }
+    fn from_bytes(b: &[u8]) -> Self {
+        ByTrial {
+            trial: u32::from_le_bytes(b[..4].try_into().expect("4 bytes")),
+            value: i32::from_le_bytes(b[4..8].try_into().expect("4 bytes")),
+        }
+    }
+    fn order(&self, other: &Self) -> std::cmp::Ordering {
+        self.trial
+            .cmp(&other.trial)
+            .then(self.value.cmp(&other.value))
+    }
+}
+
+/// Two numbers in the first's `total_cmp` order (then the second's).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pair {
+    pub key: f64,
+    pub value: f64,
+}
+
+impl Item for Pair {
+    const BYTES: usize = 16;
+    fn to_bytes(self, out: &mut [u8]) {
+        out[..8].copy_from_slice(&self.key.to_le_bytes());
+        out[8..16].copy_from_slice(&self.value.to_le_bytes());
+    }
+    fn from_bytes(b: &[u8]) -> Self {
+        Pair {
+            key: f64::from_bytes(&b[..8]),
+            value: f64::from_bytes(&b[8..16]),
+        }
+    }
+    fn order(&self, other: &Self) -> std::cmp::Ordering {
+        self.key
+            .total_cmp(&other.key)
+            .then(self.value.total_cmp(&other.value))
+    }
+}
+
+/// A number and `K` more, in the first's `total_cmp` order (then the others').
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Keyed<const K: usize> {
+    pub key: f64,
+    pub values: [i32; K],
+}
+
+impl<const K: usize> Item for Keyed<K> {
+    const BYTES: usize = 8 + 4 * K;
+    fn to_bytes(self, out: &mut [u8]) {
+        out[..8].copy_from_slice(&self.key.to_le_bytes());
+        for (k, v) in self.values.iter().enumerate() {
+            out[8 + 4 * k..12 + 4 * k].copy_from_slice(&v.to_le_bytes());
+        }
+    }
+    fn from_bytes(b: &[u8]) -> Self {
+        Keyed {
+            key: f64::from_bytes(&b[..8]),
+            values: std::array::from_fn(|k| i32::from_bytes(&b[8 + 4 * k..12 + 4 * k])),
+        }
+    }
+    fn order(&self, other: &Self) -> std::cmp::Ordering {
+        self.key
+            .total_cmp(&other.key)
+            .then(self.values.cmp(&other.values))
+    }
+}
+
+/// A number, for [`Tape`]s (unsorted).
+impl Item for u32 {
+    const BYTES: usize = 4;
+    fn to_bytes(self, out: &mut [u8]) {
+        out.copy_from_slice(&self.to_le_bytes());
+    }
+    fn from_bytes(b: &[u8]) -> Self {
+        u32::from_le_bytes(b.try_into().expect("4 bytes"))
+    }
+    fn order(&self, other: &Self) -> std::cmp::Ordering {
+        self.cmp(other)
+    }
+}
+
+/// A number, for [`Tape`]s (unsorted).
+impl Item for i32 {
+    const BYTES: usize = 4;
+    fn to_bytes(self, out: &mut [u8]) {
+        out.copy_from_slice(&self.to_le_bytes());
+    }
+    fn from_bytes(b: &[u8]) -> Self {
+        i32::from_le_bytes(b.try_into().expect("4 bytes"))
+    }
+    fn order(&self, other: &Self) -> std::cmp::Ordering {
+        self.cmp(other)
+    }
+}
+
 /// Runs merged at once (each an open file and its read buffer); more are first merged into
 /// longer runs, this many at a time.
 const FAN_IN: usize = 64;
@@ -118,17 +256,11 @@ impl<T: Item> SpillSorter<T> {
         self.runs.len()
     }
 
-    /// A new run file's writer (its path kept, so that it is removed with the others). The
-    /// number is the process's, so that sorters sharing a directory never share a file.
+    /// A new run file's writer (its path kept, so that it is removed with the others).
     fn new_run(&mut self) -> anyhow::Result<(PathBuf, BufWriter<File>)> {
-        static RUNS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-        let k = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let name = self.dir.join(format!("spill-{k}"));
-        let path = temp_path(&name, "tmp")
-            .with_context(|| format!("a spill file in {}", self.dir.display()))?;
-        let file = File::create(&path)
-            .with_context(|| format!("cannot write the spill file {}", path.display()))?;
-        Ok((path, BufWriter::new(file)))
+        let (path, w) = new_spill_file(&self.dir)?;
+        self.runs.push(path.clone());
+        Ok((path, w))
     }
 
     /// Sorts the buffer and writes it as a run.
@@ -137,7 +269,6 @@ impl<T: Item> SpillSorter<T> {
         // Items equal in their order are bitwise equal: an unstable sort gives the same run.
         self.buffer.par_sort_unstable_by(T::order);
         let (path, mut w) = self.new_run()?;
-        self.runs.push(path.clone());
         for v in &self.buffer {
             write_item(&mut w, *v)?;
         }
@@ -168,7 +299,6 @@ impl<T: Item> SpillSorter<T> {
             let first: Vec<PathBuf> = self.runs.drain(..FAN_IN).collect();
             let mut merge = Self::open(&first, Vec::new())?;
             let (path, mut w) = self.new_run()?;
-            self.runs.push(path.clone());
             let mut items = 0;
             while let Some(v) = merge.next_value()? {
                 write_item(&mut w, v)?;
@@ -198,8 +328,21 @@ impl<T: Item> SpillSorter<T> {
     }
 }
 
+/// A new spill file in `dir` and its writer. The number is the process's, so that sorts
+/// sharing a directory never share a file.
+fn new_spill_file(dir: &Path) -> anyhow::Result<(PathBuf, BufWriter<File>)> {
+    static FILES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let k = FILES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let name = dir.join(format!("spill-{k}"));
+    let path =
+        temp_path(&name, "tmp").with_context(|| format!("a spill file in {}", dir.display()))?;
+    let file = File::create(&path)
+        .with_context(|| format!("cannot write the spill file {}", path.display()))?;
+    Ok((path, BufWriter::new(file)))
+}
+
 fn write_item<T: Item>(w: &mut BufWriter<File>, v: T) -> anyhow::Result<()> {
-    let mut bytes = [0u8; 16];
+    let mut bytes = [0u8; MAX_ITEM_BYTES];
     v.to_bytes(&mut bytes[..T::BYTES]);
     w.write_all(&bytes[..T::BYTES])?;
     Ok(())
@@ -242,17 +385,17 @@ impl<T: Item> Drop for SpillSorter<T> {
 }
 
 /// One sorted run: a spilled file or the last buffer.
-enum Run<T: Item> {
+pub enum Run<T: Item> {
     File(BufReader<File>),
     Memory(std::vec::IntoIter<T>),
 }
 
 impl<T: Item> Run<T> {
-    fn next_value(&mut self) -> anyhow::Result<Option<T>> {
+    pub fn next_value(&mut self) -> anyhow::Result<Option<T>> {
         match self {
             Run::Memory(it) => Ok(it.next()),
             Run::File(r) => {
-                let mut bytes = [0u8; 16];
+                let mut bytes = [0u8; MAX_ITEM_BYTES];
                 match r.read_exact(&mut bytes[..T::BYTES]) {
                     Ok(()) => Ok(Some(T::from_bytes(&bytes[..T::BYTES]))),
                     Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => Ok(None),
@@ -295,6 +438,103 @@ impl<T: Item> Sorted<T> {
     /// The next value in order, or `None` after the last.
     pub fn next_value(&mut self) -> anyhow::Result<Option<T>> {
         self.merge.next_value()
+    }
+}
+
+/// Items kept in the order they were pushed, to be read back from the start as often as
+/// needed: in memory up to `budget` bytes, in one spill file beyond.
+pub struct Tape<T: Item> {
+    dir: PathBuf,
+    capacity: usize,
+    memory: Vec<T>,
+    file: Option<(PathBuf, BufWriter<File>)>,
+    len: u64,
+}
+
+impl<T: Item> Tape<T> {
+    pub fn new(dir: &Path, budget: usize) -> Self {
+        Tape {
+            dir: dir.to_path_buf(),
+            capacity: (budget / T::BYTES).max(1),
+            memory: Vec::new(),
+            file: None,
+            len: 0,
+        }
+    }
+
+    pub fn len(&self) -> u64 {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    pub fn push(&mut self, v: T) -> anyhow::Result<()> {
+        self.len += 1;
+        if let Some((path, w)) = self.file.as_mut() {
+            count_spilled::<T>(1);
+            return write_item(w, v)
+                .with_context(|| format!("cannot write the spill file {}", path.display()));
+        }
+        self.memory.push(v);
+        if self.memory.len() >= self.capacity {
+            // Past the budget: everything so far, and what follows, goes to the file.
+            let (path, mut w) = new_spill_file(&self.dir)?;
+            for v in self.memory.drain(..) {
+                write_item(&mut w, v)?;
+            }
+            count_spilled::<T>(self.capacity);
+            self.memory = Vec::new();
+            self.file = Some((path, w));
+        }
+        Ok(())
+    }
+
+    /// Empties the tape (its file removed).
+    pub fn clear(&mut self) {
+        if let Some((path, _)) = self.file.take() {
+            let _ = std::fs::remove_file(path);
+        }
+        self.memory.clear();
+        self.len = 0;
+    }
+
+    /// The items from the first, in the order pushed.
+    pub fn read(&mut self) -> anyhow::Result<TapeReader<'_, T>> {
+        match self.file.as_mut() {
+            None => Ok(TapeReader::Memory(self.memory.iter())),
+            Some((path, w)) => {
+                w.flush()
+                    .with_context(|| format!("cannot write the spill file {}", path.display()))?;
+                let file = File::open(&*path)
+                    .with_context(|| format!("cannot read the spill file {}", path.display()))?;
+                Ok(TapeReader::File(Run::File(BufReader::new(file))))
+            }
+        }
+    }
+}
+
+impl<T: Item> Drop for Tape<T> {
+    fn drop(&mut self) {
+        if let Some((path, _)) = self.file.take() {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+}
+
+/// A [`Tape`] read from its first item.
+pub enum TapeReader<'a, T: Item> {
+    Memory(std::slice::Iter<'a, T>),
+    File(Run<T>),
+}
+
+impl<T: Item> TapeReader<'_, T> {
+    pub fn next_value(&mut self) -> anyhow::Result<Option<T>> {
+        match self {
+            TapeReader::Memory(it) => Ok(it.next().copied()),
+            TapeReader::File(run) => run.next_value(),
+        }
     }
 }
 
