@@ -22,7 +22,10 @@ use crate::model::Law;
 pub use crate::schema::summary::margins::{
     Covariance, FitTest, KeyMargins, LinkFit, Margin, Margins,
 };
-use crate::stats::{self, GoodnessOfFit, Grouped, Link, Mat2, Side, Undefined};
+use crate::stats::{
+    self, GoodnessOfFit, Grouped, Link, Mat2, Observations, ScanError, Shape, Side, Undefined,
+};
+use crate::table::spill::{Keyed, Spill, SpillSorter, Tape, Triple};
 use indexmap::IndexMap;
 use rayon::prelude::*;
 
@@ -80,35 +83,36 @@ fn to_units(scale: Scale, x: f64) -> f64 {
 fn margin(
     settings: &Settings,
     direction: Direction,
-    data: &Grouped,
+    data: &dyn Observations,
     range: Option<[f64; 2]>,
     excluded: u64,
     covariance: &dyn Fn(&stats::Fit) -> Mat2,
-    fit_test: &dyn Fn(&stats::Fit) -> Option<GoodnessOfFit>,
-) -> Margin {
+    fit_test: &dyn Fn(&stats::Fit) -> Result<Option<GoodnessOfFit>, ScanError>,
+) -> Result<Margin, ScanError> {
+    let shape = Shape::of(data)?;
     let mut out = Margin {
-        n: data.trials() as u64,
-        successes: data.successes() as u64,
+        n: shape.trials as u64,
+        successes: shape.successes as u64,
         excluded,
         range,
         margin: None,
         bound: None,
-        undefined: data.degenerate(),
+        undefined: shape.degenerate(),
         better: None,
         logit: None,
         probit: None,
     };
     if out.undefined.is_some() {
-        return out;
+        return Ok(out);
     }
     let side = match direction {
         Direction::Error => Some(Side::Falling),
         Direction::Resource => Some(Side::Rising),
         Direction::Setting => None,
     };
-    let observed = data.range().expect("not degenerate");
+    let observed = shape.range.expect("not degenerate");
     for link in Link::ALL {
-        let Some(f) = stats::fit(link, data) else {
+        let Some(f) = stats::fit_observations(link, data)? else {
             continue;
         };
         let cov = covariance(&f);
@@ -129,7 +133,7 @@ fn margin(
             covariance: cov,
             deviance: f.deviance,
             iterations: f.iterations,
-            goodness_of_fit: fit_test(&f),
+            goodness_of_fit: fit_test(&f)?,
             margin: crossing.ok().map(|c| to_units(settings.scale, c.x)),
             bound: crossing.ok().map(|c| to_units(settings.scale, c.bound)),
             undefined: crossing.err(),
@@ -158,7 +162,7 @@ fn margin(
         }
         None => out.undefined = Some(Undefined::NotConverged),
     }
-    out
+    Ok(out)
 }
 
 impl Margin {
@@ -179,96 +183,153 @@ pub(crate) fn key_of_column(column: &str) -> Option<Key> {
     Key::from_name(base)
 }
 
-/// The margins of a drawn column at one point: `values` per trial, `success[c]` per law.
-/// `None` when the column is not a registry key, or constant.
-pub fn drawn(
-    settings: &Settings,
-    column: &str,
-    values: &stats::Ordered,
-    laws: &[Law],
-    success: &[Bits],
-) -> Option<KeyMargins> {
-    let (by_value, values) = (values.order(), values.values());
-    let key = key_of_column(column)?;
-    let direction = key.direction();
-    let x: Vec<f64> = values
-        .iter()
-        .map(|v| predictor(direction, settings.scale, *v).unwrap_or(f64::NAN))
-        .collect();
-    let first = x.iter().find(|v| !v.is_nan())?;
-    if x.iter().all(|v| v.is_nan() || v == first) {
-        return None;
-    }
-    let excluded = x.iter().filter(|v| v.is_nan()).count() as u64;
-    let range = units_range(
-        direction,
-        values
-            .iter()
-            .zip(&x)
-            .filter(|(_, p)| !p.is_nan())
-            .map(|(v, _)| *v),
-    );
-    // The column in predictor order once for every law, from its value order.
-    let order = predictor_order(direction, &x, values, by_value);
-    let sorted: Vec<f64> = order.iter().map(|i| x[*i]).collect();
-    let fitted = per_distinct(success, |s| {
-        let data = Grouped::of_sorted(&sorted, order.iter().map(|i| s.get(*i)));
-        margin(
-            settings,
-            direction,
-            &data,
-            range,
-            excluded,
-            &|f| f.covariance,
-            &|f| f.hosmer_lemeshow(&data, 10),
-        )
-    });
-    let laws = laws.iter().copied().zip(fitted).collect();
-    Some(KeyMargins {
-        key: column.to_string(),
-        label: crate::keys::column_label(column),
-        direction,
-        predictor: predictor_name(direction, settings.scale),
-        covariance: Covariance::Model,
-        fit_test: FitTest::HosmerLemeshow,
-        laws,
-    })
+/// A drawn key's column at one point, taken trial by trial for its margins: each defined
+/// predictor with the trial's successes (bit c for law c), sorted in bounded memory.
+pub struct DrawnColumn {
+    direction: Direction,
+    scale: Scale,
+    sorter: SpillSorter<Keyed<1>>,
+    excluded: u64,
+    /// The range of the values that entered, in the key's units (magnitudes for an error).
+    units: (f64, f64),
+    first: Option<f64>,
+    varies: bool,
 }
 
-/// The items whose predictor `x` is defined, in ascending order of it, from `by_value` (the
-/// items in [`f64::total_cmp`] order of their values): the predictor increases with the value,
-/// or for an error's magnitude decreases below 0 and increases above, so a merge of the two
-/// runs replaces a sort (the order within ties, which the grouping merges, aside).
-fn predictor_order(
-    direction: Direction,
-    x: &[f64],
-    values: &[f64],
-    by_value: &[u32],
-) -> Vec<usize> {
-    let defined = by_value
-        .iter()
-        .map(|&i| i as usize)
-        .filter(|&i| !x[i].is_nan());
-    if direction != Direction::Error {
-        return defined.collect();
+impl DrawnColumn {
+    /// The column `column`'s, `None` when it is not a registry key.
+    pub fn new(settings: &Settings, column: &str, spill: &Spill) -> Option<DrawnColumn> {
+        let key = key_of_column(column)?;
+        Some(DrawnColumn {
+            direction: key.direction(),
+            scale: settings.scale,
+            sorter: SpillSorter::new(&spill.dir, spill.bytes / 2),
+            excluded: 0,
+            units: (f64::INFINITY, f64::NEG_INFINITY),
+            first: None,
+            varies: false,
+        })
     }
-    let (mut below, above): (Vec<usize>, Vec<usize>) =
-        defined.partition(|&i| values[i].is_sign_negative());
-    below.reverse();
-    let mut out: Vec<usize> = Vec::with_capacity(below.len() + above.len());
-    let (mut a, mut b) = (below.iter().peekable(), above.iter().peekable());
-    loop {
-        let next = match (a.peek(), b.peek()) {
-            (Some(&&i), Some(&&j)) if x[i].total_cmp(&x[j]).is_le() => a.next(),
-            (Some(_), Some(_)) => b.next(),
-            (Some(_), None) => a.next(),
-            (None, Some(_)) => b.next(),
-            (None, None) => break,
+
+    /// The next trial's value and successes.
+    pub fn push(&mut self, v: f64, successes: u8) -> anyhow::Result<()> {
+        let Some(x) = predictor(self.direction, self.scale, v) else {
+            self.excluded += 1;
+            return Ok(());
         };
-        out.extend(next.copied());
+        let first = *self.first.get_or_insert(x);
+        self.varies |= x != first;
+        let u = if self.direction == Direction::Error {
+            v.abs()
+        } else {
+            v
+        };
+        self.units = (self.units.0.min(u), self.units.1.max(u));
+        self.sorter.push(Keyed {
+            key: x,
+            values: [i32::from(successes)],
+        })
     }
-    debug_assert!(out.windows(2).all(|w| x[w[0]].total_cmp(&x[w[1]]).is_le()));
-    out
+
+    /// The margins of the column (named `column`) for each law (`success[c]` its successes):
+    /// `None` when the predictor is constant or nowhere defined.
+    pub fn margins(
+        self,
+        settings: &Settings,
+        column: &str,
+        laws: &[Law],
+        success: &[Bits],
+        spill: &Spill,
+    ) -> anyhow::Result<Option<KeyMargins>> {
+        if !self.varies {
+            return Ok(None);
+        }
+        let range = (self.units.0 <= self.units.1).then_some([self.units.0, self.units.1]);
+        let (direction, excluded) = (self.direction, self.excluded);
+        let groups = self.groups(success, spill)?;
+        let fitted = per_distinct(success, |s| {
+            let c = success.iter().position(|x| x == s).expect("a law's");
+            let data = groups[c]
+                .as_ref()
+                .expect("grouped for the first of its kind");
+            margin(
+                settings,
+                direction,
+                data,
+                range,
+                excluded,
+                &|f| f.covariance,
+                &|f| f.hosmer_lemeshow_of(data, 10),
+            )
+            // A copy for each law with the same successes: the error as its message.
+            .map_err(|e| e.to_string())
+        });
+        let fitted = fitted
+            .into_iter()
+            .collect::<Result<Vec<_>, String>>()
+            .map_err(|e| anyhow::anyhow!(e))?;
+        Ok(Some(KeyMargins {
+            key: column.to_string(),
+            label: crate::keys::column_label(column),
+            direction,
+            predictor: predictor_name(direction, settings.scale),
+            covariance: Covariance::Model,
+            fit_test: FitTest::HosmerLemeshow,
+            laws: laws.iter().copied().zip(fitted).collect(),
+        }))
+    }
+
+    /// The trials grouped by predictor value (ascending), for each law the first with its
+    /// successes (`None` for the others).
+    fn groups(self, success: &[Bits], spill: &Spill) -> anyhow::Result<Vec<Option<Spilled>>> {
+        let first = |c: usize| success.iter().position(|s| *s == success[c]) == Some(c);
+        let share = spill.bytes / (2 * success.len()).max(1);
+        let mut out: Vec<Option<Spilled>> = (0..success.len())
+            .map(|c| first(c).then(|| Spilled(Tape::new(&spill.dir, share))))
+            .collect();
+        let mut group: Option<(f64, f64, Vec<f64>)> = None;
+        let close = |g: &(f64, f64, Vec<f64>), out: &mut [Option<Spilled>]| {
+            for (t, k) in out.iter_mut().zip(&g.2) {
+                if let Some(t) = t {
+                    t.0.push(Triple(g.0, g.1, *k))?;
+                }
+            }
+            anyhow::Ok(())
+        };
+        let mut sorted = self.sorter.sorted()?;
+        while let Some(item) = sorted.next_value()? {
+            // `==`, as `Grouped::of_sorted`: −0.0 and 0.0 are one value.
+            if group.as_ref().is_some_and(|g| g.0 != item.key) {
+                close(group.as_ref().expect("a group"), &mut out)?;
+                group = None;
+            }
+            let g = group.get_or_insert_with(|| (item.key, 0.0, vec![0.0; success.len()]));
+            g.1 += 1.0;
+            for (c, k) in g.2.iter_mut().enumerate() {
+                *k += f64::from((item.values[0] >> c) & 1);
+            }
+        }
+        if let Some(g) = &group {
+            close(g, &mut out)?;
+        }
+        for t in out.iter_mut().flatten() {
+            t.0.seal()?;
+        }
+        Ok(out)
+    }
+}
+
+/// A fit's groups on a tape ([`Observations`] read from it).
+struct Spilled(Tape<Triple>);
+
+impl Observations for Spilled {
+    fn scan(&self, f: &mut dyn FnMut(f64, f64, f64)) -> Result<(), ScanError> {
+        let mut r = self.0.read_sealed()?;
+        while let Some(Triple(x, m, k)) = r.next_value()? {
+            f(x, m, k);
+        }
+        Ok(())
+    }
 }
 
 /// `fit` of each law's successes, in parallel, computed once per distinct success vector: a
@@ -399,8 +460,9 @@ pub fn swept(
                 range,
                 excluded,
                 &|f| f.cluster_covariance(&data, &joint, trials),
-                &|f| f.grouped_deviance_test(points.len()),
-            );
+                &|f| Ok(f.grouped_deviance_test(points.len())),
+            )
+            .expect("observations in memory");
             by_law.insert(*law, m);
         }
         out.push(KeyMargins {
@@ -448,40 +510,122 @@ mod tests {
         assert_eq!(predictor_name(Direction::Error, Scale::Log), "ln |x|");
     }
 
+    fn column(
+        settings: &Settings,
+        name: &str,
+        x: &[f64],
+        s: &[&[bool]],
+        bytes: usize,
+        dir: &std::path::Path,
+    ) -> Option<KeyMargins> {
+        let spill = Spill {
+            dir: dir.to_path_buf(),
+            bytes,
+        };
+        let mut c = DrawnColumn::new(settings, name, &spill).expect("a key");
+        for (t, v) in x.iter().enumerate() {
+            let bits = s
+                .iter()
+                .enumerate()
+                .fold(0u8, |b, (l, s)| b | u8::from(s[t]) << l);
+            c.push(*v, bits).unwrap();
+        }
+        let success: Vec<Bits> = s.iter().map(|s| Bits::of(s)).collect();
+        let laws = &Law::ALL[..s.len()];
+        c.margins(settings, name, laws, &success, &spill).unwrap()
+    }
+
     #[test]
     fn a_setting_is_fitted_without_a_margin() {
+        let dir = tempfile::tempdir().unwrap();
         let x: Vec<f64> = (0..200).map(|i| f64::from(i % 10)).collect();
         let s: Vec<bool> = (0..200).map(|i| (i * 7919) % 10 > i % 10 / 3).collect();
-        let x = stats::Ordered::new(&x);
-        let s = Bits::of(&s);
-        let m = drawn(&Settings::default(), "sim.gain", &x, &[Law::Standard], &[s]).expect("a key");
+        let m = column(
+            &Settings::default(),
+            "sim.gain",
+            &x,
+            &[&s],
+            1 << 20,
+            dir.path(),
+        );
+        let m = m.expect("varies");
         let law = &m.laws[&Law::Standard];
         assert!(law.logit.is_some() && law.probit.is_some());
         assert_eq!(law.undefined, Some(Undefined::NoDirection));
         assert_eq!(law.margin, None);
+        // A constant column has no margins.
+        let constant = vec![1.0; 200];
+        assert!(
+            column(
+                &Settings::default(),
+                "sim.gain",
+                &constant,
+                &[&s],
+                64,
+                dir.path()
+            )
+            .is_none()
+        );
     }
 
-    /// The predictor order taken from the values' order is the order a sort of the predictors
-    /// gives, for magnitudes (negative values, both zeros) and for values, on both scales.
+    /// The margins of a column sorted and grouped out of core (a few values per run, the
+    /// groups on tapes) are those of the groups made in memory, for an error's magnitude with
+    /// both zeros and negative values, on both scales, and a law with another's successes.
     #[test]
-    fn predictor_order_is_the_predictors_sort() {
-        let values = [0.3, -0.5, f64::NAN, -0.0, 0.0, 0.5, -0.3, 1.2, -2.0, 0.3];
-        let ordered = stats::Ordered::new(&values);
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        for direction in [Direction::Error, Direction::Resource] {
-            for scale in [Scale::Linear, Scale::Log] {
-                let x: Vec<f64> = values
-                    .iter()
-                    .map(|v| predictor(direction, scale, *v).unwrap_or(f64::NAN))
-                    .collect();
-                let got: Vec<f64> = predictor_order(direction, &x, &values, ordered.order())
-                    .iter()
-                    .map(|i| x[*i])
-                    .collect();
-                let mut want: Vec<f64> = x.iter().copied().filter(|v| !v.is_nan()).collect();
-                want.sort_by(f64::total_cmp);
-                assert_eq!(bits(&got), bits(&want), "{direction:?} {scale:?}");
+    fn spilled_groups_give_the_in_memory_margins() {
+        let dir = tempfile::tempdir().unwrap();
+        let n = 600;
+        let x: Vec<f64> = (0..n)
+            .map(|i| match i % 50 {
+                0 => -0.0,
+                1 => 0.0,
+                2 => f64::NAN,
+                _ => ((i * 7919) % 997) as f64 / 100.0 - 5.0,
+            })
+            .collect();
+        let a: Vec<bool> = (0..n)
+            .map(|i| x[i].abs() < 3.0 + ((i * 31) % 7) as f64 / 3.0)
+            .collect();
+        let b: Vec<bool> = (0..n).map(|i| x[i].abs() < 4.0 || i % 9 == 0).collect();
+        let name = "perturb.camera_rotation_deg[0]";
+        for scale in [Scale::Linear, Scale::Log] {
+            let settings = Settings {
+                scale,
+                ..Settings::default()
+            };
+            let spilled = column(&settings, name, &x, &[&a, &b, &a], 96, dir.path()).unwrap();
+            let direction = Direction::Error;
+            let p: Vec<f64> = x
+                .iter()
+                .map(|v| predictor(direction, scale, *v).unwrap_or(f64::NAN))
+                .collect();
+            let excluded = p.iter().filter(|v| v.is_nan()).count() as u64;
+            let kept: Vec<f64> = x
+                .iter()
+                .zip(&p)
+                .filter(|(_, q)| !q.is_nan())
+                .map(|(v, _)| v.abs())
+                .collect();
+            let range = Some([
+                kept.iter().copied().fold(f64::INFINITY, f64::min),
+                kept.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            ]);
+            for (law, s) in Law::ALL.iter().zip([&a, &b, &a]) {
+                let data = Grouped::of_trials(&p, s);
+                let want = margin(
+                    &settings,
+                    direction,
+                    &data,
+                    range,
+                    excluded,
+                    &|f| f.covariance,
+                    &|f| Ok(f.hosmer_lemeshow(&data, 10)),
+                )
+                .unwrap();
+                assert_eq!(spilled.laws[law], want, "{law:?} {scale:?}");
+                assert!(want.logit.is_some(), "a fit to compare");
             }
         }
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     }
 }

@@ -11,10 +11,10 @@ use super::sensitivity::Ranking;
 use crate::model::{Failure, Metric};
 use crate::schema::summary::{NotConvergedSplit, SettleAllTrials};
 use crate::stats::{self, WilcoxonResult};
+pub use crate::table::spill::Spill;
 use crate::table::spill::{ByValue, SignedRanks, SpillSorter, summarize_spilled_over};
 use crate::table::{Block, Schema, Source, Want};
 use rayon::prelude::*;
-use std::path::{Path, PathBuf};
 
 /// The precision of a table's metrics: f64 from the CPU reference, f32 from the GPU.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -62,23 +62,6 @@ pub(super) fn same_column(a: &[f64], b: &[f64], precision: Precision, converged:
                 || (x.is_nan() && y.is_nan())
                 || (x - y).abs() <= absolute + relative * x.abs().max(y.abs())
         })
-}
-
-/// Where the statistics' sorts spill and how much memory they hold at most, bytes.
-#[derive(Clone, Debug)]
-pub struct Spill {
-    pub dir: PathBuf,
-    pub bytes: usize,
-}
-
-impl Spill {
-    /// The budget of the statistics of a report in `dir`, `memory_mb` megabytes.
-    pub fn new(dir: &Path, memory_mb: f64) -> Spill {
-        Spill {
-            dir: dir.to_path_buf(),
-            bytes: (memory_mb * 1e6) as usize,
-        }
-    }
 }
 
 /// One pair of controllers (a before b): McNemar's counts and the signed-rank tests.

@@ -10,9 +10,8 @@
 //! position and size, and Σ dx dy is summed group by group. A column undefined in some trials
 //! where a metric is defined ranks both again within the trials they share ([`within`]).
 
-use super::metric_pass::Spill;
 use crate::stats;
-use crate::table::spill::{ByTrial, ByValue, Item, Keyed, Pair, SpillSorter, Tape};
+use crate::table::spill::{ByTrial, ByValue, Item, Keyed, Pair, Spill, SpillSorter, Tape};
 use crate::table::{Source, Want};
 
 /// A trial outside a ranking (its metric undefined).

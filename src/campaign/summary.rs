@@ -372,18 +372,45 @@ fn drawn_columns(
         if !analysis.drawn_fits || super::margins::key_of_column(name).is_none() {
             continue;
         }
-        let values = draw_column(source, point.p, i)?;
-        let x = stats::Ordered::with_order(&values, stats::Order::of(&values));
-        drawn.margins.extend(super::margins::drawn(
-            analysis,
-            name,
-            &x,
-            point.laws,
-            point.converged,
-        ));
-        drawn.key_columns.push((i, values));
+        drawn
+            .margins
+            .extend(drawn_margins(source, point, i, name, analysis, spill)?);
+        drawn
+            .key_columns
+            .push((i, draw_column(source, point.p, i)?));
     }
     Ok(drawn)
+}
+
+/// The margins of draw column `i` (named `name`), a key, read block by block.
+fn drawn_margins(
+    source: &mut dyn Source,
+    point: &Point,
+    i: usize,
+    name: &str,
+    analysis: &crate::config::settings::Settings,
+    spill: &Spill,
+) -> anyhow::Result<Option<super::margins::KeyMargins>> {
+    let Some(mut column) = super::margins::DrawnColumn::new(analysis, name, spill) else {
+        return Ok(None);
+    };
+    let want = crate::table::Want {
+        draws: vec![i],
+        ..Default::default()
+    };
+    source.for_each_block(point.p, &want, &mut |block| {
+        for (j, v) in block.draws[i].numbers().into_iter().enumerate() {
+            let t = block.first as usize + j;
+            let successes = point
+                .converged
+                .iter()
+                .enumerate()
+                .fold(0u8, |bits, (c, s)| bits | u8::from(s.get(t)) << c);
+            column.push(v, successes)?;
+        }
+        Ok(())
+    })?;
+    column.margins(analysis, name, point.laws, point.converged, spill)
 }
 
 /// Draw column `i`'s mean and quantiles over the trials of point `p` where it is defined.

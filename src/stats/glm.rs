@@ -127,6 +127,97 @@ pub struct Grouped {
     pub k: Vec<f64>,
 }
 
+/// Why a pass over observations kept elsewhere (a spilled file) failed.
+pub type ScanError = Box<dyn std::error::Error + Send + Sync>;
+
+/// Grouped binomial observations (x, m trials, k successes) in ascending x, read from the
+/// first as often as a fit needs: [`Grouped`] in memory, or a file the statistics spilled.
+pub trait Observations: Sync {
+    /// Hands every group to `f` in order.
+    fn scan(&self, f: &mut dyn FnMut(f64, f64, f64)) -> Result<(), ScanError>;
+}
+
+impl Observations for Grouped {
+    fn scan(&self, f: &mut dyn FnMut(f64, f64, f64)) -> Result<(), ScanError> {
+        for ((x, m), k) in self.x.iter().zip(&self.m).zip(&self.k) {
+            f(*x, *m, *k);
+        }
+        Ok(())
+    }
+}
+
+/// What one pass tells of observations before any fit: their size, the range of x and the
+/// extremes of x among the groups with a success and with a failure.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shape {
+    pub groups: usize,
+    pub trials: f64,
+    pub successes: f64,
+    /// The smallest and largest x.
+    pub range: Option<(f64, f64)>,
+    with_success: (f64, f64),
+    with_failure: (f64, f64),
+}
+
+impl Shape {
+    pub fn of(data: &dyn Observations) -> Result<Shape, ScanError> {
+        // As `Iterator::sum` and the folds of min and max, in group order.
+        let (mut trials, mut successes) = (-0.0, -0.0);
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let none = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut s, mut f, mut groups) = (none, none, 0);
+        data.scan(&mut |x, m, k| {
+            groups += 1;
+            trials += m;
+            successes += k;
+            lo = lo.min(x);
+            hi = hi.max(x);
+            if k > 0.0 {
+                s = (s.0.min(x), s.1.max(x));
+            }
+            if k < m {
+                f = (f.0.min(x), f.1.max(x));
+            }
+        })?;
+        Ok(Shape {
+            groups,
+            trials,
+            successes,
+            range: (lo <= hi).then_some((lo, hi)),
+            with_success: s,
+            with_failure: f,
+        })
+    }
+
+    /// Why no margin can be fitted to these data, before any fit: every trial succeeded, none
+    /// did, x takes one value, or x separates successes from failures (completely, or with
+    /// one shared value: the likelihood then has no maximum, the slope runs to infinity).
+    pub fn degenerate(&self) -> Option<Undefined> {
+        let (n, s) = (self.trials, self.successes);
+        if n == 0.0 {
+            return Some(Undefined::NoTrials);
+        }
+        if s == n {
+            return Some(Undefined::AllSucceeded);
+        }
+        if s == 0.0 {
+            return Some(Undefined::NoneSucceeded);
+        }
+        let (lo, hi) = self.range.expect("trials");
+        if lo == hi {
+            return Some(Undefined::OneValue);
+        }
+        let ((s_min, s_max), (f_min, f_max)) = (self.with_success, self.with_failure);
+        if s_max < f_min || f_max < s_min {
+            Some(Undefined::Separated)
+        } else if s_max == f_min || f_max == s_min {
+            Some(Undefined::QuasiSeparated)
+        } else {
+            None
+        }
+    }
+}
+
 impl Grouped {
     /// One observation per trial, trials with equal x grouped (ascending x). NaN values of x
     /// (the key does not apply to the trial) are left out.
@@ -158,64 +249,26 @@ impl Grouped {
         out
     }
 
+    fn shape(&self) -> Shape {
+        Shape::of(self).expect("observations in memory")
+    }
+
     pub fn trials(&self) -> f64 {
-        self.m.iter().sum()
+        self.shape().trials
     }
 
     pub fn successes(&self) -> f64 {
-        self.k.iter().sum()
+        self.shape().successes
     }
 
     /// The smallest and largest x.
     pub fn range(&self) -> Option<(f64, f64)> {
-        let lo = self.x.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = self.x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        (lo <= hi).then_some((lo, hi))
+        self.shape().range
     }
 
-    /// Why no margin can be fitted to these data, before any fit: every trial succeeded, none
-    /// did, x takes one value, or x separates successes from failures (completely, or with
-    /// one shared value: the likelihood then has no maximum, the slope runs to infinity).
+    /// [`Shape::degenerate`] of these data.
     pub fn degenerate(&self) -> Option<Undefined> {
-        let (n, s) = (self.trials(), self.successes());
-        if n == 0.0 {
-            return Some(Undefined::NoTrials);
-        }
-        if s == n {
-            return Some(Undefined::AllSucceeded);
-        }
-        if s == 0.0 {
-            return Some(Undefined::NoneSucceeded);
-        }
-        let (lo, hi) = self.range().expect("trials");
-        if lo == hi {
-            return Some(Undefined::OneValue);
-        }
-        let extreme = |want_success: bool| {
-            let values = self
-                .x
-                .iter()
-                .zip(self.m.iter().zip(&self.k))
-                .filter_map(|(x, (m, k))| {
-                    let has = if want_success { *k > 0.0 } else { *k < *m };
-                    has.then_some(*x)
-                });
-            let (mut min, mut max) = (f64::INFINITY, f64::NEG_INFINITY);
-            for v in values {
-                min = min.min(v);
-                max = max.max(v);
-            }
-            (min, max)
-        };
-        let (s_min, s_max) = extreme(true);
-        let (f_min, f_max) = extreme(false);
-        if s_max < f_min || f_max < s_min {
-            Some(Undefined::Separated)
-        } else if s_max == f_min || f_max == s_min {
-            Some(Undefined::QuasiSeparated)
-        } else {
-            None
-        }
+        self.shape().degenerate()
     }
 }
 
@@ -281,8 +334,6 @@ pub struct Fit {
     /// observation of `Grouped`).
     pub grouped_deviance: f64,
     pub iterations: u32,
-    /// The fitted probability of each group.
-    pub mu: Vec<f64>,
 }
 
 const MAX_ITERATIONS: u32 = 100;
@@ -316,35 +367,69 @@ fn xlogy_ratio(k: f64, e: f64) -> f64 {
     if k == 0.0 { 0.0 } else { k * (k / e).ln() }
 }
 
-/// The deviance of the grouped data against its saturated model.
-fn grouped_deviance(data: &Grouped, at: &[AtEta]) -> f64 {
-    let mut d = 0.0;
-    for ((m, k), a) in data.m.iter().zip(&data.k).zip(at) {
-        d += 2.0 * (xlogy_ratio(*k, m * a.mu) + xlogy_ratio(m - k, m * a.one_minus_mu));
+/// The link at η, computed once for a run of equal η (bitwise): the same numbers.
+struct Links {
+    link: Link,
+    memo: Option<Memo>,
+}
+
+impl Links {
+    fn new(link: Link) -> Self {
+        Links { link, memo: None }
     }
-    d
+
+    fn at(&mut self, eta: f64) -> &mut Memo {
+        if self
+            .memo
+            .as_ref()
+            .is_none_or(|h| h.eta_bits != eta.to_bits())
+        {
+            self.memo = Some(Memo {
+                eta_bits: eta.to_bits(),
+                at: self.link.at(eta),
+                ln_mu: None,
+                ln_one_minus_mu: None,
+            });
+        }
+        self.memo.as_mut().expect("just set")
+    }
+}
+
+/// The deviance of the grouped data against its saturated model, at β.
+fn grouped_deviance(link: Link, data: &dyn Observations, beta: [f64; 2]) -> Result<f64, ScanError> {
+    let mut d = 0.0;
+    let mut links = Links::new(link);
+    data.scan(&mut |x, m, k| {
+        let a = links.at(beta[0] + beta[1] * x).at;
+        d += 2.0 * (xlogy_ratio(k, m * a.mu) + xlogy_ratio(m - k, m * a.one_minus_mu));
+    })?;
+    Ok(d)
 }
 
 /// Fits `link` to `data` by IRLS; `None` when it does not converge (or the information is
 /// singular). Check [`Grouped::degenerate`] first: separated data have no estimate.
 pub fn fit(link: Link, data: &Grouped) -> Option<Fit> {
+    fit_observations(link, data).expect("observations in memory")
+}
+
+/// [`fit`] of observations read pass by pass (each IRLS iterate is one pass over them).
+pub fn fit_observations(link: Link, data: &dyn Observations) -> Result<Option<Fit>, ScanError> {
     // Started at the intercept-only estimate, g(success rate): with one trial per observation
     // and a rate near 1 it saves several iterations over a start from each observation.
-    let rate = (data.successes() + 0.5) / (data.trials() + 1.0);
-    let n = data.x.len();
+    let shape = Shape::of(data)?;
+    let rate = (shape.successes + 0.5) / (shape.trials + 1.0);
     let mut beta = [link.of(rate), 0.0];
-    // The link at the current η: computed once per iterate, it gives the deviance of this
-    // iterate and the weights of the next.
-    let mut at: Vec<AtEta> = vec![link.at(beta[0]); n];
-    let mut here = pass(link, data, beta, &mut at);
+    let mut here = pass(link, data, beta)?;
     let mut previous = here.deviance;
     for iteration in 1..=MAX_ITERATIONS {
         // Weighted least squares of the working response z on [1, x].
         if !here.finite {
-            return None;
+            return Ok(None);
         }
         let (xtwx, xtwz) = (here.xtwx, here.xtwz);
-        let inv = inverse(xtwx)?;
+        let Some(inv) = inverse(xtwx) else {
+            return Ok(None);
+        };
         let mut next = [
             inv[0][0] * xtwz[0] + inv[0][1] * xtwz[1],
             inv[1][0] * xtwz[0] + inv[1][1] * xtwz[1],
@@ -354,13 +439,13 @@ pub fn fit(link: Link, data: &Grouped) -> Option<Fit> {
         // on a long-tailed predictor can overshoot.
         let mut halvings = 0;
         loop {
-            here = pass(link, data, next, &mut at);
+            here = pass(link, data, next)?;
             if here.deviance.is_finite() && here.deviance <= previous * (1.0 + 1e-12) {
                 break;
             }
             halvings += 1;
             if halvings > 40 {
-                return None;
+                return Ok(None);
             }
             next = [(next[0] + beta[0]) / 2.0, (next[1] + beta[1]) / 2.0];
         }
@@ -375,20 +460,22 @@ pub fn fit(link: Link, data: &Grouped) -> Option<Fit> {
         // Converged: a full step (a halved step's small change says nothing about the
         // optimum) that moved β by next to nothing in standard errors.
         if halvings == 0 && decrement <= DECREMENT_TOLERANCE * current.abs().max(1.0) {
-            return Some(Fit {
+            // XᵀWX at β is the pass's own: the inverse expected information.
+            let Some(covariance) = inverse(here.xtwx) else {
+                return Ok(None);
+            };
+            return Ok(Some(Fit {
                 link,
                 beta,
-                // XᵀWX at β is the pass's own: the inverse expected information.
-                covariance: inverse(here.xtwx)?,
+                covariance,
                 deviance: current,
-                grouped_deviance: grouped_deviance(data, &at),
+                grouped_deviance: grouped_deviance(link, data, beta)?,
                 iterations: iteration,
-                mu: at.iter().map(|a| a.mu).collect(),
-            });
+            }));
         }
         previous = current;
     }
-    None
+    Ok(None)
 }
 
 /// The link at the last η of a [`pass`], and its logarithms once one was needed.
@@ -409,28 +496,18 @@ struct Pass {
     finite: bool,
 }
 
-/// The link at every η = β₀ + β₁x (into `at`), the deviance there and the sums of the next
-/// step, in one pass (each summed in observation order).
-fn pass(link: Link, data: &Grouped, beta: [f64; 2], at: &mut [AtEta]) -> Pass {
+/// The link at every η = β₀ + β₁x, the deviance there and the sums of the next step, in one
+/// pass (each summed in observation order).
+fn pass(link: Link, data: &dyn Observations, beta: [f64; 2]) -> Result<Pass, ScanError> {
     let (mut d, mut xtwx, mut xtwz, mut finite) = (0.0, [[0.0; 2]; 2], [0.0; 2], true);
     // An observation whose η is bitwise the one before's takes its link and logarithms
     // instead of computing them again: the same numbers. At the start (β₁ = 0) every η is
     // β₀, so that pass costs one link, not one per observation.
-    let mut memo: Option<Memo> = None;
-    for (j, out) in at.iter_mut().enumerate() {
-        let (m, k, x) = (data.m[j], data.k[j], data.x[j]);
+    let mut links = Links::new(link);
+    data.scan(&mut |x, m, k| {
         let eta = beta[0] + beta[1] * x;
-        let here = match &mut memo {
-            Some(h) if h.eta_bits == eta.to_bits() => h,
-            _ => memo.insert(Memo {
-                eta_bits: eta.to_bits(),
-                at: link.at(eta),
-                ln_mu: None,
-                ln_one_minus_mu: None,
-            }),
-        };
+        let here = links.at(eta);
         let a = here.at;
-        *out = a;
         // −2 ln L of the 0/1 outcomes.
         if k > 0.0 {
             d -= 2.0 * k * *here.ln_mu.get_or_insert_with(|| a.mu.ln());
@@ -451,14 +528,14 @@ fn pass(link: Link, data: &Grouped, beta: [f64; 2], at: &mut [AtEta]) -> Pass {
         xtwx[1][1] += w * x * x;
         xtwz[0] += wz;
         xtwz[1] += wz * x;
-    }
+    })?;
     xtwx[1][0] = xtwx[0][1];
-    Pass {
+    Ok(Pass {
         deviance: d,
         xtwx,
         xtwz,
         finite,
-    }
+    })
 }
 
 impl Fit {
@@ -532,60 +609,36 @@ impl Fit {
     /// over bins and both outcomes of (O − E)²/E, χ² with bins − 2 degrees of freedom. `None`
     /// with fewer than three bins (a key with two values).
     pub fn hosmer_lemeshow(&self, data: &Grouped, bins: usize) -> Option<GoodnessOfFit> {
-        // The fitted probability is monotone in x, which the groups are sorted by: its order
-        // is theirs or its reverse (ties aside, whose values are equal), and a sort is only
-        // needed if rounding broke the monotony.
-        let n = data.x.len();
-        let rising = self.mu.windows(2).all(|w| w[0].total_cmp(&w[1]).is_le());
-        let falling = !rising && self.mu.windows(2).all(|w| w[0].total_cmp(&w[1]).is_ge());
-        let order: Vec<usize> = if rising {
-            (0..n).collect()
-        } else if falling {
-            (0..n).rev().collect()
-        } else {
-            let mut order: Vec<usize> = (0..n).collect();
-            order.sort_by(|a, b| self.mu[*a].total_cmp(&self.mu[*b]));
-            order
-        };
-        let total = data.trials();
-        // The value of the trial at sorted position `r` (0-based), groups expanded.
-        let value_at = |r: f64| {
-            let mut seen = 0.0;
-            for j in &order {
-                seen += data.m[*j];
-                if r < seen {
-                    return self.mu[*j];
-                }
-            }
-            self.mu[*order.last().expect("trials")]
-        };
-        let mut cuts: Vec<f64> = (0..=bins)
-            .map(|i| {
-                let h = (total - 1.0) * i as f64 / bins as f64;
-                let (lo, hi) = (h.floor(), h.ceil());
-                let (a, b) = (value_at(lo), value_at(hi));
-                a + (h - lo) * (b - a)
-            })
-            .collect();
-        cuts.dedup();
+        self.hosmer_lemeshow_of(data, bins)
+            .expect("observations in memory")
+    }
+
+    /// [`Fit::hosmer_lemeshow`] of observations read pass by pass.
+    pub fn hosmer_lemeshow_of(
+        &self,
+        data: &dyn Observations,
+        bins: usize,
+    ) -> Result<Option<GoodnessOfFit>, ScanError> {
+        let cuts = self.cuts(data, bins)?;
         let used = cuts.len() - 1;
         if used < 3 {
-            return None;
+            return Ok(None);
         }
         let (mut observed, mut expected, mut size) =
             (vec![0.0; used], vec![0.0; used], vec![0.0; used]);
-        for j in 0..data.x.len() {
-            let mu = self.mu[j];
+        let mut links = Links::new(self.link);
+        data.scan(&mut |x, m, k| {
+            let mu = links.at(self.beta[0] + self.beta[1] * x).at.mu;
             // The bin (cuts[b], cuts[b+1]] holding mu, the first bin closed below.
             let b = (0..used).find(|b| mu <= cuts[b + 1]).unwrap_or(used - 1);
-            observed[b] += data.k[j];
-            expected[b] += data.m[j] * mu;
-            size[b] += data.m[j];
-        }
+            observed[b] += k;
+            expected[b] += m * mu;
+            size[b] += m;
+        })?;
         // Bins that hold no trial (two cuts between the same two fitted values) are dropped.
         let filled: Vec<usize> = (0..used).filter(|b| size[*b] > 0.0).collect();
         if filled.len() < 3 {
-            return None;
+            return Ok(None);
         }
         // (O − E)²/E, 0 for a cell expected and observed empty (a fitted probability that
         // rounds to 0 or 1).
@@ -604,11 +657,111 @@ impl Fit {
             })
             .sum();
         let df = (filled.len() - 2) as f64;
-        Some(GoodnessOfFit {
+        Ok(Some(GoodnessOfFit {
             statistic,
             df,
             p: chi2_sf(statistic, df),
-        })
+        }))
+    }
+
+    /// The Hosmer–Lemeshow cuts: the fitted probability's quantiles over the trials, `bins + 1`
+    /// of them, duplicates merged.
+    fn cuts(&self, data: &dyn Observations, bins: usize) -> Result<Vec<f64>, ScanError> {
+        // The fitted probability is monotone in x, which the groups are sorted by: its order
+        // is theirs or its reverse (ties aside, whose values are equal), and a sort is only
+        // needed if rounding broke the monotony.
+        let mut links = Links::new(self.link);
+        let (mut rising, mut falling, mut last, mut total) = (true, true, None::<f64>, -0.0);
+        data.scan(&mut |x, m, _| {
+            let mu = links.at(self.beta[0] + self.beta[1] * x).at.mu;
+            if let Some(l) = last {
+                rising &= l.total_cmp(&mu).is_le();
+                falling &= l.total_cmp(&mu).is_ge();
+            }
+            last = Some(mu);
+            total += m;
+        })?;
+        // The positions (0-based, trials in order of the fitted probability) each cut reads.
+        let at: Vec<(f64, f64, f64)> = (0..=bins)
+            .map(|i| {
+                let h = (total - 1.0) * i as f64 / bins as f64;
+                (h, h.floor(), h.ceil())
+            })
+            .collect();
+        let mut cuts: Vec<f64> = if rising || falling {
+            // Position r in the probability's order is trial r in group order, or, falling,
+            // trial total − 1 − r.
+            let forward = |r: f64| if rising { r } else { total - 1.0 - r };
+            let wanted: Vec<f64> = at
+                .iter()
+                .flat_map(|(_, lo, hi)| [forward(*lo), forward(*hi)])
+                .collect();
+            let values = self.at_positions(data, &wanted)?;
+            at.iter()
+                .zip(values.chunks(2))
+                .map(|((h, lo, _), v)| v[0] + (h - lo) * (v[1] - v[0]))
+                .collect()
+        } else {
+            self.cuts_sorted(data, &at)?
+        };
+        cuts.dedup();
+        Ok(cuts)
+    }
+
+    /// The fitted probability of the trials at positions `wanted` (0-based, in group order),
+    /// in one pass.
+    fn at_positions(&self, data: &dyn Observations, wanted: &[f64]) -> Result<Vec<f64>, ScanError> {
+        let mut order: Vec<usize> = (0..wanted.len()).collect();
+        order.sort_by(|a, b| wanted[*a].total_cmp(&wanted[*b]));
+        let mut out = vec![f64::NAN; wanted.len()];
+        let (mut seen, mut next, mut last) = (0.0, 0, f64::NAN);
+        let mut links = Links::new(self.link);
+        data.scan(&mut |x, m, _| {
+            let mu = links.at(self.beta[0] + self.beta[1] * x).at.mu;
+            seen += m;
+            while next < order.len() && wanted[order[next]] < seen {
+                out[order[next]] = mu;
+                next += 1;
+            }
+            last = mu;
+        })?;
+        // Positions past the last trial read the last group (as the sorted order does).
+        for i in &order[next..] {
+            out[*i] = last;
+        }
+        Ok(out)
+    }
+
+    /// The cuts where rounding broke the fitted probability's monotony: the groups sorted by
+    /// it, in memory.
+    fn cuts_sorted(
+        &self,
+        data: &dyn Observations,
+        at: &[(f64, f64, f64)],
+    ) -> Result<Vec<f64>, ScanError> {
+        let mut groups = Vec::new();
+        let mut links = Links::new(self.link);
+        data.scan(&mut |x, m, _| {
+            groups.push((links.at(self.beta[0] + self.beta[1] * x).at.mu, m));
+        })?;
+        groups.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let value_at = |r: f64| {
+            let mut seen = 0.0;
+            for (mu, m) in &groups {
+                seen += m;
+                if r < seen {
+                    return *mu;
+                }
+            }
+            groups.last().expect("trials").0
+        };
+        Ok(at
+            .iter()
+            .map(|(h, lo, hi)| {
+                let (a, b) = (value_at(*lo), value_at(*hi));
+                a + (h - lo) * (b - a)
+            })
+            .collect())
     }
 }
 
@@ -752,7 +905,8 @@ mod tests {
         assert_rel(f.deviance, -2.0 * ll, 1e-12);
         let p = fit(Link::Probit, &g).expect("converges");
         assert_close(p.beta[0], normal_quantile(0.8), 1e-10);
-        assert_close(p.mu[1], 0.4, 1e-10);
+        let mu = Link::Probit.mean(p.beta[0] + p.beta[1] * g.x[1]);
+        assert_close(mu, 0.4, 1e-10);
     }
 
     #[test]
@@ -1008,21 +1162,13 @@ mod tests {
         // (the same), and an ordinary iterate (a link per observation).
         for beta in [[-1.3, 0.0], [0.7, 1e-300], [0.4, -0.9]] {
             for link in Link::ALL {
-                let mut at = vec![link.at(0.0); data.x.len()];
-                let p = pass(link, &data, beta, &mut at);
+                let p = pass(link, &data, beta).unwrap();
                 let (d, xtwx, xtwz, finite) = pass_afresh(link, &data, beta);
                 let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(p.deviance.to_bits(), d.to_bits(), "{link:?} at {beta:?}");
                 assert_eq!(bits(&p.xtwx.concat()), bits(&xtwx.concat()));
                 assert_eq!(bits(&p.xtwz), bits(&xtwz));
                 assert_eq!(p.finite, finite);
-                for (j, a) in at.iter().enumerate() {
-                    let b = link.at(beta[0] + beta[1] * data.x[j]);
-                    assert_eq!(
-                        bits(&[a.mu, a.one_minus_mu, a.f, a.c, a.g_slope]),
-                        bits(&[b.mu, b.one_minus_mu, b.f, b.c, b.g_slope])
-                    );
-                }
             }
         }
         // The data are not degenerate: the deviance takes both logarithms.

@@ -25,7 +25,8 @@ mod subset;
 mod tango;
 
 pub use glm::{
-    Crossing, Fit, GoodnessOfFit, Grouped, Link, Mat2, Side, Undefined, band, crossing, fit,
+    Crossing, Fit, GoodnessOfFit, Grouped, Link, Mat2, Observations, ScanError, Shape, Side,
+    Undefined, band, crossing, fit, fit_observations,
 };
 pub use importance::importance_sampling;
 pub use intervals::{Z95, wilson_interval};
@@ -34,7 +35,7 @@ pub use paired::{
     Ties, WilcoxonResult, holm, holm_defined, mcnemar_exact, wilcoxon_of, wilcoxon_signed_rank,
 };
 pub use quantiles::{Summary, quantile_sorted, summarize, summarize_sorted};
-pub use ranks::{Order, Ordered, average_ranks, spearman, spearman_of_sums};
+pub use ranks::{average_ranks, spearman, spearman_of_sums};
 pub use shift::hodges_lehmann;
 pub use sobol::{SobolIndex, SobolUndefined, sobol_indices, sobol_point_estimates};
 pub use special::{chi2_sf, erfc, gamma_q, ln_gamma, normal_cdf, normal_pdf, normal_quantile};

@@ -46,57 +46,6 @@ pub fn spearman_of_sums(n: u64, sxy: i128, sxx: i128, syy: i128) -> Option<f64> 
     Some((sxy / (sxx * syy).sqrt()).clamp(-1.0, 1.0))
 }
 
-/// A column with its items' [`f64::total_cmp`] order, sorted once (the drawn keys' fits take
-/// the column in predictor order from it).
-#[derive(Clone, Debug)]
-pub struct Ordered<'a> {
-    values: &'a [f64],
-    /// Indices of `values` in [`f64::total_cmp`] order.
-    order: Vec<u32>,
-}
-
-/// The [`f64::total_cmp`] order of a column's values, sorted apart from them (where the
-/// column is read), for [`Ordered::with_order`].
-#[derive(Clone, Debug)]
-pub struct Order(Vec<u32>);
-
-impl Order {
-    pub fn of(values: &[f64]) -> Self {
-        Order(sorted_order(values))
-    }
-}
-
-impl<'a> Ordered<'a> {
-    pub fn new(values: &'a [f64]) -> Self {
-        Ordered {
-            values,
-            order: sorted_order(values),
-        }
-    }
-
-    /// `values` with their order sorted beforehand: [`Order::of`] of the same values.
-    pub fn with_order(values: &'a [f64], order: Order) -> Self {
-        let order = order.0;
-        assert_eq!(order.len(), values.len(), "an order of another column");
-        debug_assert!(
-            order.windows(2).all(|w| values[w[0] as usize]
-                .total_cmp(&values[w[1] as usize])
-                .is_le()),
-            "an order of other values"
-        );
-        Ordered { values, order }
-    }
-
-    /// The indices of the values in [`f64::total_cmp`] order.
-    pub fn order(&self) -> &[u32] {
-        &self.order
-    }
-
-    pub fn values(&self) -> &'a [f64] {
-        self.values
-    }
-}
-
 /// A key whose unsigned order is [`f64::total_cmp`]'s (the IEEE 754 totalOrder trick: flip
 /// every bit of a negative number, only the sign bit of a positive one).
 #[inline]

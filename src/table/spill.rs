@@ -16,6 +16,23 @@ use std::fs::File;
 use std::io::{BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
+/// Where the statistics' sorts spill and how much memory they hold at most, bytes.
+#[derive(Clone, Debug)]
+pub struct Spill {
+    pub dir: PathBuf,
+    pub bytes: usize,
+}
+
+impl Spill {
+    /// The budget of the statistics of a report in `dir`, `memory_mb` megabytes.
+    pub fn new(dir: &Path, memory_mb: f64) -> Spill {
+        Spill {
+            dir: dir.to_path_buf(),
+            bytes: (memory_mb * 1e6) as usize,
+        }
+    }
+}
+
 /// The largest [`Item`] a spill file holds, bytes.
 pub const MAX_ITEM_BYTES: usize = 72;
 
@@ -134,6 +151,28 @@ impl Item for Pair {
         self.key
             .total_cmp(&other.key)
             .then(self.value.total_cmp(&other.value))
+    }
+}
+
+/// Three numbers (a fit's group: x, trials, successes), in their `total_cmp` order.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Triple(pub f64, pub f64, pub f64);
+
+impl Item for Triple {
+    const BYTES: usize = 24;
+    fn to_bytes(self, out: &mut [u8]) {
+        for (k, v) in [self.0, self.1, self.2].iter().enumerate() {
+            out[8 * k..8 * k + 8].copy_from_slice(&v.to_le_bytes());
+        }
+    }
+    fn from_bytes(b: &[u8]) -> Self {
+        let v = |k: usize| f64::from_bytes(&b[8 * k..8 * k + 8]);
+        Triple(v(0), v(1), v(2))
+    }
+    fn order(&self, o: &Self) -> std::cmp::Ordering {
+        (self.0.total_cmp(&o.0))
+            .then(self.1.total_cmp(&o.1))
+            .then(self.2.total_cmp(&o.2))
     }
 }
 
@@ -447,7 +486,8 @@ pub struct Tape<T: Item> {
     dir: PathBuf,
     capacity: usize,
     memory: Vec<T>,
-    file: Option<(PathBuf, BufWriter<File>)>,
+    /// The spill file, and its writer until the tape is sealed.
+    file: Option<(PathBuf, Option<BufWriter<File>>)>,
     len: u64,
 }
 
@@ -473,6 +513,9 @@ impl<T: Item> Tape<T> {
     pub fn push(&mut self, v: T) -> anyhow::Result<()> {
         self.len += 1;
         if let Some((path, w)) = self.file.as_mut() {
+            let w = w
+                .as_mut()
+                .ok_or_else(|| anyhow::anyhow!("{}: a sealed tape", path.display()))?;
             count_spilled::<T>(1);
             return write_item(w, v)
                 .with_context(|| format!("cannot write the spill file {}", path.display()));
@@ -486,7 +529,7 @@ impl<T: Item> Tape<T> {
             }
             count_spilled::<T>(self.capacity);
             self.memory = Vec::new();
-            self.file = Some((path, w));
+            self.file = Some((path, Some(w)));
         }
         Ok(())
     }
@@ -500,17 +543,33 @@ impl<T: Item> Tape<T> {
         self.len = 0;
     }
 
-    /// The items from the first, in the order pushed.
+    /// Ends the writing: what was pushed is on the tape (or in its file), to be read.
+    pub fn seal(&mut self) -> anyhow::Result<()> {
+        if let Some((path, w)) = self.file.as_mut()
+            && let Some(mut w) = w.take()
+        {
+            w.flush()
+                .with_context(|| format!("cannot write the spill file {}", path.display()))?;
+        }
+        Ok(())
+    }
+
+    /// The items from the first, in the order pushed (the tape sealed).
     pub fn read(&mut self) -> anyhow::Result<TapeReader<'_, T>> {
-        match self.file.as_mut() {
+        self.seal()?;
+        self.read_sealed()
+    }
+
+    /// [`Tape::read`] of a sealed tape, which many may read at once.
+    pub fn read_sealed(&self) -> anyhow::Result<TapeReader<'_, T>> {
+        match &self.file {
             None => Ok(TapeReader::Memory(self.memory.iter())),
-            Some((path, w)) => {
-                w.flush()
-                    .with_context(|| format!("cannot write the spill file {}", path.display()))?;
-                let file = File::open(&*path)
+            Some((path, None)) => {
+                let file = File::open(path)
                     .with_context(|| format!("cannot read the spill file {}", path.display()))?;
                 Ok(TapeReader::File(Run::File(BufReader::new(file))))
             }
+            Some((path, Some(_))) => Err(anyhow::anyhow!("{}: a tape not sealed", path.display())),
         }
     }
 }
