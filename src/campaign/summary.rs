@@ -4,7 +4,7 @@
 //! controllers (McNemar on success, Wilcoxon on settle time), Spearman sensitivities to each
 //! drawn parameter, and the trials to record (each controller's worst).
 
-use super::horizon::{Horizon, draw_column};
+use super::horizon::Horizon;
 use super::margins::Bits;
 pub use super::metric_pass::Precision;
 use super::metric_pass::{MetricPass, MetricStatistics, Outcomes, Spill};
@@ -212,7 +212,8 @@ pub fn point_summary(
     let selected = recorded(&point, record, &by_metric.worst);
     let rankings = std::mem::take(&mut by_metric.ranks);
     let drawn = drawn_columns(source, &point, &schema, analysis, rankings, spill)?;
-    let success_sensitivity = success_odds(&schema, drawn.key_columns, &laws, &converged);
+    let success_sensitivity =
+        super::odds::success_sensitivity(source, p, &drawn.key_columns, &laws, &converged, spill)?;
 
     Ok(PointResult {
         summary: PointSummary {
@@ -320,7 +321,7 @@ fn recorded(point: &Point, record: u32, worst: &[Option<usize>]) -> Vec<Selected
 struct Drawn {
     sensitivity: IndexMap<Law, IndexMap<String, Sensitivity>>,
     margins: Vec<super::margins::KeyMargins>,
-    key_columns: Vec<(usize, Vec<f64>)>,
+    key_columns: Vec<usize>,
     calibration: IndexMap<String, stats::Summary>,
 }
 
@@ -375,9 +376,7 @@ fn drawn_columns(
         drawn
             .margins
             .extend(drawn_margins(source, point, i, name, analysis, spill)?);
-        drawn
-            .key_columns
-            .push((i, draw_column(source, point.p, i)?));
+        drawn.key_columns.push(i);
     }
     Ok(drawn)
 }
@@ -434,23 +433,6 @@ fn defined_summary(
         Ok(())
     })?;
     crate::table::spill::summarize_spilled(sorter)
-}
-
-/// Each law's logistic regression of success on the key columns.
-fn success_odds(
-    schema: &Schema,
-    key_columns: Vec<(usize, Vec<f64>)>,
-    laws: &[Law],
-    converged: &[Bits],
-) -> Option<super::odds::SuccessSensitivity> {
-    let columns: Vec<super::odds::Column<'_>> = key_columns
-        .into_iter()
-        .map(|(i, values)| super::odds::Column {
-            name: &schema.draws[i].name,
-            values,
-        })
-        .collect();
-    super::odds::success_sensitivity(&columns, laws, converged)
 }
 
 fn cell(v: Option<f64>, digits: usize) -> String {

@@ -33,18 +33,39 @@ fn softplus(x: f64) -> f64 {
 
 /// −2 ln L at linear predictors `eta`: Σ 2 ln(1 + e^(−η)) for successes, 2 ln(1 + e^η) for
 /// failures.
+#[cfg(test)]
 fn deviance(eta: &[f64], y: &[bool]) -> f64 {
-    // A term whose argument is bitwise that of the last term of its outcome is taken from it
-    // (every term at the intercept-only start, where all η are β₀): the same numbers. One term
-    // is kept per outcome, so that successes among failures do not break the runs.
-    let mut last: [Option<(u64, f64)>; 2] = [None, None];
-    eta.iter()
-        .zip(y)
-        .map(|(e, s)| {
-            let z = if *s { -e } else { *e };
-            once_per_run(&mut last[usize::from(*s)], z, |z| 2.0 * softplus(z))
-        })
-        .sum()
+    let mut d = Deviance::default();
+    for (e, s) in eta.iter().zip(y) {
+        d.add(*e, *s);
+    }
+    d.sum
+}
+
+/// −2 ln L summed term by term, in trial order. A term whose argument is bitwise that of the
+/// last term of its outcome is taken from it (every term at the intercept-only start, where
+/// all η are β₀): the same numbers. One term is kept per outcome, so that successes among
+/// failures do not break the runs.
+struct Deviance {
+    last: [Option<(u64, f64)>; 2],
+    sum: f64,
+}
+
+impl Default for Deviance {
+    fn default() -> Self {
+        // As `Iterator::sum`, from −0.0.
+        Deviance {
+            last: [None, None],
+            sum: -0.0,
+        }
+    }
+}
+
+impl Deviance {
+    fn add(&mut self, e: f64, s: bool) {
+        let z = if s { -e } else { e };
+        self.sum += once_per_run(&mut self.last[usize::from(s)], z, |z| 2.0 * softplus(z));
+    }
 }
 
 /// `f(z)`, or the value kept in `last` when `z` is bitwise the argument it was computed at.
@@ -65,86 +86,163 @@ fn mean(eta: f64) -> f64 {
     1.0 / (1.0 + (-eta).exp())
 }
 
+/// Why a pass over rows kept elsewhere (a spilled file) failed.
+pub use super::glm::ScanError;
+
+/// A regression's predictors, one row per trial (without the intercept), read from the first
+/// as often as the fit needs.
+pub trait Rows: Sync {
+    /// Predictors per row.
+    fn width(&self) -> usize;
+    /// Hands every row to `f`, in trial order.
+    fn scan(&self, f: &mut dyn FnMut(&[f64])) -> Result<(), ScanError>;
+}
+
+/// Columns in memory, read as rows.
+struct Columns<'a>(&'a [Vec<f64>]);
+
+impl Rows for Columns<'_> {
+    fn width(&self) -> usize {
+        self.0.len()
+    }
+    fn scan(&self, f: &mut dyn FnMut(&[f64])) -> Result<(), ScanError> {
+        let n = self.0.first().map_or(0, Vec::len);
+        let mut row = vec![0.0; self.0.len()];
+        for i in 0..n {
+            for (r, c) in row.iter_mut().zip(self.0) {
+                *r = c[i];
+            }
+            f(&row);
+        }
+        Ok(())
+    }
+}
+
 /// Fits the regression of `y` on the columns `x` (each one value per trial); `None` when it
 /// does not converge (separated data) or the information is singular (a constant or
 /// collinear column).
 pub fn logistic(x: &[Vec<f64>], y: &[bool]) -> Option<LogisticFit> {
-    let n = y.len();
-    let p = x.len() + 1;
-    let row = |i: usize, j: usize| if j == 0 { 1.0 } else { x[j - 1][i] };
-    let successes = y.iter().filter(|s| **s).count() as f64;
+    logistic_rows(&Columns(x), &|i| y[i], y.len()).expect("rows in memory")
+}
+
+/// The linear predictor β₀ + Σ βⱼ xⱼ of one row, summed as an iterator sums.
+fn linear(b: &DVector<f64>, row: &[f64]) -> f64 {
+    (0..b.len())
+        .map(|j| b[j] * if j == 0 { 1.0 } else { row[j - 1] })
+        .sum()
+}
+
+/// −2 ln L at β, one pass.
+fn deviance_at(
+    x: &dyn Rows,
+    y: &(dyn Fn(usize) -> bool + Sync),
+    b: &DVector<f64>,
+) -> Result<f64, ScanError> {
+    let (mut d, mut i) = (Deviance::default(), 0);
+    x.scan(&mut |row| {
+        d.add(linear(b, row), y(i));
+        i += 1;
+    })?;
+    Ok(d.sum)
+}
+
+/// The information XᵀWX (its upper triangle, flat) and the score at β, one pass (each cell
+/// summed over the trials in order).
+fn step_sums(
+    x: &dyn Rows,
+    y: &(dyn Fn(usize) -> bool + Sync),
+    b: &DVector<f64>,
+) -> Result<(Vec<f64>, Vec<f64>), ScanError> {
+    let p = b.len();
+    let (mut upper, mut sums) = (vec![0.0; p * p], vec![0.0; p]);
+    let (mut last, mut i) = (None, 0);
+    x.scan(&mut |row| {
+        let at = |j: usize| if j == 0 { 1.0 } else { row[j - 1] };
+        let mu = once_per_run(&mut last, linear(b, row), mean);
+        let w = mu * (1.0 - mu);
+        let r = f64::from(u8::from(y(i))) - mu;
+        for a in 0..p {
+            let xa = at(a);
+            sums[a] += r * xa;
+            for c in a..p {
+                upper[a * p + c] += w * xa * at(c);
+            }
+        }
+        i += 1;
+    })?;
+    Ok((upper, sums))
+}
+
+/// The information at β, whole, one pass.
+fn information(x: &dyn Rows, b: &DVector<f64>) -> Result<DMatrix<f64>, ScanError> {
+    let p = b.len();
+    let mut info = DMatrix::<f64>::zeros(p, p);
+    x.scan(&mut |row| {
+        let at = |j: usize| if j == 0 { 1.0 } else { row[j - 1] };
+        let mu = mean(linear(b, row));
+        let w = mu * (1.0 - mu);
+        for a in 0..p {
+            for c in 0..p {
+                info[(a, c)] += w * at(a) * at(c);
+            }
+        }
+    })?;
+    Ok(info)
+}
+
+/// [`logistic`] of `n` rows read pass by pass, `y(i)` trial i's success.
+pub fn logistic_rows(
+    x: &dyn Rows,
+    y: &(dyn Fn(usize) -> bool + Sync),
+    n: usize,
+) -> Result<Option<LogisticFit>, ScanError> {
+    let p = x.width() + 1;
+    let successes = (0..n).filter(|i| y(*i)).count() as f64;
     let rate = (successes + 0.5) / (n as f64 + 1.0);
     let mut beta = DVector::<f64>::zeros(p);
     beta[0] = (rate / (1.0 - rate)).ln();
-    let predict = |b: &DVector<f64>| -> Vec<f64> {
-        (0..n)
-            .map(|i| (0..p).map(|j| b[j] * row(i, j)).sum())
-            .collect()
-    };
-    let mut eta = predict(&beta);
-    let mut previous = deviance(&eta, y);
+    let mut previous = deviance_at(x, y, &beta)?;
     for iteration in 1..=MAX_ITERATIONS {
-        // Summed in flat arrays (each cell over the trials in order, as into the matrices).
-        let (mut upper, mut sums) = (vec![0.0; p * p], vec![0.0; p]);
-        let mut last = None;
-        for i in 0..n {
-            let mu = once_per_run(&mut last, eta[i], mean);
-            let w = mu * (1.0 - mu);
-            let r = f64::from(u8::from(y[i])) - mu;
-            for a in 0..p {
-                let xa = row(i, a);
-                sums[a] += r * xa;
-                for b in a..p {
-                    upper[a * p + b] += w * xa * row(i, b);
-                }
-            }
-        }
+        let (upper, sums) = step_sums(x, y, &beta)?;
         let info = DMatrix::<f64>::from_fn(p, p, |a, b| upper[a.min(b) * p + a.max(b)]);
         let score = DVector::<f64>::from_vec(sums);
-        let chol = info.clone().cholesky()?;
+        let Some(chol) = info.clone().cholesky() else {
+            return Ok(None);
+        };
         let mut step = chol.solve(&score);
         let decrement = step.dot(&(&info * &step));
         let mut halvings = 0;
         let current = loop {
             let next = &beta + &step;
-            let e = predict(&next);
-            let d = deviance(&e, y);
+            let d = deviance_at(x, y, &next)?;
             if d.is_finite() && d <= previous * (1.0 + 1e-12) {
                 beta = next;
-                eta = e;
                 break d;
             }
             halvings += 1;
             if halvings > 40 {
-                return None;
+                return Ok(None);
             }
             step /= 2.0;
         };
         if halvings == 0 && decrement <= DECREMENT_TOLERANCE * current.max(1.0) {
             // The information at the estimate.
-            let mut info = DMatrix::<f64>::zeros(p, p);
-            for (i, e) in eta.iter().enumerate() {
-                let mu = mean(*e);
-                let w = mu * (1.0 - mu);
-                for a in 0..p {
-                    for b in 0..p {
-                        info[(a, b)] += w * row(i, a) * row(i, b);
-                    }
-                }
-            }
-            let inv = info.cholesky()?.inverse();
-            return Some(LogisticFit {
+            let Some(chol) = information(x, &beta)?.cholesky() else {
+                return Ok(None);
+            };
+            let inv = chol.inverse();
+            return Ok(Some(LogisticFit {
                 beta: beta.iter().copied().collect(),
                 covariance: (0..p)
                     .map(|a| (0..p).map(|b| inv[(a, b)]).collect())
                     .collect(),
                 deviance: current,
                 iterations: iteration,
-            });
+            }));
         }
         previous = current;
     }
-    None
+    Ok(None)
 }
 
 #[cfg(test)]

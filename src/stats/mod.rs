@@ -30,7 +30,7 @@ pub use glm::{
 };
 pub use importance::importance_sampling;
 pub use intervals::{Z95, wilson_interval};
-pub use logistic::{LogisticFit, logistic};
+pub use logistic::{LogisticFit, Rows, logistic, logistic_rows};
 pub use paired::{
     Ties, WilcoxonResult, holm, holm_defined, mcnemar_exact, wilcoxon_of, wilcoxon_signed_rank,
 };
