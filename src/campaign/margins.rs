@@ -22,10 +22,11 @@ use crate::model::Law;
 pub use crate::schema::summary::margins::{
     Covariance, FitTest, KeyMargins, LinkFit, Margin, Margins,
 };
+use crate::stats::Group;
 use crate::stats::{
     self, GoodnessOfFit, Grouped, Link, Mat2, Observations, ScanError, Shape, Side, Undefined,
 };
-use crate::table::spill::{Keyed, Spill, SpillSorter, Tape, Triple};
+use crate::table::spill::{Keyed, Spill, SpillSorter, Tape};
 use indexmap::IndexMap;
 use rayon::prelude::*;
 
@@ -291,7 +292,11 @@ impl DrawnColumn {
         let close = |g: &(f64, f64, Vec<f64>), out: &mut [Option<Spilled>]| {
             for (t, k) in out.iter_mut().zip(&g.2) {
                 if let Some(t) = t {
-                    t.0.push(Triple(g.0, g.1, *k))?;
+                    t.0.push(Group {
+                        x: g.0,
+                        m: g.1,
+                        k: *k,
+                    })?;
                 }
             }
             anyhow::Ok(())
@@ -320,15 +325,11 @@ impl DrawnColumn {
 }
 
 /// A fit's groups on a tape ([`Observations`] read from it).
-struct Spilled(Tape<Triple>);
+struct Spilled(Tape<Group>);
 
 impl Observations for Spilled {
-    fn scan(&self, f: &mut dyn FnMut(f64, f64, f64)) -> Result<(), ScanError> {
-        let mut r = self.0.read_sealed()?;
-        while let Some(Triple(x, m, k)) = r.next_value()? {
-            f(x, m, k);
-        }
-        Ok(())
+    fn scan(&self, f: &mut dyn FnMut(&[Group])) -> Result<(), ScanError> {
+        Ok(self.0.runs(f)?)
     }
 }
 
@@ -460,7 +461,7 @@ pub fn swept(
                 range,
                 excluded,
                 &|f| f.cluster_covariance(&data, &joint, trials),
-                &|f| Ok(f.grouped_deviance_test(points.len())),
+                &|f| Ok(f.grouped_deviance_test(&data, points.len())),
             )
             .expect("observations in memory");
             by_law.insert(*law, m);

@@ -14,42 +14,42 @@ use crate::model::Law;
 pub use crate::schema::summary::odds::{OddsRatio, Standardised, SuccessModel, SuccessSensitivity};
 use crate::stats::{self, Undefined};
 use crate::table::spill::{Spill, Tape};
-use crate::table::{Source, Want};
 
-/// The regression of each law's `success` on the key columns among draw columns `columns`
-/// of point `p`, read block by block (the standardised rows on a tape in the budget); `None`
-/// when no column is a key.
+/// A drawn key's column at one point, its values by trial on a tape.
+pub struct KeyColumn {
+    pub name: String,
+    pub values: Tape<f64>,
+}
+
+/// The regression of each law's `success` on the key `columns` (the standardised rows on a
+/// tape in the budget); `None` when there is none.
 pub fn success_sensitivity(
-    source: &mut dyn Source,
-    p: u32,
-    columns: &[usize],
+    mut columns: Vec<KeyColumn>,
     laws: &[Law],
     success: &[Bits],
     spill: &Spill,
 ) -> anyhow::Result<Option<SuccessSensitivity>> {
-    let schema = source.schema().clone();
     let mut keys = Vec::new();
     let mut left_out = Vec::new();
     let mut kept = Vec::new();
-    for &i in columns {
-        let name = &schema.draws[i].name;
-        let Some(key) = super::margins::key_of_column(name) else {
+    for (c, column) in columns.iter_mut().enumerate() {
+        let Some(key) = super::margins::key_of_column(&column.name) else {
             continue;
         };
         let magnitude = key.direction() == Direction::Error;
-        let Some((mean, sd)) = moments(source, p, i, magnitude)? else {
-            left_out.push(name.to_string());
+        let Some((mean, sd)) = moments(&mut column.values, magnitude)? else {
+            left_out.push(column.name.clone());
             continue;
         };
         kept.push(Standardise {
-            column: i,
+            column: c,
             magnitude,
             mean,
             sd,
         });
         keys.push(Standardised {
-            key: name.to_string(),
-            label: crate::keys::column_label(name),
+            key: column.name.clone(),
+            label: crate::keys::column_label(&column.name),
             predictor: if magnitude { "|x|" } else { "x" }.into(),
             mean,
             sd,
@@ -58,7 +58,8 @@ pub fn success_sensitivity(
     if keys.is_empty() && left_out.is_empty() {
         return Ok(None);
     }
-    let rows = standardised_rows(source, p, &kept, spill)?;
+    let trials = success.first().map_or(0, Bits::len);
+    let rows = standardised_rows(&mut columns, &kept, trials, spill)?;
     // Standard and alternate have the same outcomes: one fit serves both.
     let models = super::margins::per_distinct(success, |s| {
         model(&keys, &rows, s).map_err(|e| e.to_string())
@@ -82,38 +83,27 @@ struct Standardise {
     sd: f64,
 }
 
-/// The values of draw column `i` as predictors, block by block.
+/// The values on `values` as predictors, in trial order.
 fn for_each_value(
-    source: &mut dyn Source,
-    p: u32,
-    i: usize,
+    values: &mut Tape<f64>,
     magnitude: bool,
     f: &mut dyn FnMut(f64),
 ) -> anyhow::Result<()> {
-    let want = Want {
-        draws: vec![i],
-        ..Default::default()
-    };
-    source.for_each_block(p, &want, &mut |block| {
-        for v in block.draws[i].numbers() {
-            f(if magnitude { v.abs() } else { v });
+    values.seal()?;
+    values.runs(&mut |run| {
+        for v in run {
+            f(if magnitude { v.abs() } else { *v });
         }
-        Ok(())
     })
 }
 
-/// The mean and the sample standard deviation (n − 1) of column `i`'s predictor over the
+/// The mean and the sample standard deviation (n − 1) of a column's predictor over the
 /// point's trials, each summed in trial order; `None` when a trial has none (NaN) or it is
 /// constant.
-fn moments(
-    source: &mut dyn Source,
-    p: u32,
-    i: usize,
-    magnitude: bool,
-) -> anyhow::Result<Option<(f64, f64)>> {
+fn moments(values: &mut Tape<f64>, magnitude: bool) -> anyhow::Result<Option<(f64, f64)>> {
     // As `Iterator::sum`, from −0.0.
     let (mut sum, mut n, mut nan) = (-0.0, 0u64, false);
-    for_each_value(source, p, i, magnitude, &mut |v| {
+    for_each_value(values, magnitude, &mut |v| {
         sum += v;
         n += 1;
         nan |= v.is_nan();
@@ -121,9 +111,7 @@ fn moments(
     let n = n as f64;
     let mean = sum / n;
     let mut squares = -0.0;
-    for_each_value(source, p, i, magnitude, &mut |v| {
-        squares += (v - mean).powi(2)
-    })?;
+    for_each_value(values, magnitude, &mut |v| squares += (v - mean).powi(2))?;
     let sd = (squares / (n - 1.0)).sqrt();
     Ok((!nan && sd > 0.0).then_some((mean, sd)))
 }
@@ -152,33 +140,30 @@ impl stats::Rows for StandardRows {
     }
 }
 
-/// The kept columns standardised, read together block by block.
+/// The kept columns standardised, row by row, from their tapes read together.
 fn standardised_rows(
-    source: &mut dyn Source,
-    p: u32,
+    columns: &mut [KeyColumn],
     kept: &[Standardise],
+    trials: usize,
     spill: &Spill,
 ) -> anyhow::Result<StandardRows> {
-    let want = Want {
-        draws: kept.iter().map(|k| k.column).collect(),
-        ..Default::default()
-    };
     let mut tape = Tape::new(&spill.dir, spill.bytes / 2);
-    let mut trials = 0;
-    source.for_each_block(p, &want, &mut |block| {
-        let columns: Vec<Vec<f64>> = kept
-            .iter()
-            .map(|k| block.draws[k.column].numbers())
-            .collect();
-        for t in 0..block.len {
-            for (k, c) in kept.iter().zip(&columns) {
-                let v = if k.magnitude { c[t].abs() } else { c[t] };
+    {
+        let mut readers = Vec::new();
+        for c in columns.iter_mut() {
+            c.values.seal()?;
+        }
+        for k in kept {
+            readers.push(columns[k.column].values.read_sealed()?);
+        }
+        for _ in 0..trials {
+            for (k, r) in kept.iter().zip(readers.iter_mut()) {
+                let v = r.next_value()?.expect("a value per trial");
+                let v = if k.magnitude { v.abs() } else { v };
                 tape.push((v - k.mean) / k.sd)?;
             }
         }
-        trials += block.len;
-        Ok(())
-    })?;
+    }
     tape.seal()?;
     Ok(StandardRows {
         tape,

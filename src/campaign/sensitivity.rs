@@ -11,7 +11,9 @@
 //! where a metric is defined ranks both again within the trials they share ([`within`]).
 
 use crate::stats;
-use crate::table::spill::{ByTrial, ByValue, Item, Keyed, Pair, Spill, SpillSorter, Tape};
+use crate::table::spill::{
+    ByTrial, ByValue, Item, Keyed, Pair, Spill, SpillSorter, Tape, TapeReader,
+};
 use crate::table::{Source, Want};
 
 /// A trial outside a ranking (its metric undefined).
@@ -154,6 +156,145 @@ impl Sums {
     }
 }
 
+/// A drawn column taken trial by trial, sorted by value with every ranking's deviation of
+/// the trial beside it ([`column_sort`]).
+pub trait ColumnSort: Send {
+    /// The next trial's value.
+    fn push(&mut self, x: f64) -> anyhow::Result<()>;
+    /// The sums of every ranking, group by group of the sorted values; `None` when no value was
+    /// defined.
+    fn finish(self: Box<Self>, rankings: &[u64]) -> anyhow::Result<Option<ColumnSums>>;
+}
+
+/// Σ dx dy and Σ dx² of one column for each ranking, and whether the column is undefined in
+/// one of the ranking's trials (its ρ is then taken within the trials both define).
+pub struct ColumnSums {
+    sums: Vec<Sums>,
+    undefined_in: Vec<bool>,
+}
+
+/// The sort of one column with `rankings` (their tapes read as the trials come), in `budget`.
+pub fn column_sort<'a>(
+    rankings: &'a mut [Ranking],
+    spill: &Spill,
+    budget: usize,
+) -> anyhow::Result<Box<dyn ColumnSort + 'a>> {
+    fn of<'a, const K: usize>(
+        rankings: &'a mut [Ranking],
+        spill: &Spill,
+        budget: usize,
+    ) -> anyhow::Result<Box<dyn ColumnSort + 'a>> {
+        let readers = rankings
+            .iter_mut()
+            .map(|r| r.tape.read())
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        Ok(Box::new(Sorting::<K> {
+            readers,
+            sorter: SpillSorter::new(&spill.dir, budget),
+            undefined_in: [false; K],
+        }))
+    }
+    match rankings.len() {
+        1 => of::<1>(rankings, spill, budget),
+        2 => of::<2>(rankings, spill, budget),
+        4 => of::<4>(rankings, spill, budget),
+        6 => of::<6>(rankings, spill, budget),
+        8 => of::<8>(rankings, spill, budget),
+        10 => of::<10>(rankings, spill, budget),
+        12 => of::<12>(rankings, spill, budget),
+        14 => of::<14>(rankings, spill, budget),
+        16 => of::<16>(rankings, spill, budget),
+        k => anyhow::bail!("{k} rankings: at most two per law of the registry"),
+    }
+}
+
+/// [`ColumnSort`] with `K` rankings.
+struct Sorting<'a, const K: usize> {
+    readers: Vec<TapeReader<'a, i32>>,
+    sorter: SpillSorter<Keyed<K>>,
+    /// Per ranking: a trial it ranks where the column is undefined.
+    undefined_in: [bool; K],
+}
+
+impl<const K: usize> ColumnSort for Sorting<'_, K> {
+    fn push(&mut self, x: f64) -> anyhow::Result<()> {
+        let mut values = [LEFT_OUT; K];
+        for (v, r) in values.iter_mut().zip(self.readers.iter_mut()) {
+            *v = r.next_value()?.expect("a deviation per trial");
+        }
+        if x.is_nan() {
+            for (u, v) in self.undefined_in.iter_mut().zip(values) {
+                *u |= v != LEFT_OUT;
+            }
+            return Ok(());
+        }
+        self.sorter.push(Keyed { key: x, values })
+    }
+
+    fn finish(self: Box<Self>, n: &[u64]) -> anyhow::Result<Option<ColumnSums>> {
+        let Sorting {
+            readers,
+            sorter,
+            undefined_in,
+        } = *self;
+        drop(readers);
+        if sorter.is_empty() {
+            return Ok(None);
+        }
+        let mut sums: [Sums; K] = std::array::from_fn(|_| Sums::default());
+        let mut sorted = sorter.sorted()?;
+        let (mut value, mut started) = (f64::NAN, false);
+        while let Some(item) = sorted.next_value()? {
+            if started && item.key != value {
+                for (s, n) in sums.iter_mut().zip(n) {
+                    s.close(*n);
+                }
+            }
+            (started, value) = (true, item.key);
+            for (s, dy) in sums.iter_mut().zip(item.values) {
+                s.take(dy);
+            }
+        }
+        for (s, n) in sums.iter_mut().zip(n) {
+            s.close(*n);
+        }
+        Ok(Some(ColumnSums {
+            sums: sums.into(),
+            undefined_in: undefined_in.into(),
+        }))
+    }
+}
+
+impl Ranking {
+    /// The ranked trials.
+    pub fn len(&self) -> u64 {
+        self.n
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+}
+
+/// Each ranking's ρ with a column from its sums (`None` where undefined), the column's values
+/// by trial on `column` for the rankings it does not cover.
+pub fn rhos(
+    sums: ColumnSums,
+    rankings: &mut [Ranking],
+    column: &mut Tape<f64>,
+    spill: &Spill,
+) -> anyhow::Result<Vec<Option<f64>>> {
+    let mut out = Vec::with_capacity(rankings.len());
+    for ((s, undefined), r) in sums.sums.iter().zip(sums.undefined_in).zip(rankings) {
+        out.push(if undefined {
+            within(column, r, spill)?
+        } else {
+            stats::spearman_of_sums(r.n, s.sxy, s.sxx, r.syy)
+        });
+    }
+    Ok(out)
+}
+
 /// Each ranking's ρ with draw column `column` of point `p` (`None` where undefined); `None`
 /// when the column is defined in no trial.
 pub fn sensitivities(
@@ -163,120 +304,47 @@ pub fn sensitivities(
     rankings: &mut [Ranking],
     spill: &Spill,
 ) -> anyhow::Result<Option<Vec<Option<f64>>>> {
-    match rankings.len() {
-        1 => by_column::<1>(source, p, column, rankings, spill),
-        2 => by_column::<2>(source, p, column, rankings, spill),
-        4 => by_column::<4>(source, p, column, rankings, spill),
-        6 => by_column::<6>(source, p, column, rankings, spill),
-        8 => by_column::<8>(source, p, column, rankings, spill),
-        10 => by_column::<10>(source, p, column, rankings, spill),
-        12 => by_column::<12>(source, p, column, rankings, spill),
-        14 => by_column::<14>(source, p, column, rankings, spill),
-        16 => by_column::<16>(source, p, column, rankings, spill),
-        k => anyhow::bail!("{k} rankings: at most two per law of the registry"),
-    }
-}
-
-/// [`sensitivities`] with `K` rankings.
-fn by_column<const K: usize>(
-    source: &mut dyn Source,
-    p: u32,
-    column: usize,
-    rankings: &mut [Ranking],
-    spill: &Spill,
-) -> anyhow::Result<Option<Vec<Option<f64>>>> {
-    let mut sorter = SpillSorter::<Keyed<K>>::new(&spill.dir, spill.bytes / 2);
-    // Per ranking: a trial it ranks where the column is undefined.
-    let mut undefined_in = [false; K];
-    {
-        let mut readers = rankings
-            .iter_mut()
-            .map(|r| r.tape.read())
-            .collect::<anyhow::Result<Vec<_>>>()?;
-        let want = Want {
-            draws: vec![column],
-            ..Default::default()
-        };
-        source.for_each_block(p, &want, &mut |block| {
-            for x in block.draws[column].numbers() {
-                let mut values = [LEFT_OUT; K];
-                for (v, r) in values.iter_mut().zip(readers.iter_mut()) {
-                    *v = r.next_value()?.expect("a deviation per trial");
-                }
-                if x.is_nan() {
-                    for (u, v) in undefined_in.iter_mut().zip(values) {
-                        *u |= v != LEFT_OUT;
-                    }
-                } else {
-                    sorter.push(Keyed { key: x, values })?;
-                }
-            }
-            Ok(())
-        })?;
-    }
-    if sorter.is_empty() {
+    let mut values = Tape::new(&spill.dir, spill.bytes / 4);
+    let n: Vec<u64> = rankings.iter().map(Ranking::len).collect();
+    let mut sort = column_sort(rankings, spill, spill.bytes / 2)?;
+    let want = Want {
+        draws: vec![column],
+        ..Default::default()
+    };
+    source.for_each_block(p, &want, &mut |block| {
+        for x in block.draws[column].numbers() {
+            sort.push(x)?;
+            values.push(x)?;
+        }
+        Ok(())
+    })?;
+    let Some(sums) = sort.finish(&n)? else {
         return Ok(None);
-    }
-    let mut sums: [Sums; K] = std::array::from_fn(|_| Sums::default());
-    let mut sorted = sorter.sorted()?;
-    let mut value = f64::NAN;
-    let mut started = false;
-    while let Some(item) = sorted.next_value()? {
-        if started && item.key != value {
-            for (s, r) in sums.iter_mut().zip(rankings.iter()) {
-                s.close(r.n);
-            }
-        }
-        (started, value) = (true, item.key);
-        for (s, dy) in sums.iter_mut().zip(item.values) {
-            s.take(dy);
-        }
-    }
-    for (s, r) in sums.iter_mut().zip(rankings.iter()) {
-        s.close(r.n);
-    }
-    drop(sorted);
-    let mut out = Vec::with_capacity(K);
-    for (k, s) in sums.iter().enumerate() {
-        let r = &mut rankings[k];
-        out.push(if undefined_in[k] {
-            within(source, p, column, r, spill)?
-        } else {
-            stats::spearman_of_sums(r.n, s.sxy, s.sxx, r.syy)
-        });
-    }
-    Ok(Some(out))
+    };
+    Ok(Some(rhos(sums, rankings, &mut values, spill)?))
 }
 
-/// ρ of `ranking` with draw column `column` over the trials both define: the ranking's
-/// deviations ranked again within them (the map from a value to its rank keeps order and
-/// ties), then the column sorted by value with them.
+/// ρ of `ranking` with the column whose values by trial are on `column`, over the trials both
+/// define: the ranking's deviations ranked again within them (the map from a value to its
+/// rank keeps order and ties), then the column sorted by value with them.
 fn within(
-    source: &mut dyn Source,
-    p: u32,
-    column: usize,
+    column: &mut Tape<f64>,
     ranking: &mut Ranking,
     spill: &Spill,
 ) -> anyhow::Result<Option<f64>> {
     let mut by_rank = SpillSorter::<Pair>::new(&spill.dir, spill.bytes / 2);
     {
         let mut reader = ranking.tape.read()?;
-        let want = Want {
-            draws: vec![column],
-            ..Default::default()
-        };
-        source.for_each_block(p, &want, &mut |block| {
-            for x in block.draws[column].numbers() {
-                let d = reader.next_value()?.expect("a deviation per trial");
-                if !x.is_nan() && d != LEFT_OUT {
-                    by_rank.push(Pair {
-                        key: f64::from(d),
-                        value: x,
-                    })?;
-                }
+        let mut values = column.read()?;
+        while let Some(x) = values.next_value()? {
+            let d = reader.next_value()?.expect("a deviation per trial");
+            if !x.is_nan() && d != LEFT_OUT {
+                by_rank.push(Pair {
+                    key: f64::from(d),
+                    value: x,
+                })?;
             }
-            Ok(())
-        })?;
+        }
     }
     let n = by_rank.len();
     let mut by_x = SpillSorter::<Pair>::new(&spill.dir, spill.bytes / 4);

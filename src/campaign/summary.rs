@@ -16,6 +16,7 @@ pub use crate::schema::summary::{
     RunInfo, SLOW_WITHIN_HORIZONS, Sensitivity, SettleAllTrials, Stages, Summary,
 };
 use crate::stats::{self, WilcoxonResult, Z95, mcnemar_exact, wilson_interval};
+use crate::table::spill::Tape;
 use crate::table::{Schema, Source};
 use indexmap::IndexMap;
 
@@ -213,7 +214,7 @@ pub fn point_summary(
     let rankings = std::mem::take(&mut by_metric.ranks);
     let drawn = drawn_columns(source, &point, &schema, analysis, rankings, spill)?;
     let success_sensitivity =
-        super::odds::success_sensitivity(source, p, &drawn.key_columns, &laws, &converged, spill)?;
+        super::odds::success_sensitivity(drawn.key_columns, &laws, &converged, spill)?;
 
     Ok(PointResult {
         summary: PointSummary {
@@ -321,7 +322,7 @@ fn recorded(point: &Point, record: u32, worst: &[Option<usize>]) -> Vec<Selected
 struct Drawn {
     sensitivity: IndexMap<Law, IndexMap<String, Sensitivity>>,
     margins: Vec<super::margins::KeyMargins>,
-    key_columns: Vec<usize>,
+    key_columns: Vec<super::odds::KeyColumn>,
     calibration: IndexMap<String, stats::Summary>,
 }
 
@@ -337,7 +338,8 @@ impl Drawn {
 }
 
 /// The point's draw columns one after the other: an input's sensitivities (from the
-/// metrics' `rankings`) and fits, a diagnostic's summary.
+/// metrics' `rankings`) and fits, a diagnostic's summary; the key columns' values, for the
+/// regression of success.
 fn drawn_columns(
     source: &mut dyn Source,
     point: &Point,
@@ -347,6 +349,14 @@ fn drawn_columns(
     spill: &Spill,
 ) -> anyhow::Result<Drawn> {
     let mut drawn = Drawn::new(point.laws);
+    let fitted = |d: &crate::table::DrawColumn| {
+        analysis.drawn_fits
+            && d.kind != crate::table::DrawKind::Output
+            && super::margins::key_of_column(&d.name).is_some()
+    };
+    // The budget: a quarter for the column's sort with the rankings, a quarter for its fits,
+    // an eighth for the rankings' tapes and an eighth for the key columns' values.
+    let keys = schema.draws.iter().filter(|d| fitted(d)).count().max(1);
     for (i, d) in schema.draws.iter().enumerate() {
         let name = &d.name;
         if d.kind == crate::table::DrawKind::Output {
@@ -356,7 +366,10 @@ fn drawn_columns(
             }
             continue;
         }
-        let rho = super::sensitivity::sensitivities(source, point.p, i, &mut rankings, spill)?;
+        let share = spill.bytes / 8 / if fitted(d) { keys } else { 1 };
+        let mut values = Tape::new(&spill.dir, share);
+        let fits = fitted(d).then_some(analysis);
+        let (rho, margins) = column(source, point, i, &mut rankings, &mut values, fits, spill)?;
         let Some(rho) = rho else {
             // Not defined in any trial.
             continue;
@@ -370,46 +383,74 @@ fn drawn_columns(
                 },
             );
         }
-        if !analysis.drawn_fits || super::margins::key_of_column(name).is_none() {
-            continue;
+        if fitted(d) {
+            drawn.margins.extend(margins);
+            drawn.key_columns.push(super::odds::KeyColumn {
+                name: name.to_owned(),
+                values,
+            });
         }
-        drawn
-            .margins
-            .extend(drawn_margins(source, point, i, name, analysis, spill)?);
-        drawn.key_columns.push(i);
     }
     Ok(drawn)
 }
 
-/// The margins of draw column `i` (named `name`), a key, read block by block.
-fn drawn_margins(
+/// An input column's ρ per ranking (`None` when it is defined in no trial) and its margins.
+type ColumnResult = (Option<Vec<Option<f64>>>, Option<super::margins::KeyMargins>);
+
+/// Draw column `i` read once: its values onto `values`, sorted with the `rankings` for the
+/// sensitivities, and, given the `fits` settings, with each trial's successes for its
+/// margins; the sort and the fits then run side by side.
+fn column(
     source: &mut dyn Source,
     point: &Point,
     i: usize,
-    name: &str,
-    analysis: &crate::config::settings::Settings,
+    rankings: &mut [Ranking],
+    values: &mut Tape<f64>,
+    fits: Option<&crate::config::settings::Settings>,
     spill: &Spill,
-) -> anyhow::Result<Option<super::margins::KeyMargins>> {
-    let Some(mut column) = super::margins::DrawnColumn::new(analysis, name, spill) else {
-        return Ok(None);
+) -> anyhow::Result<ColumnResult> {
+    let name = source.schema().draws[i].name.clone();
+    let n: Vec<u64> = rankings.iter().map(Ranking::len).collect();
+    let quarter = Spill {
+        dir: spill.dir.clone(),
+        bytes: spill.bytes / 4,
     };
+    let mut margins = fits.and_then(|a| super::margins::DrawnColumn::new(a, &name, &quarter));
+    let mut sort = super::sensitivity::column_sort(rankings, spill, spill.bytes / 4)?;
     let want = crate::table::Want {
         draws: vec![i],
         ..Default::default()
     };
     source.for_each_block(point.p, &want, &mut |block| {
-        for (j, v) in block.draws[i].numbers().into_iter().enumerate() {
-            let t = block.first as usize + j;
-            let successes = point
-                .converged
-                .iter()
-                .enumerate()
-                .fold(0u8, |bits, (c, s)| bits | u8::from(s.get(t)) << c);
-            column.push(v, successes)?;
+        for (j, x) in block.draws[i].numbers().into_iter().enumerate() {
+            sort.push(x)?;
+            values.push(x)?;
+            if let Some(m) = margins.as_mut() {
+                let t = block.first as usize + j;
+                let successes = point
+                    .converged
+                    .iter()
+                    .enumerate()
+                    .fold(0u8, |bits, (c, s)| bits | u8::from(s.get(t)) << c);
+                m.push(x, successes)?;
+            }
         }
         Ok(())
     })?;
-    column.margins(analysis, name, point.laws, point.converged, spill)
+    let (sums, fitted) = rayon::join(
+        || sort.finish(&n),
+        || {
+            let (Some(m), Some(a)) = (margins, fits) else {
+                return Ok(None);
+            };
+            m.margins(a, &name, point.laws, point.converged, &quarter)
+        },
+    );
+    let Some(sums) = sums? else {
+        return Ok((None, None));
+    };
+    let rho = super::sensitivity::rhos(sums, rankings, values, spill)?;
+    Ok((Some(rho), fitted?))
 }
 
 /// Draw column `i`'s mean and quantiles over the trials of point `p` where it is defined.

@@ -130,20 +130,43 @@ pub struct Grouped {
 /// Why a pass over observations kept elsewhere (a spilled file) failed.
 pub type ScanError = Box<dyn std::error::Error + Send + Sync>;
 
-/// Grouped binomial observations (x, m trials, k successes) in ascending x, read from the
-/// first as often as a fit needs: [`Grouped`] in memory, or a file the statistics spilled.
+/// One group of binomial observations: `m` trials at predictor `x`, `k` of them successes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Group {
+    pub x: f64,
+    pub m: f64,
+    pub k: f64,
+}
+
+/// Grouped binomial observations in ascending x, read from the first as often as a fit needs:
+/// [`Grouped`] in memory, or a file the statistics spilled.
 pub trait Observations: Sync {
-    /// Hands every group to `f` in order.
-    fn scan(&self, f: &mut dyn FnMut(f64, f64, f64)) -> Result<(), ScanError>;
+    /// Hands every group to `f` in order, a run of them at a time.
+    fn scan(&self, f: &mut dyn FnMut(&[Group])) -> Result<(), ScanError>;
 }
 
 impl Observations for Grouped {
-    fn scan(&self, f: &mut dyn FnMut(f64, f64, f64)) -> Result<(), ScanError> {
+    fn scan(&self, f: &mut dyn FnMut(&[Group])) -> Result<(), ScanError> {
+        let mut run = Vec::with_capacity(1024);
         for ((x, m), k) in self.x.iter().zip(&self.m).zip(&self.k) {
-            f(*x, *m, *k);
+            run.push(Group {
+                x: *x,
+                m: *m,
+                k: *k,
+            });
+            if run.len() == run.capacity() {
+                f(&run);
+                run.clear();
+            }
         }
+        f(&run);
         Ok(())
     }
+}
+
+/// `f` of every group of `data`, in order.
+fn each(data: &dyn Observations, f: &mut impl FnMut(&Group)) -> Result<(), ScanError> {
+    data.scan(&mut |run| run.iter().for_each(&mut *f))
 }
 
 /// What one pass tells of observations before any fit: their size, the range of x and the
@@ -166,7 +189,7 @@ impl Shape {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         let none = (f64::INFINITY, f64::NEG_INFINITY);
         let (mut s, mut f, mut groups) = (none, none, 0);
-        data.scan(&mut |x, m, k| {
+        each(data, &mut |&Group { x, m, k }| {
             groups += 1;
             trials += m;
             successes += k;
@@ -330,9 +353,8 @@ pub struct Fit {
     pub covariance: Mat2,
     /// −2 ln L of the trials as 0/1 outcomes (statsmodels' deviance on one row per trial).
     pub deviance: f64,
-    /// The deviance of the grouped data against its saturated model (one group per
-    /// observation of `Grouped`).
-    pub grouped_deviance: f64,
+    /// The trials the fit saw (Σ m).
+    pub trials: f64,
     pub iterations: u32,
 }
 
@@ -399,7 +421,7 @@ impl Links {
 fn grouped_deviance(link: Link, data: &dyn Observations, beta: [f64; 2]) -> Result<f64, ScanError> {
     let mut d = 0.0;
     let mut links = Links::new(link);
-    data.scan(&mut |x, m, k| {
+    each(data, &mut |&Group { x, m, k }| {
         let a = links.at(beta[0] + beta[1] * x).at;
         d += 2.0 * (xlogy_ratio(k, m * a.mu) + xlogy_ratio(m - k, m * a.one_minus_mu));
     })?;
@@ -469,7 +491,7 @@ pub fn fit_observations(link: Link, data: &dyn Observations) -> Result<Option<Fi
                 beta,
                 covariance,
                 deviance: current,
-                grouped_deviance: grouped_deviance(link, data, beta)?,
+                trials: shape.trials,
                 iterations: iteration,
             }));
         }
@@ -504,7 +526,7 @@ fn pass(link: Link, data: &dyn Observations, beta: [f64; 2]) -> Result<Pass, Sca
     // instead of computing them again: the same numbers. At the start (β₁ = 0) every η is
     // β₀, so that pass costs one link, not one per observation.
     let mut links = Links::new(link);
-    data.scan(&mut |x, m, k| {
+    each(data, &mut |&Group { x, m, k }| {
         let eta = beta[0] + beta[1] * x;
         let here = links.at(eta);
         let a = here.at;
@@ -594,13 +616,20 @@ impl Fit {
     /// The deviance of the grouped data against the saturated model, χ² with groups − 2
     /// degrees of freedom: the goodness of fit of a curve over a sweep's points. `None` with
     /// fewer than three groups.
-    pub fn grouped_deviance_test(&self, groups: usize) -> Option<GoodnessOfFit> {
+    pub fn grouped_deviance_test(&self, data: &Grouped, groups: usize) -> Option<GoodnessOfFit> {
         let df = groups.checked_sub(2).filter(|d| *d > 0)? as f64;
+        let statistic = self.grouped_deviance(data);
         Some(GoodnessOfFit {
-            statistic: self.grouped_deviance,
+            statistic,
             df,
-            p: chi2_sf(self.grouped_deviance, df),
+            p: chi2_sf(statistic, df),
         })
+    }
+
+    /// The deviance of the grouped data against its saturated model (one group per
+    /// observation of `data`).
+    pub fn grouped_deviance(&self, data: &Grouped) -> f64 {
+        grouped_deviance(self.link, data, self.beta).expect("observations in memory")
     }
 
     /// The Hosmer–Lemeshow test with `bins` bins of the fitted probability, cut at its
@@ -627,7 +656,7 @@ impl Fit {
         let (mut observed, mut expected, mut size) =
             (vec![0.0; used], vec![0.0; used], vec![0.0; used]);
         let mut links = Links::new(self.link);
-        data.scan(&mut |x, m, k| {
+        each(data, &mut |&Group { x, m, k }| {
             let mu = links.at(self.beta[0] + self.beta[1] * x).at.mu;
             // The bin (cuts[b], cuts[b+1]] holding mu, the first bin closed below.
             let b = (0..used).find(|b| mu <= cuts[b + 1]).unwrap_or(used - 1);
@@ -667,20 +696,7 @@ impl Fit {
     /// The Hosmer–Lemeshow cuts: the fitted probability's quantiles over the trials, `bins + 1`
     /// of them, duplicates merged.
     fn cuts(&self, data: &dyn Observations, bins: usize) -> Result<Vec<f64>, ScanError> {
-        // The fitted probability is monotone in x, which the groups are sorted by: its order
-        // is theirs or its reverse (ties aside, whose values are equal), and a sort is only
-        // needed if rounding broke the monotony.
-        let mut links = Links::new(self.link);
-        let (mut rising, mut falling, mut last, mut total) = (true, true, None::<f64>, -0.0);
-        data.scan(&mut |x, m, _| {
-            let mu = links.at(self.beta[0] + self.beta[1] * x).at.mu;
-            if let Some(l) = last {
-                rising &= l.total_cmp(&mu).is_le();
-                falling &= l.total_cmp(&mu).is_ge();
-            }
-            last = Some(mu);
-            total += m;
-        })?;
+        let total = self.trials;
         // The positions (0-based, trials in order of the fitted probability) each cut reads.
         let at: Vec<(f64, f64, f64)> = (0..=bins)
             .map(|i| {
@@ -688,19 +704,27 @@ impl Fit {
                 (h, h.floor(), h.ceil())
             })
             .collect();
-        let mut cuts: Vec<f64> = if rising || falling {
-            // Position r in the probability's order is trial r in group order, or, falling,
-            // trial total − 1 − r.
-            let forward = |r: f64| if rising { r } else { total - 1.0 - r };
-            let wanted: Vec<f64> = at
-                .iter()
-                .flat_map(|(_, lo, hi)| [forward(*lo), forward(*hi)])
-                .collect();
-            let values = self.at_positions(data, &wanted)?;
+        // The fitted probability is monotone in x, which the groups are sorted by: its order
+        // is theirs or its reverse (ties aside, whose values are equal), so position r is trial
+        // r in group order, or trial total − 1 − r; both are read in one pass, and a sort is
+        // only needed if rounding broke the monotony.
+        let rising_at = at.iter().flat_map(|(_, lo, hi)| [*lo, *hi]);
+        let falling_at = at
+            .iter()
+            .flat_map(|(_, lo, hi)| [total - 1.0 - lo, total - 1.0 - hi]);
+        let wanted: Vec<f64> = rising_at.chain(falling_at).collect();
+        let (values, rising, falling) = self.at_positions(data, &wanted)?;
+        let interpolate = |v: &[f64]| -> Vec<f64> {
             at.iter()
-                .zip(values.chunks(2))
+                .zip(v.chunks(2))
                 .map(|((h, lo, _), v)| v[0] + (h - lo) * (v[1] - v[0]))
                 .collect()
+        };
+        let (up, down) = values.split_at(2 * at.len());
+        let mut cuts = if rising {
+            interpolate(up)
+        } else if falling {
+            interpolate(down)
         } else {
             self.cuts_sorted(data, &at)?
         };
@@ -709,27 +733,36 @@ impl Fit {
     }
 
     /// The fitted probability of the trials at positions `wanted` (0-based, in group order),
-    /// in one pass.
-    fn at_positions(&self, data: &dyn Observations, wanted: &[f64]) -> Result<Vec<f64>, ScanError> {
+    /// and whether it rises and whether it falls along the groups, in one pass.
+    fn at_positions(
+        &self,
+        data: &dyn Observations,
+        wanted: &[f64],
+    ) -> Result<(Vec<f64>, bool, bool), ScanError> {
         let mut order: Vec<usize> = (0..wanted.len()).collect();
         order.sort_by(|a, b| wanted[*a].total_cmp(&wanted[*b]));
         let mut out = vec![f64::NAN; wanted.len()];
-        let (mut seen, mut next, mut last) = (0.0, 0, f64::NAN);
+        let (mut seen, mut next) = (0.0, 0);
+        let (mut rising, mut falling, mut last) = (true, true, None::<f64>);
         let mut links = Links::new(self.link);
-        data.scan(&mut |x, m, _| {
+        each(data, &mut |&Group { x, m, .. }| {
             let mu = links.at(self.beta[0] + self.beta[1] * x).at.mu;
+            if let Some(l) = last {
+                rising &= l.total_cmp(&mu).is_le();
+                falling &= l.total_cmp(&mu).is_ge();
+            }
+            last = Some(mu);
             seen += m;
             while next < order.len() && wanted[order[next]] < seen {
                 out[order[next]] = mu;
                 next += 1;
             }
-            last = mu;
         })?;
         // Positions past the last trial read the last group (as the sorted order does).
         for i in &order[next..] {
-            out[*i] = last;
+            out[*i] = last.unwrap_or(f64::NAN);
         }
-        Ok(out)
+        Ok((out, rising, falling && !rising))
     }
 
     /// The cuts where rounding broke the fitted probability's monotony: the groups sorted by
@@ -741,7 +774,7 @@ impl Fit {
     ) -> Result<Vec<f64>, ScanError> {
         let mut groups = Vec::new();
         let mut links = Links::new(self.link);
-        data.scan(&mut |x, m, _| {
+        each(data, &mut |&Group { x, m, .. }| {
             groups.push((links.at(self.beta[0] + self.beta[1] * x).at.mu, m));
         })?;
         groups.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -897,7 +930,7 @@ mod tests {
         let f = fit(Link::Logit, &g).expect("converges");
         assert_close(f.beta[0], (0.8f64 / 0.2).ln(), 1e-12);
         assert_close(f.beta[1], (0.4f64 / 0.6).ln() - (0.8f64 / 0.2).ln(), 1e-12);
-        assert_close(f.grouped_deviance, 0.0, 1e-10);
+        assert_close(f.grouped_deviance(&g), 0.0, 1e-10);
         // Var β₀ = 1/(m p (1−p)) at the first group: 1/(10 · 0.8 · 0.2).
         assert_rel(f.covariance[0][0], 1.0 / 1.6, 1e-10);
         // −2 ln L = −2 Σ k ln p + (m − k) ln(1 − p).

@@ -25,7 +25,7 @@ mod subset;
 mod tango;
 
 pub use glm::{
-    Crossing, Fit, GoodnessOfFit, Grouped, Link, Mat2, Observations, ScanError, Shape, Side,
+    Crossing, Fit, GoodnessOfFit, Group, Grouped, Link, Mat2, Observations, ScanError, Shape, Side,
     Undefined, band, crossing, fit, fit_observations,
 };
 pub use importance::importance_sampling;

@@ -154,25 +154,26 @@ impl Item for Pair {
     }
 }
 
-/// Three numbers (a fit's group: x, trials, successes), in their `total_cmp` order.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Triple(pub f64, pub f64, pub f64);
-
-impl Item for Triple {
+/// A fit's group (x, trials, successes), in the `total_cmp` order of its numbers.
+impl Item for crate::stats::Group {
     const BYTES: usize = 24;
     fn to_bytes(self, out: &mut [u8]) {
-        for (k, v) in [self.0, self.1, self.2].iter().enumerate() {
+        for (k, v) in [self.x, self.m, self.k].iter().enumerate() {
             out[8 * k..8 * k + 8].copy_from_slice(&v.to_le_bytes());
         }
     }
     fn from_bytes(b: &[u8]) -> Self {
         let v = |k: usize| f64::from_bytes(&b[8 * k..8 * k + 8]);
-        Triple(v(0), v(1), v(2))
+        crate::stats::Group {
+            x: v(0),
+            m: v(1),
+            k: v(2),
+        }
     }
     fn order(&self, o: &Self) -> std::cmp::Ordering {
-        (self.0.total_cmp(&o.0))
-            .then(self.1.total_cmp(&o.1))
-            .then(self.2.total_cmp(&o.2))
+        (self.x.total_cmp(&o.x))
+            .then(self.m.total_cmp(&o.m))
+            .then(self.k.total_cmp(&o.k))
     }
 }
 
@@ -558,6 +559,28 @@ impl<T: Item> Tape<T> {
     pub fn read(&mut self) -> anyhow::Result<TapeReader<'_, T>> {
         self.seal()?;
         self.read_sealed()
+    }
+
+    /// The items of a sealed tape in order, handed to `f` a run at a time (all at once when
+    /// they are in memory).
+    pub fn runs(&self, f: &mut dyn FnMut(&[T])) -> anyhow::Result<()> {
+        let mut reader = match &self.file {
+            None => {
+                f(&self.memory);
+                return Ok(());
+            }
+            Some(_) => self.read_sealed()?,
+        };
+        let mut run = Vec::with_capacity(4096);
+        while let Some(v) = reader.next_value()? {
+            run.push(v);
+            if run.len() == run.capacity() {
+                f(&run);
+                run.clear();
+            }
+        }
+        f(&run);
+        Ok(())
     }
 
     /// [`Tape::read`] of a sealed tape, which many may read at once.
