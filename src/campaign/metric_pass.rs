@@ -136,7 +136,8 @@ impl<'a> MetricPass<'a> {
         let pairs = n * n.saturating_sub(1) / 2;
         // Every sort gets an equal share: a test holds two.
         let sorts = (n * (metrics.len() + 2) + 6 * pairs).max(1);
-        let share = spill.bytes / sorts;
+        // The pass's sorts hold half the budget, the rankings made from them the other half.
+        let share = spill.bytes / 2 / sorts;
         let dir = &spill.dir;
         let controllers = (0..n)
             .map(|_| Controller {
@@ -273,7 +274,7 @@ impl<'a> MetricPass<'a> {
         let settle = self.index(Metric::SettleTimeS);
         let has_tail = self.index(Metric::TailRatePerS).is_some();
         let has_final = self.index(Metric::FinalErrorPx).is_some();
-        let share = self.spill.bytes / (2 * self.controllers.len()).max(1);
+        let share = self.spill.bytes / 2 / (2 * self.controllers.len()).max(1);
         let MetricPass {
             spill,
             metrics,
@@ -283,16 +284,18 @@ impl<'a> MetricPass<'a> {
             trials,
             ..
         } = self;
-        let laws: Vec<Finished> = controllers
-            .into_par_iter()
-            .map(|c| c.finish(&metrics, settle, trials, (&spill, share)))
-            .collect::<anyhow::Result<_>>()?;
+        // One stage after the other, each in its share: the tests, the summaries, the
+        // rankings.
         let tests: Vec<([u64; 4], [Option<WilcoxonResult>; 3])> = pairs
             .into_par_iter()
             .map(|p| {
                 let tests = [p.settle.finish()?, p.all.finish()?, p.final_error.finish()?];
                 Ok((p.counts, tests))
             })
+            .collect::<anyhow::Result<_>>()?;
+        let laws: Vec<Finished> = controllers
+            .into_par_iter()
+            .map(|c| c.finish(&metrics, settle, trials, (&spill, share)))
             .collect::<anyhow::Result<_>>()?;
         let mut out = MetricStatistics {
             outcomes: Vec::new(),
@@ -397,10 +400,6 @@ impl Controller {
         trials: u64,
         (spill, share): (&Spill, usize),
     ) -> anyhow::Result<Finished> {
-        let ranks = Vec::from(self.ranked)
-            .into_par_iter()
-            .map(|values| Ranking::of(values, trials, spill, share))
-            .collect::<anyhow::Result<Vec<_>>>()?;
         let summaries: Vec<(Option<stats::Summary>, Option<SettleAllTrials>)> = self
             .metrics
             .into_par_iter()
@@ -415,6 +414,10 @@ impl Controller {
                 Ok((summary, Some(all)))
             })
             .collect::<anyhow::Result<_>>()?;
+        let ranks = Vec::from(self.ranked)
+            .into_par_iter()
+            .map(|values| Ranking::of(values, trials, spill, share))
+            .collect::<anyhow::Result<Vec<_>>>()?;
         let mut out = Finished {
             outcomes: self.outcomes,
             metrics: indexmap::IndexMap::new(),

@@ -31,13 +31,44 @@ pub fn topic(point: usize, trial: u32, controller: &str) -> String {
     format!("/p{point}/trial_{trial:06}/{controller}")
 }
 
-/// The settle times of one controller at one sweep point.
+/// Order statistics a settle-time CDF steps at, at most: its line has 2 K + 2 vertices.
+pub const CDF_STEPS: usize = 499;
+
+/// The settle times of one controller at one sweep point, as the CDF figure draws them.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SettleTimes {
     /// Trials run (converged or not).
     pub trials: u64,
-    /// `settle_time_s` of each converged trial, in trial order.
-    pub times: Vec<f64>,
+    /// Converged trials.
+    pub converged: u64,
+    /// Converged trials with a finite settle time (m).
+    pub settled: u64,
+    /// The K = min(m, [`CDF_STEPS`]) order statistics the CDF steps at: with the finite settle
+    /// times sorted, the j-th smallest for j = ⌈i m / K⌉, i = 1..=K (every one when m ≤ K).
+    pub steps: Vec<f64>,
+}
+
+impl SettleTimes {
+    /// Steps at order statistics j = ⌈i m / K⌉, i = 1..=K, of m settled times.
+    pub fn positions(settled: u64) -> impl Iterator<Item = u64> {
+        let k = settled.min(CDF_STEPS as u64);
+        (1..=k).map(move |i| (i * settled).div_ceil(k))
+    }
+
+    /// From the settle times of the converged trials (`times`, in any order) of `trials`.
+    pub fn of(times: &[f64], trials: u64) -> SettleTimes {
+        let mut sorted: Vec<f64> = times.iter().copied().filter(|t| t.is_finite()).collect();
+        sorted.sort_by(f64::total_cmp);
+        let m = sorted.len() as u64;
+        SettleTimes {
+            trials,
+            converged: times.len() as u64,
+            settled: m,
+            steps: SettleTimes::positions(m)
+                .map(|j| sorted[j as usize - 1])
+                .collect(),
+        }
+    }
 }
 
 /// Everything the plots are drawn from, and what the page takes besides the typed summary.

@@ -13,6 +13,7 @@ use crate::model::Metric;
 use crate::output::write_atomic;
 use crate::schema::summary::Summary;
 use crate::table::Want;
+use crate::table::spill::SpillSorter;
 use anyhow::{Context, anyhow};
 use data::{ReportData, SettleTimes};
 use std::path::{Path, PathBuf};
@@ -75,40 +76,91 @@ pub fn read_settle(dir: &Path, summary: &Summary) -> anyhow::Result<Vec<Vec<Sett
             summary.points.len()
         ));
     }
+    let mut settle = Vec::new();
+    for (p, point) in summary.points.iter().enumerate() {
+        let cells = point_settle(source, &schema, p as u32, dir)?;
+        for (law, cell) in summary.controllers.iter().zip(&cells) {
+            let n = point.controllers.get(law).map(|c| c.n);
+            if n != Some(cell.trials) {
+                return Err(anyhow!(
+                    "{} has {} trials of {law} at point {p}, summary.json {}",
+                    path.display(),
+                    cell.trials,
+                    n.map_or("none".to_string(), |n| n.to_string())
+                ));
+            }
+        }
+        settle.push(cells);
+    }
+    Ok(settle)
+}
+
+/// The memory the settle times of one point hold at most while they are sorted, bytes; beyond
+/// it they spill to the report's temporaries.
+const SETTLE_MEMORY: usize = 256_000_000;
+
+/// Each controller's settle times at point `p`, read block by block and sorted in bounded
+/// memory for the order statistics the CDF steps at.
+fn point_settle(
+    source: &mut dyn crate::table::Source,
+    schema: &crate::table::Schema,
+    p: u32,
+    dir: &Path,
+) -> anyhow::Result<Vec<SettleTimes>> {
+    let laws = schema.controllers.len();
+    let budget = SETTLE_MEMORY / laws.max(1);
+    let mut sorters: Vec<SpillSorter> = (0..laws).map(|_| SpillSorter::new(dir, budget)).collect();
+    let mut counts = vec![(0u64, 0u64); laws];
     let want = Want {
         outcomes: true,
         metrics: vec![Metric::SettleTimeS],
         ..Default::default()
     };
-    let mut settle = Vec::new();
-    for (p, point) in summary.points.iter().enumerate() {
-        let block = source.read(p as u32, &want)?;
-        let mut cells = Vec::new();
-        for (law, o) in summary.controllers.iter().zip(&block.outcomes) {
-            let n = point.controllers.get(law).map(|c| c.n);
-            if n != Some(block.len as u64) {
-                return Err(anyhow!(
-                    "{} has {} trials of {law} at point {p}, summary.json {}",
-                    path.display(),
-                    block.len,
-                    n.map_or("none".to_string(), |n| n.to_string())
-                ));
-            }
-            let times = o
+    source.for_each_block(p, &want, &mut |block| {
+        for ((o, sorter), (trials, converged)) in block
+            .outcomes
+            .iter()
+            .zip(sorters.iter_mut())
+            .zip(counts.iter_mut())
+        {
+            *trials += block.len as u64;
+            for (ok, t) in o
                 .converged
                 .iter()
-                .zip(o.metric(&schema, Metric::SettleTimeS))
-                .filter(|(ok, _)| **ok)
-                .map(|(_, t)| *t)
-                .collect();
-            cells.push(SettleTimes {
-                trials: block.len as u64,
-                times,
-            });
+                .zip(o.metric(schema, Metric::SettleTimeS))
+            {
+                if *ok {
+                    *converged += 1;
+                    if t.is_finite() {
+                        sorter.push(*t)?;
+                    }
+                }
+            }
         }
-        settle.push(cells);
-    }
-    Ok(settle)
+        Ok(())
+    })?;
+    sorters
+        .into_iter()
+        .zip(counts)
+        .map(|(sorter, (trials, converged))| {
+            let settled = sorter.len();
+            let mut wanted = SettleTimes::positions(settled).peekable();
+            let mut steps = Vec::new();
+            let (mut stream, mut k) = (sorter.sorted()?, 0u64);
+            while let Some(v) = stream.next_value()? {
+                k += 1;
+                while wanted.next_if_eq(&k).is_some() {
+                    steps.push(v);
+                }
+            }
+            Ok(SettleTimes {
+                trials,
+                converged,
+                settled,
+                steps,
+            })
+        })
+        .collect()
 }
 
 /// Reads what a report is drawn from out of a campaign's directory; the summary is given

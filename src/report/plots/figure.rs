@@ -33,7 +33,7 @@ impl Plot {
 /// Most trials drawn in one image-path panel; more would hide each other.
 pub const MAX_PATHS: usize = 12;
 /// Most vertices of one settle-time CDF line, whatever the number of trials.
-pub const CDF_MAX_POINTS: usize = 1000;
+pub const CDF_MAX_POINTS: usize = 2 * crate::report::data::CDF_STEPS + 2;
 /// The lowest error drawn on the log axis of the error plots: below it (zero included) errors are
 /// drawn at a floor a decade below the smallest positive error, but never lower than this.
 pub const ERROR_FLOOR_PX: f64 = 1e-6;

@@ -7,9 +7,9 @@ use super::canvas::{
     text_style, xs,
 };
 use super::error::PlotError;
-use super::figure::{CDF_MAX_POINTS, Plot};
+use super::figure::Plot;
 use super::font::TICK_PX;
-use crate::report::data::{Recording, ReportData};
+use crate::report::data::{Recording, ReportData, SettleTimes};
 use crate::stats::{Z95, wilson_interval};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -33,7 +33,7 @@ pub(super) fn settle_cdf(
     };
     // The simulated duration, as far as the data tell: the latest settle time or recorded step.
     let times = (0..controllers.len())
-        .map(|c| settle(c).map(|s| s.times.iter().copied()))
+        .map(|c| settle(c).map(|s| s.steps.last().copied()))
         .collect::<Result<Vec<_>, _>>()?;
     let last_steps = recs.iter().filter_map(|r| r.steps.last().map(|s| s.t));
     let end = times
@@ -47,18 +47,17 @@ pub(super) fn settle_cdf(
     let mut drawn = Vec::new();
     for (c, name) in controllers.iter().enumerate() {
         let s = settle(c)?;
-        if s.times.len() as u64 > s.trials {
+        if s.converged > s.trials {
             return Err(PlotError::Data(format!(
                 "{name} at point {p}: {} settle times for {} trials",
-                s.times.len(),
-                s.trials
+                s.converged, s.trials
             )));
         }
         // A law identical to an earlier one on every trial is drawn once, with it.
         let Some(label) = data.drawn_once_name(Some(p), name) else {
             continue;
         };
-        let steps = cdf_steps(&s.times, s.trials, end);
+        let steps = cdf_steps(s, end);
         series.push(Series::new(label, steps.into_iter().map(Some)).marked(c));
         drawn.push(c);
     }
@@ -103,22 +102,17 @@ fn law_entries(series: &[Series], drawn: &[usize]) -> Vec<Entry> {
 
 /// The vertices of the step line of `#{times ≤ t} / trials`, from t = 0 to `end`.
 ///
-/// With many settled trials it steps only at K ≤ ([`CDF_MAX_POINTS`] − 2) / 2 evenly spaced
-/// order statistics (the j-th smallest time, j = ⌈iM/K⌉): the line is still a step function,
-/// exact at each step's top and below the full CDF by less than 1/K in between.
-fn cdf_steps(times: &[f64], trials: u64, end: f64) -> Vec<(f64, f64)> {
-    let mut sorted: Vec<f64> = times.iter().copied().filter(|t| t.is_finite()).collect();
-    sorted.sort_by(f64::total_cmp);
-    let m = sorted.len();
-    let k = m.min((CDF_MAX_POINTS - 2) / 2);
+/// With many settled trials it steps only at K ≤ [`crate::report::data::CDF_STEPS`] evenly
+/// spaced order statistics
+/// (the j-th smallest time, j = ⌈iM/K⌉, [`SettleTimes::steps`]): the line is still a step
+/// function, exact at each step's top and below the full CDF by less than 1/K in between.
+fn cdf_steps(s: &SettleTimes, end: f64) -> Vec<(f64, f64)> {
     let mut steps = vec![(0.0, 0.0)];
     let mut level = 0.0;
-    for i in 1..=k {
-        let j = (i * m).div_ceil(k);
-        let t = sorted[j - 1];
-        steps.push((t, level));
-        level = j as f64 / trials as f64;
-        steps.push((t, level));
+    for (j, t) in SettleTimes::positions(s.settled).zip(&s.steps) {
+        steps.push((*t, level));
+        level = j as f64 / s.trials as f64;
+        steps.push((*t, level));
     }
     steps.push((end, level));
     steps
@@ -693,11 +687,12 @@ mod tests {
 
     #[test]
     fn cdf_is_a_step_function_capped_in_size() {
+        use super::super::figure::CDF_MAX_POINTS;
         // Distinct times in scrambled order, 90 % of the trials settled.
         let m = 100_000usize;
         let times: Vec<f64> = (0..m).map(|i| ((i * 7919) % m) as f64 * 1e-5).collect();
         let trials = (m as u64 * 10) / 9;
-        let steps = cdf_steps(&times, trials, 2.0);
+        let steps = cdf_steps(&SettleTimes::of(&times, trials), 2.0);
         assert!(steps.len() <= CDF_MAX_POINTS);
         assert_eq!(steps[0], (0.0, 0.0));
         assert_eq!(*steps.last().unwrap(), (2.0, m as f64 / trials as f64));
@@ -714,7 +709,7 @@ mod tests {
         }
         // Few trials: every one is a step; none: a flat line at zero.
         assert_eq!(
-            cdf_steps(&[0.5, 0.2], 4, 1.0),
+            cdf_steps(&SettleTimes::of(&[0.5, 0.2], 4), 1.0),
             [
                 (0.0, 0.0),
                 (0.2, 0.0),
@@ -724,7 +719,10 @@ mod tests {
                 (1.0, 0.5)
             ]
         );
-        assert_eq!(cdf_steps(&[], 4, 1.0), [(0.0, 0.0), (1.0, 0.0)]);
+        assert_eq!(
+            cdf_steps(&SettleTimes::of(&[], 4), 1.0),
+            [(0.0, 0.0), (1.0, 0.0)]
+        );
     }
 
     #[test]

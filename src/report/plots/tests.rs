@@ -86,12 +86,10 @@ pub(super) fn synthetic() -> ReportData {
                     json!({"n": n, "converged": converged,
                            "success_rate": converged as f64 / n as f64}),
                 );
-                row.push(SettleTimes {
-                    trials: n,
-                    times: (0..converged)
-                        .map(|k| 0.2 + 0.013 * k as f64 + 0.1 * c as f64)
-                        .collect(),
-                });
+                let times: Vec<f64> = (0..converged)
+                    .map(|k| 0.2 + 0.013 * k as f64 + 0.1 * c as f64)
+                    .collect();
+                row.push(SettleTimes::of(&times, n));
             }
             points.push(json!({"sweep": {"perturb.a": a, "noise px": b}, "controllers": cs}));
             settle.push(row);
@@ -358,7 +356,7 @@ fn ranges_hold_every_plotted_input_value() {
                 let [panel] = panels.as_slice() else {
                     panic!("{f}: one panel")
                 };
-                let times = data.settle[p].iter().flat_map(|s| s.times.iter().copied());
+                let times = data.settle[p].iter().flat_map(|s| s.steps.iter().copied());
                 checked += holds(&panel["x_range"], times.chain([0.0]), f);
                 let rates = data.points()[p]["controllers"]
                     .as_object()
@@ -488,7 +486,7 @@ fn inconsistent_input_is_an_error() {
     assert!(render(&data).unwrap_err().to_string().contains("nonesuch"));
 
     let mut data = synthetic();
-    data.settle[3][1].times.extend([1.0; 40]);
+    data.settle[3][1].converged += 40;
     assert!(
         render(&data)
             .unwrap_err()
