@@ -299,6 +299,8 @@ fn bad_analysis_values_are_refused() {
         ("margin_level = 1.0", "analysis.margin_level"),
         ("margin_level = 0", "analysis.margin_level"),
         ("margin_confidence = 0.4", "analysis.margin_confidence"),
+        ("memory_mb = 0", "analysis.memory_mb"),
+        ("memory_mb = -5.0", "analysis.memory_mb"),
     ] {
         let source = format!("{}\n[analysis]\n{line}\n", common::small_rotation_sweep());
         let cfg = laservs::internal::config::LoadedConfig::parse(&source).unwrap();

@@ -60,6 +60,8 @@ pub struct Plan {
     pub analysis: crate::config::settings::Settings,
     /// `[analysis] memory_mb`: the statistics' sorts' budget.
     pub memory_mb: f64,
+    /// `--quiet`: no progress bars.
+    pub quiet: bool,
     /// Per point, the tolerance and horizon (the slow/stalled split of `not_converged`).
     pub horizons: Vec<Horizon>,
     /// A Saltelli design (`[campaign] design = "saltelli"`): then `trials` is its runs per
@@ -389,6 +391,7 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
         row_group_trials,
         analysis,
         memory_mb: cfg.config.analysis.memory_mb,
+        quiet: false,
         horizons,
         design,
         until,

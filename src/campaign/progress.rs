@@ -1,4 +1,4 @@
-//! The progress bar of a run's trials.
+//! The progress bars of a run's trials and of its statistics.
 
 use std::io::IsTerminal;
 
@@ -11,6 +11,22 @@ pub fn progress_bar(total: u64, quiet: bool) -> indicatif::ProgressBar {
     bar.set_style(
         indicatif::ProgressStyle::with_template(
             "{bar:40} {pos}/{len} trials  {elapsed} (eta {eta})",
+        )
+        .expect("the template is valid"),
+    );
+    bar
+}
+
+/// A bar of the statistics' `total` stages (per point: the metrics, each draw column, the
+/// regression of success), hidden as [`progress_bar`] is; the message names the stage.
+pub fn stage_bar(total: u64, quiet: bool) -> indicatif::ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(total);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} statistics stages  {elapsed}  {msg}",
         )
         .expect("the template is valid"),
     );

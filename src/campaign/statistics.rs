@@ -39,16 +39,19 @@ pub(super) fn summarize_source(
         ));
     }
     let spill = super::metric_pass::Spill::new(dir, plan.memory_mb);
+    let stages = plan.points.len() * (source.schema().draws.len() + 2);
+    let bar = super::progress::stage_bar(stages as u64, plan.quiet);
     let mut points = Vec::new();
     let mut selected = Vec::new();
     let mut successes = Vec::new();
     for (p, sweep) in plan.points.iter().enumerate() {
-        let result = point_statistics(&mut *source, &spill, plan, precision, p, sweep)?;
+        let result = point_statistics(&mut *source, (&spill, &bar), plan, precision, p, sweep)?;
         check_trials(dir, plan, p, &result)?;
         points.push(result.summary);
         selected.extend(result.selected);
         successes.push(result.successes);
     }
+    bar.finish_and_clear();
     let margins = swept_margins(plan, &points, &successes);
     Ok((points, selected, Some(margins)))
 }
@@ -56,7 +59,7 @@ pub(super) fn summarize_source(
 /// The statistics of point `p` (at `sweep`), with a Saltelli design's indices.
 fn point_statistics(
     source: &mut dyn table::Source,
-    spill: &super::metric_pass::Spill,
+    (spill, bar): (&super::metric_pass::Spill, &indicatif::ProgressBar),
     plan: &Plan,
     precision: summary::Precision,
     p: usize,
@@ -80,6 +83,7 @@ fn point_statistics(
         analysis: &plan.analysis,
         horizon: &plan.horizons[p],
         spill,
+        progress: bar,
     };
     let mut result = summary::point_summary(usual, p as u32, sweep, &context)?;
     if let Some(d) = &plan.design {

@@ -178,6 +178,8 @@ pub struct Context<'a> {
     pub analysis: &'a crate::config::settings::Settings,
     pub horizon: &'a Horizon,
     pub spill: &'a Spill,
+    /// The statistics' stages, one step each.
+    pub progress: &'a indicatif::ProgressBar,
 }
 
 /// The statistics of point `p` (at `sweep`) from the table.
@@ -193,7 +195,9 @@ pub fn point_summary(
         analysis,
         horizon,
         spill,
+        progress,
     } = *context;
+    progress.set_message(format!("point {p}: the metrics"));
     let schema: Schema = source.schema().clone();
     let laws = schema.controllers.clone();
     let pass = MetricPass::new(&schema, horizon, precision, spill);
@@ -212,9 +216,19 @@ pub fn point_summary(
     let controllers = controllers(&point, &mut by_metric);
     let selected = recorded(&point, record, &by_metric.worst);
     let rankings = std::mem::take(&mut by_metric.ranks);
-    let drawn = drawn_columns(source, &point, &schema, analysis, rankings, spill)?;
+    progress.inc(1);
+    let drawn = drawn_columns(
+        source,
+        &point,
+        &schema,
+        analysis,
+        rankings,
+        (spill, progress),
+    )?;
+    progress.set_message(format!("point {p}: the regression of success"));
     let success_sensitivity =
         super::odds::success_sensitivity(drawn.key_columns, &laws, &converged, spill)?;
+    progress.inc(1);
 
     Ok(PointResult {
         summary: PointSummary {
@@ -346,7 +360,7 @@ fn drawn_columns(
     schema: &Schema,
     analysis: &crate::config::settings::Settings,
     mut rankings: Vec<Ranking>,
-    spill: &Spill,
+    (spill, progress): (&Spill, &indicatif::ProgressBar),
 ) -> anyhow::Result<Drawn> {
     let mut drawn = Drawn::new(point.laws);
     let fitted = |d: &crate::table::DrawColumn| {
@@ -359,6 +373,8 @@ fn drawn_columns(
     let keys = schema.draws.iter().filter(|d| fitted(d)).count().max(1);
     for (i, d) in schema.draws.iter().enumerate() {
         let name = &d.name;
+        progress.set_message(format!("point {}: {name}", point.p));
+        progress.inc(1);
         if d.kind == crate::table::DrawKind::Output {
             // An output of the trial's preparation, never an input of a fit.
             if let Some(q) = defined_summary(source, point.p, i, spill)? {

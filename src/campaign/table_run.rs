@@ -60,7 +60,7 @@ pub(super) fn run_table(
 ) -> anyhow::Result<Ran> {
     let started = Instant::now();
     let Checked {
-        plan,
+        mut plan,
         schema,
         flag,
         engine,
@@ -72,6 +72,7 @@ pub(super) fn run_table(
         cells,
         done,
     } = checked(cfg, config_path, over, engine_for)?;
+    plan.quiet = quiet;
     if let (Some(note), false) = (&rerun, quiet) {
         eprintln!(
             "replacing the report of this campaign in {}, now on {note}",
