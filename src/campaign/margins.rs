@@ -26,7 +26,7 @@ use crate::stats::Group;
 use crate::stats::{
     self, GoodnessOfFit, Grouped, Link, Mat2, Observations, ScanError, Shape, Side, Undefined,
 };
-use crate::table::spill::{Keyed, Spill, SpillSorter, Tape};
+use crate::table::spill::{Keyed, Pair, Spill, SpillSorter, Tape};
 use indexmap::IndexMap;
 use rayon::prelude::*;
 
@@ -286,7 +286,15 @@ impl DrawnColumn {
         let first = |c: usize| success.iter().position(|s| *s == success[c]) == Some(c);
         let share = spill.bytes / (2 * success.len()).max(1);
         let mut out: Vec<Option<Spilled>> = (0..success.len())
-            .map(|c| first(c).then(|| Spilled(Tape::new(&spill.dir, share))))
+            .map(|c| {
+                first(c).then(|| {
+                    let sort = Spill {
+                        dir: spill.dir.clone(),
+                        bytes: share,
+                    };
+                    Spilled(Tape::new(&spill.dir, share), sort)
+                })
+            })
             .collect();
         let mut group: Option<(f64, f64, Vec<f64>)> = None;
         let close = |g: &(f64, f64, Vec<f64>), out: &mut [Option<Spilled>]| {
@@ -324,12 +332,37 @@ impl DrawnColumn {
     }
 }
 
-/// A fit's groups on a tape ([`Observations`] read from it).
-struct Spilled(Tape<Group>);
+/// A fit's groups on a tape ([`Observations`] read from it), sorted in the budget of `spill`.
+struct Spilled(Tape<Group>, Spill);
 
 impl Observations for Spilled {
     fn scan(&self, f: &mut dyn FnMut(&[Group])) -> Result<(), ScanError> {
         Ok(self.0.runs(f)?)
+    }
+
+    fn sorted_by(
+        &self,
+        key: &mut dyn FnMut(f64) -> f64,
+        f: &mut dyn FnMut(f64, f64),
+    ) -> Result<(), ScanError> {
+        let mut sorter = SpillSorter::<Pair>::new(&self.1.dir, self.1.bytes);
+        let mut failed = Ok(());
+        self.0.runs(&mut |run| {
+            for g in run {
+                if failed.is_ok() {
+                    failed = sorter.push(Pair {
+                        key: key(g.x),
+                        value: g.m,
+                    });
+                }
+            }
+        })?;
+        failed?;
+        let mut sorted = sorter.sorted()?;
+        while let Some(p) = sorted.next_value()? {
+            f(p.key, p.value);
+        }
+        Ok(())
     }
 }
 

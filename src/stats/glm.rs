@@ -143,6 +143,23 @@ pub struct Group {
 pub trait Observations: Sync {
     /// Hands every group to `f` in order, a run of them at a time.
     fn scan(&self, f: &mut dyn FnMut(&[Group])) -> Result<(), ScanError>;
+
+    /// Hands `f` every group's (`key(x)`, m) in ascending order of the key (`total_cmp`; the
+    /// order within equal keys is not kept): sorted in memory here, spilled by observations
+    /// that are.
+    fn sorted_by(
+        &self,
+        key: &mut dyn FnMut(f64) -> f64,
+        f: &mut dyn FnMut(f64, f64),
+    ) -> Result<(), ScanError> {
+        let mut groups = Vec::new();
+        self.scan(&mut |run| groups.extend(run.iter().map(|g| (key(g.x), g.m))))?;
+        groups.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (k, m) in groups {
+            f(k, m);
+        }
+        Ok(())
+    }
 }
 
 impl Observations for Grouped {
@@ -766,34 +783,34 @@ impl Fit {
     }
 
     /// The cuts where rounding broke the fitted probability's monotony: the groups sorted by
-    /// it, in memory.
+    /// it ([`Observations::sorted_by`]), the cut positions read in one pass.
     fn cuts_sorted(
         &self,
         data: &dyn Observations,
         at: &[(f64, f64, f64)],
     ) -> Result<Vec<f64>, ScanError> {
-        let mut groups = Vec::new();
+        let wanted: Vec<f64> = at.iter().flat_map(|(_, lo, hi)| [*lo, *hi]).collect();
+        let mut order: Vec<usize> = (0..wanted.len()).collect();
+        order.sort_by(|a, b| wanted[*a].total_cmp(&wanted[*b]));
+        let mut values = vec![f64::NAN; wanted.len()];
+        let (mut seen, mut next, mut last) = (0.0, 0, f64::NAN);
         let mut links = Links::new(self.link);
-        each(data, &mut |&Group { x, m, .. }| {
-            groups.push((links.at(self.beta[0] + self.beta[1] * x).at.mu, m));
-        })?;
-        groups.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let value_at = |r: f64| {
-            let mut seen = 0.0;
-            for (mu, m) in &groups {
-                seen += m;
-                if r < seen {
-                    return *mu;
-                }
+        let mut mu = |x: f64| links.at(self.beta[0] + self.beta[1] * x).at.mu;
+        data.sorted_by(&mut mu, &mut |mu, m| {
+            seen += m;
+            while next < order.len() && wanted[order[next]] < seen {
+                values[order[next]] = mu;
+                next += 1;
             }
-            groups.last().expect("trials").0
-        };
+            last = mu;
+        })?;
+        for i in &order[next..] {
+            values[*i] = last;
+        }
         Ok(at
             .iter()
-            .map(|(h, lo, hi)| {
-                let (a, b) = (value_at(*lo), value_at(*hi));
-                a + (h - lo) * (b - a)
-            })
+            .zip(values.chunks(2))
+            .map(|((h, lo, _), v)| v[0] + (h - lo) * (v[1] - v[0]))
             .collect())
     }
 }

@@ -274,6 +274,7 @@ impl<T: Item> SpillSorter<T> {
     }
 
     pub fn push(&mut self, v: T) -> anyhow::Result<()> {
+        grow(&mut self.buffer, self.capacity);
         self.buffer.push(v);
         self.len += 1;
         if self.buffer.len() >= self.capacity {
@@ -365,6 +366,15 @@ impl<T: Item> SpillSorter<T> {
             merge,
             _spilled: self,
         })
+    }
+}
+
+/// Room for one more item in `v`, which holds at most `capacity`: doubled up to it, never past
+/// (a vector left to double alone would hold up to twice its share of the budget).
+fn grow<T>(v: &mut Vec<T>, capacity: usize) {
+    if v.len() == v.capacity() {
+        let target = (2 * v.capacity()).max(1024).min(capacity).max(v.len() + 1);
+        v.reserve_exact(target - v.len());
     }
 }
 
@@ -521,6 +531,7 @@ impl<T: Item> Tape<T> {
             return write_item(w, v)
                 .with_context(|| format!("cannot write the spill file {}", path.display()));
         }
+        grow(&mut self.memory, self.capacity);
         self.memory.push(v);
         if self.memory.len() >= self.capacity {
             // Past the budget: everything so far, and what follows, goes to the file.
