@@ -174,23 +174,26 @@ pub fn with_realised(
             let (Some(x), Some(y), Some(z)) = (column("x"), column("y"), column("z")) else {
                 continue;
             };
-            let block = source.read(
-                p as u32,
-                &crate::table::Want {
-                    draws: vec![x, y, z],
-                    ..Default::default()
-                },
-            )?;
-            let [xs, ys, zs] = [x, y, z].map(|i| block.draws[i].numbers());
-            let angles = xs
-                .iter()
-                .zip(&ys)
-                .zip(&zs)
-                .map(|((x, y), z)| angle_deg(&nalgebra::Vector3::new(*x, *y, *z)))
-                .filter(|a| a.is_finite());
-            c.realised_deg = angles.fold(None, |r: Option<[f64; 2]>, a| {
-                Some(r.map_or([a, a], |[lo, hi]| [lo.min(a), hi.max(a)]))
-            });
+            // Block by block: the beams' columns are never held whole.
+            let want = crate::table::Want {
+                draws: vec![x, y, z],
+                ..Default::default()
+            };
+            let mut realised: Option<[f64; 2]> = None;
+            source.for_each_block(p as u32, &want, &mut |block| {
+                let [xs, ys, zs] = [x, y, z].map(|i| block.draws[i].numbers());
+                let angles = xs
+                    .iter()
+                    .zip(&ys)
+                    .zip(&zs)
+                    .map(|((x, y), z)| angle_deg(&nalgebra::Vector3::new(*x, *y, *z)))
+                    .filter(|a| a.is_finite());
+                realised = angles.fold(realised, |r, a| {
+                    Some(r.map_or([a, a], |[lo, hi]| [lo.min(a), hi.max(a)]))
+                });
+                Ok(())
+            })?;
+            c.realised_deg = realised;
         }
     }
     Ok(pilots)

@@ -662,4 +662,45 @@ mod tests {
         }
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     }
+
+    /// Spilled groups sort by a key as the groups in memory do, through runs of a few items.
+    #[test]
+    fn spilled_groups_sort_by_a_key_as_in_memory() {
+        let dir = tempfile::tempdir().unwrap();
+        let spill = Spill {
+            dir: dir.path().to_path_buf(),
+            bytes: 64,
+        };
+        let groups: Vec<Group> = (0..500)
+            .map(|i| Group {
+                x: f64::from(i) * 0.01,
+                m: f64::from(1 + i % 3),
+                k: f64::from(i % 2),
+            })
+            .collect();
+        let mut tape = Tape::new(&spill.dir, 48);
+        for g in &groups {
+            tape.push(*g).unwrap();
+        }
+        tape.seal().unwrap();
+        let spilled = Spilled(tape, spill);
+        let grouped = Grouped {
+            x: groups.iter().map(|g| g.x).collect(),
+            m: groups.iter().map(|g| g.m).collect(),
+            k: groups.iter().map(|g| g.k).collect(),
+        };
+        let sorted = |data: &dyn Observations| {
+            let mut out = Vec::new();
+            let mut key = |x: f64| (x * 7.3).sin();
+            data.sorted_by(&mut key, &mut |k, m| out.push((k, m)))
+                .unwrap();
+            out
+        };
+        let (a, b) = (sorted(&spilled), sorted(&grouped));
+        assert_eq!(a.len(), 500);
+        assert!(a.windows(2).all(|w| w[0].0 <= w[1].0), "not sorted");
+        assert_eq!(a, b);
+        drop(spilled);
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
 }
