@@ -8,7 +8,7 @@
 //! deviations in trial order). Each drawn column is then sorted once by value with every
 //! ranking's deviation of the trial beside it: the x ranks of a tie group follow from its
 //! position and size, and Σ dx dy is summed group by group. A column undefined in some trials
-//! where a metric is defined ranks both again within the trials they share ([`within`]).
+//! where a metric is defined ranks both again within the trials they share.
 
 use crate::stats;
 use crate::table::spill::{
