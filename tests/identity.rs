@@ -72,7 +72,8 @@ fn sha256_hex(path: &Path) -> String {
 fn spilled_mb(dir: &Path) -> f64 {
     let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    v["run"]["spilled_mb"].as_f64().unwrap()
+    // Absent where nothing spilled.
+    v["run"]["spilled_mb"].as_f64().unwrap_or(0.0)
 }
 
 /// Runs `config` and returns (summary without `run`, the table's SHA-256).

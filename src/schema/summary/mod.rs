@@ -149,10 +149,14 @@ pub struct RunInfo {
     /// Where the time went (absent from summaries written before it was recorded).
     #[serde(default)]
     pub stages: Stages,
-    /// MB the statistics' sorts wrote to spill files, 0 where they fit in
-    /// `analysis.memory_mb` (absent from summaries written before it was recorded).
-    #[serde(default)]
+    /// MB the statistics' sorts wrote to spill files; absent where they fit in
+    /// `analysis.memory_mb` (and from summaries written before it was recorded).
+    #[serde(default, skip_serializing_if = "nothing_spilled")]
     pub spilled_mb: f64,
+}
+
+fn nothing_spilled(mb: &f64) -> bool {
+    *mb == 0.0
 }
 
 /// Wall seconds of a run's stages, up to the summary.
