@@ -2,33 +2,34 @@
 
 use std::io::IsTerminal;
 
-/// A bar of `total` trials on stderr, hidden with `quiet` or when stderr is not a terminal.
-pub fn progress_bar(total: u64, quiet: bool) -> indicatif::ProgressBar {
+/// A bar of `total` steps on stderr drawn with `template`, hidden with `quiet` or when stderr
+/// is not a terminal.
+fn bar(total: u64, quiet: bool, template: &str) -> indicatif::ProgressBar {
     if quiet || !std::io::stderr().is_terminal() {
         return indicatif::ProgressBar::hidden();
     }
     let bar = indicatif::ProgressBar::new(total);
     bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} trials  {elapsed} (eta {eta})",
-        )
-        .expect("the template is valid"),
+        indicatif::ProgressStyle::with_template(template).expect("the template is valid"),
     );
     bar
 }
 
+/// A bar of `total` trials.
+pub fn progress_bar(total: u64, quiet: bool) -> indicatif::ProgressBar {
+    bar(
+        total,
+        quiet,
+        "{bar:40} {pos}/{len} trials  {elapsed} (eta {eta})",
+    )
+}
+
 /// A bar of the statistics' `total` stages (per point: the metrics, each draw column, the
-/// regression of success), hidden as [`progress_bar`] is; the message names the stage.
+/// regression of success); the message names the stage.
 pub fn stage_bar(total: u64, quiet: bool) -> indicatif::ProgressBar {
-    if quiet || !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(total);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} statistics stages  {elapsed}  {msg}",
-        )
-        .expect("the template is valid"),
-    );
-    bar
+    bar(
+        total,
+        quiet,
+        "{bar:40} {pos}/{len} statistics stages  {elapsed}  {msg}",
+    )
 }
