@@ -409,6 +409,48 @@ impl Key {
     }
 }
 
+/// One key of the registry, as a front end lists it (`laservs.keys()` in Python).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct KeyInfo {
+    pub name: &'static str,
+    pub label: &'static str,
+    pub unit: &'static str,
+    pub direction: Direction,
+    /// The values it may take, in words: `(0, ∞)`, `integers in [1, 4294967295]`.
+    pub domain: String,
+    /// The domain's ends (`None` where unbounded) and whether each is included.
+    pub low: Option<f64>,
+    pub low_included: bool,
+    pub high: Option<f64>,
+    pub high_included: bool,
+    pub integer: bool,
+    /// Drawn separately for each camera (`KEY[i]` sets camera i's).
+    pub per_camera: bool,
+    pub meaning: &'static str,
+}
+
+impl Key {
+    /// The key as [`KeyInfo`].
+    pub fn info(self) -> KeyInfo {
+        let d = self.domain();
+        let end = |v: f64| v.is_finite().then_some(v);
+        KeyInfo {
+            name: self.name(),
+            label: self.label(),
+            unit: self.unit(),
+            direction: self.direction(),
+            domain: d.describe(),
+            low: end(d.lo),
+            low_included: !d.lo_open,
+            high: end(d.hi),
+            high_included: !d.hi_open,
+            integer: d.integer,
+            per_camera: self.per_camera(),
+            meaning: self.meaning(),
+        }
+    }
+}
+
 /// The registry as docs/guide.md's table of labels and directions (a test holds the guide to
 /// it): key, label, unit, direction.
 pub fn markdown_table() -> String {

@@ -72,8 +72,10 @@ pub(crate) use internal::{
 };
 
 pub use campaign::plan::Overrides;
+pub use campaign::progress::{Interrupted, Phase, Watch};
 pub use campaign::{Report, run};
-pub use config::{Backend, ConfigError, LoadedConfig};
+pub use config::{Backend, ConfigError, InFile, LoadedConfig};
+pub use keys::{Key, KeyInfo};
 pub use model::{Failure, Law, Metric};
 pub use report::read_summary;
 pub use schema::summary::{ControllerSummary, Paired, PointSummary, Summary};

@@ -7,7 +7,6 @@ use laservs::internal::campaign::{self, plan::Overrides};
 use laservs::internal::config::edit::Edit;
 use laservs::internal::config::{Backend, LoadedConfig};
 use laservs::internal::engine::Engine;
-use laservs::internal::model::Law;
 use laservs::internal::output::write_atomic;
 use laservs::internal::simulate;
 use laservs::internal::table::Format;
@@ -397,7 +396,7 @@ fn located<T>(
     path: &Path,
     r: Result<T, laservs::internal::config::ConfigError>,
 ) -> anyhow::Result<T> {
-    r.map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    r.map_err(|e| e.in_file(path))
 }
 
 fn write_json(path: &Path, doc: &serde_json::Value) -> anyhow::Result<()> {
@@ -447,6 +446,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         shard,
         resume,
         force,
+        watch: None,
     };
     if over.shard.is_some() {
         let done = campaign::shard::run(&cfg, &config, &over, quiet)?;
@@ -694,24 +694,6 @@ fn config_of_report(path: PathBuf) -> anyhow::Result<PathBuf> {
     Ok(file)
 }
 
-/// The law named `name`; an unknown name is refused with the campaign's controllers and every
-/// law's name.
-fn law_named(name: &str, cfg: &LoadedConfig) -> anyhow::Result<Law> {
-    Law::ALL
-        .into_iter()
-        .find(|l| l.name() == name)
-        .ok_or_else(|| {
-            let names = |laws: &mut dyn Iterator<Item = Law>| {
-                laws.map(Law::name).collect::<Vec<_>>().join(", ")
-            };
-            anyhow::anyhow!(
-                "unknown controller `{name}`: this campaign's are {}; the laws are {}",
-                names(&mut cfg.config.controllers.iter().copied()),
-                names(&mut Law::ALL.into_iter())
-            )
-        })
-}
-
 fn replay(args: ReplayArgs) -> anyhow::Result<()> {
     let ReplayArgs {
         config,
@@ -724,34 +706,20 @@ fn replay(args: ReplayArgs) -> anyhow::Result<()> {
     } = args;
     let config = config_of_report(config)?;
     let cfg = LoadedConfig::read(&config)?;
-    let law = law_named(&controller, &cfg)?;
     let over = Overrides {
         seed,
         backend: backend.map(Backend::from),
         ..Overrides::default()
     };
-    let plan = located(&config, campaign::plan::plan(&cfg, &config, &over))?;
-    if trial >= plan.trials {
+    let done = campaign::replay::replay_named(&cfg, &config, &over, (point, trial), &controller)?;
+    if let Some(trials) = done.past_end {
         eprintln!(
-            "note: trial {trial} is past the campaign's {} trials (campaign.trials): it is the last trial that `run --trials {}` would run",
-            plan.trials,
+            "note: trial {trial} is past the campaign's {trials} trials (campaign.trials): it is the last trial that `run --trials {}` would run",
             u64::from(trial) + 1
         );
     }
-    // One trial: `auto` weighs it as a campaign of one run per law.
-    let (backend, rule) = match plan.backend {
-        Backend::Auto => {
-            let a = Engine::auto_for(1);
-            (a.backend, format!(" ({})", a.rule))
-        }
-        b => (b, String::new()),
-    };
-    let engine = Engine::select(backend).map_err(anyhow::Error::msg)?;
-    eprintln!("backend: {}{rule}", engine.describe());
-    let r = located(
-        &config,
-        campaign::replay::replay(&cfg, &plan, point, trial, law, Some(&engine)),
-    )?;
+    eprintln!("backend: {}", done.backend);
+    let (r, law) = (&done.replay, done.law);
     match &r.design_run {
         Some(run) => println!("point {point}, trial {trial} ({run}), {law}"),
         None => println!("point {point}, trial {trial}, {law}"),
@@ -761,7 +729,7 @@ fn replay(args: ReplayArgs) -> anyhow::Result<()> {
     }
     println!("{}", serde_json::to_string_pretty(&r.metrics)?);
     if let Some(path) = json {
-        write_json(&path, &campaign::replay::to_json(&r, point, law))?;
+        write_json(&path, &campaign::replay::to_json(r, point, law))?;
     }
     Ok(())
 }
@@ -774,16 +742,13 @@ fn simulate(args: SimulateArgs) -> anyhow::Result<()> {
         backend,
     } = args;
     let cfg = LoadedConfig::read(&config)?;
-    let (sc, laws) = located(&config, simulate::prepare(&cfg, seed))?;
-    let engine = Engine::select(backend.into()).map_err(anyhow::Error::msg)?;
-    if !matches!(engine, Engine::Cpu) {
-        eprintln!("backend: {}", engine.describe());
+    let sim = simulate::on_backend(&cfg, &config, seed, backend.into(), json.is_some())?;
+    if !matches!(sim.engine, Engine::Cpu) {
+        eprintln!("backend: {}", sim.engine.describe());
     }
-    let runs = simulate::run(&sc, &laws, &engine, json.is_some())
-        .map_err(|e| anyhow::anyhow!("{}: {e}", config.display()))?;
-    print!("{}", simulate::table(&runs));
+    print!("{}", simulate::table(&sim.runs));
     if let Some(path) = json {
-        let doc = simulate::to_json(&runs, sc.cameras.len(), engine.name());
+        let doc = simulate::to_json(&sim.runs, sim.cameras, sim.engine.name());
         write_json(&path, &doc)?;
     }
     Ok(())

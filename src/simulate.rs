@@ -68,6 +68,32 @@ pub fn simulate(cfg: &LoadedConfig, seed: u64, record: bool) -> Result<Vec<Run>,
     Ok(run(&sc, &laws, &Engine::Cpu, record).expect("the CPU reference does not fail"))
 }
 
+/// A simulation on the engine of a backend: what `laservs simulate` prints and writes.
+pub struct Simulated {
+    pub runs: Vec<Run>,
+    pub cameras: usize,
+    pub engine: Engine,
+}
+
+/// [`prepare`] and [`run`] on the engine `backend` selects; config errors name `config_path`.
+pub fn on_backend(
+    cfg: &LoadedConfig,
+    config_path: &std::path::Path,
+    seed: u64,
+    backend: crate::config::Backend,
+    record: bool,
+) -> anyhow::Result<Simulated> {
+    let (sc, laws) = prepare(cfg, seed).map_err(|e| e.in_file(config_path))?;
+    let engine = Engine::select(backend).map_err(anyhow::Error::msg)?;
+    let runs = run(&sc, &laws, &engine, record)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", config_path.display()))?;
+    Ok(Simulated {
+        runs,
+        cameras: sc.cameras.len(),
+        engine,
+    })
+}
+
 /// `{"backend": ..., "controllers": {"<law>": {"metrics": {...}, "trajectory": [...]}}}`.
 pub fn to_json(runs: &[Run], n_cams: usize, backend: &str) -> Value {
     let controllers = runs

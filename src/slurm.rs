@@ -15,7 +15,7 @@ use crate::config::edit::Edit;
 use crate::config::{Backend, LoadedConfig};
 use crate::output::write_atomic;
 use crate::table::Format;
-use anyhow::{Context, anyhow, bail};
+use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -122,8 +122,7 @@ pub fn scripts(config: &Path, opts: &Options) -> anyhow::Result<Scripts> {
         shard: Some(crate::campaign::plan::Shard { index: 0, count: n }),
         ..overrides(opts)
     };
-    crate::campaign::prepare(&cfg, config, &over)
-        .map_err(|e| anyhow!("{}: {e}", config.display()))?;
+    crate::campaign::prepare(&cfg, config, &over).map_err(|e| e.in_file(config))?;
     let exe = std::env::current_exe().context("cannot find the laservs binary")?;
     let config = config
         .canonicalize()

@@ -34,7 +34,7 @@ fn run_checks(
     over: &Overrides,
     lines: &mut Vec<String>,
 ) -> anyhow::Result<()> {
-    let located = |e: crate::config::ConfigError| anyhow::anyhow!("{}: {e}", config_path.display());
+    let located = |e: crate::config::ConfigError| e.in_file(config_path);
     let (plan, schema) = prepare(cfg, config_path, over).map_err(located)?;
     lines.push(format!(
         "plan: {} sweep point(s) x {} law(s) x {} trials per point, seed {}, backend {}",

@@ -16,7 +16,7 @@ pub mod margins;
 pub mod metric_pass;
 pub mod odds;
 pub mod plan;
-mod progress;
+pub mod progress;
 pub mod rare;
 pub mod record;
 pub mod replay;

@@ -1,11 +1,13 @@
 //! What a campaign will run, checked before any trial: its identity (name, seed, trials,
 //! backend), its sweep grid, and the ranges every distribution and sweep value can take.
 
+use super::progress::Watch;
 use crate::config::{Backend, Config, ConfigError, LoadedConfig};
 use crate::keys::{Domain, Key, SweepKey};
 use crate::model::Law;
 use crate::resolve;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A numeric key of the config that a distribution or a sweep may set.
 #[derive(Clone, Debug)]
@@ -62,6 +64,8 @@ pub struct Plan {
     pub memory_mb: f64,
     /// `--quiet`: no progress bars.
     pub quiet: bool,
+    /// A front end's view of the run, and its way to stop it (see [`Watch`]).
+    pub watch: Option<Arc<Watch>>,
     /// Per point, the tolerance and horizon (the slow/stalled split of `not_converged`).
     pub horizons: Vec<Horizon>,
     /// A Saltelli design (`[campaign] design = "saltelli"`): then `trials` is its runs per
@@ -120,6 +124,9 @@ pub struct Overrides {
     pub resume: bool,
     /// Replace a report of another campaign in the output directory (`--force`).
     pub force: bool,
+    /// A front end's view of the run, and its way to stop it (the Python package's progress
+    /// and Ctrl-C): no part of the campaign's identity.
+    pub watch: Option<Arc<Watch>>,
 }
 
 /// Shard `index` of `count`: trials `[⌊index·T/count⌋, ⌊(index+1)·T/count⌋)` of every sweep
@@ -392,6 +399,7 @@ pub fn plan(cfg: &LoadedConfig, config_path: &Path, over: &Overrides) -> Result<
         analysis,
         memory_mb: cfg.config.analysis.memory_mb,
         quiet: false,
+        watch: over.watch.clone(),
         horizons,
         design,
         until,

@@ -160,6 +160,65 @@ pub fn replay(
     })
 }
 
+/// A trial replayed by [`replay_named`], with the engine that ran it.
+pub struct Replayed {
+    pub replay: Replay,
+    pub law: Law,
+    /// The engine in words, with the rule where `auto` chose it.
+    pub backend: String,
+    /// The campaign's trials where the trial replayed is past them (it is then the trial a
+    /// longer campaign would run).
+    pub past_end: Option<u32>,
+}
+
+/// Trial `trial` of point `point` of the campaign `cfg` (read from `config_path`) with the law
+/// named `controller`, on the backend and seed of `over`: `laservs replay`.
+pub fn replay_named(
+    cfg: &LoadedConfig,
+    config_path: &std::path::Path,
+    over: &super::plan::Overrides,
+    (point, trial): (usize, u32),
+    controller: &str,
+) -> anyhow::Result<Replayed> {
+    let law = law_named(controller, cfg)?;
+    let plan = super::plan::plan(cfg, config_path, over).map_err(|e| e.in_file(config_path))?;
+    // One trial: `auto` weighs it as a campaign of one run per law.
+    let (backend, rule) = match plan.backend {
+        crate::config::Backend::Auto => {
+            let a = Engine::auto_for(1);
+            (a.backend, format!(" ({})", a.rule))
+        }
+        b => (b, String::new()),
+    };
+    let engine = Engine::select(backend).map_err(anyhow::Error::msg)?;
+    let replay =
+        replay(cfg, &plan, point, trial, law, Some(&engine)).map_err(|e| e.in_file(config_path))?;
+    Ok(Replayed {
+        replay,
+        law,
+        backend: format!("{}{rule}", engine.describe()),
+        past_end: (trial >= plan.trials).then_some(plan.trials),
+    })
+}
+
+/// The law named `name`; an unknown name is refused with the campaign's controllers and every
+/// law's name.
+pub fn law_named(name: &str, cfg: &LoadedConfig) -> anyhow::Result<Law> {
+    Law::ALL
+        .into_iter()
+        .find(|l| l.name() == name)
+        .ok_or_else(|| {
+            let names = |laws: &mut dyn Iterator<Item = Law>| {
+                laws.map(Law::name).collect::<Vec<_>>().join(", ")
+            };
+            anyhow::anyhow!(
+                "unknown controller `{name}`: this campaign's are {}; the laws are {}",
+                names(&mut cfg.config.controllers.iter().copied()),
+                names(&mut Law::ALL.into_iter())
+            )
+        })
+}
+
 fn vec3(v: &Vector3<f64>) -> Value {
     json!([v.x, v.y, v.z])
 }

@@ -249,8 +249,7 @@ pub fn merge(out: &Path, shards: &[PathBuf], force: bool) -> anyhow::Result<Repo
         ..Overrides::default()
     };
     let config_path = Path::new(&m.config_file);
-    let (plan, schema) =
-        prepare(&cfg, config_path, &over).map_err(|e| anyhow!("{}: {e}", config_path.display()))?;
+    let (plan, schema) = prepare(&cfg, config_path, &over).map_err(|e| e.in_file(config_path))?;
     anyhow::ensure!(
         plan.trials == c.trials && plan.points.len() as u32 == c.points,
         "the shards' campaign has {} trials x {} points, its config {} x {}",

@@ -44,7 +44,11 @@ pub(super) fn summarize_source(
     let mut points = Vec::new();
     let mut selected = Vec::new();
     let mut successes = Vec::new();
+    if let Some(w) = &plan.watch {
+        w.begin_statistics();
+    }
     for (p, sweep) in plan.points.iter().enumerate() {
+        super::progress::check_stop(plan.watch.as_deref(), dir)?;
         let result = point_statistics(&mut *source, (&spill, &bar), plan, precision, p, sweep)?;
         check_trials(dir, plan, p, &result)?;
         points.push(result.summary);

@@ -5,7 +5,7 @@
 use super::files::remove_leftovers;
 use super::guard;
 use super::plan::{self, Overrides, Plan};
-use super::progress::progress_bar;
+use super::progress::{check_stop, progress_bar};
 use super::sink::identity_of;
 use super::start::{Start, resumable};
 use super::write::Timing;
@@ -127,7 +127,7 @@ pub(super) fn run_table(
 
 /// A config error, located in the config file at `config_path`.
 fn located(config_path: &Path) -> impl Fn(ConfigError) -> anyhow::Error + '_ {
-    move |e| anyhow::anyhow!("{}: {e}", config_path.display())
+    move |e| e.in_file(config_path)
 }
 
 /// What a run has resolved and checked before it prepares any trial.
@@ -290,29 +290,31 @@ fn run_trials(
     // Trials left to run.
     let left: u64 = rest.iter().map(|(_, r)| r.len() as u64).sum();
     let bar = progress_bar(left, quiet);
+    let watch = plan.watch.as_deref();
+    if let Some(w) = watch {
+        w.begin_trials(left);
+    }
+    let inc = |n| {
+        bar.inc(n);
+        if let Some(w) = watch {
+            w.advance(n);
+        }
+    };
     let sink = resume::PartsSink::new(&plan.out_dir, plan, job.schema, job.identity, done);
     let mut writer = run::Writer::spawn(Box::new(sink));
+    // A stopped run keeps the block just run and ends as a killed one would, resumable.
+    let mut send = |b| {
+        writer.send(b)?;
+        check_stop(watch, &plan.out_dir)
+    };
     let ran = match plan.until {
         // An adaptive campaign: rounds until the rule holds, then the plan of what ran.
         Some(until) => adaptive::run(
-            job.cfg,
-            plan,
-            until,
-            job.engine,
-            job.schema,
-            &mut |b| writer.send(b),
-            &|n| bar.inc(n),
+            job.cfg, plan, until, job.engine, job.schema, &mut send, &inc,
         )
         .map(Some),
-        None => run::run_points(
-            job.preparer,
-            job.engine,
-            job.schema,
-            from,
-            &mut |b| writer.send(b),
-            &|n| bar.inc(n),
-        )
-        .map(|()| None),
+        None => run::run_points(job.preparer, job.engine, job.schema, from, &mut send, &inc)
+            .map(|()| None),
     };
     // The writer is joined either way, so that its files are closed. A sink's error (a
     // full disk, say) names the file it could not write.

@@ -124,6 +124,7 @@ pub(super) fn write_report(
     };
     let mut summary = summary_of(plan, identity, on, run, points, &selected, margins);
     summary.edits = cfg.edits.iter().map(ToString::to_string).collect();
+    summary.config_inline = cfg.inline;
     summary.backend_rule = rule;
     summary.tune_gain = tune.map(|mut t| {
         t.at_common_gain = super::tune::at_gains(".", &summary, |law| common_gain(cfg, law));
@@ -186,6 +187,7 @@ fn summary_of(
         config_hash: identity.config_hash.clone(),
         seed: plan.seed,
         edits: Vec::new(),
+        config_inline: false,
         conditions: identity.conditions.clone(),
         trials: plan.statistic_trials(),
         backend: on.backend.clone(),

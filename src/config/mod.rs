@@ -612,6 +612,36 @@ impl fmt::Display for ConfigError {
 
 impl std::error::Error for ConfigError {}
 
+impl ConfigError {
+    /// This error in the config file at `file` (empty: a config given as text, no file), as
+    /// the typed [`InFile`] that front ends read the key, line and file from.
+    pub fn in_file(self, file: &Path) -> anyhow::Error {
+        InFile {
+            file: (!file.as_os_str().is_empty()).then(|| file.to_path_buf()),
+            error: self,
+        }
+        .into()
+    }
+}
+
+/// A [`ConfigError`] with the config file it is in (`None` for a config given as text).
+#[derive(Clone, Debug, PartialEq)]
+pub struct InFile {
+    pub file: Option<std::path::PathBuf>,
+    pub error: ConfigError,
+}
+
+impl fmt::Display for InFile {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match &self.file {
+            Some(file) => write!(f, "{}: {}", file.display(), self.error),
+            None => write!(f, "{}", self.error),
+        }
+    }
+}
+
+impl std::error::Error for InFile {}
+
 /// A config with its source text, to locate keys in error messages.
 #[derive(Clone, Debug)]
 pub struct LoadedConfig {
@@ -624,6 +654,9 @@ pub struct LoadedConfig {
     pub edits: Vec<edit::Edit>,
     /// The calibration files the cameras were read from, in camera order.
     pub camera_files: Vec<UsedFile>,
+    /// Given as text or a structure (the Python package's `run(config=...)`), not read from a
+    /// file: `config_hash` hashes that text, which no file holds.
+    pub inline: bool,
 }
 
 /// A calibration file a camera was read from.
@@ -674,6 +707,7 @@ impl LoadedConfig {
             given: source.to_string(),
             edits: Vec::new(),
             camera_files: Vec::new(),
+            inline: false,
         })
     }
 
@@ -738,8 +772,7 @@ impl LoadedConfig {
     pub fn read_with(path: &Path, edits: &[edit::Edit]) -> anyhow::Result<Self> {
         let source = read_text(path)?;
         let dir = path.parent().unwrap_or(Path::new(""));
-        Self::with_edits_in(&source, edits, dir)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+        Self::with_edits_in(&source, edits, dir).map_err(|e| e.in_file(path))
     }
 
     /// An error at `key` (dotted, with `[i]` for array elements).

@@ -26,6 +26,10 @@ pub struct Summary {
     /// order; `config_hash` is the file's before them.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub edits: Vec<String>,
+    /// The config was given as text or a structure (from Python), not read from a file:
+    /// `config_hash` is the SHA-256 of that text, which no file holds.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub config_inline: bool,
     /// What the campaign tested, in words: every setting that differs from its default, every
     /// drawn key with its distribution and every swept key with its values.
     #[serde(default)]

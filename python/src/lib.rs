@@ -1,0 +1,279 @@
+//! `laservs._native`: the library's interface for the Python package (`laservs/__init__.py`
+//! wraps it with the typed, documented API). Every function takes plain values and returns
+//! JSON text or a path, so that the Python side owns the types the user sees.
+
+use laservs::{Backend, ConfigError, InFile, Interrupted, LoadedConfig, Overrides, Phase, Watch};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc;
+use std::time::Duration;
+
+/// How often a running campaign lets Python see Ctrl-C and draw its progress.
+const POLL: Duration = Duration::from_millis(100);
+
+/// A config as the Python side passes it: a file, or TOML text (a dict arrives as TOML text
+/// made by [`toml_of_json`]) whose calibration files are read relative to `dir`.
+struct Source {
+    path: Option<PathBuf>,
+    text: Option<String>,
+    dir: PathBuf,
+}
+
+impl Source {
+    fn new(path: Option<String>, text: Option<String>, dir: String) -> Source {
+        Source {
+            path: path.map(PathBuf::from),
+            text,
+            dir: PathBuf::from(dir),
+        }
+    }
+
+    /// The path config errors name: the file, or none for text.
+    fn path(&self) -> &Path {
+        self.path.as_deref().unwrap_or(Path::new(""))
+    }
+
+    /// The config with `edits` (`KEY=VALUE`, as `--set` takes them) made.
+    fn load(&self, edits: &[String]) -> anyhow::Result<LoadedConfig> {
+        let edits: Vec<laservs::internal::config::edit::Edit> = edits
+            .iter()
+            .map(|e| laservs::internal::config::edit::Edit::Set(e.clone()))
+            .collect();
+        match (&self.path, &self.text) {
+            (Some(path), _) => LoadedConfig::read_with(path, &edits),
+            (None, Some(text)) => {
+                let mut cfg = LoadedConfig::with_edits_in(text, &edits, &self.dir)
+                    .map_err(|e| e.in_file(Path::new("")))?;
+                cfg.inline = true;
+                Ok(cfg)
+            }
+            (None, None) => Err(anyhow::anyhow!("no config given")),
+        }
+    }
+}
+
+/// The Python exception for `e`: `laservs.ConfigError` (with key, line and file) for a config
+/// error, `OSError` for a file that cannot be read, `RuntimeError` otherwise.
+fn to_py(py: Python<'_>, e: anyhow::Error) -> PyErr {
+    let message = format!("{e:#}");
+    let located = e.chain().find_map(|c| c.downcast_ref::<InFile>()).cloned();
+    let bare = e.chain().find_map(|c| c.downcast_ref::<ConfigError>()).cloned();
+    let config_error = located
+        .map(|l| (l.error, l.file))
+        .or(bare.map(|b| (b, None)));
+    if let Some((error, file)) = config_error {
+        return config_error_of(py, &message, &error, file.as_deref())
+            .unwrap_or_else(|err| err);
+    }
+    let io = e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some());
+    if io || message.starts_with("cannot read config") {
+        return PyOSError::new_err(message);
+    }
+    PyRuntimeError::new_err(message)
+}
+
+/// `laservs.ConfigError(message, key, line, file)`, the class the package defines.
+fn config_error_of(
+    py: Python<'_>,
+    message: &str,
+    error: &ConfigError,
+    file: Option<&Path>,
+) -> PyResult<PyErr> {
+    let class = py.import("laservs")?.getattr("ConfigError")?;
+    let key = (!error.key.is_empty()).then_some(error.key.as_str());
+    let file = file.map(|f| f.display().to_string());
+    let value = class.call1((message, key, error.line, file, error.message.as_str()))?;
+    Ok(PyErr::from_value(value))
+}
+
+fn backend_of(name: &str) -> PyResult<Backend> {
+    match name {
+        "auto" => Ok(Backend::Auto),
+        "cpu" => Ok(Backend::Cpu),
+        "gpu" => Ok(Backend::Gpu),
+        other => Err(PyValueError::new_err(format!(
+            "backend `{other}`: one of auto, cpu, gpu"
+        ))),
+    }
+}
+
+/// TOML text of a config given as JSON (the Python side's `json.dumps` of a dict).
+#[pyfunction]
+fn toml_of_json(json: &str) -> PyResult<String> {
+    let value: serde_json::Value = serde_json::from_str(json)
+        .map_err(|e| PyValueError::new_err(format!("the config dict: {e}")))?;
+    toml::to_string(&value).map_err(|e| PyValueError::new_err(format!("the config dict: {e}")))
+}
+
+/// What `laservs.run` passes besides the config.
+#[derive(FromPyObject)]
+#[pyo3(from_item_all)]
+struct RunOptions {
+    trials: Option<u32>,
+    seed: Option<u64>,
+    out: Option<String>,
+    backend: String,
+    resume: bool,
+    force: bool,
+}
+
+/// Runs the campaign on a thread of its own while this one, holding the GIL only between
+/// waits, calls `progress(phase, done, total)` and watches for Ctrl-C: a KeyboardInterrupt
+/// stops the campaign after the block in flight and is raised once its thread has ended,
+/// the directory left resumable. Returns the report's directory.
+#[pyfunction]
+#[pyo3(signature = (path, text, dir, edits, options, progress=None))]
+fn run(
+    py: Python<'_>,
+    path: Option<String>,
+    text: Option<String>,
+    dir: String,
+    edits: Vec<String>,
+    options: RunOptions,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<String> {
+    let source = Source::new(path, text, dir);
+    let cfg = source.load(&edits).map_err(|e| to_py(py, e))?;
+    let watch = Arc::new(Watch::default());
+    let over = Overrides {
+        out: options.out.map(PathBuf::from),
+        trials: options.trials,
+        seed: options.seed,
+        backend: Some(backend_of(&options.backend)?),
+        resume: options.resume,
+        force: options.force,
+        watch: Some(watch.clone()),
+        ..Overrides::default()
+    };
+    let (tx, rx) = mpsc::channel();
+    // Locked only by this thread: the lock makes the receiver shareable with `detach`.
+    let rx = std::sync::Mutex::new(rx);
+    let config_path = source.path().to_path_buf();
+    let worker = std::thread::spawn(move || {
+        let done = laservs::run(&cfg, &config_path, &over, true).map(|r| r.plan.out_dir);
+        let _ = tx.send(done);
+    });
+    let result = loop {
+        match py.detach(|| rx.lock().expect("one user").recv_timeout(POLL)) {
+            Ok(done) => break done,
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                break Err(anyhow::anyhow!("the campaign's thread ended without a result"));
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
+        }
+        let seen = py.check_signals().and_then(|()| report(py, &progress, &watch));
+        if let Err(interrupt) = seen {
+            watch.stop();
+            let _ = py.detach(move || worker.join());
+            return Err(interrupt);
+        }
+    };
+    let _ = py.detach(move || worker.join());
+    report(py, &progress, &watch)?;
+    match result {
+        Ok(dir) => Ok(dir.display().to_string()),
+        Err(e) if e.downcast_ref::<Interrupted>().is_some() => {
+            Err(PyKeyboardInterrupt::new_err(format!("{e:#}")))
+        }
+        Err(e) => Err(to_py(py, e)),
+    }
+}
+
+/// Calls `progress(phase, done, total)` with the watch's state.
+fn report(py: Python<'_>, progress: &Option<Py<PyAny>>, watch: &Watch) -> PyResult<()> {
+    let Some(progress) = progress else {
+        return Ok(());
+    };
+    let phase = match watch.phase() {
+        Phase::Preparing => "preparing",
+        Phase::Trials => "trials",
+        Phase::Statistics => "statistics",
+    };
+    let (done, total) = watch.trials();
+    progress.call1(py, (phase, done, total))?;
+    Ok(())
+}
+
+/// `summary.json` of the report in `dir`, read through the typed summary (an error names
+/// what is wrong with the directory), as JSON text.
+#[pyfunction]
+fn read_summary(py: Python<'_>, dir: String) -> PyResult<String> {
+    let summary = laservs::read_summary(Path::new(&dir)).map_err(|e| to_py(py, e))?;
+    serde_json::to_string(&summary).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+/// `laservs simulate --json`: each law once on the configured scenario, as JSON text.
+#[pyfunction]
+#[pyo3(signature = (path, text, dir, seed, backend))]
+fn simulate(
+    py: Python<'_>,
+    path: Option<String>,
+    text: Option<String>,
+    dir: String,
+    seed: u64,
+    backend: String,
+) -> PyResult<String> {
+    let source = Source::new(path, text, dir);
+    let backend = backend_of(&backend)?;
+    let done = py.detach(|| {
+        let cfg = source.load(&[])?;
+        let sim = laservs::internal::simulate::on_backend(&cfg, source.path(), seed, backend, true)?;
+        let doc = laservs::internal::simulate::to_json(&sim.runs, sim.cameras, sim.engine.name());
+        Ok::<_, anyhow::Error>(doc.to_string())
+    });
+    done.map_err(|e| to_py(py, e))
+}
+
+/// `laservs replay --json`: one trial of the campaign whose config as run `config` is (a
+/// report's `config.toml`), as JSON text.
+#[pyfunction]
+#[pyo3(signature = (config, point, trial, controller, seed=None, backend="auto".to_string()))]
+fn replay(
+    py: Python<'_>,
+    config: String,
+    point: usize,
+    trial: u32,
+    controller: String,
+    seed: Option<u64>,
+    backend: String,
+) -> PyResult<String> {
+    let path = PathBuf::from(config);
+    let over = Overrides {
+        seed,
+        backend: Some(backend_of(&backend)?),
+        ..Overrides::default()
+    };
+    let done = py.detach(|| {
+        let cfg = LoadedConfig::read(&path)?;
+        let r = laservs::internal::campaign::replay::replay_named(
+            &cfg,
+            &path,
+            &over,
+            (point, trial),
+            &controller,
+        )?;
+        let doc = laservs::internal::campaign::replay::to_json(&r.replay, point, r.law);
+        Ok::<_, anyhow::Error>(doc.to_string())
+    });
+    done.map_err(|e| to_py(py, e))
+}
+
+/// The registry of numeric keys, as JSON text (a list of objects).
+#[pyfunction]
+fn keys() -> PyResult<String> {
+    let all: Vec<laservs::KeyInfo> = laservs::Key::ALL.iter().map(|k| k.info()).collect();
+    serde_json::to_string(&all).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(toml_of_json, m)?)?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(read_summary, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(replay, m)?)?;
+    m.add_function(wrap_pyfunction!(keys, m)?)?;
+    Ok(())
+}
