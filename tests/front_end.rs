@@ -125,3 +125,41 @@ fn a_config_given_as_text_is_marked_inline_and_runs_the_same_rows() {
             .contains("config_inline")
     );
 }
+
+#[test]
+fn a_run_stopped_inside_a_row_group_resumes_to_the_same_table() {
+    // Row groups of 65 536 trials, blocks of 4 096 on the CPU: the stop leaves the point's
+    // first group part way, which must not be written as a part.
+    let root = tempfile::tempdir().unwrap();
+    let path = root.path().join("c.toml");
+    let text = common::small_rotation_sweep()
+        .replace("row_group_trials = 8", "")
+        .replace("steps = 300", "steps = 60")
+        .replace("values = [0, 10, 20, 40, 60]", "values = [0, 20]");
+    std::fs::write(&path, text).unwrap();
+    let cfg = LoadedConfig::read(&path).unwrap();
+    let sized = |out: &Path, watch, resume| Overrides {
+        trials: Some(5000),
+        ..overrides(out, watch, resume)
+    };
+    let whole = root.path().join("whole");
+    laservs::run(&cfg, &path, &sized(&whole, None, false), true).unwrap();
+    let stopped = root.path().join("stopped");
+    let watch = Arc::new(Watch::default());
+    watch.stop();
+    let e = laservs::run(
+        &cfg,
+        &path,
+        &sized(&stopped, Some(watch.clone()), false),
+        true,
+    )
+    .err()
+    .expect("stopped");
+    assert!(e.downcast_ref::<Interrupted>().is_some(), "{e:#}");
+    assert_eq!(watch.trials().0, 4096);
+    laservs::run(&cfg, &path, &sized(&stopped, None, true), true).unwrap();
+    assert_eq!(
+        std::fs::read(whole.join("trials.parquet")).unwrap(),
+        std::fs::read(stopped.join("trials.parquet")).unwrap()
+    );
+}

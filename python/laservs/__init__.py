@@ -211,7 +211,7 @@ def run(
     seed: Optional[int] = None,
     set: Optional[Mapping[str, Any]] = None,
     out: Optional[Union[str, "os.PathLike[str]"]] = None,
-    backend: str = "auto",
+    backend: Optional[str] = None,
     progress: bool = True,
     resume: bool = False,
     force: bool = False,
@@ -225,7 +225,8 @@ def run(
         set: registry keys to values, the command line's ``--set KEY=VALUE`` each
             (``{"perturb.camera_rotation_deg": {"uniform": [0, 2]}}``).
         out: the report directory (``--out``); the config's default otherwise.
-        backend: ``"auto"``, ``"cpu"`` or ``"gpu"``.
+        backend: ``"auto"``, ``"cpu"`` or ``"gpu"`` (``--backend``); the config's
+            ``campaign.backend`` otherwise, itself ``"auto"`` unless set.
         progress: a tqdm bar (a plain line without tqdm).
         resume: continue the run the directory holds, killed or interrupted (``--resume``).
         force: replace a report of another campaign in the directory (``--force``).
@@ -274,11 +275,11 @@ def replay(
     *,
     point: int = 0,
     seed: Optional[int] = None,
-    backend: str = "auto",
+    backend: Optional[str] = None,
 ) -> Dict[str, Any]:
     """Trial ``trial`` of point ``point`` of the report in ``dir`` (or of a config file) with
     ``controller``, step by step (``laservs replay --json``): the scenario, the draws, the
-    metrics and the trajectory."""
+    metrics and the trajectory. ``seed`` and ``backend`` default to the campaign's."""
     path = Path(dir)
     config = path / "config.toml" if path.is_dir() else path
     return json.loads(_native.replay(os.fspath(config), point, trial, controller, seed, backend))

@@ -59,15 +59,19 @@ impl Source {
 fn to_py(py: Python<'_>, e: anyhow::Error) -> PyErr {
     let message = format!("{e:#}");
     let located = e.chain().find_map(|c| c.downcast_ref::<InFile>()).cloned();
-    let bare = e.chain().find_map(|c| c.downcast_ref::<ConfigError>()).cloned();
+    let bare = e
+        .chain()
+        .find_map(|c| c.downcast_ref::<ConfigError>())
+        .cloned();
     let config_error = located
         .map(|l| (l.error, l.file))
         .or(bare.map(|b| (b, None)));
     if let Some((error, file)) = config_error {
-        return config_error_of(py, &message, &error, file.as_deref())
-            .unwrap_or_else(|err| err);
+        return config_error_of(py, &message, &error, file.as_deref()).unwrap_or_else(|err| err);
     }
-    let io = e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some());
+    let io = e
+        .chain()
+        .any(|c| c.downcast_ref::<std::io::Error>().is_some());
     if io || message.starts_with("cannot read config") {
         return PyOSError::new_err(message);
     }
@@ -114,7 +118,7 @@ struct RunOptions {
     trials: Option<u32>,
     seed: Option<u64>,
     out: Option<String>,
-    backend: String,
+    backend: Option<String>,
     resume: bool,
     force: bool,
 }
@@ -141,7 +145,7 @@ fn run(
         out: options.out.map(PathBuf::from),
         trials: options.trials,
         seed: options.seed,
-        backend: Some(backend_of(&options.backend)?),
+        backend: options.backend.as_deref().map(backend_of).transpose()?,
         resume: options.resume,
         force: options.force,
         watch: Some(watch.clone()),
@@ -159,11 +163,15 @@ fn run(
         match py.detach(|| rx.lock().expect("one user").recv_timeout(POLL)) {
             Ok(done) => break done,
             Err(mpsc::RecvTimeoutError::Disconnected) => {
-                break Err(anyhow::anyhow!("the campaign's thread ended without a result"));
+                break Err(anyhow::anyhow!(
+                    "the campaign's thread ended without a result"
+                ));
             }
             Err(mpsc::RecvTimeoutError::Timeout) => {}
         }
-        let seen = py.check_signals().and_then(|()| report(py, &progress, &watch));
+        let seen = py
+            .check_signals()
+            .and_then(|()| report(py, &progress, &watch));
         if let Err(interrupt) = seen {
             watch.stop();
             let _ = py.detach(move || worker.join());
@@ -219,7 +227,8 @@ fn simulate(
     let backend = backend_of(&backend)?;
     let done = py.detach(|| {
         let cfg = source.load(&[])?;
-        let sim = laservs::internal::simulate::on_backend(&cfg, source.path(), seed, backend, true)?;
+        let sim =
+            laservs::internal::simulate::on_backend(&cfg, source.path(), seed, backend, true)?;
         let doc = laservs::internal::simulate::to_json(&sim.runs, sim.cameras, sim.engine.name());
         Ok::<_, anyhow::Error>(doc.to_string())
     });
@@ -229,7 +238,7 @@ fn simulate(
 /// `laservs replay --json`: one trial of the campaign whose config as run `config` is (a
 /// report's `config.toml`), as JSON text.
 #[pyfunction]
-#[pyo3(signature = (config, point, trial, controller, seed=None, backend="auto".to_string()))]
+#[pyo3(signature = (config, point, trial, controller, seed=None, backend=None))]
 fn replay(
     py: Python<'_>,
     config: String,
@@ -237,12 +246,12 @@ fn replay(
     trial: u32,
     controller: String,
     seed: Option<u64>,
-    backend: String,
+    backend: Option<String>,
 ) -> PyResult<String> {
     let path = PathBuf::from(config);
     let over = Overrides {
         seed,
-        backend: Some(backend_of(&backend)?),
+        backend: backend.as_deref().map(backend_of).transpose()?,
         ..Overrides::default()
     };
     let done = py.detach(|| {

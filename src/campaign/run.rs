@@ -340,25 +340,44 @@ impl Blocks for PointBlocks<'_> {
 }
 
 /// Streams blocks to `sink` on a thread of its own: `send` hands it a block (waiting while two
-/// are queued), `finish` waits for it and returns the sink's result.
+/// are queued), `finish` waits for it and returns the sink's result; `abandon` waits for it
+/// without finishing the sink, for a run that stopped part way.
 pub struct Writer {
     tx: Option<std::sync::mpsc::SyncSender<Block>>,
     handle: Option<std::thread::JoinHandle<anyhow::Result<()>>>,
+    /// Cleared by `abandon`: the sink is then dropped, not finished.
+    complete: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl Writer {
     pub fn spawn(mut sink: Box<dyn Sink>) -> Writer {
         let (tx, rx) = std::sync::mpsc::sync_channel::<Block>(2);
+        let complete = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+        let finishes = complete.clone();
         let handle = std::thread::spawn(move || -> anyhow::Result<()> {
             for block in rx {
                 sink.write(&block)?;
             }
-            sink.finish()
+            // A stopped run's last rows may be part of a row group: finishing would write
+            // them as if the group were whole (a resume reruns them instead).
+            if finishes.load(std::sync::atomic::Ordering::SeqCst) {
+                sink.finish()
+            } else {
+                Ok(())
+            }
         });
         Writer {
             tx: Some(tx),
             handle: Some(handle),
+            complete,
         }
+    }
+
+    /// Waits for the blocks sent so far to be written, and leaves the sink unfinished.
+    pub fn abandon(mut self) -> anyhow::Result<()> {
+        self.complete
+            .store(false, std::sync::atomic::Ordering::SeqCst);
+        self.join()
     }
 
     pub fn send(&mut self, block: Block) -> anyhow::Result<()> {

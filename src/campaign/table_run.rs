@@ -316,9 +316,14 @@ fn run_trials(
         None => run::run_points(job.preparer, job.engine, job.schema, from, &mut send, &inc)
             .map(|()| None),
     };
-    // The writer is joined either way, so that its files are closed. A sink's error (a
-    // full disk, say) names the file it could not write.
-    let finished = writer.finish();
+    // The writer is joined either way, so that its files are closed; after an error or a stop
+    // its rows short of a whole part are not written as one. A sink's error (a full disk, say)
+    // names the file it could not write.
+    let finished = if ran.is_ok() {
+        writer.finish()
+    } else {
+        writer.abandon()
+    };
     bar.finish_and_clear();
     let ran = ran?;
     finished?;
