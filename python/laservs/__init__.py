@@ -168,40 +168,44 @@ def _edits(set: Optional[Mapping[str, Any]]) -> List[str]:
 
 
 def _progress(enabled: bool) -> Optional[Callable[[str, int, int], None]]:
-    """tqdm's bar where tqdm is installed (tqdm.auto: a widget in a notebook), a plain line on
-    stderr otherwise; None without progress."""
+    """tqdm's bar where tqdm is installed (tqdm.auto: a widget in a notebook that has
+    ipywidgets, text otherwise), a plain line on stderr without tqdm; None without progress.
+    Never the library's terminal bars, which would write escape codes into a notebook."""
     if not enabled:
         return None
     try:
-        from tqdm.auto import tqdm
+        import warnings
+
+        with warnings.catch_warnings():
+            # Without ipywidgets tqdm.auto warns, then draws text: text is what is wanted.
+            warnings.simplefilter("ignore")
+            from tqdm.auto import tqdm
     except ImportError:
         tqdm = None
-    state: Dict[str, Any] = {"bar": None, "phase": None, "last": -1}
+    state: Dict[str, Any] = {"bar": None, "phase": None, "line": -1}
 
-    def update(phase: str, done: int, total: int) -> None:
-        if phase != "trials":
-            if state["phase"] == "trials":
-                _close(state)
-            if phase != state["phase"] and phase == "statistics":
-                print("laservs: statistics", file=sys.stderr, flush=True)
-            state["phase"] = phase
-            return
-        state["phase"] = phase
+    def trials(done: int, total: int) -> None:
         if tqdm is not None:
             if state["bar"] is None:
                 state["bar"] = tqdm(total=total, unit="trial", desc="laservs")
             state["bar"].update(done - state["bar"].n)
-        elif total and done * 20 // total != state["last"]:
-            state["last"] = done * 20 // total
+        elif total and done * 10 // total != state["line"]:
+            state["line"] = done * 10 // total
             print(f"laservs: {done}/{total} trials", file=sys.stderr, flush=True)
 
+    def update(phase: str, done: int, total: int) -> None:
+        # The first call after the trials still carries their count: the bar ends full.
+        if done >= 0 and (phase == "trials" or state["phase"] == "trials"):
+            trials(done, total)
+        if phase != "trials":
+            if state["bar"] is not None:
+                state["bar"].close()
+                state["bar"] = None
+            if phase == "statistics" and state["phase"] != "statistics":
+                print("laservs: statistics", file=sys.stderr, flush=True)
+        state["phase"] = phase
+
     return update
-
-
-def _close(state: Dict[str, Any]) -> None:
-    if state["bar"] is not None:
-        state["bar"].close()
-        state["bar"] = None
 
 
 def run(
@@ -250,7 +254,7 @@ def run(
         dir = _native.run(path, text, cwd, _edits(set), options, update)
     finally:
         if update is not None:
-            update("done", 0, 0)
+            update("done", -1, -1)
     return Report(dir)
 
 
