@@ -2,8 +2,11 @@
 //! wraps it with the typed, documented API). Every function takes plain values and returns
 //! JSON text or a path, so that the Python side owns the types the user sees.
 
+use laservs::internal::config::Unreadable;
 use laservs::{Backend, ConfigError, InFile, Interrupted, LoadedConfig, Overrides, Phase, Watch};
-use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{
+    PyFileNotFoundError, PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueError,
+};
 use pyo3::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -55,7 +58,8 @@ impl Source {
 }
 
 /// The Python exception for `e`: `laservs.ConfigError` (with key, line and file) for a config
-/// error, `OSError` for a file that cannot be read, `RuntimeError` otherwise.
+/// error, `FileNotFoundError` or `OSError` for a file that cannot be read, `RuntimeError`
+/// otherwise.
 fn to_py(py: Python<'_>, e: anyhow::Error) -> PyErr {
     let message = format!("{e:#}");
     let located = e.chain().find_map(|c| c.downcast_ref::<InFile>()).cloned();
@@ -69,10 +73,15 @@ fn to_py(py: Python<'_>, e: anyhow::Error) -> PyErr {
     if let Some((error, file)) = config_error {
         return config_error_of(py, &message, &error, file.as_deref()).unwrap_or_else(|err| err);
     }
-    let io = e
-        .chain()
-        .any(|c| c.downcast_ref::<std::io::Error>().is_some());
-    if io || message.starts_with("cannot read config") {
+    if let Some(u) = e.chain().find_map(|c| c.downcast_ref::<Unreadable>()) {
+        return match u.error.kind() {
+            std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(message),
+            _ => PyOSError::new_err(message),
+        };
+    }
+    if e.chain()
+        .any(|c| c.downcast_ref::<std::io::Error>().is_some())
+    {
         return PyOSError::new_err(message);
     }
     PyRuntimeError::new_err(message)
@@ -151,41 +160,71 @@ fn run(
         watch: Some(watch.clone()),
         ..Overrides::default()
     };
-    let (tx, rx) = mpsc::channel();
-    // Locked only by this thread: the lock makes the receiver shareable with `detach`.
-    let rx = std::sync::Mutex::new(rx);
     let config_path = source.path().to_path_buf();
+    let (tx, rx) = mpsc::channel();
     let worker = std::thread::spawn(move || {
         let done = laservs::run(&cfg, &config_path, &over, true).map(|r| r.plan.out_dir);
         let _ = tx.send(done);
     });
-    let result = loop {
-        match py.detach(|| rx.lock().expect("one user").recv_timeout(POLL)) {
-            Ok(done) => break done,
+    let result = wait(py, rx, worker, &watch, &progress)?;
+    report(py, &progress, &watch)?;
+    match result {
+        Ok(dir) => Ok(dir.display().to_string()),
+        Err(e) => Err(to_py(py, e)),
+    }
+}
+
+/// The campaign's result, waited for with the GIL released, taken between waits of [`POLL`]
+/// to draw the progress and look for Ctrl-C. Ctrl-C (or an exception of `progress`) stops the
+/// campaign after the block in flight; once its thread has ended, the error is raised: for
+/// Ctrl-C, a KeyboardInterrupt that says where the trials run so far are.
+fn wait(
+    py: Python<'_>,
+    rx: mpsc::Receiver<anyhow::Result<PathBuf>>,
+    worker: std::thread::JoinHandle<()>,
+    watch: &Watch,
+    progress: &Option<Py<PyAny>>,
+) -> PyResult<anyhow::Result<PathBuf>> {
+    // Locked only by this thread: the lock makes the receiver shareable with `detach`.
+    let rx = std::sync::Mutex::new(rx);
+    let receive = |timeout| rx.lock().expect("one user").recv_timeout(timeout);
+    loop {
+        match py.detach(|| receive(POLL)) {
+            Ok(done) => {
+                let _ = py.detach(move || worker.join());
+                return Ok(done);
+            }
             Err(mpsc::RecvTimeoutError::Disconnected) => {
-                break Err(anyhow::anyhow!(
-                    "the campaign's thread ended without a result"
+                return Err(PyRuntimeError::new_err(
+                    "the campaign's thread ended without a result",
                 ));
             }
             Err(mpsc::RecvTimeoutError::Timeout) => {}
         }
         let seen = py
             .check_signals()
-            .and_then(|()| report(py, &progress, &watch));
+            .and_then(|()| report(py, progress, watch));
         if let Err(interrupt) = seen {
             watch.stop();
             let _ = py.detach(move || worker.join());
-            return Err(interrupt);
+            let ended = receive(Duration::ZERO).ok();
+            return Err(stopped(py, interrupt, ended));
         }
-    };
-    let _ = py.detach(move || worker.join());
-    report(py, &progress, &watch)?;
-    match result {
-        Ok(dir) => Ok(dir.display().to_string()),
-        Err(e) if e.downcast_ref::<Interrupted>().is_some() => {
-            Err(PyKeyboardInterrupt::new_err(format!("{e:#}")))
+    }
+}
+
+/// The error of a run stopped by `interrupt` (Ctrl-C, or the progress callback's exception)
+/// that `ended` as it did: for Ctrl-C where the run stopped part way, a KeyboardInterrupt
+/// that names its directory; `interrupt` itself otherwise.
+fn stopped(py: Python<'_>, interrupt: PyErr, ended: Option<anyhow::Result<PathBuf>>) -> PyErr {
+    match ended {
+        Some(Err(e))
+            if interrupt.is_instance_of::<PyKeyboardInterrupt>(py)
+                && e.downcast_ref::<Interrupted>().is_some() =>
+        {
+            PyKeyboardInterrupt::new_err(format!("{e:#}"))
         }
-        Err(e) => Err(to_py(py, e)),
+        _ => interrupt,
     }
 }
 

@@ -123,7 +123,7 @@ def test_the_cli_refuses_the_same_config_with_the_same_message(binary, small, tm
 def test_other_errors_are_not_config_errors(small, tmp_path):
     with pytest.raises(ValueError, match="backend `tpu`"):
         laservs.run(small, backend="tpu", out=tmp_path / "x", progress=False)
-    with pytest.raises(OSError):
+    with pytest.raises(FileNotFoundError, match="missing.toml"):
         laservs.run(tmp_path / "missing.toml", out=tmp_path / "y", progress=False)
     with pytest.raises(TypeError):
         laservs.run(42)
@@ -195,7 +195,7 @@ def test_ctrl_c_stops_within_a_batch_and_resume_gives_the_whole_report(small, tm
 
     options = {"trials": 9000, "seed": None, "out": str(out), "backend": "cpu",
                "resume": False, "force": False}
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(KeyboardInterrupt, match="resume"):
         laservs._native.run(str(small), None, str(tmp_path), ["sim.steps=100"], options,
                             interrupt_once)
     assert seen and seen[0][0] < seen[0][1] == 9000

@@ -785,10 +785,32 @@ impl LoadedConfig {
     }
 }
 
+/// A config file that cannot be read (missing, a directory, no permission).
+#[derive(Debug)]
+pub struct Unreadable {
+    pub path: std::path::PathBuf,
+    pub error: std::io::Error,
+}
+
+impl fmt::Display for Unreadable {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "cannot read config {}: {}",
+            self.path.display(),
+            self.error
+        )
+    }
+}
+
+impl std::error::Error for Unreadable {}
+
 /// The text of the config file at `path`; an unreadable or non-UTF-8 file names the path.
 fn read_text(path: &Path) -> anyhow::Result<String> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| anyhow::anyhow!("cannot read config {}: {e}", path.display()))?;
+    let bytes = std::fs::read(path).map_err(|error| Unreadable {
+        path: path.to_path_buf(),
+        error,
+    })?;
     String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
         let bytes = e.as_bytes();
