@@ -405,6 +405,11 @@ impl Bits {
         self.len += 1;
     }
 
+    /// Gives back the room grown for bits not pushed.
+    pub fn shrink_to_fit(&mut self) {
+        self.words.shrink_to_fit();
+    }
+
     /// Trial `i`'s bit.
     pub fn get(&self, i: usize) -> bool {
         debug_assert!(i < self.len);

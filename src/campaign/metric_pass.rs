@@ -317,7 +317,9 @@ impl<'a> MetricPass<'a> {
             }
         }
         for law in laws {
-            out.outcomes.push(law.outcomes);
+            let mut outcomes = law.outcomes;
+            outcomes.converged.shrink_to_fit();
+            out.outcomes.push(outcomes);
             out.metrics.push(law.metrics);
             out.ranks.extend(law.ranks);
             out.settle_all.push(law.settle_all);
@@ -331,17 +333,20 @@ impl<'a> MetricPass<'a> {
 /// A controller's outcomes over the point: its trials, which converged, how each failed.
 #[derive(Clone, Debug, Default)]
 pub struct Outcomes {
+    /// Which trials converged (taken out by the point's summary, which keeps them).
     pub converged: Bits,
     /// Trials per failure, in [`Failure::ALL`] order.
     pub failures: [u64; Failure::ALL.len()],
+    trials: u64,
 }
 
 impl Outcomes {
     pub fn trials(&self) -> u64 {
-        self.converged.len() as u64
+        self.trials
     }
 
     fn push(&mut self, failures: &[Failure]) {
+        self.trials += failures.len() as u64;
         for f in failures {
             self.converged.push(*f == Failure::None);
             let k = Failure::ALL.iter().position(|x| x == f).expect("a failure");

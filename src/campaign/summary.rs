@@ -202,8 +202,12 @@ pub fn point_summary(
     let laws = schema.controllers.clone();
     let pass = MetricPass::new(&schema, horizon, precision, spill);
     let mut by_metric = super::metric_pass::metric_statistics(source, p, pass)?;
-    let outcomes = std::mem::take(&mut by_metric.outcomes);
-    let converged: Vec<Bits> = outcomes.iter().map(|o| o.converged.clone()).collect();
+    let mut outcomes = std::mem::take(&mut by_metric.outcomes);
+    // One copy of the successes: taken out of the outcomes, which still count the trials.
+    let converged: Vec<Bits> = outcomes
+        .iter_mut()
+        .map(|o| std::mem::take(&mut o.converged))
+        .collect();
     let point = Point {
         p,
         laws: &laws,

@@ -132,7 +132,7 @@ pub(super) fn write_report(
     });
     let summary_text = serde_json::to_string_pretty(&summary)?;
     write_recording(cfg, plan, &summary, &summary_text, &selected, record)?;
-    let report = crate::report::build(dir, &summary)?;
+    let report = crate::report::build(dir, &summary, plan.memory_mb)?;
     crate::output::fault("plots");
     write_atomic(&dir.join(super::as_run::FILE), as_run.as_bytes())?;
     write_atomic(&summary_json, summary_text.as_bytes())?;

@@ -34,9 +34,14 @@ pub struct Built {
 }
 
 /// The settle times of the trial table in `dir`, per point and controller (in the summary's
-/// order). A table that contradicts the summary (other controllers, points or trial counts) is
-/// an error: it would draw plots that contradict the page.
-pub fn read_settle(dir: &Path, summary: &Summary) -> anyhow::Result<Vec<Vec<SettleTimes>>> {
+/// order), sorted in `memory_mb` (the campaign's `analysis.memory_mb`). A table that
+/// contradicts the summary (other controllers, points or trial counts) is an error: it would
+/// draw plots that contradict the page.
+pub fn read_settle(
+    dir: &Path,
+    summary: &Summary,
+    memory_mb: f64,
+) -> anyhow::Result<Vec<Vec<SettleTimes>>> {
     let (_, path) = crate::table::find(dir)?;
     let mut table = crate::table::open(dir)?;
     // A Saltelli design's statistics (and so its plots) are of its A runs.
@@ -78,7 +83,7 @@ pub fn read_settle(dir: &Path, summary: &Summary) -> anyhow::Result<Vec<Vec<Sett
     }
     let mut settle = Vec::new();
     for (p, point) in summary.points.iter().enumerate() {
-        let cells = point_settle(source, &schema, p as u32, dir)?;
+        let cells = point_settle(source, &schema, p as u32, dir, memory_mb)?;
         for (law, cell) in summary.controllers.iter().zip(&cells) {
             let n = point.controllers.get(law).map(|c| c.n);
             if n != Some(cell.trials) {
@@ -95,20 +100,18 @@ pub fn read_settle(dir: &Path, summary: &Summary) -> anyhow::Result<Vec<Vec<Sett
     Ok(settle)
 }
 
-/// The memory the settle times of one point hold at most while they are sorted, bytes; beyond
-/// it they spill to the report's temporaries.
-const SETTLE_MEMORY: usize = 256_000_000;
-
-/// Each controller's settle times at point `p`, read block by block and sorted in bounded
-/// memory for the order statistics the CDF steps at.
+/// Each controller's settle times at point `p`, read block by block and sorted in `memory_mb`
+/// (beyond it they spill to the report's temporaries) for the order statistics the CDF steps
+/// at.
 fn point_settle(
     source: &mut dyn crate::table::Source,
     schema: &crate::table::Schema,
     p: u32,
     dir: &Path,
+    memory_mb: f64,
 ) -> anyhow::Result<Vec<SettleTimes>> {
     let laws = schema.controllers.len();
-    let budget = SETTLE_MEMORY / laws.max(1);
+    let budget = crate::table::spill::Spill::new(dir, memory_mb).bytes / laws.max(1);
     let mut sorters: Vec<SpillSorter> = (0..laws).map(|_| SpillSorter::new(dir, budget)).collect();
     let mut counts = vec![(0u64, 0u64); laws];
     let want = Want {
@@ -163,10 +166,10 @@ fn point_settle(
         .collect()
 }
 
-/// Reads what a report is drawn from out of a campaign's directory; the summary is given
-/// (`run` has it in memory; `report` reads it).
-pub fn load(dir: &Path, summary: &Summary) -> anyhow::Result<ReportData> {
-    let settle = read_settle(dir, summary)?;
+/// Reads what a report is drawn from out of a campaign's directory, in `memory_mb`; the
+/// summary is given (`run` has it in memory; `report` reads it).
+pub fn load(dir: &Path, summary: &Summary, memory_mb: f64) -> anyhow::Result<ReportData> {
+    let settle = read_settle(dir, summary, memory_mb)?;
     let mcap = dir.join(recording::FILE);
     let recorded = recording::read(&mcap).map_err(anyhow::Error::msg)?;
     let sizes = recorded
@@ -193,9 +196,9 @@ pub fn load(dir: &Path, summary: &Summary) -> anyhow::Result<ReportData> {
 }
 
 /// Writes `plots/` (replacing the directory, so no plot of an earlier run survives) and then
-/// `index.html`.
-pub fn build(dir: &Path, summary: &Summary) -> anyhow::Result<Built> {
-    let data = load(dir, summary)?;
+/// `index.html`, reading the table in `memory_mb`.
+pub fn build(dir: &Path, summary: &Summary, memory_mb: f64) -> anyhow::Result<Built> {
+    let data = load(dir, summary, memory_mb)?;
     let plots = plots::render(&data).map_err(anyhow::Error::msg)?;
     // Each figure also as PDF, converted in parallel.
     let pdfs: Vec<Vec<u8>> = {
@@ -246,10 +249,16 @@ pub fn build(dir: &Path, summary: &Summary) -> anyhow::Result<Built> {
     })
 }
 
-/// `laservs report DIR`: the plots and the page rebuilt from the files of a finished campaign.
+/// `laservs report DIR`: the plots and the page rebuilt from the files of a finished campaign,
+/// in the memory of its config as run (`analysis.memory_mb`; the default where the report has
+/// no readable `config.toml`).
 pub fn rebuild(dir: &Path) -> anyhow::Result<Built> {
     let summary = read_summary(dir)?;
-    build(dir, &summary)
+    let memory_mb = crate::config::LoadedConfig::read(&dir.join("config.toml"))
+        .map_or(crate::config::settings::DEFAULT_MEMORY_MB, |c| {
+            c.config.analysis.memory_mb
+        });
+    build(dir, &summary, memory_mb)
 }
 
 /// The `summary.json` of the report directory `dir`, typed (summaries written by earlier
