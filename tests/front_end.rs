@@ -20,6 +20,21 @@ fn overrides(out: &Path, watch: Option<Arc<Watch>>, resume: bool) -> Overrides {
     }
 }
 
+/// A run whose watch is stopped before it starts: it runs one block, then stops. Its error
+/// and its watch.
+fn stopped_at_first_block(
+    cfg: &LoadedConfig,
+    path: &Path,
+    over: impl Fn(Option<Arc<Watch>>) -> Overrides,
+) -> (anyhow::Error, Arc<Watch>) {
+    let watch = Arc::new(Watch::default());
+    watch.stop();
+    let e = laservs::run(cfg, path, &over(Some(watch.clone())), true)
+        .err()
+        .expect("stopped");
+    (e, watch)
+}
+
 #[test]
 fn a_stopped_run_is_interrupted_and_resumes_to_the_uninterrupted_report() {
     let root = tempfile::tempdir().unwrap();
@@ -28,18 +43,8 @@ fn a_stopped_run_is_interrupted_and_resumes_to_the_uninterrupted_report() {
     let whole = root.path().join("whole");
     laservs::run(&cfg, &path, &overrides(&whole, None, false), true).unwrap();
 
-    // Stopped before it starts: it runs one block, then stops.
     let stopped = root.path().join("stopped");
-    let watch = Arc::new(Watch::default());
-    watch.stop();
-    let e = laservs::run(
-        &cfg,
-        &path,
-        &overrides(&stopped, Some(watch.clone()), false),
-        true,
-    )
-    .err()
-    .expect("stopped");
+    let (e, watch) = stopped_at_first_block(&cfg, &path, |w| overrides(&stopped, w, false));
     let interrupted = e.downcast_ref::<Interrupted>().expect("Interrupted");
     assert_eq!(interrupted.dir, stopped);
     let (done, total) = watch.trials();
@@ -145,16 +150,7 @@ fn a_run_stopped_inside_a_row_group_resumes_to_the_same_table() {
     let whole = root.path().join("whole");
     laservs::run(&cfg, &path, &sized(&whole, None, false), true).unwrap();
     let stopped = root.path().join("stopped");
-    let watch = Arc::new(Watch::default());
-    watch.stop();
-    let e = laservs::run(
-        &cfg,
-        &path,
-        &sized(&stopped, Some(watch.clone()), false),
-        true,
-    )
-    .err()
-    .expect("stopped");
+    let (e, watch) = stopped_at_first_block(&cfg, &path, |w| sized(&stopped, w, false));
     assert!(e.downcast_ref::<Interrupted>().is_some(), "{e:#}");
     assert_eq!(watch.trials().0, 4096);
     laservs::run(&cfg, &path, &sized(&stopped, None, true), true).unwrap();
